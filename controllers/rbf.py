@@ -1,0 +1,44 @@
+"""Gaussian radial-basis-function compensator of the sliding mode controller.
+
+Eq. (9): d_hat(s) = W^T Psi(s), with seven Gaussians
+psi_j(s) = exp(-1/2 ((s - c_j) / w_j)^2), where w_j is the standard deviation.
+Eq. (10): dW/dt = eta s Psi(s), integrated with the controller's sampling
+period (explicit Euler: W <- W + dt eta s Psi(s)).
+
+Centres and widths are those of the paper's Fig. 2 ("Applied Example"):
+centres phi * [-1/4, -1/20, -1/40, 0, 1/40, 1/20, 1/4] and widths
+psi * [1/2, 1/5, 1/5, 1/15, 1/5, 1/5, 1/2].
+"""
+
+from __future__ import annotations
+
+from math import exp
+
+CENTRE_FRACTIONS = (-1 / 4, -1 / 20, -1 / 40, 0.0, 1 / 40, 1 / 20, 1 / 4)
+WIDTH_FRACTIONS = (1 / 2, 1 / 5, 1 / 5, 1 / 15, 1 / 5, 1 / 5, 1 / 2)
+
+
+def rbf_centres(phi: float) -> tuple[float, ...]:
+    """Centres c_j of the Gaussians [same unit as s], from the boundary layer phi."""
+    return tuple(phi * f for f in CENTRE_FRACTIONS)
+
+
+def rbf_widths(psi: float) -> tuple[float, ...]:
+    """Standard deviations w_j of the Gaussians [same unit as s], from psi."""
+    return tuple(psi * f for f in WIDTH_FRACTIONS)
+
+
+def activations(s: float, centres, widths) -> tuple[float, ...]:
+    """Activation vector Psi(s) of Eq. (9)."""
+    return tuple(exp(-0.5 * ((s - c) / w) ** 2) for c, w in zip(centres, widths))
+
+
+def adapt(weights, s: float, psi_s, eta: float, dt: float) -> tuple[float, ...]:
+    """One Euler step of the adaptation law Eq. (10): W + dt eta s Psi(s)."""
+    k = dt * eta * s
+    return tuple(w + k * a for w, a in zip(weights, psi_s))
+
+
+def evaluate(weights, psi_s) -> float:
+    """Network output d_hat = W^T Psi(s), Eq. (9)."""
+    return sum(w * a for w, a in zip(weights, psi_s))

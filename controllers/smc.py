@@ -1,0 +1,234 @@
+"""Sliding mode controllers of the Furuta pendulum, with and without RBF compensator.
+
+Sliding surface, Eq. (3), with tracking errors e1 = theta1 - theta1_ref and
+e2 = theta2 (constant references)::
+
+    s = alpha_a e1' + lambda_a e1 + alpha_u e2' + lambda_u e2
+    sdot_r = lambda_a e1' + lambda_u e2'
+
+Along the plant, s' = M_s u + f_s + d + sdot_r with
+M_s = [alpha_a, alpha_u] M^-1 [1, 0]^T and f_s = [alpha_a, alpha_u] M^-1 f,
+M and f being the mass matrix and generalized forces of Eq. (2); d collects
+what the controller's model gets wrong.  The control law, Eq. (8), is::
+
+    u = -(f_s + d_hat + sdot_r + kappa sw(s)) / M_s
+
+(the paper's Eq. (12) prints ``-M_s [...]``; the inverse of Eqs. (6) and (8)
+is meant).  M_s and f_s are evaluated numerically from the controller's own
+model, :func:`furuta_model.mass_matrix` and
+:func:`furuta_model.generalized_forces` called with the *estimated*
+parameters, so the equations exist once.
+
+Variants
+--------
+smc-sgn   sw = sgn(s), d_hat = 0, Eq. (6)
+smc-sat   sw = sat(s / phi), d_hat = 0, Eq. (7)
+smc-ann   sw = sat(s / phi), d_hat from the RBF network, Eqs. (8)-(10)
+
+kappa = zeta + delta + |d_hat| (the paper's bound kappa_i >= zeta + delta_i + |d_hat_i|).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from enum import Enum
+from typing import NamedTuple
+
+from furuta_model import PendulumParameters, accelerations, generalized_forces, mass_matrix, solve_mass
+
+from . import rbf
+
+
+class ControllerError(ValueError):
+    """A controller gain or setting is invalid."""
+
+
+class SingularControlError(ArithmeticError):
+    """The input gain M_s of the sliding surface is zero: no torque moves s."""
+
+
+class Variant(str, Enum):
+    """Controller variants of the paper's comparison (Fig. 3)."""
+
+    SMC_SGN = "smc-sgn"
+    SMC_SAT = "smc-sat"
+    SMC_ANN = "smc-ann"
+
+
+def _gain(default: float, description: str, rule: str) -> float:
+    return field(default=default, metadata={"description": description, "rule": rule})
+
+
+@dataclass(frozen=True)
+class ControllerGains:
+    """Gains of the sliding mode controller; defaults: paper Sec. "Applied Example".
+
+    Raises
+    ------
+    ControllerError
+        If a gain is not finite or outside its range; the message names it.
+    """
+
+    alpha_a: float = _gain(0.1, "weight of the base rate error in s [s]", "nonzero")
+    alpha_u: float = _gain(1.0, "weight of the pendulum rate error in s [s]", "any")
+    lambda_a: float = _gain(0.1, "weight of the base angle error in s [1]", "any")
+    lambda_u: float = _gain(1.0, "weight of the pendulum angle error in s [1]", "any")
+    phi: float = _gain(0.4, "boundary layer width of sat(s/phi) [rad]", "positive")
+    psi: float = _gain(0.4, "scale of the RBF widths [rad]", "positive")
+    zeta: float = _gain(0.1, "margin of the switching gain kappa [rad/s2]", "nonnegative")
+    delta: float = _gain(0.5, "uncertainty bound in kappa [rad/s2]", "nonnegative")
+    eta: float = _gain(200.0, "learning rate of the RBF weights [1/(rad.s)]", "nonnegative")
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value):
+                raise ControllerError(f"gain {f.name} must be a finite number, got {value!r}")
+            rule = f.metadata["rule"]
+            if rule == "positive" and value <= 0.0:
+                raise ControllerError(f"gain {f.name} must be > 0, got {value!r}")
+            if rule == "nonnegative" and value < 0.0:
+                raise ControllerError(f"gain {f.name} must be >= 0, got {value!r}")
+            if rule == "nonzero" and value == 0.0:
+                raise ControllerError(f"gain {f.name} must be nonzero, got {value!r}")
+
+
+def gain_names() -> tuple[str, ...]:
+    """Names of the fields of :class:`ControllerGains`, in declaration order."""
+    return tuple(f.name for f in fields(ControllerGains))
+
+
+class ControlOutput(NamedTuple):
+    """What the controller computes at one sampling instant."""
+
+    tau: float       #: torque on the base [N.m]
+    s: float         #: sliding variable [rad]
+    d_hat: float     #: compensation term of Eq. (8) [rad/s2]
+    kappa: float     #: switching gain [rad/s2]
+    weights: tuple   #: RBF weights after this instant's adaptation
+
+
+def sat(z: float) -> float:
+    """Saturation function of Eq. (7)."""
+    return max(-1.0, min(1.0, z))
+
+
+def sgn(z: float) -> float:
+    """Sign function with sgn(0) = 0."""
+    return (z > 0.0) - (z < 0.0)
+
+
+class SlidingModeController:
+    """Sampled-data sliding mode controller (Eq. 8) of the Furuta pendulum.
+
+    Parameters
+    ----------
+    model : PendulumParameters
+        The controller's model of the plant (estimated parameters, usually
+        :meth:`PendulumParameters.model_estimate`).
+    gains : ControllerGains
+    variant : Variant or str
+        ``"smc-sgn"``, ``"smc-sat"`` or ``"smc-ann"``.
+    dt : float
+        Sampling period [s]; the RBF adaptation is integrated with it.
+    theta1_ref : float
+        Constant base set-point [rad].
+    """
+
+    def __init__(self, model: PendulumParameters, gains: ControllerGains = ControllerGains(),
+                 variant: Variant | str = Variant.SMC_ANN, dt: float = 0.01,
+                 theta1_ref: float = 0.0):
+        try:
+            self.variant = Variant(variant)
+        except ValueError:
+            raise ControllerError(
+                f"unknown controller {variant!r}; known: "
+                f"{', '.join(v.value for v in Variant)}") from None
+        if not (dt > 0.0 and math.isfinite(dt)):
+            raise ControllerError(f"sampling period dt must be finite and > 0, got {dt!r}")
+        if not math.isfinite(theta1_ref):
+            raise ControllerError(f"theta1_ref must be finite, got {theta1_ref!r}")
+        self.model = model
+        self.gains = gains
+        self.dt = float(dt)
+        self.theta1_ref = float(theta1_ref)
+        self.centres = rbf.rbf_centres(gains.phi)
+        self.widths = rbf.rbf_widths(gains.psi)
+        self.weights = (0.0,) * len(self.centres)
+
+    def reset(self) -> None:
+        """Set the RBF weights back to zero, as at the start of a run."""
+        self.weights = (0.0,) * len(self.centres)
+
+    def sliding_variable(self, x) -> tuple[float, float]:
+        """(s [rad], sdot_r [rad/s2]) of Eq. (3) at the measured state ``x``."""
+        g = self.gains
+        _, theta2, w1, w2 = x
+        e1 = x[0] - self.theta1_ref
+        s = g.alpha_a * w1 + g.lambda_a * e1 + g.alpha_u * w2 + g.lambda_u * theta2
+        return s, g.lambda_a * w1 + g.lambda_u * w2
+
+    def sliding_model(self, x, params: PendulumParameters | None = None) -> tuple[float, float]:
+        """(M_s [rad/(s2.N.m)], f_s [rad/s2]) at ``x`` from ``params`` (default: own model)."""
+        p = self.model if params is None else params
+        g = self.gains
+        m = mass_matrix(x[1], p)
+        b1, b2 = solve_mass(m, 1.0, 0.0)
+        f1, f2 = generalized_forces(x, p)
+        a1, a2 = solve_mass(m, f1, f2)
+        return g.alpha_a * b1 + g.alpha_u * b2, g.alpha_a * a1 + g.alpha_u * a2
+
+    def compute(self, x) -> ControlOutput:
+        """Control output at the measured state ``x``, without changing the controller.
+
+        The RBF weights are adapted with this instant's s first and then
+        evaluated (update, then evaluate); :meth:`commit` keeps the new weights.
+
+        Raises
+        ------
+        SingularControlError
+            If M_s is zero or not finite at ``x``.
+        """
+        g = self.gains
+        s, sdot_r = self.sliding_variable(x)
+        m_s, f_s = self.sliding_model(x)
+        if m_s == 0.0 or not math.isfinite(m_s):
+            raise SingularControlError(f"sliding-surface input gain M_s = {m_s!r} at state {tuple(x)}")
+        weights = self.weights
+        if self.variant is Variant.SMC_SGN:
+            d_hat, switching = 0.0, sgn(s)
+        else:
+            switching = sat(s / g.phi)
+            d_hat = 0.0
+            if self.variant is Variant.SMC_ANN:
+                psi_s = rbf.activations(s, self.centres, self.widths)
+                weights = rbf.adapt(weights, s, psi_s, g.eta, self.dt)
+                d_hat = rbf.evaluate(weights, psi_s)
+        kappa = g.zeta + g.delta + abs(d_hat)
+        tau = -(f_s + d_hat + sdot_r + kappa * switching) / m_s
+        return ControlOutput(tau, s, d_hat, kappa, weights)
+
+    def commit(self, out: ControlOutput) -> None:
+        """Keep the RBF weights of ``out`` (the sampling instant is over)."""
+        self.weights = out.weights
+
+    def step(self, x) -> ControlOutput:
+        """:meth:`compute` then :meth:`commit`: one sampling instant."""
+        out = self.compute(x)
+        self.commit(out)
+        return out
+
+    def actual_disturbance(self, x, tau: float, plant: PendulumParameters) -> float:
+        """The disturbance d of s that d_hat estimates [rad/s2].
+
+        d = s'_plant - (M_s u + f_s + sdot_r) evaluated at ``x`` with torque
+        ``tau``: the rate of change of s that the true plant ``plant`` gives,
+        minus the part that the controller's own model predicts.  It collects
+        the unmodelled damping and the parameter errors.
+        """
+        g = self.gains
+        a1, a2 = accelerations(x, tau, plant)
+        m_s, f_s = self.sliding_model(x)
+        return g.alpha_a * a1 + g.alpha_u * a2 - (m_s * tau + f_s)

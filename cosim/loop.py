@@ -1,0 +1,108 @@
+"""The master algorithm: the closed loop of plant and controller at the communication step.
+
+Gauss-Seidel exchange at t_k = t0 + k h (computed, never accumulated): read
+the plant's outputs at t_k, compute the controller's u_k from them, set
+``tau`` = u_k and ``doStep(t_k, h)``; ``tau`` is held over [t_k, t_k + h).
+One row is logged per communication point k = 0..N.
+
+A run *diverges* at the first t_k where an output is not finite or
+|theta2| > pi/2 (the pendulum has fallen below the horizontal), where the
+controller's input gain M_s vanishes, or when the plant discards the step
+that should reach t_k.  That row keeps the measured outputs (none after a
+discarded step) and empty controller columns, and the run stops there.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import pandas as pd
+
+from controllers import SingularControlError, SlidingModeController
+
+from .config import Scenario
+
+#: CSV columns, in order: outputs read at t_k, then the controller's values at t_k.
+COLUMNS = ("time", "theta1", "theta2", "omega1", "omega2", "tau", "s", "d_hat", "kappa")
+
+#: |theta2| beyond which a run counts as diverged [rad]: below the horizontal.
+THETA2_LIMIT = math.pi / 2
+
+_NAN = float("nan")
+
+
+@dataclass
+class RunResult:
+    """Outcome of one closed-loop run.
+
+    Attributes
+    ----------
+    frame : pandas.DataFrame
+        One row per logged communication point, columns :data:`COLUMNS`.
+    diverged_at : float or None
+        Time of the divergence row [s], None if the run reached t_end.
+    reason : str
+        Why it diverged ("" if it did not).
+    """
+
+    frame: pd.DataFrame
+    diverged_at: float | None = None
+    reason: str = ""
+
+    @property
+    def diverged(self) -> bool:
+        return self.diverged_at is not None
+
+
+def make_controller(scenario: Scenario) -> SlidingModeController:
+    """The controller of ``scenario``, with its own (estimated) plant model."""
+    return SlidingModeController(scenario.controller_model(), scenario.gains,
+                                 scenario.controller, dt=scenario.step,
+                                 theta1_ref=scenario.theta1_ref)
+
+
+def run_closed_loop(scenario: Scenario, plant, start_time: float = 0.0) -> RunResult:
+    """Run ``scenario`` with ``plant`` (a :mod:`cosim.plant` driver, not yet initialized).
+
+    Raises
+    ------
+    cosim.plant.PlantError
+        If the plant reports an FMI error (not a discard).
+    """
+    controller = make_controller(scenario)
+    plant.initialize(scenario.plant, scenario.initial_state, start_time)
+    h = scenario.step
+    n = scenario.n_steps
+    rows = []
+    append = rows.append
+    outputs = plant.outputs
+    step = controller.step
+    do_step = plant.do_step
+    isfinite = math.isfinite
+    diverged_at, reason = None, ""
+    for k in range(n + 1):
+        t = start_time + k * h
+        y = outputs()
+        if not (isfinite(y[0]) and isfinite(y[1]) and isfinite(y[2]) and isfinite(y[3])):
+            diverged_at, reason = t, "an output is not finite"
+        elif abs(y[1]) > THETA2_LIMIT:
+            diverged_at, reason = t, f"|theta2| = {abs(y[1]):.4g} rad > pi/2"
+        else:
+            try:
+                u = step(y)
+            except SingularControlError as exc:
+                diverged_at, reason = t, str(exc)
+        if diverged_at is not None:
+            append((t, *y, _NAN, _NAN, _NAN, _NAN))
+            break
+        append((t, *y, u.tau, u.s, u.d_hat, u.kappa))
+        if k == n:
+            break
+        if not do_step(t, h, u.tau):
+            t_next = start_time + (k + 1) * h
+            diverged_at = t_next
+            reason = f"the plant discarded the step from t = {t:.10g} s"
+            append((t_next, *(_NAN,) * 8))
+            break
+    return RunResult(pd.DataFrame(rows, columns=list(COLUMNS)), diverged_at, reason)

@@ -1,0 +1,20 @@
+"""Damped Furuta pendulum: parameters, equations of motion and integrator.
+
+This package is embedded in the plant FMU and must use the standard library
+only.  Its name is unique on purpose: a pythonfmu FMU runs in its host's
+``sys.modules``, so two FMUs whose modules share a name would run one copy.
+"""
+
+from .dynamics import (accelerations, dynamics, energy, generalized_forces,
+                       mass_matrix, solve_mass)
+from .integrator import MAX_SUBSTEP, advance, rk4_step, substep_count
+from .parameters import (STATE_INFO, UNCERTAIN_PARAMETERS, ParameterError,
+                         PendulumParameters, PendulumState, check_state,
+                         parameter_info, parameter_names)
+
+__all__ = [
+    "accelerations", "dynamics", "energy", "generalized_forces", "mass_matrix",
+    "solve_mass", "MAX_SUBSTEP", "advance", "rk4_step", "substep_count",
+    "STATE_INFO", "UNCERTAIN_PARAMETERS", "ParameterError", "PendulumParameters",
+    "PendulumState", "check_state", "parameter_info", "parameter_names",
+]

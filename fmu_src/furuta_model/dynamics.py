@@ -1,0 +1,116 @@
+"""Equations of motion of the damped Furuta pendulum: the one source of truth.
+
+With s2 = sin(theta2), c2 = cos(theta2) and the state of
+:class:`furuta_model.parameters.PendulumState`::
+
+    (I1 + m2 l1^2 + m2 l2^2 s2^2) th1'' + m2 l1 l2 c2 th2''
+        + 2 m2 l2^2 s2 c2 th1' th2' - m2 l1 l2 s2 th2'^2 + c1 th1' = tau
+    m2 l1 l2 c2 th1'' + (I2 + m2 l2^2) th2''
+        - m2 l2^2 s2 c2 th1'^2 - m2 g l2 s2 + c2 th2' = 0
+
+written as M(theta2) q'' = f(x) + [tau, 0]^T, Eq. (2) of the paper, with the
+generalized force f = g - k - c q' (gravity, minus centrifugal/Coriolis
+terms, minus viscous damping).
+
+Relation to the paper's Eq. (11), derived from the Lagrangian
+T = 1/2 (I1 + m2 l1^2 + m2 l2^2 s2^2) th1'^2 + m2 l1 l2 c2 th1' th2'
++ 1/2 (I2 + m2 l2^2) th2'^2, V = m2 g l2 c2 (tests/test_dynamics.py checks
+this symbolically):
+
+* Eq. (11) as printed has a negative-definite mass matrix.  Together with its
+  right-hand side it describes a *hanging* pendulum.  The paper's own closed
+  forms of M_s and f_s are those of the positive-definite upright model, so
+  the printed left-hand side carries a sign error; the model here is the
+  physically consistent one.
+* The paper's coupling term is -m2 l1 l2 cos(theta2): its positive theta1 is
+  this model's -theta1 (and its tau is -tau).  Equivalently, the paper's
+  equations are these ones with l1 -> -l1.  This convention is used because in
+  it the published gains stabilise the upright position; in the paper's they
+  are unstable from any initial angle.
+* The viscous damping c1 th1', c2 th2' is the one added in the Applied Example.
+
+Only ``math`` and plain floats are used: the FMU needs nothing but the
+standard library in its host's Python, and scalar math is several times faster
+than numpy on a 4-element state.
+"""
+
+from __future__ import annotations
+
+from math import cos, sin
+
+from .parameters import PendulumParameters
+
+
+def mass_matrix(theta2: float, p: PendulumParameters) -> tuple[float, float, float]:
+    """Entries (M11, M12, M22) of the symmetric, positive-definite mass matrix.
+
+    Parameters
+    ----------
+    theta2 : float
+        Pendulum angle from upright [rad].
+    p : PendulumParameters
+        Plant (or model) parameters.
+
+    Returns
+    -------
+    tuple of float
+        M11 [kg.m2], M12 = M21 [kg.m2], M22 [kg.m2].
+    """
+    s2 = sin(theta2)
+    m2l2 = p.m2 * p.l2
+    return (p.I1 + p.m2 * p.l1 * p.l1 + m2l2 * p.l2 * s2 * s2,
+            m2l2 * p.l1 * cos(theta2),
+            p.I2 + m2l2 * p.l2)
+
+
+def generalized_forces(x, p: PendulumParameters) -> tuple[float, float]:
+    """Generalized forces f = g - k - c q' of Eq. (2) without the actuator torque.
+
+    Parameters
+    ----------
+    x : sequence of 4 floats
+        State (theta1 [rad], theta2 [rad], omega1 [rad/s], omega2 [rad/s]).
+    p : PendulumParameters
+
+    Returns
+    -------
+    tuple of float
+        (f1 [N.m], f2 [N.m]) acting on the base and the pendulum joints.
+    """
+    _, theta2, w1, w2 = x
+    s2 = sin(theta2)
+    c2 = cos(theta2)
+    m2l2 = p.m2 * p.l2
+    return (-2.0 * m2l2 * p.l2 * s2 * c2 * w1 * w2 + m2l2 * p.l1 * s2 * w2 * w2
+            - p.c1 * w1,
+            m2l2 * p.l2 * s2 * c2 * w1 * w1 + m2l2 * p.g * s2 - p.c2 * w2)
+
+
+def solve_mass(m: tuple[float, float, float], b1: float, b2: float) -> tuple[float, float]:
+    """Solve M a = b for the symmetric 2x2 mass matrix M = ((M11, M12), (M12, M22))."""
+    m11, m12, m22 = m
+    det = m11 * m22 - m12 * m12
+    return (m22 * b1 - m12 * b2) / det, (m11 * b2 - m12 * b1) / det
+
+
+def accelerations(x, tau: float, p: PendulumParameters) -> tuple[float, float]:
+    """Angular accelerations (th1'' [rad/s2], th2'' [rad/s2]) for torque ``tau`` [N.m]."""
+    f1, f2 = generalized_forces(x, p)
+    return solve_mass(mass_matrix(x[1], p), f1 + tau, f2)
+
+
+def dynamics(x, tau: float, p: PendulumParameters) -> tuple[float, float, float, float]:
+    """Time derivative dx/dt of the state for a base torque ``tau`` [N.m]."""
+    a1, a2 = accelerations(x, tau, p)
+    return (x[2], x[3], a1, a2)
+
+
+def energy(x, p: PendulumParameters) -> float:
+    """Total mechanical energy T + V [J], with V = 0 at the pivot height.
+
+    Conserved when c1 = c2 = 0 and tau = 0; the tests use it as an oracle.
+    """
+    _, theta2, w1, w2 = x
+    m11, m12, m22 = mass_matrix(theta2, p)
+    kinetic = 0.5 * m11 * w1 * w1 + m12 * w1 * w2 + 0.5 * m22 * w2 * w2
+    return kinetic + p.m2 * p.g * p.l2 * cos(theta2)

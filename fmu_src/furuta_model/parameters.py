@@ -1,0 +1,153 @@
+"""Physical parameters and state of the damped Furuta pendulum.
+
+Every parameter is a field of :class:`PendulumParameters` with its unit, its
+symbol in the paper and its meaning in the field metadata.  The FMU's parameter
+list, the CLI's ``--plant NAME=VALUE`` option and the controller's model are all
+generated from these fields, so a name exists in exactly one place.
+
+State variables (see :mod:`furuta_model.dynamics` for the sign conventions):
+
+========  =======  ===================================================
+name      unit     meaning
+========  =======  ===================================================
+theta1    rad      base (arm) angle; positive sense opposite to the paper's
+theta2    rad      pendulum angle from the upright position
+omega1    rad/s    base angular rate, d(theta1)/dt
+omega2    rad/s    pendulum angular rate, d(theta2)/dt
+========  =======  ===================================================
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+from typing import NamedTuple
+
+
+class ParameterError(ValueError):
+    """A physical parameter or an initial state is outside its valid range."""
+
+
+def _param(default: float, unit: str, symbol: str, description: str,
+           positive: bool = True) -> float:
+    """Dataclass field carrying the unit, paper symbol and meaning of a parameter."""
+    return field(default=default, metadata={
+        "unit": unit, "symbol": symbol, "description": description,
+        "positive": positive})
+
+
+@dataclass(frozen=True)
+class PendulumParameters:
+    """Parameters of the damped Furuta pendulum, paper Sec. "Applied Example".
+
+    The base mass m1 = 2.16 kg of the paper is not a field: it does not enter
+    the equations of motion (Eq. 11), where the base enters through I1 only.
+
+    Raises
+    ------
+    ParameterError
+        If a mass, length, inertia or g is not finite and > 0, or a damping
+        coefficient is not finite and >= 0.  The message names the field.
+    """
+
+    m2: float = _param(0.494, "kg", "m_2", "pendulum mass")
+    l1: float = _param(0.05, "m", "l_1", "radius of the rotating base (pivot distance)")
+    l2: float = _param(0.2, "m", "l_2", "pendulum centre-of-mass distance from its pivot")
+    I1: float = _param(0.0027, "kg.m2", "I_1", "moment of inertia of the base about its axis Z1")
+    I2: float = _param(0.0016, "kg.m2", "I_2", "moment of inertia of the pendulum about its axis Y2")
+    c1: float = _param(0.003, "N.m.s/rad", "c_1", "viscous damping of the base joint",
+                       positive=False)
+    c2: float = _param(0.001, "N.m.s/rad", "c_2", "viscous damping of the pendulum joint",
+                       positive=False)
+    g: float = _param(9.81, "m/s2", "g", "gravitational acceleration")
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterError(
+                    f"parameter {f.name} must be a real number, got {value!r}")
+            if not math.isfinite(value):
+                raise ParameterError(f"parameter {f.name} must be finite, got {value!r}")
+            if f.metadata["positive"] and value <= 0.0:
+                raise ParameterError(
+                    f"parameter {f.name} ({f.metadata['description']}) must be > 0 "
+                    f"[{f.metadata['unit']}], got {value!r}")
+            if not f.metadata["positive"] and value < 0.0:
+                raise ParameterError(
+                    f"parameter {f.name} ({f.metadata['description']}) must be >= 0 "
+                    f"[{f.metadata['unit']}], got {value!r}")
+
+    @property
+    def pendulum_inertia_about_pivot(self) -> float:
+        """I2 + m2 l2^2 [kg.m2], the constant entry M22 of the mass matrix."""
+        return self.I2 + self.m2 * self.l2 ** 2
+
+    def with_values(self, **values: float) -> "PendulumParameters":
+        """Copy with some fields replaced; unknown names raise ParameterError."""
+        unknown = sorted(set(values) - set(parameter_names()))
+        if unknown:
+            raise ParameterError(
+                f"unknown plant parameter {unknown[0]!r}; "
+                f"known: {', '.join(parameter_names())}")
+        return replace(self, **values)
+
+    def model_estimate(self, relative_error: float) -> "PendulumParameters":
+        """The controller's model of this plant (paper: "15 % error in all parameters").
+
+        m2, l1, l2, I1 and I2 are multiplied by ``1 + relative_error``; g is
+        known exactly; the damping c1, c2 is set to zero because it is the
+        unmodelled dynamics that the neural compensator has to learn.
+        """
+        if not math.isfinite(relative_error) or relative_error <= -1.0:
+            raise ParameterError(
+                f"param_error must be finite and > -1, got {relative_error!r}")
+        k = 1.0 + relative_error
+        return replace(self, m2=self.m2 * k, l1=self.l1 * k, l2=self.l2 * k,
+                       I1=self.I1 * k, I2=self.I2 * k, c1=0.0, c2=0.0)
+
+
+#: Parameters the controller's model scales by (1 + param_error).
+UNCERTAIN_PARAMETERS = ("m2", "l1", "l2", "I1", "I2")
+
+
+def parameter_names() -> tuple[str, ...]:
+    """Names of the fields of :class:`PendulumParameters`, in declaration order."""
+    return tuple(f.name for f in fields(PendulumParameters))
+
+
+def parameter_info(name: str) -> dict:
+    """Unit, symbol, description and default of one parameter."""
+    for f in fields(PendulumParameters):
+        if f.name == name:
+            return {"default": f.default, **f.metadata}
+    raise ParameterError(f"unknown plant parameter {name!r}")
+
+
+class PendulumState(NamedTuple):
+    """State vector x of the pendulum; see the module docstring for units."""
+
+    theta1: float = 0.0
+    theta2: float = 0.0
+    omega1: float = 0.0
+    omega2: float = 0.0
+
+
+#: Unit and description of each state variable, in state-vector order.
+STATE_INFO = {
+    "theta1": ("rad", "base angle theta_1 (positive direction opposite to the paper's theta_1)"),
+    "theta2": ("rad", "pendulum angle theta_2 from upright (0 = upright)"),
+    "omega1": ("rad/s", "base angular rate d(theta_1)/dt"),
+    "omega2": ("rad/s", "pendulum angular rate d(theta_2)/dt"),
+}
+
+
+def check_state(state: PendulumState, what: str = "initial state") -> PendulumState:
+    """Return ``state`` as a PendulumState of floats or raise ParameterError naming the field."""
+    values = []
+    for name, value in zip(PendulumState._fields, state):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not math.isfinite(value):
+            raise ParameterError(f"{what} {name} must be a finite number, got {value!r}")
+        values.append(float(value))
+    return PendulumState(*values)
