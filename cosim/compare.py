@@ -1,0 +1,135 @@
+"""``python -m cosim compare``: the paper's comparison (Fig. 3) on one scenario.
+
+Runs smc-sgn, smc-sat and smc-ann on the same scenario, writes one CSV each
+and ``compare.png`` with the panels of Fig. 3:
+
+(a) theta1(t), (b) theta2(t), (c) phase portrait theta2-omega2 of SMC
+(smc-sat), (d) the same for SMC+ANN, (e) tau(t), (f) d_hat against the actual
+disturbance d of the sliding variable (see
+:meth:`controllers.SlidingModeController.actual_disturbance`: the rate of s
+that the true plant gives minus what the controller's model predicts).
+
+It prints a metrics table (:mod:`cosim.metrics`).  A diverged variant is kept
+up to its divergence and marked in the table; the exit status stays 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from controllers import Variant
+
+from .config import Scenario
+from .loop import make_controller
+from .metrics import compute_metrics
+from .results import check_writable, write_csv
+from .runner import report_divergence, simulate
+
+PLOT_NAME = "compare.png"
+
+
+def actual_disturbance(scenario: Scenario, frame) -> np.ndarray:
+    """The disturbance d of s at each logged row [rad/s2] (NaN where no torque)."""
+    controller = make_controller(scenario)
+    values = frame[["theta1", "theta2", "omega1", "omega2", "tau"]].to_numpy()
+    out = np.full(len(values), np.nan)
+    for i, (*x, tau) in enumerate(values):
+        if math.isfinite(tau):
+            out[i] = controller.actual_disturbance(x, tau, scenario.plant)
+    return out
+
+
+def format_table(metrics: dict) -> str:
+    """The metrics table as aligned text, one line per variant."""
+    header = (f"{'controller':<10} {'diverged at [s]':>15} {'settling [s]':>12} "
+              f"{'IAE th1 [rad s]':>15} {'IAE th2 [rad s]':>15} {'int tau^2 [N2m2s]':>17} "
+              f"{'TV tau [N m]':>12} {'final |th1| [rad]':>17}")
+    lines = [header, "-" * len(header)]
+
+    def num(v, fmt):
+        return "-" if v is None else format(v, fmt)
+
+    for name, m in metrics.items():
+        lines.append(
+            f"{name:<10} {num(m['diverged_at'], '15.3f')} {num(m['settling_time'], '12.3f')} "
+            f"{m['iae_theta1']:15.4g} {m['iae_theta2']:15.4g} {m['int_tau2']:17.4g} "
+            f"{m['tv_tau']:12.4g} {abs(m['final_theta1'] - m['theta1_ref']):17.4g}")
+    return "\n".join(lines)
+
+
+def plot(runs: dict, scenario: Scenario, path: Path) -> None:
+    """Write the Fig. 3 panels of the runs ``{variant: RunResult}`` to ``path``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(3, 2, figsize=(11, 10), constrained_layout=True)
+    styles = {Variant.SMC_SGN: ("tab:gray", "SMC (sgn)"),
+              Variant.SMC_SAT: ("tab:blue", "SMC (sat)"),
+              Variant.SMC_ANN: ("tab:red", "SMC+ANN")}
+    for variant, result in runs.items():
+        color, label = styles[variant]
+        f = result.frame
+        ax[0, 0].plot(f["time"], f["theta1"], color=color, label=label, lw=1)
+        ax[0, 1].plot(f["time"], f["theta2"], color=color, label=label, lw=1)
+        ax[2, 0].plot(f["time"], f["tau"], color=color, label=label, lw=0.8)
+    for panel, variant in ((ax[1, 0], Variant.SMC_SAT), (ax[1, 1], Variant.SMC_ANN)):
+        f = runs[variant].frame
+        panel.plot(f["theta2"], f["omega2"], color=styles[variant][0], lw=1)
+        panel.plot(f["theta2"].iloc[0], f["omega2"].iloc[0], "ko", ms=4, label="start")
+        panel.set(xlabel="theta2 [rad]", ylabel="omega2 [rad/s]")
+        panel.legend(loc="best")
+    ax[1, 0].set_title("(c) phase portrait, SMC (sat)")
+    ax[1, 1].set_title("(d) phase portrait, SMC+ANN")
+    ann = runs[Variant.SMC_ANN]
+    scen_ann = replace(scenario, controller=Variant.SMC_ANN)
+    ax[2, 1].plot(ann.frame["time"], actual_disturbance(scen_ann, ann.frame), color="k",
+                  lw=1, label="actual d")
+    ax[2, 1].plot(ann.frame["time"], ann.frame["d_hat"], color="tab:red", lw=1,
+                  ls="--", label="d_hat (RBF)")
+    ax[0, 0].set(title="(a) base angle", xlabel="t [s]", ylabel="theta1 [rad]")
+    ax[0, 1].set(title="(b) pendulum angle", xlabel="t [s]", ylabel="theta2 [rad]")
+    ax[2, 0].set(title="(e) control torque", xlabel="t [s]", ylabel="tau [N m]")
+    ax[2, 1].set(title="(f) disturbance of s and its estimate, SMC+ANN", xlabel="t [s]",
+                 ylabel="[rad/s^2]")
+    for a in (ax[0, 0], ax[0, 1], ax[2, 0], ax[2, 1]):
+        a.legend(loc="best")
+        a.grid(alpha=0.3)
+    x0 = scenario.initial_state
+    fig.suptitle(f"Furuta pendulum, theta2(0) = {x0.theta2:g} rad, lambda_u = "
+                 f"{scenario.gains.lambda_u:g}, model error {scenario.param_error:+.0%}")
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    try:
+        fig.savefig(tmp, dpi=110)
+        tmp.replace(path)
+    finally:
+        plt.close(fig)
+        tmp.unlink(missing_ok=True)
+
+
+def compare(scenario: Scenario, out_dir: Path, backend: str = "fmu",
+            fmu: Path | None = None) -> int:
+    """Run the three variants, write CSVs and the plot, print the metrics table."""
+    out_dir = Path(out_dir)
+    paths = {v: check_writable(out_dir / f"{v.value}.csv") for v in Variant}
+    check_writable(out_dir / PLOT_NAME)
+    runs, metrics = {}, {}
+    for variant in Variant:
+        result = simulate(replace(scenario, controller=variant), backend, fmu)
+        runs[variant] = result
+        if result.diverged:
+            report_divergence(result, variant.value)
+        metrics[variant.value] = {
+            **compute_metrics(result.frame, scenario.theta1_ref, result.diverged),
+            "diverged_at": result.diverged_at, "theta1_ref": scenario.theta1_ref}
+    for variant, result in runs.items():
+        write_csv(result.frame, paths[variant])
+    plot(runs, scenario, out_dir / PLOT_NAME)
+    print(format_table(metrics))
+    print(f"wrote {', '.join(str(p) for p in paths.values())} and {out_dir / PLOT_NAME}")
+    return 0

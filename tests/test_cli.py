@@ -1,0 +1,113 @@
+"""``python -m cosim``: outputs, exit statuses and refusals of bad input.
+
+Each case runs the command in a subprocess, in ``tmp_path``, as a user would.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from cosim.loop import COLUMNS
+
+
+def cosim(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "cosim", *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_run_writes_quoted_header_and_one_row_per_point(plant_fmu, tmp_path):
+    out = tmp_path / "r.csv"
+    p = cosim("run", "--t-end", "1", "--fmu", plant_fmu, "--out", out, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    header = out.read_text().splitlines()[0]
+    assert header == ",".join(f'"{c}"' for c in COLUMNS)
+    frame = pd.read_csv(out)
+    assert list(frame.columns) == list(COLUMNS)
+    assert len(frame) == 101
+    assert frame["time"].iloc[-1] == 1.0
+    assert not frame.isna().any().any()
+
+
+def test_default_output_is_results_controller_csv(plant_fmu, tmp_path):
+    p = cosim("run", "--controller", "smc-sat", "--t-end", "0.5", "--fmu", plant_fmu,
+              cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert len(pd.read_csv(tmp_path / "results" / "smc-sat.csv")) == 51
+
+
+def test_paper_preset_diverges_with_exit_3_and_keeps_the_csv(plant_fmu, tmp_path):
+    out = tmp_path / "paper.csv"
+    p = cosim("run", "--preset", "paper", "--fmu", plant_fmu, "--out", out, cwd=tmp_path)
+    assert p.returncode == 3, p.stderr
+    assert "diverged at t = " in p.stderr
+    assert "Traceback" not in p.stderr
+    frame = pd.read_csv(out)
+    last = frame.iloc[-1]
+    assert last[["tau", "s", "d_hat", "kappa"]].isna().all()
+    assert abs(last["theta2"]) > 3.14159 / 2
+    assert not frame.iloc[:-1].isna().any().any()
+    assert last["time"] < 0.2
+
+
+def test_explicit_flags_override_the_preset(tmp_path):
+    """--preset paper --theta2-0 0.2 --lambda-u 3 is the demo scenario."""
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    assert cosim("run", "--backend", "python", "--t-end", "1", "--out", a,
+                 cwd=tmp_path).returncode == 0
+    assert cosim("run", "--backend", "python", "--t-end", "1", "--preset", "paper",
+                 "--theta2-0", "0.2", "--lambda-u", "3", "--out", b,
+                 cwd=tmp_path).returncode == 0
+    assert a.read_bytes() == b.read_bytes()
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["run", "--no-such-flag"], "unrecognized"),
+    (["run", "--controller", "pid"], "--controller"),
+    (["run", "--plant", "m2=-1"], "m2"),
+    (["run", "--plant", "m1=2"], "m1"),
+    (["run", "--plant", "m2"], "NAME=VALUE"),
+    (["run", "--plant", "c1=abc"], "c1"),
+    (["run", "--t-end", "0"], "t_end"),
+    (["run", "--t-end", "0.015"], "whole number"),
+    (["run", "--step", "-0.01"], "step"),
+    (["run", "--phi", "0"], "phi"),
+    (["run", "--eta", "-1"], "eta"),
+    (["run", "--theta2-0", "nan"], "theta2"),
+    (["run", "--param-error", "-1"], "param_error"),
+    (["run", "--fmu", "missing.fmu"], "FMU not found"),
+    (["run", "--backend", "python", "--out", "."], "folder"),
+    (["compare", "--controller", "smc-ann"], "unrecognized"),
+    ([], "required"),
+])
+def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, args, needle):
+    p = cosim(*args, cwd=tmp_path)
+    assert p.returncode == 2, (p.returncode, p.stderr)
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1, p.stderr
+    assert needle in lines[0]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_broken_fmu_is_exit_1(tmp_path):
+    bad = tmp_path / "bad.fmu"
+    bad.write_bytes(b"not a zip")
+    p = cosim("run", "--fmu", bad, "--out", tmp_path / "r.csv", cwd=tmp_path)
+    assert p.returncode == 1, p.stderr
+    assert "Traceback" not in p.stderr
+    assert not (tmp_path / "r.csv").exists()
+
+
+@pytest.mark.slow
+def test_compare_writes_three_csvs_a_plot_and_a_table(plant_fmu, tmp_path):
+    p = cosim("compare", "--t-end", "2", "--fmu", plant_fmu, "--out-dir", tmp_path / "res",
+              cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    for name in ("smc-sgn", "smc-sat", "smc-ann"):
+        assert len(pd.read_csv(tmp_path / "res" / f"{name}.csv")) == 201
+        assert name in p.stdout
+    assert (tmp_path / "res" / "compare.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "settling" in p.stdout
