@@ -31,13 +31,22 @@ def substep_count(step: float, max_substep: float = MAX_SUBSTEP) -> int:
 
 
 def rk4_step(deriv, x, h: float):
-    """One classic 4th-order Runge-Kutta step of dx/dt = deriv(x), autonomous."""
-    k1 = deriv(x)
-    k2 = deriv([xi + 0.5 * h * ki for xi, ki in zip(x, k1)])
-    k3 = deriv([xi + 0.5 * h * ki for xi, ki in zip(x, k2)])
-    k4 = deriv([xi + h * ki for xi, ki in zip(x, k3)])
-    return tuple(xi + h / 6.0 * (a + 2.0 * b + 2.0 * c + d)
-                 for xi, a, b, c, d in zip(x, k1, k2, k3, k4))
+    """One classic 4th-order Runge-Kutta step of dx/dt = deriv(x) for the 4-state pendulum.
+
+    Written out for four states: this is the plant's hot path, and the
+    unrolled form costs about half of a generic loop over the components.
+    """
+    x0, x1, x2, x3 = x
+    hh = 0.5 * h
+    a0, a1, a2, a3 = deriv((x0, x1, x2, x3))
+    b0, b1, b2, b3 = deriv((x0 + hh * a0, x1 + hh * a1, x2 + hh * a2, x3 + hh * a3))
+    c0, c1, c2, c3 = deriv((x0 + hh * b0, x1 + hh * b1, x2 + hh * b2, x3 + hh * b3))
+    d0, d1, d2, d3 = deriv((x0 + h * c0, x1 + h * c1, x2 + h * c2, x3 + h * c3))
+    h6 = h / 6.0
+    return (x0 + h6 * (a0 + 2.0 * b0 + 2.0 * c0 + d0),
+            x1 + h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1),
+            x2 + h6 * (a2 + 2.0 * b2 + 2.0 * c2 + d2),
+            x3 + h6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3))
 
 
 def advance(x, tau: float, p: PendulumParameters, step: float,
