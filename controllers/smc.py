@@ -117,7 +117,7 @@ def sat(z: float) -> float:
 
 def sgn(z: float) -> float:
     """Sign function with sgn(0) = 0."""
-    return (z > 0.0) - (z < 0.0)
+    return 1.0 if z > 0.0 else (-1.0 if z < 0.0 else 0.0)
 
 
 class SlidingModeController:
