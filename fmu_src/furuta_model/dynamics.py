@@ -1,20 +1,20 @@
 """Equations of motion of the damped Furuta pendulum: the one source of truth.
 
-With s2 = sin(theta2), c2 = cos(theta2) and the state of
-:class:`furuta_model.parameters.PendulumState`::
+With S = sin(theta2), C = cos(theta2), the damping coefficients c1, c2 and
+the state of :class:`furuta_model.parameters.PendulumState`::
 
-    (I1 + m2 l1^2 + m2 l2^2 s2^2) th1'' + m2 l1 l2 c2 th2''
-        + 2 m2 l2^2 s2 c2 th1' th2' - m2 l1 l2 s2 th2'^2 + c1 th1' = tau
-    m2 l1 l2 c2 th1'' + (I2 + m2 l2^2) th2''
-        - m2 l2^2 s2 c2 th1'^2 - m2 g l2 s2 + c2 th2' = 0
+    (I1 + m2 l1^2 + m2 l2^2 S^2) th1'' + m2 l1 l2 C th2''
+        + 2 m2 l2^2 S C th1' th2' - m2 l1 l2 S th2'^2 + c1 th1' = tau
+    m2 l1 l2 C th1'' + (I2 + m2 l2^2) th2''
+        - m2 l2^2 S C th1'^2 - m2 g l2 S + c2 th2' = 0
 
 written as M(theta2) q'' = f(x) + [tau, 0]^T, Eq. (2) of the paper, with the
 generalized force f = g - k - c q' (gravity, minus centrifugal/Coriolis
 terms, minus viscous damping).
 
 Relation to the paper's Eq. (11), derived from the Lagrangian
-T = 1/2 (I1 + m2 l1^2 + m2 l2^2 s2^2) th1'^2 + m2 l1 l2 c2 th1' th2'
-+ 1/2 (I2 + m2 l2^2) th2'^2, V = m2 g l2 c2 (tests/test_dynamics.py checks
+T = 1/2 (I1 + m2 l1^2 + m2 l2^2 S^2) th1'^2 + m2 l1 l2 C th1' th2'
++ 1/2 (I2 + m2 l2^2) th2'^2, V = m2 g l2 C (tests/test_dynamics.py checks
 this symbolically):
 
 * Eq. (11) as printed has a negative-definite mass matrix.  Together with its
