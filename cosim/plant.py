@@ -9,6 +9,9 @@ Both drivers offer one small interface, used by :mod:`cosim.loop`:
 ``do_step(t, h, tau)``
     set the input ``tau`` [N.m] and advance from ``t`` by ``h`` [s]; returns
     False when the plant discards the step (its state is then unchanged);
+``reset()``
+    back to the state right after instantiation (``fmi2Reset``), so that one
+    instance serves many runs;
 ``close()``
     release everything (also on errors; the drivers are context managers).
 
@@ -156,6 +159,11 @@ class FmuPlant:
         self._check("fmi2DoStep", status)
         return True
 
+    def reset(self) -> None:
+        """fmi2Reset: the instance is as after instantiation, ready for ``initialize``."""
+        self._last_message = ""
+        self._check("fmi2Reset", self._slave.dll.fmi2Reset(self._component))
+
     def close(self) -> None:
         """Terminate and free the instance and delete the extracted FMU."""
         slave, self._slave = self._slave, None
@@ -190,11 +198,9 @@ class PythonPlant:
     """
 
     def __init__(self, instance_name: str = "plant", log=_stderr_log):
-        from furuta_pendulum_slave import FurutaPendulum
-
         self._log = log
         self._name = instance_name
-        self._slave = FurutaPendulum(instance_name=instance_name, resources=None)
+        self.reset()
         self.vr = {v.name: vr for vr, v in self._slave.vars.items()}
         self._out_vr = [self.vr[n] for n in OUTPUT_NAMES]
         self._tau_vr = [self.vr["tau"]]
@@ -238,6 +244,13 @@ class PythonPlant:
         if s.log_queue:
             self._flush_log()
         return bool(ok)
+
+    def reset(self) -> None:
+        """Like pythonfmu's fmi2Reset: a new instance of the slave class."""
+        from furuta_pendulum_slave import FurutaPendulum
+
+        self._slave = FurutaPendulum(instance_name=self._name, resources=None)
+        self._slave.log_queue.clear()
 
     def close(self) -> None:
         self._slave.terminate()

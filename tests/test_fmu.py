@@ -156,3 +156,20 @@ def test_missing_or_invalid_fmu_file(tmp_path):
     bad.write_bytes(b"not a zip file")
     with pytest.raises(PlantError, match="cannot read"):
         FmuPlant(bad)
+
+
+@pytest.mark.parametrize("backend", ["fmu", "python"])
+def test_reset_and_new_initialization_repeat_the_first_run(plant_fmu, backend):
+    """One instance, several runs: fmi2Reset then initialize gives the first run again."""
+    from cosim.loop import run_closed_loop
+    from cosim.runner import open_plant
+
+    scenario = make_scenario("demo", t_end=1.0)
+    other = make_scenario("demo", t_end=0.5, theta2_0=-0.1, controller="smc-sat")
+    with open_plant(backend, plant_fmu) as plant:
+        first = run_closed_loop(scenario, plant).frame
+        plant.reset()
+        run_closed_loop(other, plant)
+        plant.reset()
+        again = run_closed_loop(scenario, plant).frame
+    assert_allclose(again.to_numpy(), first.to_numpy(), rtol=0, atol=0)
