@@ -52,6 +52,9 @@ class Scenario:
     gains : ControllerGains
     plant : PendulumParameters
         The true plant (the FMU's parameters).
+    model_errors : tuple of (name, value) pairs
+        Per-parameter relative errors of the controller's model that replace
+        ``param_error`` for those parameters (Monte Carlo sweeps).
     t_end : float
         Final time [s]; a whole number of steps.
     step : float
@@ -64,6 +67,7 @@ class Scenario:
     param_error: float = 0.15
     gains: ControllerGains = field(default_factory=ControllerGains)
     plant: PendulumParameters = field(default_factory=PendulumParameters)
+    model_errors: tuple = ()
     t_end: float = 10.0
     step: float = DEFAULT_STEP
 
@@ -81,6 +85,10 @@ class Scenario:
         if not math.isfinite(self.param_error) or self.param_error <= -1.0:
             raise ScenarioError(f"param_error must be finite and > -1, got {self.param_error!r}")
         check_state(self.initial_state)
+        try:
+            self.controller_model()
+        except ValueError as exc:
+            raise ScenarioError(str(exc)) from exc
 
     @property
     def n_steps(self) -> int:
@@ -88,8 +96,8 @@ class Scenario:
         return round(self.t_end / self.step)
 
     def controller_model(self) -> PendulumParameters:
-        """The controller's model: the plant scaled by 1 + param_error, no damping."""
-        return self.plant.model_estimate(self.param_error)
+        """The controller's model: the plant scaled by 1 + error, no damping."""
+        return self.plant.model_estimate(self.param_error, **dict(self.model_errors))
 
 
 _STATE_KEYS = tuple(f"{n}_0" for n in PendulumState._fields)

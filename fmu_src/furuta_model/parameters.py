@@ -92,19 +92,29 @@ class PendulumParameters:
                 f"known: {', '.join(parameter_names())}")
         return replace(self, **values)
 
-    def model_estimate(self, relative_error: float) -> "PendulumParameters":
+    def model_estimate(self, relative_error: float = 0.0,
+                       **errors: float) -> "PendulumParameters":
         """The controller's model of this plant (paper: "15 % error in all parameters").
 
-        m2, l1, l2, I1 and I2 are multiplied by ``1 + relative_error``; g is
+        Each of m2, l1, l2, I1 and I2 is multiplied by ``1 + relative_error``,
+        or by ``1 + errors[name]`` where a per-parameter error is given; g is
         known exactly; the damping c1, c2 is set to zero because it is the
         unmodelled dynamics that the neural compensator has to learn.
         """
-        if not math.isfinite(relative_error) or relative_error <= -1.0:
+        unknown = sorted(set(errors) - set(UNCERTAIN_PARAMETERS))
+        if unknown:
             raise ParameterError(
-                f"param_error must be finite and > -1, got {relative_error!r}")
-        k = 1.0 + relative_error
-        return replace(self, m2=self.m2 * k, l1=self.l1 * k, l2=self.l2 * k,
-                       I1=self.I1 * k, I2=self.I2 * k, c1=0.0, c2=0.0)
+                f"no model error for {unknown[0]!r}; uncertain parameters: "
+                f"{', '.join(UNCERTAIN_PARAMETERS)}")
+        factors = {}
+        for name in UNCERTAIN_PARAMETERS:
+            e = errors.get(name, relative_error)
+            if isinstance(e, bool) or not isinstance(e, (int, float)) \
+                    or not math.isfinite(e) or e <= -1.0:
+                raise ParameterError(
+                    f"model error of {name} must be finite and > -1, got {e!r}")
+            factors[name] = getattr(self, name) * (1.0 + e)
+        return replace(self, c1=0.0, c2=0.0, **factors)
 
 
 #: Parameters the controller's model scales by (1 + param_error).
