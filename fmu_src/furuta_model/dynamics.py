@@ -18,10 +18,11 @@ T = 1/2 (I1 + m2 l1^2 + m2 l2^2 S^2) th1'^2 + m2 l1 l2 C th1' th2'
 this symbolically):
 
 * Eq. (11) as printed has a negative-definite mass matrix.  Together with its
-  right-hand side it describes a *hanging* pendulum.  The paper's own closed
-  forms of M_s and f_s are those of the positive-definite upright model, so
-  the printed left-hand side carries a sign error; the model here is the
-  physically consistent one.
+  right-hand side it describes a *hanging* pendulum (this model with theta2
+  measured from hanging and tau reversed).  The paper's own closed forms of
+  M_s and f_s are those of the positive-definite upright model, so the printed
+  left-hand side (M and k together) carries a sign error; the model here is
+  the physically consistent one.
 * The paper's coupling term is -m2 l1 l2 cos(theta2): its positive theta1 is
   this model's -theta1 (and its tau is -tau).  Equivalently, the paper's
   equations are these ones with l1 -> -l1.  This convention is used because in
