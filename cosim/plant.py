@@ -8,7 +8,8 @@ Both drivers offer one small interface, used by :mod:`cosim.loop`:
     the outputs (theta1, theta2, omega1, omega2) now;
 ``do_step(t, h, tau)``
     set the input ``tau`` [N.m] and advance from ``t`` by ``h`` [s]; returns
-    False when the plant discards the step (its state is then unchanged);
+    False when the plant discards the step because its state would become
+    non-finite (the state is then unchanged);
 ``reset()``
     back to the state right after instantiation (``fmi2Reset``), so that one
     instance serves many runs;
@@ -36,7 +37,13 @@ _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 
 
 class PlantError(RuntimeError):
-    """The plant failed (an FMI error or fatal status, a missing or invalid FMU)."""
+    """The plant failed or refused a call (missing or invalid FMU, bad input).
+
+    The plant FMU never raises inside its slave (see furuta_pendulum_slave):
+    it refuses a call by logging a message at status ``error`` and, in
+    doStep, by returning fmi2Discard.  The drivers turn such a refusal into
+    this exception, so that a discard means only a numerical divergence.
+    """
 
 
 def _stderr_log(instance: str, status: str, category: str, message: str) -> None:
@@ -64,6 +71,7 @@ class FmuPlant:
             raise PlantError(f"FMU not found: {fmu_path} (build it with 'make fmu')")
         self._log = log
         self._last_message = ""
+        self._last_status = ""
         self._unzip_dir = None
         self._slave = None
         try:
@@ -110,9 +118,9 @@ class FmuPlant:
 
         def logger(_env, instance, status, category, message):
             text = message.decode("utf-8", "replace") if message else ""
-            self._last_message = text
-            self._log(instance.decode("utf-8", "replace") if instance else "",
-                      _STATUS[status] if 0 <= status < len(_STATUS) else str(status),
+            label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+            self._last_message, self._last_status = text, label
+            self._log(instance.decode("utf-8", "replace") if instance else "", label,
                       category.decode("utf-8", "replace") if category else "", text)
 
         callbacks = fmi2CallbackFunctions()
@@ -135,6 +143,7 @@ class FmuPlant:
         names = (*parameter_names(), *INITIAL_STATE_NAMES)
         values = (*(getattr(params, n) for n in parameter_names()), *x0)
         s = self._slave
+        self._last_status = ""
         try:
             s.setupExperiment(startTime=start_time)
             s.enterInitializationMode()
@@ -143,6 +152,8 @@ class FmuPlant:
         except FMICallException as exc:
             detail = f": {self._last_message}" if self._last_message else ""
             raise PlantError(f"{exc}{detail}") from exc
+        if self._last_status in ("error", "fatal"):
+            raise PlantError(self._last_message)
 
     def outputs(self) -> tuple[float, float, float, float]:
         self._check("fmi2GetReal", self._get_real(self._component, self._out_vr,
@@ -153,9 +164,14 @@ class FmuPlant:
         self._tau_val[0] = tau
         self._check("fmi2SetReal", self._set_real(self._component, self._tau_vr, 1,
                                                   self._tau_val))
+        self._last_status = ""
         status = self._do_step(self._component, t, h, 1)
-        if status == 2:
+        if status == 0:
+            return True
+        if status == 2 and self._last_status not in ("error", "fatal"):
             return False
+        if status == 2:
+            raise PlantError(self._last_message)
         self._check("fmi2DoStep", status)
         return True
 
@@ -205,30 +221,28 @@ class PythonPlant:
         self._out_vr = [self.vr[n] for n in OUTPUT_NAMES]
         self._tau_vr = [self.vr["tau"]]
 
-    def _flush_log(self) -> None:
+    def _flush_log(self) -> str:
+        """Forward the slave's queued messages; return the last error message ("" if none)."""
+        error = ""
         for msg in self._slave.log_queue:
             self._log(self._name, msg.status.name, msg.category, msg.msg)
+            if msg.status.name in ("error", "fatal"):
+                error = msg.msg
         self._slave.log_queue.clear()
-
-    def _call(self, what: str, fn, *args):
-        try:
-            return fn(*args)
-        except (ValueError, ArithmeticError, TypeError) as exc:
-            # The FMU binary turns any exception into fmi2Fatal with its text.
-            self._log(self._name, "fatal", "logStatusFatal", str(exc))
-            raise PlantError(f"{what} returned fatal: {exc}") from exc
-        finally:
-            self._flush_log()
+        return error
 
     def initialize(self, params: PendulumParameters, x0: PendulumState,
                    start_time: float = 0.0) -> None:
         s = self._slave
         names = (*parameter_names(), *INITIAL_STATE_NAMES)
         values = [*(getattr(params, n) for n in parameter_names()), *map(float, x0)]
-        self._call("fmi2SetupExperiment", s.setup_experiment, start_time, None, None)
-        self._call("fmi2EnterInitializationMode", s.enter_initialization_mode)
-        self._call("fmi2SetReal", s.set_real, [self.vr[n] for n in names], values)
-        self._call("fmi2ExitInitializationMode", s.exit_initialization_mode)
+        s.setup_experiment(start_time, None, None)
+        s.enter_initialization_mode()
+        s.set_real([self.vr[n] for n in names], values)
+        s.exit_initialization_mode()
+        error = self._flush_log()
+        if error:
+            raise PlantError(error)
 
     def outputs(self) -> tuple[float, float, float, float]:
         return tuple(self._slave.get_real(self._out_vr))
@@ -236,13 +250,11 @@ class PythonPlant:
     def do_step(self, t: float, h: float, tau: float) -> bool:
         s = self._slave
         s.set_real(self._tau_vr, [tau])
-        try:
-            ok = s.do_step(t, h)
-        except (ValueError, ArithmeticError, TypeError) as exc:
-            self._log(self._name, "fatal", "logStatusFatal", str(exc))
-            raise PlantError(f"fmi2DoStep returned fatal: {exc}") from exc
+        ok = s.do_step(t, h)
         if s.log_queue:
-            self._flush_log()
+            error = self._flush_log()
+            if error:
+                raise PlantError(error)
         return bool(ok)
 
     def reset(self) -> None:

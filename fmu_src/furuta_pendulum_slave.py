@@ -17,7 +17,7 @@ from pythonfmu import (DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave,
                        Fmi2Variability, Real)
 from pythonfmu.enums import Fmi2Status
 
-from furuta_model import (STATE_INFO, ParameterError, PendulumParameters,
+from furuta_model import (INPUT_INFO, STATE_INFO, ParameterError, PendulumParameters,
                           PendulumState, advance, check_state, parameter_info,
                           parameter_names)
 
@@ -42,53 +42,66 @@ class FurutaPendulum(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        #: Unit of every variable, by name (pythonfmu's Real has no unit; the
+        #: build step writes these into the modelDescription).
+        self.units: dict[str, str] = {}
         for name in parameter_names():
             info = parameter_info(name)
-            setattr(self, name, info["default"])
-            self.register_variable(Real(
-                name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-                description=f"{info['description']} ({info['symbol']}) [{info['unit']}]"))
+            self._register(name, info["default"], info["unit"],
+                           f"{info['description']} ({info['symbol']})",
+                           causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed)
         for name, value in zip(PendulumState._fields, DEFAULT_INITIAL_STATE):
             unit, meaning = STATE_INFO[name]
-            setattr(self, f"{name}_0", value)
-            self.register_variable(Real(
-                f"{name}_0", causality=Fmi2Causality.parameter,
-                variability=Fmi2Variability.fixed,
-                description=f"initial value of {meaning} [{unit}]"))
-        self.tau = 0.0
-        self.register_variable(Real(
-            "tau", causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
-            description="actuator torque tau on the base, held over each step [N.m]"))
+            self._register(f"{name}_0", value, unit, f"initial value of {meaning}",
+                           causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed)
+        unit, meaning = INPUT_INFO["tau"]
+        self._register("tau", 0.0, unit, meaning, causality=Fmi2Causality.input,
+                       variability=Fmi2Variability.continuous)
         for name, value in zip(PendulumState._fields, DEFAULT_INITIAL_STATE):
             unit, meaning = STATE_INFO[name]
-            setattr(self, name, value)
-            self.register_variable(Real(
-                name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
-                initial=Fmi2Initial.exact, description=f"{meaning} [{unit}]"))
+            self._register(name, value, unit, meaning, causality=Fmi2Causality.output,
+                           variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact)
         self._params = PendulumParameters()
         self._time = 0.0
+        # Why the instance refuses to step ("" when it does not): set by a
+        # refused initialization.
+        self._refusal = "not initialized"
+
+    def _register(self, name: str, value: float, unit: str, description: str, **kwargs) -> None:
+        setattr(self, name, value)
+        self.units[name] = unit
+        self.register_variable(Real(name, description=f"{description} [{unit}]", **kwargs))
 
     # -- FMI calls ----------------------------------------------------------
+    #
+    # No method here raises.  pythonfmu 0.7 answers a Python exception with
+    # fmi2Fatal *and* releases the slave's Python objects twice (once in its
+    # exception handler, again when the instance is freed), which corrupts
+    # the host interpreter's heap: later garbage collections crash the host.
+    # A refusal is therefore a log message at status error plus, in doStep, a
+    # False return (fmi2Discard).
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self._time = float(start_time)
 
     def exit_initialization_mode(self):
-        # An exception here reaches the importer as an error naming the field.
-        self._params = PendulumParameters(**{n: getattr(self, n) for n in parameter_names()})
-        x0 = check_state(PendulumState(*(getattr(self, f"{n}_0") for n in PendulumState._fields)))
+        try:
+            self._params = PendulumParameters(
+                **{n: getattr(self, n) for n in parameter_names()})
+            x0 = check_state(PendulumState(
+                *(getattr(self, f"{n}_0") for n in PendulumState._fields)))
+        except ParameterError as exc:
+            self._refusal = f"initialization refused: {exc}"
+            self.log(self._refusal, Fmi2Status.error)
+            return
+        self._refusal = ""
         self._set_state(x0)
 
     def do_step(self, current_time, step_size):
-        if not (step_size > 0.0 and math.isfinite(step_size)):
-            raise ValueError(f"communication step size must be finite and > 0, got {step_size!r}")
-        tol = _TIME_RELATIVE_TOLERANCE * max(1.0, abs(self._time))
-        if not abs(current_time - self._time) <= tol:
-            raise ValueError(
-                f"currentCommunicationPoint {current_time!r} s is not the FMU's time "
-                f"{self._time!r} s (steps must be contiguous)")
-        if not math.isfinite(self.tau):
-            raise ValueError(f"input tau must be finite, got {self.tau!r}")
+        problem = self._refusal or self._check_step(current_time, step_size)
+        if problem:
+            self.log(f"doStep refused: {problem}", Fmi2Status.error)
+            return False
         x = advance((self.theta1, self.theta2, self.omega1, self.omega2),
                     self.tau, self._params, step_size)
         if not all(math.isfinite(v) for v in x):
@@ -98,6 +111,35 @@ class FurutaPendulum(Fmi2Slave):
         self._set_state(x)
         self._time = current_time + step_size
         return True
+
+    def _check_step(self, current_time, step_size) -> str:
+        """Why doStep(current_time, step_size) cannot be taken ("" if it can)."""
+        if not (step_size > 0.0 and math.isfinite(step_size)):
+            return f"communication step size must be finite and > 0, got {step_size!r}"
+        tol = _TIME_RELATIVE_TOLERANCE * max(1.0, abs(self._time))
+        if not abs(current_time - self._time) <= tol:
+            return (f"currentCommunicationPoint {current_time!r} s is not the FMU's time "
+                    f"{self._time!r} s (steps must be contiguous)")
+        if not math.isfinite(self.tau):
+            return f"input tau must be finite, got {self.tau!r}"
+        return ""
+
+    # -- FMU state: the registered variables plus the internal time ---------
+
+    def _get_fmu_state(self):
+        state = super()._get_fmu_state()
+        state["_time"] = self._time
+        state["_refusal"] = self._refusal
+        return state
+
+    def _set_fmu_state(self, state):
+        super()._set_fmu_state(state)  # sets names that are not variables as attributes
+        try:
+            self._params = PendulumParameters(
+                **{n: getattr(self, n) for n in parameter_names()})
+        except ParameterError as exc:
+            self._refusal = f"restored state has invalid parameters: {exc}"
+            self.log(self._refusal, Fmi2Status.error)
 
     # -- helpers ------------------------------------------------------------
 

@@ -97,7 +97,7 @@ def test_fmu_backend_equals_python_backend(plant_fmu, overrides):
     ("m2", -1.0), ("l1", 0.0), ("I2", math.inf), ("g", math.nan), ("c1", -0.1),
 ])
 def test_invalid_parameter_refused_at_initialization(plant_fmu, name, value):
-    """The refusal reaches the importer's logger and names the parameter."""
+    """The refusal reaches the importer's logger at status error and names the parameter."""
     messages, log = _collecting_log()
     with FmuPlant(plant_fmu, log=log) as plant:
         # Bypass PendulumParameters' own check to hit the FMU's.
@@ -105,7 +105,18 @@ def test_invalid_parameter_refused_at_initialization(plant_fmu, name, value):
         object.__setattr__(params, name, value)
         with pytest.raises(PlantError, match=name):
             plant.initialize(params, PendulumState(0, 0.1, 0, 0))
-    assert any(name in msg for _, msg in messages), messages
+    assert any(status == "error" and name in msg for status, msg in messages), messages
+
+
+def test_step_after_refused_initialization_is_refused(plant_fmu):
+    messages, log = _collecting_log()
+    with FmuPlant(plant_fmu, log=log) as plant:
+        params = PendulumParameters()
+        object.__setattr__(params, "m2", -1.0)
+        with pytest.raises(PlantError):
+            plant.initialize(params, PendulumState(0, 0.1, 0, 0))
+        with pytest.raises(PlantError, match="m2"):
+            plant.do_step(0.0, 0.01, 0.0)
 
 
 def _started(plant_fmu, log):
@@ -127,7 +138,7 @@ def test_bad_step_refused_with_message(plant_fmu, t, h, tau, expected):
     with _started(plant_fmu, log) as plant:
         with pytest.raises(PlantError, match=expected):
             plant.do_step(t, h, tau)
-    assert any(expected in msg for _, msg in messages), messages
+    assert any(status == "error" and expected in msg for status, msg in messages), messages
 
 
 def test_non_finite_state_discards_the_step(plant_fmu):
@@ -138,6 +149,40 @@ def test_non_finite_state_discards_the_step(plant_fmu):
         assert plant.do_step(0.0, 0.01, 1e300) is False
         assert plant.outputs() == before
     assert any(status == "discard" and "non-finite" in msg for status, msg in messages)
+
+
+def test_host_survives_many_refusals(plant_fmu, tmp_path):
+    """Regression: refusals must not corrupt the host interpreter.
+
+    pythonfmu 0.7 frees the slave's Python objects twice after an exception
+    in the slave; a later garbage collection then crashed the host.  The slave
+    never raises, so a loop of refusals followed by collections must end
+    normally (run in a subprocess so a crash fails this test, not the suite).
+    """
+    import subprocess
+    import sys
+
+    script = tmp_path / "refusals.py"
+    script.write_text(f"""
+import gc, math
+from cosim.plant import FmuPlant, PlantError
+from furuta_model import PendulumParameters, PendulumState
+quiet = lambda *args: None
+for _ in range(100):
+    with FmuPlant({str(plant_fmu)!r}, log=quiet) as plant:
+        plant.initialize(PendulumParameters(), PendulumState(0, 0.1, 0, 0))
+        for t, h, tau in ((0.0, 0.0, 0.0), (1.0, 0.01, 0.0), (0.0, 0.01, math.nan)):
+            try:
+                plant.do_step(t, h, tau)
+            except PlantError:
+                pass
+    gc.collect()
+print("survived")
+""")
+    p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                       timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert p.stdout.strip() == "survived"
 
 
 def test_python_backend_refuses_like_the_fmu():
