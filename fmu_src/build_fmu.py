@@ -14,6 +14,9 @@ from pathlib import Path
 
 from pythonfmu import FmuBuilder
 
+from fmi_annotate import annotate_fmu
+from furuta_model import UNIT_DEFINITIONS
+
 HERE = Path(__file__).resolve().parent
 PLANT_SLAVE = HERE / "furuta_pendulum_slave.py"
 MODEL_PACKAGE = HERE / "furuta_model"
@@ -27,7 +30,15 @@ def build_plant(dest: Path) -> Path:
     # half-written FMU under the final name.
     with tempfile.TemporaryDirectory(dir=dest, prefix=".build-") as tmp:
         built = FmuBuilder.build_FMU(PLANT_SLAVE, dest=Path(tmp) / target.name,
-                                     project_files=[MODEL_PACKAGE])
+                                     project_files=[MODEL_PACKAGE],
+                                     canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+        from furuta_pendulum_slave import FurutaPendulum
+
+        slave = FurutaPendulum(instance_name="build")
+        # The plant's outputs are its states: they depend on no input directly.
+        outputs = [v.name for v in slave.vars.values() if v.causality.name == "output"]
+        annotate_fmu(Path(built), slave.units, UNIT_DEFINITIONS,
+                     {name: [] for name in outputs})
         Path(built).replace(target)
     return target
 

@@ -1,0 +1,153 @@
+"""Build step: complete the modelDescription.xml that pythonfmu writes.
+
+pythonfmu 0.7 writes no units, no unit definitions, no output dependencies
+and a new GUID on every build.  :func:`annotate_fmu` rewrites the
+modelDescription of a built FMU (atomically, the rest of the archive
+unchanged) so that FMI tools can trust it:
+
+* ``<UnitDefinitions>`` with the SI base-unit exponents of every unit used,
+  and a ``unit`` on every Real variable;
+* ``dependencies`` on every output (the inputs it depends on *directly*, at
+  the same instant; empty for a plant whose outputs are its states);
+* a GUID derived from the FMU's content, so the same sources give the same
+  GUID and any change gives another one.
+
+Standard library only.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+MODEL_DESCRIPTION = "modelDescription.xml"
+# Fixed namespace of this project's content GUIDs (uuid5 needs one).
+_GUID_NAMESPACE = uuid.UUID("0f4c1e2a-8d3b-5a7e-9c61-2b7f0e5d4a10")
+# Element order of fmiModelDescription in the FMI 2.0 schema.
+_ORDER = ("ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefinitions",
+          "LogCategories", "DefaultExperiment", "VendorAnnotations", "ModelVariables",
+          "ModelStructure")
+
+
+class AnnotationError(ValueError):
+    """The modelDescription cannot be completed (a variable lacks a unit, ...)."""
+
+
+def annotate_model_description(xml: bytes, units: dict[str, str],
+                               unit_definitions: dict[str, dict[str, int]],
+                               direct_dependencies: dict[str, list[str]],
+                               guid: str | None = None) -> bytes:
+    """Return ``xml`` with unit definitions, units, output dependencies and ``guid``.
+
+    Parameters
+    ----------
+    xml : bytes
+        modelDescription.xml as written by pythonfmu.
+    units : dict
+        Unit name of every Real variable, by variable name.
+    unit_definitions : dict
+        For each unit name, its SI base-unit exponents, e.g. ``{"kg": 1, "m": 2}``.
+    direct_dependencies : dict
+        For each output, the names of the inputs it depends on directly.
+    guid : str, optional
+        New GUID; the one in ``xml`` is kept when None.
+    """
+    root = ET.fromstring(xml)
+    if guid is not None:
+        root.set("guid", guid)
+    variables = root.find("ModelVariables")
+    index = {}
+    used = set()
+    for i, var in enumerate(variables.findall("ScalarVariable"), start=1):
+        name = var.get("name")
+        index[name] = i
+        real = var.find("Real")
+        if real is None:
+            continue
+        if name not in units:
+            raise AnnotationError(f"no unit given for the Real variable {name!r}")
+        unit = units[name]
+        if unit not in unit_definitions:
+            raise AnnotationError(f"unit {unit!r} of {name!r} has no definition")
+        real.set("unit", unit)
+        used.add(unit)
+
+    for old in root.findall("UnitDefinitions"):
+        root.remove(old)
+    unit_defs = ET.Element("UnitDefinitions")
+    for unit in sorted(used):
+        u = ET.SubElement(unit_defs, "Unit", name=unit)
+        ET.SubElement(u, "BaseUnit", {k: str(v) for k, v in unit_definitions[unit].items()})
+    root.append(unit_defs)
+
+    outputs = root.find("ModelStructure/Outputs")
+    names_by_index = {i: n for n, i in index.items()}
+    for unknown in (outputs if outputs is not None else []):
+        name = names_by_index[int(unknown.get("index"))]
+        if name not in direct_dependencies:
+            raise AnnotationError(f"no direct dependencies given for the output {name!r}")
+        deps = direct_dependencies[name]
+        missing = [d for d in deps if d not in index]
+        if missing:
+            raise AnnotationError(f"output {name!r} depends on unknown variables {missing}")
+        unknown.set("dependencies", " ".join(str(index[d]) for d in deps))
+        if deps:
+            unknown.set("dependenciesKind", " ".join("dependent" for _ in deps))
+
+    children = sorted(root, key=lambda e: _ORDER.index(e.tag) if e.tag in _ORDER else 99)
+    for child in list(root):
+        root.remove(child)
+    root.extend(children)
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
+
+
+def content_guid(fmu: Path) -> str:
+    """A GUID derived from every file of ``fmu`` except the GUID-bearing lines.
+
+    The modelDescription enters without its ``guid`` and
+    ``generationDateAndTime`` attributes, so a rebuild of unchanged sources
+    gives the same GUID.
+    """
+    digest = hashlib.sha256()
+    with zipfile.ZipFile(fmu) as z:
+        for name in sorted(z.namelist()):
+            data = z.read(name)
+            if name == MODEL_DESCRIPTION:
+                root = ET.fromstring(data)
+                root.attrib.pop("guid", None)
+                root.attrib.pop("generationDateAndTime", None)
+                data = ET.tostring(root)
+            digest.update(name.encode() + b"\0" + hashlib.sha256(data).digest())
+    return "{" + str(uuid.uuid5(_GUID_NAMESPACE, digest.hexdigest())) + "}"
+
+
+def rewrite_model_description(fmu: Path, transform) -> None:
+    """Replace the modelDescription of ``fmu`` by ``transform(old_bytes)``, atomically."""
+    fmu = Path(fmu)
+    fd, tmp = tempfile.mkstemp(dir=fmu.parent, prefix=f".{fmu.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
+            for info in src.infolist():
+                data = src.read(info.filename)
+                if info.filename == MODEL_DESCRIPTION:
+                    data = transform(data)
+                dst.writestr(info, data, compress_type=zipfile.ZIP_DEFLATED)
+        os.replace(tmp, fmu)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def annotate_fmu(fmu: Path, units, unit_definitions, direct_dependencies) -> str:
+    """Complete the modelDescription of ``fmu`` in place; return its new GUID."""
+    guid = content_guid(fmu)
+    rewrite_model_description(fmu, lambda xml: annotate_model_description(
+        xml, units, unit_definitions, direct_dependencies, guid))
+    return guid
