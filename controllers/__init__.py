@@ -4,7 +4,7 @@ Pure Python; depends only on the plant's model package :mod:`furuta_model`.
 """
 
 from .smc import (ControlOutput, ControllerError, ControllerGains, SingularControlError,
-                  SlidingModeController, Variant, gain_names, sat, sgn)
+                  SlidingModeController, Variant, gain_info, gain_names, sat, sgn)
 
 __all__ = ["ControlOutput", "ControllerError", "ControllerGains", "SingularControlError",
-           "SlidingModeController", "Variant", "gain_names", "sat", "sgn"]
+           "SlidingModeController", "Variant", "gain_info", "gain_names", "sat", "sgn"]

@@ -56,8 +56,9 @@ class Variant(str, Enum):
     SMC_ANN = "smc-ann"
 
 
-def _gain(default: float, description: str, rule: str) -> float:
-    return field(default=default, metadata={"description": description, "rule": rule})
+def _gain(default: float, description: str, unit: str, rule: str) -> float:
+    return field(default=default,
+                 metadata={"description": description, "unit": unit, "rule": rule})
 
 
 @dataclass(frozen=True)
@@ -70,15 +71,15 @@ class ControllerGains:
         If a gain is not finite or outside its range; the message names it.
     """
 
-    alpha_a: float = _gain(0.1, "weight of the base rate error in s [s]", "nonzero")
-    alpha_u: float = _gain(1.0, "weight of the pendulum rate error in s [s]", "any")
-    lambda_a: float = _gain(0.1, "weight of the base angle error in s [1]", "any")
-    lambda_u: float = _gain(1.0, "weight of the pendulum angle error in s [1]", "any")
-    phi: float = _gain(0.4, "boundary layer width of sat(s/phi) [rad]", "positive")
-    psi: float = _gain(0.4, "scale of the RBF widths [rad]", "positive")
-    zeta: float = _gain(0.1, "margin of the switching gain kappa [rad/s2]", "nonnegative")
-    delta: float = _gain(0.5, "uncertainty bound in kappa [rad/s2]", "nonnegative")
-    eta: float = _gain(200.0, "learning rate of the RBF weights [1/(rad.s)]", "nonnegative")
+    alpha_a: float = _gain(0.1, "weight of the base rate error in s", "s", "nonzero")
+    alpha_u: float = _gain(1.0, "weight of the pendulum rate error in s", "s", "any")
+    lambda_a: float = _gain(0.1, "weight of the base angle error in s", "1", "any")
+    lambda_u: float = _gain(1.0, "weight of the pendulum angle error in s", "1", "any")
+    phi: float = _gain(0.4, "boundary layer width of sat(s/phi)", "rad", "positive")
+    psi: float = _gain(0.4, "scale of the RBF widths", "rad", "positive")
+    zeta: float = _gain(0.1, "margin of the switching gain kappa", "rad/s", "nonnegative")
+    delta: float = _gain(0.5, "uncertainty bound in kappa", "rad/s", "nonnegative")
+    eta: float = _gain(200.0, "learning rate of the RBF weights", "1/s2", "nonnegative")
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -95,6 +96,14 @@ class ControllerGains:
                 raise ControllerError(f"gain {f.name} must be nonzero, got {value!r}")
 
 
+def gain_info(name: str) -> dict:
+    """Default, unit, description and rule of one gain."""
+    for f in fields(ControllerGains):
+        if f.name == name:
+            return {"default": f.default, **f.metadata}
+    raise ControllerError(f"unknown gain {name!r}")
+
+
 def gain_names() -> tuple[str, ...]:
     """Names of the fields of :class:`ControllerGains`, in declaration order."""
     return tuple(f.name for f in fields(ControllerGains))
@@ -105,8 +114,8 @@ class ControlOutput(NamedTuple):
 
     tau: float       #: torque on the base [N.m]
     s: float         #: sliding variable [rad]
-    d_hat: float     #: compensation term of Eq. (8) [rad/s2]
-    kappa: float     #: switching gain [rad/s2]
+    d_hat: float     #: compensation term of Eq. (8) [rad/s]
+    kappa: float     #: switching gain [rad/s]
     weights: tuple   #: RBF weights after this instant's adaptation
 
 
@@ -163,7 +172,7 @@ class SlidingModeController:
         self.weights = (0.0,) * len(self.centres)
 
     def sliding_variable(self, x) -> tuple[float, float]:
-        """(s [rad], sdot_r [rad/s2]) of Eq. (3) at the measured state ``x``."""
+        """(s [rad], sdot_r [rad/s]) of Eq. (3) at the measured state ``x``."""
         g = self.gains
         _, theta2, w1, w2 = x
         e1 = x[0] - self.theta1_ref
@@ -171,7 +180,7 @@ class SlidingModeController:
         return s, g.lambda_a * w1 + g.lambda_u * w2
 
     def sliding_model(self, x, params: PendulumParameters | None = None) -> tuple[float, float]:
-        """(M_s [rad/(s2.N.m)], f_s [rad/s2]) at ``x`` from ``params`` (default: own model)."""
+        """(M_s [rad/(N.m.s)], f_s [rad/s]) at ``x`` from ``params`` (default: own model)."""
         p = self.model if params is None else params
         g = self.gains
         m = mass_matrix(x[1], p)
@@ -221,7 +230,7 @@ class SlidingModeController:
         return out
 
     def actual_disturbance(self, x, tau: float, plant: PendulumParameters) -> float:
-        """The disturbance d of s that d_hat estimates [rad/s2].
+        """The disturbance d of s that d_hat estimates [rad/s].
 
         d = s'_plant - (M_s u + f_s + sdot_r) evaluated at ``x`` with torque
         ``tau``: the rate of change of s that the true plant ``plant`` gives,

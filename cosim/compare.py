@@ -33,7 +33,7 @@ PLOT_NAME = "compare.png"
 
 
 def actual_disturbance(scenario: Scenario, frame) -> np.ndarray:
-    """The disturbance d of s at each logged row [rad/s2] (NaN where no torque)."""
+    """The disturbance d of s at each logged row [rad/s] (NaN where no torque)."""
     controller = make_controller(scenario)
     values = frame[["theta1", "theta2", "omega1", "omega2", "tau"]].to_numpy()
     out = np.full(len(values), np.nan)
@@ -96,7 +96,7 @@ def plot(runs: dict, scenario: Scenario, path: Path) -> None:
     ax[0, 1].set(title="(b) pendulum angle", xlabel="t [s]", ylabel="theta2 [rad]")
     ax[2, 0].set(title="(e) control torque", xlabel="t [s]", ylabel="tau [N m]")
     ax[2, 1].set(title="(f) disturbance of s and its estimate, SMC+ANN", xlabel="t [s]",
-                 ylabel="[rad/s^2]")
+                 ylabel="[rad/s]")
     for a in (ax[0, 0], ax[0, 1], ax[2, 0], ax[2, 1]):
         a.legend(loc="best")
         a.grid(alpha=0.3)
