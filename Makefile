@@ -4,7 +4,8 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 FMU    := build/FurutaPendulum.fmu
-FMU_SOURCES := fmu_src/furuta_pendulum_slave.py fmu_src/build_fmu.py $(wildcard fmu_src/furuta_model/*.py)
+FMUS   := $(FMU) build/SmcAnnController.fmu
+FMU_SOURCES := $(wildcard fmu_src/*.py fmu_src/furuta_model/*.py controllers/*.py)
 
 .PHONY: all venv fmu demo test bench clean
 
@@ -18,15 +19,16 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $@
 
-fmu: $(FMU)
+fmu: $(FMUS)
 
-$(FMU): $(STAMP) $(FMU_SOURCES)
+# One build makes both FMUs (grouped target).
+$(FMUS) &: $(STAMP) $(FMU_SOURCES)
 	$(PY) fmu_src/build_fmu.py --dest build
 
 demo: $(FMU)
 	$(PY) -m cosim compare --preset demo --out-dir results
 
-test: $(FMU)
+test: $(FMUS)
 	$(PY) -m pytest
 
 bench: $(FMU)

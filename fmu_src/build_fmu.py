@@ -1,44 +1,70 @@
 """Build the project's FMUs with pythonfmu: ``python fmu_src/build_fmu.py [--dest DIR]``.
 
-The plant FMU embeds the slave module and the ``furuta_model`` package; both
-use only the standard library, so the FMU runs in any Python 3.10+ that can
-load pythonfmu's binary.
+* ``FurutaPendulum.fmu``: the plant; embeds its slave and ``furuta_model``.
+* ``SmcAnnController.fmu``: the controller; embeds its slave, ``controllers``
+  and ``furuta_model`` (the controller's internal model).
+
+Everything embedded uses only the standard library, so the FMUs run in any
+Python 3.10+ that can load pythonfmu's binary.  After pythonfmu, the
+modelDescription is completed by :mod:`fmi_annotate` (units, dependencies,
+content GUID).
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 from pythonfmu import FmuBuilder
 
 from fmi_annotate import annotate_fmu
-from furuta_model import UNIT_DEFINITIONS
+from furuta_model import INPUT_INFO, STATE_INFO, UNIT_DEFINITIONS
 
 HERE = Path(__file__).resolve().parent
-PLANT_SLAVE = HERE / "furuta_pendulum_slave.py"
-MODEL_PACKAGE = HERE / "furuta_model"
+ROOT = HERE.parent
 
 
-def build_plant(dest: Path) -> Path:
-    """Build ``FurutaPendulum.fmu`` into the folder ``dest`` and return its path."""
+@dataclass(frozen=True)
+class FmuRecipe:
+    """What one FMU is built from."""
+
+    slave_module: str            #: module of the Fmi2Slave subclass, in fmu_src/
+    class_name: str              #: its class; also the model identifier and file name
+    packages: tuple              #: package folders embedded in resources/
+    direct_dependencies: dict    #: output name -> inputs it depends on directly
+
+
+STATES = tuple(STATE_INFO)
+RECIPES = (
+    # The plant's outputs are its states: they depend on no input directly.
+    FmuRecipe("furuta_pendulum_slave", "FurutaPendulum", (HERE / "furuta_model",),
+              {name: [] for name in STATES}),
+    # The controller's outputs are functions of the measured state.
+    FmuRecipe("smc_ann_controller_slave", "SmcAnnController",
+              (ROOT / "controllers", HERE / "furuta_model"),
+              {name: list(STATES) for name in ("tau", "s", "d_hat", "kappa")}),
+)
+assert set(INPUT_INFO) == {"tau"}
+
+
+def build(recipe: FmuRecipe, dest: Path) -> Path:
+    """Build the FMU of ``recipe`` into the folder ``dest`` and return its path."""
     dest.mkdir(parents=True, exist_ok=True)
-    target = dest / "FurutaPendulum.fmu"
+    target = dest / f"{recipe.class_name}.fmu"
     # Build next to the target and rename: an interrupted build leaves no
     # half-written FMU under the final name.
     with tempfile.TemporaryDirectory(dir=dest, prefix=".build-") as tmp:
-        built = FmuBuilder.build_FMU(PLANT_SLAVE, dest=Path(tmp) / target.name,
-                                     project_files=[MODEL_PACKAGE],
+        built = FmuBuilder.build_FMU(HERE / f"{recipe.slave_module}.py",
+                                     dest=Path(tmp) / target.name,
+                                     project_files=list(recipe.packages),
                                      canGetAndSetFMUstate=True, canSerializeFMUstate=True)
-        from furuta_pendulum_slave import FurutaPendulum
-
-        slave = FurutaPendulum(instance_name="build")
-        # The plant's outputs are its states: they depend on no input directly.
-        outputs = [v.name for v in slave.vars.values() if v.causality.name == "output"]
-        annotate_fmu(Path(built), slave.units, UNIT_DEFINITIONS,
-                     {name: [] for name in outputs})
+        slave_class = getattr(importlib.import_module(recipe.slave_module), recipe.class_name)
+        slave = slave_class(instance_name="build")
+        annotate_fmu(Path(built), slave.units, UNIT_DEFINITIONS, recipe.direct_dependencies)
         Path(built).replace(target)
     return target
 
@@ -48,7 +74,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--dest", type=Path, default=Path("build"),
                         help="output folder (default: build)")
     args = parser.parse_args(argv)
-    print(build_plant(args.dest))
+    if str(ROOT) not in sys.path:
+        sys.path.insert(0, str(ROOT))  # the controllers package, when not installed
+    for recipe in RECIPES:
+        print(build(recipe, args.dest))
     return 0
 
 

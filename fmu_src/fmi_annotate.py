@@ -8,7 +8,10 @@ unchanged) so that FMI tools can trust it:
 * ``<UnitDefinitions>`` with the SI base-unit exponents of every unit used,
   and a ``unit`` on every Real variable;
 * ``dependencies`` on every output (the inputs it depends on *directly*, at
-  the same instant; empty for a plant whose outputs are its states);
+  the same instant; empty for a plant whose outputs are its states), and the
+  ``<InitialUnknowns>`` that FMI 2.0 requires for outputs whose ``initial``
+  is ``approx`` or ``calculated`` (listed without ``dependencies``, i.e.
+  depending on everything, which is always correct);
 * a GUID derived from the FMU's content, so the same sources give the same
   GUID and any change gives another one.
 
@@ -98,6 +101,19 @@ def annotate_model_description(xml: bytes, units: dict[str, str],
         unknown.set("dependencies", " ".join(str(index[d]) for d in deps))
         if deps:
             unknown.set("dependenciesKind", " ".join("dependent" for _ in deps))
+
+    structure = root.find("ModelStructure")
+    for old in structure.findall("InitialUnknowns"):
+        structure.remove(old)
+    calculated = [var for var in variables.findall("ScalarVariable")
+                  if var.get("causality") == "output"
+                  and var.get("initial") in ("approx", "calculated")]
+    if calculated:
+        initial = ET.Element("InitialUnknowns")
+        for var in calculated:
+            ET.SubElement(initial, "Unknown", index=str(index[var.get("name")]))
+        # Schema order: Outputs, Derivatives, InitialUnknowns.
+        structure.append(initial)
 
     children = sorted(root, key=lambda e: _ORDER.index(e.tag) if e.tag in _ORDER else 99)
     for child in list(root):

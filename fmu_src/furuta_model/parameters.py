@@ -157,19 +157,6 @@ INPUT_INFO = {
     "tau": ("N.m", "actuator torque tau on the base, held over each step"),
 }
 
-#: SI base-unit exponents of every unit used above (FMI 2.0 <BaseUnit>).
-UNIT_DEFINITIONS = {
-    "rad": {"rad": 1},
-    "rad/s": {"rad": 1, "s": -1},
-    "N.m": {"kg": 1, "m": 2, "s": -2},
-    "kg": {"kg": 1},
-    "m": {"m": 1},
-    "kg.m2": {"kg": 1, "m": 2},
-    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
-    "m/s2": {"m": 1, "s": -2},
-}
-
-
 def check_state(state: PendulumState, what: str = "initial state") -> PendulumState:
     """Return ``state`` as a PendulumState of floats or raise ParameterError naming the field."""
     values = []
