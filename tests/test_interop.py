@@ -214,7 +214,7 @@ def test_rollback_and_replay_from_a_serialized_state_are_bit_for_bit(plant_fmu):
     with FmuPlant(plant_fmu, "first") as plant:
         plant.initialize(params, PendulumState(0, 0.3, 0, 0))
         _steps(plant, 0, torques[:40])
-        fmu = plant._slave
+        fmu = plant.slave
         state = fmu.getFMUstate()
         blob = fmu.serializeFMUstate(state)
         first = _steps(plant, 40, torques[40:])
@@ -225,7 +225,7 @@ def test_rollback_and_replay_from_a_serialized_state_are_bit_for_bit(plant_fmu):
     with FmuPlant(plant_fmu, "replay") as other:
         # A fresh instance, initialized otherwise, takes the whole state from the bytes.
         other.initialize(PendulumParameters(), PendulumState(0, 0, 0, 0))
-        fmu = other._slave
+        fmu = other.slave
         restored = fmu.deSerializeFMUstate(blob)
         fmu.setFMUstate(restored)
         fmu.freeFMUstate(restored)
@@ -239,7 +239,7 @@ def test_restored_state_keeps_the_time_check(plant_fmu):
 
     with FmuPlant(plant_fmu, log=lambda *a: None) as plant:
         plant.initialize(PendulumParameters(), PendulumState(0, 0.1, 0, 0))
-        fmu = plant._slave
+        fmu = plant.slave
         state = fmu.getFMUstate()
         _steps(plant, 0, [0.0] * 5)
         fmu.setFMUstate(state)

@@ -1,0 +1,219 @@
+"""One FMI 2.0 Co-Simulation instance through fmpy, for the project's masters.
+
+:class:`FmuInstance` extracts an FMU, instantiates it with a logger that
+forwards the FMU's messages, and offers what a fixed-step master needs:
+start values and initialization, fast real-valued ports (preallocated ctypes
+arrays and the raw FMI functions: a communication step costs a few C calls),
+``doStep``, ``fmi2Reset`` and a ``close`` that always frees the instance and
+deletes the extracted files.
+
+The project's FMUs never raise inside their slaves; they refuse a call by a
+message at status ``error`` (and fmi2Discard from doStep).  This class turns
+such a refusal into :class:`FmuError`, so a discard returned to the caller
+means only that the step could not be computed (a numerical divergence).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+import sys
+from pathlib import Path
+
+_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+
+class FmuError(RuntimeError):
+    """An FMU failed or refused a call (missing or invalid FMU, bad input)."""
+
+
+def stderr_log(instance: str, status: str, category: str, message: str) -> None:
+    """Default logger: one line per FMU message on stderr."""
+    print(f"[{instance}] {status} {category}: {message}", file=sys.stderr)
+
+
+class RealPort:
+    """Fast access to a fixed list of Real variables of one instance."""
+
+    def __init__(self, instance: "FmuInstance", names):
+        self._instance = instance
+        self._component = instance.component
+        self._n = len(names)
+        self._vr = (ctypes.c_uint * self._n)(*(instance.vr[n] for n in names))
+        self._values = (ctypes.c_double * self._n)()
+        self._get = instance.dll.fmi2GetReal
+        self._set = instance.dll.fmi2SetReal
+
+    def get(self) -> tuple:
+        """The current values."""
+        self._instance.check("fmi2GetReal",
+                             self._get(self._component, self._vr, self._n, self._values))
+        return tuple(self._values)
+
+    def set(self, values) -> None:
+        """Set the values (as many as names)."""
+        self._values[:] = values
+        self._instance.check("fmi2SetReal",
+                             self._set(self._component, self._vr, self._n, self._values))
+
+
+class FmuInstance:
+    """An FMI 2.0 CS instance of the FMU at ``fmu_path``.
+
+    Parameters
+    ----------
+    fmu_path : str or Path
+    instance_name : str
+    log : callable(instance, status, category, message), optional
+        Receives the FMU's log messages; default :func:`stderr_log`.
+    required : iterable of str
+        Variable names the FMU must have (checked before instantiation).
+    """
+
+    def __init__(self, fmu_path, instance_name: str, log=stderr_log, required=()):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        fmu_path = Path(fmu_path)
+        if not fmu_path.is_file():
+            raise FmuError(f"FMU not found: {fmu_path} (build it with 'make fmu')")
+        self.name = instance_name
+        self._log = log
+        self.last_message = ""
+        self.last_status = ""
+        self._unzip_dir = None
+        self._slave = None
+        try:
+            md = read_model_description(str(fmu_path), validate=False)
+        except Exception as exc:  # fmpy raises bare Exception for a bad archive
+            raise FmuError(f"cannot read {fmu_path}: {exc}") from exc
+        if md.coSimulation is None:
+            raise FmuError(f"{fmu_path} has no Co-Simulation interface")
+        self.model_description = md
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.types = {v.name: v.type for v in md.modelVariables}
+        missing = [n for n in required if n not in self.vr]
+        if missing:
+            raise FmuError(f"{fmu_path} lacks the variables {', '.join(missing)}")
+        try:
+            self._unzip_dir = extract(str(fmu_path))
+            self._slave = FMU2Slave(guid=md.guid, unzipDirectory=self._unzip_dir,
+                                    modelIdentifier=md.coSimulation.modelIdentifier,
+                                    instanceName=instance_name)
+            self._callbacks = self._make_callbacks()
+            self._slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        except Exception:
+            self.close()
+            raise
+        self.dll = self._slave.dll
+        self.component = self._slave.component
+        self._do_step = self.dll.fmi2DoStep
+
+    @property
+    def slave(self):
+        """fmpy's FMU2Slave, for calls this class does not wrap (FMU state...)."""
+        return self._slave
+
+    def _make_callbacks(self):
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+        from fmpy.logging import addLoggerProxy
+
+        def logger(_env, instance, status, category, message):
+            text = message.decode("utf-8", "replace") if message else ""
+            label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+            self.last_message, self.last_status = text, label
+            self._log(instance.decode("utf-8", "replace") if instance else "", label,
+                      category.decode("utf-8", "replace") if category else "", text)
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(ctypes.byref(callbacks))
+        return callbacks
+
+    def check(self, what: str, status: int) -> None:
+        """Raise FmuError for an FMI status above warning."""
+        if status > 1:
+            label = _STATUS[status] if status < len(_STATUS) else str(status)
+            detail = f": {self.last_message}" if self.last_message else ""
+            raise FmuError(f"{self.name}: {what} returned {label}{detail}")
+
+    def port(self, names) -> RealPort:
+        """A :class:`RealPort` on the Real variables ``names``."""
+        unknown = [n for n in names if n not in self.vr]
+        if unknown:
+            raise FmuError(f"{self.name} has no variables {', '.join(unknown)}")
+        return RealPort(self, list(names))
+
+    def initialize(self, start_values: dict, start_time: float = 0.0) -> None:
+        """Set start values (Real or Integer, by name), enter and exit initialization mode.
+
+        Raises
+        ------
+        FmuError
+            If a call fails or the FMU logs a refusal at status error.
+        """
+        from fmpy.fmi1 import FMICallException
+
+        unknown = [n for n in start_values if n not in self.vr]
+        if unknown:
+            raise FmuError(f"{self.name} has no variables {', '.join(unknown)}")
+        reals = {n: v for n, v in start_values.items() if self.types[n] == "Real"}
+        integers = {n: v for n, v in start_values.items() if self.types[n] == "Integer"}
+        s = self._slave
+        self.last_status = ""
+        try:
+            s.setupExperiment(startTime=start_time)
+            s.enterInitializationMode()
+            if reals:
+                s.setReal([self.vr[n] for n in reals], [float(v) for v in reals.values()])
+            if integers:
+                s.setInteger([self.vr[n] for n in integers], [int(v) for v in integers.values()])
+            s.exitInitializationMode()
+        except FMICallException as exc:
+            detail = f": {self.last_message}" if self.last_message else ""
+            raise FmuError(f"{self.name}: {exc}{detail}") from exc
+        if self.last_status in ("error", "fatal"):
+            raise FmuError(f"{self.name}: {self.last_message}")
+
+    def do_step(self, t: float, h: float) -> bool:
+        """fmi2DoStep(t, h): True when done, False when discarded (not a refusal)."""
+        self.last_status = ""
+        status = self._do_step(self.component, t, h, 1)
+        if status == 0:
+            return True
+        if status == 2 and self.last_status not in ("error", "fatal"):
+            return False
+        if status == 2:
+            raise FmuError(f"{self.name}: {self.last_message}")
+        self.check("fmi2DoStep", status)
+        return True
+
+    def reset(self) -> None:
+        """fmi2Reset: the instance is as after instantiation, ready for ``initialize``."""
+        self.last_message = ""
+        self.check("fmi2Reset", self.dll.fmi2Reset(self.component))
+
+    def close(self) -> None:
+        """Terminate and free the instance and delete the extracted FMU (idempotent)."""
+        slave, self._slave = self._slave, None
+        try:
+            if slave is not None and getattr(slave, "component", None) is not None:
+                try:
+                    slave.terminate()
+                except Exception:  # an instance in error state may refuse
+                    pass
+                slave.freeInstance()
+        finally:
+            if self._unzip_dir is not None:
+                shutil.rmtree(self._unzip_dir, ignore_errors=True)
+                self._unzip_dir = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
