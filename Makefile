@@ -5,9 +5,10 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 FMU    := build/FurutaPendulum.fmu
 FMUS   := $(FMU) build/SmcAnnController.fmu
+SYSTEMS := build/FurutaClosedLoop.ssp build/FurutaClosedLoop/OspSystemStructure.xml
 FMU_SOURCES := $(wildcard fmu_src/*.py fmu_src/furuta_model/*.py controllers/*.py)
 
-.PHONY: all venv fmu demo test bench clean
+.PHONY: all venv fmu demo test bench crosscheck clean
 
 all: fmu
 
@@ -19,20 +20,27 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $@
 
-fmu: $(FMUS)
+fmu: $(FMUS) $(SYSTEMS)
 
-# One build makes both FMUs (grouped target).
+# One build makes both FMUs (grouped target), then the two system files of them.
 $(FMUS) &: $(STAMP) $(FMU_SOURCES)
 	$(PY) fmu_src/build_fmu.py --dest build
+
+$(SYSTEMS) &: $(FMUS) cosim/system.py cosim/config.py
+	$(PY) -m cosim.system --dest build
 
 demo: $(FMU)
 	$(PY) -m cosim compare --preset demo --out-dir results
 
-test: $(FMUS)
+test: $(FMUS) $(SYSTEMS)
 	$(PY) -m pytest
 
 bench: $(FMU)
 	$(PY) benchmarks/bench_closed_loop.py
+
+# FMI cross-check bundle under build/cross-check/; fails unless it passes its own check.
+crosscheck: $(FMU)
+	$(PY) -m cosim.crosscheck --fmu $(FMU) --out build/cross-check
 
 clean:
 	rm -rf build results .pytest_cache

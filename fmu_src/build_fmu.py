@@ -36,17 +36,19 @@ class FmuRecipe:
     class_name: str              #: its class; also the model identifier and file name
     packages: tuple              #: package folders embedded in resources/
     direct_dependencies: dict    #: output name -> inputs it depends on directly
+    initial_dependencies: dict   #: calculated output -> what its initial value depends on
 
 
 STATES = tuple(STATE_INFO)
 RECIPES = (
     # The plant's outputs are its states: they depend on no input directly.
+    # Their initial values are the initial-state parameters.
     FmuRecipe("furuta_pendulum_slave", "FurutaPendulum", (HERE / "furuta_model",),
-              {name: [] for name in STATES}),
+              {name: [] for name in STATES}, {name: [f"{name}_0"] for name in STATES}),
     # The controller's outputs are functions of the measured state.
     FmuRecipe("smc_ann_controller_slave", "SmcAnnController",
               (ROOT / "controllers", HERE / "furuta_model"),
-              {name: list(STATES) for name in ("tau", "s", "d_hat", "kappa")}),
+              {name: list(STATES) for name in ("tau", "s", "d_hat", "kappa")}, {}),
 )
 assert set(INPUT_INFO) == {"tau"}
 
@@ -64,7 +66,8 @@ def build(recipe: FmuRecipe, dest: Path) -> Path:
                                      canGetAndSetFMUstate=True, canSerializeFMUstate=True)
         slave_class = getattr(importlib.import_module(recipe.slave_module), recipe.class_name)
         slave = slave_class(instance_name="build")
-        annotate_fmu(Path(built), slave.units, UNIT_DEFINITIONS, recipe.direct_dependencies)
+        annotate_fmu(Path(built), slave.units, UNIT_DEFINITIONS, recipe.direct_dependencies,
+                     recipe.initial_dependencies)
         Path(built).replace(target)
     return target
 

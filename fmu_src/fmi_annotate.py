@@ -10,8 +10,8 @@ unchanged) so that FMI tools can trust it:
 * ``dependencies`` on every output (the inputs it depends on *directly*, at
   the same instant; empty for a plant whose outputs are its states), and the
   ``<InitialUnknowns>`` that FMI 2.0 requires for outputs whose ``initial``
-  is ``approx`` or ``calculated`` (listed without ``dependencies``, i.e.
-  depending on everything, which is always correct);
+  is ``approx`` or ``calculated`` (with the dependencies given, or none,
+  i.e. depending on everything, which is always correct);
 * a GUID derived from the FMU's content, so the same sources give the same
   GUID and any change gives another one.
 
@@ -44,7 +44,9 @@ class AnnotationError(ValueError):
 def annotate_model_description(xml: bytes, units: dict[str, str],
                                unit_definitions: dict[str, dict[str, int]],
                                direct_dependencies: dict[str, list[str]],
-                               guid: str | None = None) -> bytes:
+                               guid: str | None = None,
+                               initial_dependencies: dict[str, list[str]] | None = None
+                               ) -> bytes:
     """Return ``xml`` with unit definitions, units, output dependencies and ``guid``.
 
     Parameters
@@ -59,6 +61,9 @@ def annotate_model_description(xml: bytes, units: dict[str, str],
         For each output, the names of the inputs it depends on directly.
     guid : str, optional
         New GUID; the one in ``xml`` is kept when None.
+    initial_dependencies : dict, optional
+        For outputs in ``<InitialUnknowns>``, the variables their initial
+        value depends on; an output not given depends on everything.
     """
     root = ET.fromstring(xml)
     if guid is not None:
@@ -111,7 +116,10 @@ def annotate_model_description(xml: bytes, units: dict[str, str],
     if calculated:
         initial = ET.Element("InitialUnknowns")
         for var in calculated:
-            ET.SubElement(initial, "Unknown", index=str(index[var.get("name")]))
+            unknown = ET.SubElement(initial, "Unknown", index=str(index[var.get("name")]))
+            deps = (initial_dependencies or {}).get(var.get("name"))
+            if deps is not None:
+                unknown.set("dependencies", " ".join(str(index[d]) for d in deps))
         # Schema order: Outputs, Derivatives, InitialUnknowns.
         structure.append(initial)
 
@@ -161,9 +169,10 @@ def rewrite_model_description(fmu: Path, transform) -> None:
         raise
 
 
-def annotate_fmu(fmu: Path, units, unit_definitions, direct_dependencies) -> str:
+def annotate_fmu(fmu: Path, units, unit_definitions, direct_dependencies,
+                 initial_dependencies=None) -> str:
     """Complete the modelDescription of ``fmu`` in place; return its new GUID."""
     guid = content_guid(fmu)
     rewrite_model_description(fmu, lambda xml: annotate_model_description(
-        xml, units, unit_definitions, direct_dependencies, guid))
+        xml, units, unit_definitions, direct_dependencies, guid, initial_dependencies))
     return guid

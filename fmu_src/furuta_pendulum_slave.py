@@ -53,14 +53,19 @@ class FurutaPendulum(Fmi2Slave):
         for name, value in zip(PendulumState._fields, DEFAULT_INITIAL_STATE):
             unit, meaning = STATE_INFO[name]
             self._register(f"{name}_0", value, unit, f"initial value of {meaning}",
-                           causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed)
+                           causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+                           setter=self._initial_value_setter(name))
         unit, meaning = INPUT_INFO["tau"]
         self._register("tau", 0.0, unit, meaning, causality=Fmi2Causality.input,
                        variability=Fmi2Variability.continuous)
         for name, value in zip(PendulumState._fields, DEFAULT_INITIAL_STATE):
             unit, meaning = STATE_INFO[name]
+            # calculated: in initialization mode the outputs follow the *_0
+            # parameters just set (an importer that propagates initial values,
+            # as libcosim does, must see the initial state, not a start value).
             self._register(name, value, unit, meaning, causality=Fmi2Causality.output,
-                           variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact)
+                           variability=Fmi2Variability.continuous,
+                           initial=Fmi2Initial.calculated)
         self._params = PendulumParameters()
         self._time = 0.0
         # Why the instance refuses to step ("" when it does not): set by a
@@ -71,6 +76,14 @@ class FurutaPendulum(Fmi2Slave):
         setattr(self, name, value)
         self.units[name] = unit
         self.register_variable(Real(name, description=f"{description} [{unit}]", **kwargs))
+
+    def _initial_value_setter(self, name: str):
+        """Setter of ``<name>_0`` that also sets the output ``name`` (a parameter is
+        set only before initialization ends, when the output is its initial value)."""
+        def setter(value):
+            setattr(self, f"{name}_0", value)
+            setattr(self, name, value)
+        return setter
 
     # -- FMI calls ----------------------------------------------------------
     #

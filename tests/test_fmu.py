@@ -55,12 +55,44 @@ def test_model_description_interface(plant_fmu):
     assert variables["tau"].get("causality") == "input"
     for name in PendulumState._fields:
         v = variables[name]
-        assert (v.get("causality"), v.get("initial")) == ("output", "exact"), name
+        # calculated from the *_0 parameters (listed in InitialUnknowns), not a start value
+        assert (v.get("causality"), v.get("initial")) == ("output", "calculated"), name
+        assert v.find("Real").get("start") is None, name
     # m1 does not enter the equations (I1 carries the base): not a parameter.
     assert "m1" not in variables
     outputs = [u.get("index") for u in root.find("ModelStructure/Outputs")]
     names = list(variables)
     assert sorted(names[int(i) - 1] for i in outputs) == sorted(PendulumState._fields)
+    initial = {names[int(u.get("index")) - 1]: [names[int(d) - 1] for d in
+                                                u.get("dependencies").split()]
+               for u in root.find("ModelStructure/InitialUnknowns")}
+    assert initial == {n: [f"{n}_0"] for n in PendulumState._fields}
+
+
+def test_outputs_follow_the_initial_state_in_initialization_mode(plant_fmu):
+    """An importer that reads outputs before exitInitializationMode (libcosim does)
+    must see the initial state it set, not the build-time start values."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(plant_fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzipped = extract(str(plant_fmu))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier="FurutaPendulum",
+                    instanceName="init")
+    try:
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.setReal([vr["theta2_0"], vr["omega1_0"]], [0.125, -0.5])
+        assert fmu.getReal([vr["theta2"], vr["omega1"]]) == [0.125, -0.5]
+        fmu.exitInitializationMode()
+        assert fmu.getReal([vr["theta2"], vr["omega1"]]) == [0.125, -0.5]
+        fmu.terminate()
+    finally:
+        fmu.freeInstance()
+        import shutil
+        shutil.rmtree(unzipped, ignore_errors=True)
 
 
 @pytest.mark.parametrize("step", [0.01, 0.003, 0.035])
