@@ -55,6 +55,15 @@ class RunResult:
         return self.diverged_at is not None
 
 
+def divergence_reason(y) -> str:
+    """Why the measured outputs ``y`` = (theta1, theta2, omega1, omega2) end a run ("" if not)."""
+    if not all(math.isfinite(v) for v in y):
+        return "an output is not finite"
+    if abs(y[1]) > THETA2_LIMIT:
+        return f"|theta2| = {abs(y[1]):.4g} rad > pi/2"
+    return ""
+
+
 def make_controller(scenario: Scenario) -> SlidingModeController:
     """The controller of ``scenario``, with its own (estimated) plant model."""
     return SlidingModeController(scenario.controller_model(), scenario.gains,
@@ -84,10 +93,9 @@ def run_closed_loop(scenario: Scenario, plant, start_time: float = 0.0) -> RunRe
     for k in range(n + 1):
         t = start_time + k * h
         y = outputs()
-        if not (isfinite(y[0]) and isfinite(y[1]) and isfinite(y[2]) and isfinite(y[3])):
-            diverged_at, reason = t, "an output is not finite"
-        elif abs(y[1]) > THETA2_LIMIT:
-            diverged_at, reason = t, f"|theta2| = {abs(y[1]):.4g} rad > pi/2"
+        if not (isfinite(y[0]) and isfinite(y[1]) and isfinite(y[2]) and isfinite(y[3])
+                and abs(y[1]) <= THETA2_LIMIT):
+            diverged_at, reason = t, divergence_reason(y)
         else:
             try:
                 u = step(y)
