@@ -41,6 +41,7 @@ def write_csv(frame: pd.DataFrame, path) -> Path:
         with os.fdopen(fd, "w", newline="") as f:
             f.write(",".join(f'"{c}"' for c in frame.columns) + "\n")
             frame.to_csv(f, header=False, index=False, na_rep="", lineterminator="\n")
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give what open() would
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -49,6 +50,12 @@ def write_csv(frame: pd.DataFrame, path) -> Path:
             pass
         raise
     return path
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def read_csv(path) -> pd.DataFrame:
