@@ -1,4 +1,4 @@
 """Co-simulation master of the Furuta pendulum FMU and the SMC+ANN controllers.
 
-Only this package imports fmpy (in :mod:`cosim.plant`).
+Only this package imports fmpy (the masters through :mod:`cosim.fmu`).
 """
