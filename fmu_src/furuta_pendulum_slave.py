@@ -17,9 +17,9 @@ from pythonfmu import (DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave,
                        Fmi2Variability, Real)
 from pythonfmu.enums import Fmi2Status
 
-from furuta_model import (INPUT_INFO, STATE_INFO, ParameterError, PendulumParameters,
-                          PendulumState, advance, check_state, parameter_info,
-                          parameter_names)
+from furuta_model import (INPUT_INFO, MAX_SUBSTEP, STATE_INFO, ParameterError,
+                          PendulumParameters, PendulumState, advance, check_state,
+                          parameter_info, parameter_names, substep_count)
 
 #: Default initial state of the FMU [rad, rad, rad/s, rad/s]: the paper's run
 #: starts the pendulum at about 23 deg = 0.4 rad.
@@ -29,6 +29,10 @@ DEFAULT_INITIAL_STATE = PendulumState(theta1=0.0, theta2=0.4, omega1=0.0, omega2
 # t_k = t0 + k h differ from t_{k-1} + h by a few ulp, far below this relative
 # tolerance, while a skipped or repeated step is off by a whole step.
 _TIME_RELATIVE_TOLERANCE = 1e-9
+# One doStep integrates ceil(H / 5 ms) substeps; a step needing more than this
+# (H > 5000 s) is refused, so that one call cannot run for hours (H = 1e300
+# would never return).
+MAX_SUBSTEPS_PER_STEP = 1_000_000
 
 
 class FurutaPendulum(Fmi2Slave):
@@ -129,6 +133,9 @@ class FurutaPendulum(Fmi2Slave):
         """Why doStep(current_time, step_size) cannot be taken ("" if it can)."""
         if not (step_size > 0.0 and math.isfinite(step_size)):
             return f"communication step size must be finite and > 0, got {step_size!r}"
+        if substep_count(step_size) > MAX_SUBSTEPS_PER_STEP:
+            return (f"communication step size {step_size!r} s needs more than "
+                    f"{MAX_SUBSTEPS_PER_STEP} internal steps of {MAX_SUBSTEP} s")
         tol = _TIME_RELATIVE_TOLERANCE * max(1.0, abs(self._time))
         if not abs(current_time - self._time) <= tol:
             return (f"currentCommunicationPoint {current_time!r} s is not the FMU's time "

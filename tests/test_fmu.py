@@ -164,6 +164,8 @@ def _started(plant_fmu, log):
     (0.5, 0.01, 0.0, "currentCommunicationPoint"),
     (0.0, 0.01, math.nan, "tau"),
     (0.0, 0.01, math.inf, "tau"),
+    (0.0, 1e300, 0.0, "internal steps"),   # would run forever
+    (0.0, 5000.01, 0.0, "internal steps"),
 ])
 def test_bad_step_refused_with_message(plant_fmu, t, h, tau, expected):
     messages, log = _collecting_log()
