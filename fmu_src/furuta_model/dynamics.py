@@ -42,49 +42,44 @@ from math import cos, sin
 from .parameters import PendulumParameters
 
 
-def mass_matrix(theta2: float, p: PendulumParameters) -> tuple[float, float, float]:
-    """Entries (M11, M12, M22) of the symmetric, positive-definite mass matrix.
+def equations_of_motion(theta2: float, w1: float, w2: float,
+                        p: PendulumParameters) -> tuple[float, float, float, float, float]:
+    """Mass matrix and generalized forces of Eq. (2) at one state: *the* equations.
 
     Parameters
     ----------
     theta2 : float
         Pendulum angle from upright [rad].
+    w1, w2 : float
+        Base and pendulum rates omega1, omega2 [rad/s].
     p : PendulumParameters
         Plant (or model) parameters.
 
     Returns
     -------
     tuple of float
-        M11 [kg.m2], M12 = M21 [kg.m2], M22 [kg.m2].
+        (M11, M12, M22) [kg.m2] of the symmetric, positive-definite mass matrix,
+        then (f1, f2) [N.m], the generalized forces f = g - k - c q' on the base
+        and pendulum joints (without the actuator torque).
     """
-    s2 = sin(theta2)
-    m2l2 = p.m2 * p.l2
-    return (p.I1 + p.m2 * p.l1 * p.l1 + m2l2 * p.l2 * s2 * s2,
-            m2l2 * p.l1 * cos(theta2),
-            p.I2 + m2l2 * p.l2)
-
-
-def generalized_forces(x, p: PendulumParameters) -> tuple[float, float]:
-    """Generalized forces f = g - k - c q' of Eq. (2) without the actuator torque.
-
-    Parameters
-    ----------
-    x : sequence of 4 floats
-        State (theta1 [rad], theta2 [rad], omega1 [rad/s], omega2 [rad/s]).
-    p : PendulumParameters
-
-    Returns
-    -------
-    tuple of float
-        (f1 [N.m], f2 [N.m]) acting on the base and the pendulum joints.
-    """
-    _, theta2, w1, w2 = x
     s2 = sin(theta2)
     c2 = cos(theta2)
     m2l2 = p.m2 * p.l2
-    return (-2.0 * m2l2 * p.l2 * s2 * c2 * w1 * w2 + m2l2 * p.l1 * s2 * w2 * w2
-            - p.c1 * w1,
+    return (p.I1 + p.m2 * p.l1 * p.l1 + m2l2 * p.l2 * s2 * s2,
+            m2l2 * p.l1 * c2,
+            p.I2 + m2l2 * p.l2,
+            -2.0 * m2l2 * p.l2 * s2 * c2 * w1 * w2 + m2l2 * p.l1 * s2 * w2 * w2 - p.c1 * w1,
             m2l2 * p.l2 * s2 * c2 * w1 * w1 + m2l2 * p.g * s2 - p.c2 * w2)
+
+
+def mass_matrix(theta2: float, p: PendulumParameters) -> tuple[float, float, float]:
+    """Entries (M11, M12, M22) [kg.m2] of the mass matrix at ``theta2`` [rad]."""
+    return equations_of_motion(theta2, 0.0, 0.0, p)[:3]
+
+
+def generalized_forces(x, p: PendulumParameters) -> tuple[float, float]:
+    """Generalized forces (f1, f2) [N.m] of Eq. (2) at the state ``x``, without tau."""
+    return equations_of_motion(x[1], x[2], x[3], p)[3:]
 
 
 def solve_mass(m: tuple[float, float, float], b1: float, b2: float) -> tuple[float, float]:
@@ -96,8 +91,10 @@ def solve_mass(m: tuple[float, float, float], b1: float, b2: float) -> tuple[flo
 
 def accelerations(x, tau: float, p: PendulumParameters) -> tuple[float, float]:
     """Angular accelerations (th1'' [rad/s2], th2'' [rad/s2]) for torque ``tau`` [N.m]."""
-    f1, f2 = generalized_forces(x, p)
-    return solve_mass(mass_matrix(x[1], p), f1 + tau, f2)
+    m11, m12, m22, f1, f2 = equations_of_motion(x[1], x[2], x[3], p)
+    b1 = f1 + tau
+    det = m11 * m22 - m12 * m12
+    return (m22 * b1 - m12 * f2) / det, (m11 * f2 - m12 * b1) / det
 
 
 def dynamics(x, tau: float, p: PendulumParameters) -> tuple[float, float, float, float]:
