@@ -30,15 +30,15 @@ def rbf_widths(psi: float) -> tuple[float, ...]:
 
 def activations(s: float, centres, widths) -> tuple[float, ...]:
     """Activation vector Psi(s) of Eq. (9)."""
-    return tuple(exp(-0.5 * ((s - c) / w) ** 2) for c, w in zip(centres, widths))
+    return tuple([exp(-0.5 * ((s - c) / w) ** 2) for c, w in zip(centres, widths)])
 
 
 def adapt(weights, s: float, psi_s, eta: float, dt: float) -> tuple[float, ...]:
     """One Euler step of the adaptation law Eq. (10): W + dt eta s Psi(s)."""
     k = dt * eta * s
-    return tuple(w + k * a for w, a in zip(weights, psi_s))
+    return tuple([w + k * a for w, a in zip(weights, psi_s)])
 
 
 def evaluate(weights, psi_s) -> float:
     """Network output d_hat = W^T Psi(s), Eq. (9)."""
-    return sum(w * a for w, a in zip(weights, psi_s))
+    return sum([w * a for w, a in zip(weights, psi_s)])

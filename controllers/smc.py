@@ -15,8 +15,7 @@ what the controller's model gets wrong.  The control law, Eq. (8), is::
 
 (the paper's Eq. (12) prints ``-M_s [...]``; the inverse of Eqs. (6) and (8)
 is meant).  M_s and f_s are evaluated numerically from the controller's own
-model, :func:`furuta_model.mass_matrix` and
-:func:`furuta_model.generalized_forces` called with the *estimated*
+model, :func:`furuta_model.equations_of_motion` called with the *estimated*
 parameters, so the equations exist once.
 
 Variants
@@ -35,7 +34,7 @@ from dataclasses import dataclass, field, fields
 from enum import Enum
 from typing import NamedTuple
 
-from furuta_model import PendulumParameters, accelerations, generalized_forces, mass_matrix, solve_mass
+from furuta_model import PendulumParameters, accelerations, equations_of_motion, solve_mass
 
 from . import rbf
 
@@ -183,9 +182,9 @@ class SlidingModeController:
         """(M_s [rad/(N.m.s)], f_s [rad/s]) at ``x`` from ``params`` (default: own model)."""
         p = self.model if params is None else params
         g = self.gains
-        m = mass_matrix(x[1], p)
+        m11, m12, m22, f1, f2 = equations_of_motion(x[1], x[2], x[3], p)
+        m = (m11, m12, m22)
         b1, b2 = solve_mass(m, 1.0, 0.0)
-        f1, f2 = generalized_forces(x, p)
         a1, a2 = solve_mass(m, f1, f2)
         return g.alpha_a * b1 + g.alpha_u * b2, g.alpha_a * a1 + g.alpha_u * a2
 
