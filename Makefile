@@ -8,7 +8,7 @@ FMUS   := $(FMU) build/SmcAnnController.fmu
 SYSTEMS := build/FurutaClosedLoop.ssp build/FurutaClosedLoop/OspSystemStructure.xml
 FMU_SOURCES := $(wildcard fmu_src/*.py fmu_src/furuta_model/*.py controllers/*.py)
 
-.PHONY: all venv fmu demo test bench crosscheck clean
+.PHONY: all venv fmu demo test bench report crosscheck clean
 
 all: fmu
 
@@ -37,6 +37,12 @@ test: $(FMUS) $(SYSTEMS)
 
 bench: $(FMU)
 	$(PY) benchmarks/bench_closed_loop.py
+	$(PY) benchmarks/bench_sweep.py
+
+# Runs the report's sweeps on a LocalCluster (a few minutes on 2 cores) and
+# writes results/report.md, its figures and results/sweeps/*.csv.
+report: $(FMU)
+	$(PY) -m cosim report --out-dir results
 
 # FMI cross-check bundle under build/cross-check/; fails unless it passes its own check.
 crosscheck: $(FMU)

@@ -1,11 +1,14 @@
-"""Command line of the master: ``python -m cosim {run,compare} ...``.
+"""Command line of the master: ``python -m cosim {run,compare,sweep,report} ...``.
 
 Exit status
 -----------
-0  the run (or every run of ``compare``) finished
-1  the FMU or the program failed (message on stderr)
+0  the run (or every run of ``compare``, ``sweep`` or ``report``) finished; a
+   diverged run of ``sweep`` is a result, not a failure
+1  the FMU or the program failed (message on stderr); ``sweep``: some runs
+   failed or the cluster was lost (the finished rows are kept)
 2  usage or invalid input: one line on stderr, nothing written
 3  ``run`` only: the closed loop diverged; the CSV up to the divergence row is kept
+130  interrupted (Ctrl-C); ``sweep`` keeps every finished row
 """
 
 from __future__ import annotations
@@ -76,13 +79,170 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", parser_class=_Parser, required=True)
     run = sub.add_parser("run", help="one closed-loop run to CSV")
     _add_scenario_flags(run, with_controller=True)
+    run.add_argument("--system", type=Path, default=None, metavar="SSP",
+                     help="run this SSP system of FMUs (plant + controller FMU) instead; "
+                          "its scenario comes from the file")
+    run.add_argument("--coupling", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
+                     help="with --system: exchange order (jacobi reproduces libcosim)")
     run.add_argument("--out", type=Path, default=None,
                      help="CSV path (default results/<controller>.csv)")
     cmp_ = sub.add_parser("compare", help="all variants on one scenario: CSVs, plot, metrics")
     _add_scenario_flags(cmp_, with_controller=False)
     cmp_.add_argument("--out-dir", type=Path, default=Path("results"),
                       help="folder of the CSVs and compare.png (default results)")
+    _add_sweep_parser(sub)
+    _add_report_parser(sub)
     return parser
+
+
+def _from_spec(parse):
+    """An argparse ``type`` that reports a SweepSpecError's message as is."""
+    def convert(text):
+        from .sweep import SweepSpecError
+
+        try:
+            return parse(text)
+        except SweepSpecError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+    return convert
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def _float_list(text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a list of numbers") from None
+
+
+def _add_cluster_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--workers", type=_count, default=None, metavar="N",
+                   help="LocalCluster workers, one process each (default: the core count; "
+                        "0: run in this process without Dask)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="use the existing Dask cluster at ADDRESS (tcp://host:port) instead")
+    p.add_argument("--fmu", type=Path, default=DEFAULT_FMU, help=f"plant FMU (default {DEFAULT_FMU})")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
+def _add_sweep_parser(sub) -> None:
+    from .sweep import parse_controllers, parse_grid
+
+    p = sub.add_parser("sweep", help="many runs on Dask: grid and Monte Carlo, one CSV row each")
+    p.add_argument("--grid", type=_from_spec(parse_grid), action="append", default=[],
+                   metavar="NAME=START:STOP:COUNT|NAME=v1,v2,...",
+                   help="a sweep axis (repeatable; the runs are the Cartesian product): a run "
+                        "setting with underscores (theta2_0, lambda_u, ...), plant.NAME, "
+                        "model_error.NAME, or param_error_max with --monte-carlo")
+    p.add_argument("--controllers", type=_from_spec(parse_controllers), default=None,
+                   metavar="LIST", help="comma-separated variants (default: all three)")
+    p.add_argument("--preset", choices=sorted(PRESETS), default="demo",
+                   help="base scenario (default: demo)")
+    p.add_argument("--monte-carlo", type=_count, default=0, metavar="N",
+                   help="Monte Carlo samples per grid point (default 0: none)")
+    p.add_argument("--param-error-max", type=float, default=None, metavar="E",
+                   help="Monte Carlo bound: each of m2 l1 l2 I1 I2 of the controller's model "
+                        "gets an error uniform in [-E, E] (default 0.15)")
+    p.add_argument("--seed", type=_count, default=0, metavar="S",
+                   help="seed of the Monte Carlo draws (default 0)")
+    p.add_argument("--t-end", type=float, default=None, metavar="S", help="final time [s]")
+    _add_cluster_flags(p)
+    p.add_argument("--out", type=Path, default=Path("results") / "sweep.csv",
+                   help="output CSV (default results/sweep.csv)")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--resume", action="store_true",
+                      help="keep the runs already in --out, run the others")
+    mode.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+
+
+def _add_report_parser(sub) -> None:
+    from .report import ReportConfig
+
+    d = ReportConfig()
+    p = sub.add_parser("report", help="run the sweeps of the reproduction report and write it")
+    p.add_argument("--out-dir", type=Path, default=Path("results"),
+                   help="folder of report.md, its figures and sweeps/ (default results)")
+    p.add_argument("--basin", type=_count, default=d.basin_points, metavar="N",
+                   help=f"points per axis of the basin maps (default {d.basin_points})")
+    p.add_argument("--mc-samples", type=_count, default=d.mc_samples, metavar="N",
+                   help=f"Monte Carlo samples per error bound (default {d.mc_samples})")
+    p.add_argument("--mc-bounds", type=_float_list, default=d.mc_bounds, metavar="E1,E2,...",
+                   help="Monte Carlo error bounds (default "
+                        f"{','.join(f'{e:g}' for e in d.mc_bounds)})")
+    p.add_argument("--seed", type=_count, default=d.seed, metavar="S",
+                   help=f"seed of the Monte Carlo draws (default {d.seed})")
+    p.add_argument("--t-end", type=float, default=d.t_end, metavar="S",
+                   help=f"final time of every run [s] (default {d.t_end:g})")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the finished runs of sweep files of the same specification")
+    _add_cluster_flags(p)
+
+
+def _sweep_command(args: argparse.Namespace) -> int:
+    from .results import check_writable
+    from .sweep import (DEFAULT_ERROR_BOUND, SweepSpec, SweepSpecError, open_executor,
+                        plan_runs, read_finished, run_sweep)
+
+    if args.param_error_max is not None and not args.monte_carlo:
+        raise SweepSpecError("--param-error-max needs --monte-carlo N")
+    spec_args = {"controllers": args.controllers} if args.controllers else {}
+    spec = SweepSpec(preset=args.preset, axes=tuple(args.grid), monte_carlo=args.monte_carlo,
+                     param_error_max=(DEFAULT_ERROR_BOUND if args.param_error_max is None
+                                      else args.param_error_max),
+                     seed=args.seed, t_end=args.t_end, **spec_args)
+    # Everything that can be refused is checked before a cluster is started.
+    runs = plan_runs(spec)
+    if not args.fmu.is_file():
+        raise UsageError(f"FMU not found: {args.fmu} (build it with 'make fmu')")
+    check_writable(args.out)
+    workers = args.workers
+    if args.out.is_file() and args.out.stat().st_size > 0:
+        if args.resume:
+            if len(read_finished(args.out, spec, runs)) == len(runs):
+                workers = 0  # nothing left to run: no cluster
+        elif not args.overwrite:
+            raise SweepSpecError(f"{args.out} exists: pass --resume to continue it or "
+                                 f"--overwrite to replace it")
+    with open_executor(workers, None if workers == 0 else args.scheduler) as executor:
+        print(f"sweep: {spec.n_runs} runs ({spec.n_points} grid points x {spec.n_samples} "
+              f"samples x {len(spec.controllers)} controllers) {executor.description}",
+              file=sys.stderr)
+        summary = run_sweep(spec, args.out, args.fmu, executor, resume=args.resume,
+                            overwrite=args.overwrite, progress=not args.no_progress)
+    rate = summary.done / summary.wall_time if summary.wall_time > 0 else float("nan")
+    print(f"wrote {summary.skipped + summary.done} of {summary.total} runs to {summary.path} "
+          f"({summary.skipped} kept, {summary.done} run in {summary.wall_time:.1f} s, "
+          f"{rate:.1f} runs/s; stabilized {summary.stabilized} of {summary.done})")
+    if summary.failed:
+        index, message = summary.failed[0]
+        print(f"error: {len(summary.failed)} runs failed (first: run {index}: {message}); "
+              f"--resume runs them again", file=sys.stderr)
+        return EXIT_FAILURE
+    return EXIT_OK
+
+
+def _report_command(args: argparse.Namespace) -> int:
+    from .report import ReportConfig, build_report, check_config
+
+    config = ReportConfig(basin_points=args.basin, mc_samples=args.mc_samples,
+                          mc_bounds=args.mc_bounds, seed=args.seed, t_end=args.t_end)
+    check_config(config)
+    if not args.fmu.is_file():
+        raise UsageError(f"FMU not found: {args.fmu} (build it with 'make fmu')")
+    path = build_report(config, args.out_dir, args.fmu, workers=args.workers,
+                        scheduler=args.scheduler, resume=args.resume,
+                        progress=not args.no_progress)
+    print(f"wrote {path}")
+    return EXIT_OK
 
 
 def scenario_from_args(args: argparse.Namespace):
@@ -93,12 +253,43 @@ def scenario_from_args(args: argparse.Namespace):
     return make_scenario(args.preset, plant=dict(args.plant), **overrides)
 
 
+def _system_command(args: argparse.Namespace) -> int:
+    """``run --system SSP``: the system's own scenario, the project's master."""
+    from .results import check_writable, write_csv
+    from .runner import EXIT_DIVERGED, report_divergence
+    from .system import run_ssp
+
+    given = [k for k in ("controller", "theta1_0", "theta2_0", "omega1_0", "omega2_0",
+                         "theta1_ref", "param_error", *gain_names(), "t_end", "step")
+             if getattr(args, k, None) is not None] + (["plant"] if args.plant else [])
+    if given:
+        raise UsageError(f"--system takes its scenario from the system file; "
+                         f"--{given[0].replace('_', '-')} does not apply")
+    if not args.system.is_file():
+        raise UsageError(f"system file not found: {args.system}")
+    out = check_writable(args.out or Path("results") / f"{args.system.stem}.csv")
+    result = run_ssp(args.system, args.coupling)
+    write_csv(result.frame, out)
+    if result.diverged:
+        report_divergence(result)
+        return EXIT_DIVERGED
+    return EXIT_OK
+
+
 def main(argv: list[str] | None = None) -> int:
     from .plant import PlantError
     from .results import ResultFileError
+    from .sweep import SweepError, SweepSpecError
+    from .system import SystemFileError
 
     try:
         args = build_parser().parse_args(argv)
+        if args.command == "sweep":
+            return _sweep_command(args)
+        if args.command == "report":
+            return _report_command(args)
+        if args.command == "run" and args.system is not None:
+            return _system_command(args)
         scenario = scenario_from_args(args)
         if args.backend == "fmu" and not args.fmu.is_file():
             raise UsageError(f"FMU not found: {args.fmu} (build it with 'make fmu')")
@@ -108,10 +299,11 @@ def main(argv: list[str] | None = None) -> int:
             return run_to_csv(scenario, out, backend=args.backend, fmu=args.fmu)
         from .compare import compare
         return compare(scenario, args.out_dir, backend=args.backend, fmu=args.fmu)
-    except (UsageError, ScenarioError, ResultFileError) as exc:
+    except (UsageError, ScenarioError, ResultFileError, SweepSpecError,
+            SystemFileError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except PlantError as exc:
+    except (PlantError, SweepError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_FAILURE
     except KeyboardInterrupt:

@@ -26,7 +26,7 @@ from controllers import Variant
 from .config import Scenario
 from .loop import make_controller
 from .metrics import compute_metrics
-from .results import check_writable, write_csv
+from .results import check_writable, save_figure, write_csv
 from .runner import report_divergence, simulate
 
 PLOT_NAME = "compare.png"
@@ -51,7 +51,8 @@ def format_table(metrics: dict) -> str:
     lines = [header, "-" * len(header)]
 
     def num(v, fmt):
-        return "-" if v is None else format(v, fmt)
+        width = int(fmt.split(".")[0])
+        return "-".rjust(width) if v is None else format(v, fmt)
 
     for name, m in metrics.items():
         lines.append(
@@ -103,13 +104,7 @@ def plot(runs: dict, scenario: Scenario, path: Path) -> None:
     x0 = scenario.initial_state
     fig.suptitle(f"Furuta pendulum, theta2(0) = {x0.theta2:g} rad, lambda_u = "
                  f"{scenario.gains.lambda_u:g}, model error {scenario.param_error:+.0%}")
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    try:
-        fig.savefig(tmp, dpi=110)
-        tmp.replace(path)
-    finally:
-        plt.close(fig)
-        tmp.unlink(missing_ok=True)
+    save_figure(fig, path)
 
 
 def compare(scenario: Scenario, out_dir: Path, backend: str = "fmu",

@@ -366,9 +366,6 @@ def write_bundle_files(model_dir: Path, fmu: Path, md, platform: str, tool: str,
     write_csv(reference_solution(params, x0, taus), model_dir / f"{model}_ref.csv")
     _write_text(model_dir / f"{model}_ref.opt", opt_text())
     _write_text(model_dir / "README.md", readme_text(md, tool, version, platform, params, x0))
-    for path in model_dir.iterdir():
-        # write_csv's temporary files are private (0600); a bundle is for sharing.
-        path.chmod(0o644)
 
 
 # -- the check -----------------------------------------------------------------

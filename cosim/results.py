@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 import pandas as pd
@@ -33,15 +34,21 @@ def check_writable(path: Path) -> Path:
     return path
 
 
-def write_csv(frame: pd.DataFrame, path) -> Path:
-    """Write ``frame`` to ``path`` atomically: a temporary file, then a rename."""
-    path = check_writable(Path(path))
+@contextmanager
+def atomic_open(path, mode: str = "w", **open_kwargs):
+    """Open a temporary file beside ``path``; on success it replaces ``path``.
+
+    A reader never sees a half-written file, and an error (or Ctrl-C) leaves
+    ``path`` as it was.  The file gets the mode ``open()`` would give it.
+    """
+    path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "w", newline="") as f:
-            f.write(",".join(f'"{c}"' for c in frame.columns) + "\n")
-            frame.to_csv(f, header=False, index=False, na_rep="", lineterminator="\n")
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give what open() would
+        with os.fdopen(fd, mode, **open_kwargs) as f:
+            yield f
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -49,7 +56,27 @@ def write_csv(frame: pd.DataFrame, path) -> Path:
         except FileNotFoundError:
             pass
         raise
+
+
+def write_csv(frame: pd.DataFrame, path) -> Path:
+    """Write ``frame`` to ``path`` atomically (:func:`atomic_open`)."""
+    path = check_writable(Path(path))
+    with atomic_open(path, newline="") as f:
+        f.write(",".join(f'"{c}"' for c in frame.columns) + "\n")
+        frame.to_csv(f, header=False, index=False, na_rep="", lineterminator="\n")
     return path
+
+
+def save_figure(fig, path) -> Path:
+    """Save a matplotlib figure as PNG atomically and close it."""
+    import matplotlib.pyplot as plt
+
+    try:
+        with atomic_open(path, "wb") as f:
+            fig.savefig(f, format="png", dpi=110)
+    finally:
+        plt.close(fig)
+    return Path(path)
 
 
 def _umask() -> int:

@@ -9,7 +9,6 @@ rollback, replay and reset.
 
 from __future__ import annotations
 
-import math
 import shutil
 import subprocess
 import sys
