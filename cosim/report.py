@@ -468,7 +468,7 @@ def metrics_block(rows: dict) -> str:
 def estimate_quality(scenario, frame) -> dict:
     """How well d_hat follows the actual disturbance d of s in one SMC+ANN run.
 
-    Returns rms_d, rms_error (of d_hat - d) [rad/s2], their ratio and the
+    Returns rms_d, rms_error (of d_hat - d) [rad/s], their ratio and the
     correlation coefficient of d_hat and d, over the rows with a torque.
     """
     from .compare import actual_disturbance
@@ -542,8 +542,8 @@ def _claims(points: dict, mc: dict, estimate: dict, basins: dict, success: dict,
     lines.append(
         f"| \"the network estimates the system's error, not precisely but enough to "
         f"stabilise\" (Fig. 3(f)) | demo SMC+ANN run: RMS of the actual disturbance d of s "
-        f"{_g(estimate['rms_d'])} rad/s^2, RMS of d_hat - d {_g(estimate['rms_error'])} "
-        f"rad/s^2 (ratio {_g(estimate['ratio'])}), correlation of d_hat and d "
+        f"{_g(estimate['rms_d'])} rad/s, RMS of d_hat - d {_g(estimate['rms_error'])} "
+        f"rad/s (ratio {_g(estimate['ratio'])}), correlation of d_hat and d "
         f"{_g(estimate['corr'], 2)}; the run "
         f"{'stabilises' if ann['stabilized'] else 'does not stabilise'}. | "
         f"{'holds' if ann['stabilized'] and estimate['corr'] > 0 else 'does not hold'}"
@@ -679,7 +679,7 @@ def render(config: ReportConfig, points: dict, basins: dict, mc: dict, eig: list
       f"`tests/test_controllers.py::TestClosedForms::test_misprinted_two_l1_squared_does_not_match`.")
     w(f"3. **Eq. (12)'s inverse.** It prints `u = -M_s [...]`; Eqs. (6) and (8) have "
       f"`-M_s^-1 [...]`. At upright the controller's M_s is {errata['m_s_upright']:.4g} "
-      f"rad/(s^2 N m), so the printed law would apply {errata['m_s_upright'] ** 2:.4g} times "
+      f"rad/(N m s), so the printed law would apply {errata['m_s_upright'] ** 2:.4g} times "
       f"the torque that makes s' = -kappa sat(s/phi). Verified by "
       f"`tests/test_controllers.py::test_control_law_imposes_sliding_dynamics_on_its_model` "
       f"(with the inverse, s' = -(d_hat + kappa sw(s)) holds to 1e-11 on the model).")
