@@ -19,7 +19,7 @@ from pythonfmu.enums import Fmi2Status
 
 from furuta_model import (INPUT_INFO, MAX_SUBSTEP, STATE_INFO, ParameterError,
                           PendulumParameters, PendulumState, advance, check_state,
-                          parameter_info, parameter_names, substep_count)
+                          parameter_info, parameter_names)
 
 #: Default initial state of the FMU [rad, rad, rad/s, rad/s]: the paper's run
 #: starts the pendulum at about 23 deg = 0.4 rad.
@@ -133,7 +133,7 @@ class FurutaPendulum(Fmi2Slave):
         """Why doStep(current_time, step_size) cannot be taken ("" if it can)."""
         if not (step_size > 0.0 and math.isfinite(step_size)):
             return f"communication step size must be finite and > 0, got {step_size!r}"
-        if substep_count(step_size) > MAX_SUBSTEPS_PER_STEP:
+        if step_size > MAX_SUBSTEPS_PER_STEP * MAX_SUBSTEP:
             return (f"communication step size {step_size!r} s needs more than "
                     f"{MAX_SUBSTEPS_PER_STEP} internal steps of {MAX_SUBSTEP} s")
         tol = _TIME_RELATIVE_TOLERANCE * max(1.0, abs(self._time))

@@ -89,18 +89,21 @@ def solve_mass(m: tuple[float, float, float], b1: float, b2: float) -> tuple[flo
     return (m22 * b1 - m12 * b2) / det, (m11 * b2 - m12 * b1) / det
 
 
-def accelerations(x, tau: float, p: PendulumParameters) -> tuple[float, float]:
-    """Angular accelerations (th1'' [rad/s2], th2'' [rad/s2]) for torque ``tau`` [N.m]."""
+def dynamics(x, tau: float, p: PendulumParameters) -> tuple[float, float, float, float]:
+    """Time derivative dx/dt of the state for a base torque ``tau`` [N.m].
+
+    Solves M q'' = f + [tau, 0]^T of Eq. (2) for q'' (the plant's hot path:
+    one evaluation of the equations, the 2x2 solve written out).
+    """
     m11, m12, m22, f1, f2 = equations_of_motion(x[1], x[2], x[3], p)
     b1 = f1 + tau
     det = m11 * m22 - m12 * m12
-    return (m22 * b1 - m12 * f2) / det, (m11 * f2 - m12 * b1) / det
+    return (x[2], x[3], (m22 * b1 - m12 * f2) / det, (m11 * f2 - m12 * b1) / det)
 
 
-def dynamics(x, tau: float, p: PendulumParameters) -> tuple[float, float, float, float]:
-    """Time derivative dx/dt of the state for a base torque ``tau`` [N.m]."""
-    a1, a2 = accelerations(x, tau, p)
-    return (x[2], x[3], a1, a2)
+def accelerations(x, tau: float, p: PendulumParameters) -> tuple[float, float]:
+    """Angular accelerations (th1'' [rad/s2], th2'' [rad/s2]) for torque ``tau`` [N.m]."""
+    return dynamics(x, tau, p)[2:]
 
 
 def energy(x, p: PendulumParameters) -> float:

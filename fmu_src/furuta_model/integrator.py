@@ -30,18 +30,18 @@ def substep_count(step: float, max_substep: float = MAX_SUBSTEP) -> int:
     return max(1, math.ceil(ratio - _SUBSTEP_SLACK * max(1.0, ratio)))
 
 
-def rk4_step(deriv, x, h: float):
-    """One classic 4th-order Runge-Kutta step of dx/dt = deriv(x) for the 4-state pendulum.
+def rk4_step(deriv, x, h: float, *args):
+    """One classic 4th-order Runge-Kutta step of dx/dt = deriv(x, *args), 4 states.
 
     Written out for four states: this is the plant's hot path, and the
     unrolled form costs about half of a generic loop over the components.
     """
     x0, x1, x2, x3 = x
     hh = 0.5 * h
-    a0, a1, a2, a3 = deriv((x0, x1, x2, x3))
-    b0, b1, b2, b3 = deriv((x0 + hh * a0, x1 + hh * a1, x2 + hh * a2, x3 + hh * a3))
-    c0, c1, c2, c3 = deriv((x0 + hh * b0, x1 + hh * b1, x2 + hh * b2, x3 + hh * b3))
-    d0, d1, d2, d3 = deriv((x0 + h * c0, x1 + h * c1, x2 + h * c2, x3 + h * c3))
+    a0, a1, a2, a3 = deriv((x0, x1, x2, x3), *args)
+    b0, b1, b2, b3 = deriv((x0 + hh * a0, x1 + hh * a1, x2 + hh * a2, x3 + hh * a3), *args)
+    c0, c1, c2, c3 = deriv((x0 + hh * b0, x1 + hh * b1, x2 + hh * b2, x3 + hh * b3), *args)
+    d0, d1, d2, d3 = deriv((x0 + h * c0, x1 + h * c1, x2 + h * c2, x3 + h * c3), *args)
     h6 = h / 6.0
     return (x0 + h6 * (a0 + 2.0 * b0 + 2.0 * c0 + d0),
             x1 + h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1),
@@ -60,10 +60,6 @@ def advance(x, tau: float, p: PendulumParameters, step: float,
     """
     n = substep_count(step, max_substep)
     h = step / n
-
-    def deriv(y):
-        return dynamics(y, tau, p)
-
     for _ in range(n):
-        x = rk4_step(deriv, x, h)
+        x = rk4_step(dynamics, x, h, tau, p)
     return x
