@@ -34,20 +34,21 @@ class FmuRecipe:
 
     slave_module: str            #: module of the Fmi2Slave subclass, in fmu_src/
     class_name: str              #: its class; also the model identifier and file name
-    packages: tuple              #: package folders embedded in resources/
+    packages: tuple              #: packages and modules embedded in resources/
     direct_dependencies: dict    #: output name -> inputs it depends on directly
     initial_dependencies: dict   #: calculated output -> what its initial value depends on
 
 
 STATES = tuple(STATE_INFO)
+SUPPORT = HERE / "furuta_fmu_support.py"   # helpers both slaves share
 RECIPES = (
     # The plant's outputs are its states: they depend on no input directly.
     # Their initial values are the initial-state parameters.
-    FmuRecipe("furuta_pendulum_slave", "FurutaPendulum", (HERE / "furuta_model",),
+    FmuRecipe("furuta_pendulum_slave", "FurutaPendulum", (HERE / "furuta_model", SUPPORT),
               {name: [] for name in STATES}, {name: [f"{name}_0"] for name in STATES}),
     # The controller's outputs are functions of the measured state.
     FmuRecipe("smc_ann_controller_slave", "SmcAnnController",
-              (ROOT / "controllers", HERE / "furuta_model"),
+              (ROOT / "controllers", HERE / "furuta_model", SUPPORT),
               {name: list(STATES) for name in ("tau", "s", "d_hat", "kappa")}, {}),
 )
 assert set(INPUT_INFO) == {"tau"}

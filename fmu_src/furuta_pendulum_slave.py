@@ -13,10 +13,11 @@ from __future__ import annotations
 
 import math
 
-from pythonfmu import (DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave,
-                       Fmi2Variability, Real)
+from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability
 from pythonfmu.enums import Fmi2Status
 
+from furuta_fmu_support import (AUTHOR, DEFAULT_EXPERIMENT, LICENSE, register_real,
+                                time_problem)
 from furuta_model import (INPUT_INFO, MAX_SUBSTEP, STATE_INFO, ParameterError,
                           PendulumParameters, PendulumState, advance, check_state,
                           parameter_info, parameter_names)
@@ -25,10 +26,6 @@ from furuta_model import (INPUT_INFO, MAX_SUBSTEP, STATE_INFO, ParameterError,
 #: starts the pendulum at about 23 deg = 0.4 rad.
 DEFAULT_INITIAL_STATE = PendulumState(theta1=0.0, theta2=0.4, omega1=0.0, omega2=0.0)
 
-# currentCommunicationPoint must equal the FMU's own time; masters that compute
-# t_k = t0 + k h differ from t_{k-1} + h by a few ulp, far below this relative
-# tolerance, while a skipped or repeated step is off by a whole step.
-_TIME_RELATIVE_TOLERANCE = 1e-9
 # One doStep integrates ceil(H / 5 ms) substeps; a step needing more than this
 # (H > 5000 s) is refused, so that one call cannot run for hours (H = 1e300
 # would never return).
@@ -38,11 +35,11 @@ MAX_SUBSTEPS_PER_STEP = 1_000_000
 class FurutaPendulum(Fmi2Slave):
     """Damped Furuta pendulum with an internal 200 Hz classic RK4."""
 
-    author = "Furuta SMC+ANN co-simulation project"
+    author = AUTHOR
     description = ("Damped Furuta (rotary inverted) pendulum, torque on the base; "
                    "fixed-step RK4 at 200 Hz inside each communication step")
-    license = "MIT"
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
+    license = LICENSE
+    default_experiment = DEFAULT_EXPERIMENT
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -77,9 +74,7 @@ class FurutaPendulum(Fmi2Slave):
         self._refusal = "not initialized"
 
     def _register(self, name: str, value: float, unit: str, description: str, **kwargs) -> None:
-        setattr(self, name, value)
-        self.units[name] = unit
-        self.register_variable(Real(name, description=f"{description} [{unit}]", **kwargs))
+        register_real(self, name, value, unit, description, **kwargs)
 
     def _initial_value_setter(self, name: str):
         """Setter of ``<name>_0`` that also sets the output ``name`` (a parameter is
@@ -136,10 +131,9 @@ class FurutaPendulum(Fmi2Slave):
         if step_size > MAX_SUBSTEPS_PER_STEP * MAX_SUBSTEP:
             return (f"communication step size {step_size!r} s needs more than "
                     f"{MAX_SUBSTEPS_PER_STEP} internal steps of {MAX_SUBSTEP} s")
-        tol = _TIME_RELATIVE_TOLERANCE * max(1.0, abs(self._time))
-        if not abs(current_time - self._time) <= tol:
-            return (f"currentCommunicationPoint {current_time!r} s is not the FMU's time "
-                    f"{self._time!r} s (steps must be contiguous)")
+        problem = time_problem(current_time, self._time)
+        if problem:
+            return problem
         if not math.isfinite(self.tau):
             return f"input tau must be finite, got {self.tau!r}"
         return ""

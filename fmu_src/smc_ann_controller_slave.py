@@ -24,10 +24,11 @@ from __future__ import annotations
 
 import math
 
-from pythonfmu import (DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave,
-                       Fmi2Variability, Integer, Real)
+from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer
 from pythonfmu.enums import Fmi2Status
 
+from furuta_fmu_support import (AUTHOR, DEFAULT_EXPERIMENT, LICENSE, register_real,
+                                time_problem)
 from controllers import (ControlOutput, ControllerError, ControllerGains, SingularControlError,
                          SlidingModeController, Variant, gain_info, gain_names)
 from furuta_model import (STATE_INFO, UNCERTAIN_PARAMETERS, ParameterError,
@@ -50,17 +51,16 @@ OUTPUTS = {
 # Step sizes within this relative tolerance of sample_period are accepted:
 # masters that keep time in integer nanoseconds hand over steps a few ulp off.
 _STEP_RELATIVE_TOLERANCE = 1e-9
-_TIME_RELATIVE_TOLERANCE = 1e-9
 
 
 class SmcAnnController(Fmi2Slave):
     """Sliding mode controller of the Furuta pendulum, with optional RBF compensator."""
 
-    author = "Furuta SMC+ANN co-simulation project"
+    author = AUTHOR
     description = ("Sampled-data sliding mode controller (SMC, SMC+ANN) of the Furuta "
                    "pendulum; tau depends directly on the measured state")
-    license = "MIT"
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
+    license = LICENSE
+    default_experiment = DEFAULT_EXPERIMENT
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -99,11 +99,8 @@ class SmcAnnController(Fmi2Slave):
         self._time = 0.0
         self._refusal = "not initialized"
 
-    def _register(self, name, value, unit, description, getter=None, setter=None, **kwargs):
-        setattr(self, name, value)
-        self.units[name] = unit
-        self.register_variable(Real(name, description=f"{description} [{unit}]",
-                                    getter=getter, setter=setter, **kwargs))
+    def _register(self, name, value, unit, description, **kwargs):
+        register_real(self, name, value, unit, description, **kwargs)
 
     def _input_setter(self, name):
         def setter(value):
@@ -166,11 +163,7 @@ class SmcAnnController(Fmi2Slave):
         if not abs(step_size - period) <= _STEP_RELATIVE_TOLERANCE * period:
             return (f"communication step {step_size!r} s is not the controller's sampling "
                     f"period sample_period = {period!r} s")
-        tol = _TIME_RELATIVE_TOLERANCE * max(1.0, abs(self._time))
-        if not abs(current_time - self._time) <= tol:
-            return (f"currentCommunicationPoint {current_time!r} s is not the FMU's time "
-                    f"{self._time!r} s (steps must be contiguous)")
-        return ""
+        return time_problem(current_time, self._time)
 
     # -- helpers ------------------------------------------------------------
 
