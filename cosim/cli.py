@@ -262,6 +262,8 @@ def _system_command(args: argparse.Namespace) -> int:
     given = [k for k in ("controller", "theta1_0", "theta2_0", "omega1_0", "omega2_0",
                          "theta1_ref", "param_error", *gain_names(), "t_end", "step")
              if getattr(args, k, None) is not None] + (["plant"] if args.plant else [])
+    given += [k for k, default in (("backend", "fmu"), ("fmu", DEFAULT_FMU))
+              if getattr(args, k) != default]
     if given:
         raise UsageError(f"--system takes its scenario from the system file; "
                          f"--{given[0].replace('_', '-')} does not apply")

@@ -122,9 +122,9 @@ def compare(scenario: Scenario, out_dir: Path, backend: str = "fmu",
         metrics[variant.value] = {
             **compute_metrics(result.frame, scenario.theta1_ref, result.diverged),
             "diverged_at": result.diverged_at, "theta1_ref": scenario.theta1_ref}
+    plot(runs, scenario, out_dir / PLOT_NAME)  # first: a failing plot leaves no CSV
     for variant, result in runs.items():
         write_csv(result.frame, paths[variant])
-    plot(runs, scenario, out_dir / PLOT_NAME)
     print(format_table(metrics))
     print(f"wrote {', '.join(str(p) for p in paths.values())} and {out_dir / PLOT_NAME}")
     return 0

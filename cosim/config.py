@@ -27,6 +27,10 @@ from furuta_model import PendulumParameters, PendulumState, check_state
 #: Communication step of the master [s]: the controller runs at 100 Hz (paper).
 DEFAULT_STEP = 0.01
 
+#: Most communication steps one run may have: a run is logged in memory (one
+#: row per step) and takes ~40 us per step.
+MAX_STEPS = 10_000_000
+
 # t_end must be a whole number of steps; t_end / step computed in floating
 # point differs from an integer by a few ulp, a real mismatch by far more.
 _GRID_TOLERANCE = 1e-9
@@ -80,6 +84,9 @@ class Scenario:
         if abs(ratio - round(ratio)) > _GRID_TOLERANCE * max(1.0, ratio):
             raise ScenarioError(
                 f"t_end = {self.t_end!r} s is not a whole number of steps of {self.step!r} s")
+        if ratio > MAX_STEPS:
+            raise ScenarioError(f"t_end / step = {ratio:.4g} steps; at most {MAX_STEPS} "
+                                f"(about {MAX_STEPS * 40e-6 / 60:.0f} min of computation)")
         if not math.isfinite(self.theta1_ref):
             raise ScenarioError(f"theta1_ref must be finite, got {self.theta1_ref!r}")
         if not math.isfinite(self.param_error) or self.param_error <= -1.0:

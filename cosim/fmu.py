@@ -78,6 +78,7 @@ class FmuInstance:
         if not fmu_path.is_file():
             raise FmuError(f"FMU not found: {fmu_path} (build it with 'make fmu')")
         self.name = instance_name
+        self._initialized = False
         self._log = log
         self.last_message = ""
         self.last_status = ""
@@ -173,6 +174,7 @@ class FmuInstance:
             if integers:
                 s.setInteger([self.vr[n] for n in integers], [int(v) for v in integers.values()])
             s.exitInitializationMode()
+            self._initialized = True
         except FMICallException as exc:
             detail = f": {self.last_message}" if self.last_message else ""
             raise FmuError(f"{self.name}: {exc}{detail}") from exc
@@ -196,16 +198,18 @@ class FmuInstance:
         """fmi2Reset: the instance is as after instantiation, ready for ``initialize``."""
         self.last_message = ""
         self.check("fmi2Reset", self.dll.fmi2Reset(self.component))
+        self._initialized = False
 
     def close(self) -> None:
         """Terminate and free the instance and delete the extracted FMU (idempotent)."""
         slave, self._slave = self._slave, None
         try:
             if slave is not None and getattr(slave, "component", None) is not None:
-                try:
-                    slave.terminate()
-                except Exception:  # an instance in error state may refuse
-                    pass
+                if self._initialized:  # fmi2Terminate is allowed after initialization only
+                    try:
+                        slave.terminate()
+                    except Exception:  # an instance in error state may refuse
+                        pass
                 slave.freeInstance()
         finally:
             if self._unzip_dir is not None:

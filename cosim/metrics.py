@@ -10,7 +10,7 @@ iae_theta2         rad.s      integral of |theta2| dt (trapezoidal)
 int_tau2           N2.m2.s    integral of tau^2 dt; exact for the zero-order hold:
                               h * sum of tau_k^2 over the applied torques k < N
 tv_tau             N.m        total variation sum |tau_{k+1} - tau_k|
-final_theta1       rad        theta1 at the last logged point
+final_theta1       rad        theta1 at the last logged point with a finite theta1
 =================  =========  =====================================================
 """
 
@@ -54,5 +54,5 @@ def compute_metrics(frame: pd.DataFrame, theta1_ref: float = 0.0,
         "iae_theta2": float(np.sum(0.5 * (e2[1:] + e2[:-1]) * dt)),
         "int_tau2": float(np.sum(tau[:-1] ** 2 * dt)),
         "tv_tau": float(np.sum(np.abs(np.diff(tau)))),
-        "final_theta1": float(frame["theta1"].iloc[-1]),
+        "final_theta1": float(frame["theta1"].dropna().iloc[-1]),
     }

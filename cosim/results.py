@@ -25,12 +25,18 @@ def check_writable(path: Path) -> Path:
     path = Path(path)
     if path.is_dir():
         raise ResultFileError(f"output path {path} is a folder, not a file")
+    if path.is_symlink() or (path.exists() and not path.is_file()):
+        # The atomic rename would replace a link or a device node by a file.
+        raise ResultFileError(f"output path {path} exists and is not a regular file")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
+        # A real probe: access() does not tell for root, read-only mounts or /proc.
+        fd, probe = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".probe")
+        os.close(fd)
+        os.unlink(probe)
     except OSError as exc:
-        raise ResultFileError(f"cannot create the folder of {path}: {exc.strerror}") from exc
-    if not os.access(path.parent, os.W_OK):
-        raise ResultFileError(f"folder {path.parent} is not writable")
+        raise ResultFileError(f"cannot write into the folder of {path}: "
+                              f"{exc.strerror or exc}") from exc
     return path
 
 

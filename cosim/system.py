@@ -240,31 +240,54 @@ def read_ssp(path: Path, dest: Path) -> SystemDescription:
     system = root.find("ssd:System", NS)
     if system is None:
         raise SystemFileError(f"{path}: SystemStructure.ssd has no System")
-    components = []
+    components, names = [], {}
     for comp in system.iterfind("ssd:Elements/ssd:Component", NS):
         source = comp.get("source", "")
-        params = {}
-        for p in comp.iterfind(".//ssv:Parameter", NS):
-            value = next(iter(p))
-            params[p.get("name")] = _number(value.get("value"), value.tag.split("}")[1])
-        components.append(Component(comp.get("name"), Path(source).name, params))
         if not (Path(dest) / source).is_file():
             raise SystemFileError(f"{path}: component {comp.get('name')!r} source {source!r} "
-                               f"is not in the archive")
-    connections = tuple(
-        Connection((c.get("startElement"), c.get("startConnector")),
-                   (c.get("endElement"), c.get("endConnector")))
-        for c in system.iterfind("ssd:Connections/ssd:Connection", NS))
+                                  f"is not in the archive")
+        variables = names[comp.get("name")] = _fmu_variables(Path(dest) / source)
+        params = {}
+        for p in comp.iterfind(".//ssv:Parameter", NS):
+            name, value = p.get("name"), next(iter(p), None)
+            if name not in variables or value is None:
+                raise SystemFileError(f"{path}: component {comp.get('name')!r} has no "
+                                      f"variable {name!r}, or its value is missing")
+            params[name] = _parse(path, f"{comp.get('name')}.{name}", value.get("value"),
+                                  value.tag.split("}")[1])
+        components.append(Component(comp.get("name"), Path(source).name, params))
+    connections = []
+    for c in system.iterfind("ssd:Connections/ssd:Connection", NS):
+        conn = Connection((c.get("startElement"), c.get("startConnector")),
+                          (c.get("endElement"), c.get("endConnector")))
+        for element, connector in (conn.start, conn.end):
+            if connector not in names.get(element, {}):
+                raise SystemFileError(f"{path}: a connection names {element}.{connector}, "
+                                      f"which no component has")
+        connections.append(conn)
     experiment = root.find("ssd:DefaultExperiment", NS)
     if experiment is None or experiment.get("stopTime") is None:
         raise SystemFileError(f"{path}: no DefaultExperiment stopTime")
     controller = next((c for c in components if "sample_period" in c.parameters), None)
     if controller is None:
         raise SystemFileError(f"{path}: no component has a sample_period (the step)")
-    return SystemDescription(root.get("name", path.stem), tuple(components), connections,
-                             float(experiment.get("startTime", 0.0)),
-                             float(experiment.get("stopTime")),
-                             float(controller.parameters["sample_period"]))
+    start = _parse(path, "startTime", experiment.get("startTime", "0"), "Real")
+    stop = _parse(path, "stopTime", experiment.get("stopTime"), "Real")
+    step = float(controller.parameters["sample_period"])
+    if not (math.isfinite(step) and step > 0 and math.isfinite(start) and math.isfinite(stop)
+            and stop > start):
+        raise SystemFileError(f"{path}: needs finite times, stopTime > startTime and "
+                              f"sample_period > 0 (got {start!r}, {stop!r}, {step!r})")
+    return SystemDescription(root.get("name", path.stem), tuple(components), tuple(connections),
+                             start, stop, step)
+
+
+def _parse(path: Path, what: str, text, typ: str):
+    """``text`` as the number of FMI type ``typ``, or SystemFileError naming ``what``."""
+    try:
+        return _number(text, typ)
+    except (TypeError, ValueError):
+        raise SystemFileError(f"{path}: {what} = {text!r} is not a valid {typ}") from None
 
 
 # -- OSP (libcosim) ----------------------------------------------------------------
@@ -332,9 +355,7 @@ def run_system(desc: SystemDescription, fmu_dir: Path, coupling: str = "gauss-se
         logged = {}
         for column in COLUMNS[1:]:
             owner = next((c for c in desc.components
-                          if column in instances[c.name].vr and
-                          instances[c.name].model_description and
-                          _is_output(instances[c.name], column)), None)
+                          if _is_output(instances[c.name], column)), None)
             if owner is None:
                 raise SystemFileError(f"no component has an output {column!r} to log")
             if column not in outputs_of[owner.name]:
@@ -405,13 +426,20 @@ def _master_loop(desc, n, coupling, instances, outputs_of, inputs_of, out_ports,
             rows.append((t, *y, nan, nan, nan, nan))
             diverged_at = t
             break
-        rows.append((t, *y, *(values[(logged[name], name)] for name in COLUMNS[5:])))
+        u = tuple(values[(logged[name], name)] for name in COLUMNS[5:])
+        if not all(math.isfinite(v) for v in u):
+            # The controller has no torque for this state (M_s = 0, see its log).
+            rows.append((t, *y, nan, nan, nan, nan))
+            diverged_at, reason = t, "the controller's outputs are not finite"
+            break
+        rows.append((t, *y, *u))
         if k == n:
             break
         finish_exchange()
         for c in order:
             if not instances[c].do_step(t, h):
                 diverged_at, reason = t + h, f"{c} discarded the step from t = {t:.10g} s"
+                break
         if diverged_at is not None:
             rows.append((diverged_at, *(nan,) * 8))
             break

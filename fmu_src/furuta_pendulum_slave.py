@@ -30,6 +30,7 @@ DEFAULT_INITIAL_STATE = PendulumState(theta1=0.0, theta2=0.4, omega1=0.0, omega2
 # (H > 5000 s) is refused, so that one call cannot run for hours (H = 1e300
 # would never return).
 MAX_SUBSTEPS_PER_STEP = 1_000_000
+_NOT_INITIALIZED = "not initialized"
 
 
 class FurutaPendulum(Fmi2Slave):
@@ -71,17 +72,19 @@ class FurutaPendulum(Fmi2Slave):
         self._time = 0.0
         # Why the instance refuses to step ("" when it does not): set by a
         # refused initialization.
-        self._refusal = "not initialized"
+        self._refusal = _NOT_INITIALIZED
 
     def _register(self, name: str, value: float, unit: str, description: str, **kwargs) -> None:
         register_real(self, name, value, unit, description, **kwargs)
 
     def _initial_value_setter(self, name: str):
-        """Setter of ``<name>_0`` that also sets the output ``name`` (a parameter is
-        set only before initialization ends, when the output is its initial value)."""
+        """Setter of ``<name>_0`` that, before initialization ends, also sets the output
+        ``name`` (then its initial value).  A fixed parameter set later (FMI forbids
+        it; pythonfmu does not stop it) changes neither the state nor the output."""
         def setter(value):
             setattr(self, f"{name}_0", value)
-            setattr(self, name, value)
+            if self._refusal == _NOT_INITIALIZED:
+                setattr(self, name, value)
         return setter
 
     # -- FMI calls ----------------------------------------------------------

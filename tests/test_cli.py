@@ -81,6 +81,8 @@ def test_explicit_flags_override_the_preset(tmp_path):
     (["run", "--fmu", "missing.fmu"], "FMU not found"),
     (["run", "--backend", "python", "--out", "."], "folder"),
     (["compare", "--controller", "smc-ann"], "unrecognized"),
+    (["run", "--backend", "python", "--t-end", "2", "--step", "1e-7"], "at most"),
+    (["run", "--backend", "python", "--out", "/proc/no/x.csv"], "cannot write"),
     ([], "required"),
 ])
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, args, needle):
@@ -111,3 +113,17 @@ def test_compare_writes_three_csvs_a_plot_and_a_table(plant_fmu, tmp_path):
         assert name in p.stdout
     assert (tmp_path / "res" / "compare.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "settling" in p.stdout
+
+
+def test_output_over_a_link_or_device_is_refused(tmp_path):
+    """The atomic rename would replace the link (or /dev/null) by a regular file."""
+    target = tmp_path / "target.csv"
+    target.write_text("keep")
+    link = tmp_path / "link.csv"
+    link.symlink_to(target)
+    p = cosim("run", "--backend", "python", "--t-end", "0.1", "--out", link, cwd=tmp_path)
+    assert p.returncode == 2 and "not a regular file" in p.stderr
+    assert link.is_symlink() and target.read_text() == "keep"
+    p = cosim("run", "--backend", "python", "--t-end", "0.1", "--out", "/dev/null",
+              cwd=tmp_path)
+    assert p.returncode == 2 and "not a regular file" in p.stderr

@@ -252,3 +252,13 @@ def test_reset_and_new_initialization_repeat_the_first_run(plant_fmu, backend):
         plant.reset()
         again = run_closed_loop(scenario, plant).frame
     assert_allclose(again.to_numpy(), first.to_numpy(), rtol=0, atol=0)
+
+
+def test_fixed_parameter_set_after_initialization_leaves_the_state(plant_fmu):
+    """FMI forbids it and pythonfmu does not stop it: it must not move the pendulum."""
+    with FmuPlant(plant_fmu) as plant:
+        plant.initialize(PendulumParameters(), PendulumState(0, 0.2, 0, 0))
+        assert plant.do_step(0.0, 0.01, 0.0)
+        before = plant.outputs()
+        plant.slave.setReal([plant.vr["theta2_0"]], [1.0])
+        assert plant.outputs() == before

@@ -284,3 +284,31 @@ def test_cli_runs_the_system(built, tmp_path):
                         "--lambda-u", "2"], capture_output=True, text=True, timeout=300,
                        cwd=tmp_path)
     assert p.returncode == 2 and "--lambda-u does not apply" in p.stderr
+
+
+def _corrupt_copy(tmp_path, old: str, new: str) -> Path:
+    out = tmp_path / "corrupt.ssp"
+    with zipfile.ZipFile(SSP) as src, zipfile.ZipFile(out, "w") as dst:
+        for info in src.infolist():
+            data = src.read(info.filename)
+            if info.filename == "SystemStructure.ssd":
+                assert old.encode() in data
+                data = data.replace(old.encode(), new.encode(), 1)
+            dst.writestr(info, data)
+    return out
+
+
+@pytest.mark.parametrize("old,new,expected", [
+    ('stopTime="10.0"', 'stopTime="ten"', "stopTime"),
+    ('<ssv:Real value="0.1" />', '<ssv:Real value="abc" />', "not a valid Real"),
+    ('endElement="plant"', 'endElement="plantX"', "plantX"),
+    ('<ssv:Real value="0.01" />', '<ssv:Real value="0.0" />', "sample_period > 0"),
+])
+def test_corrupt_ssp_is_a_one_line_error(built, tmp_path, old, new, expected):
+    bad = _corrupt_copy(tmp_path, old, new)
+    p = subprocess.run([sys.executable, "-m", "cosim", "run", "--system", str(bad),
+                        "--out", str(tmp_path / "x.csv")], capture_output=True, text=True,
+                       timeout=300, cwd=tmp_path)
+    assert p.returncode == 2, p.stderr
+    assert expected in p.stderr and "Traceback" not in p.stderr
+    assert not (tmp_path / "x.csv").exists()
