@@ -54,6 +54,21 @@ class Variant(str, Enum):
     SMC_SAT = "smc-sat"
     SMC_ANN = "smc-ann"
 
+    @property
+    def code(self) -> int:
+        """Integer code of the variant (the controller FMU's ``variant``): 0, 1, 2."""
+        return list(Variant).index(self)
+
+    @classmethod
+    def from_code(cls, code: int) -> "Variant":
+        """The variant of an integer code; ControllerError for an unknown one."""
+        variants = list(cls)
+        if isinstance(code, bool) or not isinstance(code, int) or not 0 <= code < len(variants):
+            raise ControllerError(
+                "variant must be " + ", ".join(f"{i} ({v.value})" for i, v in enumerate(variants))
+                + f", got {code!r}")
+        return variants[code]
+
 
 def _gain(default: float, description: str, unit: str, rule: str) -> float:
     return field(default=default,

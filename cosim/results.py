@@ -89,8 +89,3 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
-
-
-def read_csv(path) -> pd.DataFrame:
-    """Read a result CSV written by :func:`write_csv`."""
-    return pd.read_csv(path)

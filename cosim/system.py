@@ -45,7 +45,7 @@ from xml.etree import ElementTree as ET
 
 import pandas as pd
 
-from controllers import Variant, gain_names
+from controllers import gain_names
 from furuta_model import UNCERTAIN_PARAMETERS
 
 from .config import Scenario
@@ -56,7 +56,6 @@ from .plant import OUTPUT_NAMES, _start_values
 SYSTEM_NAME = "FurutaClosedLoop"
 PLANT_FMU = "FurutaPendulum.fmu"
 CONTROLLER_FMU = "SmcAnnController.fmu"
-VARIANT_CODES = {Variant.SMC_SGN: 0, Variant.SMC_SAT: 1, Variant.SMC_ANN: 2}
 COUPLINGS = ("gauss-seidel", "jacobi")
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -112,7 +111,7 @@ def closed_loop_system(scenario: Scenario) -> SystemDescription:
     plant = Component("plant", PLANT_FMU,
                       _start_values(scenario.plant, scenario.initial_state))
     controller = Component("controller", CONTROLLER_FMU, {
-        "variant": VARIANT_CODES[scenario.controller],
+        "variant": scenario.controller.code,
         **{n: getattr(scenario.gains, n) for n in gain_names()},
         "theta1_ref": scenario.theta1_ref,
         "sample_period": scenario.step,

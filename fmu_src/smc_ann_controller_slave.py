@@ -34,8 +34,6 @@ from controllers import (ControlOutput, ControllerError, ControllerGains, Singul
 from furuta_model import (STATE_INFO, UNCERTAIN_PARAMETERS, ParameterError,
                           PendulumParameters, PendulumState, parameter_info)
 
-#: Integer codes of the ``variant`` parameter.
-VARIANT_CODES = {0: Variant.SMC_SGN, 1: Variant.SMC_SAT, 2: Variant.SMC_ANN}
 #: Gain defaults of the FMU: those of the master's ``demo`` preset.
 DEMO_GAINS = {"lambda_u": 3.0}
 #: Relative error of the default ``*_hat`` parameters: the paper's +15 %.
@@ -128,15 +126,11 @@ class SmcAnnController(Fmi2Slave):
     def _build_controller(self) -> str:
         """Make the controller from the parameters; return why not ("" on success)."""
         try:
-            if self.variant not in VARIANT_CODES:
-                raise ControllerError(
-                    f"variant must be 0 (smc-sgn), 1 (smc-sat) or 2 (smc-ann), "
-                    f"got {self.variant!r}")
             model = PendulumParameters().with_values(
                 c1=0.0, c2=0.0, **{n: getattr(self, f"{n}_hat") for n in MODEL_PARAMETERS})
             gains = ControllerGains(**{n: getattr(self, n) for n in gain_names()})
             self._controller = SlidingModeController(
-                model, gains, VARIANT_CODES[self.variant], dt=self.sample_period,
+                model, gains, Variant.from_code(self.variant), dt=self.sample_period,
                 theta1_ref=self.theta1_ref)
         except (ControllerError, ParameterError) as exc:
             self._controller = None
