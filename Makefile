@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 FMU    := build/FurutaPendulum.fmu
 FMUS   := $(FMU) build/SmcAnnController.fmu
 SYSTEMS := build/FurutaClosedLoop.ssp build/FurutaClosedLoop/OspSystemStructure.xml
-FMU_SOURCES := $(wildcard fmu_src/*.py fmu_src/furuta_model/*.py controllers/*.py)
+FMU_SOURCES := $(wildcard fmu_src/embedded/*.py fmu_src/embedded/furuta_model/*.py fmu_src/packaging/*.py controllers/*.py)
 
 .PHONY: all venv fmu demo test bench report crosscheck clean
 
@@ -24,7 +24,7 @@ fmu: $(FMUS) $(SYSTEMS)
 
 # One build makes both FMUs (grouped target), then the two system files of them.
 $(FMUS) &: $(STAMP) $(FMU_SOURCES)
-	$(PY) fmu_src/build_fmu.py --dest build
+	$(PY) -m fmu_src.packaging.build --dest build
 
 $(SYSTEMS) &: $(FMUS) cosim/system.py cosim/config.py
 	$(PY) -m cosim.system --dest build

@@ -104,9 +104,9 @@ def test_default_experiment_capabilities_and_structure(plant_fmu):
 
 def test_guid_is_a_function_of_the_content(plant_fmu, tmp_path):
     """Rebuilding unchanged sources gives the same GUID (tools cache FMUs by GUID)."""
-    build = Path(__file__).resolve().parents[1] / "fmu_src" / "build_fmu.py"
-    subprocess.run([sys.executable, str(build), "--dest", str(tmp_path)], check=True,
-                   capture_output=True, timeout=300)
+    subprocess.run([sys.executable, "-m", "fmu_src.packaging.build", "--dest", str(tmp_path)],
+                   check=True, capture_output=True, timeout=300,
+                   cwd=Path(__file__).resolve().parents[1])
     assert _root(tmp_path / "FurutaPendulum.fmu").get("guid") == _root(plant_fmu).get("guid")
 
 

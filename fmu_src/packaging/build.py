@@ -1,4 +1,4 @@
-"""Build the project's FMUs with pythonfmu: ``python fmu_src/build_fmu.py [--dest DIR]``.
+"""Build the project's FMUs with pythonfmu: ``python -m fmu_src.packaging.build [--dest DIR]``.
 
 * ``FurutaPendulum.fmu``: the plant; embeds its slave and ``furuta_model``.
 * ``SmcAnnController.fmu``: the controller; embeds its slave, ``controllers``
@@ -6,7 +6,7 @@
 
 Everything embedded uses only the standard library, so the FMUs run in any
 Python 3.10+ that can load pythonfmu's binary.  After pythonfmu, the
-modelDescription is completed by :mod:`fmi_annotate` (units, dependencies,
+modelDescription is completed by :mod:`fmu_src.packaging.annotate` (units, dependencies,
 content GUID).
 """
 
@@ -21,18 +21,18 @@ from pathlib import Path
 
 from pythonfmu import FmuBuilder
 
-from fmi_annotate import annotate_fmu
+from .annotate import annotate_fmu
 from furuta_model import INPUT_INFO, STATE_INFO, UNIT_DEFINITIONS
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
+ROOT = Path(__file__).resolve().parents[2]
+EMBEDDED = ROOT / "fmu_src" / "embedded"   # what the FMUs embed
 
 
 @dataclass(frozen=True)
 class FmuRecipe:
     """What one FMU is built from."""
 
-    slave_module: str            #: module of the Fmi2Slave subclass, in fmu_src/
+    slave_module: str            #: module of the Fmi2Slave subclass, in fmu_src/embedded/
     class_name: str              #: its class; also the model identifier and file name
     packages: tuple              #: packages and modules embedded in resources/
     direct_dependencies: dict    #: output name -> inputs it depends on directly
@@ -40,15 +40,15 @@ class FmuRecipe:
 
 
 STATES = tuple(STATE_INFO)
-SUPPORT = HERE / "furuta_fmu_support.py"   # helpers both slaves share
+SUPPORT = EMBEDDED / "furuta_fmu_support.py"   # helpers both slaves share
 RECIPES = (
     # The plant's outputs are its states: they depend on no input directly.
     # Their initial values are the initial-state parameters.
-    FmuRecipe("furuta_pendulum_slave", "FurutaPendulum", (HERE / "furuta_model", SUPPORT),
+    FmuRecipe("furuta_pendulum_slave", "FurutaPendulum", (EMBEDDED / "furuta_model", SUPPORT),
               {name: [] for name in STATES}, {name: [f"{name}_0"] for name in STATES}),
     # The controller's outputs are functions of the measured state.
     FmuRecipe("smc_ann_controller_slave", "SmcAnnController",
-              (ROOT / "controllers", HERE / "furuta_model", SUPPORT),
+              (ROOT / "controllers", EMBEDDED / "furuta_model", SUPPORT),
               {name: list(STATES) for name in ("tau", "s", "d_hat", "kappa")}, {}),
 )
 assert set(INPUT_INFO) == {"tau"}
@@ -61,7 +61,7 @@ def build(recipe: FmuRecipe, dest: Path) -> Path:
     # Build next to the target and rename: an interrupted build leaves no
     # half-written FMU under the final name.
     with tempfile.TemporaryDirectory(dir=dest, prefix=".build-") as tmp:
-        built = FmuBuilder.build_FMU(HERE / f"{recipe.slave_module}.py",
+        built = FmuBuilder.build_FMU(EMBEDDED / f"{recipe.slave_module}.py",
                                      dest=Path(tmp) / target.name,
                                      project_files=list(recipe.packages),
                                      canGetAndSetFMUstate=True, canSerializeFMUstate=True)

@@ -1,0 +1,9 @@
+"""What goes into the FMUs, and what builds them.
+
+* ``fmu_src/embedded/``: the code packaged into the FMUs (the model package
+  ``furuta_model``, the slaves and their shared support).  It must stand alone:
+  standard library and pythonfmu only.  Installed as top-level modules, so the
+  master and the controllers import ``furuta_model`` directly.
+* ``fmu_src.packaging``: the build steps (pythonfmu, completion of the
+  modelDescription).  They may import anything; nothing embedded imports them.
+"""
