@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 FMU    := build/FurutaPendulum.fmu
 FMUS   := $(FMU) build/SmcAnnController.fmu
 SYSTEMS := build/FurutaClosedLoop.ssp build/FurutaClosedLoop/OspSystemStructure.xml
-FMU_SOURCES := $(wildcard fmu_src/embedded/*.py fmu_src/embedded/furuta_model/*.py fmu_src/packaging/*.py controllers/*.py)
+FMU_SOURCES := $(wildcard fmu_src/embedded/*.py fmu_src/embedded/furuta_model/*.py fmu_src/packaging/*.py fmu_src/packaging/native_loader/* controllers/*.py)
 
 .PHONY: all venv fmu demo test bench report crosscheck clean
 

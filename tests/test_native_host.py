@@ -1,10 +1,10 @@
 """The plant FMU in a native, non-Python host: tools/fmi_host/fmi2_host.c.
 
 The C importer is compiled with gcc and loads the FMU's binary the way C tools
-(OMSimulator, fmuCheck, Dymola) do.  A pythonfmu binary is not linked to libpython,
-so the host runs with the interpreter's shared libpython preloaded (LD_PRELOAD) and
-PYTHONHOME pinned to that interpreter, in an otherwise clean environment: no
-PYTHONPATH, no VIRTUAL_ENV (the slave uses the standard library only).
+(OMSimulator, fmuCheck, Dymola) do, in a clean environment: no LD_PRELOAD, no
+PYTHONHOME, no PYTHONPATH, PATH=/usr/bin:/bin (whose python3 is, on the
+development machines, another CPython installation than the one that builds the
+FMU).  The FMU's native loader finds the CPython by itself.
 
 Oracle: a second importer, fmpy, through cosim.plant.FmuPlant, on the same scenario.
 """
@@ -147,12 +147,14 @@ def _assert_clean_exit(result: subprocess.CompletedProcess) -> None:
         assert sign not in result.stderr, result.stderr
 
 
-def test_native_host_equals_fmpy(host, fmu_dir, libpython, plant_fmu, tmp_path):
+def test_native_host_equals_fmpy(host, fmu_dir, plant_fmu, tmp_path):
+    """No set-up at all: no LD_PRELOAD, no PYTHONHOME, PATH=/usr/bin:/bin, whose
+    python3 is another CPython installation than the one that built the FMU."""
     params, x0, step, taus = _scenario()
     tau_file = tmp_path / "tau.txt"
     tau_file.write_text("".join(f"{float(t)!r}\n" for t in taus))
     result = _run(host, [fmu_dir, step, len(taus), tau_file, *_start_values(params, x0)],
-                  _preload_env(libpython))
+                  _clean_env())
     _assert_clean_exit(result)
     header, rows = _host_csv(result.stdout)
     assert header == ["time", *OUTPUT_NAMES]
@@ -163,40 +165,56 @@ def test_native_host_equals_fmpy(host, fmu_dir, libpython, plant_fmu, tmp_path):
     assert_allclose(rows[:, 1:], expected, rtol=SAME_CODE_RTOL, atol=0)
 
 
-def test_native_host_reset_replays_the_first_run(host, fmu_dir, libpython):
+def test_the_readme_recipe_of_before_still_works(host, fmu_dir, libpython, plant_fmu, tmp_path):
+    """LD_PRELOAD and PYTHONHOME set by hand: the loader uses the preloaded CPython."""
+    params, x0, step, taus = _scenario()
+    tau_file = tmp_path / "tau.txt"
+    tau_file.write_text("".join(f"{float(t)!r}\n" for t in taus))
+    result = _run(host, [fmu_dir, step, len(taus), tau_file, *_start_values(params, x0)],
+                  _preload_env(libpython))
+    _assert_clean_exit(result)
+    expected = _fmpy_outputs(plant_fmu, params, x0, step, taus)
+    assert_allclose(_host_csv(result.stdout)[1][:, 1:], expected, rtol=SAME_CODE_RTOL, atol=0)
+
+
+def test_native_host_reset_replays_the_first_run(host, fmu_dir):
     """fmi2Reset and a new initialization give the first run again, bit for bit."""
     params, x0, step, _ = _scenario()
     result = _run(host, ["--reset-check", fmu_dir, step, 100, 0.05, *_start_values(params, x0)],
-                  _preload_env(libpython))
+                  _clean_env())
     _assert_clean_exit(result)
     assert len(result.stdout.splitlines()) == 1 + 101
 
 
-def test_native_host_reports_a_refused_initialization(host, fmu_dir, libpython):
+def test_native_host_reports_a_refused_initialization(host, fmu_dir):
     """The FMU's refusal reaches the C logger with its status, and the host says which
     call failed."""
-    result = _run(host, [fmu_dir, 0.01, 10, 0.0, "m2=-1"], _preload_env(libpython))
+    result = _run(host, [fmu_dir, 0.01, 10, 0.0, "m2=-1"], _clean_env())
     assert result.returncode == EXIT_FMI, result.stderr
     assert "[plant] error" in result.stderr
     assert "parameter m2 (pendulum mass) must be > 0" in result.stderr
     assert "fmi2DoStep (t = 0 s, h = 0.01 s) returned discard" in result.stderr
 
 
-def test_without_preload_the_binary_does_not_load(host, fmu_dir, libpython):
-    """What OMSimulator, fmuCheck & co. meet: a clear dlopen error, not a segfault."""
-    result = _run(host, [fmu_dir, 0.01, 10, 0.0], _clean_env())
-    assert result.returncode == EXIT_LOAD, result.stderr
-    binary = fmu_dir / "binaries" / "linux64" / "FurutaPendulum.so"
-    assert f"cannot load the FMU's binary: {binary}: undefined symbol: " in result.stderr
-    assert "LD_PRELOAD" in result.stderr
-    assert result.stdout == ""
+def _loaded_libpythons(stderr: str) -> list[str]:
+    """libpython files the dynamic loader initialised (LD_DEBUG=libs lines)."""
+    return sorted({line.split("calling init: ")[1].strip() for line in stderr.splitlines()
+                   if "calling init: " in line and "libpython3" in line})
 
 
-def test_pythonhome_pins_the_interpreter_against_another_python3_on_path(
-        host, fmu_dir, libpython, tmp_path):
-    """pythonfmu 0.7 sets no program name: the embedded interpreter takes the standard
-    library of the first python3 on PATH.  A decoy installation of the same version
-    there breaks the start-up (this is what the README warns of); PYTHONHOME fixes it."""
+def test_the_build_interpreter_comes_before_the_sonames(host, fmu_dir, libpython):
+    """In a clean environment the loader takes the libpython recorded at build time,
+    although the soname libpython3.X.so.1.0 would find another installation first."""
+    result = _run(host, [fmu_dir, 0.01, 5, 0.0], _clean_env(LD_DEBUG="libs"))
+    _assert_clean_exit(result)
+    assert _loaded_libpythons(result.stderr) == [str(libpython)]
+
+
+def test_a_decoy_python_on_path_and_a_wrong_pythonhome_change_nothing(
+        host, fmu_dir, tmp_path):
+    """The interpreter's home is that of the libpython loaded.  A decoy installation of
+    the same version first on PATH (which broke pythonfmu's start-up with "Fatal Python
+    error" before) and PYTHONHOME pointing at it do not matter."""
     decoy = tmp_path / "decoy"
     (decoy / "bin").mkdir(parents=True)
     (decoy / "bin" / "python3").write_text("#!/bin/sh\n")
@@ -206,15 +224,94 @@ def test_pythonhome_pins_the_interpreter_against_another_python3_on_path(
     (stdlib / "os.py").write_text("")  # the landmark CPython looks for
     path = f"{decoy / 'bin'}:/usr/bin:/bin"
     args = [fmu_dir, 0.01, 10, 0.0]
+    reference = _run(host, args, _clean_env())
+    _assert_clean_exit(reference)
+    for env in (_clean_env(PATH=path), _clean_env(PATH=path, PYTHONHOME=str(decoy))):
+        result = _run(host, args, env)
+        _assert_clean_exit(result)
+        assert result.stdout == reference.stdout
 
-    broken = _run(host, args, _clean_env(PATH=path, LD_PRELOAD=str(libpython)))
-    assert broken.returncode != 0
-    assert "Fatal Python error" in broken.stderr
-    assert f"stdlib dir = '{stdlib}'" in broken.stderr
 
-    pinned = _run(host, args, {**_preload_env(libpython), "PATH": path})
-    _assert_clean_exit(pinned)
-    assert len(pinned.stdout.splitlines()) == 1 + 11
+def _other_pythons() -> list[Path]:
+    """Shared libpythons 3.10+ of other installations on this machine (pyenv's)."""
+    found = []
+    for minor in (10, 11, 12, 13):
+        for lib in Path.home().glob(f".pyenv/versions/3.{minor}.*/lib/libpython3.{minor}.so.1.0"):
+            if lib.resolve() != _shared_libpython().resolve():
+                found.append(lib)
+    return found
+
+
+def test_furuta_fmu_libpython_selects_the_interpreter(host, fmu_dir):
+    """$FURUTA_FMU_LIBPYTHON names the libpython to load: another minor version gives
+    the same bits (stable ABI), and it is that library that the loader initialised."""
+    others = _other_pythons()
+    if not others:
+        pytest.skip("no other shared CPython 3.10+ installed to select")
+    args = [fmu_dir, 0.01, 50, 0.02, "theta2_0=0.3"]
+    reference = _run(host, args, _clean_env())
+    _assert_clean_exit(reference)
+    for lib in others:
+        result = _run(host, args, _clean_env(FURUTA_FMU_LIBPYTHON=str(lib), LD_DEBUG="libs"))
+        _assert_clean_exit(result)
+        assert _loaded_libpythons(result.stderr) == [str(lib)]
+        assert result.stdout == reference.stdout
+
+
+@pytest.mark.parametrize("target, reason", [
+    ("/nonexistent/libpython3.11.so.1.0", "cannot open shared object file"),
+    ("/etc/passwd", "invalid ELF header"),
+    ("libc.so.6", "not a CPython library (no Py_GetVersion)"),
+])
+def test_a_bad_furuta_fmu_libpython_is_refused_with_a_message(host, fmu_dir, target, reason):
+    """An explicit choice that is not a CPython 3.10+: fmi2Instantiate returns NULL after
+    an error message naming the variable and the reason; no fallback, no crash."""
+    result = _run(host, [fmu_dir, 0.01, 10, 0.0], _clean_env(FURUTA_FMU_LIBPYTHON=target))
+    assert result.returncode == EXIT_FMI, result.stderr
+    assert "[plant] error logStatusError: no usable Python for this FMU" in result.stderr
+    assert f"$FURUTA_FMU_LIBPYTHON = {target}: " in result.stderr
+    assert reason in result.stderr
+    assert "set FURUTA_FMU_LIBPYTHON to the path of its libpython3.X.so.1.0" in result.stderr
+    assert "fmi2Instantiate returned NULL" in result.stderr
+    assert result.stdout == ""
+
+
+def test_a_too_old_python_is_refused(host, fmu_dir):
+    old = sorted(Path.home().glob(".pyenv/versions/3.9.*/lib/libpython3.9.so.1.0"))
+    if not old:
+        pytest.skip("no CPython 3.9 shared library installed to try")
+    result = _run(host, [fmu_dir, 0.01, 10, 0.0], _clean_env(FURUTA_FMU_LIBPYTHON=str(old[0])))
+    assert result.returncode == EXIT_FMI, result.stderr
+    assert "is too old (3.10 or newer needed)" in result.stderr
+
+
+def _all_libpythons() -> list[str]:
+    """Every libpython3.1x.so.1.0 the dynamic loader could find (ld.so.cache), plus the
+    one recorded at build time."""
+    listing = subprocess.run(["ldconfig", "-p"], capture_output=True, text=True).stdout
+    paths = {line.split("=>")[1].strip() for line in listing.splitlines()
+             if "=>" in line and "libpython3.1" in line and ".so.1.0" in line}
+    return sorted({str(Path(p).resolve()) for p in paths} | {str(_shared_libpython().resolve())})
+
+
+def test_no_python_anywhere_is_an_error_naming_every_place_looked_at(host, fmu_dir, libpython):
+    """With every libpython on the machine hidden (a private mount namespace binds
+    /dev/null over each), fmi2Instantiate returns NULL after one message that lists the
+    process, $FURUTA_FMU_LIBPYTHON, the build's libpython and every soname tried."""
+    unshare = shutil.which("unshare")
+    if unshare is None or subprocess.run([unshare, "-m", "true"]).returncode != 0:
+        pytest.skip("unshare -m is not available: cannot hide the installed libpythons")
+    hide = "; ".join(f"mount --bind /dev/null {p}" for p in _all_libpythons())
+    script = f"{hide}; exec {host} {fmu_dir} 0.01 10 0.0"
+    result = subprocess.run([unshare, "-m", "sh", "-c", script], capture_output=True,
+                            text=True, env=_clean_env(), timeout=TIMEOUT)
+    assert result.returncode == EXIT_FMI, result.stderr
+    for place in ("in the process: no CPython", "$FURUTA_FMU_LIBPYTHON: not set",
+                  f"the build's libpython {libpython}: ",
+                  *(f"soname libpython3.{m}.so.1.0: " for m in (13, 12, 11, 10))):
+        assert place in result.stderr, result.stderr
+    assert "fmi2Instantiate returned NULL" in result.stderr
+    assert result.stdout == ""
 
 
 @pytest.mark.parametrize("arg, message", [

@@ -5,9 +5,15 @@
   and ``furuta_model`` (the controller's internal model).
 
 Everything embedded uses only the standard library, so the FMUs run in any
-Python 3.10+ that can load pythonfmu's binary.  After pythonfmu, the
-modelDescription is completed by :mod:`fmu_src.packaging.annotate` (units, dependencies,
-content GUID).
+Python 3.10+ that can load pythonfmu's binary.  After pythonfmu, each FMU is
+rewritten in three steps:
+
+1. :mod:`fmu_src.packaging.isolate`: every embedded module gets a name unique
+   to the build, so FMUs never share modules with each other or the host;
+2. :mod:`fmu_src.packaging.native_loader`: the linux64 binary becomes a loader
+   that finds a CPython by itself, so native FMI tools need no set-up;
+3. :mod:`fmu_src.packaging.annotate`: the modelDescription is completed (units,
+   dependencies, content GUID: last, as it hashes the final content).
 """
 
 from __future__ import annotations
@@ -22,6 +28,8 @@ from pathlib import Path
 from pythonfmu import FmuBuilder
 
 from .annotate import annotate_fmu
+from .isolate import isolate_modules
+from .native_loader import install_loader
 from furuta_model import INPUT_INFO, STATE_INFO, UNIT_DEFINITIONS
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -65,6 +73,8 @@ def build(recipe: FmuRecipe, dest: Path) -> Path:
                                      dest=Path(tmp) / target.name,
                                      project_files=list(recipe.packages),
                                      canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+        isolate_modules(Path(built))
+        install_loader(Path(built), recipe.class_name, fmi=2)
         slave_class = getattr(importlib.import_module(recipe.slave_module), recipe.class_name)
         slave = slave_class(instance_name="build")
         annotate_fmu(Path(built), slave.units, UNIT_DEFINITIONS, recipe.direct_dependencies,

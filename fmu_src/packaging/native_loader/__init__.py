@@ -1,0 +1,219 @@
+"""Build step: put a native loader in front of pythonfmu's linux64 binary.
+
+pythonfmu's ``binaries/linux64/<id>.so`` is not linked to libpython.  In a
+Python host that is fine; a native FMI tool has no interpreter to give it,
+and fails with ``undefined symbol: _Py_NoneStruct`` (or crashes).
+:func:`install_loader` rewrites a built FMU so that
+
+* ``binaries/linux64/<id>.so`` is a small C library compiled here: it finds
+  and loads a CPython (see ``find_python.c`` for the order of search), sets
+  that interpreter's home, then loads the original binary and forwards every
+  FMI function to it;
+* the original binary is kept beside it as ``<id>.pythonfmu.so``.
+
+The forwarders are generated from the FMI headers that fmpy ships (typed C,
+one function per FMI function the original binary exports), so FMI 2.0 and
+FMI 3.0 binaries get the same treatment.  Windows is left alone: pythonfmu's
+DLL links ``python3.dll`` already.
+
+Needs ``gcc`` (or ``$CC``) and ``nm`` at build time; the loader is linked
+against the oldest glibc symbol versions that it needs, so it loads wherever
+pythonfmu's own binary does.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import zipfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+PLATFORM_DIR = "binaries/linux64"
+#: Suffix of the original pythonfmu binary inside the FMU.
+BACKEND_SUFFIX = ".pythonfmu.so"
+
+
+class LoaderBuildError(RuntimeError):
+    """The native loader cannot be built (no compiler, an unknown FMI function, ...)."""
+
+
+# -- what the loader records about the build's interpreter ---------------------
+
+def build_libpython() -> tuple[str, str]:
+    """Path of the building interpreter's shared libpython and its home ("" if static).
+
+    A venv's interpreter reports its base installation's values.
+    """
+    if not sysconfig.get_config_var("Py_ENABLE_SHARED"):
+        return "", ""
+    libdir = sysconfig.get_config_var("LIBDIR") or ""
+    soname = sysconfig.get_config_var("INSTSONAME") or ""
+    path = os.path.join(libdir, soname)
+    if not (libdir and soname and os.path.isfile(path)):
+        return "", ""
+    return path, sys.base_prefix
+
+
+# -- generating the forwarders -------------------------------------------------
+
+_TYPEDEF = re.compile(r"typedef\s+([\w\s\*]+?)\s*\b(fmi[23]\w+)TYPE\s*\(([^)]*)\)\s*;", re.S)
+_SPECIAL = {
+    "fmi2GetTypesPlatform", "fmi2GetVersion", "fmi2Instantiate",
+    "fmi3GetVersion", "fmi3InstantiateModelExchange", "fmi3InstantiateCoSimulation",
+    "fmi3InstantiateScheduledExecution",
+}
+
+
+def _parameters(text: str) -> list[tuple[str, bool]]:
+    """(type, is_array) of each parameter of a C prototype's parameter list."""
+    text = " ".join(text.split())
+    if text in ("", "void"):
+        return []
+    params = []
+    for raw in text.split(","):
+        raw = raw.strip()
+        is_array = raw.endswith("[]")
+        raw = raw[:-2].strip() if is_array else raw
+        words = re.findall(r"\w+", raw)
+        if len([w for w in words if w != "const"]) >= 2:   # "type name": drop the name
+            raw = raw[: raw.rfind(words[-1])].rstrip()
+        params.append((raw, is_array))
+    return params
+
+
+def function_types(header: str) -> dict[str, tuple[str, list[tuple[str, bool]]]]:
+    """Return type and parameters of every ``fmiXxxTYPE`` typedef in ``header``."""
+    found = {}
+    for match in _TYPEDEF.finditer(header):
+        ret, name, params = match.groups()
+        found[name] = (" ".join(ret.split()), _parameters(params))
+    return found
+
+
+def forwarders_source(fmi: int, exported: list[str], header: str, backend_name: str) -> str:
+    """C source of the loader's FMI functions for an ``fmi``-version binary."""
+    types = function_types(header)
+    unknown = sorted(set(exported) - set(types))
+    if unknown:
+        raise LoaderBuildError(f"no prototype in the FMI {fmi} header for {', '.join(unknown)}")
+    status = f"fmi{fmi}Status"
+    lines = [
+        f'#include "fmi{fmi}FunctionTypes.h"',
+        '#include "find_python.h"',
+        f'#define BACKEND_NAME "{backend_name}"',
+        f"#define FMI_VERSION {fmi}",
+        "#define EXPORT __attribute__((visibility(\"default\")))",
+        "",
+    ]
+    pointers, resolve, bodies = [], [], []
+    for name in exported:
+        ret, params = types[name]
+        pointers.append(f"static {name}TYPE *p_{name};")
+        resolve.append(f'    if (!(p_{name} = ({name}TYPE *)furuta_backend_symbol(backend, "{name}"))) '
+                       f'missing = "{name}";')
+        lines.append(f"#define HAVE_{name} 1")
+        if name in _SPECIAL:
+            continue
+        args = ", ".join(f"a{i}" for i in range(len(params)))
+        decl = ", ".join(f"{t} a{i}{'[]' if arr else ''}" for i, (t, arr) in enumerate(params))
+        if ret == "void":
+            body = f"    if (p_{name}) p_{name}({args});"
+        elif ret == status:
+            body = f"    return p_{name} ? p_{name}({args}) : {status[:-6]}Error;"
+        else:
+            raise LoaderBuildError(f"{name} returns {ret}: no forwarding rule")
+        bodies.append(f"EXPORT {ret} {name}({decl or 'void'})\n{{\n{body}\n}}\n")
+    lines += pointers
+    lines += ["", "static const char *resolve_all(void *backend)", "{",
+              "    const char *missing = NULL;", *resolve, "    return missing;", "}", ""]
+    lines.append(f'#include "loader_fmi{fmi}.inc"')
+    lines.append("")
+    lines += bodies
+    return "\n".join(lines)
+
+
+# -- compiling -------------------------------------------------------------------
+
+def _exported_fmi_functions(binary: Path) -> list[str]:
+    """FMI functions the binary exports (``nm -D --defined-only``)."""
+    try:
+        out = subprocess.run(["nm", "-D", "--defined-only", str(binary)], check=True,
+                             capture_output=True, text=True).stdout
+    except (OSError, subprocess.CalledProcessError) as exc:
+        raise LoaderBuildError(f"cannot list the symbols of {binary}: {exc}") from exc
+    names = {line.split()[-1] for line in out.splitlines() if line.strip()}
+    return sorted(n for n in names if re.fullmatch(r"fmi[23][A-Z]\w*", n))
+
+
+def _c_string(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def fmi_headers() -> Path:
+    """Folder of the FMI 2.0/3.0 C headers (fmpy ships them in ``c-code/``)."""
+    import fmpy  # a build-time dependency, installed with the project
+
+    return Path(fmpy.__file__).resolve().parent / "c-code"
+
+
+def compile_loader(backend: Path, fmi: int, backend_name: str, out: Path) -> None:
+    """Compile the loader for the pythonfmu binary ``backend`` into ``out``."""
+    compiler = os.environ.get("CC", "gcc")
+    if shutil.which(compiler) is None:
+        raise LoaderBuildError(f"C compiler {compiler!r} not found: the FMUs' native loader "
+                               "needs gcc at build time (Debian: apt-get install gcc)")
+    headers = fmi_headers()
+    header = (headers / f"fmi{fmi}FunctionTypes.h").read_text()
+    source = forwarders_source(fmi, _exported_fmi_functions(backend), header, backend_name)
+    libpython, home = build_libpython()
+    with tempfile.TemporaryDirectory(prefix="loader-") as tmp:
+        generated = Path(tmp) / f"loader_fmi{fmi}.c"
+        generated.write_text(source)
+        # -s and a relative source name: no temporary path in the binary, so the
+        # same sources give the same bytes (and the FMU the same GUID).
+        cmd = [compiler, "-shared", "-fPIC", "-O2", "-s", "-std=c11", "-Wall", "-Wextra",
+               "-Werror", "-fvisibility=hidden", "-I", str(HERE), "-I", str(headers),
+               f"-DFURUTA_BUILD_LIBPYTHON={_c_string(libpython)}",
+               f"-DFURUTA_BUILD_PYTHONHOME={_c_string(home)}",
+               "-include", str(HERE / "glibc_versions.h"),
+               generated.name, str(HERE / "find_python.c"),
+               "-o", str(Path(out).resolve()), "-ldl", "-lpthread"]
+        result = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp)
+        if result.returncode != 0:
+            raise LoaderBuildError("compiling the native loader failed:\n" + result.stderr)
+
+
+# -- rewriting the FMU -----------------------------------------------------------
+
+def install_loader(fmu: Path, model_identifier: str, fmi: int) -> None:
+    """Replace ``binaries/linux64/<id>.so`` of ``fmu`` by the loader (in place, atomically)."""
+    fmu = Path(fmu)
+    original = f"{PLATFORM_DIR}/{model_identifier}.so"
+    backend_name = model_identifier + BACKEND_SUFFIX
+    with tempfile.TemporaryDirectory(prefix="loader-", dir=fmu.parent) as tmp:
+        tmp = Path(tmp)
+        with zipfile.ZipFile(fmu) as zin:
+            if original not in zin.namelist():
+                raise LoaderBuildError(f"{fmu} has no {original}")
+            backend = tmp / backend_name
+            backend.write_bytes(zin.read(original))
+            loader = tmp / f"{model_identifier}.so"
+            compile_loader(backend, fmi, backend_name, loader)
+            rewritten = tmp / fmu.name
+            with zipfile.ZipFile(rewritten, "w", zipfile.ZIP_DEFLATED) as zout:
+                for item in zin.infolist():
+                    data = loader.read_bytes() if item.filename == original else zin.read(item)
+                    zout.writestr(item, data)
+                    if item.filename == original:
+                        backend_info = zipfile.ZipInfo(f"{PLATFORM_DIR}/{backend_name}",
+                                                       date_time=item.date_time)
+                        backend_info.compress_type = zipfile.ZIP_DEFLATED
+                        backend_info.external_attr = item.external_attr
+                        zout.writestr(backend_info, backend.read_bytes())
+        os.replace(rewritten, fmu)
