@@ -87,11 +87,14 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dest", type=Path, default=Path("build"),
                         help="output folder (default: build)")
+    parser.add_argument("--only", choices=[r.class_name for r in RECIPES], action="append",
+                        help="build only this FMU (repeatable; default: all)")
     args = parser.parse_args(argv)
     if str(ROOT) not in sys.path:
         sys.path.insert(0, str(ROOT))  # the controllers package, when not installed
     for recipe in RECIPES:
-        print(build(recipe, args.dest))
+        if not args.only or recipe.class_name in args.only:
+            print(build(recipe, args.dest))
     return 0
 
 

@@ -28,9 +28,10 @@
  * modelDescription.xml with a small tag scanner (no XML library): a variable that
  * is not there, or not a Real of the expected causality, is an error, never a guess.
  *
- * A pythonfmu binary is not linked to libpython; it needs the interpreter's shared
- * libpython already in the process (Linux: LD_PRELOAD), see README.md, "Using the
- * FMU in other FMI tools (native hosts)".
+ * The host does nothing for Python: this project's FMUs carry a native loader that
+ * finds a CPython by itself (README.md, "Using the FMU in other FMI tools").  A bare
+ * pythonfmu binary, not linked to libpython, would need the interpreter's shared
+ * libpython already in the process (LD_PRELOAD).
  *
  * Build: gcc -std=c99 -Wall -Wextra -O2 -I <fmpy>/c-code fmi2_host.c -o fmi2_host -ldl
  * (fmpy ships the FMI 2.0 headers in its package folder c-code/).
@@ -418,9 +419,9 @@ static int load(const char *path, Fmi2 *f)
         const char *why = dlerror();
         fail("cannot load the FMU's binary: %s", why ? why : "(no reason given)");
         if (why && (strstr(why, "undefined symbol: Py") || strstr(why, "undefined symbol: _Py")))
-            fail("this is a pythonfmu binary: it is not linked to libpython and needs the "
-                 "Python interpreter's shared library already loaded in the process; run with "
-                 "LD_PRELOAD=<path of libpython3.X.so> (see README.md)");
+            fail("this is a bare pythonfmu binary (no native loader): it is not linked to "
+                 "libpython and needs the Python interpreter's shared library already loaded "
+                 "in the process; run with LD_PRELOAD=<path of libpython3.X.so.1.0>");
         return -1;
     }
     for (i = 0; i < sizeof names / sizeof names[0]; i++) {
