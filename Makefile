@@ -46,7 +46,7 @@ report: $(FMU)
 
 # FMI cross-check bundle under build/cross-check/; fails unless it passes its own check.
 crosscheck: $(FMU)
-	$(PY) -m cosim.crosscheck --fmu $(FMU) --out build/cross-check
+	$(PY) -m fmu_src.packaging.crosscheck --fmu $(FMU) --out build/cross-check
 
 clean:
 	rm -rf build results .pytest_cache

@@ -33,8 +33,8 @@ from pathlib import Path
 from bench_closed_loop import best_of  # the benchmarks folder is on sys.path
 from cosim.config import make_scenario
 from cosim.runner import simulate
-from cosim.sweep import (GridAxis, SweepSpec, cached_plant, fmu_digest, open_executor,
-                         release_plants, run_outcome, run_sweep)
+from cosim.studies.sweep import (GridAxis, SweepSpec, cached_plant, fmu_digest, open_executor,
+                                 release_plants, run_outcome, run_sweep)
 
 ROOT = Path(__file__).resolve().parents[1]
 THETA2_RANGE = (-0.2, 0.2)  # [rad]: inside every controller's basin with the demo gains

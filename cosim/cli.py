@@ -98,7 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _from_spec(parse):
     """An argparse ``type`` that reports a SweepSpecError's message as is."""
     def convert(text):
-        from .sweep import SweepSpecError
+        from .studies.sweep import SweepSpecError
 
         try:
             return parse(text)
@@ -135,7 +135,7 @@ def _add_cluster_flags(p: argparse.ArgumentParser) -> None:
 
 
 def _add_sweep_parser(sub) -> None:
-    from .sweep import parse_controllers, parse_grid
+    from .studies.sweep import parse_controllers, parse_grid
 
     p = sub.add_parser("sweep", help="many runs on Dask: grid and Monte Carlo, one CSV row each")
     p.add_argument("--grid", type=_from_spec(parse_grid), action="append", default=[],
@@ -165,7 +165,7 @@ def _add_sweep_parser(sub) -> None:
 
 
 def _add_report_parser(sub) -> None:
-    from .report import ReportConfig
+    from .studies.report import ReportConfig
 
     d = ReportConfig()
     p = sub.add_parser("report", help="run the sweeps of the reproduction report and write it")
@@ -189,8 +189,8 @@ def _add_report_parser(sub) -> None:
 
 def _sweep_command(args: argparse.Namespace) -> int:
     from .results import check_writable
-    from .sweep import (DEFAULT_ERROR_BOUND, SweepSpec, SweepSpecError, open_executor,
-                        plan_runs, read_finished, run_sweep)
+    from .studies.sweep import (DEFAULT_ERROR_BOUND, SweepSpec, SweepSpecError, open_executor,
+                                plan_runs, read_finished, run_sweep)
 
     if args.param_error_max is not None and not args.monte_carlo:
         raise SweepSpecError("--param-error-max needs --monte-carlo N")
@@ -231,7 +231,7 @@ def _sweep_command(args: argparse.Namespace) -> int:
 
 
 def _report_command(args: argparse.Namespace) -> int:
-    from .report import ReportConfig, build_report, check_config
+    from .studies.report import ReportConfig, build_report, check_config
 
     config = ReportConfig(basin_points=args.basin, mc_samples=args.mc_samples,
                           mc_bounds=args.mc_bounds, seed=args.seed, t_end=args.t_end)
@@ -281,7 +281,7 @@ def _system_command(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     from .plant import PlantError
     from .results import ResultFileError
-    from .sweep import SweepError, SweepSpecError
+    from .studies.sweep import SweepError, SweepSpecError
     from .system import SystemFileError
 
     try:
@@ -299,7 +299,7 @@ def main(argv: list[str] | None = None) -> int:
             from .runner import run_to_csv
             out = args.out or Path("results") / f"{scenario.controller.value}.csv"
             return run_to_csv(scenario, out, backend=args.backend, fmu=args.fmu)
-        from .compare import compare
+        from .studies.compare import compare
         return compare(scenario, args.out_dir, backend=args.backend, fmu=args.fmu)
     except (UsageError, ScenarioError, ResultFileError, SweepSpecError,
             SystemFileError) as exc:

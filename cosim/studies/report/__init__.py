@@ -33,9 +33,10 @@ import numpy as np
 from controllers import ControllerGains, SlidingModeController, Variant
 from furuta_model import UNCERTAIN_PARAMETERS, PendulumParameters, dynamics
 
-from .config import make_scenario
-from .results import atomic_open, save_figure
-from .sweep import (ERROR_BOUND, GridAxis, SweepError, SweepSpec, SweepSpecError,
+from cosim.config import make_scenario
+from cosim.results import atomic_open, save_figure
+
+from ..sweep import (ERROR_BOUND, GridAxis, SweepError, SweepSpec, SweepSpecError,
                     open_executor, plan_runs, run_sweep)
 
 REPORT_NAME = "report.md"
@@ -456,7 +457,7 @@ def _lower(a, b) -> bool:
 
 def metrics_block(rows: dict) -> str:
     """The demo comparison's metrics table, as :func:`cosim.compare.format_table` prints it."""
-    from .compare import format_table
+    from ..compare import format_table
 
     metrics = {c: {**{k: rows[c][k] for k in ("settling_time", "iae_theta1", "iae_theta2",
                                               "int_tau2", "tv_tau", "final_theta1")},
@@ -471,7 +472,7 @@ def estimate_quality(scenario, frame) -> dict:
     Returns rms_d, rms_error (of d_hat - d) [rad/s], their ratio and the
     correlation coefficient of d_hat and d, over the rows with a torque.
     """
-    from .compare import actual_disturbance
+    from ..compare import actual_disturbance
 
     d = actual_disturbance(scenario, frame)
     d_hat = frame["d_hat"].to_numpy()
@@ -820,9 +821,10 @@ def build_report(config: ReportConfig, out_dir: Path, fmu: Path, workers: int | 
     """
     import pandas as pd
 
-    from .compare import plot as plot_compare
-    from .results import check_writable
-    from .runner import simulate
+    from cosim.results import check_writable
+    from cosim.runner import simulate
+
+    from ..compare import plot as plot_compare
 
     out_dir = Path(out_dir)
     sweep_dir = out_dir / SWEEP_FOLDER

@@ -92,7 +92,7 @@ import pandas as pd
 from furuta_model import (INPUT_INFO, STATE_INFO, ParameterError, PendulumParameters,
                           PendulumState, dynamics, parameter_info, parameter_names)
 
-from .results import write_csv
+from cosim.results import write_csv
 
 EXIT_PASS, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 

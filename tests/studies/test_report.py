@@ -21,13 +21,13 @@ import pytest
 from numpy.testing import assert_allclose
 
 from controllers import ControllerGains
-from cosim.compare import format_table
-from cosim.report import (BASIN_FIGURE, COMPARE_FIGURE, GAIN_SETS, LABELS, MC_FIGURE,
+from cosim.studies.compare import format_table
+from cosim.studies.report import (BASIN_FIGURE, COMPARE_FIGURE, GAIN_SETS, LABELS, MC_FIGURE,
                           POINT_ANGLES, REPORT_NAME, SWEEP_FOLDER, ReportConfig, build_report,
                           format_eigenvalues, paper_convention, sliding_eigenvalues, stability)
 from furuta_model import PendulumParameters
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 # The issue prints the eigenvalues to 3 decimals (5.88 to 2): half a unit of
@@ -215,7 +215,7 @@ def test_report_cli_bad_configuration_is_exit_2(tmp_path):
 
 
 def test_paired_success_counts_discordant_samples():
-    from cosim.report import paired_success, sign_test_significant
+    from cosim.studies.report import paired_success, sign_test_significant
 
     # samples 0..3 at E = 0.1: ann stabilises 0, 1, 2; sat stabilises 1, 3
     frame = pd.DataFrame({

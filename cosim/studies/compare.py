@@ -23,11 +23,12 @@ import numpy as np
 
 from controllers import Variant
 
-from .config import Scenario
-from .loop import make_controller
+from cosim.config import Scenario
+from cosim.loop import make_controller
+from cosim.results import check_writable, save_figure, write_csv
+from cosim.runner import report_divergence, simulate
+
 from .metrics import compute_metrics
-from .results import check_writable, save_figure, write_csv
-from .runner import report_divergence, simulate
 
 PLOT_NAME = "compare.png"
 

@@ -24,7 +24,7 @@ import pandas as pd
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from cosim import crosscheck as xc
+from fmu_src.packaging import crosscheck as xc
 from cosim.results import write_csv
 from furuta_model import PendulumParameters, advance
 

@@ -91,12 +91,13 @@ import numpy as np
 from controllers import Variant, gain_names
 from furuta_model import UNCERTAIN_PARAMETERS, parameter_names
 
-from .config import PRESETS, SCENARIO_KEYS, Scenario, ScenarioError, make_scenario, with_controller
-from .loop import RunResult, run_closed_loop
-from .metrics import SETTLING_BAND, compute_metrics
-from .plant import FmuPlant, PlantError
+from cosim.config import PRESETS, SCENARIO_KEYS, Scenario, ScenarioError, make_scenario, with_controller
+from cosim.loop import RunResult, run_closed_loop
+from cosim.plant import FmuPlant, PlantError
+from cosim.results import atomic_open, check_writable
+
+from ..metrics import SETTLING_BAND, compute_metrics
 from .progress import Progress
-from .results import atomic_open, check_writable
 
 
 class SweepSpecError(ValueError):
@@ -617,7 +618,7 @@ class DaskExecutor:
 
         from distributed import Client, LocalCluster
 
-        from .sweep_plugin import FmuCachePlugin
+        from .plugin import FmuCachePlugin
 
         self._cluster = None
         self._own_client = client is None

@@ -26,14 +26,14 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from controllers import gain_names
 from cosim.config import SCENARIO_KEYS, make_scenario
-from cosim.metrics import compute_metrics
+from cosim.studies.metrics import compute_metrics
 from cosim.runner import simulate
-from cosim.sweep import (ALL_CONTROLLERS, OUTCOME_COLUMNS, InlineExecutor,
-                         SweepSpec, SweepSpecError, monte_carlo_draws, parse_controllers,
-                         parse_grid, plan_runs, read_finished, release_plants, run_sweep)
+from cosim.studies.sweep import (ALL_CONTROLLERS, OUTCOME_COLUMNS, InlineExecutor,
+                                 SweepSpec, SweepSpecError, monte_carlo_draws, parse_controllers,
+                                 parse_grid, plan_runs, read_finished, release_plants, run_sweep)
 from furuta_model import UNCERTAIN_PARAMETERS, parameter_names
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 # Grid values are np.linspace values; linspace computes start + i * step, so
 # interior points are a few ulp off the decimal values (relative 1e-15).
@@ -296,15 +296,15 @@ def test_csv_has_run_first_scenario_then_outcome(plant_fmu, tmp_path):
 
 
 def test_inline_sweep_releases_its_fmu_instance(plant_fmu, tmp_path):
-    import cosim.sweep as sweep_module
+    import cosim.studies.sweep as sweep_module
 
     sweep_inline(small_spec(monte_carlo=0, axes=()), tmp_path / "s.csv", plant_fmu)
     assert sweep_module._PLANTS == {}
 
 
 def test_worker_plugin_teardown_releases_the_instances(plant_fmu):
-    import cosim.sweep as sweep_module
-    from cosim.sweep_plugin import FmuCachePlugin
+    import cosim.studies.sweep as sweep_module
+    from cosim.studies.sweep.plugin import FmuCachePlugin
 
     data = plant_fmu.read_bytes()
     sweep_module.cached_plant(sweep_module.fmu_digest(data), data)
@@ -423,7 +423,7 @@ def inline_reference(plant_fmu, tmp_path_factory):
 @pytest.mark.parametrize("workers", [1, 2])
 def test_dask_gives_the_same_file_for_1_and_2_workers(plant_fmu, tmp_path, workers,
                                                       inline_reference, monkeypatch):
-    from cosim.sweep import DaskExecutor
+    from cosim.studies.sweep import DaskExecutor
 
     # The workers' temporary folder, to see their extracted FMUs.
     worker_tmp = tmp_path / "worker-tmp"
@@ -436,7 +436,7 @@ def test_dask_gives_the_same_file_for_1_and_2_workers(plant_fmu, tmp_path, worke
         # a second sweep on the same workers reuses their instances
         run_sweep(small_spec(seed=9), tmp_path / "again.csv", plant_fmu, executor,
                   progress=False)
-        cached = executor.client.run(lambda: len(__import__("cosim.sweep").sweep._PLANTS))
+        cached = executor.client.run(lambda: len(__import__("cosim.studies.sweep").studies.sweep._PLANTS))
         extracted = [p for p in worker_tmp.iterdir() if p.name.startswith("tmp")]
         assert sorted(cached.values()) == [1] * workers   # one instance per worker
         assert len(extracted) == workers                  # one extraction per worker
@@ -448,7 +448,7 @@ def test_dask_gives_the_same_file_for_1_and_2_workers(plant_fmu, tmp_path, worke
 
 @pytest.mark.slow
 def test_a_lost_worker_loses_no_run(plant_fmu, tmp_path, inline_reference):
-    from cosim.sweep import DaskExecutor
+    from cosim.studies.sweep import DaskExecutor
 
     out = tmp_path / "lost.csv"
     with DaskExecutor(workers=2) as executor:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from distributed import WorkerPlugin
 
-from .sweep import release_plants
+from . import release_plants
 
 
 class FmuCachePlugin(WorkerPlugin):

@@ -1,0 +1,7 @@
+"""``python -m fmu_src.packaging.crosscheck``: write and check the FMI cross-check bundle."""
+
+import sys
+
+from . import main
+
+sys.exit(main())
