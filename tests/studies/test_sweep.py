@@ -1,4 +1,4 @@
-"""Tests of ``python -m cosim sweep`` (:mod:`cosim.sweep`).
+"""Tests of ``python -m cosim sweep`` (:mod:`cosim.studies.sweep`).
 
 Oracles independent of the code under test: the Cartesian product and
 linspace written out here; a single ``simulate`` run of a scenario rebuilt
@@ -296,14 +296,14 @@ def test_csv_has_run_first_scenario_then_outcome(plant_fmu, tmp_path):
 
 
 def test_inline_sweep_releases_its_fmu_instance(plant_fmu, tmp_path):
-    import cosim.studies.sweep as sweep_module
+    import cosim.studies.sweep.cache as sweep_module
 
     sweep_inline(small_spec(monte_carlo=0, axes=()), tmp_path / "s.csv", plant_fmu)
     assert sweep_module._PLANTS == {}
 
 
 def test_worker_plugin_teardown_releases_the_instances(plant_fmu):
-    import cosim.studies.sweep as sweep_module
+    import cosim.studies.sweep.cache as sweep_module
     from cosim.studies.sweep.plugin import FmuCachePlugin
 
     data = plant_fmu.read_bytes()
@@ -436,7 +436,8 @@ def test_dask_gives_the_same_file_for_1_and_2_workers(plant_fmu, tmp_path, worke
         # a second sweep on the same workers reuses their instances
         run_sweep(small_spec(seed=9), tmp_path / "again.csv", plant_fmu, executor,
                   progress=False)
-        cached = executor.client.run(lambda: len(__import__("cosim.studies.sweep").studies.sweep._PLANTS))
+        cached = executor.client.run(
+            lambda: len(__import__("cosim.studies.sweep.cache").studies.sweep.cache._PLANTS))
         extracted = [p for p in worker_tmp.iterdir() if p.name.startswith("tmp")]
         assert sorted(cached.values()) == [1] * workers   # one instance per worker
         assert len(extracted) == workers                  # one extraction per worker

@@ -1,0 +1,264 @@
+"""Execution of a sweep's runs: in this process, or on Dask.
+
+Execution
+---------
+On a Dask LocalCluster (one process per worker, one thread each) or on an
+existing cluster (``scheduler``).  The FMU's bytes go to each worker once (as
+the result of a task, so that they survive the loss of workers); each worker
+thread extracts and instantiates the FMU once and serves every run with
+``fmi2Reset`` plus a new initialization (repeated instantiation leaks in long
+fmpy sessions).  The FMU's messages go to stderr, except those of discarded
+steps (the CSV records the divergence).  The instances are freed by a worker
+plugin (:mod:`cosim.studies.sweep.plugin`) at worker shutdown and by an
+``atexit`` hook (:mod:`cosim.studies.sweep.cache`).  ``workers=0`` runs
+everything in this process, without Dask.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+from cosim.config import Scenario
+from cosim.loop import RunResult, run_closed_loop
+from cosim.plant import PlantError
+
+from ..metrics import SETTLING_BAND, compute_metrics
+from .cache import _drop_plant, cached_plant, fmu_digest, release_plants
+from .plan import PlannedRun
+from .spec import SweepError, SweepSpecError
+
+#: Final window over which |theta2| must stay below the band for ``stabilized`` [s].
+STABILIZED_WINDOW = 1.0
+#: The window starts at t_end - STABILIZED_WINDOW; logged times are k h computed
+#: in floating point, a few ulp off the grid, so the window edge gets this slack [s].
+_TIME_SLACK = 1e-9
+
+# Runs are grouped into tasks of about this much work [s]: Dask costs the
+# master process ~5 ms of CPU per task (scheduler and client), which on 2
+# cores slows the workers down (measured: 49.5 ms per 10 s run with one run
+# per task, 38.5 ms with 0.25 s tasks, 34.4 ms for the bare loop).  The price:
+# a batch reaches the file when it returns, so an interruption loses at most
+# this much computation per worker (not a row of the file).
+_TARGET_TASK_SECONDS = 0.25
+# Rough cost of one communication step through the FMU [s] (benchmarks/bench_closed_loop.py).
+_STEP_COST_ESTIMATE = 40e-6
+_MAX_BATCH = 32
+_LOCAL_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False,
+                         "distributed.admin.system-monitor.interval": "2s"}
+
+
+def stabilized(result: RunResult, window: float = STABILIZED_WINDOW,
+               band: float = SETTLING_BAND) -> bool:
+    """True when the run did not diverge and |theta2| < ``band`` [rad] in the final ``window`` [s]."""
+    if result.diverged:
+        return False
+    t = result.frame["time"].to_numpy()
+    theta2 = result.frame["theta2"].to_numpy()
+    last = t >= t[-1] - window - _TIME_SLACK
+    return bool(np.all(np.abs(theta2[last]) < band))
+
+
+def run_outcome(scenario: Scenario, plant) -> dict:
+    """Run ``scenario`` on a (reused) plant driver and return its outcome columns.
+
+    The plant is reset first (``fmi2Reset``), so any driver that has served
+    earlier runs, or none, gives the result of a fresh instance.
+    """
+    plant.reset()
+    result = run_closed_loop(scenario, plant)
+    metrics = compute_metrics(result.frame, scenario.theta1_ref, result.diverged)
+    return {"stabilized": stabilized(result), "diverged_at": result.diverged_at, **metrics}
+
+
+def run_batch(batch: list, fmu: bytes, digest: str) -> list:
+    """Run ``[(index, scenario), ...]`` on this thread's FMU instance (the Dask task).
+
+    Returns
+    -------
+    list of (index, outcome dict or None, error message)
+        A run the plant failed (:class:`cosim.plant.PlantError`) has no outcome
+        and a message; the instance is then replaced for the next run.
+    """
+    out = []
+    for index, scenario in batch:
+        try:
+            plant = cached_plant(digest, fmu)
+            out.append((index, run_outcome(scenario, plant), ""))
+        except PlantError as exc:
+            _drop_plant(digest)
+            out.append((index, None, str(exc)))
+    return out
+
+
+# -- executors ----------------------------------------------------------------------
+
+def _fmu_payload(fmu_bytes: bytes) -> bytes:
+    """The FMU archive, as the result of a Dask task (see :meth:`DaskExecutor.run`)."""
+    return fmu_bytes
+
+
+def default_workers() -> int:
+    """Number of usable cores."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+class InlineExecutor:
+    """Runs the batches in this process, one after the other, without Dask."""
+
+    workers = 0
+    description = "in this process"
+
+    def run(self, batches: list, fmu_bytes: bytes):
+        """Yield ``(batch, results, "")`` per batch, in order."""
+        digest = fmu_digest(fmu_bytes)
+        try:
+            for batch in batches:
+                yield batch, run_batch(batch, fmu_bytes, digest), ""
+        finally:
+            release_plants()
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class DaskExecutor:
+    """Runs the batches on a Dask cluster: a new LocalCluster, or one at ``scheduler``.
+
+    Parameters
+    ----------
+    workers : int, optional
+        LocalCluster workers (processes, one thread each); default the core count.
+    scheduler : str, optional
+        Address of an existing scheduler (``tcp://host:8786``) instead.
+    client : distributed.Client, optional
+        An existing client to use (not closed by :meth:`close`).
+
+    Raises
+    ------
+    SweepError
+        If the cluster cannot be started or reached.
+    """
+
+    def __init__(self, workers: int | None = None, scheduler: str | None = None, client=None):
+        import logging
+
+        from distributed import Client, LocalCluster
+
+        from .plugin import FmuCachePlugin
+
+        self._cluster = None
+        self._own_client = client is None
+        try:
+            if client is not None:
+                self.client = client
+            elif scheduler:
+                # Dask's distributed.comm.timeouts.connect bounds the wait (30 s default).
+                self.client = Client(scheduler)
+            else:
+                import dask
+
+                n = default_workers() if workers is None else workers
+                # The workers inherit this configuration when they start: no
+                # statistical profiler (it samples the simulating thread 100
+                # times a second) and a slower system monitor (there is no
+                # dashboard to feed); on 2 cores the master's CPU is the workers'.
+                with dask.config.set(_LOCAL_CLUSTER_CONFIG):
+                    self._cluster = LocalCluster(n_workers=n, threads_per_worker=1,
+                                                 processes=True, dashboard_address=":0",
+                                                 silence_logs=logging.ERROR)
+                self.client = Client(self._cluster)
+            self.client.register_plugin(FmuCachePlugin(), name=FmuCachePlugin.name)
+        except (OSError, ValueError) as exc:  # TimeoutError is an OSError
+            self.close()
+            where = f"the Dask scheduler at {scheduler}" if scheduler else "a Dask LocalCluster"
+            raise SweepError(f"cannot use {where}: {exc}") from exc
+        info = self.client.scheduler_info()["workers"]
+        self.workers = sum(w.get("nthreads", 1) for w in info.values())
+        self.description = (f"on the Dask cluster at {scheduler}" if scheduler
+                            else "on a Dask LocalCluster") \
+            + f", {len(info)} workers, {self.workers} threads"
+
+    def run(self, batches: list, fmu_bytes: bytes):
+        """Yield ``(batch, results, error)`` per batch as they complete.
+
+        A batch whose workers were lost too often (Dask's KilledWorker) has
+        ``results`` None and a message.  Unfinished tasks are cancelled when
+        the generator is closed (an interruption).
+        """
+        from concurrent.futures import CancelledError
+
+        from distributed import KilledWorker, as_completed
+
+        client = self.client
+        digest = fmu_digest(fmu_bytes)
+        # The FMU's bytes as a task, not scattered data: each worker fetches
+        # them once, and if every copy is lost with its workers the scheduler
+        # recomputes them from the task itself.
+        fmu = client.submit(_fmu_payload, fmu_bytes, pure=False)
+        futures = client.map(run_batch, batches, fmu=fmu, digest=digest, pure=False)
+        batch_of = {f.key: b for f, b in zip(futures, batches)}
+        try:
+            for future in as_completed(futures):
+                batch = batch_of[future.key]
+                try:
+                    results = future.result()
+                except KilledWorker as exc:
+                    yield batch, None, f"lost its worker too often ({exc})"
+                else:
+                    yield batch, results, ""
+                future.release()
+        except (OSError, CancelledError) as exc:
+            # The scheduler went away, or Dask gave up on tasks (their data lost).
+            raise SweepError(f"the Dask cluster failed: {exc}") from exc
+        finally:
+            client.cancel(futures)
+            fmu.release()
+
+    def close(self) -> None:
+        """Close the client and the LocalCluster this executor started."""
+        client = getattr(self, "client", None)
+        try:
+            if client is not None and self._own_client:
+                client.close()
+        finally:
+            if self._cluster is not None:
+                self._cluster.close()
+                self._cluster = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def open_executor(workers: int | None = None, scheduler: str | None = None):
+    """An executor for :func:`run_sweep`: inline for ``workers=0``, else Dask."""
+    if workers is not None and workers < 0:
+        raise SweepSpecError(f"--workers must be >= 0, got {workers}")
+    if workers == 0 and not scheduler:
+        return InlineExecutor()
+    return DaskExecutor(workers=workers, scheduler=scheduler)
+
+
+def _batches(runs: list[PlannedRun], workers: int) -> list[list]:
+    if not runs:
+        return []
+    n_steps = max(r.scenario.n_steps for r in runs)
+    size = max(1, min(_MAX_BATCH, int(_TARGET_TASK_SECONDS / (n_steps * _STEP_COST_ESTIMATE))))
+    # At least a few tasks per worker, so that the load balances.
+    size = max(1, min(size, math.ceil(len(runs) / (4 * max(1, workers)))))
+    return [[(r.index, r.scenario) for r in runs[i:i + size]]
+            for i in range(0, len(runs), size)]

@@ -1,0 +1,115 @@
+"""The runs of a sweep, in run order, and the Monte Carlo draws of their model errors."""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from controllers import gain_names
+from furuta_model import UNCERTAIN_PARAMETERS, parameter_names
+
+from cosim.config import Scenario, ScenarioError, make_scenario, with_controller
+
+from .spec import (_SCENARIO_SETTINGS, _STATE_SETTINGS, ERROR_BOUND, MODEL_ERROR_PREFIX,
+                   PLANT_PREFIX, SweepSpec, SweepSpecError)
+
+
+@dataclass(frozen=True)
+class PlannedRun:
+    """One run of a sweep: its index, its scenario and its scenario columns' values."""
+
+    index: int
+    scenario: Scenario
+    settings: tuple
+
+
+def monte_carlo_draws(spec: SweepSpec) -> np.ndarray:
+    """Relative model errors of every sample, shape (points, samples, 5) [1].
+
+    Column order :data:`furuta_model.UNCERTAIN_PARAMETERS`.  Drawn at once
+    from ``default_rng(seed)`` in run order: uniform in [-1, 1) scaled by the
+    point's bound E, i.e. uniform in [-E, E).  Empty without Monte Carlo.
+    """
+    if not spec.monte_carlo:
+        return np.zeros((spec.n_points, 0, len(UNCERTAIN_PARAMETERS)))
+    rng = np.random.default_rng(spec.seed)
+    unit = rng.uniform(-1.0, 1.0, size=(spec.n_points, spec.monte_carlo,
+                                        len(UNCERTAIN_PARAMETERS)))
+    return unit * _bounds(spec)[:, None, None]
+
+
+def _points(spec: SweepSpec):
+    names = [a.name for a in spec.axes]
+    for values in itertools.product(*(a.values for a in spec.axes)):
+        yield dict(zip(names, values))
+
+
+def _bounds(spec: SweepSpec) -> np.ndarray:
+    return np.array([p.get(ERROR_BOUND, spec.param_error_max) for p in _points(spec)])
+
+
+def scenario_values(scenario: Scenario) -> dict:
+    """The resolved scenario as flat columns (controller, settings, plant, model errors)."""
+    values = {"controller": scenario.controller.value}
+    errors = dict(scenario.model_errors)
+    for key in _SCENARIO_SETTINGS:
+        if key in _STATE_SETTINGS:
+            values[key] = getattr(scenario.initial_state, key[:-2])
+        elif key in gain_names():
+            values[key] = getattr(scenario.gains, key)
+        else:
+            values[key] = getattr(scenario, key)
+    for name in parameter_names():
+        values[PLANT_PREFIX + name] = getattr(scenario.plant, name)
+    for name in UNCERTAIN_PARAMETERS:
+        values[MODEL_ERROR_PREFIX + name] = float(errors.get(name, scenario.param_error))
+    return values
+
+
+def _describe(point: dict) -> str:
+    return ", ".join(f"{k}={v:g}" for k, v in point.items() if k != ERROR_BOUND) or "base"
+
+
+def plan_runs(spec: SweepSpec) -> list[PlannedRun]:
+    """Every run of ``spec`` in run order, with validated scenarios.
+
+    Raises
+    ------
+    SweepSpecError
+        If a grid point gives an invalid scenario (the message names the point).
+    """
+    draws = monte_carlo_draws(spec)
+    columns = spec.scenario_columns()
+    runs = []
+    for p, point in enumerate(_points(spec)):
+        overrides, plant, model_errors = {}, {}, {}
+        for name, value in point.items():
+            if name.startswith(PLANT_PREFIX):
+                plant[name[len(PLANT_PREFIX):]] = value
+            elif name.startswith(MODEL_ERROR_PREFIX):
+                model_errors[name[len(MODEL_ERROR_PREFIX):]] = value
+            elif name != ERROR_BOUND:
+                overrides[name] = value
+        if spec.t_end is not None:
+            overrides["t_end"] = spec.t_end
+        try:
+            base = make_scenario(spec.preset, plant=plant, **overrides)
+            if model_errors:
+                base = replace(base, model_errors=tuple(model_errors.items()))
+        except ScenarioError as exc:
+            raise SweepSpecError(f"grid point {_describe(point)}: {exc}") from None
+        bound = point.get(ERROR_BOUND, spec.param_error_max)
+        for k in range(spec.n_samples):
+            sampled = base
+            extra = {}
+            if spec.monte_carlo:
+                errors = tuple(zip(UNCERTAIN_PARAMETERS, map(float, draws[p, k])))
+                sampled = replace(base, model_errors=errors)
+                extra = {"sample": k, ERROR_BOUND: float(bound)}
+            for controller in spec.controllers:
+                scenario = with_controller(sampled, controller)
+                values = {**scenario_values(scenario), **extra}
+                runs.append(PlannedRun(len(runs), scenario, tuple(values[c] for c in columns)))
+    return runs

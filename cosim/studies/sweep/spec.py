@@ -1,0 +1,272 @@
+"""The specification of a sweep: its grid axes, controllers and Monte Carlo settings.
+
+Specification
+-------------
+A sweep is a preset (:data:`cosim.config.PRESETS`) plus *axes*, each a name
+and a list of values (``--grid NAME=START:STOP:COUNT``, inclusive and evenly
+spaced, or ``--grid NAME=v1,v2,...``); the grid points are the Cartesian
+product of the axes.  Axis names:
+
+==========================  ================================================
+name                        meaning
+==========================  ================================================
+``theta2_0``, ``lambda_u``  any run setting of :data:`cosim.config.SCENARIO_KEYS`
+... (not ``controller``)    with underscores; ``controller`` is ``--controllers``
+``plant.NAME``              a parameter of the true plant (the FMU's), NAME one
+                            of ``m2 l1 l2 I1 I2 c1 c2 g``
+``model_error.NAME``        relative error of one parameter of the controller's
+                            model (NAME one of ``m2 l1 l2 I1 I2``); not with
+                            Monte Carlo, whose draws set these
+``param_error_max``         the Monte Carlo bound E; Monte Carlo only
+==========================  ================================================
+
+An axis with one value fixes a setting.  Monte Carlo (``monte_carlo`` = N > 0)
+adds N *samples* per grid point: sample k draws, independently, a relative
+error in [-E, E] for each of m2 l1 l2 I1 I2 of the controller's model
+(:attr:`cosim.config.Scenario.model_errors`; they replace ``param_error``).
+All draws are made up front from ``numpy.random.default_rng(seed)``, in run
+order, so they do not depend on how the runs are distributed.
+
+Run order
+---------
+grid points (first axis slowest) x samples x controllers (in the order given).
+A sample is run with every controller: the controllers are compared on the
+same draws (common random numbers), which keeps the noise of the draws out of
+their differences.  The run index is the position in this order.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers import Variant
+from furuta_model import UNCERTAIN_PARAMETERS, parameter_names
+
+from cosim.config import PRESETS, SCENARIO_KEYS
+
+
+class SweepSpecError(ValueError):
+    """A sweep specification is invalid, or does not match the file to resume."""
+
+
+class SweepError(RuntimeError):
+    """The sweep could not be carried out (cluster unreachable or lost)."""
+
+
+PLANT_PREFIX = "plant."
+MODEL_ERROR_PREFIX = "model_error."
+#: Axis and column of the Monte Carlo bound E.
+ERROR_BOUND = "param_error_max"
+#: Default Monte Carlo bound E: the paper's 15 % error.
+DEFAULT_ERROR_BOUND = 0.15
+#: Outcome columns, after the scenario columns.
+OUTCOME_COLUMNS = ("stabilized", "diverged_at", "settling_time", "iae_theta1", "iae_theta2",
+                   "int_tau2", "tv_tau", "final_theta1")
+
+_SCENARIO_SETTINGS = tuple(k for k in SCENARIO_KEYS if k != "controller")
+_STATE_SETTINGS = tuple(k for k in _SCENARIO_SETTINGS if k.endswith("_0"))
+_PLANT_AXES = tuple(PLANT_PREFIX + n for n in parameter_names())
+_MODEL_ERROR_AXES = tuple(MODEL_ERROR_PREFIX + n for n in UNCERTAIN_PARAMETERS)
+ALL_CONTROLLERS = tuple(v.value for v in Variant)
+
+
+def axis_names(monte_carlo: bool) -> tuple[str, ...]:
+    """The names accepted by ``--grid`` (with or without Monte Carlo)."""
+    if monte_carlo:
+        return (*_SCENARIO_SETTINGS, *_PLANT_AXES, ERROR_BOUND)
+    return (*_SCENARIO_SETTINGS, *_PLANT_AXES, *_MODEL_ERROR_AXES)
+
+
+@dataclass(frozen=True)
+class GridAxis:
+    """One axis of the grid: a setting name and its values, in order."""
+
+    name: str
+    values: tuple[float, ...]
+
+
+def _number(name: str, text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise SweepSpecError(f"{name}: {text.strip()!r} is not a number") from None
+    if not math.isfinite(value):
+        raise SweepSpecError(f"{name}: {text.strip()!r} is not a finite number")
+    return value
+
+
+def _check_axis_name(name: str) -> None:
+    known = (*_SCENARIO_SETTINGS, *_PLANT_AXES, *_MODEL_ERROR_AXES, ERROR_BOUND)
+    if name in known:
+        return
+    if name == "controller":
+        raise SweepSpecError("controller is not a grid axis: use --controllers")
+    hint = ""
+    for candidate in (name.replace("-", "_"), PLANT_PREFIX + name):
+        if candidate in known:
+            hint = f" (did you mean {candidate!r}?)"
+            break
+    raise SweepSpecError(f"unknown sweep setting {name!r}{hint}; known: {', '.join(known)}")
+
+
+def parse_grid(text: str) -> GridAxis:
+    """Parse ``NAME=START:STOP:COUNT`` (inclusive, evenly spaced) or ``NAME=v1,v2,...``.
+
+    Raises
+    ------
+    SweepSpecError
+        On an unknown name, a malformed or non-finite value, COUNT < 1, an
+        empty range or list, or a repeated value; the message names the axis.
+    """
+    name, sep, spec = text.partition("=")
+    name, spec = name.strip(), spec.strip()
+    if not sep or not name:
+        raise SweepSpecError(f"{text!r}: expected NAME=START:STOP:COUNT or NAME=v1,v2,...")
+    _check_axis_name(name)
+    if not spec:
+        raise SweepSpecError(f"{name}: empty range")
+    if ":" in spec:
+        parts = spec.split(":")
+        if len(parts) != 3:
+            raise SweepSpecError(f"{name}={spec}: a range is START:STOP:COUNT")
+        start, stop = _number(name, parts[0]), _number(name, parts[1])
+        try:
+            count = int(parts[2])
+        except ValueError:
+            raise SweepSpecError(
+                f"{name}: COUNT {parts[2].strip()!r} is not a whole number") from None
+        if count < 1:
+            raise SweepSpecError(f"{name}: COUNT must be >= 1, got {count}")
+        if count == 1 and start != stop:
+            raise SweepSpecError(f"{name}: COUNT = 1 needs START = STOP (or list the value)")
+        if count > 1 and start == stop:
+            raise SweepSpecError(f"{name}: empty range {start:g}:{stop:g} with COUNT = {count}")
+        values = tuple(float(v) for v in np.linspace(start, stop, count))
+    else:
+        items = spec.split(",")
+        if any(not item.strip() for item in items):
+            raise SweepSpecError(f"{name}: empty value in the list {spec!r}")
+        values = tuple(_number(name, item) for item in items)
+    if len(set(values)) != len(values):
+        raise SweepSpecError(f"{name}: repeated value in {spec!r}")
+    return GridAxis(name, values)
+
+
+def parse_controllers(text: str) -> tuple[str, ...]:
+    """Parse ``smc-sat,smc-ann``: known variants, none repeated."""
+    names = tuple(n.strip() for n in text.split(","))
+    if not text.strip() or any(not n for n in names):
+        raise SweepSpecError(f"--controllers: empty name in {text!r}")
+    for n in names:
+        if n not in ALL_CONTROLLERS:
+            raise SweepSpecError(
+                f"unknown controller {n!r}; known: {', '.join(ALL_CONTROLLERS)}")
+    if len(set(names)) != len(names):
+        raise SweepSpecError(f"--controllers: repeated controller in {text!r}")
+    return names
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """What a sweep runs; see the module docstring.
+
+    Attributes
+    ----------
+    preset : str
+        Base scenario (:data:`cosim.config.PRESETS`).
+    axes : tuple of GridAxis
+        Grid axes; the grid is their Cartesian product (one point if none).
+    controllers : tuple of str
+        Controller variants, each run on every grid point and sample.
+    monte_carlo : int
+        Monte Carlo samples per grid point; 0 for none.
+    param_error_max : float
+        Monte Carlo bound E on the relative model errors [1], unless
+        ``param_error_max`` is an axis.
+    seed : int
+        Seed of ``numpy.random.default_rng`` for the draws.
+    t_end : float or None
+        Final time of every run [s] (None: the preset's).
+
+    Raises
+    ------
+    SweepSpecError
+        On an inconsistent specification (the message says what).
+    """
+
+    preset: str = "demo"
+    axes: tuple[GridAxis, ...] = ()
+    controllers: tuple[str, ...] = ALL_CONTROLLERS
+    monte_carlo: int = 0
+    param_error_max: float = DEFAULT_ERROR_BOUND
+    seed: int = 0
+    t_end: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.preset not in PRESETS:
+            raise SweepSpecError(f"unknown preset {self.preset!r}; known: {', '.join(PRESETS)}")
+        object.__setattr__(self, "axes", tuple(self.axes))
+        object.__setattr__(self, "controllers", parse_controllers(",".join(self.controllers)))
+        if isinstance(self.monte_carlo, bool) or not isinstance(self.monte_carlo, int) \
+                or self.monte_carlo < 0:
+            raise SweepSpecError(f"--monte-carlo must be a whole number >= 0, "
+                                 f"got {self.monte_carlo!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise SweepSpecError(f"--seed must be a whole number >= 0, got {self.seed!r}")
+        names = [a.name for a in self.axes]
+        for name in names:
+            if names.count(name) > 1:
+                raise SweepSpecError(f"{name}: the axis is given twice")
+        allowed = axis_names(self.monte_carlo > 0)
+        for name in names:
+            _check_axis_name(name)
+            if name not in allowed:
+                why = ("Monte Carlo draws the model errors" if self.monte_carlo
+                       else "it is the Monte Carlo bound: add --monte-carlo N")
+                raise SweepSpecError(f"{name} cannot be swept here: {why}")
+        if self.monte_carlo and "param_error" in names:
+            raise SweepSpecError("param_error cannot be swept with Monte Carlo: "
+                                 "the draws replace it")
+        self._check_bound(self.param_error_max)
+        for axis in self.axes:
+            if axis.name == ERROR_BOUND:
+                for value in axis.values:
+                    self._check_bound(value)
+        if self.t_end is not None:
+            if "t_end" in names:
+                raise SweepSpecError("t_end is both --t-end and a grid axis")
+            if not (math.isfinite(self.t_end) and self.t_end > 0):
+                raise SweepSpecError(f"--t-end must be finite and > 0, got {self.t_end!r}")
+
+    @staticmethod
+    def _check_bound(value: float) -> None:
+        # A relative error must stay > -1 (a model parameter must stay > 0).
+        if not (math.isfinite(value) and 0.0 <= value < 1.0):
+            raise SweepSpecError(f"{ERROR_BOUND} must be in [0, 1), got {value!r}")
+
+    @property
+    def n_points(self) -> int:
+        """Number of grid points."""
+        return math.prod(len(a.values) for a in self.axes)
+
+    @property
+    def n_samples(self) -> int:
+        """Monte Carlo samples per grid point (1 without Monte Carlo)."""
+        return max(1, self.monte_carlo)
+
+    @property
+    def n_runs(self) -> int:
+        """Number of runs: points x samples x controllers."""
+        return self.n_points * self.n_samples * len(self.controllers)
+
+    def scenario_columns(self) -> tuple[str, ...]:
+        """The CSV's scenario columns, after ``run``."""
+        mc = ("sample", ERROR_BOUND) if self.monte_carlo else ()
+        return ("controller", *mc, *_SCENARIO_SETTINGS, *_PLANT_AXES, *_MODEL_ERROR_AXES)
+
+    def columns(self) -> tuple[str, ...]:
+        """All CSV columns, in order."""
+        return ("run", *self.scenario_columns(), *OUTCOME_COLUMNS)
