@@ -1,4 +1,4 @@
-"""Tests of ``python -m cosim report`` (:mod:`cosim.report`).
+"""Tests of ``python -m cosim report`` (:mod:`cosim.studies.report`).
 
 Oracles independent of the code under test: the eigenvalues stated in the
 issue (computed there with an independent implementation), the paper's
@@ -23,8 +23,9 @@ from numpy.testing import assert_allclose
 from controllers import ControllerGains
 from cosim.studies.compare import format_table
 from cosim.studies.report import (BASIN_FIGURE, COMPARE_FIGURE, GAIN_SETS, LABELS, MC_FIGURE,
-                          POINT_ANGLES, REPORT_NAME, SWEEP_FOLDER, ReportConfig, build_report,
-                          format_eigenvalues, paper_convention, sliding_eigenvalues, stability)
+                                  POINT_ANGLES, REPORT_NAME, SWEEP_FOLDER, ReportConfig,
+                                  build_report, format_eigenvalues, paper_convention,
+                                  sliding_eigenvalues, stability)
 from furuta_model import PendulumParameters
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -35,7 +36,7 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 ISSUE_ATOL_3 = 5e-4
 ISSUE_ATOL_2 = 5e-3
 # Two central-difference linearisations (step 1e-6) of the same system agree
-# to the linearisation's error, ~1e-9 (see cosim.report.FD_STEP).
+# to the linearisation's error, ~1e-9 (see cosim.studies.report.FD_STEP).
 FD_ATOL = 1e-7
 
 CONSERVATIVE = PendulumParameters().with_values(c1=0.0, c2=0.0)

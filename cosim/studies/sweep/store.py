@@ -7,15 +7,16 @@ with Monte Carlo ``sample`` and ``param_error_max``; the initial state,
 ``theta1_ref``, ``param_error``, the gains, ``t_end``, ``step``, ``plant.*``
 and the effective ``model_error.*`` of each uncertain parameter), then the
 outcome: ``stabilized`` (1 when the run did not diverge and |theta2| < 1 deg
-during the last :data:`cosim.studies.sweep.execute.STABILIZED_WINDOW` s), ``diverged_at`` [s] (empty if
-none), and the metrics of :func:`cosim.studies.metrics.compute_metrics`
+during the last :data:`~cosim.studies.sweep.execute.STABILIZED_WINDOW` s),
+``diverged_at`` [s] (empty if none), and the metrics of
+:func:`cosim.studies.metrics.compute_metrics`
 (``settling_time`` empty if never).  Numbers are in shortest round-trip form.
 
 Finished rows are appended and flushed as they return from the workers
-(fsync at most every :data:`cosim.studies.sweep.run.FSYNC_INTERVAL` s; runs travel in batches of
-about 0.25 s of computation, so an interruption costs at most that much work
-per worker, never a row already written); at the end, or on an interruption, the file is
-rewritten sorted by run index through a temporary file and a rename, so an
+(fsync at most every :data:`~cosim.studies.sweep.run.FSYNC_INTERVAL` s; runs
+travel in batches of about 0.25 s of computation, so an interruption costs at
+most that much work per worker, never a row already written); at the end, or
+on an interruption, the file is rewritten sorted by run index through a temporary file and a rename, so an
 interruption at any moment leaves every finished run in the file.  A row cut
 by a kill (no final newline) is not a finished run and is dropped on resume.
 Because every row carries its whole scenario, ``resume`` checks each row
