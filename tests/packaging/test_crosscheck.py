@@ -1,4 +1,4 @@
-"""The FMI cross-check bundle (cosim.crosscheck): layout, file conventions, verdict.
+"""The FMI cross-check bundle (fmu_src.packaging.crosscheck): layout, file conventions, verdict.
 
 Oracles: the FMI Cross-Check Rules 4.1 (folder layout, file names, the four
 ``_ref.opt`` elements, the CSV rules of Appendix B) written out here by hand;
@@ -25,6 +25,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from fmu_src.packaging import crosscheck as xc
+from fmu_src.packaging.crosscheck import bundle as xc_bundle
 from cosim.results import write_csv
 from furuta_model import PendulumParameters, advance
 
@@ -280,11 +281,26 @@ def test_a_failing_build_leaves_no_bundle(plant_fmu, bundle, tmp_path, monkeypat
         frame["theta2"] += 1.0
         return frame
 
-    monkeypatch.setattr(xc, "reference_solution", shifted)
+    monkeypatch.setattr(xc_bundle, "reference_solution", shifted)
     assert xc.main(["--fmu", str(plant_fmu), "--out", str(out)]) == xc.EXIT_FAIL
     assert not old.exists()
     assert [p.name for p in out.rglob("*") if p.is_file()] == []
     assert "FAILED" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("module", ["fmu_src.packaging.crosscheck", "cosim.crosscheck"])
+def test_both_command_spellings_check_the_bundle(bundle, module):
+    """The new spelling and the old one (a forwarding module) run the same check."""
+    r = subprocess.run([sys.executable, "-m", module, "--check", str(bundle)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == xc.EXIT_PASS, r.stderr
+    assert f"cross-check bundle PASSED: {bundle}" in r.stdout
+    bad = subprocess.run([sys.executable, "-m", module, "--bogus"],
+                         capture_output=True, text=True, timeout=300)
+    assert bad.returncode == xc.EXIT_USAGE
+    assert bad.stderr.strip().splitlines() == [
+        "error: python -m fmu_src.packaging.crosscheck: unrecognized arguments: --bogus"]
 
 
 def test_cli_errors_are_one_line(tmp_path, capsys):

@@ -1,0 +1,175 @@
+"""Writing the cross-check bundle of the plant FMU: its five files, assembled and checked aside.
+
+Writes the exporter's part of the FMI cross-check for ``FurutaPendulum.fmu``
+and checks it the way the cross-check does.  Conventions are those of the FMI
+Cross-Check Rules 4.1 (``FMI-CROSS-CHECK-RULES.md`` of modelica/fmi-cross-check,
+Sec. 9.1.4 "Files to submit", 9.1.5 "Directory Structure", Appendix B "CSV
+Rules") and of fmpy's cross-check code (``fmpy.cross_check``, ``fmpy.util``)::
+
+    <out>/fmus/2.0/cs/<platform>/<tool>/<version>/FurutaPendulum/
+        FurutaPendulum.fmu        the FMU, copied byte for byte
+        FurutaPendulum_in.csv     the input tau(t) [N.m]
+        FurutaPendulum_ref.csv    reference outputs at every communication point
+        FurutaPendulum_ref.opt    StartTime, StopTime, StepSize, RelTol
+        README.md                 what the bundle is and how it was made
+
+``<tool>/<version>`` come from the FMU's ``generationTool`` ("PythonFMU 0.7.0"),
+``<platform>`` is fmpy's name of this host's platform (``linux64`` here).
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from pathlib import Path
+
+from furuta_model import (STATE_INFO, PendulumParameters, PendulumState, parameter_info,
+                          parameter_names)
+
+from cosim.results import write_csv
+
+from .check import FMI_VERSION, Verdict, bundle_path, check_bundle, generation_tool
+from .reference import (OUTPUT_NAMES, REFERENCE_ATOL, REFERENCE_RTOL, START_TIME, STEP_SIZE,
+                        STOP_TIME, TORQUE_STEPS, BundleError, held_torques, input_table,
+                        plant_from_start_values, reference_solution)
+
+_OPT_KEYS = ("StartTime", "StopTime", "StepSize", "RelTol")
+
+
+def opt_text(start: float = START_TIME, stop: float = STOP_TIME, step: float = STEP_SIZE,
+             rel_tol: float = REFERENCE_RTOL) -> str:
+    """Content of ``_ref.opt``: the four required elements of rules 9.1.4."""
+    values = dict(zip(_OPT_KEYS, (start, stop, step, rel_tol)))
+    return "".join(f"{key}, {float(value)!r}\n" for key, value in values.items())
+
+
+def readme_text(md, tool: str, version: str, platform: str, params: PendulumParameters,
+                x0: PendulumState) -> str:
+    """The bundle's README.md."""
+    model = md.modelName
+    plant = ", ".join(f"{n} = {getattr(params, n):g} {parameter_info(n)['unit']}"
+                      for n in parameter_names())
+    state = ", ".join(f"{n}(0) = {v:g} {STATE_INFO[n][0]}" for n, v in zip(OUTPUT_NAMES, x0))
+    steps = "; ".join(f"{tau:g} N.m from {t:g} s" for t, tau in TORQUE_STEPS)
+    outputs = ", ".join(f"`{n}` [{STATE_INFO[n][0]}]" for n in OUTPUT_NAMES)
+    return f"""## {model} FMU
+
+### Model info
+
+|Model Name|{model}|
+|-|-|
+|Description|{md.description}|
+|FMI Version|{md.fmiVersion}|
+|FMI Type|Co-Simulation|
+|Platform|{platform}|
+|Generation Tool|{tool} {version}|
+
+The damped Furuta (rotary inverted) pendulum of "Angular Position Control of Furuta
+Pendulum with an Intelligent Sliding Modes Approach", torque `tau` [N.m] on the base,
+integrated inside the FMU with classic RK4 at 200 Hz. The torque is held over each
+communication step (`canInterpolateInputs="false"`).
+
+The FMU is a pythonfmu FMU: its binary runs the model in a Python 3 interpreter of
+the host process (see the project's README for the set-up in non-Python tools).
+
+### Experiment
+
+- `{model}_ref.opt`: StartTime {START_TIME:g} s, StopTime {STOP_TIME:g} s,
+  StepSize {STEP_SIZE:g} s (communication step), RelTol {REFERENCE_RTOL:g}
+  (tolerance of the reference solver; the FMU itself has a fixed step and ignores it).
+- Start values: the FMU's defaults ({plant}; {state}).
+- `{model}_in.csv`: `tau` is a staircase, {steps}. Each jump is a repeated time
+  stamp and lies on the communication grid, so every importer stepping at
+  {STEP_SIZE:g} s (or any step that divides 1 s) feeds the FMU the same torque.
+- `{model}_ref.csv`: {outputs} at every communication point.
+
+### How the reference was made
+
+Not with the FMU: `scipy.integrate.solve_ivp` (DOP853, rtol {REFERENCE_RTOL:g},
+atol {REFERENCE_ATOL:g}) on the model's equations of motion (`furuta_model.dynamics`
+of the project), restarted at every communication point with the torque that the
+importer holds over the step. The FMU's RK4 differs from it by its truncation
+error, below 1e-4 of each signal's range.
+
+### Check
+
+`python -m fmu_src.packaging.crosscheck --check <this folder>` (in the project)
+simulates the FMU with fmpy from `{model}_in.csv` and `{model}_ref.opt`, as
+`python -m fmpy.cross_check --simulate` does, and compares with fmpy's
+`validate_result`: no sample of any output may leave the band.
+"""
+
+
+def _write_text(path: Path, text: str) -> None:
+    path.write_text(text, encoding="utf-8", newline="\n")
+
+
+def write_bundle_files(model_dir: Path, fmu: Path, md, platform: str, tool: str,
+                       version: str) -> None:
+    """Write the five files of the bundle into ``model_dir`` (which must exist)."""
+    model = md.modelName
+    params, x0 = plant_from_start_values(md)
+    taus = held_torques()
+    shutil.copyfile(fmu, model_dir / f"{model}.fmu")
+    write_csv(input_table(), model_dir / f"{model}_in.csv")
+    write_csv(reference_solution(params, x0, taus), model_dir / f"{model}_ref.csv")
+    _write_text(model_dir / f"{model}_ref.opt", opt_text())
+    _write_text(model_dir / "README.md", readme_text(md, tool, version, platform, params, x0))
+
+
+# -- writing the bundle ----------------------------------------------------------
+
+def build_bundle(fmu: Path, out: Path) -> Verdict:
+    """Write the bundle of ``fmu`` under ``out`` and check it.
+
+    The bundle is assembled and checked in a temporary folder under ``out``
+    and moved into place only if it passes, so the destination never holds a
+    half-written or failing bundle; on failure an older bundle there is
+    removed too, because it belongs to another FMU.
+
+    Returns
+    -------
+    Verdict
+        Its ``model_dir`` is the final folder.
+    """
+    from fmpy import platform as host_platform
+    from fmpy import read_model_description, supported_platforms
+
+    fmu, out = Path(fmu), Path(out)
+    if not fmu.is_file():
+        raise BundleError(f"FMU not found: {fmu} (build it with 'make fmu')")
+    try:
+        md = read_model_description(str(fmu), validate=False)
+        platforms = supported_platforms(str(fmu))
+    except Exception as exc:  # fmpy raises bare Exception for a bad archive
+        raise BundleError(f"cannot read {fmu}: {exc}") from exc
+    if md.fmiVersion != FMI_VERSION or md.coSimulation is None:
+        raise BundleError(f"{fmu} is not an FMI {FMI_VERSION} Co-Simulation FMU")
+    if host_platform not in platforms:
+        raise BundleError(f"{fmu} has no binary for this platform ({host_platform})")
+    tool, version = generation_tool(md)
+    final = bundle_path(out, host_platform, tool, version, md.modelName)
+    try:
+        final.parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(dir=out, prefix=".staging-"))
+    except OSError as exc:
+        raise BundleError(f"cannot write under {out}: {exc.strerror}") from exc
+    try:
+        staged = bundle_path(staging, host_platform, tool, version, md.modelName)
+        try:
+            staged.mkdir(parents=True)
+            write_bundle_files(staged, fmu, md, host_platform, tool, version)
+        except OSError as exc:
+            raise BundleError(f"cannot write the bundle under {out}: {exc}") from exc
+        verdict = check_bundle(staged)
+        try:
+            if final.exists():
+                final.rename(staging / "previous")
+            if verdict.passed:
+                staged.rename(final)
+        except OSError as exc:
+            raise BundleError(f"cannot move the bundle to {final}: {exc}") from exc
+        verdict.model_dir, verdict.installed = final, verdict.passed
+        return verdict
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
