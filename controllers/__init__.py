@@ -1,6 +1,8 @@
 """Sliding mode controllers (SMC) with an RBF neural compensator (SMC+ANN).
 
-Pure Python; depends only on the plant's model package :mod:`furuta_model`.
+May import only the plant's model package :mod:`furuta_model` and the standard library.
+
+Pure Python: the controller FMU packages it alongside the model package.
 """
 
 from .smc import (ControlOutput, ControllerError, ControllerGains, SingularControlError,

@@ -1,4 +1,9 @@
-"""Co-simulation master of the Furuta pendulum FMU and the SMC+ANN controllers.
+"""Co-simulation master of the Furuta pendulum FMU and the SMC+ANN controllers, and the CLI.
 
-Only this package imports fmpy (the masters through :mod:`cosim.fmu`).
+May import fmpy (the masters through :mod:`cosim.fmu`), controllers, furuta_model, numpy, pandas.
+
+The studies run with the master (metrics, comparison, sweeps, report) are the
+subpackage :mod:`cosim.studies`; besides ``fmu_src.packaging``, only this
+package imports fmpy.  ``cosim.crosscheck`` only forwards the old spelling of
+:mod:`fmu_src.packaging.crosscheck`.
 """

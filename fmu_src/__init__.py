@@ -1,4 +1,6 @@
-"""What goes into the FMUs, and what builds them.
+"""What goes into the FMUs (``embedded/``), and what builds and checks them (``packaging``).
+
+May import nothing itself; each part has its own rule:
 
 * ``fmu_src/embedded/``: the code packaged into the FMUs (the model package
   ``furuta_model``, the slaves and their shared support).  It must stand alone:

@@ -1,7 +1,6 @@
 """``python -m cosim report``: the reproduction report, ``results/report.md`` and its figures.
 
-May import the master (``cosim`` outside ``cosim.studies``), ``cosim.studies.sweep`` and
-``cosim.studies.compare``, ``controllers``, ``furuta_model``, numpy, pandas, matplotlib.
+May import the master, ``cosim.studies`` (sweep, compare), controllers, furuta_model, matplotlib.
 
 One module per job, imported one way (each only from those above it):
 

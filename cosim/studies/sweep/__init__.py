@@ -1,8 +1,9 @@
 """``python -m cosim sweep``: parameter sweeps and Monte Carlo runs of the closed loop on Dask.
 
-May import the master (``cosim`` outside ``cosim.studies``), ``cosim.studies.metrics``,
-``controllers``, ``furuta_model``, numpy and Dask (``distributed`` only in ``plugin``
-and inside the Dask executor); never fmpy.
+May import the master, ``cosim.studies.metrics``, controllers, furuta_model, numpy, Dask.
+
+``distributed`` is imported only by ``plugin`` and inside the Dask executor, so
+that the CLI does not load it unless a cluster is used.
 
 One module per job, imported one way (each only from those above it):
 

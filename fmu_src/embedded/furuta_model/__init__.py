@@ -1,7 +1,8 @@
 """Damped Furuta pendulum: parameters, equations of motion and integrator.
 
-This package is embedded in the plant FMU and must use the standard library
-only.  Its name is unique on purpose: a pythonfmu FMU runs in its host's
+May import only the standard library: it is embedded in both FMUs.
+
+Its name is unique on purpose: a pythonfmu FMU runs in its host's
 ``sys.modules``, so two FMUs whose modules share a name would run one copy.
 """
 

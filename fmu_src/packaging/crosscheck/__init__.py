@@ -1,8 +1,8 @@
 """FMI cross-check bundle of the plant FMU: ``python -m fmu_src.packaging.crosscheck``.
 
-A build tool: may import anything the build steps may (fmpy as the importer of the check,
-scipy, pandas, the model package, ``cosim.results`` for the CSV convention); nothing imports it
-but the CLI forwarders.
+May import what the build steps may: fmpy (the importer), scipy, furuta_model, cosim.results.
+
+Nothing imports it but its forwarder ``cosim.crosscheck`` (the old spelling).
 
 Writes the exporter's part of the FMI cross-check for ``FurutaPendulum.fmu``
 and checks it the way the cross-check does (FMI Cross-Check Rules 4.1 and

@@ -1,0 +1,262 @@
+"""The dependency rules of the layout, read from the source with :mod:`ast`.
+
+Every module of ``cosim/``, ``controllers/`` and ``fmu_src/`` is parsed and all
+its imports are collected, function-local ones included (a lazy import is a
+dependency all the same).  The rules:
+
+* the embedded code (``fmu_src/embedded/``, packaged into the FMUs) imports only
+  the standard library, pythonfmu, other embedded modules and ``controllers``
+  (which the controller FMU packages alongside);
+* only ``fmu_src/`` imports pythonfmu;
+* fmpy is imported only by ``cosim/`` (not its studies) and by ``fmu_src/packaging``;
+* ``controllers/`` imports only the model package ``furuta_model`` and the
+  standard library;
+* no import cycle between the project's modules.
+
+Oracle: the rules as the README and the packages' docstrings state them; the
+checker itself is run on small synthetic trees that break each rule, so a
+checker that sees nothing cannot pass.
+"""
+
+from __future__ import annotations
+
+import ast
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+STDLIB = frozenset(sys.stdlib_module_names)
+#: Source folders and the import name of their root (None: its modules install top-level).
+SOURCE_ROOTS = (("cosim", "cosim"), ("controllers", "controllers"), ("fmu_src", "fmu_src"),
+                ("fmu_src/embedded", None))
+
+
+@dataclass(frozen=True)
+class Import:
+    """One imported module name, as written and resolved against the project."""
+
+    module: str   # the importing module
+    target: str   # the absolute name imported (a module, or the module of a name)
+    line: int
+
+
+def module_names(root: Path) -> dict[str, Path]:
+    """Import name -> file of every project module under ``root``."""
+    names = {}
+    for folder, package in SOURCE_ROOTS:
+        base = root / folder
+        if not base.is_dir():
+            continue
+        for path in sorted(base.rglob("*.py")):
+            rel = path.relative_to(base)
+            if package == "fmu_src" and rel.parts[0] == "embedded":
+                continue  # installed top-level, named by the ("fmu_src/embedded", None) root
+            parts = list(rel.with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts.pop()
+            name = ".".join(([package] if package else []) + parts)
+            if name:
+                names[name] = path
+    return names
+
+
+def _resolve(module: str, is_package: bool, node: ast.ImportFrom) -> str:
+    if not node.level:
+        return node.module or ""
+    parts = module.split(".")
+    package = parts if is_package else parts[:-1]
+    base = package[:len(package) - (node.level - 1)]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
+def read_imports(root: Path) -> tuple[dict[str, Path], list[Import]]:
+    """Every project module under ``root`` and every import in it (function-local too)."""
+    names = module_names(root)
+    imports = []
+    for module, path in names.items():
+        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+        is_package = path.name == "__init__.py"
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                imports += [Import(module, a.name, node.lineno) for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = _resolve(module, is_package, node)
+                for alias in node.names:
+                    # ``from pkg import sub`` imports the module pkg.sub when there is one.
+                    sub = f"{base}.{alias.name}"
+                    imports.append(Import(module, sub if sub in names else base, node.lineno))
+    return names, imports
+
+
+def _top(name: str) -> str:
+    return name.split(".")[0]
+
+
+def _is_under(module: str, package: str) -> bool:
+    return module == package or module.startswith(package + ".")
+
+
+def rule_violations(names: dict[str, Path], imports: list[Import]) -> list[str]:
+    """One line per import that breaks a rule of the module docstring."""
+    embedded = {m for m, p in names.items() if "embedded" in p.parts}
+    embedded_tops = {_top(m) for m in embedded}
+    problems = []
+    for imp in imports:
+        top = _top(imp.target)
+        where = f"{imp.module} (line {imp.line}) imports {imp.target}"
+        if imp.module in embedded and top not in STDLIB | {"pythonfmu", "controllers"} \
+                | embedded_tops:
+            problems.append(f"{where}: embedded code imports only the standard library, "
+                            f"pythonfmu and embedded modules")
+        if top == "pythonfmu" and imp.module not in embedded \
+                and not _is_under(imp.module, "fmu_src"):
+            problems.append(f"{where}: only fmu_src/ imports pythonfmu")
+        if top == "fmpy" and not (_is_under(imp.module, "cosim")
+                                  or _is_under(imp.module, "fmu_src.packaging")):
+            problems.append(f"{where}: only cosim/ and fmu_src/packaging import fmpy")
+        if top == "fmpy" and _is_under(imp.module, "cosim.studies"):
+            problems.append(f"{where}: the studies reach the FMU through cosim.plant")
+        if _is_under(imp.module, "controllers") and top not in STDLIB | {"furuta_model",
+                                                                           "controllers"}:
+            problems.append(f"{where}: controllers/ imports only furuta_model and the "
+                            f"standard library")
+    return problems
+
+
+def find_cycle(names: dict[str, Path], imports: list[Import]) -> list[str] | None:
+    """An import cycle between project modules (``[a, b, ..., a]``), or None."""
+    graph: dict[str, set[str]] = {m: set() for m in names}
+    for imp in imports:
+        if imp.target in names and imp.target != imp.module:
+            graph[imp.module].add(imp.target)
+    state: dict[str, int] = {}  # 1: on the current path, 2: done
+    path: list[str] = []
+
+    def visit(node: str) -> list[str] | None:
+        state[node] = 1
+        path.append(node)
+        for nxt in sorted(graph[node]):
+            if state.get(nxt) == 1:
+                return path[path.index(nxt):] + [nxt]
+            if nxt not in state:
+                found = visit(nxt)
+                if found:
+                    return found
+        path.pop()
+        state[node] = 2
+        return None
+
+    for start in sorted(graph):
+        if start not in state:
+            found = visit(start)
+            if found:
+                return found
+    return None
+
+
+# -- the project ----------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def project():
+    return read_imports(ROOT)
+
+
+def test_every_package_is_read(project):
+    names, imports = project
+    # A few modules of each area, so that a wrong root cannot make the rules vacuous.
+    for name in ("cosim.cli", "cosim.plant", "cosim.studies.sweep.execute",
+                 "cosim.studies.report.runs", "controllers.smc", "furuta_model.dynamics",
+                 "furuta_pendulum_slave", "fmu_src.packaging.build",
+                 "fmu_src.packaging.crosscheck.check"):
+        assert name in names, name
+    importers = {(i.module, _top(i.target)) for i in imports}
+    # function-local imports are read: fmpy is imported only inside functions here
+    assert ("cosim.fmu", "fmpy") in importers
+    assert ("fmu_src.packaging.crosscheck.check", "fmpy") in importers
+    assert ("furuta_pendulum_slave", "pythonfmu") in importers
+
+
+def test_dependency_rules(project):
+    problems = rule_violations(*project)
+    assert problems == [], "\n".join(problems)
+
+
+def test_no_import_cycles(project):
+    cycle = find_cycle(*project)
+    assert cycle is None, "import cycle: " + " -> ".join(cycle)
+
+
+def test_package_docstrings_say_what_they_may_import(project):
+    names, _ = project
+    for name, path in names.items():
+        if path.name != "__init__.py":
+            continue
+        doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8")))
+        assert doc, f"{name} has no docstring"
+        paragraphs = doc.split("\n\n")
+        # line 1: what the package is; line 3 (after the blank line): what it may import
+        assert len(paragraphs) > 1 and paragraphs[1].startswith("May import"), \
+            f"{name}: its docstring does not say, second, what it may import"
+
+
+# -- the checker on trees that break the rules ------------------------------------
+
+def _tree(tmp_path: Path, files: dict[str, str]) -> Path:
+    for rel, text in files.items():
+        path = tmp_path / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+    return tmp_path
+
+
+BROKEN = {
+    "controllers/__init__.py": "import math\nfrom .smc import x\n",
+    "controllers/smc.py": "def f():\n    import fmpy  # local, still a dependency\n",
+    "cosim/__init__.py": "",
+    "cosim/studies/__init__.py": "",
+    "cosim/studies/sweep/__init__.py": "from .run import y\n",
+    "cosim/studies/sweep/run.py": "def g():\n    from . import plugin\n",
+    "cosim/studies/sweep/plugin.py": "from . import y\nimport fmpy.util\n",
+    "cosim/tool.py": "import pythonfmu\n",
+    "fmu_src/__init__.py": "",
+    "fmu_src/embedded/slave.py": "import numpy\nimport pythonfmu\nimport furuta_model\n",
+    "fmu_src/embedded/furuta_model/__init__.py": "from fmu_src.packaging import build\n",
+    "fmu_src/packaging/__init__.py": "",
+    "fmu_src/packaging/build.py": "import pythonfmu\nimport fmpy\nimport furuta_model\n",
+}
+
+
+def test_checker_reports_every_broken_rule(tmp_path):
+    names, imports = read_imports(_tree(tmp_path, BROKEN))
+    assert "slave" in names and "furuta_model" in names and "cosim.studies.sweep.run" in names
+    problems = rule_violations(names, imports)
+    expected = [
+        "controllers.smc (line 2) imports fmpy: only cosim/ and fmu_src/packaging import fmpy",
+        "controllers.smc (line 2) imports fmpy: controllers/ imports only",
+        "cosim.studies.sweep.plugin (line 2) imports fmpy.util: the studies",
+        "cosim.tool (line 1) imports pythonfmu: only fmu_src/",
+        "slave (line 1) imports numpy: embedded code",
+        "furuta_model (line 1) imports fmu_src.packaging.build: embedded code",
+    ]
+    for start in expected:
+        assert sum(p.startswith(start) for p in problems) == 1, (start, problems)
+    assert len(problems) == len(expected), problems
+
+
+def test_checker_finds_a_cycle_through_a_local_import(tmp_path):
+    names, imports = read_imports(_tree(tmp_path, BROKEN))
+    cycle = find_cycle(names, imports)
+    assert cycle is not None and cycle[0] == cycle[-1]
+    assert set(cycle) == {"cosim.studies.sweep", "cosim.studies.sweep.run",
+                          "cosim.studies.sweep.plugin"}
+
+
+def test_checker_passes_a_tree_without_cycles(tmp_path):
+    # the two cycles of BROKEN cut: plugin -> sweep, and build <-> furuta_model
+    files = {**BROKEN, "cosim/studies/sweep/plugin.py": "import fmpy.util\n",
+             "fmu_src/packaging/build.py": "import pythonfmu\nimport fmpy\n"}
+    names, imports = read_imports(_tree(tmp_path, files))
+    assert find_cycle(names, imports) is None
