@@ -9,7 +9,7 @@ disturbance d of the sliding variable (see
 :meth:`controllers.SlidingModeController.actual_disturbance`: the rate of s
 that the true plant gives minus what the controller's model predicts).
 
-It prints a metrics table (:mod:`cosim.metrics`).  A diverged variant is kept
+It prints a metrics table (:mod:`cosim.studies.metrics`).  A diverged variant is kept
 up to its divergence and marked in the table; the exit status stays 0.
 """
 
