@@ -288,7 +288,6 @@ def test_a_failing_build_leaves_no_bundle(plant_fmu, bundle, tmp_path, monkeypat
     assert "FAILED" in capsys.readouterr().err
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("module", ["fmu_src.packaging.crosscheck", "cosim.crosscheck"])
 def test_both_command_spellings_check_the_bundle(bundle, module):
     """The new spelling and the old one (a forwarding module) run the same check."""
