@@ -9,7 +9,7 @@ disturbance d of the sliding variable (see
 :meth:`controllers.SlidingModeController.actual_disturbance`: the rate of s
 that the true plant gives minus what the controller's model predicts).
 
-It prints a metrics table (:mod:`cosim.metrics`).  A diverged variant is kept
+It prints a metrics table (:mod:`cosim.studies.metrics`).  A diverged variant is kept
 up to its divergence and marked in the table; the exit status stays 0.
 """
 
@@ -23,11 +23,12 @@ import numpy as np
 
 from controllers import Variant
 
-from .config import Scenario
-from .loop import make_controller
+from cosim.config import Scenario
+from cosim.loop import make_controller
+from cosim.results import check_writable, save_figure, write_csv
+from cosim.runner import report_divergence, simulate
+
 from .metrics import compute_metrics
-from .results import check_writable, save_figure, write_csv
-from .runner import report_divergence, simulate
 
 PLOT_NAME = "compare.png"
 
