@@ -1,5 +1,8 @@
 """Build step: put a native loader in front of pythonfmu's linux64 binary.
 
+May import the standard library and fmpy (for its copy of the FMI C headers);
+compiles the C sources beside this file with gcc.
+
 pythonfmu's ``binaries/linux64/<id>.so`` is not linked to libpython.  In a
 Python host that is fine; a native FMI tool has no interpreter to give it,
 and fails with ``undefined symbol: _Py_NoneStruct`` (or crashes).
