@@ -5,7 +5,10 @@ their five connections, the parameter values of a :class:`Scenario` and the
 experiment.  From that one description:
 
 * :func:`write_ssp` writes an SSP 1.0 archive (``SystemStructure.ssd`` with
-  inline parameter values, the two FMUs under ``resources/``);
+  inline parameter values, the two FMUs under ``resources/``); the values of
+  all components form one named parameter set (one ``ssv:ParameterSet`` of
+  that name per component), because a tool such as ecos applies the set the
+  user names and ignores the others;
 * :func:`write_osp` writes ``OspSystemStructure.xml`` (libcosim's format)
   with the FMUs beside it;
 * :func:`read_ssp` reads such an archive back, and :func:`run_system` runs it
@@ -57,6 +60,8 @@ SYSTEM_NAME = "FurutaClosedLoop"
 PLANT_FMU = "FurutaPendulum.fmu"
 CONTROLLER_FMU = "SmcAnnController.fmu"
 COUPLINGS = ("gauss-seidel", "jacobi")
+#: Name of the parameter set of an SSP file when the caller names none.
+DEFAULT_PARAMETER_SET = "scenario"
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
@@ -153,7 +158,7 @@ def _q(prefix: str, tag: str) -> str:
     return f"{{{NS[prefix]}}}{tag}"
 
 
-def _ssd(desc: SystemDescription, fmu_dir: Path) -> bytes:
+def _ssd(desc: SystemDescription, fmu_dir: Path, parameter_set: str) -> bytes:
     root = ET.Element(_q("ssd", "SystemStructureDescription"),
                       {"version": "1.0", "name": desc.name})
     system = ET.SubElement(root, _q("ssd", "System"), name=desc.name)
@@ -175,8 +180,10 @@ def _ssd(desc: SystemDescription, fmu_dir: Path) -> bytes:
         bindings = ET.SubElement(comp, _q("ssd", "ParameterBindings"))
         values = ET.SubElement(ET.SubElement(bindings, _q("ssd", "ParameterBinding")),
                                _q("ssd", "ParameterValues"))
+        # One name for every component's set: SSP tools group the sets by
+        # name, and ecos applies only the one named by --parameterSet.
         pset = ET.SubElement(values, _q("ssv", "ParameterSet"),
-                             version="1.0", name=f"{c.name}-parameters")
+                             version="1.0", name=parameter_set)
         params = ET.SubElement(pset, _q("ssv", "Parameters"))
         for name, value in c.parameters.items():
             typ = variables[name][1]
@@ -197,11 +204,16 @@ def _ssd(desc: SystemDescription, fmu_dir: Path) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
-def write_ssp(desc: SystemDescription, fmu_dir: Path, path: Path) -> Path:
-    """Write the SSP archive of ``desc`` (FMUs taken from ``fmu_dir``), atomically."""
+def write_ssp(desc: SystemDescription, fmu_dir: Path, path: Path,
+              parameter_set: str = DEFAULT_PARAMETER_SET) -> Path:
+    """Write the SSP archive of ``desc`` (FMUs taken from ``fmu_dir``), atomically.
+
+    The components' parameter values form the parameter set ``parameter_set``
+    (``ecos simulate --parameterSet NAME`` applies it).
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    ssd = _ssd(desc, Path(fmu_dir))
+    ssd = _ssd(desc, Path(fmu_dir), parameter_set)
     tmp = path.with_name(f".{path.name}.tmp")
     try:
         with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
@@ -445,10 +457,14 @@ def _master_loop(desc, n, coupling, instances, outputs_of, inputs_of, out_ports,
     return RunResult(pd.DataFrame(rows, columns=list(COLUMNS)), diverged_at, reason)
 
 
-def build_system_files(scenario: Scenario, fmu_dir: Path, dest: Path) -> tuple[Path, Path]:
-    """Write ``dest/FurutaClosedLoop.ssp`` and ``dest/FurutaClosedLoop/OspSystemStructure.xml``."""
+def build_system_files(scenario: Scenario, fmu_dir: Path, dest: Path,
+                       parameter_set: str = DEFAULT_PARAMETER_SET) -> tuple[Path, Path]:
+    """Write ``dest/FurutaClosedLoop.ssp`` and ``dest/FurutaClosedLoop/OspSystemStructure.xml``.
+
+    ``parameter_set`` names the SSP file's parameter set (the scenario's name).
+    """
     desc = closed_loop_system(scenario)
-    ssp = write_ssp(desc, fmu_dir, Path(dest) / f"{SYSTEM_NAME}.ssp")
+    ssp = write_ssp(desc, fmu_dir, Path(dest) / f"{SYSTEM_NAME}.ssp", parameter_set)
     osp = write_osp(desc, fmu_dir, Path(dest) / SYSTEM_NAME)
     return ssp, osp
 
@@ -461,6 +477,7 @@ def run_ssp(path: Path, coupling: str = "gauss-seidel", log=stderr_log) -> RunRe
 
 
 __all__ = ["Component", "Connection", "SystemDescription", "SystemFileError", "COUPLINGS",
+           "DEFAULT_PARAMETER_SET",
            "closed_loop_system", "write_ssp", "read_ssp", "write_osp", "run_system",
            "run_ssp", "build_system_files", "FmuError"]
 
@@ -475,10 +492,13 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=main.__doc__)
     parser.add_argument("--dest", type=Path, default=Path("build"),
                         help="folder with the two FMUs; the system files go there too")
-    parser.add_argument("--preset", default="demo", help="scenario of the parameter values")
+    parser.add_argument("--preset", default="demo",
+                        help="scenario of the parameter values; also the name of the SSP "
+                             "file's parameter set")
     args = parser.parse_args(argv)
     try:
-        for path in build_system_files(make_scenario(args.preset), args.dest, args.dest):
+        for path in build_system_files(make_scenario(args.preset), args.dest, args.dest,
+                                       parameter_set=args.preset):
             print(path)
     except (OSError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
