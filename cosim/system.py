@@ -28,7 +28,7 @@ Coupling of :func:`run_system`
     steps; the exchange at t_0 is Gauss-Seidel (consistent initial values).
     The plant then applies, over [t_k, t_k + h), the controller output of
     t_{k-1} (u_0 twice, then u_1, u_2, ...): a delay of one step.  This is
-    what libcosim's fixed-step algorithm does (see the README).
+    what the fixed-step algorithms of libcosim and of ecos do (see the README).
 
 In both, the logged ``tau`` is the torque the plant applies over [t_k, t_k + h).
 
