@@ -33,8 +33,9 @@ import pytest
 from numpy.testing import assert_allclose
 
 from cosim.loop import COLUMNS
-from cosim.plant import OUTPUT_NAMES
+from cosim.plant import OUTPUT_NAMES, FmuPlant
 from cosim.system import run_ssp
+from furuta_model import PendulumParameters, PendulumState, parameter_names
 
 ROOT = Path(__file__).resolve().parents[1]
 SSP = ROOT / "build" / "FurutaClosedLoop.ssp"
@@ -49,6 +50,7 @@ ECOS_CSV_ATOL = 0.5e-6 + 1e-12
 SAME_CODE_RTOL = 1e-12
 # A run is an interpreter start-up plus at most 1000 steps of two FMUs: seconds.
 TIMEOUT = 300
+SEED = 20261215
 STATES = tuple(OUTPUT_NAMES)                  # theta1 theta2 omega1 omega2
 CONTROLLER_OUTPUTS = ("tau", "s", "d_hat", "kappa")
 
@@ -92,6 +94,23 @@ def _run_ecos(ecos: Path, tbb_lib: Path, cwd: Path, *args: str) -> subprocess.Co
                        timeout=TIMEOUT)
     assert p.returncode == 0, f"ecos exit status {p.returncode}\n{p.stdout}\n{p.stderr}"
     return p
+
+
+def _run_ecospy(script: str, tbb_lib: Path, cwd: Path, *args: str) -> list:
+    """Run ``script`` (ecospy, in-process) in a fresh interpreter; its JSON result.
+
+    A fresh interpreter so that the FMUs run on a Python that has imported none of
+    the working tree's modules (the FMUs then use that interpreter: a Python host);
+    tbb's lib/ on LD_LIBRARY_PATH for libecosc.so.  ``script`` writes its result as
+    JSON to the file named by its last argument.
+    """
+    _wheel_file("ecospy", "libecosc.so")
+    out = cwd / "ecospy.json"
+    p = subprocess.run([sys.executable, "-c", script, *args, str(out)], cwd=cwd,
+                       env=_clean_env(tbb_lib), capture_output=True, text=True,
+                       timeout=TIMEOUT)
+    assert p.returncode == 0, p.stdout + p.stderr
+    return json.loads(out.read_text())
 
 
 def _read_ecos_csv(path: Path) -> pd.DataFrame:
@@ -145,6 +164,52 @@ def test_ecos_runs_the_plant_fmu_like_fmpy(ecos, tbb_lib, plant_fmu, tmp_path, t
                         atol=ECOS_CSV_ATOL, err_msg=name)
     if torque:   # logged after each step: the torque just applied
         assert_allclose(got["instance::tau"][1:], np.where(np.arange(1, n) <= 50, 0.01, -0.02))
+
+
+ECOSPY_PLANT_SCRIPT = """
+import json, sys
+from ecospy import EcosSimulation, EcosSimulationStructure
+
+fmu, start, taus, out = sys.argv[1], json.loads(sys.argv[2]), json.loads(sys.argv[3]), sys.argv[4]
+states = [f"plant::{v}" for v in ("theta1", "theta2", "omega1", "omega2")]
+with EcosSimulationStructure() as structure:
+    structure.add_model("plant", fmu)
+    structure.add_parameter_set("start", {f"plant::{k}": v for k, v in start.items()})
+    with EcosSimulation(structure=structure, step_size=0.01) as sim:
+        sim.add_csv_writer("plant.csv")   # it marks every variable for reading
+        if not sim.init(parameter_set="start"):
+            sys.exit("ecos init failed")
+        rows = [list(map(sim.get_real, states))]
+        for tau in taus:
+            sim.set_real("plant::tau", tau)   # applied before the next step
+            sim.step()
+            rows.append(list(map(sim.get_real, states)))
+        sim.terminate()
+with open(out, "w") as f:
+    json.dump(rows, f)
+"""
+
+
+@pytest.mark.slow
+def test_ecos_engine_sets_start_values_parameters_and_inputs(tbb_lib, plant_fmu, tmp_path):
+    """Through ecospy, the engine sets a lone FMU's parameters and start values (a
+    parameter set applied at initialization) and its input before every step; the
+    states equal fmpy's (cosim.plant.FmuPlant, the same step sizes) to the last bit."""
+    params = PendulumParameters().with_values(m2=0.3, c1=0.01)
+    x0 = PendulumState(0.1, 0.3, -0.5, 1.0)
+    taus = np.random.default_rng(SEED).uniform(-0.3, 0.3, size=200)
+    start = {**{n: getattr(params, n) for n in parameter_names()},
+             **{f"{n}_0": v for n, v in zip(PendulumState._fields, x0)}}
+    got = np.array(_run_ecospy(ECOSPY_PLANT_SCRIPT, tbb_lib, tmp_path, str(plant_fmu),
+                               json.dumps(start), json.dumps(taus.tolist())))
+    expected = []
+    with FmuPlant(plant_fmu, log=lambda *msg: None) as plant:
+        plant.initialize(params, x0)
+        expected.append(plant.outputs())
+        for k, tau in enumerate(taus):
+            assert plant.do_step(k * STEP, STEP, float(tau))
+            expected.append(plant.outputs())
+    assert_allclose(got, np.array(expected), rtol=SAME_CODE_RTOL, atol=0)
 
 
 # -- the closed loop ------------------------------------------------------------------
@@ -229,15 +294,15 @@ def test_jacobi_master_reproduces_ecos(ecos_closed_loop, master_jacobi):
     assert np.max(np.abs(gs["theta2"] - e["plant::theta2"])) > 1e-2
 
 
-ECOSPY_SCRIPT = """
+ECOSPY_SSP_SCRIPT = """
 import json, sys
 from ecospy import EcosSimulation
 
-ssp, n, csv, out = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4]
+ssp, n, out = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 names = [f"plant::{v}" for v in ("theta1", "theta2", "omega1", "omega2", "tau")]
 names += [f"controller::{v}" for v in ("tau", "s", "d_hat", "kappa")]
 with EcosSimulation(ssp_path=ssp, step_size=0.01) as sim:
-    sim.add_csv_writer(csv)   # it marks every variable for reading after each step
+    sim.add_csv_writer("system.csv")   # it marks every variable for reading
     if not sim.init(parameter_set="demo"):
         sys.exit("ecos init failed")
     rows = [[sim.get_time(), *map(sim.get_real, names)]]
@@ -253,18 +318,8 @@ with open(out, "w") as f:
 @pytest.mark.slow
 def test_ecospy_in_process_equals_the_jacobi_master_bit_for_bit(tbb_lib, built_ssp,
                                                                 master_jacobi, tmp_path):
-    """ecospy drives the same engine (libecosc.so, ecos 0.7.2) and returns full doubles.
-
-    It runs in a fresh interpreter (the FMUs then run on that Python, a Python host),
-    with tbb's lib/ on LD_LIBRARY_PATH for libecosc.so.
-    """
-    out = tmp_path / "ecospy.json"
-    p = subprocess.run([sys.executable, "-c", ECOSPY_SCRIPT, str(built_ssp), "1000",
-                        str(tmp_path / "ecospy.csv"), str(out)], cwd=tmp_path,
-                       env=_clean_env(tbb_lib), capture_output=True, text=True,
-                       timeout=TIMEOUT)
-    assert p.returncode == 0, p.stdout + p.stderr
-    e = np.array(json.loads(out.read_text()))
+    """ecospy drives the same engine (libecosc.so, ecos 0.7.2) and returns full doubles."""
+    e = np.array(_run_ecospy(ECOSPY_SSP_SCRIPT, tbb_lib, tmp_path, str(built_ssp), "1000"))
     m = master_jacobi
     # ecos adds up its time: 1000 additions, each rounded by at most half an ulp of
     # 10 s (8.9e-16), stay within 1e-12 of k h (measured 1.7e-13)
