@@ -136,7 +136,7 @@ SCENARIO = """<?xml version="1.0" encoding="UTF-8"?>
 def test_ecos_runs_the_plant_fmu_like_fmpy(ecos, tbb_lib, plant_fmu, tmp_path, torque):
     """``ecos simulate --path build/FurutaPendulum.fmu``: fmpy's states to ecos's 6 decimals.
 
-    ecos sets no start value of a lone FMU (parameter sets are SSP's); its scenario
+    ecos's command line sets no start value of a lone FMU (test below); its scenario
     file sets variables during the run, here the input ``tau``: 0.01 N m from 0 s and
     -0.02 N m from 0.5 s, fed to fmpy as the same staircase.
     """
