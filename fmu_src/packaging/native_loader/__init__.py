@@ -3,7 +3,7 @@
 May import the standard library and fmpy (for its copy of the FMI C headers);
 compiles the C sources beside this file with gcc.
 
-pythonfmu's ``binaries/linux64/<id>.so`` is not linked to libpython.  In a
+pythonfmu's ``binaries/linux64/<id>.so`` (FMI 3: ``binaries/x86_64-linux/``) is not linked to libpython.  In a
 Python host that is fine; a native FMI tool has no interpreter to give it,
 and fails with ``undefined symbol: _Py_NoneStruct`` (or crashes).
 :func:`install_loader` rewrites a built FMU so that
@@ -37,7 +37,8 @@ import zipfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-PLATFORM_DIR = "binaries/linux64"
+#: The binaries folder of 64-bit Linux, by FMI version (FMI 3.0 renamed the platforms).
+PLATFORM_DIRS = {2: "binaries/linux64", 3: "binaries/x86_64-linux"}
 #: Suffix of the original pythonfmu binary inside the FMU.
 BACKEND_SUFFIX = ".pythonfmu.so"
 
@@ -195,9 +196,10 @@ def compile_loader(backend: Path, fmi: int, backend_name: str, out: Path) -> Non
 # -- rewriting the FMU -----------------------------------------------------------
 
 def install_loader(fmu: Path, model_identifier: str, fmi: int) -> None:
-    """Replace ``binaries/linux64/<id>.so`` of ``fmu`` by the loader (in place, atomically)."""
+    """Replace ``<linux binaries>/<id>.so`` of ``fmu`` by the loader (in place, atomically)."""
     fmu = Path(fmu)
-    original = f"{PLATFORM_DIR}/{model_identifier}.so"
+    platform_dir = PLATFORM_DIRS[fmi]
+    original = f"{platform_dir}/{model_identifier}.so"
     backend_name = model_identifier + BACKEND_SUFFIX
     with tempfile.TemporaryDirectory(prefix="loader-", dir=fmu.parent) as tmp:
         tmp = Path(tmp)
@@ -214,7 +216,7 @@ def install_loader(fmu: Path, model_identifier: str, fmi: int) -> None:
                     data = loader.read_bytes() if item.filename == original else zin.read(item)
                     zout.writestr(item, data)
                     if item.filename == original:
-                        backend_info = zipfile.ZipInfo(f"{PLATFORM_DIR}/{backend_name}",
+                        backend_info = zipfile.ZipInfo(f"{platform_dir}/{backend_name}",
                                                        date_time=item.date_time)
                         backend_info.compress_type = zipfile.ZIP_DEFLATED
                         backend_info.external_attr = item.external_attr
