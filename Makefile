@@ -5,8 +5,12 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 FMU    := build/FurutaPendulum.fmu
 FMUS   := $(FMU) build/SmcAnnController.fmu
+FMU3   := build/fmi3/FurutaPendulum.fmu
 SYSTEMS := build/FurutaClosedLoop.ssp build/FurutaClosedLoop/OspSystemStructure.xml
 FMU_SOURCES := $(wildcard fmu_src/embedded/*.py fmu_src/embedded/furuta_model/*.py fmu_src/packaging/*.py fmu_src/packaging/native_loader/* controllers/*.py)
+FMU3_SOURCES := fmu_src/embedded/furuta_pendulum_fmi3_slave.py fmu_src/embedded/furuta_fmu_common.py \
+                $(wildcard fmu_src/embedded/furuta_model/*.py) fmu_src/packaging/build_fmi3.py \
+                fmu_src/packaging/complete_fmi3.py fmu_src/packaging/annotate.py
 
 .PHONY: all venv fmu demo test bench report crosscheck clean
 
@@ -21,11 +25,15 @@ $(STAMP): pyproject.toml
 	$(PY) tools/ecos_run_bits.py
 	touch $@
 
-fmu: $(FMUS) $(SYSTEMS)
+fmu: $(FMUS) $(SYSTEMS) $(FMU3)
 
 # One build makes both FMUs (grouped target), then the two system files of them.
 $(FMUS) &: $(STAMP) $(FMU_SOURCES)
 	$(PY) -m fmu_src.packaging.build --dest build
+
+# The FMI 3.0 plant (Co-Simulation and Model Exchange in one FMU).
+$(FMU3): $(STAMP) $(FMU3_SOURCES)
+	$(PY) -m fmu_src.packaging.build_fmi3 --dest build/fmi3
 
 $(SYSTEMS) &: $(FMUS) cosim/system.py cosim/config.py
 	$(PY) -m cosim.system --dest build
@@ -33,7 +41,7 @@ $(SYSTEMS) &: $(FMUS) cosim/system.py cosim/config.py
 demo: $(FMU)
 	$(PY) -m cosim compare --preset demo --out-dir results
 
-test: $(FMUS) $(SYSTEMS)
+test: $(FMUS) $(SYSTEMS) $(FMU3)
 	$(PY) -m pytest
 
 bench: $(FMU)

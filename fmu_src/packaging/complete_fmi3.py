@@ -1,0 +1,115 @@
+"""Build step: complete the FMI 3.0 modelDescription.xml that pythonfmu3 writes.
+
+pythonfmu3 0.3.4 writes units and ``<UnitDefinitions>`` itself, but no
+dependencies in the ModelStructure and a new random ``instantiationToken`` on
+every build.  :func:`complete_fmi3_model_description` adds
+
+* ``dependencies`` on every ``<Output>`` and ``<ContinuousStateDerivative>``
+  (the continuous states and inputs it depends on) and on the ``<InitialUnknown>``
+  entries given (an entry without them depends on everything, which is always
+  correct);
+* a content-derived instantiation token, so that the same sources give the
+  same token and any change gives another one;
+
+and checks that every Float64 variable has a unit with a definition.  The
+archive is rewritten atomically by :func:`fmu_src.packaging.annotate.rewrite_model_description`.
+Standard library only.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import uuid
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from .annotate import MODEL_DESCRIPTION, AnnotationError, rewrite_model_description
+
+# Fixed namespace of this project's FMI 3 instantiation tokens (uuid5 needs one).
+_TOKEN_NAMESPACE = uuid.UUID("7c2d9e41-3b6a-5f08-a1d4-6e9b0c3f2a57")
+_VOLATILE = ("instantiationToken", "generationDateAndTime")
+
+
+def complete_fmi3_model_description(xml: bytes, dependencies: dict[str, list[str]],
+                                    initial_dependencies: dict[str, list[str]],
+                                    token: str | None = None) -> bytes:
+    """Return ``xml`` with ModelStructure dependencies and ``token``.
+
+    Parameters
+    ----------
+    xml : bytes
+        modelDescription.xml as written by pythonfmu3.
+    dependencies : dict
+        For every output and continuous-state derivative (by name), the
+        names of the states and inputs it depends on.
+    initial_dependencies : dict
+        For initial unknowns (by name), what their initial value depends on;
+        an initial unknown not given keeps no ``dependencies`` (everything).
+    token : str, optional
+        New instantiation token; the one in ``xml`` is kept when None.
+
+    Raises
+    ------
+    AnnotationError
+        If a Float64 variable lacks a unit or its definition, an output or
+        derivative lacks its dependencies, or a dependency names no variable.
+    """
+    root = ET.fromstring(xml)
+    if root.get("fmiVersion") != "3.0":
+        raise AnnotationError(f"not an FMI 3.0 modelDescription: fmiVersion "
+                              f"{root.get('fmiVersion')!r}")
+    if token is not None:
+        root.set("instantiationToken", token)
+    defined = {u.get("name") for u in root.iterfind("UnitDefinitions/Unit")}
+    vr_of, name_of = {}, {}
+    for var in root.find("ModelVariables"):
+        name, vr = var.get("name"), var.get("valueReference")
+        vr_of[name], name_of[vr] = vr, name
+        if var.tag == "Float64":
+            unit = var.get("unit")
+            if unit is None:
+                raise AnnotationError(f"Float64 variable {name!r} has no unit")
+            if unit not in defined:
+                raise AnnotationError(f"unit {unit!r} of {name!r} has no definition")
+
+    def vrs(names, owner):
+        missing = [n for n in names if n not in vr_of]
+        if missing:
+            raise AnnotationError(f"{owner!r} depends on unknown variables {missing}")
+        return " ".join(sorted((vr_of[n] for n in names), key=int))
+
+    structure = root.find("ModelStructure")
+    for unknown in structure:
+        name = name_of[unknown.get("valueReference")]
+        if unknown.tag in ("Output", "ContinuousStateDerivative"):
+            if name not in dependencies:
+                raise AnnotationError(f"no dependencies given for the {unknown.tag} {name!r}")
+            unknown.set("dependencies", vrs(dependencies[name], name))
+        elif unknown.tag == "InitialUnknown" and name in initial_dependencies:
+            unknown.set("dependencies", vrs(initial_dependencies[name], name))
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
+
+
+def content_token(fmu: Path) -> str:
+    """A token derived from every file of ``fmu`` but the build-varying attributes."""
+    digest = hashlib.sha256()
+    with zipfile.ZipFile(fmu) as z:
+        for name in sorted(z.namelist()):
+            data = z.read(name)
+            if name == MODEL_DESCRIPTION:
+                root = ET.fromstring(data)
+                for attribute in _VOLATILE:
+                    root.attrib.pop(attribute, None)
+                data = ET.tostring(root)
+            digest.update(name.encode() + b"\0" + hashlib.sha256(data).digest())
+    return "{" + str(uuid.uuid5(_TOKEN_NAMESPACE, digest.hexdigest())) + "}"
+
+
+def complete_fmi3_fmu(fmu: Path, dependencies, initial_dependencies) -> str:
+    """Complete the modelDescription of ``fmu`` in place; return its instantiation token."""
+    token = content_token(fmu)
+    rewrite_model_description(fmu, lambda xml: complete_fmi3_model_description(
+        xml, dependencies, initial_dependencies, token))
+    return token
