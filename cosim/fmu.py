@@ -1,4 +1,4 @@
-"""One FMI 2.0 Co-Simulation instance through fmpy, for the project's masters.
+"""One FMI 2.0 or 3.0 instance through fmpy, for the project's masters.
 
 :class:`FmuInstance` extracts an FMU, instantiates it with a logger that
 forwards the FMU's messages, and offers what a fixed-step master needs:
@@ -11,6 +11,10 @@ The project's FMUs never raise inside their slaves; they refuse a call by a
 message at status ``error`` (and fmi2Discard from doStep).  This class turns
 such a refusal into :class:`FmuError`, so a discard returned to the caller
 means only that the step could not be computed (a numerical divergence).
+
+:class:`Fmu3Instance` does the same for FMI 3.0 (Co-Simulation, or Model
+Exchange for :mod:`cosim.model_exchange`); :func:`open_instance` picks the
+class from the ``fmiVersion`` the FMU declares.
 """
 
 from __future__ import annotations
@@ -206,6 +210,235 @@ class FmuInstance:
         try:
             if slave is not None and getattr(slave, "component", None) is not None:
                 if self._initialized:  # fmi2Terminate is allowed after initialization only
+                    try:
+                        slave.terminate()
+                    except Exception:  # an instance in error state may refuse
+                        pass
+                slave.freeInstance()
+        finally:
+            if self._unzip_dir is not None:
+                shutil.rmtree(self._unzip_dir, ignore_errors=True)
+                self._unzip_dir = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+# -- FMI 3.0 -----------------------------------------------------------------
+
+
+def fmi_version(fmu_path) -> str:
+    """The ``fmiVersion`` of the FMU at ``fmu_path`` ("2.0", "3.0", ...).
+
+    Raises
+    ------
+    FmuError
+        If the file is missing or is no FMU.
+    """
+    from fmpy import read_model_description
+
+    fmu_path = Path(fmu_path)
+    if not fmu_path.is_file():
+        raise FmuError(f"FMU not found: {fmu_path} (build it with 'make fmu')")
+    try:
+        return read_model_description(str(fmu_path), validate=False).fmiVersion
+    except Exception as exc:  # fmpy raises bare Exception for a bad archive
+        raise FmuError(f"cannot read {fmu_path}: {exc}") from exc
+
+
+def open_instance(fmu_path, instance_name: str, log=stderr_log, required=()):
+    """A Co-Simulation instance of the FMU at ``fmu_path``, for the FMI version it declares.
+
+    :class:`FmuInstance` for FMI 2.0, :class:`Fmu3Instance` for FMI 3.0; both
+    offer the same methods.
+    """
+    version = fmi_version(fmu_path)
+    if version == "2.0":
+        return FmuInstance(fmu_path, instance_name, log, required)
+    if version.startswith("3."):
+        return Fmu3Instance(fmu_path, instance_name, log, required)
+    raise FmuError(f"{fmu_path}: FMI version {version} is not supported (2.0 or 3.0)")
+
+
+class Float64Port:
+    """Fast access to a fixed list of Float64 variables of one FMI 3.0 instance."""
+
+    def __init__(self, instance: "Fmu3Instance", names):
+        self._instance = instance
+        self._component = instance.component
+        self._n = len(names)
+        self._vr = (ctypes.c_uint * self._n)(*(instance.vr[n] for n in names))
+        self._values = (ctypes.c_double * self._n)()
+        self._get = instance.dll.fmi3GetFloat64
+        self._set = instance.dll.fmi3SetFloat64
+
+    def get(self) -> tuple:
+        """The current values."""
+        n = self._n
+        self._instance.check("fmi3GetFloat64",
+                             self._get(self._component, self._vr, n, self._values, n))
+        return tuple(self._values)
+
+    def set(self, values) -> None:
+        """Set the values (as many as names)."""
+        self._values[:] = values
+        n = self._n
+        self._instance.check("fmi3SetFloat64",
+                             self._set(self._component, self._vr, n, self._values, n))
+
+
+class Fmu3Instance:
+    """An FMI 3.0 instance through fmpy, Co-Simulation by default.
+
+    The same methods as :class:`FmuInstance`; ``interface="model-exchange"``
+    instantiates the Model Exchange interface instead (for
+    :mod:`cosim.model_exchange`, which integrates it), where ``do_step`` is
+    not available.  A refusal logged at status error by the FMU becomes
+    :class:`FmuError`, also from calls whose status pythonfmu3 leaves at OK
+    (it has no way to return another from Python).
+    """
+
+    def __init__(self, fmu_path, instance_name: str, log=stderr_log, required=(),
+                 interface: str = "co-simulation"):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi3 import FMU3Model, FMU3Slave
+
+        fmu_path = Path(fmu_path)
+        if not fmu_path.is_file():
+            raise FmuError(f"FMU not found: {fmu_path} (build it with 'make fmu')")
+        self.name = instance_name
+        self.interface = interface
+        self._initialized = False
+        self._log = log
+        self.last_message = ""
+        self.last_status = ""
+        self._unzip_dir = None
+        self._slave = None
+        try:
+            md = read_model_description(str(fmu_path), validate=False)
+        except Exception as exc:  # fmpy raises bare Exception for a bad archive
+            raise FmuError(f"cannot read {fmu_path}: {exc}") from exc
+        part = md.coSimulation if interface == "co-simulation" else md.modelExchange
+        if interface not in ("co-simulation", "model-exchange"):
+            raise ValueError(f"unknown interface {interface!r}")
+        if part is None:
+            raise FmuError(f"{fmu_path} has no {interface.replace('-', ' ').title()} interface")
+        self.model_description = md
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.types = {v.name: v.type for v in md.modelVariables}
+        missing = [n for n in required if n not in self.vr]
+        if missing:
+            raise FmuError(f"{fmu_path} lacks the variables {', '.join(missing)}")
+        cls = FMU3Slave if interface == "co-simulation" else FMU3Model
+        try:
+            self._unzip_dir = extract(str(fmu_path))
+            self._slave = cls(guid=md.guid, unzipDirectory=self._unzip_dir,
+                              modelIdentifier=part.modelIdentifier, instanceName=instance_name)
+            self._logger = self._make_logger()
+            self._slave.instantiate(loggingOn=True, logMessage=self._logger)
+        except Exception:
+            self.close()
+            raise
+        self.dll = self._slave.dll
+        self.component = self._slave.component
+        if interface == "co-simulation":
+            from fmpy.fmi3 import fmi3Boolean, fmi3Float64
+
+            self._step_flags = [fmi3Boolean() for _ in range(3)]
+            self._step_end = fmi3Float64()
+            self._step_args = (fmi3Boolean(True), *map(ctypes.byref, self._step_flags),
+                               ctypes.byref(self._step_end))
+            self._do_step = self.dll.fmi3DoStep
+
+    @property
+    def slave(self):
+        """fmpy's FMU3Slave (or FMU3Model), for calls this class does not wrap."""
+        return self._slave
+
+    def _make_logger(self):
+        def logger(_env, status, category, message):
+            text = message.decode("utf-8", "replace") if message else ""
+            label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+            self.last_message, self.last_status = text, label
+            self._log(self.name, label, category.decode("utf-8", "replace") if category else "",
+                      text)
+        return logger
+
+    def check(self, what: str, status: int) -> None:
+        """Raise FmuError for an FMI status above warning or a refusal logged at error."""
+        if status > 1 or self.last_status in ("error", "fatal"):
+            label = _STATUS[status] if status < len(_STATUS) else str(status)
+            detail = f": {self.last_message}" if self.last_message else ""
+            self.last_status = ""
+            raise FmuError(f"{self.name}: {what} returned {label}{detail}")
+
+    def port(self, names) -> Float64Port:
+        """A :class:`Float64Port` on the Float64 variables ``names``."""
+        unknown = [n for n in names if n not in self.vr]
+        if unknown:
+            raise FmuError(f"{self.name} has no variables {', '.join(unknown)}")
+        return Float64Port(self, list(names))
+
+    def initialize(self, start_values: dict, start_time: float = 0.0) -> None:
+        """Set Float64 start values (by name), enter and exit initialization mode.
+
+        Raises
+        ------
+        FmuError
+            If a call fails or the FMU logs a refusal at status error.
+        """
+        from fmpy.fmi1 import FMICallException
+
+        unknown = [n for n in start_values if n not in self.vr]
+        if unknown:
+            raise FmuError(f"{self.name} has no variables {', '.join(unknown)}")
+        other = [n for n in start_values if self.types[n] != "Float64"]
+        if other:
+            raise FmuError(f"{self.name}: {', '.join(other)} are not Float64 variables")
+        s = self._slave
+        self.last_status = ""
+        try:
+            s.enterInitializationMode(startTime=start_time)
+            if start_values:
+                s.setFloat64([self.vr[n] for n in start_values],
+                             [float(v) for v in start_values.values()])
+            s.exitInitializationMode()
+            self._initialized = True
+        except FMICallException as exc:
+            detail = f": {self.last_message}" if self.last_message else ""
+            raise FmuError(f"{self.name}: {exc}{detail}") from exc
+        if self.last_status in ("error", "fatal"):
+            raise FmuError(f"{self.name}: {self.last_message}")
+
+    def do_step(self, t: float, h: float) -> bool:
+        """fmi3DoStep(t, h): True when done, False when discarded (not a refusal)."""
+        self.last_status = ""
+        status = self._do_step(self.component, t, h, *self._step_args)
+        if status == 0:
+            return True
+        if status == 2 and self.last_status not in ("error", "fatal"):
+            return False
+        if status == 2:
+            raise FmuError(f"{self.name}: {self.last_message}")
+        self.check("fmi3DoStep", status)
+        return True
+
+    def reset(self) -> None:
+        """fmi3Reset: the instance is as after instantiation, ready for ``initialize``."""
+        self.last_message = ""
+        self.last_status = ""
+        self.check("fmi3Reset", self.dll.fmi3Reset(self.component))
+        self._initialized = False
+
+    def close(self) -> None:
+        """Terminate and free the instance and delete the extracted FMU (idempotent)."""
+        slave, self._slave = self._slave, None
+        try:
+            if slave is not None and getattr(slave, "component", None) is not None:
+                if self._initialized:  # fmi3Terminate is allowed after initialization only
                     try:
                         slave.terminate()
                     except Exception:  # an instance in error state may refuse

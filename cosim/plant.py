@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from furuta_model import PendulumParameters, PendulumState, parameter_names
 
-from .fmu import FmuError, FmuInstance, stderr_log
+from .fmu import FmuError, open_instance, stderr_log
 
 #: Output variables of the plant FMU, in state-vector order.
 OUTPUT_NAMES = PendulumState._fields
@@ -53,7 +53,7 @@ class FmuPlant:
     """
 
     def __init__(self, fmu_path, instance_name: str = "plant", log=stderr_log):
-        self._fmu = FmuInstance(
+        self._fmu = open_instance(
             fmu_path, instance_name, log,
             required=(*parameter_names(), *INITIAL_STATE_NAMES, "tau", *OUTPUT_NAMES))
         self.vr = self._fmu.vr
