@@ -86,6 +86,13 @@ def build_parser() -> argparse.ArgumentParser:
                      help="with --system: exchange order (jacobi reproduces libcosim)")
     run.add_argument("--out", type=Path, default=None,
                      help="CSV path (default results/<controller>.csv)")
+    run.add_argument("--interface", choices=("co-simulation", "model-exchange"),
+                     default="co-simulation",
+                     help="model-exchange: integrate the FMI 3.0 plant's Model Exchange "
+                          "interface in the master with CVode (torque held over each step)")
+    run.add_argument("--rtol", type=float, default=None, metavar="R",
+                     help="with --interface model-exchange: CVode's relative tolerance "
+                          "(default 1e-10)")
     cmp_ = sub.add_parser("compare", help="all variants on one scenario: CSVs, plot, metrics")
     _add_scenario_flags(cmp_, with_controller=False)
     cmp_.add_argument("--out-dir", type=Path, default=Path("results"),
@@ -262,7 +269,8 @@ def _system_command(args: argparse.Namespace) -> int:
     given = [k for k in ("controller", "theta1_0", "theta2_0", "omega1_0", "omega2_0",
                          "theta1_ref", "param_error", *gain_names(), "t_end", "step")
              if getattr(args, k, None) is not None] + (["plant"] if args.plant else [])
-    given += [k for k, default in (("backend", "fmu"), ("fmu", DEFAULT_FMU))
+    given += [k for k, default in (("backend", "fmu"), ("fmu", DEFAULT_FMU),
+                                   ("interface", "co-simulation"), ("rtol", None))
               if getattr(args, k) != default]
     if given:
         raise UsageError(f"--system takes its scenario from the system file; "
@@ -276,6 +284,28 @@ def _system_command(args: argparse.Namespace) -> int:
         report_divergence(result)
         return EXIT_DIVERGED
     return EXIT_OK
+
+
+def _plant_options(args: argparse.Namespace) -> dict:
+    """``interface`` and ``rtol`` of ``run``, checked against the backend and the FMU."""
+    from .fmu import fmi_version
+
+    if args.interface == "co-simulation":
+        if args.rtol is not None:
+            raise UsageError("--rtol applies to --interface model-exchange only")
+        return {}
+    if args.backend != "fmu":
+        raise UsageError("--interface model-exchange needs --backend fmu")
+    version = fmi_version(args.fmu)
+    if not version.startswith("3."):
+        raise UsageError(f"--interface model-exchange needs an FMI 3.0 FMU "
+                         f"(build/fmi3/FurutaPendulum.fmu); {args.fmu} is FMI {version}")
+    if args.rtol is not None and not (0.0 < args.rtol < 1.0):
+        raise UsageError(f"--rtol must be in (0, 1), got {args.rtol!r}")
+    options = {"interface": "model-exchange"}
+    if args.rtol is not None:
+        options["rtol"] = args.rtol
+    return options
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -298,7 +328,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "run":
             from .runner import run_to_csv
             out = args.out or Path("results") / f"{scenario.controller.value}.csv"
-            return run_to_csv(scenario, out, backend=args.backend, fmu=args.fmu)
+            return run_to_csv(scenario, out, backend=args.backend, fmu=args.fmu,
+                              **_plant_options(args))
         from .studies.compare import compare
         return compare(scenario, args.out_dir, backend=args.backend, fmu=args.fmu)
     except (UsageError, ScenarioError, ResultFileError, SweepSpecError,

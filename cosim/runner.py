@@ -13,8 +13,20 @@ from .results import check_writable, write_csv
 EXIT_OK, EXIT_DIVERGED = 0, 3
 
 
-def open_plant(backend: str, fmu: Path | None = None, instance_name: str = "plant"):
-    """A plant driver: ``"fmu"`` (the FMU at ``fmu`` through fmpy) or ``"python"``."""
+def open_plant(backend: str, fmu: Path | None = None, instance_name: str = "plant",
+               interface: str = "co-simulation", rtol: float | None = None):
+    """A plant driver: ``"fmu"`` (the FMU at ``fmu`` through fmpy) or ``"python"``.
+
+    ``interface="model-exchange"`` (FMI 3.0 FMU only) integrates the FMU's Model
+    Exchange interface in the master with CVode at the relative tolerance ``rtol``.
+    """
+    if backend == "fmu" and interface == "model-exchange":
+        from .model_exchange import DEFAULT_RTOL, ModelExchangePlant
+
+        return ModelExchangePlant(fmu, instance_name=instance_name,
+                                  relative_tolerance=DEFAULT_RTOL if rtol is None else rtol)
+    if interface != "co-simulation":
+        raise ValueError(f"unknown interface {interface!r} for backend {backend!r}")
     if backend == "fmu":
         return FmuPlant(fmu, instance_name=instance_name)
     if backend == "python":
@@ -22,9 +34,13 @@ def open_plant(backend: str, fmu: Path | None = None, instance_name: str = "plan
     raise ValueError(f"unknown backend {backend!r}; known: fmu, python")
 
 
-def simulate(scenario: Scenario, backend: str = "fmu", fmu: Path | None = None) -> RunResult:
-    """Run ``scenario`` on a fresh plant instance, always releasing it."""
-    with open_plant(backend, fmu) as plant:
+def simulate(scenario: Scenario, backend: str = "fmu", fmu: Path | None = None,
+             **plant_options) -> RunResult:
+    """Run ``scenario`` on a fresh plant instance, always releasing it.
+
+    ``plant_options`` (``interface``, ``rtol``) go to :func:`open_plant`.
+    """
+    with open_plant(backend, fmu, **plant_options) as plant:
         return run_closed_loop(scenario, plant)
 
 
@@ -36,10 +52,10 @@ def report_divergence(result: RunResult, label: str = "") -> None:
 
 
 def run_to_csv(scenario: Scenario, out: Path, backend: str = "fmu",
-               fmu: Path | None = None) -> int:
+               fmu: Path | None = None, **plant_options) -> int:
     """Run ``scenario``, write its CSV to ``out``; exit status 0, or 3 if it diverged."""
     check_writable(out)
-    result = simulate(scenario, backend, fmu)
+    result = simulate(scenario, backend, fmu, **plant_options)
     write_csv(result.frame, out)
     if result.diverged:
         report_divergence(result)
