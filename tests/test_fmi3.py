@@ -535,7 +535,7 @@ def test_cli_model_exchange_run_is_close_to_co_simulation(fmu3, tmp_path):
     cs, me = pd.read_csv(tmp_path / "cs.csv"), pd.read_csv(tmp_path / "me.csv")
     assert_array_equal(cs["time"], me["time"])
     diff = (cs[list(STATES)] - me[list(STATES)]).abs().max()
-    # The demo's RK4 error (README): at most 6.2e-6 rad and 5.5e-5 rad/s over 10 s;
+    # The demo's RK4 error over 10 s (README): 6.1e-6 rad (theta1), 5.5e-5 rad/s (omega1);
     # a difference of zero would mean the ME path is not in use.
     assert (diff > 0).all() and (diff < 1e-3).all(), diff
 
@@ -549,3 +549,14 @@ def test_cli_interface_usage_errors(args, expected, tmp_path, plant_fmu):
     p = _cli(*args, "--out", str(tmp_path / "x.csv"), cwd=ROOT)
     assert p.returncode == 2 and expected in p.stderr, p.stderr
     assert not (tmp_path / "x.csv").exists()
+
+
+@pytest.mark.slow
+def test_sweep_accepts_the_fmi3_plant(fmu3, plant_fmu, tmp_path):
+    for fmu, out in ((fmu3, "three.csv"), (plant_fmu, "two.csv")):
+        p = subprocess.run([sys.executable, "-m", "cosim", "sweep", "--grid", "theta2_0=0.1,0.2",
+                            "--controllers", "smc-sat", "--workers", "0", "--t-end", "1",
+                            "--no-progress", "--fmu", str(fmu), "--out", str(tmp_path / out)],
+                           capture_output=True, text=True, timeout=300, cwd=ROOT)
+        assert p.returncode == 0, p.stderr
+    assert (tmp_path / "three.csv").read_bytes() == (tmp_path / "two.csv").read_bytes()
