@@ -108,7 +108,16 @@ class FurutaPendulum(Fmi3Slave, ModelExchange):
                            derivative=self._state_vr[i],
                            getter=lambda i=i: self._derivatives()[i])
             self._derivative_vr.add(len(self.vars) - 1)
-        self.register_units([Unit(u, **UNIT_DEFINITIONS[u]) for u in sorted(set(self.unit_of.values()))])
+        self.register_units([Unit(u, **UNIT_DEFINITIONS[u])
+                             for u in sorted(set(self.unit_of.values()))])
+        # Value reference -> getter or setter, for the fast paths of get/set
+        # (every step sets tau and reads the outputs).
+        self._getters = {vr: v.getter for vr, v in self.vars.items()}
+        settable = (Fmi3Causality.parameter, Fmi3Causality.input)
+        self._setters_before_init = {vr: v.setter for vr, v in self.vars.items()
+                                     if v.causality in settable}
+        self._setters_after_init = {vr: v.setter for vr, v in self.vars.items()
+                                    if v.causality is Fmi3Causality.input}
         self._params = PendulumParameters()
         # Why the instance refuses to step ("" when it does not).
         self._refusal = NOT_INITIALIZED
@@ -201,18 +210,21 @@ class FurutaPendulum(Fmi3Slave, ModelExchange):
     # -- typed access: refusals instead of pythonfmu3's exceptions -----------
 
     def get_float64(self, vrs):
-        problem = self._access_problem(vrs)
-        if problem:
-            self.log(f"fmi3GetFloat64 refused: {problem}", Fmi3Status.error)
-            return [_NAN] * len(vrs)
-        return super().get_float64(vrs)
+        getters = self._getters
+        if all(vr in getters for vr in vrs):
+            return [float(getters[vr]()) for vr in vrs]
+        self.log(f"fmi3GetFloat64 refused: {self._access_problem(vrs)}", Fmi3Status.error)
+        return [_NAN] * len(vrs)
 
     def set_float64(self, vrs, values):
-        problem = self._access_problem(vrs) or self._set_problem(vrs, values)
-        if problem:
-            self.log(f"fmi3SetFloat64 refused: {problem}; nothing set", Fmi3Status.error)
+        setters = (self._setters_before_init if self._refusal == NOT_INITIALIZED
+                   else self._setters_after_init)
+        if len(vrs) == len(values) and all(vr in setters for vr in vrs):
+            for vr, value in zip(vrs, values):
+                setters[vr](value)
             return
-        super().set_float64(vrs, values)
+        problem = self._access_problem(vrs) or self._set_problem(vrs, values)
+        self.log(f"fmi3SetFloat64 refused: {problem}; nothing set", Fmi3Status.error)
 
     def _access_problem(self, vrs) -> str:
         unknown = [vr for vr in vrs if vr not in self.vars]
