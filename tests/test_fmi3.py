@@ -560,3 +560,49 @@ def test_sweep_accepts_the_fmi3_plant(fmu3, plant_fmu, tmp_path):
                            capture_output=True, text=True, timeout=300, cwd=ROOT)
         assert p.returncode == 0, p.stderr
     assert (tmp_path / "three.csv").read_bytes() == (tmp_path / "two.csv").read_bytes()
+
+
+# -- another importer: ecos (ecospy), FMI 3.0 Co-Simulation ----------------------
+
+_ECOS_WORKER = textwrap.dedent("""
+    import json, sys
+    from ecospy import EcosSimulation, EcosSimulationStructure
+    job = json.loads(open(sys.argv[1]).read())
+    ss = EcosSimulationStructure()
+    ss.add_model("plant", job["fmu"])
+    ss.add_parameter_set("init", {f"plant::{k}": v for k, v in job["start"].items()})
+    names = ("theta1", "theta2", "omega1", "omega2")
+    with EcosSimulation(structure=ss, step_size=job["h"]) as sim:
+        sim.init(parameter_set="init")
+        rows = [[sim.get_real(f"plant::{n}") for n in names]]
+        for tau in job["taus"]:
+            sim.set_real("plant::tau", tau)
+            sim.step(1)
+            rows.append([sim.get_real(f"plant::{n}") for n in names])
+        sim.terminate()
+    print(json.dumps(rows))
+""")
+
+
+def test_ecos_runs_the_fmi3_co_simulation_like_the_model(fmu3, tmp_path):
+    """ecos (C++, via ecospy) loads the binary in a Python process, so libpython is there."""
+    probe = subprocess.run([sys.executable, "-c", "import ecospy"], capture_output=True,
+                           text=True, timeout=120)
+    if probe.returncode != 0:
+        pytest.skip("ecospy not importable (it needs libtbb.so.12: apt install libtbb12): "
+                    + probe.stderr.strip().splitlines()[-1])
+    rng = np.random.default_rng(SEED + 2)
+    p, x0, h = _random_parameters(rng), (0.1, 0.3, -0.5, 0.2), 0.01
+    taus = rng.uniform(-0.2, 0.2, 100).tolist()
+    worker, spec = tmp_path / "ecos_worker.py", tmp_path / "ecos_job.json"
+    worker.write_text(_ECOS_WORKER)
+    spec.write_text(json.dumps({"fmu": str(fmu3), "start": _start_values(p, x0), "h": h,
+                                "taus": taus}))
+    run = subprocess.run([sys.executable, str(worker), str(spec)], capture_output=True,
+                         text=True, timeout=300, cwd=tmp_path)
+    assert run.returncode == 0, run.stderr[-3000:]
+    x, expected = tuple(x0), [tuple(x0)]
+    for tau in taus:
+        x = advance(x, tau, p, h)
+        expected.append(x)
+    assert_array_equal(np.array(json.loads(run.stdout.splitlines()[-1])), np.array(expected))
