@@ -9,7 +9,8 @@ The build runs in three stages, in a temporary folder next to the target:
 1. pythonfmu3 builds the archive;
 2. :data:`POST_STEPS` run on it in order, each ``step(fmu_path)`` changing
    the archive in place (the first completes the modelDescription; a step
-   that changes the binaries or the embedded modules goes after it);
+   that changes the binaries or the embedded modules is appended to the list);
+   then the instantiation token is derived from the final content;
 3. the archive is renamed to the target: an interrupted build leaves no
    half-written FMU under the final name.
 """
@@ -25,7 +26,7 @@ from pythonfmu3 import FmuBuilder
 
 from furuta_model import INPUT_INFO, STATE_INFO, PendulumParameters, dynamics
 
-from .complete_fmi3 import complete_fmi3_fmu
+from .complete_fmi3 import complete_fmi3_fmu, stamp_content_token
 
 ROOT = Path(__file__).resolve().parents[2]
 EMBEDDED = ROOT / "fmu_src" / "embedded"   # what the FMUs embed
@@ -79,11 +80,12 @@ def model_structure() -> tuple[dict, dict]:
 
 
 def complete_model_description(fmu: Path) -> None:
-    """Post-processing step: dependencies and the content-derived token."""
+    """Post-processing step: the ModelStructure dependencies, the units checked."""
     complete_fmi3_fmu(fmu, *model_structure())
 
 
-#: Steps applied to the built archive before it is moved into place.
+#: Steps applied to the built archive, in order, before its token is stamped
+#: and it is moved into place.
 POST_STEPS = [complete_model_description]
 
 
@@ -98,6 +100,7 @@ def build(dest: Path) -> Path:
             raise RuntimeError(f"pythonfmu3 built {built.name}, expected {target.name}")
         for step in POST_STEPS:
             step(built)
+        stamp_content_token(built)
         built.replace(target)
     return target
 

@@ -2,17 +2,18 @@
 
 pythonfmu3 0.3.4 writes units and ``<UnitDefinitions>`` itself, but no
 dependencies in the ModelStructure and a new random ``instantiationToken`` on
-every build.  :func:`complete_fmi3_model_description` adds
+every build.
 
-* ``dependencies`` on every ``<Output>`` and ``<ContinuousStateDerivative>``
-  (the continuous states and inputs it depends on) and on the ``<InitialUnknown>``
-  entries given (an entry without them depends on everything, which is always
-  correct);
-* a content-derived instantiation token, so that the same sources give the
-  same token and any change gives another one;
+* :func:`complete_fmi3_model_description` adds ``dependencies`` on every
+  ``<Output>`` and ``<ContinuousStateDerivative>`` (the continuous states and
+  inputs it depends on) and on the ``<InitialUnknown>`` entries given (an entry
+  without them depends on everything, which is always correct), and checks
+  that every Float64 variable has a unit with a definition;
+* :func:`stamp_content_token`, the build's last change of the archive, sets a
+  content-derived instantiation token, so that the same sources give the same
+  token and any change gives another one.
 
-and checks that every Float64 variable has a unit with a definition.  The
-archive is rewritten atomically by :func:`fmu_src.packaging.annotate.rewrite_model_description`.
+The archive is rewritten atomically by :func:`fmu_src.packaging.annotate.rewrite_model_description`.
 Standard library only.
 """
 
@@ -107,9 +108,24 @@ def content_token(fmu: Path) -> str:
     return "{" + str(uuid.uuid5(_TOKEN_NAMESPACE, digest.hexdigest())) + "}"
 
 
-def complete_fmi3_fmu(fmu: Path, dependencies, initial_dependencies) -> str:
-    """Complete the modelDescription of ``fmu`` in place; return its instantiation token."""
-    token = content_token(fmu)
+def complete_fmi3_fmu(fmu: Path, dependencies, initial_dependencies) -> None:
+    """Complete the modelDescription of ``fmu`` in place (the token is left as it is)."""
     rewrite_model_description(fmu, lambda xml: complete_fmi3_model_description(
-        xml, dependencies, initial_dependencies, token))
+        xml, dependencies, initial_dependencies))
+
+
+def stamp_content_token(fmu: Path) -> str:
+    """Set the instantiation token of ``fmu`` to :func:`content_token`; return it.
+
+    Run it after every other change of the archive, so that the token covers
+    the final content.
+    """
+    token = content_token(fmu)
+
+    def set_token(xml: bytes) -> bytes:
+        root = ET.fromstring(xml)
+        root.set("instantiationToken", token)
+        return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
+
+    rewrite_model_description(fmu, set_token)
     return token
