@@ -5,9 +5,9 @@ its imports are collected, function-local ones included (a lazy import is a
 dependency all the same).  The rules:
 
 * the embedded code (``fmu_src/embedded/``, packaged into the FMUs) imports only
-  the standard library, pythonfmu, other embedded modules and ``controllers``
-  (which the controller FMU packages alongside);
-* only ``fmu_src/`` imports pythonfmu;
+  the standard library, pythonfmu or pythonfmu3, other embedded modules and
+  ``controllers`` (which the controller FMU packages alongside);
+* only ``fmu_src/`` imports pythonfmu and pythonfmu3;
 * fmpy is imported only by ``cosim/`` (not its studies) and by ``fmu_src/packaging``;
 * ``controllers/`` imports only the model package ``furuta_model`` and the
   standard library;
@@ -99,6 +99,10 @@ def _is_under(module: str, package: str) -> bool:
     return module == package or module.startswith(package + ".")
 
 
+#: The packages that export Python classes as FMUs (FMI 2.0 and FMI 3.0).
+FMU_EXPORTERS = ("pythonfmu", "pythonfmu3")
+
+
 def rule_violations(names: dict[str, Path], imports: list[Import]) -> list[str]:
     """One line per import that breaks a rule of the module docstring."""
     embedded = {m for m, p in names.items() if "embedded" in p.parts}
@@ -107,13 +111,13 @@ def rule_violations(names: dict[str, Path], imports: list[Import]) -> list[str]:
     for imp in imports:
         top = _top(imp.target)
         where = f"{imp.module} (line {imp.line}) imports {imp.target}"
-        if imp.module in embedded and top not in STDLIB | {"pythonfmu", "controllers"} \
-                | embedded_tops:
+        if imp.module in embedded and top not in STDLIB | set(FMU_EXPORTERS) \
+                | {"controllers"} | embedded_tops:
             problems.append(f"{where}: embedded code imports only the standard library, "
-                            f"pythonfmu and embedded modules")
-        if top == "pythonfmu" and imp.module not in embedded \
+                            f"pythonfmu, pythonfmu3 and embedded modules")
+        if top in FMU_EXPORTERS and imp.module not in embedded \
                 and not _is_under(imp.module, "fmu_src"):
-            problems.append(f"{where}: only fmu_src/ imports pythonfmu")
+            problems.append(f"{where}: only fmu_src/ imports {top}")
         if top == "fmpy" and not (_is_under(imp.module, "cosim")
                                   or _is_under(imp.module, "fmu_src.packaging")):
             problems.append(f"{where}: only cosim/ and fmu_src/packaging import fmpy")
@@ -220,7 +224,7 @@ BROKEN = {
     "cosim/studies/sweep/__init__.py": "from .run import y\n",
     "cosim/studies/sweep/run.py": "def g():\n    from . import plugin\n",
     "cosim/studies/sweep/plugin.py": "from . import y\nimport fmpy.util\n",
-    "cosim/tool.py": "import pythonfmu\n",
+    "cosim/tool.py": "import pythonfmu\nimport pythonfmu3\n",
     "fmu_src/__init__.py": "",
     "fmu_src/embedded/slave.py": "import numpy\nimport pythonfmu\nimport furuta_model\n",
     "fmu_src/embedded/furuta_model/__init__.py": "from fmu_src.packaging import build\n",
@@ -238,6 +242,7 @@ def test_checker_reports_every_broken_rule(tmp_path):
         "controllers.smc (line 2) imports fmpy: controllers/ imports only",
         "cosim.studies.sweep.plugin (line 2) imports fmpy.util: the studies",
         "cosim.tool (line 1) imports pythonfmu: only fmu_src/",
+        "cosim.tool (line 2) imports pythonfmu3: only fmu_src/",
         "slave (line 1) imports numpy: embedded code",
         "furuta_model (line 1) imports fmu_src.packaging.build: embedded code",
     ]

@@ -99,12 +99,17 @@ _WORKER = textwrap.dedent("""
     import fmpy
     from fmpy import extract, read_model_description
 
+    def project_modules():
+        # The project's modules in this process: only the FMU can have loaded
+        # them (their names may carry a per-build suffix).
+        return {n: m.__file__ for n, m in sys.modules.items()
+                if n.startswith("furuta_") and getattr(m, "__file__", None)}
+
     def own_modules(unzip):
-        # The modules the FMU ran must be its own, extracted copies.
         resources = str(Path(unzip) / "resources")
-        for name in ("furuta_model", job.get("slave_module", "")):
-            if name and not str(Path(sys.modules[name].__file__)).startswith(resources):
-                raise SystemExit(f"{name} came from {sys.modules[name].__file__}")
+        found = project_modules()
+        if not found or not all(f.startswith(resources) for f in found.values()):
+            raise SystemExit(f"modules not from the FMU: {found}")
 
     def cs(job):
         md = read_model_description(job["fmu"])
@@ -147,9 +152,9 @@ _WORKER = textwrap.dedent("""
                          relative_tolerance=job["rtol"], stop_time=job["t_end"],
                          output_interval=job["dt"], start_values=job["start"],
                          output=["theta1", "theta2", "omega1", "omega2"])
-        mods = {n: sys.modules[n].__file__ for n in ("furuta_model", "furuta_pendulum_fmi3_slave")}
-        if any("/fmu_src/embedded/" in f for f in mods.values()):
-            raise SystemExit(f"modules from the working tree: {mods}")
+        found = project_modules()  # simulate_fmu's extraction folder is gone by now
+        if not found or any("/fmu_src/embedded/" in f for f in found.values()):
+            raise SystemExit(f"modules not from the FMU: {found}")
         return [list(map(float, row)) for row in r.tolist()]
 
     print(json.dumps({"cs": cs, "me": me}[job["kind"]](job)))
@@ -260,10 +265,8 @@ def test_co_simulation_equals_the_fmi2_plant_bit_for_bit(fmu3, plant_fmu, tmp_pa
         h = STEP_SIZES[case % len(STEP_SIZES)]
         taus = rng.uniform(-0.3, 0.3, N_STEPS).tolist()
         job = {"kind": "cs", "start": _start_values(p, x0), "h": h, "taus": taus}
-        three = _clean_host(tmp_path, {**job, "fmu": str(fmu3),
-                                       "slave_module": "furuta_pendulum_fmi3_slave"})
-        two = _clean_host(tmp_path, {**job, "fmu": str(plant_fmu),
-                                     "slave_module": "furuta_pendulum_slave"})
+        three = _clean_host(tmp_path, {**job, "fmu": str(fmu3)})
+        two = _clean_host(tmp_path, {**job, "fmu": str(plant_fmu)})
         assert_array_equal(np.array(three), np.array(two), err_msg=f"case {case}")
         x, expected = tuple(x0), [tuple(x0)]
         for tau in taus:
@@ -321,8 +324,7 @@ def test_model_exchange_differs_from_co_simulation_by_the_rk4_error(fmu3, tmp_pa
     h, n = 0.01, 200
     start = _start_values(p, x0)
     cs = np.array(_clean_host(tmp_path, {"kind": "cs", "fmu": str(fmu3), "start": start,
-                                         "h": h, "taus": [tau] * n,
-                                         "slave_module": "furuta_pendulum_fmi3_slave"}))
+                                         "h": h, "taus": [tau] * n}))
     me = np.array(_clean_host(tmp_path, {"kind": "me", "fmu": str(fmu3), "rtol": ME_RTOL,
                                          "t_end": n * h, "dt": h,
                                          "start": {**start, "tau": tau}}))[:, 1:]
