@@ -53,9 +53,12 @@ bench: $(FMU)
 report: $(FMU)
 	$(PY) -m cosim report --out-dir results
 
-# FMI cross-check bundle under build/cross-check/; fails unless it passes its own check.
-crosscheck: $(FMU)
+# FMI cross-check bundles under build/cross-check/ (FMI 2.0 CS, FMI 3.0 CS and ME);
+# fails unless each passes its own check.
+crosscheck: $(FMU) $(FMU3)
 	$(PY) -m fmu_src.packaging.crosscheck --fmu $(FMU) --out build/cross-check
+	$(PY) -m fmu_src.packaging.crosscheck --fmu $(FMU3) --type cs --out build/cross-check
+	$(PY) -m fmu_src.packaging.crosscheck --fmu $(FMU3) --type me --out build/cross-check
 
 clean:
 	rm -rf build results .pytest_cache

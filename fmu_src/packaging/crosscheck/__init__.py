@@ -20,15 +20,15 @@ fmpy's cross-check code).  One module per job, imported one way:
 """
 
 from .bundle import build_bundle, opt_text, readme_text, write_bundle_files
-from .check import (FMI_TYPE, FMI_VERSION, MAX_OUTLIER_FRACTION, MAX_RELATIVE_DEVIATION, RunCheck,
-                    Verdict, bundle_path, check_bundle, check_csv_conventions, generation_tool)
+from .check import (FMI_TYPE, FMI_TYPES, FMI_VERSION, MAX_OUTLIER_FRACTION,
+                    MAX_RELATIVE_DEVIATION, RunCheck, Verdict, bundle_path, check_bundle, check_csv_conventions, generation_tool)
 from .cli import DEFAULT_FMU, DEFAULT_OUT, EXIT_FAIL, EXIT_PASS, EXIT_USAGE, UsageError, main
 from .reference import (INPUT_NAMES, OUTPUT_NAMES, REFERENCE_ATOL, REFERENCE_RTOL, START_TIME,
                         STEP_SIZE, STOP_TIME, TORQUE_STEPS, BundleError, grid_index, held_torques,
                         input_table, plant_from_start_values, reference_solution, step_count)
 from .simulate import RUN_LABELS, simulate_bundle
 
-__all__ = ["DEFAULT_FMU", "DEFAULT_OUT", "EXIT_FAIL", "EXIT_PASS", "EXIT_USAGE", "FMI_TYPE",
+__all__ = ["DEFAULT_FMU", "DEFAULT_OUT", "EXIT_FAIL", "EXIT_PASS", "EXIT_USAGE", "FMI_TYPE", "FMI_TYPES",
            "FMI_VERSION", "INPUT_NAMES", "MAX_OUTLIER_FRACTION", "MAX_RELATIVE_DEVIATION",
            "OUTPUT_NAMES", "REFERENCE_ATOL", "REFERENCE_RTOL", "RUN_LABELS", "START_TIME",
            "STEP_SIZE", "STOP_TIME", "TORQUE_STEPS", "BundleError", "RunCheck", "UsageError",

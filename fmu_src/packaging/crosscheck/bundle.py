@@ -6,15 +6,19 @@ Cross-Check Rules 4.1 (``FMI-CROSS-CHECK-RULES.md`` of modelica/fmi-cross-check,
 Sec. 9.1.4 "Files to submit", 9.1.5 "Directory Structure", Appendix B "CSV
 Rules") and of fmpy's cross-check code (``fmpy.cross_check``, ``fmpy.util``)::
 
-    <out>/fmus/2.0/cs/<platform>/<tool>/<version>/FurutaPendulum/
+    <out>/fmus/<2.0|3.0>/<cs|me>/<platform>/<tool>/<version>/FurutaPendulum/
         FurutaPendulum.fmu        the FMU, copied byte for byte
         FurutaPendulum_in.csv     the input tau(t) [N.m]
         FurutaPendulum_ref.csv    reference outputs at every communication point
         FurutaPendulum_ref.opt    StartTime, StopTime, StepSize, RelTol
         README.md                 what the bundle is and how it was made
 
-``<tool>/<version>`` come from the FMU's ``generationTool`` ("PythonFMU 0.7.0"),
-``<platform>`` is fmpy's name of this host's platform (``linux64`` here).
+``<tool>/<version>`` come from the FMU's ``generationTool`` ("PythonFMU 0.7.0",
+"PythonFMU3 0.3.4"), ``<platform>`` is fmpy's name of this host's platform
+(``linux64`` here, also for FMI 3.0, whose binary folder is ``x86_64-linux``:
+fmpy's cross-check tools know the FMI 2.0 names only).  The FMI version is the
+FMU's; the type (``cs`` or ``me``) is chosen, so the FMI 3.0 plant, which has
+both interfaces, gives two bundles.
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ from furuta_model import (STATE_INFO, PendulumParameters, PendulumState, paramet
 
 from cosim.results import write_csv
 
-from .check import FMI_VERSION, Verdict, bundle_path, check_bundle, generation_tool
+from .check import FMI_TYPE, FMI_TYPES, Verdict, bundle_path, check_bundle, generation_tool
 from .reference import (OUTPUT_NAMES, REFERENCE_ATOL, REFERENCE_RTOL, START_TIME, STEP_SIZE,
                         STOP_TIME, TORQUE_STEPS, BundleError, held_torques, input_table,
                         plant_from_start_values, reference_solution)
@@ -43,10 +47,23 @@ def opt_text(start: float = START_TIME, stop: float = STOP_TIME, step: float = S
     return "".join(f"{key}, {float(value)!r}\n" for key, value in values.items())
 
 
+_TYPE_NAMES = {"cs": "Co-Simulation", "me": "Model Exchange"}
+_INTEGRATION = {
+    "cs": "integrated inside the FMU with classic RK4 at 200 Hz. The torque is held over each\n"
+          "communication step (`canInterpolateInputs=\"false\"`).",
+    "me": "integrated by the importer's solver (Model Exchange: continuous states `theta1\n"
+          "theta2 omega1 omega2`, no event indicators). The torque is piecewise constant\n"
+          "between the jumps of the input file.",
+}
+
+
 def readme_text(md, tool: str, version: str, platform: str, params: PendulumParameters,
-                x0: PendulumState) -> str:
+                x0: PendulumState, fmi_type: str = FMI_TYPE) -> str:
     """The bundle's README.md."""
     model = md.modelName
+    fmu_kind = "pythonfmu3" if md.fmiVersion.startswith("3.") else "pythonfmu"
+    solver = ("the FMU itself has a fixed step and ignores it" if fmi_type == "cs"
+              else "the importer's solver should use it")
     plant = ", ".join(f"{n} = {getattr(params, n):g} {parameter_info(n)['unit']}"
                       for n in parameter_names())
     state = ", ".join(f"{n}(0) = {v:g} {STATE_INFO[n][0]}" for n, v in zip(OUTPUT_NAMES, x0))
@@ -60,23 +77,22 @@ def readme_text(md, tool: str, version: str, platform: str, params: PendulumPara
 |-|-|
 |Description|{md.description}|
 |FMI Version|{md.fmiVersion}|
-|FMI Type|Co-Simulation|
+|FMI Type|{_TYPE_NAMES[fmi_type]}|
 |Platform|{platform}|
 |Generation Tool|{tool} {version}|
 
 The damped Furuta (rotary inverted) pendulum of "Angular Position Control of Furuta
 Pendulum with an Intelligent Sliding Modes Approach", torque `tau` [N.m] on the base,
-integrated inside the FMU with classic RK4 at 200 Hz. The torque is held over each
-communication step (`canInterpolateInputs="false"`).
+{_INTEGRATION[fmi_type]}
 
-The FMU is a pythonfmu FMU: its binary runs the model in a Python 3 interpreter of
+The FMU is a {fmu_kind} FMU: its binary runs the model in a Python 3 interpreter of
 the host process (see the project's README for the set-up in non-Python tools).
 
 ### Experiment
 
 - `{model}_ref.opt`: StartTime {START_TIME:g} s, StopTime {STOP_TIME:g} s,
   StepSize {STEP_SIZE:g} s (communication step), RelTol {REFERENCE_RTOL:g}
-  (tolerance of the reference solver; the FMU itself has a fixed step and ignores it).
+  (tolerance of the reference solver; {solver}).
 - Start values: the FMU's defaults ({plant}; {state}).
 - `{model}_in.csv`: `tau` is a staircase, {steps}. Each jump is a repeated time
   stamp and lies on the communication grid, so every importer stepping at
@@ -88,8 +104,7 @@ the host process (see the project's README for the set-up in non-Python tools).
 Not with the FMU: `scipy.integrate.solve_ivp` (DOP853, rtol {REFERENCE_RTOL:g},
 atol {REFERENCE_ATOL:g}) on the model's equations of motion (`furuta_model.dynamics`
 of the project), restarted at every communication point with the torque that the
-importer holds over the step. The FMU's RK4 differs from it by its truncation
-error, below 1e-4 of each signal's range.
+importer holds over the step. {"The FMU's RK4 differs from it by its truncation error, below 1e-4 of each signal's range." if fmi_type == "cs" else "Integrated with fmpy's CVode at RelTol, the FMU's equations differ from it by the solver's error only."}
 
 ### Check
 
@@ -105,7 +120,7 @@ def _write_text(path: Path, text: str) -> None:
 
 
 def write_bundle_files(model_dir: Path, fmu: Path, md, platform: str, tool: str,
-                       version: str) -> None:
+                       version: str, fmi_type: str = FMI_TYPE) -> None:
     """Write the five files of the bundle into ``model_dir`` (which must exist)."""
     model = md.modelName
     params, x0 = plant_from_start_values(md)
@@ -114,13 +129,15 @@ def write_bundle_files(model_dir: Path, fmu: Path, md, platform: str, tool: str,
     write_csv(input_table(), model_dir / f"{model}_in.csv")
     write_csv(reference_solution(params, x0, taus), model_dir / f"{model}_ref.csv")
     _write_text(model_dir / f"{model}_ref.opt", opt_text())
-    _write_text(model_dir / "README.md", readme_text(md, tool, version, platform, params, x0))
+    _write_text(model_dir / "README.md",
+                readme_text(md, tool, version, platform, params, x0, fmi_type))
 
 
 # -- writing the bundle ----------------------------------------------------------
 
-def build_bundle(fmu: Path, out: Path) -> Verdict:
-    """Write the bundle of ``fmu`` under ``out`` and check it.
+def build_bundle(fmu: Path, out: Path, fmi_type: str = FMI_TYPE) -> Verdict:
+    """Write the bundle of ``fmu`` (FMI 2.0 or 3.0) for the interface ``fmi_type`` under ``out``
+    and check it.
 
     The bundle is assembled and checked in a temporary folder under ``out``
     and moved into place only if it passes, so the destination never holds a
@@ -143,22 +160,28 @@ def build_bundle(fmu: Path, out: Path) -> Verdict:
         platforms = supported_platforms(str(fmu))
     except Exception as exc:  # fmpy raises bare Exception for a bad archive
         raise BundleError(f"cannot read {fmu}: {exc}") from exc
-    if md.fmiVersion != FMI_VERSION or md.coSimulation is None:
-        raise BundleError(f"{fmu} is not an FMI {FMI_VERSION} Co-Simulation FMU")
+    if fmi_type not in FMI_TYPES:
+        raise BundleError(f"unknown FMI type {fmi_type!r}; known: {', '.join(FMI_TYPES)}")
+    if md.fmiVersion not in ("2.0", "3.0"):
+        raise BundleError(f"{fmu} is FMI {md.fmiVersion}, not 2.0 or 3.0")
+    if (md.coSimulation if fmi_type == "cs" else md.modelExchange) is None:
+        raise BundleError(f"{fmu} has no {_TYPE_NAMES[fmi_type]} interface")
     if host_platform not in platforms:
         raise BundleError(f"{fmu} has no binary for this platform ({host_platform})")
     tool, version = generation_tool(md)
-    final = bundle_path(out, host_platform, tool, version, md.modelName)
+    final = bundle_path(out, host_platform, tool, version, md.modelName, md.fmiVersion,
+                        fmi_type)
     try:
         final.parent.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(dir=out, prefix=".staging-"))
     except OSError as exc:
         raise BundleError(f"cannot write under {out}: {exc.strerror}") from exc
     try:
-        staged = bundle_path(staging, host_platform, tool, version, md.modelName)
+        staged = bundle_path(staging, host_platform, tool, version, md.modelName,
+                             md.fmiVersion, fmi_type)
         try:
             staged.mkdir(parents=True)
-            write_bundle_files(staged, fmu, md, host_platform, tool, version)
+            write_bundle_files(staged, fmu, md, host_platform, tool, version, fmi_type)
         except OSError as exc:
             raise BundleError(f"cannot write the bundle under {out}: {exc}") from exc
         verdict = check_bundle(staged)

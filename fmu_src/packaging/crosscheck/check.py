@@ -18,8 +18,12 @@ from furuta_model import STATE_INFO
 from .reference import _GRID_TOLERANCE, BundleError
 from .simulate import RUN_LABELS, _read_opt, simulate_bundle
 
+#: Default FMI version and type of a bundle (the FMI 2.0 plant); the FMI 3.0
+#: plant gives a ``3.0/cs`` and a ``3.0/me`` bundle (:data:`FMI_TYPES`).
 FMI_VERSION = "2.0"
 FMI_TYPE = "cs"
+#: The folder names of rules 9.1.5 for the two interfaces.
+FMI_TYPES = ("cs", "me")
 
 #: Fraction of samples of any signal allowed outside fmpy's validate_result
 #: band.  The cross-check marks a result "passed" below 0.1 and green only at
@@ -48,9 +52,10 @@ def generation_tool(model_description) -> tuple[str, str]:
     return tool.replace(" ", "_"), version
 
 
-def bundle_path(out: Path, platform: str, tool: str, version: str, model: str) -> Path:
-    """``out/fmus/<fmiVersion>/<cs>/<platform>/<tool>/<version>/<model>`` (rules 9.1.5)."""
-    return Path(out) / "fmus" / FMI_VERSION / FMI_TYPE / platform / tool / version / model
+def bundle_path(out: Path, platform: str, tool: str, version: str, model: str,
+                fmi_version: str = FMI_VERSION, fmi_type: str = FMI_TYPE) -> Path:
+    """``out/fmus/<fmiVersion>/<cs|me>/<platform>/<tool>/<version>/<model>`` (rules 9.1.5)."""
+    return Path(out) / "fmus" / fmi_version / fmi_type / platform / tool / version / model
 
 
 @dataclass
@@ -178,7 +183,8 @@ def check_bundle(model_dir: Path) -> Verdict:
     Parameters
     ----------
     model_dir : Path
-        ``.../fmus/2.0/cs/<platform>/<tool>/<version>/<model>``.
+        ``.../fmus/<2.0|3.0>/<cs|me>/<platform>/<tool>/<version>/<model>``; the
+        type folder says which interface is simulated.
 
     Returns
     -------
@@ -205,10 +211,14 @@ def check_bundle(model_dir: Path) -> Verdict:
 
     # 1. layout, files and conventions
     segments = model_dir.resolve().parts
+    fmi_type = FMI_TYPE
     if len(segments) < 7 or segments[-7] != "fmus":
         problems.append("the folder is not fmus/<fmiVersion>/<type>/<platform>/<tool>/"
                         "<version>/<model>")
+    elif segments[-5] not in FMI_TYPES:
+        problems.append(f"type folder {segments[-5]!r} is not one of {', '.join(FMI_TYPES)}")
     else:
+        fmi_type = segments[-5]
         try:
             tool_version = generation_tool(md)
         except BundleError as exc:
@@ -246,7 +256,7 @@ def check_bundle(model_dir: Path) -> Verdict:
     # 2. and 3. simulation and comparison
     for how, label in RUN_LABELS.items():
         try:
-            result = simulate_bundle(model_dir, how)
+            result = simulate_bundle(model_dir, how, fmi_type=fmi_type)
         except BundleError as exc:
             problems.append(str(exc))
             continue

@@ -44,9 +44,12 @@ def build_parser() -> argparse.ArgumentParser:
                         help=f"plant FMU (default {DEFAULT_FMU})")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT,
                         help=f"root of the fmus/ tree (default {DEFAULT_OUT})")
+    parser.add_argument("--type", choices=("cs", "me"), default="cs", dest="fmi_type",
+                        help="interface of the bundle: cs (Co-Simulation, default) or me "
+                             "(Model Exchange, FMI 3.0 plant)")
     parser.add_argument("--check", type=Path, metavar="MODEL_DIR",
                         help="only check an existing bundle folder "
-                             "(.../fmus/2.0/cs/<platform>/<tool>/<version>/<model>)")
+                             "(.../fmus/<2.0|3.0>/<cs|me>/<platform>/<tool>/<version>/<model>)")
     return parser
 
 
@@ -58,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
                 raise UsageError(f"bundle folder not found: {args.check}")
             verdict = check_bundle(args.check)
         else:
-            verdict = build_bundle(args.fmu, args.out)
+            verdict = build_bundle(args.fmu, args.out, args.fmi_type)
     except UsageError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE

@@ -25,6 +25,15 @@ What fmpy applies (``fmpy.simulation.Input`` and ``simulateCS``, fmpy 0.3.32)
   cross-check (``python -m fmpy.cross_check --simulate``) passes ``step_size``
   only, never ``output_interval`` or ``StartTime``: it runs on the FMU's
   DefaultExperiment, not on ``_ref.opt``.
+* Model Exchange (an ``me`` bundle): ``simulate_fmu`` integrates with its
+  CVode at ``RelTol`` and stops at every input event, so the torque staircase
+  is applied exactly; with ``record_events=False`` it samples the grid only
+  (by default it records each jump's time twice,
+  before and after the event: 1006 rows instead of 1001).
+  ``python -m fmpy.cross_check`` passes no FMI type:
+  fmpy then simulates an FMU that has both interfaces, as the FMI 3.0 plant
+  has, as Co-Simulation, also from the ``me`` folder; the second run here does
+  the same.
 """
 
 from __future__ import annotations
@@ -47,31 +56,46 @@ def _read_opt(path: Path) -> tuple[dict, list[str]]:
     return opts, []
 
 
-def _simulate(fmu: Path, label: str, opts: dict, signals, outputs, log: list):
+_FMPY_TYPES = {"cs": "CoSimulation", "me": "ModelExchange"}
+
+
+def _simulate(fmu: Path, label: str, opts: dict, signals, outputs, log: list,
+              fmi_type: str = "cs"):
     """Simulate ``fmu`` with fmpy, freeing the instance and the extracted folder."""
     from fmpy import extract, instantiate_fmu, read_model_description, simulate_fmu
 
-    def logger(_env, _instance, status, _category, message):
+    def record(status, message):
         if status > 0 and message:  # warning and worse
             log.append(message.decode("utf-8", "replace"))
 
     unzipdir = extract(str(fmu))
     try:
         md = read_model_description(unzipdir, validate=False)
-        instance = instantiate_fmu(unzipdir, md, fmi_type="CoSimulation",
+        if label == "opt":
+            kind = _FMPY_TYPES[fmi_type]
+        else:  # fmpy's choice when no type is given: Co-Simulation if there is one
+            kind = "CoSimulation" if md.coSimulation is not None else "ModelExchange"
+        if md.fmiVersion.startswith("3."):  # FMI 3's logMessage has no instance argument
+            def logger(_env, status, _category, message):
+                record(status, message)
+        else:
+            def logger(_env, _instance, status, _category, message):
+                record(status, message)
+        instance = instantiate_fmu(unzipdir, md, fmi_type=kind,
                                    debug_logging=True, logger=logger)
         try:
             if label == "opt":
-                # As _ref.opt says: the communication step is StepSize.
+                # As _ref.opt says: the communication (output) step is StepSize;
+                # Model Exchange records no extra rows at the input's jumps.
                 return simulate_fmu(unzipdir, validate=False, model_description=md,
-                                    fmu_instance=instance,
+                                    fmu_instance=instance, fmi_type=kind, record_events=False,
                                     start_time=opts["StartTime"], stop_time=opts["StopTime"],
                                     relative_tolerance=opts["RelTol"],
                                     output_interval=opts["StepSize"],
                                     input=signals, output=outputs)
             # As `python -m fmpy.cross_check --simulate` does (its __main__.simulate).
             return simulate_fmu(unzipdir, validate=False, model_description=md,
-                                fmu_instance=instance,
+                                fmu_instance=instance, fmi_type=kind,
                                 step_size=None if opts["StepSize"] == 0 else opts["StepSize"],
                                 stop_time=opts["StopTime"], input=signals, output=outputs)
         finally:
@@ -84,7 +108,8 @@ RUN_LABELS = {"opt": "as _ref.opt (output_interval = StepSize)",
               "fmpy.cross_check": "as python -m fmpy.cross_check --simulate"}
 
 
-def simulate_bundle(model_dir: Path, how: str = "opt", extra_outputs: tuple[str, ...] = ()):
+def simulate_bundle(model_dir: Path, how: str = "opt", extra_outputs: tuple[str, ...] = (),
+                    fmi_type: str = "cs"):
     """Simulate the bundle's FMU from its ``_in.csv`` and ``_ref.opt`` with fmpy.
 
     Parameters
@@ -96,6 +121,8 @@ def simulate_bundle(model_dir: Path, how: str = "opt", extra_outputs: tuple[str,
         arguments of fmpy's cross-check (step_size only).
     extra_outputs : tuple of str
         Variables to record besides the reference's outputs (e.g. ``"tau"``).
+    fmi_type : {"cs", "me"}
+        The interface the ``"opt"`` run simulates.
 
     Returns
     -------
@@ -116,7 +143,7 @@ def simulate_bundle(model_dir: Path, how: str = "opt", extra_outputs: tuple[str,
     log: list[str] = []
     try:
         return _simulate(model_dir / f"{model}.fmu", how, opts, signals,
-                         [*reference.dtype.names[1:], *extra_outputs], log)
+                         [*reference.dtype.names[1:], *extra_outputs], log, fmi_type)
     except Exception as exc:  # fmpy raises bare Exception / FMICallException
         detail = f" (FMU: {log[-1]})" if log else ""
         raise BundleError(f"simulation {RUN_LABELS[how]} failed: {exc}{detail}") from exc
