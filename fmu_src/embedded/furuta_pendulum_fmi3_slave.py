@@ -67,7 +67,7 @@ class FurutaPendulum(Fmi3Slave, ModelExchange):
                             "step; Model Exchange: the continuous states and their derivatives")
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0,
                                                     step_size=0.01)
-        #: Unit of every variable, by name (what the build step checks).
+        #: Unit of every variable, by name: the units registered are the ones used.
         self.unit_of: dict[str, str] = {}
         # FMI 3 requires the independent variable; ME sets it (fmi3SetTime),
         # CS advances it in doStep.
