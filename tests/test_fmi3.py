@@ -582,17 +582,18 @@ _ECOS_WORKER = textwrap.dedent("""
             sim.step(1)
             rows.append([sim.get_real(f"plant::{n}") for n in names])
         sim.terminate()
-    print(json.dumps(rows))
+    open(sys.argv[2], "w").write(json.dumps(rows))  # ecos prints on stdout itself
 """)
 
 
 def test_ecos_runs_the_fmi3_co_simulation_like_the_model(fmu3, tmp_path):
-    """ecos (C++, via ecospy) loads the binary in a Python process, so libpython is there."""
-    probe = subprocess.run([sys.executable, "-c", "import ecospy"], capture_output=True,
-                           text=True, timeout=120)
-    if probe.returncode != 0:
-        pytest.skip("ecospy not importable (it needs libtbb.so.12: apt install libtbb12): "
-                    + probe.stderr.strip().splitlines()[-1])
+    """ecos's C API (libecosc.so, driven by ecospy in a fresh Python process) imports
+    FMI 3.0 Co-Simulation: a Python host, so pythonfmu3's binary finds libpython."""
+    from test_ecos import _wheel_file  # skips when ecospy or tbb is not installed
+
+    _wheel_file("ecospy", "libecosc.so")
+    env = {"PATH": "/usr/bin:/bin",
+           "LD_LIBRARY_PATH": str(_wheel_file("tbb", "libtbb.so.12").parent)}
     rng = np.random.default_rng(SEED + 2)
     p, x0, h = _random_parameters(rng), (0.1, 0.3, -0.5, 0.2), 0.01
     taus = rng.uniform(-0.2, 0.2, 100).tolist()
@@ -600,11 +601,12 @@ def test_ecos_runs_the_fmi3_co_simulation_like_the_model(fmu3, tmp_path):
     worker.write_text(_ECOS_WORKER)
     spec.write_text(json.dumps({"fmu": str(fmu3), "start": _start_values(p, x0), "h": h,
                                 "taus": taus}))
-    run = subprocess.run([sys.executable, str(worker), str(spec)], capture_output=True,
-                         text=True, timeout=300, cwd=tmp_path)
-    assert run.returncode == 0, run.stderr[-3000:]
+    result = tmp_path / "ecos_result.json"
+    run = subprocess.run([sys.executable, str(worker), str(spec), str(result)],
+                         capture_output=True, text=True, timeout=300, cwd=tmp_path, env=env)
+    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-3000:]
     x, expected = tuple(x0), [tuple(x0)]
     for tau in taus:
         x = advance(x, tau, p, h)
         expected.append(x)
-    assert_array_equal(np.array(json.loads(run.stdout.splitlines()[-1])), np.array(expected))
+    assert_array_equal(np.array(json.loads(result.read_text())), np.array(expected))
