@@ -10,7 +10,8 @@ SYSTEMS := build/FurutaClosedLoop.ssp build/FurutaClosedLoop/OspSystemStructure.
 FMU_SOURCES := $(wildcard fmu_src/embedded/*.py fmu_src/embedded/furuta_model/*.py fmu_src/packaging/*.py fmu_src/packaging/native_loader/* controllers/*.py)
 FMU3_SOURCES := fmu_src/embedded/furuta_pendulum_fmi3_slave.py fmu_src/embedded/furuta_fmu_common.py \
                 $(wildcard fmu_src/embedded/furuta_model/*.py) fmu_src/packaging/build_fmi3.py \
-                fmu_src/packaging/complete_fmi3.py fmu_src/packaging/annotate.py
+                fmu_src/packaging/complete_fmi3.py fmu_src/packaging/annotate.py \
+                fmu_src/packaging/isolate.py $(wildcard fmu_src/packaging/native_loader/*)
 
 .PHONY: all venv fmu demo test bench report crosscheck clean
 

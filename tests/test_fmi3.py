@@ -13,10 +13,10 @@ Oracles:
 * fmpy's validator and fmu-manipulation-toolbox's checker.
 
 The comparisons that must show the FMU's own code run in a fresh Python
-process (:func:`_clean_host`) that imports neither ``furuta_model`` nor the
-slave before the FMU does: pythonfmu3 runs an FMU in its host's
-``sys.modules``, so in this process an FMU would use the working tree's copy.
-The worker checks that the modules in use are the ones extracted from the FMU.
+process (:func:`_clean_host`) that imports none of the project's modules:
+pythonfmu3 runs an FMU in its host's ``sys.modules``, so there every project
+module present was loaded by the FMU, and the worker checks that each is a
+file extracted from it (with or without the build's per-build names).
 """
 
 from __future__ import annotations
@@ -610,3 +610,21 @@ def test_ecos_runs_the_fmi3_co_simulation_like_the_model(fmu3, tmp_path):
         x = advance(x, tau, p, h)
         expected.append(x)
     assert_array_equal(np.array(json.loads(result.read_text())), np.array(expected))
+
+
+def test_ecos_command_line_runs_the_fmi3_plant_with_no_set_up(fmu3, tmp_path):
+    """A native host: ``ecos simulate`` in a clean environment (no LD_PRELOAD, no
+    PYTHONHOME) loads the FMI 3.0 binary through its native loader."""
+    from fmpy import simulate_fmu
+    from test_ecos import ECOS_CSV_ATOL, _read_ecos_csv, _run_ecos, _wheel_file
+
+    exe = _wheel_file("ecospy", "ecos", parent="Scripts")
+    tbb = _wheel_file("tbb", "libtbb.so.12").parent
+    _run_ecos(exe, tbb, tmp_path, "--path", str(fmu3), "--stopTime", "1", "--stepSize", "0.01")
+    ecos = _read_ecos_csv(tmp_path / "FurutaPendulum.csv")
+    ref = simulate_fmu(str(fmu3), fmi_type="CoSimulation", stop_time=1.0, output_interval=0.01)
+    k = np.rint(ecos["time"].to_numpy() / 0.01).astype(int)
+    assert len(k) >= 100 and np.array_equal(k, np.arange(len(k)))
+    for name in STATES:
+        assert_allclose(ecos[f"instance::{name}"], ref[name][k], rtol=0, atol=ECOS_CSV_ATOL,
+                        err_msg=name)

@@ -2,7 +2,9 @@
 
 ``FurutaPendulum.fmu`` (default ``build/fmi3/``): one FMU with both
 ``<CoSimulation>`` and ``<ModelExchange>``, embedding its slave
-(``furuta_pendulum_fmi3_slave``), ``furuta_fmu_common`` and ``furuta_model``.
+(``furuta_pendulum_fmi3_slave``), ``furuta_fmu_common`` and ``furuta_model``
+(renamed per build by :mod:`fmu_src.packaging.isolate`), with the native loader
+of :mod:`fmu_src.packaging.native_loader` in front of its linux binary.
 
 The build runs in three stages, in a temporary folder next to the target:
 
@@ -27,6 +29,8 @@ from pythonfmu3 import FmuBuilder
 from furuta_model import INPUT_INFO, STATE_INFO, PendulumParameters, dynamics
 
 from .complete_fmi3 import complete_fmi3_fmu, stamp_content_token
+from .isolate import isolate_modules
+from .native_loader import install_loader
 
 ROOT = Path(__file__).resolve().parents[2]
 EMBEDDED = ROOT / "fmu_src" / "embedded"   # what the FMUs embed
@@ -84,9 +88,15 @@ def complete_model_description(fmu: Path) -> None:
     complete_fmi3_fmu(fmu, *model_structure())
 
 
+def install_native_loader(fmu: Path) -> None:
+    """Post-processing step: the native loader in front of ``binaries/x86_64-linux``."""
+    install_loader(fmu, MODEL_IDENTIFIER, fmi=3)
+
+
 #: Steps applied to the built archive, in order, before its token is stamped
-#: and it is moved into place.
-POST_STEPS = [complete_model_description]
+#: and it is moved into place: as for the FMI 2.0 FMUs, every embedded module
+#: gets a per-build name and the linux binary the native loader.
+POST_STEPS = [complete_model_description, isolate_modules, install_native_loader]
 
 
 def build(dest: Path) -> Path:
