@@ -16,21 +16,15 @@ import math
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability
 from pythonfmu.enums import Fmi2Status
 
-from furuta_fmu_support import (AUTHOR, DEFAULT_EXPERIMENT, LICENSE, register_real,
-                                time_problem)
-from furuta_model import (INPUT_INFO, MAX_SUBSTEP, STATE_INFO, ParameterError,
-                          PendulumParameters, PendulumState, advance, check_state,
-                          parameter_info, parameter_names)
+from furuta_fmu_common import AUTHOR, LICENSE, NOT_INITIALIZED, read_setup, step_problem
+from furuta_fmu_support import DEFAULT_EXPERIMENT, register_real
+from furuta_model import (INPUT_INFO, STATE_INFO, ParameterError, PendulumParameters,
+                          PendulumState, advance, parameter_info, parameter_names)
 
 #: Default initial state of the FMU [rad, rad, rad/s, rad/s]: the paper's run
 #: starts the pendulum at about 23 deg = 0.4 rad.
 DEFAULT_INITIAL_STATE = PendulumState(theta1=0.0, theta2=0.4, omega1=0.0, omega2=0.0)
 
-# One doStep integrates ceil(H / 5 ms) substeps; a step needing more than this
-# (H > 5000 s) is refused, so that one call cannot run for hours (H = 1e300
-# would never return).
-MAX_SUBSTEPS_PER_STEP = 1_000_000
-_NOT_INITIALIZED = "not initialized"
 
 
 class FurutaPendulum(Fmi2Slave):
@@ -72,7 +66,7 @@ class FurutaPendulum(Fmi2Slave):
         self._time = 0.0
         # Why the instance refuses to step ("" when it does not): set by a
         # refused initialization.
-        self._refusal = _NOT_INITIALIZED
+        self._refusal = NOT_INITIALIZED
 
     def _register(self, name: str, value: float, unit: str, description: str, **kwargs) -> None:
         register_real(self, name, value, unit, description, **kwargs)
@@ -83,7 +77,7 @@ class FurutaPendulum(Fmi2Slave):
         it; pythonfmu does not stop it) changes neither the state nor the output."""
         def setter(value):
             setattr(self, f"{name}_0", value)
-            if self._refusal == _NOT_INITIALIZED:
+            if self._refusal == NOT_INITIALIZED:
                 setattr(self, name, value)
         return setter
 
@@ -101,10 +95,7 @@ class FurutaPendulum(Fmi2Slave):
 
     def exit_initialization_mode(self):
         try:
-            self._params = PendulumParameters(
-                **{n: getattr(self, n) for n in parameter_names()})
-            x0 = check_state(PendulumState(
-                *(getattr(self, f"{n}_0") for n in PendulumState._fields)))
+            self._params, x0 = read_setup(lambda name: getattr(self, name))
         except ParameterError as exc:
             self._refusal = f"initialization refused: {exc}"
             self.log(self._refusal, Fmi2Status.error)
@@ -129,17 +120,7 @@ class FurutaPendulum(Fmi2Slave):
 
     def _check_step(self, current_time, step_size) -> str:
         """Why doStep(current_time, step_size) cannot be taken ("" if it can)."""
-        if not (step_size > 0.0 and math.isfinite(step_size)):
-            return f"communication step size must be finite and > 0, got {step_size!r}"
-        if step_size > MAX_SUBSTEPS_PER_STEP * MAX_SUBSTEP:
-            return (f"communication step size {step_size!r} s needs more than "
-                    f"{MAX_SUBSTEPS_PER_STEP} internal steps of {MAX_SUBSTEP} s")
-        problem = time_problem(current_time, self._time)
-        if problem:
-            return problem
-        if not math.isfinite(self.tau):
-            return f"input tau must be finite, got {self.tau!r}"
-        return ""
+        return step_problem(current_time, step_size, self._time, self.tau)
 
     # -- FMU state: the registered variables plus the internal time ---------
 

@@ -27,8 +27,8 @@ import math
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer
 from pythonfmu.enums import Fmi2Status
 
-from furuta_fmu_support import (AUTHOR, DEFAULT_EXPERIMENT, LICENSE, register_real,
-                                time_problem)
+from furuta_fmu_common import AUTHOR, LICENSE, time_problem
+from furuta_fmu_support import DEFAULT_EXPERIMENT, register_real
 from controllers import (ControlOutput, ControllerError, ControllerGains, SingularControlError,
                          SlidingModeController, Variant, gain_info, gain_names)
 from furuta_model import (STATE_INFO, UNCERTAIN_PARAMETERS, ParameterError,

@@ -48,15 +48,16 @@ class FmuRecipe:
 
 
 STATES = tuple(STATE_INFO)
-SUPPORT = EMBEDDED / "furuta_fmu_support.py"   # helpers both slaves share
+# What both FMI 2.0 slaves share: pythonfmu helpers and the version-independent refusals.
+SUPPORT = (EMBEDDED / "furuta_fmu_support.py", EMBEDDED / "furuta_fmu_common.py")
 RECIPES = (
     # The plant's outputs are its states: they depend on no input directly.
     # Their initial values are the initial-state parameters.
-    FmuRecipe("furuta_pendulum_slave", "FurutaPendulum", (EMBEDDED / "furuta_model", SUPPORT),
+    FmuRecipe("furuta_pendulum_slave", "FurutaPendulum", (EMBEDDED / "furuta_model", *SUPPORT),
               {name: [] for name in STATES}, {name: [f"{name}_0"] for name in STATES}),
     # The controller's outputs are functions of the measured state.
     FmuRecipe("smc_ann_controller_slave", "SmcAnnController",
-              (ROOT / "controllers", EMBEDDED / "furuta_model", SUPPORT),
+              (ROOT / "controllers", EMBEDDED / "furuta_model", *SUPPORT),
               {name: list(STATES) for name in ("tau", "s", "d_hat", "kappa")}, {}),
 )
 assert set(INPUT_INFO) == {"tau"}
