@@ -8,7 +8,7 @@ FMUS   := $(FMU) build/SmcAnnController.fmu
 SYSTEMS := build/FurutaClosedLoop.ssp build/FurutaClosedLoop/OspSystemStructure.xml
 FMU_SOURCES := $(wildcard fmu_src/embedded/*.py fmu_src/embedded/furuta_model/*.py fmu_src/packaging/*.py fmu_src/packaging/native_loader/* controllers/*.py)
 
-.PHONY: all venv fmu demo test bench report crosscheck clean
+.PHONY: all venv fmu demo animate test bench report crosscheck clean
 
 all: fmu
 
@@ -32,6 +32,18 @@ $(SYSTEMS) &: $(FMUS) cosim/system.py cosim/config.py
 
 demo: $(FMU)
 	$(PY) -m cosim compare --preset demo --out-dir results
+
+DEMO_CSVS := results/smc-sgn.csv results/smc-sat.csv results/smc-ann.csv
+
+# The demo CSVs come from `make demo`; the animation is not part of it (it takes
+# longer than the runs).
+$(DEMO_CSVS) &: $(FMU)
+	$(PY) -m cosim compare --preset demo --out-dir results
+
+animate: results/compare.gif
+
+results/compare.gif: $(DEMO_CSVS)
+	$(PY) -m cosim animate $(DEMO_CSVS) --out $@
 
 test: $(FMUS) $(SYSTEMS)
 	$(PY) -m pytest

@@ -1,4 +1,4 @@
-"""Command line of the master: ``python -m cosim {run,compare,sweep,report} ...``.
+"""Command line of the master: ``python -m cosim {run,compare,sweep,report,animate} ...``.
 
 Exit status
 -----------
@@ -92,6 +92,21 @@ def build_parser() -> argparse.ArgumentParser:
                       help="folder of the CSVs and compare.png (default results)")
     _add_sweep_parser(sub)
     _add_report_parser(sub)
+    anim = sub.add_parser("animate", help="logged runs as a 3D animation side by side (GIF/MP4)")
+    anim.add_argument("runs", type=Path, nargs="+", metavar="RUN.csv", help="run CSVs")
+    anim.add_argument("--out", type=Path, required=True, metavar="FILE",
+                      help="FILE.gif, or FILE.mp4 where ffmpeg is installed")
+    anim.add_argument("--label", action="append", default=None, metavar="TEXT",
+                      help="panel title, once per CSV in order (default: the CSV's "
+                           "controller column, else its file name stem)")
+    anim.add_argument("--fps", type=int, default=25, help="frames per second (default 25)")
+    anim.add_argument("--speed", type=float, default=1.0, metavar="X",
+                      help="simulated seconds per second of animation (default 1: real time)")
+    anim.add_argument("--size", default=None, metavar="WxH",
+                      help="image size [px] (default 300 x 320 per run)")
+    anim.add_argument("--plant", type=_plant_assignment, action="append", default=[],
+                      metavar="NAME=VALUE", help="plant parameter; l1 and l2 set the "
+                                                 "drawn lengths (default the paper's)")
     return parser
 
 
@@ -278,6 +293,12 @@ def _system_command(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _animate_command(args: argparse.Namespace) -> int:
+    from .studies.animate import command
+
+    return command(args)
+
+
 def main(argv: list[str] | None = None) -> int:
     from .plant import PlantError
     from .results import ResultFileError
@@ -290,6 +311,8 @@ def main(argv: list[str] | None = None) -> int:
             return _sweep_command(args)
         if args.command == "report":
             return _report_command(args)
+        if args.command == "animate":
+            return _animate_command(args)
         if args.command == "run" and args.system is not None:
             return _system_command(args)
         scenario = scenario_from_args(args)
