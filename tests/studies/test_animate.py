@@ -124,6 +124,14 @@ def test_frame_count_is_duration_fps_over_speed_plus_one(duration, fps, speed, c
     assert_allclose(times, np.arange(count) * speed / fps)
 
 
+@pytest.mark.parametrize("fps, speed, decimals", [
+    (25, 1.0, 2), (100, 1.0, 2), (25, 0.1, 3), (25, 0.01, 4), (10, 10.0, 2), (50, 0.5, 2),
+])
+def test_time_stamp_tells_frames_apart(fps, speed, decimals):
+    # seconds per frame speed / fps: 0.04, 0.01, 0.004, 0.0004, 1, 0.01
+    assert anim.stamp_decimals(fps, speed) == decimals
+
+
 def test_too_many_frames_are_refused():
     with pytest.raises(anim.AnimationError, match="frames"):
         anim.frame_times(0.0, 10.0, 25, 0.001)
@@ -151,7 +159,7 @@ def test_arm_tip_artists_follow_theta1(tmp_path, fps, speed, count):
                         [P.l1 * math.cos(th1) - lean * math.sin(th1),
                          P.l1 * math.sin(th1) + lean * math.cos(th1), P.l2 * math.cos(th2)],
                         atol=ARTIST_ATOL)
-        assert f"{t:6.2f}" in stamp.get_text()
+        assert stamp.get_text().startswith(f"t = {t:.2f} s   ({speed:g} x real time)")
         assert panels[0].status.get_text() == ""
     assert len(times) == count and {p.track.label for p in panels} == {"lin"}
 

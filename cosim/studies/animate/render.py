@@ -22,7 +22,7 @@ from cosim.results import ResultFileError, check_writable
 from furuta_model import PendulumParameters
 
 from .runs import AnimationError, frame_times, read_track
-from .scene import DPI, build_figure, draw_frame
+from .scene import DPI, build_figure, draw_frame, stamp_decimals
 
 #: Output formats by file extension, and the matplotlib writer of each.
 WRITERS = {".gif": "pillow", ".mp4": "ffmpeg"}
@@ -49,7 +49,8 @@ class PalettePillowWriter(animation.PillowWriter):
 
     PillowWriter holds every frame as RGB until the end: 3 bytes per pixel, 217 MB
     for the demo's 251 frames of 900 x 320 px.  As a palette image (the conversion
-    Pillow makes anyway when it writes a GIF) a frame takes 1 byte per pixel.
+    Pillow makes anyway when it writes a GIF: the file is byte for byte the same) a
+    frame takes 1 byte per pixel; the demo's peak memory was 262 MB against 474 MB.
     """
 
     def grab_frame(self, **savefig_kwargs):
@@ -139,10 +140,11 @@ def animate(paths, out, labels=None, fps: int = DEFAULT_FPS, speed: float = 1.0,
     fig, panels, stamp = build_figure(tracks, params, size)
     for panel in panels:
         panel.rows = panel.track.rows_at(times)
+    decimals = stamp_decimals(fps, speed)
     with _atomic_path(out) as tmp:
         with writer.saving(fig, str(tmp), DPI):
             for n, t in enumerate(times):
-                draw_frame(panels, stamp, params, n, float(t), speed)
+                draw_frame(panels, stamp, params, n, float(t), speed, decimals)
                 writer.grab_frame()
     return AnimationSummary(out, len(times), size, time.perf_counter() - began)
 

@@ -133,7 +133,11 @@ def read_track(path, label: str | None = None) -> Track:
 
 
 def frame_times(start: float, end: float, fps: int, speed: float) -> np.ndarray:
-    """Simulation times of the frames [s]: start + n speed / fps, n = 0..floor((end - start) fps / speed)."""
+    """Simulation times of the frames [s]: start + n speed / fps, n = 0..N.
+
+    N = floor((end - start) fps / speed): the first frame at ``start``, the
+    last at or before ``end``.
+    """
     count = math.floor((end - start) * fps / speed + TIME_TOLERANCE) + 1
     if count > MAX_FRAMES:
         raise AnimationError(f"{count} frames at --fps {fps} and --speed {speed:g}; at most "

@@ -63,9 +63,14 @@ class Panel:
 
 
 def _scenery(ax, p: PendulumParameters, reach: float, floor: float) -> None:
-    """The static parts of a panel: floor grid (0.1 m), base post, arm path, theta1 = 0."""
-    edge = math.ceil(reach * 10) / 10
-    ticks = np.arange(-edge, edge + 1e-9, 0.1)
+    """The static parts of a panel: floor grid, base post, arm path, theta1 = 0.
+
+    The grid's squares are the power of ten below ``reach`` = l1 + l2 (0.1 m
+    for the paper's pendulum).
+    """
+    spacing = 10.0 ** math.floor(math.log10(reach))
+    edge = math.floor(reach / spacing) * spacing
+    ticks = np.arange(-edge, edge + 0.5 * spacing, spacing)
     # One artist with NaN breaks: every line of the grid costs one projection per frame.
     xs, ys = [], []
     for v in ticks:
@@ -109,10 +114,19 @@ def build_figure(tracks: list[Track], p: PendulumParameters, size: tuple[int, in
     return fig, panels, stamp
 
 
+def stamp_decimals(fps: int, speed: float) -> int:
+    """Decimals of the time stamp that tell consecutive frames apart (at least 2)."""
+    return max(2, math.ceil(-math.log10(speed / fps) - 1e-9))
+
+
 def draw_frame(panels: list[Panel], stamp, p: PendulumParameters, n: int, t: float,
-               speed: float) -> None:
-    """Move every panel's artists to the rows of frame ``n`` at simulation time ``t`` [s]."""
-    stamp.set_text(f"t = {t:6.2f} s" + ("" if speed == 1 else f"   ({speed:g} x real time)"))
+               speed: float, decimals: int = 2) -> None:
+    """Move every panel's artists to the rows of frame ``n`` at simulation time ``t`` [s].
+
+    ``decimals``: of the time stamp (:func:`stamp_decimals`).
+    """
+    pace = "" if speed == 1 else f"   ({speed:g} x real time)"
+    stamp.set_text(f"t = {t:.{decimals}f} s{pace}")
     for panel in panels:
         k = panel.rows[n]
         track = panel.track
