@@ -92,21 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
                       help="folder of the CSVs and compare.png (default results)")
     _add_sweep_parser(sub)
     _add_report_parser(sub)
-    anim = sub.add_parser("animate", help="logged runs as a 3D animation side by side (GIF/MP4)")
-    anim.add_argument("runs", type=Path, nargs="+", metavar="RUN.csv", help="run CSVs")
-    anim.add_argument("--out", type=Path, required=True, metavar="FILE",
-                      help="FILE.gif, or FILE.mp4 where ffmpeg is installed")
-    anim.add_argument("--label", action="append", default=None, metavar="TEXT",
-                      help="panel title, once per CSV in order (default: the CSV's "
-                           "controller column, else its file name stem)")
-    anim.add_argument("--fps", type=int, default=25, help="frames per second (default 25)")
-    anim.add_argument("--speed", type=float, default=1.0, metavar="X",
-                      help="simulated seconds per second of animation (default 1: real time)")
-    anim.add_argument("--size", default=None, metavar="WxH",
-                      help="image size [px] (default 300 x 320 per run)")
-    anim.add_argument("--plant", type=_plant_assignment, action="append", default=[],
-                      metavar="NAME=VALUE", help="plant parameter; l1 and l2 set the "
-                                                 "drawn lengths (default the paper's)")
+    _add_animate_parser(sub)
     return parser
 
 
@@ -200,6 +186,24 @@ def _add_report_parser(sub) -> None:
     p.add_argument("--resume", action="store_true",
                    help="keep the finished runs of sweep files of the same specification")
     _add_cluster_flags(p)
+
+
+def _add_animate_parser(sub) -> None:
+    p = sub.add_parser("animate", help="logged runs as a 3D animation side by side (GIF/MP4)")
+    p.add_argument("runs", type=Path, nargs="+", metavar="RUN.csv", help="run CSVs")
+    p.add_argument("--out", type=Path, required=True, metavar="FILE",
+                   help="FILE.gif, or FILE.mp4 where ffmpeg is installed")
+    p.add_argument("--label", action="append", default=None, metavar="TEXT",
+                   help="panel title, once per CSV in order (default: the CSV's "
+                        "controller column, else its file name stem)")
+    p.add_argument("--fps", type=int, default=25, help="frames per second (default 25)")
+    p.add_argument("--speed", type=float, default=1.0, metavar="X",
+                   help="simulated seconds per second of animation (default 1: real time)")
+    p.add_argument("--size", default=None, metavar="WxH",
+                   help="image size [px] (default 300 x 320 per run)")
+    p.add_argument("--plant", type=_plant_assignment, action="append", default=[],
+                   metavar="NAME=VALUE",
+                   help="plant parameter; l1 and l2 set the drawn lengths (default the paper's)")
 
 
 def _sweep_command(args: argparse.Namespace) -> int:
