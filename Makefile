@@ -13,7 +13,7 @@ FMU3_SOURCES := fmu_src/embedded/furuta_pendulum_fmi3_slave.py fmu_src/embedded/
                 fmu_src/packaging/complete_fmi3.py fmu_src/packaging/annotate.py \
                 fmu_src/packaging/isolate.py $(wildcard fmu_src/packaging/native_loader/*)
 
-.PHONY: all venv fmu demo test bench report crosscheck clean
+.PHONY: all venv fmu demo animate test bench report crosscheck clean
 
 all: fmu
 
@@ -41,6 +41,18 @@ $(SYSTEMS) &: $(FMUS) cosim/system.py cosim/config.py
 
 demo: $(FMU)
 	$(PY) -m cosim compare --preset demo --out-dir results
+
+DEMO_CSVS := results/smc-sgn.csv results/smc-sat.csv results/smc-ann.csv
+
+# The demo CSVs come from `make demo`; the animation is not part of it (it takes
+# longer than the runs).
+$(DEMO_CSVS) &: $(FMU)
+	$(PY) -m cosim compare --preset demo --out-dir results
+
+animate: results/compare.gif
+
+results/compare.gif: $(DEMO_CSVS)
+	$(PY) -m cosim animate $(DEMO_CSVS) --out $@
 
 test: $(FMUS) $(SYSTEMS) $(FMU3)
 	$(PY) -m pytest
