@@ -326,7 +326,7 @@ def test_refusals(tmp_path, capsys, run_csv, monkeypatch):
     assert "--label" in _refused(tmp_path, capsys, [r, r, "--out", out, "--label", "x"])
     assert "l2" in _refused(tmp_path, capsys, [r, "--out", out, "--plant", "l2=0"])
     assert "--out" in _refused(tmp_path, capsys, [r])
-    monkeypatch.setattr(anim.render.animation.writers, "is_available", lambda name: False)
+    monkeypatch.setattr(anim.render, "ffmpeg_path", lambda: None)
     err = _refused(tmp_path, capsys, [r, "--out", str(tmp_path / "a.mp4")])
     assert "needs ffmpeg, which is not installed" in err
 
@@ -348,12 +348,19 @@ def test_failure_while_rendering_leaves_the_old_file(tmp_path, run_csv, monkeypa
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.gif", "r.csv"]
 
 
-@pytest.mark.skipif(not anim.render.animation.writers.is_available("ffmpeg"),
-                    reason="ffmpeg is not installed")
-def test_mp4_where_ffmpeg_is_installed(tmp_path, run_csv):
+def test_mp4_with_the_bundled_ffmpeg(tmp_path, run_csv):
+    """imageio-ffmpeg (a dependency) brings ffmpeg where none is installed."""
+    import imageio_ffmpeg
+
+    assert anim.render.ffmpeg_path() is not None
     out = tmp_path / "a.mp4"
     anim.animate([run_csv], out, fps=10, size=(160, 120))
-    assert out.stat().st_size > 0
+    frames, _ = imageio_ffmpeg.count_frames_and_secs(str(out))
+    assert frames == 3  # floor(0.2 s x 10 fps / speed 1) + 1, as for the GIF
+    reader = imageio_ffmpeg.read_frames(str(out))
+    meta = next(reader)
+    assert tuple(meta["size"]) == (160, 120)
+    reader.close()
 
 
 def test_command_line(tmp_path, run_csv):

@@ -58,15 +58,34 @@ class PalettePillowWriter(animation.PillowWriter):
         self._frames[-1] = self._frames[-1].convert("P", palette=Image.Palette.ADAPTIVE)
 
 
+def ffmpeg_path() -> str | None:
+    """The ffmpeg that writes MP4s: the one on PATH, else imageio-ffmpeg's (a dependency
+    that ships a static build); None if neither.  matplotlib is pointed at it."""
+    if animation.writers.is_available("ffmpeg"):
+        return str(animation.FFMpegWriter.bin_path())
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        return None
+    try:
+        exe = imageio_ffmpeg.get_ffmpeg_exe()
+    except RuntimeError:  # the package without its binary (an unsupported platform)
+        return None
+    import matplotlib
+
+    matplotlib.rcParams["animation.ffmpeg_path"] = exe
+    return exe if animation.writers.is_available("ffmpeg") else None
+
+
 def make_writer(suffix: str, fps: int):
     """The matplotlib movie writer of an output extension (``.gif``, ``.mp4``)."""
     if suffix not in WRITERS:
         raise AnimationError(f"--out: unknown extension {suffix or '(none)'!r}; known: "
                              f"{', '.join(WRITERS)}")
     if suffix == ".mp4":
-        if not animation.writers.is_available("ffmpeg"):
+        if ffmpeg_path() is None:
             raise AnimationError("--out .mp4 needs ffmpeg, which is not installed (not on "
-                                 "PATH); write a .gif instead")
+                                 "PATH, no imageio-ffmpeg); write a .gif instead")
         return animation.FFMpegWriter(fps=fps)
     return PalettePillowWriter(fps=fps)
 
