@@ -17,14 +17,17 @@ from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability
 from pythonfmu.enums import Fmi2Status
 
 from furuta_fmu_common import AUTHOR, LICENSE, NOT_INITIALIZED, read_setup, step_problem
-from furuta_fmu_support import DEFAULT_EXPERIMENT, register_real
+from furuta_fmu_support import DEFAULT_EXPERIMENT, offset_find_class_decref, register_real
 from furuta_model import (INPUT_INFO, STATE_INFO, ParameterError, PendulumParameters,
                           PendulumState, advance, parameter_info, parameter_names)
+
+# pythonfmu 0.7 takes a reference from this module's dict per instance: see
+# furuta_fmu_support.offset_find_class_decref (runs with each execution of this code).
+offset_find_class_decref(globals())
 
 #: Default initial state of the FMU [rad, rad, rad/s, rad/s]: the paper's run
 #: starts the pendulum at about 23 deg = 0.4 rad.
 DEFAULT_INITIAL_STATE = PendulumState(theta1=0.0, theta2=0.4, omega1=0.0, omega2=0.0)
-
 
 
 class FurutaPendulum(Fmi2Slave):

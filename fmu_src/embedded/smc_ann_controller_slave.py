@@ -28,11 +28,15 @@ from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, In
 from pythonfmu.enums import Fmi2Status
 
 from furuta_fmu_common import AUTHOR, LICENSE, time_problem
-from furuta_fmu_support import DEFAULT_EXPERIMENT, register_real
+from furuta_fmu_support import DEFAULT_EXPERIMENT, offset_find_class_decref, register_real
 from controllers import (ControlOutput, ControllerError, ControllerGains, SingularControlError,
                          SlidingModeController, Variant, gain_info, gain_names)
 from furuta_model import (STATE_INFO, UNCERTAIN_PARAMETERS, ParameterError,
                           PendulumParameters, PendulumState, parameter_info)
+
+# pythonfmu 0.7 takes a reference from this module's dict per instance: see
+# furuta_fmu_support.offset_find_class_decref (runs with each execution of this code).
+offset_find_class_decref(globals())
 
 #: Gain defaults of the FMU: those of the master's ``demo`` preset.
 DEMO_GAINS = {"lambda_u": 3.0}
