@@ -37,13 +37,14 @@ from typing import NamedTuple
 from furuta_model import PendulumParameters, accelerations, equations_of_motion, solve_mass
 
 from . import rbf
+from .protocol import ControlDivergence
 
 
 class ControllerError(ValueError):
     """A controller gain or setting is invalid."""
 
 
-class SingularControlError(ArithmeticError):
+class SingularControlError(ControlDivergence):
     """The input gain M_s of the sliding surface is zero: no torque moves s."""
 
 
@@ -158,7 +159,12 @@ class SlidingModeController:
         Sampling period [s]; the RBF adaptation is integrated with it.
     theta1_ref : float
         Constant base set-point [rad].
+
+    It follows the controller protocol (:mod:`controllers.protocol`): its
+    parameters are the gains, built by :meth:`from_scenario`.
     """
+
+    Parameters = ControllerGains
 
     def __init__(self, model: PendulumParameters, gains: ControllerGains = ControllerGains(),
                  variant: Variant | str = Variant.SMC_ANN, dt: float = 0.01,
@@ -180,6 +186,15 @@ class SlidingModeController:
         self.centres = rbf.rbf_centres(gains.phi)
         self.widths = rbf.rbf_widths(gains.psi)
         self.weights = (0.0,) * len(self.centres)
+
+    @classmethod
+    def from_scenario(cls, scenario, params: ControllerGains | None = None):
+        """The controller of ``scenario`` (its variant, model, step and set-point).
+
+        ``params`` replaces the scenario's gains when given.
+        """
+        return cls(scenario.controller_model(), scenario.gains if params is None else params,
+                   scenario.controller, dt=scenario.step, theta1_ref=scenario.theta1_ref)
 
     def reset(self) -> None:
         """Set the RBF weights back to zero, as at the start of a run."""

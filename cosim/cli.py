@@ -17,10 +17,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from controllers import Variant, gain_names
+from controllers import gain_names
 from furuta_model import parameter_names
 
 from .config import PRESETS, ScenarioError, make_scenario
+from .registry import BUILTIN_NAMES, SMC_NAMES, ControllerSpecError
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_DIVERGED = 0, 1, 2, 3
 
@@ -32,7 +33,15 @@ class UsageError(ValueError):
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse with a one-line error and exit status 2."""
+    """argparse with a one-line error and exit status 2, and no abbreviated flags.
+
+    (``--controller`` would otherwise be taken for ``--controllers`` or
+    ``--controller-param`` where it does not exist.)
+    """
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
 
     def error(self, message):
         raise UsageError(f"{self.prog}: {message}")
@@ -51,12 +60,33 @@ def _plant_assignment(text: str) -> tuple[str, float]:
         raise argparse.ArgumentTypeError(f"{name}: {value!r} is not a number") from None
 
 
+_CONTROLLER_FORMS = f"{', '.join(BUILTIN_NAMES)}, PATH.py:ClassName or package.module:ClassName"
+HELP = "help"
+
+
+def _controller_param(text: str) -> tuple[str, str]:
+    if text.strip() == HELP:
+        return HELP, ""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip():
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE (or 'help'), got {text!r}")
+    return name.strip(), value.strip()
+
+
+def _add_controller_param_flag(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--controller-param", type=_controller_param, action="append", default=[],
+                   metavar="NAME=VALUE",
+                   help="a parameter of the controller (repeatable); "
+                        "'--controller-param help' lists them with defaults and units")
+
+
 def _add_scenario_flags(p: argparse.ArgumentParser, with_controller: bool) -> None:
     p.add_argument("--preset", choices=sorted(PRESETS), default="demo",
                    help="base scenario (default: demo); explicit flags override it")
     if with_controller:
-        p.add_argument("--controller", choices=[v.value for v in Variant], default=None,
-                       help="controller variant (default: smc-ann)")
+        p.add_argument("--controller", default=None, metavar="NAME",
+                       help=f"controller: {_CONTROLLER_FORMS} (default: smc-ann)")
+    _add_controller_param_flag(p)
     for name, unit in (("theta1-0", "rad"), ("theta2-0", "rad"), ("omega1-0", "rad/s"),
                        ("omega2-0", "rad/s"), ("theta1-ref", "rad")):
         p.add_argument(f"--{name}", type=float, metavar="X", help=f"[{unit}]")
@@ -88,6 +118,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="CSV path (default results/<controller>.csv)")
     cmp_ = sub.add_parser("compare", help="all variants on one scenario: CSVs, plot, metrics")
     _add_scenario_flags(cmp_, with_controller=False)
+    cmp_.add_argument("--controllers", type=_controller_list, default=SMC_NAMES,
+                      metavar="LIST", help=f"comma-separated controllers ({_CONTROLLER_FORMS}; "
+                                           f"default: {','.join(SMC_NAMES)})")
     cmp_.add_argument("--out-dir", type=Path, default=Path("results"),
                       help="folder of the CSVs and compare.png (default results)")
     _add_sweep_parser(sub)
@@ -105,6 +138,15 @@ def _from_spec(parse):
         except SweepSpecError as exc:
             raise argparse.ArgumentTypeError(str(exc)) from None
     return convert
+
+
+def _controller_list(text: str) -> tuple[str, ...]:
+    names = tuple(n.strip() for n in text.split(","))
+    if not text.strip() or any(not n for n in names):
+        raise argparse.ArgumentTypeError(f"empty name in {text!r}")
+    if len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(f"repeated controller in {text!r}")
+    return names
 
 
 def _count(text: str) -> int:
@@ -144,7 +186,9 @@ def _add_sweep_parser(sub) -> None:
                         "setting with underscores (theta2_0, lambda_u, ...), plant.NAME, "
                         "model_error.NAME, or param_error_max with --monte-carlo")
     p.add_argument("--controllers", type=_from_spec(parse_controllers), default=None,
-                   metavar="LIST", help="comma-separated variants (default: all three)")
+                   metavar="LIST", help=f"comma-separated controllers ({_CONTROLLER_FORMS}; "
+                                        f"default: the three SMC variants)")
+    _add_controller_param_flag(p)
     p.add_argument("--preset", choices=sorted(PRESETS), default="demo",
                    help="base scenario (default: demo)")
     p.add_argument("--monte-carlo", type=_count, default=0, metavar="N",
@@ -250,7 +294,33 @@ def scenario_from_args(args: argparse.Namespace):
     overrides = {k: getattr(args, k, None) for k in
                  ("controller", "theta1_0", "theta2_0", "omega1_0", "omega2_0", "theta1_ref",
                   "param_error", *gain_names(), "t_end", "step")}
-    return make_scenario(args.preset, plant=dict(args.plant), **overrides)
+    # compare hands its controllers their parameters itself (each takes its own)
+    params = _controller_params(args) if args.command == "run" else None
+    return make_scenario(args.preset, plant=dict(args.plant), controller_params=params,
+                         **overrides)
+
+
+def _controller_params(args: argparse.Namespace) -> dict:
+    params = {}
+    for name, value in args.controller_param:
+        if name in params:
+            raise UsageError(f"--controller-param {name} is given twice")
+        params[name] = value
+    return params
+
+
+def _controllers_of(args: argparse.Namespace) -> tuple[str, ...]:
+    if args.command == "run":
+        return (args.controller or "smc-ann",)
+    return tuple(args.controllers or SMC_NAMES)
+
+
+def _parameter_help(args: argparse.Namespace) -> int:
+    """``--controller-param help``: the parameters of each controller, on stdout."""
+    from .registry import canonical_name, parameter_help
+
+    print("\n\n".join(parameter_help(canonical_name(c)) for c in _controllers_of(args)))
+    return EXIT_OK
 
 
 def _system_command(args: argparse.Namespace) -> int:
@@ -261,7 +331,8 @@ def _system_command(args: argparse.Namespace) -> int:
 
     given = [k for k in ("controller", "theta1_0", "theta2_0", "omega1_0", "omega2_0",
                          "theta1_ref", "param_error", *gain_names(), "t_end", "step")
-             if getattr(args, k, None) is not None] + (["plant"] if args.plant else [])
+             if getattr(args, k, None) is not None] + (["plant"] if args.plant else []) \
+        + (["controller_param"] if args.controller_param else [])
     given += [k for k, default in (("backend", "fmu"), ("fmu", DEFAULT_FMU))
               if getattr(args, k) != default]
     if given:
@@ -284,8 +355,12 @@ def main(argv: list[str] | None = None) -> int:
     from .studies.sweep import SweepError, SweepSpecError
     from .system import SystemFileError
 
+    from .registry import ControllerFailure
+
     try:
         args = build_parser().parse_args(argv)
+        if any(name == HELP for name, _ in getattr(args, "controller_param", [])):
+            return _parameter_help(args)
         if args.command == "sweep":
             return _sweep_command(args)
         if args.command == "report":
@@ -297,15 +372,17 @@ def main(argv: list[str] | None = None) -> int:
             raise UsageError(f"FMU not found: {args.fmu} (build it with 'make fmu')")
         if args.command == "run":
             from .runner import run_to_csv
-            out = args.out or Path("results") / f"{scenario.controller.value}.csv"
+            from .registry import label
+            out = args.out or Path("results") / f"{label(scenario.controller_name)}.csv"
             return run_to_csv(scenario, out, backend=args.backend, fmu=args.fmu)
         from .studies.compare import compare
-        return compare(scenario, args.out_dir, backend=args.backend, fmu=args.fmu)
+        return compare(scenario, args.out_dir, backend=args.backend, fmu=args.fmu,
+                       controllers=args.controllers, controller_params=_controller_params(args))
     except (UsageError, ScenarioError, ResultFileError, SweepSpecError,
-            SystemFileError) as exc:
+            SystemFileError, ControllerSpecError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except (PlantError, SweepError) as exc:
+    except (PlantError, SweepError, ControllerFailure) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_FAILURE
     except KeyboardInterrupt:

@@ -24,6 +24,8 @@ from dataclasses import dataclass, field, replace
 from controllers import ControllerError, ControllerGains, Variant, gain_names
 from furuta_model import PendulumParameters, PendulumState, check_state
 
+from . import registry
+
 #: Communication step of the master [s]: the controller runs at 100 Hz (paper).
 DEFAULT_STEP = 0.01
 
@@ -46,7 +48,12 @@ class Scenario:
 
     Attributes
     ----------
-    controller : Variant
+    controller : Variant or str
+        A :class:`controllers.Variant` for the SMC variants, else the name of
+        :mod:`cosim.registry` (``lqr``, ``PATH.py:Class``, ``module:Class``).
+    controller_params : tuple of (name, value) pairs
+        Parameters of a controller other than the SMC variants (whose
+        parameters are ``gains``); those not given take their defaults.
     initial_state : PendulumState
         theta1(0) [rad], theta2(0) [rad], omega1(0) [rad/s], omega2(0) [rad/s].
     theta1_ref : float
@@ -65,7 +72,8 @@ class Scenario:
         Communication step and controller sampling period [s].
     """
 
-    controller: Variant = Variant.SMC_ANN
+    controller: Variant | str = Variant.SMC_ANN
+    controller_params: tuple = ()
     initial_state: PendulumState = PendulumState(0.0, 0.4, 0.0, 0.0)
     theta1_ref: float = 0.0
     param_error: float = 0.15
@@ -76,6 +84,21 @@ class Scenario:
     step: float = DEFAULT_STEP
 
     def __post_init__(self) -> None:
+        try:
+            name = registry.canonical_name(self.controller)
+            registry.controller_class(name)
+            if registry.is_smc(name):
+                if self.controller_params:
+                    raise ScenarioError(f"the parameters of {name} are its gains: set "
+                                        f"{self.controller_params[0][0]} as a gain")
+                name = Variant(name)
+            else:
+                params = tuple((str(k), v) for k, v in self.controller_params)
+                object.__setattr__(self, "controller_params", params)
+                registry.check_parameters(name, dict(params))
+        except registry.ControllerSpecError as exc:
+            raise ScenarioError(str(exc)) from None
+        object.__setattr__(self, "controller", name)
         for name in ("t_end", "step"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -96,6 +119,17 @@ class Scenario:
             self.controller_model()
         except ValueError as exc:
             raise ScenarioError(str(exc)) from exc
+
+    @property
+    def controller_name(self) -> str:
+        """The controller's name: ``smc-ann``, ``lqr``, ``/abs/path.py:Class``, ..."""
+        return getattr(self.controller, "value", self.controller)
+
+    def controller_parameters(self):
+        """The controller's ``Parameters`` instance (the gains for the SMC variants)."""
+        if isinstance(self.controller, Variant):
+            return self.gains
+        return registry.check_parameters(self.controller, dict(self.controller_params))
 
     @property
     def n_steps(self) -> int:
@@ -119,8 +153,22 @@ PRESETS: dict[str, dict] = {
 }
 
 
-def make_scenario(preset: str = "demo", plant: dict | None = None, **overrides) -> Scenario:
+def make_scenario(preset: str = "demo", plant: dict | None = None,
+                  controller_params: dict | None = None, **overrides) -> Scenario:
     """Scenario of ``preset`` with flat ``overrides`` and plant parameter values.
+
+    Parameters
+    ----------
+    preset : str
+        ``demo`` or ``paper`` (:data:`PRESETS`).
+    plant : dict, optional
+        True plant parameters by their FMU names (``m2``, ``c1``, ...).
+    controller_params : dict, optional
+        Parameters of the controller by name (numbers or their text); for the
+        SMC variants these are gains, as the flat gain overrides.
+    **overrides
+        :data:`SCENARIO_KEYS`: ``controller`` (a name of :mod:`cosim.registry`),
+        ``theta2_0``, ``lambda_u``, ``t_end``, ...
 
     Raises
     ------
@@ -134,27 +182,39 @@ def make_scenario(preset: str = "demo", plant: dict | None = None, **overrides) 
         raise ScenarioError(f"unknown scenario setting {unknown[0]!r}")
     values = {**PRESETS[preset], **{k: v for k, v in overrides.items() if v is not None}}
     try:
+        controller = registry.canonical_name(values.get("controller", Scenario.controller))
+        params = dict(controller_params or {})
+        if registry.is_smc(controller):
+            for name, value in params.items():
+                if name not in gain_names():
+                    raise ScenarioError(f"unknown parameter {name!r} of {controller}; "
+                                        f"known: {', '.join(gain_names())}")
+                if overrides.get(name) is not None:
+                    raise ScenarioError(f"gain {name} is set twice")
+                values[name] = _gain_value(name, value)
+            params = {}
         gains = ControllerGains(**{k: values[k] for k in gain_names() if k in values})
         plant_params = PendulumParameters().with_values(**(plant or {}))
-        controller = values.get("controller", Scenario.controller)
-        try:
-            controller = Variant(controller)
-        except ValueError:
-            raise ScenarioError(
-                f"unknown controller {controller!r}; known: "
-                f"{', '.join(v.value for v in Variant)}") from None
         x0 = PendulumState(*(float(values.get(k, d))
                              for k, d in zip(_STATE_KEYS, Scenario.initial_state)))
         kwargs = {k: float(values[k]) for k in ("theta1_ref", "param_error", "t_end", "step")
                   if k in values}
-        return Scenario(controller=controller, initial_state=x0, gains=gains,
-                        plant=plant_params, **kwargs)
+        return Scenario(controller=controller, controller_params=tuple(params.items()),
+                        initial_state=x0, gains=gains, plant=plant_params, **kwargs)
     except (ControllerError, ValueError) as exc:
         if isinstance(exc, ScenarioError):
             raise
         raise ScenarioError(str(exc)) from exc
 
 
-def with_controller(scenario: Scenario, controller: Variant | str) -> Scenario:
-    """The same scenario with another controller variant."""
-    return replace(scenario, controller=Variant(controller))
+def _gain_value(name: str, value) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ScenarioError(f"gain {name}: {value!r} is not a number") from None
+
+
+def with_controller(scenario: Scenario, controller: Variant | str,
+                    controller_params: tuple = ()) -> Scenario:
+    """The same scenario with another controller (and that controller's parameters)."""
+    return replace(scenario, controller=controller, controller_params=tuple(controller_params))

@@ -7,7 +7,8 @@ One row is logged per communication point k = 0..N.
 
 A run *diverges* at the first t_k where an output is not finite or
 |theta2| > pi/2 (the pendulum has fallen below the horizontal), where the
-controller's input gain M_s vanishes, or when the plant discards the step
+controller signals it (:class:`controllers.ControlDivergence`: the SMC's
+input gain M_s vanishes), or when the plant discards the step
 that should reach t_k.  That row keeps the measured outputs (none after a
 discarded step) and empty controller columns, and the run stops there.
 """
@@ -19,9 +20,10 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from controllers import SingularControlError, SlidingModeController
+from controllers import ControlDivergence
 
 from .config import Scenario
+from .registry import build_controller
 
 #: CSV columns, in order: outputs read at t_k, then the controller's values at t_k.
 COLUMNS = ("time", "theta1", "theta2", "omega1", "omega2", "tau", "s", "d_hat", "kappa")
@@ -64,11 +66,9 @@ def divergence_reason(y) -> str:
     return ""
 
 
-def make_controller(scenario: Scenario) -> SlidingModeController:
-    """The controller of ``scenario``, with its own (estimated) plant model."""
-    return SlidingModeController(scenario.controller_model(), scenario.gains,
-                                 scenario.controller, dt=scenario.step,
-                                 theta1_ref=scenario.theta1_ref)
+def make_controller(scenario: Scenario):
+    """The controller of ``scenario`` (:mod:`controllers.protocol`), with its own plant model."""
+    return build_controller(scenario)
 
 
 def run_closed_loop(scenario: Scenario, plant, start_time: float = 0.0) -> RunResult:
@@ -99,7 +99,7 @@ def run_closed_loop(scenario: Scenario, plant, start_time: float = 0.0) -> RunRe
         else:
             try:
                 u = step(y)
-            except SingularControlError as exc:
+            except ControlDivergence as exc:
                 diverged_at, reason = t, str(exc)
         if diverged_at is not None:
             append((t, *y, _NAN, _NAN, _NAN, _NAN))

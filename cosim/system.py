@@ -48,7 +48,7 @@ from xml.etree import ElementTree as ET
 
 import pandas as pd
 
-from controllers import gain_names
+from controllers import Variant, gain_names
 from furuta_model import UNCERTAIN_PARAMETERS
 
 from .config import Scenario
@@ -111,7 +111,17 @@ class SystemDescription:
 
 
 def closed_loop_system(scenario: Scenario) -> SystemDescription:
-    """The plant + controller system of ``scenario`` (its parameters, 0 to t_end)."""
+    """The plant + controller system of ``scenario`` (its parameters, 0 to t_end).
+
+    Raises
+    ------
+    SystemFileError
+        If the scenario's controller is not an SMC variant: the controller FMU
+        implements those only.
+    """
+    if not isinstance(scenario.controller, Variant):
+        raise SystemFileError(f"the controller FMU implements the SMC variants only, not "
+                              f"{scenario.controller_name}")
     model = scenario.controller_model()
     plant = Component("plant", PLANT_FMU,
                       _start_values(scenario.plant, scenario.initial_state))

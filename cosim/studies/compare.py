@@ -1,13 +1,17 @@
 """``python -m cosim compare``: the paper's comparison (Fig. 3) on one scenario.
 
-Runs smc-sgn, smc-sat and smc-ann on the same scenario, writes one CSV each
-and ``compare.png`` with the panels of Fig. 3:
+Runs smc-sgn, smc-sat and smc-ann (or the controllers given, e.g. with
+``lqr`` as a fourth curve) on the same scenario, writes one CSV each
+(``<controller>.csv``, a plug-in's named after its class) and ``compare.png``
+with the panels of Fig. 3:
 
 (a) theta1(t), (b) theta2(t), (c) phase portrait theta2-omega2 of SMC
 (smc-sat), (d) the same for SMC+ANN, (e) tau(t), (f) d_hat against the actual
 disturbance d of the sliding variable (see
 :meth:`controllers.SlidingModeController.actual_disturbance`: the rate of s
-that the true plant gives minus what the controller's model predicts).
+that the true plant gives minus what the controller's model predicts).  With
+other controllers, (c) and (d) show the first two controllers' phase
+portraits and (f) is drawn when smc-ann is among them.
 
 It prints a metrics table (:mod:`cosim.studies.metrics`).  A diverged variant is kept
 up to its divergence and marked in the table; the exit status stays 0.
@@ -23,7 +27,8 @@ import numpy as np
 
 from controllers import Variant
 
-from cosim.config import Scenario
+from cosim import registry
+from cosim.config import Scenario, ScenarioError, with_controller
 from cosim.loop import make_controller
 from cosim.results import check_writable, save_figure, write_csv
 from cosim.runner import report_divergence, simulate
@@ -63,37 +68,55 @@ def format_table(metrics: dict) -> str:
     return "\n".join(lines)
 
 
+_STYLES = {"smc-sgn": ("tab:gray", "SMC (sgn)"),
+           "smc-sat": ("tab:blue", "SMC (sat)"),
+           "smc-ann": ("tab:red", "SMC+ANN"),
+           registry.LQR: ("tab:green", "LQR")}
+_OTHER_COLORS = ("tab:purple", "tab:orange", "tab:brown", "tab:olive", "tab:cyan")
+
+
+def _styles(names) -> dict:
+    """Colour and label of each controller: the built-ins' own, then the plug-ins'."""
+    out, others = {}, iter(_OTHER_COLORS * len(names))
+    for name in names:
+        out[name] = _STYLES.get(name) or (next(others), registry.label(name))
+    return out
+
+
 def plot(runs: dict, scenario: Scenario, path: Path) -> None:
-    """Write the Fig. 3 panels of the runs ``{variant: RunResult}`` to ``path``."""
+    """Write the Fig. 3 panels of the runs ``{controller name: RunResult}`` to ``path``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    # keyed by name (a Variant member hashes by its enum name, not its value)
+    runs = {getattr(k, "value", k): r for k, r in runs.items()}
     fig, ax = plt.subplots(3, 2, figsize=(11, 10), constrained_layout=True)
-    styles = {Variant.SMC_SGN: ("tab:gray", "SMC (sgn)"),
-              Variant.SMC_SAT: ("tab:blue", "SMC (sat)"),
-              Variant.SMC_ANN: ("tab:red", "SMC+ANN")}
+    styles = _styles(list(runs))
     for variant, result in runs.items():
         color, label = styles[variant]
         f = result.frame
         ax[0, 0].plot(f["time"], f["theta1"], color=color, label=label, lw=1)
         ax[0, 1].plot(f["time"], f["theta2"], color=color, label=label, lw=1)
         ax[2, 0].plot(f["time"], f["tau"], color=color, label=label, lw=0.8)
-    for panel, variant in ((ax[1, 0], Variant.SMC_SAT), (ax[1, 1], Variant.SMC_ANN)):
+    portraits = [v for v in ("smc-sat", "smc-ann") if v in runs]
+    portraits += [v for v in runs if v not in portraits]
+    for panel, variant in zip((ax[1, 0], ax[1, 1]), portraits):
         f = runs[variant].frame
         panel.plot(f["theta2"], f["omega2"], color=styles[variant][0], lw=1)
         panel.plot(f["theta2"].iloc[0], f["omega2"].iloc[0], "ko", ms=4, label="start")
         panel.set(xlabel="theta2 [rad]", ylabel="omega2 [rad/s]")
         panel.legend(loc="best")
-    ax[1, 0].set_title("(c) phase portrait, SMC (sat)")
-    ax[1, 1].set_title("(d) phase portrait, SMC+ANN")
-    ann = runs[Variant.SMC_ANN]
-    scen_ann = replace(scenario, controller=Variant.SMC_ANN)
-    ax[2, 1].plot(ann.frame["time"], actual_disturbance(scen_ann, ann.frame), color="k",
-                  lw=1, label="actual d")
-    ax[2, 1].plot(ann.frame["time"], ann.frame["d_hat"], color="tab:red", lw=1,
-                  ls="--", label="d_hat (RBF)")
+    for panel, variant, letter in zip((ax[1, 0], ax[1, 1]), portraits, "cd"):
+        panel.set_title(f"({letter}) phase portrait, {styles[variant][1]}")
+    if "smc-ann" in runs:
+        ann = runs["smc-ann"]
+        scen_ann = replace(scenario, controller=Variant.SMC_ANN, controller_params=())
+        ax[2, 1].plot(ann.frame["time"], actual_disturbance(scen_ann, ann.frame), color="k",
+                      lw=1, label="actual d")
+        ax[2, 1].plot(ann.frame["time"], ann.frame["d_hat"], color="tab:red", lw=1,
+                      ls="--", label="d_hat (RBF)")
     ax[0, 0].set(title="(a) base angle", xlabel="t [s]", ylabel="theta1 [rad]")
     ax[0, 1].set(title="(b) pendulum angle", xlabel="t [s]", ylabel="theta2 [rad]")
     ax[2, 0].set(title="(e) control torque", xlabel="t [s]", ylabel="tau [N m]")
@@ -108,19 +131,62 @@ def plot(runs: dict, scenario: Scenario, path: Path) -> None:
     save_figure(fig, path)
 
 
+def controller_scenarios(scenario: Scenario, controllers, params: dict | None = None) -> dict:
+    """``{name: scenario}`` of each controller, each with the parameters it declares.
+
+    Each parameter of ``params`` goes to every controller that has it (for
+    the SMC variants: the gains); one that no controller has is refused.
+
+    Raises
+    ------
+    ScenarioError
+        On an unknown controller or parameter, or a refused value.
+    """
+    params = dict(params or {})
+    used, out = set(), {}
+    for name in controllers:
+        try:
+            name = registry.canonical_name(name)
+            own = {p.name for p in registry.parameters(name)}
+        except registry.ControllerSpecError as exc:
+            raise ScenarioError(str(exc)) from None
+        mine = {k: v for k, v in params.items() if k in own}
+        used.update(mine)
+        if registry.is_smc(name):
+            try:
+                gains = replace(scenario.gains, **{k: float(v) for k, v in mine.items()})
+            except ValueError as exc:  # ControllerError too
+                raise ScenarioError(f"controller {name}: {exc}") from None
+            out[name] = replace(with_controller(scenario, name), gains=gains)
+        else:
+            out[name] = with_controller(scenario, name, tuple(mine.items()))
+    unused = [k for k in params if k not in used]
+    if unused:
+        raise ScenarioError(f"--controller-param {unused[0]}: no controller of "
+                            f"{', '.join(map(registry.label, out))} has it")
+    if len(out) != len(tuple(controllers)):
+        raise ScenarioError("a controller is given twice")
+    return out
+
+
 def compare(scenario: Scenario, out_dir: Path, backend: str = "fmu",
-            fmu: Path | None = None) -> int:
-    """Run the three variants, write CSVs and the plot, print the metrics table."""
+            fmu: Path | None = None, controllers=registry.SMC_NAMES,
+            controller_params: dict | None = None) -> int:
+    """Run the controllers, write CSVs and the plot, print the metrics table."""
     out_dir = Path(out_dir)
-    paths = {v: check_writable(out_dir / f"{v.value}.csv") for v in Variant}
+    scenarios = controller_scenarios(scenario, controllers, controller_params)
+    labels = {name: registry.label(name) for name in scenarios}
+    if len(set(labels.values())) != len(labels):
+        raise ScenarioError("two controllers would write the same CSV name")
+    paths = {v: check_writable(out_dir / f"{labels[v]}.csv") for v in scenarios}
     check_writable(out_dir / PLOT_NAME)
     runs, metrics = {}, {}
-    for variant in Variant:
-        result = simulate(replace(scenario, controller=variant), backend, fmu)
+    for variant, scen in scenarios.items():
+        result = simulate(scen, backend, fmu)
         runs[variant] = result
         if result.diverged:
-            report_divergence(result, variant.value)
-        metrics[variant.value] = {
+            report_divergence(result, labels[variant])
+        metrics[labels[variant]] = {
             **compute_metrics(result.frame, scenario.theta1_ref, result.diverged),
             "diverged_at": result.diverged_at, "theta1_ref": scenario.theta1_ref}
     plot(runs, scenario, out_dir / PLOT_NAME)  # first: a failing plot leaves no CSV

@@ -1,0 +1,213 @@
+"""The controllers the master can run: the built-in names and plug-in classes.
+
+A controller is named by
+
+* a built-in name: ``smc-sgn``, ``smc-sat``, ``smc-ann``
+  (:class:`controllers.SlidingModeController`) or ``lqr``
+  (:class:`cosim.lqr.LqrController`);
+* ``PATH.py:ClassName``: the class ``ClassName`` defined in the Python file
+  ``PATH.py`` (a relative path is taken from the current directory and stored
+  absolute, so that sweep workers find the same file);
+* ``package.module:ClassName``: a class of an importable module.
+
+Every one follows :mod:`controllers.protocol`.  A plug-in class is checked
+when it is named (it must define ``step``, its ``Parameters`` must be a
+dataclass with defaults) and its outputs are checked at every step (a float
+or an object with ``tau``); the built-ins are called directly, the loop's hot
+path is theirs.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib
+import importlib.util
+import sys
+from pathlib import Path
+
+from controllers import (Control, ControlDivergence, SlidingModeController, Variant,
+                         make_parameters, parameter_table)
+
+#: Built-in controller names, in the order of the tables and plots.
+SMC_NAMES = tuple(v.value for v in Variant)
+LQR = "lqr"
+BUILTIN_NAMES = (*SMC_NAMES, LQR)
+
+_NAN = float("nan")
+
+
+class ControllerSpecError(ValueError):
+    """A controller name, class or parameter cannot be used; the message says why."""
+
+
+class ControllerFailure(RuntimeError):
+    """A plug-in controller raised an exception other than ControlDivergence in a run."""
+
+
+def is_smc(name: str) -> bool:
+    """True for the three sliding mode variants (their parameters are the scenario's gains)."""
+    return name in SMC_NAMES
+
+
+def canonical_name(name: str) -> str:
+    """The name under which a scenario stores the controller ``name``.
+
+    Built-in names and ``module:Class`` stay; ``PATH.py:Class`` gets an
+    absolute path.
+
+    Raises
+    ------
+    ControllerSpecError
+        On an unknown built-in name or a malformed ``...:Class``.
+    """
+    name = str(getattr(name, "value", name)).strip()  # a Variant gives its value
+    if name in BUILTIN_NAMES:
+        return name
+    target, sep, cls = name.rpartition(":")
+    if not sep or not target or not cls.isidentifier():
+        raise ControllerSpecError(
+            f"unknown controller {name!r}; a controller (--controller) is one of "
+            f"{', '.join(BUILTIN_NAMES)}, or PATH.py:ClassName, or package.module:ClassName")
+    if target.endswith(".py"):
+        return f"{Path(target).expanduser().resolve()}:{cls}"
+    return name
+
+
+def label(name: str) -> str:
+    """A short name of the controller: the built-in name, or the class name of a plug-in."""
+    return name if name in BUILTIN_NAMES else name.rpartition(":")[2]
+
+
+@functools.lru_cache(maxsize=None)
+def controller_class(name: str) -> type:
+    """The class of the controller ``name`` (:func:`canonical_name` form); loaded once.
+
+    Raises
+    ------
+    ControllerSpecError
+        If the file or module cannot be loaded, does not define the class, or
+        the class does not follow the protocol.
+    """
+    if is_smc(name):
+        return SlidingModeController
+    if name == LQR:
+        from .lqr import LqrController
+
+        return LqrController
+    target, _, cls_name = canonical_name(name).rpartition(":")
+    if target.endswith(".py"):
+        module = _load_file(Path(target))
+    else:
+        try:
+            module = importlib.import_module(target)
+        except ImportError as exc:
+            raise ControllerSpecError(f"cannot import controller module {target!r}: "
+                                      f"{exc}") from None
+    cls = getattr(module, cls_name, None)
+    if cls is None:
+        raise ControllerSpecError(f"{target} does not define {cls_name!r}")
+    if not isinstance(cls, type):
+        raise ControllerSpecError(f"{target}:{cls_name} is not a class")
+    if not callable(getattr(cls, "step", None)):
+        raise ControllerSpecError(f"{target}:{cls_name} has no step(y) method "
+                                  f"(see controllers.protocol)")
+    try:
+        parameter_table(cls)
+    except TypeError as exc:
+        raise ControllerSpecError(f"{target}:{cls_name}: {exc}") from None
+    return cls
+
+
+def _load_file(path: Path):
+    if not path.is_file():
+        raise ControllerSpecError(f"controller file not found: {path}")
+    # A name of its own per file, so that two plug-ins called alike do not collide.
+    module_name = "cosim_plugin_" + hashlib.sha256(str(path).encode()).hexdigest()[:12]
+    if module_name in sys.modules:
+        return sys.modules[module_name]
+    spec = importlib.util.spec_from_file_location(module_name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[module_name] = module  # dataclasses look their module up while it runs
+    try:
+        spec.loader.exec_module(module)
+    # A user's file can fail in any way while it runs; report it as one line.
+    except Exception as exc:  # noqa: BLE001
+        del sys.modules[module_name]
+        raise ControllerSpecError(f"cannot load controller file {path}: "
+                                  f"{type(exc).__name__}: {exc}") from None
+    return module
+
+
+def parameters(name: str):
+    """The parameter table of controller ``name`` (:class:`controllers.ParameterInfo` rows)."""
+    return parameter_table(controller_class(canonical_name(name)))
+
+
+def check_parameters(name: str, values: dict):
+    """The ``Parameters`` instance of ``name`` with ``values``; ControllerSpecError if refused."""
+    cls = controller_class(canonical_name(name))
+    try:
+        return make_parameters(cls, values)
+    except ValueError as exc:
+        raise ControllerSpecError(f"controller {label(name)}: {exc}") from None
+
+
+def parameter_help(name: str) -> str:
+    """The parameters of controller ``name`` as a table of text (for ``--controller-param help``)."""
+    rows = parameters(name)
+    if not rows:
+        return f"controller {label(name)} has no parameters"
+    width = max(len(r.name) for r in rows)
+    lines = [f"parameters of controller {label(name)} (--controller-param NAME=VALUE):"]
+    for r in rows:
+        unit = f"[{r.unit}]" if r.unit else ""
+        lines.append(f"  {r.name:<{width}}  default {r.default!r:<8} {unit:<12} {r.description}")
+    return "\n".join(lines)
+
+
+def build_controller(scenario):
+    """A new controller of ``scenario`` (its class, parameters, model, step and set-point).
+
+    Raises
+    ------
+    ControllerSpecError
+        If the controller refuses its settings (a ``ValueError`` at construction).
+    """
+    name = scenario.controller_name
+    cls = controller_class(name)
+    params = scenario.controller_parameters()
+    factory = getattr(cls, "from_scenario", None) or cls
+    try:
+        controller = factory(scenario, params)
+    except ValueError as exc:
+        raise ControllerSpecError(f"controller {label(name)}: {exc}") from None
+    if name in BUILTIN_NAMES:
+        return controller
+    return _CheckedPlugin(controller, label(name))
+
+
+class _CheckedPlugin:
+    """A plug-in controller whose outputs are turned into :class:`controllers.Control`."""
+
+    def __init__(self, controller, name: str):
+        self._step = controller.step
+        self._name = name
+
+    def step(self, y) -> Control:
+        try:
+            u = self._step(y)
+        except ControlDivergence:
+            raise
+        # Whatever a plug-in raises besides divergence is its failure, named as such.
+        except Exception as exc:  # noqa: BLE001
+            raise ControllerFailure(f"controller {self._name} failed at state {tuple(y)}: "
+                                    f"{type(exc).__name__}: {exc}") from exc
+        try:
+            if isinstance(u, (int, float)):
+                return Control(float(u))
+            return Control(float(u.tau), float(getattr(u, "s", _NAN)),
+                           float(getattr(u, "d_hat", _NAN)), float(getattr(u, "kappa", _NAN)))
+        except (AttributeError, TypeError, ValueError):
+            raise ControllerFailure(f"controller {self._name} returned {u!r}: expected a "
+                                    f"torque [N.m] or an object with tau") from None

@@ -1,0 +1,206 @@
+"""Controllers of one's own: ``--controller PATH.py:Class`` / ``module:Class``, their parameters.
+
+Oracle: a plug-in that computes the LQR law with the LQR's own gain, written
+in the test, must give the built-in ``lqr`` run bit for bit through the FMU
+(the same floats in the same order); the refusals are the protocol's
+(:mod:`controllers.protocol`): one line on stderr, exit status 2, no file.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from cosim.config import ScenarioError, make_scenario
+from cosim.lqr import design_gain
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "state_feedback.py"
+
+
+def cosim(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "cosim", *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, timeout=300)
+
+
+PLUGIN = '''
+from dataclasses import dataclass, field
+from controllers import Control, ControlDivergence
+
+
+@dataclass(frozen=True)
+class Gains:
+    k1: float = field(default=0.0, metadata={{"unit": "N.m/rad", "description": "base"}})
+    k2: float = field(default=0.0, metadata={{"unit": "N.m/rad", "description": "pendulum"}})
+    k3: float = 0.0
+    k4: float = 0.0
+    give_up_at: float = field(default=10.0, metadata={{"unit": "rad"}})
+    mode: int = 0
+
+
+class Mine:
+    Parameters = Gains
+
+    def __init__(self, scenario, params):
+        self.k = (params.k1, params.k2, params.k3, params.k4)
+        self.ref = scenario.theta1_ref
+        self.p = params
+
+    def step(self, y):
+        if abs(y[1]) > self.p.give_up_at:
+            raise ControlDivergence("gave up")
+        if self.p.mode == 1:
+            raise RuntimeError("broken on purpose")
+        if self.p.mode == 2:
+            return "not a torque"
+        k1, k2, k3, k4 = self.k
+        tau = -(k1 * (y[0] - self.ref) + k2 * y[1] + k3 * y[2] + k4 * y[3])
+        return tau if self.p.mode == 0 else Control(tau, s=1.0)
+
+
+class NoStep:
+    pass
+'''
+
+
+@pytest.fixture
+def plugin(tmp_path):
+    path = tmp_path / "mine.py"
+    path.write_text(PLUGIN.format())
+    return path
+
+
+def _k_args():
+    k = design_gain(make_scenario("demo").controller_model(), 0.01)
+    return [a for i, v in enumerate(k, 1) for a in ("--controller-param", f"k{i}={v!r}")]
+
+
+def test_plugin_with_the_lqr_gain_equals_lqr_bit_for_bit(plant_fmu, plugin, tmp_path):
+    a, b = tmp_path / "lqr.csv", tmp_path / "mine.csv"
+    p = cosim("run", "--controller", "lqr", "--t-end", "3", "--fmu", plant_fmu, "--out", a,
+              cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    p = cosim("run", "--controller", f"{plugin}:Mine", *_k_args(), "--t-end", "3",
+              "--fmu", plant_fmu, "--out", b, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert a.read_bytes() == b.read_bytes()
+
+
+def test_relative_path_and_default_output_name(plant_fmu, plugin, tmp_path):
+    p = cosim("run", "--controller", "mine.py:Mine", *_k_args(), "--t-end", "0.5",
+              "--fmu", plant_fmu, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert len(pd.read_csv(tmp_path / "results" / "Mine.csv")) == 51
+
+
+def test_module_form_names_the_same_class(plant_fmu, tmp_path):
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    for name, out in (("lqr", a), ("cosim.lqr:LqrController", b)):
+        p = cosim("run", "--controller", name, "--t-end", "1", "--fmu", plant_fmu,
+                  "--out", out, cwd=tmp_path)
+        assert p.returncode == 0, p.stderr
+    assert a.read_bytes() == b.read_bytes()
+
+
+def test_help_lists_names_defaults_and_units(plugin, tmp_path):
+    p = cosim("run", "--controller", f"{plugin}:Mine", "--controller-param", "help",
+              cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    assert lines[0].startswith("parameters of controller Mine")
+    assert [ln.split()[0] for ln in lines[1:]] == ["k1", "k2", "k3", "k4", "give_up_at", "mode"]
+    assert "[N.m/rad]" in lines[1] and "base" in lines[1] and "[rad]" in lines[5]
+    assert not (tmp_path / "results").exists()
+
+
+def test_logged_extras_and_divergence(plant_fmu, plugin, tmp_path):
+    out = tmp_path / "d.csv"
+    p = cosim("run", "--controller", f"{plugin}:Mine", *_k_args(), "--controller-param",
+              "give_up_at=0.19", "--controller-param", "mode=3", "--fmu", plant_fmu,
+              "--out", out, cwd=tmp_path)
+    assert p.returncode == 3, p.stderr
+    assert "gave up" in p.stderr
+    frame = pd.read_csv(out)
+    assert (frame["s"].iloc[:-1] == 1.0).all() and frame["d_hat"].isna().all()
+    assert frame[["tau", "s"]].iloc[-1].isna().all()  # the divergence row
+
+
+@pytest.mark.parametrize("controller, params, needle", [
+    ("{p}:Mine", ["k9=1"], "unknown parameter 'k9'"),
+    ("{p}:Mine", ["k1=x"], "k1: 'x' is not a number"),
+    ("{p}:Mine", ["mode=1.5"], "mode: '1.5' is not a whole number"),
+    ("{p}:Mine", ["k1"], "expected NAME=VALUE"),
+    ("{p}:Mine", ["k1=1", "k1=2"], "given twice"),
+    ("{p}:Missing", [], "does not define 'Missing'"),
+    ("{p}:NoStep", [], "has no step(y) method"),
+    ("{d}/absent.py:Mine", [], "controller file not found"),
+    ("no_such_module_xyz:Mine", [], "cannot import controller module"),
+    ("pid", [], "unknown controller 'pid'"),
+    ("smc-ann", ["q_theta2=1"], "unknown parameter 'q_theta2' of smc-ann"),
+])
+def test_bad_controller_input_is_one_line_exit_2(plugin, tmp_path, controller, params, needle):
+    out = tmp_path / "x.csv"
+    args = [a for v in params for a in ("--controller-param", v)]
+    p = cosim("run", "--controller", controller.format(p=plugin, d=tmp_path), *args,
+              "--backend", "python", "--out", out, cwd=tmp_path)
+    assert p.returncode == 2, (p.returncode, p.stderr)
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], p.stderr
+    assert not out.exists()
+
+
+def test_a_file_that_fails_to_load_is_refused(tmp_path):
+    bad = tmp_path / "bad.py"
+    bad.write_text("import no_such_module_xyz\n")
+    p = cosim("run", "--controller", f"{bad}:X", "--backend", "python", cwd=tmp_path)
+    assert p.returncode == 2
+    assert "cannot load controller file" in p.stderr and "ModuleNotFoundError" in p.stderr
+
+
+@pytest.mark.parametrize("mode, needle", [("1", "broken on purpose"),
+                                          ("2", "returned 'not a torque'")])
+def test_a_failing_plugin_is_exit_1_with_one_line(plugin, tmp_path, mode, needle):
+    out = tmp_path / "x.csv"
+    p = cosim("run", "--controller", f"{plugin}:Mine", "--controller-param", f"mode={mode}",
+              "--backend", "python", "--out", out, cwd=tmp_path)
+    assert p.returncode == 1, p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1 and needle in p.stderr, p.stderr
+    assert not out.exists()
+
+
+def test_smc_controller_params_are_its_gains():
+    a = make_scenario("demo", controller="smc-sat", controller_params={"lambda_u": "2.5"})
+    assert a.gains.lambda_u == 2.5
+    with pytest.raises(ScenarioError, match="set twice"):
+        make_scenario("demo", lambda_u=2.0, controller_params={"lambda_u": 2.5})
+
+
+def test_the_example_controller_stabilises_the_demo(plant_fmu, tmp_path):
+    from cosim.runner import simulate
+    from cosim.studies.sweep import stabilized
+
+    scenario = make_scenario("demo", controller=f"{EXAMPLE}:StateFeedback")
+    assert stabilized(simulate(scenario, "fmu", plant_fmu))
+    limited = make_scenario("demo", controller=f"{EXAMPLE}:StateFeedback",
+                            controller_params={"tau_max": 0.05})
+    frame = simulate(limited, "fmu", plant_fmu).frame
+    assert frame["tau"].abs().max() <= 0.05
+
+
+def test_compare_takes_a_plugin_and_lqr_as_further_curves(plant_fmu, tmp_path):
+    p = cosim("compare", "--controllers", f"smc-ann,lqr,{EXAMPLE}:StateFeedback",
+              "--controller-param", "q_theta2=20", "--controller-param", "k_theta2=-17",
+              "--t-end", "2", "--fmu", plant_fmu, "--out-dir", tmp_path, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    for name in ("smc-ann", "lqr", "StateFeedback"):
+        assert len(pd.read_csv(tmp_path / f"{name}.csv")) == 201
+        assert name in p.stdout
+    assert (tmp_path / "compare.png").stat().st_size > 0
+    p = cosim("compare", "--controllers", "smc-ann,lqr", "--controller-param", "k_theta2=1",
+              "--fmu", plant_fmu, "--out-dir", tmp_path / "x", cwd=tmp_path)
+    assert p.returncode == 2 and "no controller of smc-ann, lqr has it" in p.stderr
