@@ -177,14 +177,16 @@ def _add_cluster_flags(p: argparse.ArgumentParser) -> None:
 
 
 def _add_sweep_parser(sub) -> None:
-    from .studies.sweep import parse_controllers, parse_grid
+    from .studies.sweep import parse_controllers
 
     p = sub.add_parser("sweep", help="many runs on Dask: grid and Monte Carlo, one CSV row each")
-    p.add_argument("--grid", type=_from_spec(parse_grid), action="append", default=[],
+    # parsed with the controllers known (an axis may name a controller's parameter)
+    p.add_argument("--grid", action="append", default=[],
                    metavar="NAME=START:STOP:COUNT|NAME=v1,v2,...",
                    help="a sweep axis (repeatable; the runs are the Cartesian product): a run "
                         "setting with underscores (theta2_0, lambda_u, ...), plant.NAME, "
-                        "model_error.NAME, or param_error_max with --monte-carlo")
+                        "model_error.NAME, param_error_max with --monte-carlo, or a "
+                        "parameter of the controllers")
     p.add_argument("--controllers", type=_from_spec(parse_controllers), default=None,
                    metavar="LIST", help=f"comma-separated controllers ({_CONTROLLER_FORMS}; "
                                         f"default: the three SMC variants)")
@@ -233,16 +235,12 @@ def _add_report_parser(sub) -> None:
 
 def _sweep_command(args: argparse.Namespace) -> int:
     from .results import check_writable
-    from .studies.sweep import (DEFAULT_ERROR_BOUND, SweepSpec, SweepSpecError, open_executor,
-                                plan_runs, read_finished, run_sweep)
+    from .studies.sweep import SweepSpecError, build_spec, open_executor, plan_runs, \
+        read_finished, run_sweep
 
-    if args.param_error_max is not None and not args.monte_carlo:
-        raise SweepSpecError("--param-error-max needs --monte-carlo N")
-    spec_args = {"controllers": args.controllers} if args.controllers else {}
-    spec = SweepSpec(preset=args.preset, axes=tuple(args.grid), monte_carlo=args.monte_carlo,
-                     param_error_max=(DEFAULT_ERROR_BOUND if args.param_error_max is None
-                                      else args.param_error_max),
-                     seed=args.seed, t_end=args.t_end, **spec_args)
+    spec = build_spec(args.grid, args.controllers, _controller_params(args), preset=args.preset,
+                      monte_carlo=args.monte_carlo, param_error_max=args.param_error_max,
+                      seed=args.seed, t_end=args.t_end)
     # Everything that can be refused is checked before a cluster is started.
     runs = plan_runs(spec)
     if not args.fmu.is_file():

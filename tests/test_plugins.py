@@ -204,3 +204,73 @@ def test_compare_takes_a_plugin_and_lqr_as_further_curves(plant_fmu, tmp_path):
     p = cosim("compare", "--controllers", "smc-ann,lqr", "--controller-param", "k_theta2=1",
               "--fmu", plant_fmu, "--out-dir", tmp_path / "x", cwd=tmp_path)
     assert p.returncode == 2 and "no controller of smc-ann, lqr has it" in p.stderr
+
+
+# -- sweeps ------------------------------------------------------------------------
+
+def _sweep(tmp_path, *args, out="s.csv"):
+    return cosim("sweep", *args, "--t-end", "1", "--no-progress", "--out", tmp_path / out,
+                 cwd=tmp_path)
+
+
+def test_sweep_columns_and_axes_of_controller_parameters(plant_fmu, plugin, tmp_path):
+    p = _sweep(tmp_path, "--controllers", f"lqr,{plugin}:Mine", "--grid", "theta2_0=0.1,0.2",
+               "--workers", "0", "--fmu", plant_fmu)
+    assert p.returncode == 0, p.stderr
+    frame = pd.read_csv(tmp_path / "s.csv")
+    cols = list(frame.columns)
+    # the controllers' parameters after the model errors, the outcome after them
+    assert cols[cols.index("model_error.I2") + 1:cols.index("stabilized")] == \
+        ["q_theta1", "q_theta2", "q_omega1", "q_omega2", "r", "k1", "k2", "k3", "k4",
+         "give_up_at", "mode"]
+    lqr = frame[frame["controller"] == "lqr"]
+    mine = frame[frame["controller"] == f"{plugin}:Mine"]
+    assert (lqr["q_theta2"] == 10.0).all() and lqr["k1"].isna().all()
+    assert (mine["k1"] == 0.0).all() and mine["q_theta2"].isna().all()
+    assert lqr["diverged_at"].isna().all()
+    # the same file resumes (empty cells of the other controller's parameters)
+    p = _sweep(tmp_path, "--controllers", f"lqr,{plugin}:Mine", "--grid", "theta2_0=0.1,0.2",
+               "--workers", "0", "--fmu", plant_fmu, "--resume")
+    assert p.returncode == 0 and "4 kept" in p.stdout, p.stderr
+
+
+def test_sweep_axis_and_fixed_parameter_reach_the_controller(plant_fmu, tmp_path):
+    p = _sweep(tmp_path, "--controllers", "lqr", "--grid", "q_theta2=1,100",
+               "--controller-param", "r=0.5", "--workers", "0", "--fmu", plant_fmu)
+    assert p.returncode == 0, p.stderr
+    frame = pd.read_csv(tmp_path / "s.csv")
+    assert list(frame["q_theta2"]) == [1.0, 100.0] and (frame["r"] == 0.5).all()
+    # each row is the run of its weights: the same metric as a direct run
+    from cosim.runner import simulate
+    from cosim.studies.metrics import compute_metrics
+
+    direct = simulate(make_scenario("demo", controller="lqr", t_end=1.0,
+                                    controller_params={"q_theta2": 100.0, "r": 0.5}),
+                      "fmu", plant_fmu)
+    assert frame["int_tau2"].iloc[1] == compute_metrics(direct.frame)["int_tau2"]
+    assert frame["int_tau2"].iloc[0] != frame["int_tau2"].iloc[1]
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--controllers", "lqr,smc-sat", "--grid", "q_theta2=1,2"], "not a parameter of smc-sat"),
+    (["--controllers", "lqr", "--grid", "k9=1,2"], "unknown sweep setting 'k9'"),
+    (["--controllers", "lqr", "--grid", "r=0,1"], "r must be > 0"),
+    (["--controllers", "lqr", "--grid", "r=1,2", "--controller-param", "r=1"],
+     "both --controller-param and a grid axis"),
+    (["--controllers", "lqr,nope.py:X"], "controller file not found"),
+])
+def test_sweep_refusals(tmp_path, args, needle):
+    p = _sweep(tmp_path, *args, "--workers", "0")
+    assert p.returncode == 2, p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1 and needle in p.stderr, p.stderr
+    assert not (tmp_path / "s.csv").exists()
+
+
+@pytest.mark.slow
+def test_sweep_of_a_plugin_on_dask_equals_inline(plant_fmu, plugin, tmp_path):
+    args = ["--controllers", f"{plugin}:Mine", *_k_args(), "--grid", "theta2_0=0.1:0.3:5",
+            "--fmu", plant_fmu]
+    assert _sweep(tmp_path, *args, "--workers", "0", out="a.csv").returncode == 0
+    p = _sweep(tmp_path, *args, "--workers", "2", out="b.csv")
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()

@@ -24,6 +24,7 @@ import numpy as np
 from cosim.config import Scenario
 from cosim.loop import RunResult, run_closed_loop
 from cosim.plant import PlantError
+from cosim.registry import ControllerFailure, ControllerSpecError
 
 from ..metrics import SETTLING_BAND, compute_metrics
 from .cache import _drop_plant, cached_plant, fmu_digest, release_plants
@@ -80,7 +81,9 @@ def run_batch(batch: list, fmu: bytes, digest: str) -> list:
     -------
     list of (index, outcome dict or None, error message)
         A run the plant failed (:class:`cosim.plant.PlantError`) has no outcome
-        and a message; the instance is then replaced for the next run.
+        and a message; the instance is then replaced for the next run.  So has
+        a run whose controller refused its settings or failed (a plug-in's
+        exception).
     """
     out = []
     for index, scenario in batch:
@@ -89,6 +92,8 @@ def run_batch(batch: list, fmu: bytes, digest: str) -> list:
             out.append((index, run_outcome(scenario, plant), ""))
         except PlantError as exc:
             _drop_plant(digest)
+            out.append((index, None, str(exc)))
+        except (ControllerFailure, ControllerSpecError) as exc:
             out.append((index, None, str(exc)))
     return out
 

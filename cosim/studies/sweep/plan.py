@@ -10,6 +10,7 @@ import numpy as np
 from controllers import gain_names
 from furuta_model import UNCERTAIN_PARAMETERS, parameter_names
 
+from cosim import registry
 from cosim.config import Scenario, ScenarioError, make_scenario, with_controller
 
 from .spec import (_SCENARIO_SETTINGS, _STATE_SETTINGS, ERROR_BOUND, MODEL_ERROR_PREFIX,
@@ -51,8 +52,11 @@ def _bounds(spec: SweepSpec) -> np.ndarray:
 
 
 def scenario_values(scenario: Scenario) -> dict:
-    """The resolved scenario as flat columns (controller, settings, plant, model errors)."""
-    values = {"controller": scenario.controller.value}
+    """The resolved scenario as flat columns (controller, settings, plant, model errors).
+
+    A controller other than the SMC variants adds its parameters, resolved.
+    """
+    values = {"controller": scenario.controller_name}
     errors = dict(scenario.model_errors)
     for key in _SCENARIO_SETTINGS:
         if key in _STATE_SETTINGS:
@@ -65,6 +69,10 @@ def scenario_values(scenario: Scenario) -> dict:
         values[PLANT_PREFIX + name] = getattr(scenario.plant, name)
     for name in UNCERTAIN_PARAMETERS:
         values[MODEL_ERROR_PREFIX + name] = float(errors.get(name, scenario.param_error))
+    if not registry.is_smc(scenario.controller_name):
+        params = scenario.controller_parameters()
+        for info in registry.parameters(scenario.controller_name):
+            values[info.name] = getattr(params, info.name)
     return values
 
 
@@ -82,11 +90,14 @@ def plan_runs(spec: SweepSpec) -> list[PlannedRun]:
     """
     draws = monte_carlo_draws(spec)
     columns = spec.scenario_columns()
+    param_names = set(spec.controller_param_names())
     runs = []
     for p, point in enumerate(_points(spec)):
-        overrides, plant, model_errors = {}, {}, {}
+        overrides, plant, model_errors, params = {}, {}, {}, {}
         for name, value in point.items():
-            if name.startswith(PLANT_PREFIX):
+            if name in param_names and name not in _SCENARIO_SETTINGS:
+                params[name] = value
+            elif name.startswith(PLANT_PREFIX):
                 plant[name[len(PLANT_PREFIX):]] = value
             elif name.startswith(MODEL_ERROR_PREFIX):
                 model_errors[name[len(MODEL_ERROR_PREFIX):]] = value
@@ -109,7 +120,11 @@ def plan_runs(spec: SweepSpec) -> list[PlannedRun]:
                 sampled = replace(base, model_errors=errors)
                 extra = {"sample": k, ERROR_BOUND: float(bound)}
             for controller in spec.controllers:
-                scenario = with_controller(sampled, controller)
+                try:
+                    scenario = with_controller(sampled, controller, tuple(params.items()))
+                except ScenarioError as exc:
+                    raise SweepSpecError(f"grid point {_describe(point)}: {exc}") from None
                 values = {**scenario_values(scenario), **extra}
-                runs.append(PlannedRun(len(runs), scenario, tuple(values[c] for c in columns)))
+                runs.append(PlannedRun(len(runs), scenario,
+                                       tuple(values.get(c) for c in columns)))
     return runs

@@ -18,7 +18,15 @@ name                        meaning
                             model (NAME one of ``m2 l1 l2 I1 I2``); not with
                             Monte Carlo, whose draws set these
 ``param_error_max``         the Monte Carlo bound E; Monte Carlo only
+``q_theta2``, ``k1``, ...   a parameter of the sweep's controllers other than
+                            the SMC variants (whose parameters are the gains);
+                            every controller of the sweep must have it
 ==========================  ================================================
+
+Controllers are named as for ``run`` (:mod:`cosim.registry`): the SMC
+variants, ``lqr``, ``PATH.py:Class``, ``module:Class``.  Their parameters
+become columns after the model errors (empty for a controller without them);
+a parameter set with ``--controller-param NAME=VALUE`` is a one-value axis.
 
 An axis with one value fixes a setting.  Monte Carlo (``monte_carlo`` = N > 0)
 adds N *samples* per grid point: sample k draws, independently, a relative
@@ -45,6 +53,7 @@ import numpy as np
 from controllers import Variant
 from furuta_model import UNCERTAIN_PARAMETERS, parameter_names
 
+from cosim import registry
 from cosim.config import PRESETS, SCENARIO_KEYS
 
 
@@ -98,8 +107,8 @@ def _number(name: str, text: str) -> float:
     return value
 
 
-def _check_axis_name(name: str) -> None:
-    known = (*_SCENARIO_SETTINGS, *_PLANT_AXES, *_MODEL_ERROR_AXES, ERROR_BOUND)
+def _check_axis_name(name: str, extra: tuple[str, ...] = ()) -> None:
+    known = (*_SCENARIO_SETTINGS, *_PLANT_AXES, *_MODEL_ERROR_AXES, ERROR_BOUND, *extra)
     if name in known:
         return
     if name == "controller":
@@ -112,8 +121,10 @@ def _check_axis_name(name: str) -> None:
     raise SweepSpecError(f"unknown sweep setting {name!r}{hint}; known: {', '.join(known)}")
 
 
-def parse_grid(text: str) -> GridAxis:
+def parse_grid(text: str, extra_names: tuple[str, ...] = ()) -> GridAxis:
     """Parse ``NAME=START:STOP:COUNT`` (inclusive, evenly spaced) or ``NAME=v1,v2,...``.
+
+    ``extra_names``: the controllers' parameters that may be axes too.
 
     Raises
     ------
@@ -125,7 +136,7 @@ def parse_grid(text: str) -> GridAxis:
     name, spec = name.strip(), spec.strip()
     if not sep or not name:
         raise SweepSpecError(f"{text!r}: expected NAME=START:STOP:COUNT or NAME=v1,v2,...")
-    _check_axis_name(name)
+    _check_axis_name(name, tuple(extra_names))
     if not spec:
         raise SweepSpecError(f"{name}: empty range")
     if ":" in spec:
@@ -156,14 +167,19 @@ def parse_grid(text: str) -> GridAxis:
 
 
 def parse_controllers(text: str) -> tuple[str, ...]:
-    """Parse ``smc-sat,smc-ann``: known variants, none repeated."""
+    """Parse ``smc-sat,lqr,my.py:Mine``: controllers of :mod:`cosim.registry`, none repeated.
+
+    Returns the names in :func:`cosim.registry.canonical_name` form.
+    """
     names = tuple(n.strip() for n in text.split(","))
     if not text.strip() or any(not n for n in names):
         raise SweepSpecError(f"--controllers: empty name in {text!r}")
-    for n in names:
-        if n not in ALL_CONTROLLERS:
-            raise SweepSpecError(
-                f"unknown controller {n!r}; known: {', '.join(ALL_CONTROLLERS)}")
+    try:
+        names = tuple(registry.canonical_name(n) for n in names)
+        for n in names:
+            registry.controller_class(n)
+    except registry.ControllerSpecError as exc:
+        raise SweepSpecError(str(exc)) from None
     if len(set(names)) != len(names):
         raise SweepSpecError(f"--controllers: repeated controller in {text!r}")
     return names
@@ -221,8 +237,24 @@ class SweepSpec:
             if names.count(name) > 1:
                 raise SweepSpecError(f"{name}: the axis is given twice")
         allowed = axis_names(self.monte_carlo > 0)
+        params = self.controller_param_names()
+        base = (*_SCENARIO_SETTINGS, *_PLANT_AXES, *_MODEL_ERROR_AXES, ERROR_BOUND, "run",
+                "sample", "controller", *OUTCOME_COLUMNS)
+        for name in params:
+            if name in base:
+                raise SweepSpecError(f"a controller parameter is called {name!r}, as a column "
+                                     f"of the sweep: rename it to sweep this controller")
         for name in names:
-            _check_axis_name(name)
+            _check_axis_name(name, params)
+            if name in params and name not in allowed:
+                lacking = [c for c in self.controllers
+                           if name not in _own_parameters(c)]
+                if lacking:
+                    raise SweepSpecError(
+                        f"{name} is not a parameter of {registry.label(lacking[0])}: a "
+                        f"controller parameter axis needs every controller of the sweep to "
+                        f"have it (sweep them separately)")
+                continue
             if name not in allowed:
                 why = ("Monte Carlo draws the model errors" if self.monte_carlo
                        else "it is the Monte Carlo bound: add --monte-carlo N")
@@ -262,11 +294,80 @@ class SweepSpec:
         """Number of runs: points x samples x controllers."""
         return self.n_points * self.n_samples * len(self.controllers)
 
+    def controller_param_names(self) -> tuple[str, ...]:
+        """Parameters of the controllers other than the SMC variants, in order, each once."""
+        names = []
+        for c in self.controllers:
+            if not registry.is_smc(c):
+                names += [n for n in _own_parameters(c) if n not in names]
+        return tuple(names)
+
     def scenario_columns(self) -> tuple[str, ...]:
         """The CSV's scenario columns, after ``run``."""
         mc = ("sample", ERROR_BOUND) if self.monte_carlo else ()
-        return ("controller", *mc, *_SCENARIO_SETTINGS, *_PLANT_AXES, *_MODEL_ERROR_AXES)
+        return ("controller", *mc, *_SCENARIO_SETTINGS, *_PLANT_AXES, *_MODEL_ERROR_AXES,
+                *self.controller_param_names())
 
     def columns(self) -> tuple[str, ...]:
         """All CSV columns, in order."""
         return ("run", *self.scenario_columns(), *OUTCOME_COLUMNS)
+
+
+def _own_parameters(controller: str) -> tuple[str, ...]:
+    """Names of the parameters of ``controller`` (the gains for the SMC variants)."""
+    return tuple(p.name for p in registry.parameters(controller))
+
+
+def build_spec(grid=(), controllers=None, controller_params=None, *, preset: str = "demo",
+               monte_carlo: int = 0, param_error_max: float | None = None, seed: int = 0,
+               t_end: float | None = None) -> SweepSpec:
+    """The :class:`SweepSpec` of ``python -m cosim sweep``'s flags (and of :func:`cosim.sweep`).
+
+    Parameters
+    ----------
+    grid : iterable of str or GridAxis, or dict
+        Axes as ``--grid`` takes them (``"theta2_0=-0.3:0.3:13"``), or a dict of
+        name to a sequence of values or to the text after ``=``.
+    controllers : str or sequence of str, optional
+        ``"smc-sat,lqr"`` or a sequence of names (default: the three SMC variants).
+    controller_params : dict, optional
+        Controller parameters fixed for the whole sweep (``--controller-param``):
+        one-value axes.
+    preset, monte_carlo, param_error_max, seed, t_end
+        As the flags of the same names (``param_error_max`` needs Monte Carlo).
+
+    Raises
+    ------
+    SweepSpecError
+        On any invalid part, before a run.
+    """
+    if param_error_max is not None and not monte_carlo:
+        raise SweepSpecError("--param-error-max needs --monte-carlo N")
+    if controllers is None:
+        names = ALL_CONTROLLERS
+    elif isinstance(controllers, str):
+        names = parse_controllers(controllers)
+    else:
+        names = parse_controllers(",".join(controllers))
+    extra = SweepSpec(preset=preset, controllers=names).controller_param_names()
+    items = grid.items() if isinstance(grid, dict) else grid
+    axes = []
+    for item in items:
+        if isinstance(item, GridAxis):
+            axes.append(item)
+        elif isinstance(item, str):
+            axes.append(parse_grid(item, extra))
+        else:
+            name, values = item
+            text = values if isinstance(values, str) else ",".join(repr(float(v)) for v in values)
+            axes.append(parse_grid(f"{name}={text}", extra))
+    for name, value in (controller_params or {}).items():
+        if any(a.name == name for a in axes):
+            raise SweepSpecError(f"{name} is both --controller-param and a grid axis")
+        axes.append(GridAxis(name, (_number(name, str(value)),)))
+        _check_axis_name(name, extra)
+    return SweepSpec(preset=preset, axes=tuple(axes), controllers=names,
+                     monte_carlo=monte_carlo,
+                     param_error_max=(DEFAULT_ERROR_BOUND if param_error_max is None
+                                      else param_error_max),
+                     seed=seed, t_end=t_end)

@@ -62,6 +62,8 @@ def _write_atomically(path: Path, header, rows) -> None:
 
 
 def _same_value(planned, text: str) -> bool:
+    if planned is None or (isinstance(planned, float) and not math.isfinite(planned)):
+        return text == ""  # a parameter the run's controller lacks, or written as empty
     if isinstance(planned, str):
         return planned == text
     try:
