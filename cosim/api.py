@@ -1,0 +1,134 @@
+"""The Python API: one run or a sweep from Python, the results as pandas objects.
+
+Re-exported at package level, lazily (``import cosim`` imports nothing
+heavy): :func:`cosim.make_scenario`, :func:`cosim.simulate`,
+:func:`cosim.sweep`, :func:`cosim.compute_metrics`.  Without ``fmu`` they use
+the project's ``build/FurutaPendulum.fmu`` (``make fmu``), found from this
+package's location, not from the working directory.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+#: The project's plant FMU, as ``make fmu`` builds it (beside this package).
+PROJECT_FMU = Path(__file__).resolve().parents[1] / "build" / "FurutaPendulum.fmu"
+
+
+class FmuNotBuiltError(FileNotFoundError):
+    """The plant FMU is not where it is looked for."""
+
+
+def plant_fmu(fmu: str | Path | None = None) -> Path:
+    """``fmu``, or the project's ``build/FurutaPendulum.fmu``; FmuNotBuiltError if absent."""
+    path = PROJECT_FMU if fmu is None else Path(fmu)
+    if not path.is_file():
+        hint = ("run 'make fmu' in the project folder" if fmu is None
+                else "pass the path of a built FurutaPendulum.fmu")
+        raise FmuNotBuiltError(f"plant FMU not found: {path} ({hint})")
+    return path
+
+
+def simulate(scenario, fmu: str | Path | None = None, backend: str = "fmu"):
+    """Run ``scenario`` once and return its :class:`cosim.loop.RunResult`.
+
+    Parameters
+    ----------
+    scenario : cosim.config.Scenario
+        From :func:`cosim.make_scenario`.
+    fmu : path, optional
+        The plant FMU (default: the project's ``build/FurutaPendulum.fmu``).
+    backend : {"fmu", "python"}
+        ``fmu``: the FMU through fmpy; ``python``: the same slave class
+        in-process, without FMI (``fmu`` is not used).
+
+    Returns
+    -------
+    RunResult
+        ``frame`` (pandas DataFrame, the CSV's columns ``time theta1 theta2
+        omega1 omega2 tau s d_hat kappa``), ``diverged_at`` [s] or None,
+        ``reason``.
+
+    Raises
+    ------
+    FmuNotBuiltError
+        If the FMU is not there.
+    TypeError
+        If ``scenario`` is not a Scenario.
+    """
+    from .config import Scenario
+    from .runner import simulate as run
+
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"scenario must be a cosim Scenario (cosim.make_scenario), "
+                        f"got {type(scenario).__name__}")
+    if backend not in ("fmu", "python"):
+        raise ValueError(f"unknown backend {backend!r}; known: fmu, python")
+    return run(scenario, backend, plant_fmu(fmu) if backend == "fmu" else None)
+
+
+def sweep(grid=(), controllers=None, controller_params: dict | None = None, *,
+          preset: str = "demo", monte_carlo: int = 0, param_error_max: float | None = None,
+          seed: int = 0, t_end: float | None = None, workers: int | None = 0,
+          scheduler: str | None = None, progress: bool = False,
+          fmu: str | Path | None = None, out: str | Path | None = None,
+          resume: bool = False, overwrite: bool = False):
+    """Run a sweep, the specification of ``python -m cosim sweep``; its rows as a DataFrame.
+
+    Parameters
+    ----------
+    grid : iterable of str, or dict
+        Axes as ``--grid`` takes them (``["theta2_0=-0.3:0.3:13", "lambda_u=1,3"]``)
+        or ``{name: values}`` (a sequence, or the text after ``=``).
+    controllers : str or sequence of str, optional
+        As ``--controllers`` (default: the three SMC variants); ``lqr`` and
+        plug-ins (``"my.py:Mine"``) too.
+    controller_params : dict, optional
+        Controller parameters fixed for every run (``--controller-param``).
+    preset, monte_carlo, param_error_max, seed, t_end
+        As the flags ``--preset --monte-carlo --param-error-max --seed --t-end``.
+    workers : int or None
+        0 (default): in this process, without Dask; N: a LocalCluster of N
+        processes; None: one per core.
+    scheduler : str, optional
+        Address of an existing Dask cluster instead.
+    progress : bool
+        Progress bar on stderr.
+    fmu : path, optional
+        Plant FMU (default: the project's).
+    out : path, optional
+        Also keep the CSV there (default: a temporary file, removed);
+        ``resume`` and ``overwrite`` as the flags.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per run, the columns of the sweep's CSV.
+
+    Raises
+    ------
+    SweepSpecError
+        On an invalid specification (before any run).
+    SweepError
+        If runs failed or the cluster was lost (with ``out``, the finished rows stay there).
+    """
+    import pandas as pd
+
+    from .studies.sweep import SweepError, build_spec, open_executor, plan_runs, run_sweep
+
+    spec = build_spec(grid, controllers, controller_params, preset=preset,
+                      monte_carlo=monte_carlo, param_error_max=param_error_max, seed=seed,
+                      t_end=t_end)
+    plan_runs(spec)  # a bad grid point fails before a cluster starts
+    path = plant_fmu(fmu)
+    with tempfile.TemporaryDirectory(prefix="cosim-sweep-") as tmp:
+        target = Path(out) if out is not None else Path(tmp) / "sweep.csv"
+        with open_executor(workers, scheduler) as executor:
+            summary = run_sweep(spec, target, path, executor, resume=resume,
+                                overwrite=overwrite, progress=progress)
+        if summary.failed:
+            index, message = summary.failed[0]
+            raise SweepError(f"{len(summary.failed)} of {summary.total} runs failed (first: "
+                             f"run {index}: {message})")
+        return pd.read_csv(target)
