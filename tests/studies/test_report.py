@@ -22,7 +22,8 @@ from numpy.testing import assert_allclose
 
 from controllers import ControllerGains
 from cosim.studies.compare import format_table
-from cosim.studies.report import (BASIN_FIGURE, COMPARE_FIGURE, GAIN_SETS, LABELS, MC_FIGURE,
+from cosim.studies.report import (BASIN_FIGURE, COMPARE_FIGURE, GAIN_SETS, LABELS,
+                                  LQR_BASIN_FIGURE, MC_FIGURE,
                                   POINT_ANGLES, REPORT_NAME, SWEEP_FOLDER, ReportConfig,
                                   build_report, format_eigenvalues, paper_convention,
                                   sliding_eigenvalues, stability)
@@ -107,12 +108,12 @@ def _section(text: str, number: int) -> str:
 def test_report_and_figures_are_written(tiny_report):
     path, text, sweeps = tiny_report
     assert path.name == REPORT_NAME
-    for figure in (BASIN_FIGURE, MC_FIGURE, COMPARE_FIGURE):
+    for figure in (BASIN_FIGURE, MC_FIGURE, COMPARE_FIGURE, LQR_BASIN_FIGURE):
         data = (path.parent / figure).read_bytes()
         assert data.startswith(PNG_MAGIC) and len(data) > 10_000
         assert f"]({figure})" in text
-    assert sorted(sweeps) == sorted(f"{kind}_{p}" for kind in ("points", "basin", "mc")
-                                    for p in GAIN_SETS)
+    assert sorted(sweeps) == sorted([f"{kind}_{p}" for kind in ("points", "basin", "mc")
+                                     for p in GAIN_SETS] + ["basin_lqr"])
     assert f"from {sum(len(f) for f in sweeps.values())} closed-loop co-simulations" in text
 
 
@@ -125,6 +126,22 @@ def test_basin_table_counts_the_sweep_rows(tiny_report):
         cells = [_frac(int(frame.loc[frame["controller"] == c, "stabilized"].sum()),
                        int((frame["controller"] == c).sum())) for c in LABELS]
         assert f"| {label} | " + " | ".join(cells) + " |" in section
+
+
+def test_lqr_basin_counts_its_sweep_rows(tiny_report):
+    _, text, sweeps = tiny_report
+    frame = sweeps["basin_lqr"]
+    assert set(frame["controller"]) == {"lqr"}
+    assert len(frame) == TINY.basin_points ** 2
+    # the same initial states as the SMC variants' basin sweeps
+    demo = sweeps["basin_demo"]
+    demo = demo[demo["controller"] == "smc-sat"]
+    assert list(frame["theta2_0"]) == list(demo["theta2_0"])
+    assert list(frame["omega2_0"]) == list(demo["omega2_0"])
+    k, n = int(frame["stabilized"].sum()), len(frame)
+    assert f"stabilised {_frac(k, n)}, diverged " in _section(text, 4)
+    assert f"- **LQR baseline** (u = -K x, designed on the same +15 % model, default " \
+           f"weights): stabilises {_frac(k, n)} of the basin grid" in text
 
 
 def test_monte_carlo_table_counts_the_sweep_rows(tiny_report):

@@ -19,16 +19,16 @@ from .claims import (EIG_ZERO_TOL, FD_STEP, basin_counts, eigenvalue_table, erro
                      errata_numbers, estimate_quality, format_eigenvalues, mc_success,
                      paired_fraction, paired_success, paper_convention, point_row,
                      sign_test_significant, sliding_eigenvalues, stability)
-from .config import (BASIN_FIGURE, COMPARE_FIGURE, GAIN_SETS, LABELS, MC_FIGURE, POINT_ANGLES,
-                     REPORT_NAME, SWEEP_FOLDER, ReportConfig)
-from .plots import plot_basins, plot_mc
+from .config import (BASIN_FIGURE, COMPARE_FIGURE, GAIN_SETS, LABELS, LQR_BASIN_FIGURE,
+                     MC_FIGURE, POINT_ANGLES, REPORT_NAME, SWEEP_FOLDER, ReportConfig)
+from .plots import plot_basins, plot_lqr_basin, plot_mc
 from .render import metrics_block, render
 from .runs import build_report, check_config, report_sweeps
 
 __all__ = ["BASIN_FIGURE", "COMPARE_FIGURE", "EIG_ZERO_TOL", "FD_STEP", "GAIN_SETS", "LABELS",
-           "MC_FIGURE", "POINT_ANGLES", "REPORT_NAME", "SWEEP_FOLDER", "ReportConfig",
+           "LQR_BASIN_FIGURE", "MC_FIGURE", "POINT_ANGLES", "REPORT_NAME", "SWEEP_FOLDER", "ReportConfig",
            "basin_counts", "build_report", "check_config", "eigenvalue_table",
            "error_sensitivity", "errata_numbers", "estimate_quality", "format_eigenvalues",
            "mc_success", "metrics_block", "paired_fraction", "paired_success",
-           "paper_convention", "plot_basins", "plot_mc", "point_row", "render",
+           "paper_convention", "plot_basins", "plot_lqr_basin", "plot_mc", "point_row", "render",
            "report_sweeps", "sign_test_significant", "sliding_eigenvalues", "stability"]

@@ -11,12 +11,18 @@ REPORT_NAME = "report.md"
 BASIN_FIGURE = "report_basins.png"
 MC_FIGURE = "report_mc.png"
 COMPARE_FIGURE = "report_compare.png"
+LQR_BASIN_FIGURE = "report_basin_lqr.png"
 SWEEP_FOLDER = "sweeps"
 
 #: The two gain sets of the report: preset name -> label.
 GAIN_SETS = {"paper": "published gains (lambda_u = 1)", "demo": "demo gains (lambda_u = 3)"}
 #: Controllers in the order of the tables, with their labels.
 LABELS = {"smc-sgn": "SMC (sgn)", "smc-sat": "SMC (sat)", "smc-ann": "SMC+ANN"}
+#: The LQR baseline: its name and label; its basin is run beside the SMC variants'.
+LQR, LQR_LABEL = "lqr", "LQR"
+#: Preset of the LQR basin sweep: the LQR does not use the sliding-surface gains, so
+#: the two gain sets give it the same runs; it is run once, with the demo preset.
+LQR_PRESET = "demo"
 #: Initial pendulum angles of the point runs [rad]: the demo's and the paper's (~23 deg).
 POINT_ANGLES = (0.2, 0.4)
 

@@ -9,8 +9,8 @@ from furuta_model import UNCERTAIN_PARAMETERS
 from .claims import (basin_counts, error_sensitivity, format_eigenvalues, mc_success,
                      paired_fraction, paired_success, point_row, sign_test_significant,
                      stability)
-from .config import (BASIN_FIGURE, COMPARE_FIGURE, GAIN_SETS, LABELS, MC_FIGURE, POINT_ANGLES,
-                     SWEEP_FOLDER, ReportConfig)
+from .config import (BASIN_FIGURE, COMPARE_FIGURE, GAIN_SETS, LABELS, LQR, LQR_BASIN_FIGURE,
+                     LQR_LABEL, MC_FIGURE, POINT_ANGLES, SWEEP_FOLDER, ReportConfig)
 
 
 def _g(x, digits: int = 3) -> str:
@@ -190,9 +190,45 @@ def _summary(points: dict, basins: dict, success: dict, eig: list, mc: dict,
     return out
 
 
+def _lqr_count(frame) -> tuple[int, int]:
+    rows = frame[frame["controller"] == LQR]
+    return int(rows["stabilized"].sum()), len(rows)
+
+
+def _lqr_summary(lqr_basin, basins: dict) -> str:
+    """The summary's line on the LQR baseline's basin against the SMC variants'."""
+    k, n = _lqr_count(lqr_basin)
+    best = max(((basin_counts(f)[c][0], c, p) for p, f in basins.items() for c in LABELS))
+    return (f"- **LQR baseline** (u = -K x, designed on the same +15 % model, default "
+            f"weights): stabilises {_frac(k, n)} of the basin grid; the largest basin of an "
+            f"SMC variant is {LABELS[best[1]]} with the {GAIN_SETS[best[2]]}, "
+            f"{_frac(best[0], n)}.")
+
+
+def _lqr_basin_section(lqr_basin, basins: dict) -> list[str]:
+    """Section 4's paragraph on the LQR baseline's basin."""
+    k, n = _lqr_count(lqr_basin)
+    diverged = int(lqr_basin.loc[lqr_basin["controller"] == LQR, "diverged_at"].notna().sum())
+    ratios = ", ".join(f"{LABELS[c]} {basin_counts(f)[c][0]}" for p, f in basins.items()
+                       for c in LABELS if p == "demo")
+    return [f"The LQR baseline (`--controller lqr`: u = -K (x - x_ref), K from the discrete "
+            f"Riccati equation of the zero-order-hold model at 0.01 s, linearised at upright "
+            f"from the same +15 % model, Q = diag(1, 10, 0.1, 0.1), R = 1) on the same grid "
+            f"(sweep `basin_lqr`; it does not use the sliding-surface gains, so one map): "
+            f"stabilised {_frac(k, n)}, diverged {_frac(diverged, n)}; the SMC variants with "
+            f"the demo gains: {ratios} of {n}. The same model, sampling and plant with a "
+            f"linear design: where the LQR's basin is larger, the SMC variants' smaller "
+            f"basin comes from their sliding surface, not from the plant (the LQR's basin is "
+            f"itself only a lower bound on what the plant allows).\n",
+            f"![LQR basin]({LQR_BASIN_FIGURE})\n"]
+
+
 def render(config: ReportConfig, points: dict, basins: dict, mc: dict, eig: list,
-           errata: dict, estimate: dict, summaries: dict) -> str:
-    """The Markdown text of the report from the sweeps' frames and the computations."""
+           errata: dict, estimate: dict, summaries: dict, lqr_basin=None) -> str:
+    """The Markdown text of the report from the sweeps' frames and the computations.
+
+    ``lqr_basin``: the LQR baseline's basin sweep, if run (its lines are added).
+    """
     success = {preset: mc_success(frame) for preset, frame in mc.items()}
     demo_rows = {c: point_row(points["demo"], c, POINT_ANGLES[0]) for c in LABELS}
     total_runs = sum(s.total for s in summaries.values())
@@ -207,7 +243,10 @@ def render(config: ReportConfig, points: dict, basins: dict, mc: dict, eig: list
       f"`python -m cosim sweep` format); section 8 lists the sweeps.\n")
 
     w("In short:\n")
-    w("\n".join(_summary(points, basins, success, eig, mc, config)) + "\n")
+    summary = _summary(points, basins, success, eig, mc, config)
+    if lqr_basin is not None:
+        summary.append(_lqr_summary(lqr_basin, basins))
+    w("\n".join(summary) + "\n")
 
     w("## 1. The paper's claims against this project\n")
     w("The paper (Applied Example and the discussion of Fig. 3) compares SMC+ANN with "
@@ -285,6 +324,9 @@ def render(config: ReportConfig, points: dict, basins: dict, mc: dict, eig: list
         counts = basin_counts(frame)
         w(f"| {GAIN_SETS[preset]} | " + " | ".join(_frac(*counts[c]) for c in LABELS) + " |")
     w("")
+    if lqr_basin is not None:
+        for line in _lqr_basin_section(lqr_basin, basins):
+            w(line)
 
     w("## 5. Robustness: success rate against the model-error bound\n")
     w(f"Monte Carlo from theta2(0) = {config.mc_theta2_0:g} rad: each of m2 l1 l2 I1 I2 of "

@@ -15,11 +15,13 @@ basin_demo    the same grid with the demo gains
 mc_paper      Monte Carlo over the error bound E from theta2(0) = 0.2 rad,
               published gains
 mc_demo       the same with the demo gains (the same draws: same seed and shape)
+basin_lqr     the basin grid with the LQR baseline (``lqr``, default weights)
 ============  ===================================================================
 
-Figures: ``report_basins.png`` (basin maps), ``report_mc.png`` (success rate
-against E), ``report_compare.png`` (the panels of the paper's Fig. 3 for the
-demo scenario, :func:`cosim.studies.compare.plot`).
+Figures: ``report_basins.png`` (basin maps), ``report_basin_lqr.png`` (the
+LQR's map), ``report_mc.png`` (success rate against E), ``report_compare.png``
+(the panels of the paper's Fig. 3 for the demo scenario,
+:func:`cosim.studies.compare.plot`).
 """
 
 from __future__ import annotations
@@ -37,9 +39,10 @@ from cosim.results import atomic_open
 from ..sweep import (ERROR_BOUND, GridAxis, SweepError, SweepSpec, open_executor, plan_runs,
                      run_sweep)
 from .claims import eigenvalue_table, errata_numbers, estimate_quality, mc_success
-from .config import (BASIN_FIGURE, COMPARE_FIGURE, GAIN_SETS, MC_FIGURE, POINT_ANGLES,
-                     REPORT_NAME, SWEEP_FOLDER, ReportConfig)
-from .plots import plot_basins, plot_mc
+from .config import (BASIN_FIGURE, COMPARE_FIGURE, GAIN_SETS, LQR, LQR_BASIN_FIGURE,
+                     LQR_PRESET, MC_FIGURE, POINT_ANGLES, REPORT_NAME, SWEEP_FOLDER,
+                     ReportConfig)
+from .plots import plot_basins, plot_lqr_basin, plot_mc
 from .render import render
 
 
@@ -59,6 +62,8 @@ def report_sweeps(config: ReportConfig) -> dict[str, SweepSpec]:
             preset, axes=(GridAxis("theta2_0", (config.mc_theta2_0,)),
                           GridAxis(ERROR_BOUND, config.mc_bounds)),
             monte_carlo=config.mc_samples, seed=config.seed, t_end=config.t_end)
+    specs["basin_lqr"] = SweepSpec(LQR_PRESET, axes=basin_axes, controllers=(LQR,),
+                                   t_end=config.t_end)
     return specs
 
 
@@ -146,8 +151,9 @@ def build_report(config: ReportConfig, out_dir: Path, fmu: Path, workers: int | 
                                 runs[Variant.SMC_ANN].frame)
     plot_compare(runs, demo, out_dir / COMPARE_FIGURE)
     plot_basins(basins, config, out_dir / BASIN_FIGURE)
+    plot_lqr_basin(frames["basin_lqr"], config, out_dir / LQR_BASIN_FIGURE)
     plot_mc({p: mc_success(f) for p, f in mc.items()}, config, out_dir / MC_FIGURE)
     text = render(config, points, basins, mc, eigenvalue_table(config), errata_numbers(),
-                  estimate, summaries)
+                  estimate, summaries, lqr_basin=frames["basin_lqr"])
     _write_text(report, text)
     return report
