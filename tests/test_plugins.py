@@ -267,10 +267,13 @@ def test_sweep_refusals(tmp_path, args, needle):
 
 
 @pytest.mark.slow
-def test_sweep_of_a_plugin_on_dask_equals_inline(plant_fmu, plugin, tmp_path):
-    args = ["--controllers", f"{plugin}:Mine", *_k_args(), "--grid", "theta2_0=0.1:0.3:5",
+def test_sweep_of_lqr_and_a_plugin_on_dask_equals_inline(plant_fmu, plugin, tmp_path):
+    args = ["--controllers", f"lqr,{plugin}:Mine", "--grid", "theta2_0=0.1:0.3:5",
             "--fmu", plant_fmu]
     assert _sweep(tmp_path, *args, "--workers", "0", out="a.csv").returncode == 0
     p = _sweep(tmp_path, *args, "--workers", "2", out="b.csv")
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
+    # scipy imported on the FMU's thread after its instance corrupts the heap (the
+    # preload plugin's reason); glibc says so at the workers' shutdown
+    assert "corrupted" not in p.stderr and "free()" not in p.stderr, p.stderr
