@@ -116,7 +116,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="with --system: exchange order (jacobi reproduces libcosim)")
     run.add_argument("--out", type=Path, default=None,
                      help="CSV path (default results/<controller>.csv)")
-    cmp_ = sub.add_parser("compare", help="all variants on one scenario: CSVs, plot, metrics")
+    cmp_ = sub.add_parser("compare", help="controllers on one scenario (default the three SMC "
+                                          "variants): CSVs, plot, metrics")
     _add_scenario_flags(cmp_, with_controller=False)
     cmp_.add_argument("--controllers", type=_controller_list, default=SMC_NAMES,
                       metavar="LIST", help=f"comma-separated controllers ({_CONTROLLER_FORMS}; "
