@@ -11,6 +11,10 @@ dependency all the same).  The rules:
 * fmpy is imported only by ``cosim/`` (not its studies) and by ``fmu_src/packaging``;
 * ``controllers/`` imports only the model package ``furuta_model`` and the
   standard library;
+* scipy is imported only by the LQR design (``cosim.lqr``), the sweep workers'
+  preload plugin (``cosim.studies.sweep.plugin``) and the cross-check's reference
+  (``fmu_src.packaging.crosscheck``): nothing else in ``python -m cosim run``'s path
+  pays for it;
 * no import cycle between the project's modules.
 
 Oracle: the rules as the README and the packages' docstrings state them; the
@@ -30,6 +34,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 STDLIB = frozenset(sys.stdlib_module_names)
 #: Source folders and the import name of their root (None: its modules install top-level).
+#: The modules that may import scipy (see the module docstring).
+SCIPY_IMPORTERS = ("cosim.lqr", "cosim.studies.sweep.plugin", "fmu_src.packaging.crosscheck")
 SOURCE_ROOTS = (("cosim", "cosim"), ("controllers", "controllers"), ("fmu_src", "fmu_src"),
                 ("fmu_src/embedded", None))
 
@@ -123,6 +129,8 @@ def rule_violations(names: dict[str, Path], imports: list[Import]) -> list[str]:
                                                                            "controllers"}:
             problems.append(f"{where}: controllers/ imports only furuta_model and the "
                             f"standard library")
+        if top == "scipy" and not any(_is_under(imp.module, m) for m in SCIPY_IMPORTERS):
+            problems.append(f"{where}: only {', '.join(SCIPY_IMPORTERS)} import scipy")
     return problems
 
 
@@ -221,6 +229,7 @@ BROKEN = {
     "cosim/studies/sweep/run.py": "def g():\n    from . import plugin\n",
     "cosim/studies/sweep/plugin.py": "from . import y\nimport fmpy.util\n",
     "cosim/tool.py": "import pythonfmu\n",
+    "cosim/loop.py": "def f():\n    from scipy.linalg import expm\n",
     "fmu_src/__init__.py": "",
     "fmu_src/embedded/slave.py": "import numpy\nimport pythonfmu\nimport furuta_model\n",
     "fmu_src/embedded/furuta_model/__init__.py": "from fmu_src.packaging import build\n",
@@ -238,6 +247,7 @@ def test_checker_reports_every_broken_rule(tmp_path):
         "controllers.smc (line 2) imports fmpy: controllers/ imports only",
         "cosim.studies.sweep.plugin (line 2) imports fmpy.util: the studies",
         "cosim.tool (line 1) imports pythonfmu: only fmu_src/",
+        "cosim.loop (line 2) imports scipy.linalg: only cosim.lqr",
         "slave (line 1) imports numpy: embedded code",
         "furuta_model (line 1) imports fmu_src.packaging.build: embedded code",
     ]
