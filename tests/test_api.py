@@ -127,3 +127,23 @@ def test_example_sweep_over_a_gain(plant_fmu, tmp_path):
     table = p.stdout.splitlines()
     assert table[0].split() == ["controller", "smc-ann", "smc-sat"]
     assert [ln.split()[0] for ln in table[2:4]] == ["1.0", "5.0"]
+
+
+def test_the_readme_example_runs(plant_fmu, tmp_path):
+    """The README's Python block, on a smaller sweep (2 values, 2 samples, 2 s)."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    start = text.index("## Python API")
+    block = text[text.index("```python\n", start) + len("```python\n"):]
+    block = block[:block.index("```\n")]
+    small = (block.replace('"lambda_u=1:5:9"', '"lambda_u=1:5:2"')
+             .replace("monte_carlo=20", "monte_carlo=2")
+             .replace("seed=1)", "seed=1, t_end=2.0)"))
+    assert small.count("lambda_u=1:5:2") == 1 and "monte_carlo=2," in small \
+        and "t_end=2.0" in small  # the sizes were found, so the test runs the README's code
+    (tmp_path / "example.py").write_text(small)
+    p = subprocess.run([sys.executable, "example.py"], cwd=tmp_path, capture_output=True,
+                       text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    assert lines[0] == "None "
+    assert "smc-ann" in p.stdout and "smc-sat" in p.stdout
