@@ -11,9 +11,8 @@ dependency all the same).  The rules:
 * fmpy is imported only by ``cosim/`` (not its studies) and by ``fmu_src/packaging``;
 * ``controllers/`` imports only the model package ``furuta_model`` and the
   standard library;
-* scipy is imported only by the LQR design (``cosim.lqr``), the sweep workers'
-  preload plugin (``cosim.studies.sweep.plugin``) and the cross-check's reference
-  (``fmu_src.packaging.crosscheck``): nothing else in ``python -m cosim run``'s path
+* scipy is imported only by the LQR design (``cosim.lqr``) and the cross-check's
+  reference (``fmu_src.packaging.crosscheck``): nothing else in ``python -m cosim run``'s path
   pays for it;
 * no import cycle between the project's modules.
 
@@ -35,7 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 STDLIB = frozenset(sys.stdlib_module_names)
 #: Source folders and the import name of their root (None: its modules install top-level).
 #: The modules that may import scipy (see the module docstring).
-SCIPY_IMPORTERS = ("cosim.lqr", "cosim.studies.sweep.plugin", "fmu_src.packaging.crosscheck")
+SCIPY_IMPORTERS = ("cosim.lqr", "fmu_src.packaging.crosscheck")
 SOURCE_ROOTS = (("cosim", "cosim"), ("controllers", "controllers"), ("fmu_src", "fmu_src"),
                 ("fmu_src/embedded", None))
 

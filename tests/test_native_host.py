@@ -314,6 +314,22 @@ def test_no_python_anywhere_is_an_error_naming_every_place_looked_at(host, fmu_d
     assert result.stdout == ""
 
 
+def test_the_exit_releases_pythonfmus_state_once(host, fmu_dir):
+    """pythonfmu resets its interpreter state from an ELF destructor after the state's
+    own static destructor: a double free at exit (valgrind: an invalid read in
+    finalizePythonInterpreter; glibc: "free(): corrupted unsorted chunks" when the memory
+    was reused).  The loader runs finalizePythonInterpreter from an exit handler first;
+    valgrind's memcheck then finds no error at all in a whole run, exit included."""
+    valgrind = shutil.which("valgrind")
+    if valgrind is None:
+        pytest.skip("valgrind not found: the exit path cannot be checked for invalid reads")
+    result = subprocess.run([valgrind, "--error-exitcode=99", "--errors-for-leak-kinds=none",
+                             str(host), str(fmu_dir), "0.01", "20", "0.0"],
+                            capture_output=True, text=True, env=_clean_env(), timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "ERROR SUMMARY: 0 errors" in result.stderr, result.stderr[-3000:]
+
+
 @pytest.mark.parametrize("arg, message", [
     ("m3=1", "the FMU has no variable m3"),
     ("theta1=1", "variable theta1 has causality output and type Real"),

@@ -274,6 +274,6 @@ def test_sweep_of_lqr_and_a_plugin_on_dask_equals_inline(plant_fmu, plugin, tmp_
     p = _sweep(tmp_path, *args, "--workers", "2", out="b.csv")
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
-    # scipy imported on the FMU's thread after its instance corrupts the heap (the
-    # preload plugin's reason); glibc says so at the workers' shutdown
+    # pythonfmu 0.7's extra DECREF of the slave module's dict (offset by the slaves)
+    # corrupted the heap; glibc said so at the workers' shutdown
     assert "corrupted" not in p.stderr and "free()" not in p.stderr, p.stderr

@@ -21,8 +21,6 @@ import os
 
 import numpy as np
 
-from controllers import Variant
-
 from cosim.config import Scenario
 from cosim.loop import RunResult, run_closed_loop
 from cosim.plant import PlantError
@@ -210,12 +208,6 @@ class DaskExecutor:
 
         client = self.client
         digest = fmu_digest(fmu_bytes)
-        if any(not isinstance(scenario.controller, Variant) for b in batches
-               for _, scenario in b):
-            from .plugin import ScipyPreloadPlugin
-
-            # before the first task: see the plugin (and for workers that join later)
-            client.register_plugin(ScipyPreloadPlugin(), name=ScipyPreloadPlugin.name)
         # The FMU's bytes as a task, not scattered data: each worker fetches
         # them once, and if every copy is lost with its workers the scheduler
         # recomputes them from the task itself.

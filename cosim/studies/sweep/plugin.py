@@ -22,22 +22,3 @@ class FmuCachePlugin(WorkerPlugin):
 
     def teardown(self, worker) -> None:
         release_plants()
-
-
-class ScipyPreloadPlugin(WorkerPlugin):
-    """Import scipy.linalg on the worker's main thread before a run needs it.
-
-    A process that imports scipy.linalg on a thread *after* creating a
-    pythonfmu FMU instance on that thread corrupts its heap by the time it
-    exits (seen here: ``free(): corrupted unsorted chunks`` at the shutdown of
-    every worker that had run lqr; reproduced without Dask by an FMU instance
-    and ``import scipy.linalg`` on one thread; an import before the instance,
-    or on another thread, is harmless).  The LQR design imports scipy on the
-    worker's executor thread, where the FMU instance lives, so the sweeps
-    with a controller other than the SMC variants import it here first.
-    """
-
-    name = "furuta-scipy-preload"
-
-    def setup(self, worker) -> None:
-        import scipy.linalg  # noqa: F401

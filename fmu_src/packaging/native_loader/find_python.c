@@ -303,6 +303,40 @@ static void *open_backend(const char *backend_name, Report *r)
     return handle;
 }
 
+/* --- 5. the interpreter's end ------------------------------------------------ */
+
+typedef void finalize_fn(void);
+static finalize_fn *backend_finalize;
+
+static void finalize_backend_at_exit(void)
+{
+    backend_finalize();
+}
+
+/*
+ * pythonfmu (0.7, and pythonfmu3 0.3) keeps its interpreter state in a static
+ * std::shared_ptr and resets it again from an ELF destructor,
+ * finalizePythonInterpreter(), which runs after that shared_ptr's own static
+ * destructor: the state is released twice.  A double free at exit, which glibc
+ * reports as "free(): corrupted unsorted chunks" when the memory was reused
+ * in between (seen after scipy was imported on the thread that instantiated the
+ * FMU, and at the end of Dask workers).  Calling finalizePythonInterpreter()
+ * from an exit handler registered after the binary was loaded runs it before
+ * the static destructors (exit handlers run in reverse order): the state is
+ * released once, the later resets find it empty.  The loader pins itself in
+ * memory so that its handler runs at exit, not when a host unloads it.
+ */
+static void finalize_once_at_exit(void *backend)
+{
+    backend_finalize = (finalize_fn *)dlsym(backend, "finalizePythonInterpreter");
+    if (!backend_finalize) return;
+    Dl_info info;
+    if (!dladdr((void *)&finalize_once_at_exit, &info) || !info.dli_fname ||
+        !dlopen(info.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE))
+        return;  /* not pinned: a handler in unmapped code would crash the exit */
+    atexit(finalize_backend_at_exit);
+}
+
 void *furuta_load_backend(const char *backend_name, char *why, size_t why_size)
 {
     pthread_mutex_lock(&load_lock);
@@ -319,7 +353,10 @@ void *furuta_load_backend(const char *backend_name, char *why, size_t why_size)
         } else {
             r.used = 0;  /* Python is there: only the binary itself can be the problem */
             report(&r, "cannot load the FMU's pythonfmu binary:");
-            if ((handle = open_backend(backend_name, &r)) != NULL) backend_handle = handle;
+            if ((handle = open_backend(backend_name, &r)) != NULL) {
+                backend_handle = handle;
+                finalize_once_at_exit(handle);
+            }
         }
     }
     pthread_mutex_unlock(&load_lock);
