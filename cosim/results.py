@@ -4,16 +4,22 @@ Convention: a header of quoted variable names, time first, then one row per
 communication point of plain numbers (shortest round-trip representation,
 so a file read back gives the same doubles); an empty field is a value that
 was not computed (the controller columns of a divergence row).
+
+The bytes below the quoted header are those of pandas' ``DataFrame.to_csv``
+(the reference since the first result files); :mod:`cosim.csv_format` makes
+them without pandas, several times faster.  A table that is not all float64
+and int64 columns goes through pandas itself.
 """
 
 from __future__ import annotations
 
+import itertools
 import os
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-import pandas as pd
+from .csv_format import fast_body
 
 
 class ResultFileError(OSError):
@@ -64,12 +70,63 @@ def atomic_open(path, mode: str = "w", **open_kwargs):
         raise
 
 
-def write_csv(frame: pd.DataFrame, path) -> Path:
-    """Write ``frame`` to ``path`` atomically (:func:`atomic_open`)."""
+def header_line(columns) -> str:
+    """The header: each column name in double quotes, comma-separated, newline."""
+    return ",".join(f'"{c}"' for c in columns) + "\n"
+
+
+def format_rows(rows, n_columns: int):
+    """The CSV body of ``rows`` (tuples of Python floats) in pieces, or None.
+
+    None when a value is not a ``float``: pandas could type such a column
+    otherwise (an int among floats is ``1.0`` there), so pandas must write it.
+    """
+    if set(map(type, itertools.chain.from_iterable(rows))) - {float}:
+        return None
+    return fast_body(rows, n_columns)
+
+
+def _frame_body(frame):
+    """The CSV body of ``frame`` exactly as pandas writes it, in pieces (module doc)."""
+    if len(frame.columns) and all(str(t) in ("float64", "int64") for t in frame.dtypes):
+        # Series.tolist gives the Python floats and ints of the same values.
+        columns = [frame.iloc[:, i].tolist() for i in range(len(frame.columns))]
+        return fast_body(list(zip(*columns)), len(columns))
+    import io
+
+    buffer = io.StringIO()
+    frame.to_csv(buffer, header=False, index=False, na_rep="", lineterminator="\n")
+    return [buffer.getvalue()]
+
+
+def write_csv(frame, path) -> Path:
+    """Write the pandas DataFrame ``frame`` to ``path`` atomically (:func:`atomic_open`)."""
+    return _write_text(path, header_line(frame.columns), lambda: _frame_body(frame))
+
+
+def write_rows(rows, columns, path) -> Path:
+    """Write ``rows`` (tuples, one per line) under ``columns`` to ``path`` atomically.
+
+    The same bytes as :func:`write_csv` of ``pandas.DataFrame(rows,
+    columns=columns)``, without building the DataFrame (nor importing pandas
+    when every value is a float).
+    """
+    def body():
+        pieces = format_rows(rows, len(columns))
+        if pieces is None:
+            import pandas as pd
+
+            pieces = _frame_body(pd.DataFrame(rows, columns=list(columns)))
+        return pieces
+    return _write_text(path, header_line(columns), body)
+
+
+def _write_text(path, header: str, body) -> Path:
     path = check_writable(Path(path))
     with atomic_open(path, newline="") as f:
-        f.write(",".join(f'"{c}"' for c in frame.columns) + "\n")
-        frame.to_csv(f, header=False, index=False, na_rep="", lineterminator="\n")
+        f.write(header)
+        for piece in body():
+            f.write(piece)
     return path
 
 
