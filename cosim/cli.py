@@ -104,7 +104,13 @@ def _add_scenario_flags(p: argparse.ArgumentParser, with_controller: bool) -> No
                    help="fmu: the FMU through fmpy; python: the same slave in-process")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every subcommand; with ``command``, ``sweep`` and ``report`` get
+    their flags only if they are that command.
+
+    Their flags need their modules (numpy, the sweep planner), which ``run``
+    must not pay for at start-up; ``--help`` still lists them.
+    """
     parser = _Parser(prog="python -m cosim", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", parser_class=_Parser, required=True)
     run = sub.add_parser("run", help="one closed-loop run to CSV")
@@ -131,8 +137,8 @@ def build_parser() -> argparse.ArgumentParser:
                                            f"default: {','.join(SMC_NAMES)})")
     cmp_.add_argument("--out-dir", type=Path, default=Path("results"),
                       help="folder of the CSVs and compare.png (default results)")
-    _add_sweep_parser(sub)
-    _add_report_parser(sub)
+    _add_sweep_parser(sub, flags=command in (None, "sweep"))
+    _add_report_parser(sub, flags=command in (None, "report"))
     _add_animate_parser(sub)
     return parser
 
@@ -185,10 +191,12 @@ def _add_cluster_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
 
 
-def _add_sweep_parser(sub) -> None:
+def _add_sweep_parser(sub, flags: bool = True) -> None:
+    p = sub.add_parser("sweep", help="many runs on Dask: grid and Monte Carlo, one CSV row each")
+    if not flags:
+        return
     from .studies.sweep import parse_controllers
 
-    p = sub.add_parser("sweep", help="many runs on Dask: grid and Monte Carlo, one CSV row each")
     # parsed with the controllers known (an axis may name a controller's parameter)
     p.add_argument("--grid", action="append", default=[],
                    metavar="NAME=START:STOP:COUNT|NAME=v1,v2,...",
@@ -219,11 +227,13 @@ def _add_sweep_parser(sub) -> None:
     mode.add_argument("--overwrite", action="store_true", help="replace an existing --out")
 
 
-def _add_report_parser(sub) -> None:
+def _add_report_parser(sub, flags: bool = True) -> None:
+    p = sub.add_parser("report", help="run the sweeps of the reproduction report and write it")
+    if not flags:
+        return
     from .studies.report import ReportConfig
 
     d = ReportConfig()
-    p = sub.add_parser("report", help="run the sweeps of the reproduction report and write it")
     p.add_argument("--out-dir", type=Path, default=Path("results"),
                    help="folder of report.md, its figures and sweeps/ (default results)")
     p.add_argument("--basin", type=_count, default=d.basin_points, metavar="N",
@@ -260,6 +270,23 @@ def _add_animate_parser(sub) -> None:
                    help="plant parameter; l1 and l2 set the drawn lengths (default the paper's)")
 
 
+def _sweep_errors(command):
+    """``command`` with the sweep's errors turned into exit statuses (2 and 1)."""
+    def guarded(args: argparse.Namespace) -> int:
+        from .studies.sweep import SweepError, SweepSpecError
+
+        try:
+            return command(args)
+        except SweepSpecError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_USAGE
+        except SweepError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_FAILURE
+    return guarded
+
+
+@_sweep_errors
 def _sweep_command(args: argparse.Namespace) -> int:
     from .results import check_writable
     from .studies.sweep import SweepSpecError, build_spec, open_executor, plan_runs, \
@@ -299,6 +326,7 @@ def _sweep_command(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+@_sweep_errors
 def _report_command(args: argparse.Namespace) -> int:
     from .studies.report import ReportConfig, build_report, check_config
 
@@ -350,9 +378,10 @@ def _parameter_help(args: argparse.Namespace) -> int:
 
 def _system_command(args: argparse.Namespace) -> int:
     """``run --system SSP``: the system's own scenario, the project's master."""
-    from .results import check_writable, write_csv
+    from .loop import COLUMNS
+    from .results import check_writable, write_rows
     from .runner import EXIT_DIVERGED, report_divergence
-    from .system import run_ssp
+    from .system import SystemFileError, run_ssp
 
     given = [k for k in ("controller", "theta1_0", "theta2_0", "omega1_0", "omega2_0",
                          "theta1_ref", "param_error", *gain_names(), "t_end", "step")
@@ -367,8 +396,11 @@ def _system_command(args: argparse.Namespace) -> int:
     if not args.system.is_file():
         raise UsageError(f"system file not found: {args.system}")
     out = check_writable(args.out or Path("results") / f"{args.system.stem}.csv")
-    result = run_ssp(args.system, args.coupling)
-    write_csv(result.frame, out)
+    try:
+        result = run_ssp(args.system, args.coupling)
+    except SystemFileError as exc:
+        raise UsageError(str(exc)) from exc
+    write_rows(result.rows, COLUMNS, out)
     if result.diverged:
         report_divergence(result)
         return EXIT_DIVERGED
@@ -404,15 +436,20 @@ def _animate_command(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    # Only what every command needs is imported here; sweep, report and run
+    # --system import their own modules and turn their errors into exit
+    # statuses, so that ``run`` starts fast.
     from .plant import PlantError
     from .results import ResultFileError
-    from .studies.sweep import SweepError, SweepSpecError
-    from .system import SystemFileError
 
     from .registry import ControllerFailure
 
+    argv = sys.argv[1:] if argv is None else list(argv)
+    # The first word that is not an option is the subcommand (the top level has
+    # no option that takes a value).
+    command = next((a for a in argv if not a.startswith("-")), None)
     try:
-        args = build_parser().parse_args(argv)
+        args = build_parser(command).parse_args(argv)
         if any(name == HELP for name, _ in getattr(args, "controller_param", [])):
             return _parameter_help(args)
         if args.command == "sweep":
@@ -435,11 +472,10 @@ def main(argv: list[str] | None = None) -> int:
         from .studies.compare import compare
         return compare(scenario, args.out_dir, backend=args.backend, fmu=args.fmu,
                        controllers=args.controllers, controller_params=_controller_params(args))
-    except (UsageError, ScenarioError, ResultFileError, SweepSpecError,
-            SystemFileError, ControllerSpecError) as exc:
+    except (UsageError, ScenarioError, ResultFileError, ControllerSpecError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except (PlantError, SweepError, ControllerFailure) as exc:
+    except (PlantError, ControllerFailure) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_FAILURE
     except KeyboardInterrupt:

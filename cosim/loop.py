@@ -16,9 +16,7 @@ discarded step) and empty controller columns, and the run stops there.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-
-import pandas as pd
+from dataclasses import dataclass, field
 
 from controllers import ControlDivergence
 
@@ -40,21 +38,37 @@ class RunResult:
 
     Attributes
     ----------
-    frame : pandas.DataFrame
-        One row per logged communication point, columns :data:`COLUMNS`.
+    rows : list of tuple
+        One tuple of floats per logged communication point, in the order of
+        :data:`COLUMNS`.
     diverged_at : float or None
         Time of the divergence row [s], None if the run reached t_end.
     reason : str
         Why it diverged ("" if it did not).
     """
 
-    frame: pd.DataFrame
+    rows: list
     diverged_at: float | None = None
     reason: str = ""
+    _frame: object = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def diverged(self) -> bool:
         return self.diverged_at is not None
+
+    @property
+    def frame(self):
+        """The rows as a pandas DataFrame, columns :data:`COLUMNS` (built on first use).
+
+        Built on demand: pandas costs a third of a second to import, more
+        than a ten-second run, and writing the CSV does not need it
+        (:func:`cosim.results.write_rows`).
+        """
+        if self._frame is None:
+            import pandas as pd
+
+            self._frame = pd.DataFrame(self.rows, columns=list(COLUMNS))
+        return self._frame
 
 
 def divergence_reason(y) -> str:
@@ -89,12 +103,15 @@ def run_closed_loop(scenario: Scenario, plant, start_time: float = 0.0) -> RunRe
     step = controller.step
     do_step = plant.do_step
     isfinite = math.isfinite
+    limit = THETA2_LIMIT
     diverged_at, reason = None, ""
+    # The common path of one step is written for speed: every name is local,
+    # the checks are inline, one row is one tuple.
     for k in range(n + 1):
         t = start_time + k * h
-        y = outputs()
-        if not (isfinite(y[0]) and isfinite(y[1]) and isfinite(y[2]) and isfinite(y[3])
-                and abs(y[1]) <= THETA2_LIMIT):
+        y0, y1, y2, y3 = y = outputs()
+        if not (isfinite(y0) and isfinite(y1) and isfinite(y2) and isfinite(y3)
+                and -limit <= y1 <= limit):
             diverged_at, reason = t, divergence_reason(y)
         else:
             try:
@@ -102,15 +119,16 @@ def run_closed_loop(scenario: Scenario, plant, start_time: float = 0.0) -> RunRe
             except ControlDivergence as exc:
                 diverged_at, reason = t, str(exc)
         if diverged_at is not None:
-            append((t, *y, _NAN, _NAN, _NAN, _NAN))
+            append((t, y0, y1, y2, y3, _NAN, _NAN, _NAN, _NAN))
             break
-        append((t, *y, u.tau, u.s, u.d_hat, u.kappa))
+        tau = u.tau
+        append((t, y0, y1, y2, y3, tau, u.s, u.d_hat, u.kappa))
         if k == n:
             break
-        if not do_step(t, h, u.tau):
+        if not do_step(t, h, tau):
             t_next = start_time + (k + 1) * h
             diverged_at = t_next
             reason = f"the plant discarded the step from t = {t:.10g} s"
             append((t_next, *(_NAN,) * 8))
             break
-    return RunResult(pd.DataFrame(rows, columns=list(COLUMNS)), diverged_at, reason)
+    return RunResult(rows, diverged_at, reason)

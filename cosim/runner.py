@@ -6,9 +6,9 @@ import sys
 from pathlib import Path
 
 from .config import Scenario
-from .loop import RunResult, run_closed_loop
+from .loop import COLUMNS, RunResult, run_closed_loop
 from .plant import FmuPlant, PythonPlant
-from .results import check_writable, write_csv
+from .results import check_writable, write_rows
 
 EXIT_OK, EXIT_DIVERGED = 0, 3
 
@@ -56,7 +56,7 @@ def run_to_csv(scenario: Scenario, out: Path, backend: str = "fmu",
     """Run ``scenario``, write its CSV to ``out``; exit status 0, or 3 if it diverged."""
     check_writable(out)
     result = simulate(scenario, backend, fmu, **plant_options)
-    write_csv(result.frame, out)
+    write_rows(result.rows, COLUMNS, out)
     if result.diverged:
         report_divergence(result)
         return EXIT_DIVERGED

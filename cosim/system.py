@@ -46,8 +46,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-import pandas as pd
-
 from controllers import Variant, gain_names
 from furuta_model import UNCERTAIN_PARAMETERS
 
@@ -464,7 +462,7 @@ def _master_loop(desc, n, coupling, instances, outputs_of, inputs_of, out_ports,
         if diverged_at is not None:
             rows.append((diverged_at, *(nan,) * 8))
             break
-    return RunResult(pd.DataFrame(rows, columns=list(COLUMNS)), diverged_at, reason)
+    return RunResult(rows, diverged_at, reason)
 
 
 def build_system_files(scenario: Scenario, fmu_dir: Path, dest: Path,
