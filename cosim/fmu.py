@@ -7,6 +7,14 @@ arrays and the raw FMI functions: a communication step costs a few C calls),
 ``doStep``, ``fmi2Reset`` and a ``close`` that always frees the instance and
 deletes the extracted files.
 
+An FMU's model description is parsed once per process, whatever number of
+instances are made of it (by content: a rebuilt FMU at the same path is read
+anew).  Each instance unzips its own copy of the archive (deleted by
+``close``): instances that shared one extracted folder, and so one loaded
+copy of the FMU's binary, corrupted the host's heap once in about twenty
+benchmark processes (glibc: "corrupted double-linked list"), which a separate
+copy per instance never did (the cause is not known).
+
 The project's FMUs never raise inside their slaves; they refuse a call by a
 message at status ``error`` (and fmi2Discard from doStep).  This class turns
 such a refusal into :class:`FmuError`, so a discard returned to the caller
@@ -20,11 +28,16 @@ class from the ``fmiVersion`` the FMU declares.
 from __future__ import annotations
 
 import ctypes
+import hashlib
 import shutil
 import sys
 from pathlib import Path
 
 _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+# The model descriptions of FMI 2.0 FMUs this process has parsed, by the SHA-256
+# of the FMU file.
+_DESCRIPTIONS: dict = {}
 
 
 class FmuError(RuntimeError):
@@ -48,17 +61,22 @@ class RealPort:
         self._get = instance.dll.fmi2GetReal
         self._set = instance.dll.fmi2SetReal
 
+    # get and set run at every communication step: the status test is inline
+    # and check() is called only to raise.
+
     def get(self) -> tuple:
         """The current values."""
-        self._instance.check("fmi2GetReal",
-                             self._get(self._component, self._vr, self._n, self._values))
-        return tuple(self._values)
+        status = self._get(self._component, self._vr, self._n, self._values)
+        if status > 1:
+            self._instance.check("fmi2GetReal", status)
+        return tuple(self._values[:])  # a slice is a list made in C: faster than tuple(array)
 
     def set(self, values) -> None:
         """Set the values (as many as names)."""
         self._values[:] = values
-        self._instance.check("fmi2SetReal",
-                             self._set(self._component, self._vr, self._n, self._values))
+        status = self._set(self._component, self._vr, self._n, self._values)
+        if status > 1:
+            self._instance.check("fmi2SetReal", status)
 
 
 class FmuInstance:
@@ -75,7 +93,7 @@ class FmuInstance:
     """
 
     def __init__(self, fmu_path, instance_name: str, log=stderr_log, required=()):
-        from fmpy import extract, read_model_description
+        from fmpy import extract
         from fmpy.fmi2 import FMU2Slave
 
         fmu_path = Path(fmu_path)
@@ -88,10 +106,7 @@ class FmuInstance:
         self.last_status = ""
         self._unzip_dir = None
         self._slave = None
-        try:
-            md = read_model_description(str(fmu_path), validate=False)
-        except Exception as exc:  # fmpy raises bare Exception for a bad archive
-            raise FmuError(f"cannot read {fmu_path}: {exc}") from exc
+        md = _model_description(fmu_path)
         if md.coSimulation is None:
             raise FmuError(f"{fmu_path} has no Co-Simulation interface")
         self.model_description = md
@@ -454,3 +469,21 @@ class Fmu3Instance:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def _model_description(fmu_path: Path):
+    """The model description of the FMU file, parsed once per content (SHA-256)."""
+    from fmpy import read_model_description
+
+    try:
+        digest = hashlib.sha256(fmu_path.read_bytes()).hexdigest()
+    except OSError as exc:
+        raise FmuError(f"cannot read {fmu_path}: {exc.strerror or exc}") from exc
+    md = _DESCRIPTIONS.get(digest)
+    if md is None:
+        try:
+            md = read_model_description(str(fmu_path), validate=False)
+        except Exception as exc:  # fmpy raises bare Exception for a bad archive
+            raise FmuError(f"cannot read {fmu_path}: {exc}") from exc
+        _DESCRIPTIONS[digest] = md
+    return md
