@@ -58,6 +58,7 @@ test: $(FMUS) $(SYSTEMS) $(FMU3)
 	$(PY) -m pytest
 
 bench: $(FMU)
+	$(PY) benchmarks/bench_startup.py
 	$(PY) benchmarks/bench_closed_loop.py
 	$(PY) benchmarks/bench_sweep.py
 

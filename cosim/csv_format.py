@@ -42,8 +42,6 @@ import itertools
 import math
 import re
 
-import orjson
-
 __all__ = ["fast_body", "reference_body"]
 
 # Rows formatted at a time: big enough that the per-chunk cost vanishes, small
@@ -86,6 +84,8 @@ def fast_body(rows, n_columns: int):
     mixes ints and floats is a float64 column in pandas, ``1.0``; the caller
     decides what a column is.)
     """
+    import orjson  # here: a command that writes no CSV does not import it (~5 ms)
+
     for start in range(0, len(rows), CHUNK_ROWS):
         chunk = rows[start:start + CHUNK_ROWS]
         text = orjson.dumps(chunk)
