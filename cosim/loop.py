@@ -51,6 +51,7 @@ class RunResult:
     diverged_at: float | None = None
     reason: str = ""
     _frame: object = field(default=None, init=False, repr=False, compare=False)
+    _columns: object = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def diverged(self) -> bool:
@@ -69,6 +70,20 @@ class RunResult:
 
             self._frame = pd.DataFrame(self.rows, columns=list(COLUMNS))
         return self._frame
+
+    def columns(self) -> dict:
+        """The rows as ``{column: numpy float64 array}``, the values of :attr:`frame`
+        (built on first use; read-only by convention).
+
+        For the many runs of a sweep: a fraction of the cost of the DataFrame.
+        """
+        if self._columns is None:
+            import numpy as np
+
+            table = np.array(self.rows, dtype=float).reshape(-1, len(COLUMNS))
+            self._columns = {c: np.ascontiguousarray(table[:, i])
+                             for i, c in enumerate(COLUMNS)}
+        return self._columns
 
 
 def divergence_reason(y) -> str:

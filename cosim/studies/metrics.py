@@ -19,34 +19,44 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pandas as pd
 
 #: Settling band of the pendulum angle [rad]: 1 degree.
 SETTLING_BAND = math.radians(1.0)
 
 
-def settling_time(frame: pd.DataFrame, band: float = SETTLING_BAND) -> float | None:
-    """First time after which |theta2| stays below ``band`` [rad] to the end of the run."""
-    outside = np.flatnonzero(~(np.abs(frame["theta2"].to_numpy()) < band))
-    t = frame["time"].to_numpy()
+def _column(table, name: str) -> np.ndarray:
+    """Column ``name`` of a DataFrame or of a ``{name: array}`` mapping, as float64."""
+    return np.asarray(table[name], dtype=float)
+
+
+def settling_time(frame, band: float = SETTLING_BAND) -> float | None:
+    """First time after which |theta2| stays below ``band`` [rad] to the end of the run.
+
+    ``frame``: the run's DataFrame, or its columns (``RunResult.columns()``).
+    """
+    outside = np.flatnonzero(~(np.abs(_column(frame, "theta2")) < band))
+    t = _column(frame, "time")
     if len(outside) == 0:
         return float(t[0])
     last = outside[-1]
     return None if last == len(t) - 1 else float(t[last + 1])
 
 
-def compute_metrics(frame: pd.DataFrame, theta1_ref: float = 0.0,
-                    diverged: bool = False) -> dict:
+def compute_metrics(frame, theta1_ref: float = 0.0, diverged: bool = False) -> dict:
     """The metrics of the module table for one run's rows.
 
-    For a diverged run the integrals cover the logged rows with a torque and
-    ``settling_time`` is None.
+    ``frame``: the run's DataFrame, or its columns (``RunResult.columns()``;
+    the same values, so the same metrics bit for bit: every sum is over new
+    contiguous arrays of the same values).  For a diverged run the integrals
+    cover the logged rows with a torque and ``settling_time`` is None.
     """
-    ok = frame.dropna(subset=["tau"])
-    t = ok["time"].to_numpy()
-    tau = ok["tau"].to_numpy()
-    e1 = np.abs(ok["theta1"].to_numpy() - theta1_ref)
-    e2 = np.abs(ok["theta2"].to_numpy())
+    tau_all = _column(frame, "tau")
+    theta1 = _column(frame, "theta1")
+    ok = ~np.isnan(tau_all)  # the rows with a torque (what dropna(subset=["tau"]) keeps)
+    t = _column(frame, "time")[ok]
+    tau = tau_all[ok]
+    e1 = np.abs(theta1[ok] - theta1_ref)
+    e2 = np.abs(_column(frame, "theta2")[ok])
     dt = np.diff(t)
     return {
         "settling_time": None if diverged else settling_time(frame),
@@ -54,5 +64,5 @@ def compute_metrics(frame: pd.DataFrame, theta1_ref: float = 0.0,
         "iae_theta2": float(np.sum(0.5 * (e2[1:] + e2[:-1]) * dt)),
         "int_tau2": float(np.sum(tau[:-1] ** 2 * dt)),
         "tv_tau": float(np.sum(np.abs(np.diff(tau)))),
-        "final_theta1": float(frame["theta1"].dropna().iloc[-1]),
+        "final_theta1": float(theta1[~np.isnan(theta1)][-1]),
     }

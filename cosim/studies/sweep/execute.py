@@ -44,11 +44,23 @@ _TIME_SLACK = 1e-9
 # a batch reaches the file when it returns, so an interruption loses at most
 # this much computation per worker (not a row of the file).
 _TARGET_TASK_SECONDS = 0.25
-# Rough cost of one communication step through the FMU [s] (benchmarks/bench_closed_loop.py).
-_STEP_COST_ESTIMATE = 40e-6
+# Rough cost of one communication step through the FMU in a sweep [s]
+# (benchmarks/bench_closed_loop.py: ~25 us per step without the CSV).
+_STEP_COST_ESTIMATE = 28e-6
 _MAX_BATCH = 32
+# What a LocalCluster's processes do besides the runs, made rare: on 2 cores
+# every CPU second of the master (scheduler, nannies, client) or of a worker's
+# event loop is taken from the simulations.  Measured with an idle cluster of 2
+# workers: the master used 30 ms of CPU per second with Dask's defaults and
+# 9 ms with these, each worker 19 ms and 4 ms.  The event-loop health check
+# (tick, every 20 ms by default in every server) costs most; work stealing is
+# not needed (batches of equal runs, queued on the scheduler); the nannies'
+# memory monitor and the system monitor need not sample 10 and 2 times a second.
 _LOCAL_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False,
-                         "distributed.admin.system-monitor.interval": "2s"}
+                         "distributed.admin.system-monitor.interval": "10s",
+                         "distributed.admin.tick.interval": "1s",
+                         "distributed.worker.memory.monitor-interval": "1s",
+                         "distributed.scheduler.work-stealing": False}
 
 
 def stabilized(result: RunResult, window: float = STABILIZED_WINDOW,
@@ -56,8 +68,9 @@ def stabilized(result: RunResult, window: float = STABILIZED_WINDOW,
     """True when the run did not diverge and |theta2| < ``band`` [rad] in the final ``window`` [s]."""
     if result.diverged:
         return False
-    t = result.frame["time"].to_numpy()
-    theta2 = result.frame["theta2"].to_numpy()
+    columns = result.columns()
+    t = columns["time"]
+    theta2 = columns["theta2"]
     last = t >= t[-1] - window - _TIME_SLACK
     return bool(np.all(np.abs(theta2[last]) < band))
 
@@ -70,7 +83,7 @@ def run_outcome(scenario: Scenario, plant) -> dict:
     """
     plant.reset()
     result = run_closed_loop(scenario, plant)
-    metrics = compute_metrics(result.frame, scenario.theta1_ref, result.diverged)
+    metrics = compute_metrics(result.columns(), scenario.theta1_ref, result.diverged)
     return {"stabilized": stabilized(result), "diverged_at": result.diverged_at, **metrics}
 
 
