@@ -8,13 +8,17 @@ It reports
 
 * the throughput [runs/s] of a sweep of ``--runs`` runs on a LocalCluster of
   1 and of 2 workers (cluster start-up excluded, best of ``--repeat``), and
-  the scaling 2 workers / 1 worker (goal >= 1.7 on 2 cores);
+  the scaling 2 workers / 1 worker of each of the ``--repeat`` rounds (the 1-
+  and 2-worker sweeps of a round run one after the other): their median and
+  range (goal: median >= 1.7 over five rounds on 2 cores);
 * the cost of one run: in the sweep (wall time x workers / runs), against the
   single-run loop on a reused FMU instance in this process (the same work
   without Dask) and against ``simulate`` (a fresh FMU instance per run, as
   ``python -m cosim run`` does);
 * the wall time of ``--big`` runs on 2 workers, cluster start-up included
-  (goal: 1000 runs in <= 60 s).
+  (goal: 1000 runs in <= 20 s).
+
+``--json`` prints the figures as one JSON object (``benchmarks/ab.py``).
 
 It asserts nothing: the numbers depend on the machine and its load; the
 CPU that other processes used during each best measurement is printed with it
@@ -25,6 +29,8 @@ quarter of its speed).
 from __future__ import annotations
 
 import argparse
+import json
+import statistics
 import sys
 import tempfile
 import time
@@ -80,28 +86,33 @@ def sweep_once(workers: int, spec: SweepSpec, fmu: Path, folder: Path):
     return summary, other
 
 
-def sweep_rates(spec: SweepSpec, fmu: Path, folder: Path, repeat: int) -> dict:
-    """{workers: (runs/s, wall time [s], stabilised runs, other load [cores])}, best of ``repeat``.
+def sweep_rates(spec: SweepSpec, fmu: Path, folder: Path, repeat: int) -> tuple[dict, list]:
+    """({workers: (runs/s, wall time [s], stabilised runs, other load [cores])} best of
+    ``repeat``, [scaling 2 / 1 workers of each round]).
 
     The 1- and 2-worker measurements alternate, so that a change of the
     machine's load during the benchmark affects both alike.
     """
-    best = {}
+    best, scalings = {}, []
     for _ in range(repeat):
+        walls = {}
         for workers in (1, 2):
             summary, other = sweep_once(workers, spec, fmu, folder)
+            walls[workers] = summary.wall_time
             if workers not in best or summary.wall_time < best[workers][0].wall_time:
                 best[workers] = (summary, other)
-    return {w: (s.done / s.wall_time, s.wall_time, s.stabilized, other)
-            for w, (s, other) in best.items()}
+        scalings.append(walls[1] / walls[2])
+    return ({w: (s.done / s.wall_time, s.wall_time, s.stabilized, other)
+             for w, (s, other) in best.items()}, scalings)
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=240, help="runs of the 1- and 2-worker sweeps")
     parser.add_argument("--big", type=int, default=1000, help="runs of the end-to-end sweep")
-    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--fmu", type=Path, default=ROOT / "build" / "FurutaPendulum.fmu")
+    parser.add_argument("--json", action="store_true", help="print the figures as JSON")
     args = parser.parse_args(argv)
 
     scenario = make_scenario("demo", t_end=T_END)
@@ -119,7 +130,7 @@ def main(argv=None) -> int:
     spec = spec_of(args.runs)
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
         folder = Path(tmp)
-        rates = sweep_rates(spec, args.fmu, folder, args.repeat)
+        rates, scalings = sweep_rates(spec, args.fmu, folder, args.repeat)
         big = spec_of(args.big)
         t0 = time.perf_counter()
         with open_executor(2) as executor:
@@ -127,6 +138,15 @@ def main(argv=None) -> int:
                                 progress=False)
         t_big = time.perf_counter() - t0
 
+    per_run = {w: w * wall / spec.n_runs for w, (_, wall, _, _) in rates.items()}
+    if args.json:
+        print(json.dumps({
+            "runs_per_s_1_worker": rates[1][0], "runs_per_s_2_workers": rates[2][0],
+            "scaling_median": statistics.median(scalings), "scaling_min": min(scalings),
+            "scaling_max": max(scalings), "reused_loop_ms": t_reused * 1e3,
+            "simulate_ms": t_fresh * 1e3, "big_runs": float(big.n_runs), "big_wall_s": t_big,
+            "other_cores_1": rates[1][3], "other_cores_2": rates[2][3]}))
+        return 0
     print(f"sweep of {spec.n_runs} closed-loop runs of {T_END:g} s (demo scenario, theta2(0) in "
           f"{list(THETA2_RANGE)} rad, 3 controllers), FMU, Dask LocalCluster, best of "
           f"{args.repeat}")
@@ -134,8 +154,8 @@ def main(argv=None) -> int:
         print(f"  {w} worker{'s' if w > 1 else ' '}               {rate:8.1f} runs/s   "
               f"{wall:7.2f} s   {w * wall / spec.n_runs * 1e3:6.1f} ms/run/worker   "
               f"(stabilised {stable}/{spec.n_runs}; other processes used {other:.2f} cores)")
-    print(f"  scaling 2 / 1 workers   {rates[2][0] / rates[1][0]:8.2f}x   (goal >= 1.7x)")
-    per_run = {w: w * wall / spec.n_runs for w, (_, wall, _, _) in rates.items()}
+    print(f"  scaling 2 / 1 workers   {statistics.median(scalings):8.2f}x median of "
+          f"{len(scalings)} rounds ({min(scalings):.2f}x to {max(scalings):.2f}x; goal >= 1.7x)")
     print(f"cost of one {T_END:g} s run")
     print(f"  single-run loop, reused FMU instance, no Dask   {t_reused * 1e3:6.1f} ms")
     print(f"  simulate(), fresh FMU instance per run          {t_fresh * 1e3:6.1f} ms")
@@ -145,7 +165,7 @@ def main(argv=None) -> int:
               f"{per_run[w] / t_fresh:4.2f}x simulate())")
     print(f"{big.n_runs} runs of {T_END:g} s on 2 workers, cluster start-up included: "
           f"{t_big:6.1f} s ({summary.done / summary.wall_time:.1f} runs/s in the sweep; "
-          f"goal <= 60 s for 1000)")
+          f"goal <= 20 s for 1000)")
     return 0
 
 

@@ -127,3 +127,17 @@ def test_output_over_a_link_or_device_is_refused(tmp_path):
     p = cosim("run", "--backend", "python", "--t-end", "0.1", "--out", "/dev/null",
               cwd=tmp_path)
     assert p.returncode == 2 and "not a regular file" in p.stderr
+
+
+def test_run_imports_no_pandas_plotting_dask_or_scipy(plant_fmu, tmp_path):
+    """``run``'s start-up: only what a run needs is imported (the CSV needs no pandas)."""
+    heavy = ("pandas", "matplotlib", "dask", "distributed", "scipy", "cosim.studies")
+    code = ("import sys; from cosim.cli import main; "
+            f"status = main(['run', '--t-end', '0.01', '--fmu', {str(plant_fmu)!r}, "
+            f"'--out', {str(tmp_path / 'r.csv')!r}]); "
+            f"print(status, sorted(m for m in {heavy!r} if m in sys.modules))")
+    p = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                       text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split() == ["0", "[]"]
+    assert len(pd.read_csv(tmp_path / "r.csv")) == 2
