@@ -34,9 +34,12 @@ def run_once(tree: Path, script: str, args: list[str]) -> dict:
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(
         [str(tree), str(tree / "fmu_src" / "embedded"), str(HERE)])
-    out = subprocess.run([sys.executable, str(HERE / script), "--json", *args], env=env,
-                         check=True, capture_output=True, text=True).stdout
-    return json.loads(out.strip().splitlines()[-1])
+    p = subprocess.run([sys.executable, str(HERE / script), "--json", *args], env=env,
+                       capture_output=True, text=True)
+    if p.returncode != 0:
+        raise RuntimeError(f"{script} on {tree} failed with status {p.returncode}:\n"
+                           f"{p.stderr[-3000:]}")
+    return json.loads(p.stdout.strip().splitlines()[-1])
 
 
 def best(name: str, values: list[float]) -> float:

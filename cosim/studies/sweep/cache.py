@@ -18,7 +18,6 @@ import tempfile
 import threading
 from pathlib import Path
 
-from cosim.fmu import release_extracted
 from cosim.plant import FmuPlant
 
 
@@ -73,14 +72,12 @@ def _drop_plant(digest: str) -> None:
 
 
 def release_plants() -> int:
-    """Free every cached FMU instance of this process and the extracted FMU; returns
-    how many instances."""
+    """Free every cached FMU instance of this process; returns how many."""
     with _PLANTS_LOCK:
         plants = list(_PLANTS.values())
         _PLANTS.clear()
     for plant in plants:
         plant.close()
-    release_extracted()  # cosim.fmu keeps an extracted FMU for the next instance
     return len(plants)
 
 
