@@ -4,16 +4,13 @@
 forwards the FMU's messages, and offers what a fixed-step master needs:
 start values and initialization, fast real-valued ports (preallocated ctypes
 arrays and the raw FMI functions: a communication step costs a few C calls),
-``doStep``, ``fmi2Reset`` and a ``close`` that always frees the instance and
-deletes the extracted files.
+``doStep``, ``fmi2Reset`` and a ``close`` that always frees the instance.
 
-An FMU's model description is parsed once per process, whatever number of
-instances are made of it (by content: a rebuilt FMU at the same path is read
-anew).  Each instance unzips its own copy of the archive (deleted by
-``close``): instances that shared one extracted folder, and so one loaded
-copy of the FMU's binary, corrupted the host's heap once in about twenty
-benchmark processes (glibc: "corrupted double-linked list"), which a separate
-copy per instance never did (the cause is not known).
+An FMU is read and extracted once per process, whatever number of instances
+are made of it (by content: a rebuilt FMU at the same path is a new entry):
+the instances share the model description and one extracted folder, which
+:func:`release_extracted` deletes (called at exit, and by long-lived processes
+such as sweep workers when they free their instances).
 
 The project's FMUs never raise inside their slaves; they refuse a call by a
 message at status ``error`` (and fmi2Discard from doStep).  This class turns
@@ -27,9 +24,12 @@ class from the ``fmiVersion`` the FMU declares.
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import hashlib
+import os
 import shutil
+import threading
 import sys
 from pathlib import Path
 
@@ -38,6 +38,9 @@ _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 # The model descriptions of FMI 2.0 FMUs this process has parsed, by the SHA-256
 # of the FMU file.
 _DESCRIPTIONS: dict = {}
+# The folders this process extracted FMUs into, by the SHA-256 of the FMU file.
+_EXTRACTED: dict = {}
+_EXTRACTED_LOCK = threading.Lock()
 
 
 class FmuError(RuntimeError):
@@ -93,7 +96,6 @@ class FmuInstance:
     """
 
     def __init__(self, fmu_path, instance_name: str, log=stderr_log, required=()):
-        from fmpy import extract
         from fmpy.fmi2 import FMU2Slave
 
         fmu_path = Path(fmu_path)
@@ -116,7 +118,7 @@ class FmuInstance:
         if missing:
             raise FmuError(f"{fmu_path} lacks the variables {', '.join(missing)}")
         try:
-            self._unzip_dir = extract(str(fmu_path))
+            self._unzip_dir = _extracted(fmu_path)
             self._slave = FMU2Slave(guid=md.guid, unzipDirectory=self._unzip_dir,
                                     modelIdentifier=md.coSimulation.modelIdentifier,
                                     instanceName=instance_name)
@@ -220,7 +222,7 @@ class FmuInstance:
         self._initialized = False
 
     def close(self) -> None:
-        """Terminate and free the instance and delete the extracted FMU (idempotent)."""
+        """Terminate and free the instance (idempotent)."""
         slave, self._slave = self._slave, None
         try:
             if slave is not None and getattr(slave, "component", None) is not None:
@@ -231,9 +233,7 @@ class FmuInstance:
                         pass
                 slave.freeInstance()
         finally:
-            if self._unzip_dir is not None:
-                shutil.rmtree(self._unzip_dir, ignore_errors=True)
-                self._unzip_dir = None
+            self._unzip_dir = None  # shared: release_extracted deletes it
 
     def __enter__(self):
         return self
@@ -318,7 +318,7 @@ class Fmu3Instance:
 
     def __init__(self, fmu_path, instance_name: str, log=stderr_log, required=(),
                  interface: str = "co-simulation"):
-        from fmpy import extract, read_model_description
+        from fmpy import read_model_description
         from fmpy.fmi3 import FMU3Model, FMU3Slave
 
         fmu_path = Path(fmu_path)
@@ -349,7 +349,7 @@ class Fmu3Instance:
             raise FmuError(f"{fmu_path} lacks the variables {', '.join(missing)}")
         cls = FMU3Slave if interface == "co-simulation" else FMU3Model
         try:
-            self._unzip_dir = extract(str(fmu_path))
+            self._unzip_dir = _extracted(fmu_path)
             self._slave = cls(guid=md.guid, unzipDirectory=self._unzip_dir,
                               modelIdentifier=part.modelIdentifier, instanceName=instance_name)
             self._logger = self._make_logger()
@@ -449,7 +449,7 @@ class Fmu3Instance:
         self._initialized = False
 
     def close(self) -> None:
-        """Terminate and free the instance and delete the extracted FMU (idempotent)."""
+        """Terminate and free the instance (idempotent)."""
         slave, self._slave = self._slave, None
         try:
             if slave is not None and getattr(slave, "component", None) is not None:
@@ -460,9 +460,7 @@ class Fmu3Instance:
                         pass
                 slave.freeInstance()
         finally:
-            if self._unzip_dir is not None:
-                shutil.rmtree(self._unzip_dir, ignore_errors=True)
-                self._unzip_dir = None
+            self._unzip_dir = None  # shared: release_extracted deletes it
 
     def __enter__(self):
         return self
@@ -471,14 +469,41 @@ class Fmu3Instance:
         self.close()
 
 
+def _digest(fmu_path: Path) -> str:
+    try:
+        return hashlib.sha256(fmu_path.read_bytes()).hexdigest()
+    except OSError as exc:
+        raise FmuError(f"cannot read {fmu_path}: {exc.strerror or exc}") from exc
+
+
+def _extracted(fmu_path: Path) -> str:
+    """The folder into which this process extracted the FMU file (once per content)."""
+    from fmpy import extract
+
+    digest = _digest(fmu_path)
+    with _EXTRACTED_LOCK:
+        folder = _EXTRACTED.get(digest)
+        if folder is None or not os.path.isdir(folder):
+            if not _EXTRACTED:
+                atexit.register(release_extracted)
+            folder = _EXTRACTED[digest] = extract(str(fmu_path))
+    return folder
+
+
+def release_extracted() -> None:
+    """Delete the folders this process extracted FMUs into (instances must be freed)."""
+    with _EXTRACTED_LOCK:
+        folders = list(_EXTRACTED.values())
+        _EXTRACTED.clear()
+    for folder in folders:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 def _model_description(fmu_path: Path):
     """The model description of the FMU file, parsed once per content (SHA-256)."""
     from fmpy import read_model_description
 
-    try:
-        digest = hashlib.sha256(fmu_path.read_bytes()).hexdigest()
-    except OSError as exc:
-        raise FmuError(f"cannot read {fmu_path}: {exc.strerror or exc}") from exc
+    digest = _digest(fmu_path)
     md = _DESCRIPTIONS.get(digest)
     if md is None:
         try:

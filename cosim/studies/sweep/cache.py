@@ -18,6 +18,7 @@ import tempfile
 import threading
 from pathlib import Path
 
+from cosim.fmu import release_extracted
 from cosim.plant import FmuPlant
 
 
@@ -72,12 +73,14 @@ def _drop_plant(digest: str) -> None:
 
 
 def release_plants() -> int:
-    """Free every cached FMU instance of this process; returns how many."""
+    """Free every cached FMU instance of this process and the extracted FMUs; returns
+    how many instances."""
     with _PLANTS_LOCK:
         plants = list(_PLANTS.values())
         _PLANTS.clear()
     for plant in plants:
         plant.close()
+    release_extracted()  # cosim.fmu keeps each extracted FMU for the next instance
     return len(plants)
 
 
