@@ -82,7 +82,58 @@ class RealPort:
             self._instance.check("fmi2SetReal", status)
 
 
-class FmuInstance:
+class _Instance:
+    """What the FMI 2.0 and 3.0 instances share: stepping, reset, close.
+
+    A subclass sets ``_FMI`` (the prefix of the FMI functions), ``dll``,
+    ``component``, ``_do_step`` and ``_step_args`` (doStep's arguments after
+    the step size), and provides ``check``.
+    """
+
+    _FMI = ""
+
+    def do_step(self, t: float, h: float) -> bool:
+        """doStep(t, h): True when done, False when discarded (not a refusal)."""
+        self.last_status = ""
+        status = self._do_step(self.component, t, h, *self._step_args)
+        if status == 0:
+            return True
+        if status == 2 and self.last_status not in ("error", "fatal"):
+            return False
+        if status == 2:
+            raise FmuError(f"{self.name}: {self.last_message}")
+        self.check(f"{self._FMI}DoStep", status)
+        return True
+
+    def reset(self) -> None:
+        """Reset: the instance is as after instantiation, ready for ``initialize``."""
+        self.last_message = ""
+        self.last_status = ""
+        self.check(f"{self._FMI}Reset", getattr(self.dll, f"{self._FMI}Reset")(self.component))
+        self._initialized = False
+
+    def close(self) -> None:
+        """Terminate and free the instance (idempotent)."""
+        slave, self._slave = self._slave, None
+        try:
+            if slave is not None and getattr(slave, "component", None) is not None:
+                if self._initialized:  # Terminate is allowed after initialization only
+                    try:
+                        slave.terminate()
+                    except Exception:  # an instance in error state may refuse
+                        pass
+                slave.freeInstance()
+        finally:
+            self._unzip_dir = None  # shared: release_extracted deletes it
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class FmuInstance(_Instance):
     """An FMI 2.0 CS instance of the FMU at ``fmu_path``.
 
     Parameters
@@ -94,6 +145,8 @@ class FmuInstance:
     required : iterable of str
         Variable names the FMU must have (checked before instantiation).
     """
+
+    _FMI = "fmi2"
 
     def __init__(self, fmu_path, instance_name: str, log=stderr_log, required=()):
         from fmpy.fmi2 import FMU2Slave
@@ -130,6 +183,7 @@ class FmuInstance:
         self.dll = self._slave.dll
         self.component = self._slave.component
         self._do_step = self.dll.fmi2DoStep
+        self._step_args = (1,)  # noSetFMUStatePriorToCurrentPoint: no rollback
 
     @property
     def slave(self):
@@ -202,45 +256,6 @@ class FmuInstance:
         if self.last_status in ("error", "fatal"):
             raise FmuError(f"{self.name}: {self.last_message}")
 
-    def do_step(self, t: float, h: float) -> bool:
-        """fmi2DoStep(t, h): True when done, False when discarded (not a refusal)."""
-        self.last_status = ""
-        status = self._do_step(self.component, t, h, 1)
-        if status == 0:
-            return True
-        if status == 2 and self.last_status not in ("error", "fatal"):
-            return False
-        if status == 2:
-            raise FmuError(f"{self.name}: {self.last_message}")
-        self.check("fmi2DoStep", status)
-        return True
-
-    def reset(self) -> None:
-        """fmi2Reset: the instance is as after instantiation, ready for ``initialize``."""
-        self.last_message = ""
-        self.check("fmi2Reset", self.dll.fmi2Reset(self.component))
-        self._initialized = False
-
-    def close(self) -> None:
-        """Terminate and free the instance (idempotent)."""
-        slave, self._slave = self._slave, None
-        try:
-            if slave is not None and getattr(slave, "component", None) is not None:
-                if self._initialized:  # fmi2Terminate is allowed after initialization only
-                    try:
-                        slave.terminate()
-                    except Exception:  # an instance in error state may refuse
-                        pass
-                slave.freeInstance()
-        finally:
-            self._unzip_dir = None  # shared: release_extracted deletes it
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
 
 # -- FMI 3.0 -----------------------------------------------------------------
 
@@ -305,7 +320,7 @@ class Float64Port:
                              self._set(self._component, self._vr, n, self._values, n))
 
 
-class Fmu3Instance:
+class Fmu3Instance(_Instance):
     """An FMI 3.0 instance through fmpy, Co-Simulation by default.
 
     The same methods as :class:`FmuInstance`; ``interface="model-exchange"``
@@ -315,6 +330,8 @@ class Fmu3Instance:
     :class:`FmuError`, also from calls whose status pythonfmu3 leaves at OK
     (it has no way to return another from Python).
     """
+
+    _FMI = "fmi3"
 
     def __init__(self, fmu_path, instance_name: str, log=stderr_log, required=(),
                  interface: str = "co-simulation"):
@@ -427,46 +444,6 @@ class Fmu3Instance:
             raise FmuError(f"{self.name}: {exc}{detail}") from exc
         if self.last_status in ("error", "fatal"):
             raise FmuError(f"{self.name}: {self.last_message}")
-
-    def do_step(self, t: float, h: float) -> bool:
-        """fmi3DoStep(t, h): True when done, False when discarded (not a refusal)."""
-        self.last_status = ""
-        status = self._do_step(self.component, t, h, *self._step_args)
-        if status == 0:
-            return True
-        if status == 2 and self.last_status not in ("error", "fatal"):
-            return False
-        if status == 2:
-            raise FmuError(f"{self.name}: {self.last_message}")
-        self.check("fmi3DoStep", status)
-        return True
-
-    def reset(self) -> None:
-        """fmi3Reset: the instance is as after instantiation, ready for ``initialize``."""
-        self.last_message = ""
-        self.last_status = ""
-        self.check("fmi3Reset", self.dll.fmi3Reset(self.component))
-        self._initialized = False
-
-    def close(self) -> None:
-        """Terminate and free the instance (idempotent)."""
-        slave, self._slave = self._slave, None
-        try:
-            if slave is not None and getattr(slave, "component", None) is not None:
-                if self._initialized:  # fmi3Terminate is allowed after initialization only
-                    try:
-                        slave.terminate()
-                    except Exception:  # an instance in error state may refuse
-                        pass
-                slave.freeInstance()
-        finally:
-            self._unzip_dir = None  # shared: release_extracted deletes it
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
 
 
 def _digest(fmu_path: Path) -> str:

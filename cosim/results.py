@@ -47,19 +47,18 @@ def check_writable(path: Path) -> Path:
 
 
 @contextmanager
-def atomic_open(path, mode: str = "w", **open_kwargs):
-    """Open a temporary file beside ``path``; on success it replaces ``path``.
+def atomic_path(path, suffix: str = ".tmp"):
+    """A temporary path beside ``path`` that replaces ``path`` on success.
 
-    A reader never sees a half-written file, and an error (or Ctrl-C) leaves
-    ``path`` as it was.  The file gets the mode ``open()`` would give it.
+    For writers that take a file name (a movie writer, say).  A reader never
+    sees a half-written file, and an error (or Ctrl-C) leaves ``path`` as it
+    was.  The file gets the mode ``open()`` would give it.
     """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
+    os.close(fd)
     try:
-        with os.fdopen(fd, mode, **open_kwargs) as f:
-            yield f
-            f.flush()
-            os.fsync(f.fileno())
+        yield Path(tmp)
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600
         os.replace(tmp, path)
     except BaseException:
@@ -68,6 +67,19 @@ def atomic_open(path, mode: str = "w", **open_kwargs):
         except FileNotFoundError:
             pass
         raise
+
+
+@contextmanager
+def atomic_open(path, mode: str = "w", **open_kwargs):
+    """Open a temporary file beside ``path``; on success it replaces ``path``.
+
+    See :func:`atomic_path`; the data reach the disk (fsync) before the rename.
+    """
+    with atomic_path(path) as tmp:
+        with open(tmp, mode, **open_kwargs) as f:
+            yield f
+            f.flush()
+            os.fsync(f.fileno())
 
 
 def header_line(columns) -> str:

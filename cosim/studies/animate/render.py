@@ -7,18 +7,15 @@ temporary file beside ``--out`` and renames it, so a failure leaves nothing.
 from __future__ import annotations
 
 import math
-import os
 import sys
-import tempfile
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 from matplotlib import animation
 from PIL import Image
 
-from cosim.results import ResultFileError, check_writable
+from cosim.results import ResultFileError, atomic_path, check_writable
 from furuta_model import PendulumParameters
 
 from .runs import AnimationError, frame_times, read_track
@@ -90,25 +87,6 @@ def make_writer(suffix: str, fps: int):
     return PalettePillowWriter(fps=fps)
 
 
-@contextmanager
-def _atomic_path(path: Path):
-    """A temporary path beside ``path`` (same extension) that replaces it on success."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes 0600
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-
-
 @dataclass(frozen=True)
 class AnimationSummary:
     """What :func:`animate` wrote: path, frame count, image size [px], render time [s]."""
@@ -160,7 +138,7 @@ def animate(paths, out, labels=None, fps: int = DEFAULT_FPS, speed: float = 1.0,
     for panel in panels:
         panel.rows = panel.track.rows_at(times)
     decimals = stamp_decimals(fps, speed)
-    with _atomic_path(out) as tmp:
+    with atomic_path(out, suffix=out.suffix) as tmp:
         with writer.saving(fig, str(tmp), DPI):
             for n, t in enumerate(times):
                 draw_frame(panels, stamp, params, n, float(t), speed, decimals)
