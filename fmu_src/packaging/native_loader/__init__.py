@@ -66,6 +66,27 @@ def build_libpython() -> tuple[str, str]:
 
 # -- generating the forwarders -------------------------------------------------
 
+#: FMI 3.0 functions that pythonfmu3 0.3 implements by throwing a C++ exception
+#: through the C interface (std::terminate: the host aborts).  The loader
+#: answers them itself: a message at status error to the instance's logger and
+#: fmi3Error (NULL for the instantiation), never a call into the binary.
+PYTHONFMU3_ABORTING = {
+    **{f"fmi3{op}{t}": f"this FMU has no {t} variables"
+       for op in ("Get", "Set") for t in ("Float32", "Int8", "UInt8", "Int16", "UInt16",
+                                           "Binary", "Clock")},
+    **{f"fmi3{op}{what}": "this FMU has no clocks"
+       for op in ("Get", "Set") for what in ("IntervalDecimal", "IntervalFraction",
+                                              "ShiftDecimal", "ShiftFraction")},
+    "fmi3ActivateModelPartition": "this FMU has no clocks (no Scheduled Execution)",
+    "fmi3EvaluateDiscreteStates": "this FMU has no discrete states",
+    "fmi3GetAdjointDerivative": "this FMU provides no adjoint derivatives",
+    "fmi3GetNumberOfVariableDependencies": "this FMU declares its dependencies in the "
+                                           "modelDescription only",
+    "fmi3GetVariableDependencies": "this FMU declares its dependencies in the "
+                                   "modelDescription only",
+    "fmi3InstantiateScheduledExecution": "this FMU has no Scheduled Execution interface",
+}
+
 _TYPEDEF = re.compile(r"typedef\s+([\w\s\*]+?)\s*\b(fmi[23]\w+)TYPE\s*\(([^)]*)\)\s*;", re.S)
 _SPECIAL = {
     "fmi2GetTypesPlatform", "fmi2GetVersion", "fmi2Instantiate",
@@ -100,8 +121,14 @@ def function_types(header: str) -> dict[str, tuple[str, list[tuple[str, bool]]]]
     return found
 
 
-def forwarders_source(fmi: int, exported: list[str], header: str, backend_name: str) -> str:
-    """C source of the loader's FMI functions for an ``fmi``-version binary."""
+def forwarders_source(fmi: int, exported: list[str], header: str, backend_name: str,
+                      refused: dict[str, str] | None = None) -> str:
+    """C source of the loader's FMI functions for an ``fmi``-version binary.
+
+    ``refused`` maps functions the loader answers itself (see
+    :data:`PYTHONFMU3_ABORTING`) to the reason it logs.
+    """
+    refused = {n: r for n, r in (refused or {}).items() if n in exported}
     types = function_types(header)
     unknown = sorted(set(exported) - set(types))
     if unknown:
@@ -122,11 +149,20 @@ def forwarders_source(fmi: int, exported: list[str], header: str, backend_name: 
         resolve.append(f'    if (!(p_{name} = ({name}TYPE *)furuta_backend_symbol(backend, "{name}"))) '
                        f'missing = "{name}";')
         lines.append(f"#define HAVE_{name} 1")
+        if name in refused:
+            lines.append(f"#define REFUSE_{name} {_c_string(refused[name])}")
         if name in _SPECIAL:
             continue
         args = ", ".join(f"a{i}" for i in range(len(params)))
         decl = ", ".join(f"{t} a{i}{'[]' if arr else ''}" for i, (t, arr) in enumerate(params))
-        if ret == "void":
+        if name in refused:
+            if ret != status or not params or params[0][0] != f"fmi{fmi}Instance":
+                raise LoaderBuildError(f"{name} cannot be refused by the loader")
+            unused = "".join(f"    (void)a{i};\n" for i in range(1, len(params)))
+            body = f'{unused}    refuse(a0, "{name}", REFUSE_{name});\n    return fmi{fmi}Error;'
+        elif name == "fmi3FreeInstance":
+            body = "    forget_instance(a0);\n    if (p_fmi3FreeInstance) p_fmi3FreeInstance(a0);"
+        elif ret == "void":
             body = f"    if (p_{name}) p_{name}({args});"
         elif ret == status:
             body = f"    return p_{name} ? p_{name}({args}) : {status[:-6]}Error;"
@@ -166,7 +202,8 @@ def fmi_headers() -> Path:
     return Path(fmpy.__file__).resolve().parent / "c-code"
 
 
-def compile_loader(backend: Path, fmi: int, backend_name: str, out: Path) -> None:
+def compile_loader(backend: Path, fmi: int, backend_name: str, out: Path,
+                   refused: dict[str, str] | None = None) -> None:
     """Compile the loader for the pythonfmu binary ``backend`` into ``out``."""
     compiler = os.environ.get("CC", "gcc")
     if shutil.which(compiler) is None:
@@ -174,7 +211,8 @@ def compile_loader(backend: Path, fmi: int, backend_name: str, out: Path) -> Non
                                "needs gcc at build time (Debian: apt-get install gcc)")
     headers = fmi_headers()
     header = (headers / f"fmi{fmi}FunctionTypes.h").read_text()
-    source = forwarders_source(fmi, _exported_fmi_functions(backend), header, backend_name)
+    source = forwarders_source(fmi, _exported_fmi_functions(backend), header, backend_name,
+                               refused)
     libpython, home = build_libpython()
     with tempfile.TemporaryDirectory(prefix="loader-") as tmp:
         generated = Path(tmp) / f"loader_fmi{fmi}.c"
@@ -195,8 +233,15 @@ def compile_loader(backend: Path, fmi: int, backend_name: str, out: Path) -> Non
 
 # -- rewriting the FMU -----------------------------------------------------------
 
-def install_loader(fmu: Path, model_identifier: str, fmi: int) -> None:
-    """Replace ``<linux binaries>/<id>.so`` of ``fmu`` by the loader (in place, atomically)."""
+def install_loader(fmu: Path, model_identifier: str, fmi: int,
+                   refused: dict[str, str] | None = None) -> None:
+    """Replace ``<linux binaries>/<id>.so`` of ``fmu`` by the loader (in place, atomically).
+
+    ``refused``: functions the loader answers with an error itself instead of
+    forwarding them (default: for FMI 3.0, :data:`PYTHONFMU3_ABORTING`).
+    """
+    if refused is None:
+        refused = PYTHONFMU3_ABORTING if fmi == 3 else {}
     fmu = Path(fmu)
     platform_dir = PLATFORM_DIRS[fmi]
     original = f"{platform_dir}/{model_identifier}.so"
@@ -209,7 +254,7 @@ def install_loader(fmu: Path, model_identifier: str, fmi: int) -> None:
             backend = tmp / backend_name
             backend.write_bytes(zin.read(original))
             loader = tmp / f"{model_identifier}.so"
-            compile_loader(backend, fmi, backend_name, loader)
+            compile_loader(backend, fmi, backend_name, loader, refused)
             rewritten = tmp / fmu.name
             with zipfile.ZipFile(rewritten, "w", zipfile.ZIP_DEFLATED) as zout:
                 for item in zin.infolist():

@@ -6,6 +6,8 @@
  */
 #include "loader_common.inc"
 
+#include <stdlib.h>
+
 EXPORT const char *fmi3GetVersion(void) { return "3.0"; }
 
 static void log_refusal(fmi3InstanceEnvironment environment, fmi3LogMessageCallback log,
@@ -15,6 +17,67 @@ static void log_refusal(fmi3InstanceEnvironment environment, fmi3LogMessageCallb
         log(environment, fmi3Error, "logStatusError", why);  /* not a format in FMI 3 */
     else
         fprintf(stderr, "[%s] error: %s\n", instance_name ? instance_name : "", why);
+}
+
+/*
+ * The logger of each live instance, for the functions the loader answers itself
+ * (REFUSE_*: pythonfmu3 implements them by throwing a C++ exception through the
+ * C interface, which aborts the host).
+ */
+typedef struct Known {
+    fmi3Instance instance;
+    fmi3InstanceEnvironment environment;
+    fmi3LogMessageCallback log;
+    struct Known *next;
+} Known;
+
+static Known *known;
+static pthread_mutex_t known_lock = PTHREAD_MUTEX_INITIALIZER;
+
+static fmi3Instance remember_instance(fmi3Instance instance, fmi3InstanceEnvironment environment,
+                                      fmi3LogMessageCallback log)
+{
+    Known *entry = instance ? malloc(sizeof *entry) : NULL;
+    if (entry) {
+        *entry = (Known){instance, environment, log, NULL};
+        pthread_mutex_lock(&known_lock);
+        entry->next = known;
+        known = entry;
+        pthread_mutex_unlock(&known_lock);
+    }
+    return instance;
+}
+
+static void forget_instance(fmi3Instance instance)
+{
+    pthread_mutex_lock(&known_lock);
+    for (Known **p = &known; *p; p = &(*p)->next) {
+        if ((*p)->instance == instance) {
+            Known *gone = *p;
+            *p = gone->next;
+            free(gone);
+            break;
+        }
+    }
+    pthread_mutex_unlock(&known_lock);
+}
+
+static void refuse(fmi3Instance instance, const char *function, const char *reason)
+{
+    char why[512];
+    snprintf(why, sizeof why, "%s refused: %s", function, reason);
+    fmi3InstanceEnvironment environment = NULL;
+    fmi3LogMessageCallback log = NULL;
+    pthread_mutex_lock(&known_lock);
+    for (Known *k = known; k; k = k->next) {
+        if (k->instance == instance) {
+            environment = k->environment;
+            log = k->log;
+            break;
+        }
+    }
+    pthread_mutex_unlock(&known_lock);
+    log_refusal(environment, log, "", why);
 }
 
 #ifdef HAVE_fmi3InstantiateCoSimulation
@@ -30,10 +93,10 @@ EXPORT fmi3Instance fmi3InstantiateCoSimulation(
         log_refusal(instanceEnvironment, logMessage, instanceName, why);
         return NULL;
     }
-    return p_fmi3InstantiateCoSimulation(
+    return remember_instance(p_fmi3InstantiateCoSimulation(
         instanceName, instantiationToken, resourcePath, visible, loggingOn, eventModeUsed,
         earlyReturnAllowed, requiredIntermediateVariables, nRequiredIntermediateVariables,
-        instanceEnvironment, logMessage, intermediateUpdate);
+        instanceEnvironment, logMessage, intermediateUpdate), instanceEnvironment, logMessage);
 }
 #endif
 
@@ -48,8 +111,10 @@ EXPORT fmi3Instance fmi3InstantiateModelExchange(
         log_refusal(instanceEnvironment, logMessage, instanceName, why);
         return NULL;
     }
-    return p_fmi3InstantiateModelExchange(instanceName, instantiationToken, resourcePath,
-                                          visible, loggingOn, instanceEnvironment, logMessage);
+    return remember_instance(
+        p_fmi3InstantiateModelExchange(instanceName, instantiationToken, resourcePath, visible,
+                                       loggingOn, instanceEnvironment, logMessage),
+        instanceEnvironment, logMessage);
 }
 #endif
 
@@ -60,6 +125,14 @@ EXPORT fmi3Instance fmi3InstantiateScheduledExecution(
     fmi3LogMessageCallback logMessage, fmi3ClockUpdateCallback clockUpdate,
     fmi3LockPreemptionCallback lockPreemption, fmi3UnlockPreemptionCallback unlockPreemption)
 {
+#ifdef REFUSE_fmi3InstantiateScheduledExecution
+    (void)instantiationToken, (void)resourcePath, (void)visible, (void)loggingOn;
+    (void)clockUpdate, (void)lockPreemption, (void)unlockPreemption;
+    log_refusal(instanceEnvironment, logMessage, instanceName,
+                "fmi3InstantiateScheduledExecution refused: "
+                REFUSE_fmi3InstantiateScheduledExecution);
+    return NULL;
+#endif
     char why[WHY_SIZE];
     if (!ensure_backend(why, sizeof why)) {
         log_refusal(instanceEnvironment, logMessage, instanceName, why);
