@@ -17,7 +17,8 @@ from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability
 from pythonfmu.enums import Fmi2Status
 
 from furuta_fmu_common import AUTHOR, LICENSE, NOT_INITIALIZED, read_setup, step_problem
-from furuta_fmu_support import DEFAULT_EXPERIMENT, offset_find_class_decref, register_real
+from furuta_fmu_support import (DEFAULT_EXPERIMENT, RefusingAccess, offset_find_class_decref,
+                                register_real)
 from furuta_model import (INPUT_INFO, STATE_INFO, ParameterError, PendulumParameters,
                           PendulumState, advance, parameter_info, parameter_names)
 
@@ -30,7 +31,7 @@ offset_find_class_decref(globals())
 DEFAULT_INITIAL_STATE = PendulumState(theta1=0.0, theta2=0.4, omega1=0.0, omega2=0.0)
 
 
-class FurutaPendulum(Fmi2Slave):
+class FurutaPendulum(RefusingAccess, Fmi2Slave):
     """Damped Furuta pendulum with an internal 200 Hz classic RK4."""
 
     author = AUTHOR

@@ -28,7 +28,8 @@ from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, In
 from pythonfmu.enums import Fmi2Status
 
 from furuta_fmu_common import AUTHOR, LICENSE, time_problem
-from furuta_fmu_support import DEFAULT_EXPERIMENT, offset_find_class_decref, register_real
+from furuta_fmu_support import (DEFAULT_EXPERIMENT, RefusingAccess, offset_find_class_decref,
+                                register_real)
 from controllers import (ControlOutput, ControllerError, ControllerGains, SingularControlError,
                          SlidingModeController, Variant, gain_info, gain_names)
 from furuta_model import (STATE_INFO, UNCERTAIN_PARAMETERS, ParameterError,
@@ -55,7 +56,7 @@ OUTPUTS = {
 _STEP_RELATIVE_TOLERANCE = 1e-9
 
 
-class SmcAnnController(Fmi2Slave):
+class SmcAnnController(RefusingAccess, Fmi2Slave):
     """Sliding mode controller of the Furuta pendulum, with optional RBF compensator."""
 
     author = AUTHOR
