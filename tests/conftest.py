@@ -28,3 +28,28 @@ def plant_fmu() -> Path:
     if not PLANT_FMU.is_file():
         pytest.skip(f"{PLANT_FMU} not built: run 'make fmu' (make test does it)")
     return PLANT_FMU
+
+
+GOLDEN_GENERATOR = ROOT / "tests" / "golden" / "generate_golden.py"
+
+
+def load_golden_generator():
+    """The independent golden generator as a module (it imports nothing of the project)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("generate_golden", GOLDEN_GENERATOR)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)  # module level imports only math, sys, pathlib
+    return module
+
+
+@pytest.fixture(scope="session")
+def golden_generator():
+    """``tests/golden/generate_golden.py``: an oracle written without the project's code."""
+    return load_golden_generator()
+
+
+@pytest.fixture(scope="session")
+def golden_equations(golden_generator):
+    """(accel, mass, force) of the generator's sympy derivation from the Lagrangian."""
+    return golden_generator.derive_equations()
