@@ -50,7 +50,7 @@ def test_paper_preset_diverges_with_exit_3_and_keeps_the_csv(plant_fmu, tmp_path
     assert last[["tau", "s", "d_hat", "kappa"]].isna().all()
     assert abs(last["theta2"]) > 3.14159 / 2
     assert not frame.iloc[:-1].isna().any().any()
-    assert last["time"] < 0.2
+    assert last["time"] <= 0.1 + 1e-12  # README: every variant diverges within 0.1 s
 
 
 def test_explicit_flags_override_the_preset(tmp_path):

@@ -9,7 +9,9 @@ controller and the master loop from the issue's specification.  Per scenario:
                     the project's integrator spec, so only rounding differs;
 ``<name>_ivp.csv``  solve_ivp DOP853 (rtol 1e-11, atol 1e-12) per 10 ms step
                     with the torque held: the exact sampled-data loop, which
-                    the project misses by its RK4 truncation error.
+                    the project misses by its RK4 truncation error (smc-sgn:
+                    while no switching decision is within that error, see
+                    :func:`robust_switching_rows`).
 
 Each column is compared with ``atol = TOL * max |golden column|`` (the columns
 span 0.2 rad to 30 rad/s, so one absolute tolerance would not fit all).
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import re
 from functools import lru_cache
 from pathlib import Path
 
@@ -62,8 +65,10 @@ IVP_GOLDEN_TOL = 1e-3
 # Times are k * h in both implementations: equal up to rounding of k * h.
 TIME_ATOL = 1e-12
 
-#: The paper preset must diverge before this time [s] (issue 2: "within 0.2 s").
-PAPER_DIVERGENCE_BEFORE = 0.2
+#: The paper preset must diverge by this time [s]: the README's "every variant
+#: diverges within 0.1 s" (each does at t = 0.1 s, |theta2| ~ 10 rad after the
+#: first 0.1 s of saturated torque).
+PAPER_DIVERGENCE_BY = 0.1
 
 CONTROLLER_COLUMNS = ["tau", "s", "d_hat", "kappa"]
 
@@ -98,7 +103,9 @@ def _golden(name: str, method: str) -> pd.DataFrame:
     return pd.read_csv(path)
 
 
-def _compare(frame: pd.DataFrame, golden: pd.DataFrame, tol: float, label: str) -> None:
+def _compare(frame: pd.DataFrame, golden: pd.DataFrame, tol: float, label: str,
+             rows: int | None = None) -> None:
+    """Compare every column; only the first ``rows`` rows if given (tolerance from all)."""
     assert list(golden.columns) == list(COLUMNS)
     assert list(frame.columns) == list(COLUMNS)
     assert len(frame) == len(golden), f"{label}: {len(frame)} rows, golden {len(golden)}"
@@ -107,8 +114,27 @@ def _compare(frame: pd.DataFrame, golden: pd.DataFrame, tol: float, label: str) 
     for col in COLUMNS[1:]:
         ref = golden[col].to_numpy()
         atol = tol * np.abs(ref).max()  # exact comparison for an all-zero column
-        assert_allclose(frame[col].to_numpy(), ref, rtol=0, atol=atol,
+        assert_allclose(frame[col].to_numpy()[:rows], ref[:rows], rtol=0, atol=atol,
                         err_msg=f"{label}: column {col}")
+
+
+def robust_switching_rows(golden: pd.DataFrame, tol: float) -> int:
+    """Rows of an smc-sgn run whose switching sgn(s) a deviation of ``tol`` cannot flip.
+
+    With sgn, a difference in s as small as the truncation tolerance flips the
+    torque by 2 kappa / M_s wherever |s| is below it, and the runs part (the
+    golden sets themselves do, rk4 against solve_ivp, at t = 8.43 s where
+    |s| = 4.9e-6); so the comparison stops at the first row with
+    |s| < tol * max |s| (demo_smc_sgn: 1.67 s).
+    """
+    s = np.abs(golden["s"].to_numpy())
+    ambiguous = np.flatnonzero(s < tol * s.max())
+    return int(ambiguous[0]) if len(ambiguous) else len(s)
+
+
+# The smc-sgn comparison with solve_ivp must still cover the transient: at
+# least this many rows (1 s) before the first ambiguous switching decision.
+MIN_ROBUST_ROWS = 100
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -122,8 +148,13 @@ def test_matches_independent_rk4(name, backend):
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("name", sorted(SCENARIOS))
 def test_matches_solve_ivp_to_rk4_truncation(name, backend):
-    _compare(_run(name, backend), _golden(name, "ivp"), IVP_GOLDEN_TOL,
-             f"{name} {backend} vs solve_ivp")
+    golden = _golden(name, "ivp")
+    rows = None
+    if _scenario(name).controller.value == "smc-sgn":
+        rows = robust_switching_rows(golden, IVP_GOLDEN_TOL)
+        assert rows >= MIN_ROBUST_ROWS, f"{name}: only {rows} rows to compare"
+    _compare(_run(name, backend), golden, IVP_GOLDEN_TOL, f"{name} {backend} vs solve_ivp",
+             rows)
 
 
 def test_repeated_runs_are_identical():
@@ -139,7 +170,7 @@ def test_paper_preset_diverges_early(controller, backend):
     fmu = _fmu_or_skip() if backend == "fmu" else None
     result = simulate(make_scenario("paper", controller=controller), backend, fmu)
     assert result.diverged, "the paper preset was expected to diverge"
-    assert result.diverged_at < PAPER_DIVERGENCE_BEFORE
+    assert result.diverged_at <= PAPER_DIVERGENCE_BY + TIME_ATOL
     frame = result.frame
     last = frame.iloc[-1]
     assert math.isclose(last["time"], result.diverged_at, abs_tol=TIME_ATOL)
@@ -147,3 +178,10 @@ def test_paper_preset_diverges_early(controller, backend):
     # Every row before the divergence row is complete.
     assert np.isfinite(frame.iloc[:-1].to_numpy()).all()
     assert len(frame) == round(result.diverged_at / 0.01) + 1
+
+
+def test_the_readme_states_the_bound_of_the_paper_preset_test():
+    text = (REPO_ROOT / "README.md").read_text()
+    found = re.findall(r"every variant diverges\s+within\s+([0-9.]+)\s+s", text)
+    assert found, "the README no longer says within what time every variant diverges"
+    assert [float(x) for x in found] == [PAPER_DIVERGENCE_BY] * len(found)

@@ -219,13 +219,29 @@ print("survived")
     assert p.stdout.strip() == "survived"
 
 
-def test_python_backend_refuses_like_the_fmu():
-    messages, log = _collecting_log()
-    with PythonPlant(log=log) as plant:
-        plant.initialize(PendulumParameters(), PendulumState(0, 0.1, 0, 0))
-        with pytest.raises(PlantError, match="currentCommunicationPoint"):
-            plant.do_step(1.0, 0.01, 0.0)
-    assert messages and "currentCommunicationPoint" in messages[-1][1]
+@pytest.mark.parametrize("t,h,tau", [
+    (1.0, 0.01, 0.0),            # currentCommunicationPoint off the FMU's time
+    (0.0, 0.0, 0.0),             # step size <= 0
+    (0.0, 0.01, math.nan),       # non-finite tau
+    (0.0, 6000.0, 0.0),          # more than 10^6 internal steps
+])
+def test_python_backend_refuses_like_the_fmu(plant_fmu, t, h, tau):
+    """The same refusal, with the same message, from the FMU and from its slave in-process."""
+    seen = {}
+    for name, plant_class in (("fmu", lambda log: FmuPlant(plant_fmu, log=log)),
+                              ("python", lambda log: PythonPlant(log=log))):
+        messages, log = _collecting_log()
+        with plant_class(log) as plant:
+            plant.initialize(PendulumParameters(), PendulumState(0, 0.1, 0, 0))
+            with pytest.raises(PlantError) as info:
+                plant.do_step(t, h, tau)
+        assert messages and messages[-1][0] == "error", messages
+        seen[name] = (str(info.value), messages[-1][1])
+    # The same message to the logger, and the error raised names it.
+    assert seen["python"][1] == seen["fmu"][1]
+    assert "doStep refused" in seen["fmu"][1]
+    for error, message in seen.values():
+        assert error.endswith(message)
 
 
 def test_missing_or_invalid_fmu_file(tmp_path):

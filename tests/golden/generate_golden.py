@@ -69,6 +69,7 @@ PRESET_VALUES["demo"] = {**PRESET_VALUES["paper"], "theta2_0": 0.2, "lambda_u": 
 SCENARIOS = {
     "demo_smc_ann": {"preset": "demo", "overrides": {"controller": "smc-ann"}},
     "demo_smc_sat": {"preset": "demo", "overrides": {"controller": "smc-sat"}},
+    "demo_smc_sgn": {"preset": "demo", "overrides": {"controller": "smc-sgn"}},
     "demo_smc_ann_ref": {"preset": "demo", "overrides": {
         "controller": "smc-ann", "theta2_0": 0.15, "omega2_0": 0.3, "theta1_ref": 0.1}},
     # Published gains (marginally stable sliding dynamics) from 0.2 rad.
