@@ -54,7 +54,10 @@ animate: results/compare.gif
 results/compare.gif: $(DEMO_CSVS)
 	$(PY) -m cosim animate $(DEMO_CSVS) --out $@
 
+# The venv holds the Python prerequisites; the rest (gcc, unshare, other
+# CPythons, ...) is checked first: with CI=true a missing one stops here.
 test: $(FMUS) $(SYSTEMS) $(FMU3)
+	$(PY) tools/check_test_prerequisites.py
 	$(PY) -m pytest
 
 bench: $(FMU)

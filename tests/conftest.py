@@ -53,3 +53,7 @@ def golden_generator():
 def golden_equations(golden_generator):
     """(accel, mass, force) of the generator's sympy derivation from the Lagrangian."""
     return golden_generator.derive_equations()
+
+
+# No silent skips in CI: with CI=true every skip fails, with its reason (tests/ci_no_skip.py).
+from ci_no_skip import pytest_make_collect_report, pytest_runtest_makereport  # noqa: E402,F401
