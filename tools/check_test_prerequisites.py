@@ -48,13 +48,18 @@ def _static_system_python() -> bool:
     exe = Path("/usr/bin/python3")
     if not exe.is_file():
         return False
-    ldd = subprocess.run(["ldd", str(exe.resolve())], capture_output=True, text=True)
-    return "libpython" not in ldd.stdout
+    ldd = shutil.which("ldd") or "/usr/bin/ldd"
+    try:
+        out = subprocess.run([ldd, str(exe.resolve())], capture_output=True, text=True).stdout
+    except OSError:
+        return False
+    return "libpython" not in out
 
 
 def _unshare() -> bool:
     exe = shutil.which("unshare")
-    return exe is not None and subprocess.run([exe, "-m", "true"]).returncode == 0
+    return exe is not None and subprocess.run([exe, "-m", "true"],
+                                              capture_output=True).returncode == 0
 
 
 def _distribution_file(distribution: str, name: str, executable: bool = False) -> bool:
