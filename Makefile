@@ -13,7 +13,7 @@ FMU3_SOURCES := fmu_src/embedded/furuta_pendulum_fmi3_slave.py fmu_src/embedded/
                 fmu_src/packaging/complete_fmi3.py fmu_src/packaging/annotate.py \
                 fmu_src/packaging/isolate.py $(wildcard fmu_src/packaging/native_loader/*)
 
-.PHONY: all venv fmu demo animate test bench report crosscheck clean
+.PHONY: all venv fmu demo animate test mutate bench report crosscheck clean
 
 all: fmu
 
@@ -59,6 +59,12 @@ results/compare.gif: $(DEMO_CSVS)
 test: $(FMUS) $(SYSTEMS) $(FMU3)
 	$(PY) tools/check_test_prerequisites.py
 	$(PY) -m pytest
+
+# Mutation testing with mutmut 3 (tools/mutate.py): a table per module, the
+# survivors in build/mutation/survivors.txt.  Not part of make test (minutes).
+mutate: $(FMUS) $(SYSTEMS)
+	$(PY) -m pip install --quiet -e '.[test,mutate]'
+	$(PY) tools/mutate.py
 
 bench: $(FMU)
 	$(PY) benchmarks/bench_startup.py

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import atexit
+import functools
 import shutil
 import tempfile
 from pathlib import Path
@@ -49,10 +50,17 @@ def golden_generator():
     return load_golden_generator()
 
 
+@functools.lru_cache(maxsize=None)
+def _golden_equations():
+    # Kept for the process (a sympy derivation takes seconds): it depends on
+    # the generator's file only, never on the project's code.
+    return load_golden_generator().derive_equations()
+
+
 @pytest.fixture(scope="session")
-def golden_equations(golden_generator):
+def golden_equations():
     """(accel, mass, force) of the generator's sympy derivation from the Lagrangian."""
-    return golden_generator.derive_equations()
+    return _golden_equations()
 
 
 # No silent skips in CI: with CI=true every skip fails, with its reason (tests/ci_no_skip.py).

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import os
 import re
 from functools import lru_cache
 from pathlib import Path
@@ -87,9 +88,16 @@ def _scenario(name: str):
     return make_scenario(entry["preset"], **entry["overrides"])
 
 
-@lru_cache(maxsize=None)
 def _run(name: str, backend: str) -> pd.DataFrame:
     """One run per scenario and backend, shared by the comparisons."""
+    # Keyed by the mutant under test as well: under mutation testing the
+    # processes of the mutants are forked from one that ran the unmutated
+    # code, and a cached run of it must not stand in for the mutant's.
+    return _run_once(name, backend, os.environ.get("MUTANT_UNDER_TEST", ""))
+
+
+@lru_cache(maxsize=None)
+def _run_once(name: str, backend: str, _mutant: str) -> pd.DataFrame:
     fmu = _fmu_or_skip() if backend == "fmu" else None
     result = simulate(_scenario(name), backend, fmu)
     assert not result.diverged, f"{name} ({backend}) diverged: {result.reason}"

@@ -1,0 +1,241 @@
+"""Mutation testing of the physics and decision code with mutmut 3 (``make mutate``).
+
+What is mutated (:data:`TARGETS`): the model package ``furuta_model``, the
+slaves' logic (``furuta_pendulum_slave``, ``smc_ann_controller_slave``),
+``controllers/``, the Gauss-Seidel master (``cosim/loop.py``), the system
+master (``cosim/system.py``: ``run_system``, ``_master_loop``,
+``_is_output``), the metrics (``cosim/studies/metrics.py``) and the FMU
+drivers (``cosim/fmu.py``, ``cosim/plant.py``).
+
+Which tests run against each mutant: those of :data:`TESTS` that execute the
+mutated function (mutmut records that in one run of the unmutated code), in
+this process.  Why in this process only: a pythonfmu FMU embeds its *own*
+renamed copy of the model and the slave (``furuta_model_<digest>``, see the
+README), so a mutant of ``fmu_src/embedded`` is seen by the code that runs in
+the test's process from the working tree (the ``python`` backend, the
+model's and the controller's tests, the in-process slaves), never by a built
+FMU unless the FMU were rebuilt for each mutant (about 10 s each, for
+thousands of mutants).  Tests that start a command line or a checker in a
+subprocess import the unmutated tree and are left out.  The built FMUs still
+take part: a mutant of the model must make the in-process code disagree with
+the FMU's unmutated copy or with the tests' independent oracles.
+
+mutmut names a mutant by its module, and the embedded modules are top-level
+modules (``furuta_model``, not ``fmu_src.embedded.furuta_model``), so the run
+is made in a staging copy of the tree, ``build/mutation/``, with every
+top-level module under ``src/`` (which mutmut puts first on ``sys.path``).
+
+Output: killed / survived / timeout / other per module on stdout, the
+survivors (name and diff) in ``build/mutation/survivors.txt``; survivors
+listed with a reason in ``tests/mutation_equivalents.txt`` (mutants that
+change nothing observable) are counted apart, the others are the gaps.
+Exit status 0 when at least :data:`GOAL` of the mutants are killed and every
+survivor is explained, 1 otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+STAGE = ROOT / "build" / "mutation"
+EQUIVALENTS = ROOT / "tests" / "mutation_equivalents.txt"
+GOAL = 0.95
+
+#: Top-level modules and packages of the tree, where they live in the checkout.
+LAYOUT = {
+    "furuta_model": "fmu_src/embedded/furuta_model",
+    "furuta_pendulum_slave.py": "fmu_src/embedded/furuta_pendulum_slave.py",
+    "smc_ann_controller_slave.py": "fmu_src/embedded/smc_ann_controller_slave.py",
+    "furuta_fmu_support.py": "fmu_src/embedded/furuta_fmu_support.py",
+    "controllers": "controllers",
+    "cosim": "cosim",
+    "fmu_src": "fmu_src",
+}
+
+#: Files mutated (in the staging tree's src/) and the mutant-name patterns run.
+ONLY_MUTATE = ["src/furuta_model/*.py", "src/furuta_pendulum_slave.py",
+               "src/smc_ann_controller_slave.py", "src/controllers/*.py", "src/cosim/loop.py",
+               "src/cosim/system.py", "src/cosim/studies/metrics.py", "src/cosim/fmu.py",
+               "src/cosim/plant.py"]
+TARGETS = ["furuta_model.*", "furuta_pendulum_slave.*", "smc_ann_controller_slave.*",
+           "controllers.*", "cosim.loop.*", "cosim.system.x_run_system__*",
+           "cosim.system.x__master_loop__*", "cosim.system.x__is_output__*",
+           "cosim.studies.metrics.*", "cosim.fmu.*", "cosim.plant.*"]
+
+#: The tests run against the mutants: those that run the working tree's code here.
+TESTS = [
+    "tests/test_dynamics.py",
+    "tests/test_controllers.py",
+    "tests/test_closed_loop_golden.py",
+    "tests/test_divergence.py",
+    "tests/test_fmu.py",
+    "tests/test_slaves_in_process.py",
+    "tests/studies/test_metrics.py",
+    "tests/test_cli_flags.py",
+    "tests/test_system.py",
+    # These start a subprocess (the command line, a checker), which imports the
+    # unmutated tree: they cannot see a mutant.
+    "--deselect", "tests/test_fmu.py::test_host_survives_many_refusals",
+    "--deselect", "tests/test_system.py::test_controller_fmu_passes_both_checkers",
+    "--deselect", "tests/test_system.py::test_cli_runs_the_system",
+    "--deselect", "tests/test_system.py::test_corrupt_ssp_is_a_one_line_error",
+]
+
+#: mutmut's exit codes of a mutant's test run (mutmut.stats.status_by_exit_code).
+STATUS = {0: "survived", 1: "killed", 3: "killed", 2: "interrupted", 5: "no tests",
+          33: "no tests", 34: "skipped", 35: "suspicious", 36: "timeout", -24: "timeout",
+          24: "timeout", 152: "timeout", 255: "timeout", -11: "segfault", -9: "segfault",
+          37: "caught by type check"}
+
+
+def _toml_list(values) -> str:
+    return "[" + ", ".join(json.dumps(v) for v in values) + "]"
+
+
+def stage() -> None:
+    """A copy of the tree in build/mutation/ with every top-level module under src/."""
+    if STAGE.exists():
+        shutil.rmtree(STAGE)
+    (STAGE / "src").mkdir(parents=True)
+    ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "embedded")
+    for name, where in LAYOUT.items():
+        source, target = ROOT / where, STAGE / "src" / name
+        if source.is_dir():
+            shutil.copytree(source, target, ignore=ignore if name == "fmu_src" else
+                            shutil.ignore_patterns("__pycache__"))
+        else:
+            shutil.copy2(source, target)
+    shutil.copytree(ROOT / "tests", STAGE / "tests", ignore=shutil.ignore_patterns("__pycache__"))
+    build = STAGE / "build"
+    build.mkdir()
+    for item in (ROOT / "build").iterdir():
+        if item.name in ("mutation",) or item.name.startswith("cross-check"):
+            continue
+        (shutil.copytree if item.is_dir() else shutil.copy2)(item, build / item.name)
+    shutil.copy2(ROOT / "README.md", STAGE / "README.md")
+    (STAGE / "pyproject.toml").write_text(f"""[tool.pytest.ini_options]
+testpaths = ["tests"]
+markers = ["slow: closed-loop or multi-process tests that take more than a second"]
+addopts = "-p no:cacheprovider"
+
+[tool.mutmut]
+source_paths = ["src"]
+only_mutate = {_toml_list(ONLY_MUTATE)}
+also_copy = ["build", "README.md"]
+pytest_add_cli_args_test_selection = {_toml_list(TESTS)}
+""")
+
+
+def module_of(name: str) -> str:
+    """``furuta_model.dynamics`` of ``furuta_model.dynamics.x_accelerations__mutmut_3``."""
+    parts = name.split(".")
+    for i, part in enumerate(parts):
+        if part.startswith("x_") or part.startswith("x\u01c1"):
+            return ".".join(parts[:i])
+    return name.rsplit(".", 1)[0]
+
+
+def results() -> dict[str, str]:
+    """Status of every mutant of the run, by name, from mutmut's .meta files."""
+    import fnmatch
+
+    out = {}
+    for meta in (STAGE / "mutants").rglob("*.meta"):
+        data = json.loads(meta.read_text())
+        for name, code in data.get("exit_code_by_key", {}).items():
+            if any(fnmatch.fnmatch(name, p) for p in TARGETS):
+                out[name] = "not run" if code is None else STATUS.get(code, "suspicious")
+    return out
+
+
+def equivalents() -> dict[str, str]:
+    """Committed survivors that change nothing observable: name -> reason."""
+    out = {}
+    if EQUIVALENTS.is_file():
+        for line in EQUIVALENTS.read_text().splitlines():
+            line = line.strip()
+            if line and not line.startswith("#"):
+                name, _, reason = line.partition(" ")
+                out[name] = reason.strip()
+    return out
+
+
+def show(name: str) -> str:
+    p = subprocess.run([sys.executable, "-m", "mutmut", "show", name], cwd=STAGE,
+                       capture_output=True, text=True)
+    return p.stdout.strip() or p.stderr.strip()
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--max-children", type=int, default=os.cpu_count() or 2)
+    parser.add_argument("--report-only", action="store_true",
+                        help="summarise the last run in build/mutation/ without running")
+    parser.add_argument("patterns", nargs="*", help="mutant-name patterns (default: all targets)")
+    args = parser.parse_args(argv)
+    start = time.monotonic()
+    if not args.report_only:
+        stage()
+        env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
+        env.pop("CI", None)
+        cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(args.max_children),
+               *(args.patterns or TARGETS)]
+        with open(STAGE / "mutmut.log", "w") as log:
+            # mutmut's own exit status is not its verdict (and pythonfmu can
+            # abort the process at exit after the results are written): the
+            # verdict is read from the .meta files below.
+            subprocess.run(cmd, cwd=STAGE, env=env, stdout=log, stderr=subprocess.STDOUT)
+    status = results()
+    if not status:
+        print(f"no mutant results in {STAGE / 'mutants'}: see {STAGE / 'mutmut.log'}",
+              file=sys.stderr)
+        return 1
+    known = equivalents()
+    per_module = defaultdict(lambda: defaultdict(int))
+    for name, st in status.items():
+        per_module[module_of(name)][st] += 1
+    columns = ["killed", "survived", "timeout", "no tests", "not run"]
+    print(f"{'module':<28}" + "".join(f"{c:>10}" for c in columns) + f"{'other':>8}{'killed %':>10}")
+    total = defaultdict(int)
+    for module in sorted(per_module):
+        counts = per_module[module]
+        other = sum(v for k, v in counts.items() if k not in columns)
+        n = sum(counts.values())
+        for k, v in counts.items():
+            total[k] += v
+        print(f"{module:<28}" + "".join(f"{counts.get(c, 0):>10}" for c in columns)
+              + f"{other:>8}{100.0 * counts.get('killed', 0) / n:>9.1f}%")
+    n = sum(total.values())
+    killed = total.get("killed", 0)
+    survivors = sorted(k for k, v in status.items() if v != "killed")
+    explained = [s for s in survivors if s in known]
+    gaps = [s for s in survivors if s not in known]
+    print(f"{'all':<28}" + "".join(f"{total.get(c, 0):>10}" for c in columns)
+          + f"{sum(v for k, v in total.items() if k not in columns):>8}"
+          + f"{100.0 * killed / n:>9.1f}%")
+    print(f"{n} mutants: {killed} killed ({100.0 * killed / n:.1f} %), {len(survivors)} not "
+          f"killed, of which {len(explained)} listed as equivalent in "
+          f"{EQUIVALENTS.relative_to(ROOT)} and {len(gaps)} unexplained; "
+          f"killed or equivalent: {100.0 * (killed + len(explained)) / n:.1f} %")
+    report = STAGE / "survivors.txt"
+    with open(report, "w") as f:
+        for name in survivors:
+            tag = f"equivalent: {known[name]}" if name in known else status[name]
+            f.write(f"=== {name} [{tag}]\n{show(name)}\n\n")
+    print(f"survivors: {report}")
+    if not args.report_only:
+        print(f"time: {time.monotonic() - start:.0f} s")
+    return 0 if killed / n >= GOAL and not gaps else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
