@@ -50,12 +50,10 @@ STAGE = ROOT / "build" / "mutation"
 EQUIVALENTS = ROOT / "tests" / "mutation_equivalents.txt"
 GOAL = 0.95
 
-#: Top-level modules and packages of the tree, where they live in the checkout.
+#: Top-level modules and packages of the tree, where they live in the checkout
+#: (besides every module of fmu_src/embedded/, see :func:`stage`).
 LAYOUT = {
     "furuta_model": "fmu_src/embedded/furuta_model",
-    "furuta_pendulum_slave.py": "fmu_src/embedded/furuta_pendulum_slave.py",
-    "smc_ann_controller_slave.py": "fmu_src/embedded/smc_ann_controller_slave.py",
-    "furuta_fmu_support.py": "fmu_src/embedded/furuta_fmu_support.py",
     "controllers": "controllers",
     "cosim": "cosim",
     "fmu_src": "fmu_src",
@@ -107,6 +105,8 @@ def stage() -> None:
         shutil.rmtree(STAGE)
     (STAGE / "src").mkdir(parents=True)
     ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "embedded")
+    for module in (ROOT / "fmu_src" / "embedded").glob("*.py"):
+        shutil.copy2(module, STAGE / "src" / module.name)
     for name, where in LAYOUT.items():
         source, target = ROOT / where, STAGE / "src" / name
         if source.is_dir():
@@ -131,8 +131,23 @@ addopts = "-p no:cacheprovider"
 source_paths = ["src"]
 only_mutate = {_toml_list(ONLY_MUTATE)}
 also_copy = ["build", "README.md"]
-pytest_add_cli_args_test_selection = {_toml_list(TESTS)}
+pytest_add_cli_args_test_selection = {_toml_list(_existing(TESTS))}
 """)
+
+
+def _existing(args: list[str]) -> list[str]:
+    """The test selection without files (or deselections of files) that are not there."""
+    out, i = [], 0
+    while i < len(args):
+        if args[i] == "--deselect":
+            if (ROOT / args[i + 1].split("::")[0]).is_file():
+                out += args[i:i + 2]
+            i += 2
+            continue
+        if (ROOT / args[i]).is_file():
+            out.append(args[i])
+        i += 1
+    return out
 
 
 def module_of(name: str) -> str:
