@@ -305,3 +305,32 @@ def test_controller_refuses_a_zero_input_gain_like_the_fmu(controller_fmu):
 def test_controller_step_before_initialization_like_the_fmu(controller_fmu):
     calls = [("setup", 0.0), ("set", _states(1)[0]), ("get", CTRL_OUT), ("step", 0.0, 0.01)]
     same_answers(_controller_class(), controller_fmu, calls)
+
+
+# -- the variables -------------------------------------------------------------------------
+
+@pytest.mark.parametrize("which", ["plant", "controller"])
+def test_the_slave_declares_the_variables_of_its_built_fmu(which, plant_fmu, controller_fmu):
+    """Name, value reference, causality, variability, start, unit and description of every
+    variable: the working tree's slave (its model package's and gains' metadata) and the
+    modelDescription of the built FMU agree."""
+    from fmpy import read_model_description
+
+    slave_class, fmu = ((_plant_class(), plant_fmu) if which == "plant"
+                        else (_controller_class(), controller_fmu))
+    slave = slave_class(instance_name="x", resources=None)
+    declared = {v.name: v for v in read_model_description(str(fmu)).modelVariables}
+    mine = {v.name: v for v in slave.vars.values()}
+    assert sorted(mine) == sorted(declared)
+    for name, v in mine.items():
+        d = declared[name]
+        assert v.value_reference == d.valueReference, name
+        assert v.causality.name == d.causality, name
+        assert v.variability.name == d.variability, name
+        assert v.description == d.description, name
+        assert slave.units.get(name) == d.unit, name
+        if d.start is not None:
+            # pythonfmu writes start values with 16 significant digits ("%.16g"),
+            # one short of a round trip: l1_hat = 0.05 * 1.15 = 0.057499999999999996
+            # reads back as 0.0575, one ulp off.
+            assert float(f"{float(v.getter()):.16g}") == float(d.start), name

@@ -1,0 +1,117 @@
+"""The master's FMU drivers (``cosim.fmu``, ``cosim.plant``) for the FMI 2.0 and 3.0 plants.
+
+What the README promises of a run through an FMU: a refusal of the FMU (a
+message at status error, also from calls that return OK) is an error that
+names the problem; a discarded step is a divergence (``do_step`` returns
+False, the state is kept) and the next valid step goes on normally; the
+FMU's messages reach the logger (by default one line ``[instance] status
+category: message`` on stderr); ``reset`` plus a new initialization gives
+the first run again, also after a refused initialization.  The oracle of
+the values is the model package's ``advance`` (the FMUs equal it bit for
+bit, README).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from cosim.plant import FmuPlant, PlantError
+from furuta_model import PendulumParameters, PendulumState, advance
+
+ROOT = Path(__file__).resolve().parents[1]
+FMU3 = ROOT / "build" / "fmi3" / "FurutaPendulum.fmu"
+X0 = PendulumState(0.0, 0.2, 0.1, -0.3)
+
+
+@pytest.fixture(params=["fmi2", "fmi3"])
+def fmu(request, plant_fmu):
+    if request.param == "fmi2":
+        return plant_fmu
+    if not FMU3.is_file():
+        pytest.skip(f"{FMU3} not built: run 'make fmu'")
+    return FMU3
+
+
+def collect():
+    messages = []
+    return messages, (lambda instance, status, category, msg:
+                      messages.append((instance, status, category, msg)))
+
+
+def _bad(name, value):
+    params = PendulumParameters()
+    object.__setattr__(params, name, value)   # past the dataclass's own check
+    return params
+
+
+@pytest.mark.parametrize("name,value", [("m2", -1.0), ("c1", -0.5), ("g", math.nan)])
+def test_a_refused_initialization_is_an_error_naming_it(fmu, name, value):
+    messages, log = collect()
+    with FmuPlant(fmu, log=log) as plant:
+        with pytest.raises(PlantError, match=name):
+            plant.initialize(_bad(name, value), X0)
+        assert any(m[1] == "error" and name in m[3] for m in messages), messages
+        with pytest.raises(PlantError, match="refused"):
+            plant.do_step(0.0, 0.01, 0.0)
+        # reset clears the refusal: a valid initialization runs as a fresh instance.
+        plant.reset()
+        plant.initialize(PendulumParameters(), X0)
+        assert plant.outputs() == tuple(X0)
+        assert plant.do_step(0.0, 0.01, 0.01)
+        assert plant.outputs() == tuple(advance(X0, 0.01, PendulumParameters(), 0.01))
+
+
+@pytest.mark.parametrize("t,h,tau,needle", [
+    (0.5, 0.01, 0.0, "currentCommunicationPoint"),
+    (0.01, 0.0, 0.0, "step size"),
+    (0.01, 6000.0, 0.0, "step size"),
+    (0.01, 0.01, math.nan, "tau"),
+])
+def test_a_refused_step_is_an_error_naming_it(fmu, t, h, tau, needle):
+    """After one step (the FMI 3.0 plant takes its time from its first step, README)."""
+    messages, log = collect()
+    with FmuPlant(fmu, log=log) as plant:
+        plant.initialize(PendulumParameters(), X0)
+        assert plant.do_step(0.0, 0.01, 0.0)
+        assert plant.outputs() == tuple(advance(X0, 0.0, PendulumParameters(), 0.01))
+        with pytest.raises(PlantError, match=needle) as info:
+            plant.do_step(t, h, tau)
+        assert "plant" in str(info.value)
+        assert messages[-1][1] == "error" and needle in messages[-1][3]
+
+
+def test_a_discarded_step_returns_false_keeps_the_state_and_the_run_goes_on(fmu):
+    messages, log = collect()
+    with FmuPlant(fmu, log=log) as plant:
+        plant.initialize(PendulumParameters(), X0)
+        assert plant.do_step(0.0, 0.01, 1e300) is False
+        assert plant.outputs() == tuple(X0)
+        assert messages[-1][1] == "discard" and "non-finite" in messages[-1][3]
+        assert plant.do_step(0.0, 0.01, 0.02) is True
+        assert plant.outputs() == tuple(advance(X0, 0.02, PendulumParameters(), 0.01))
+
+
+def test_reset_and_initialization_repeat_the_first_run(fmu):
+    with FmuPlant(fmu, log=collect()[1]) as plant:
+        runs = []
+        for x0 in (X0, PendulumState(0.1, -0.1, 0.0, 0.0), X0):
+            plant.reset()
+            plant.initialize(PendulumParameters().with_values(c2=0.002), x0)
+            states = [plant.outputs()]
+            for k in range(5):
+                assert plant.do_step(k * 0.01, 0.01, 0.01 * k)
+                states.append(plant.outputs())
+            runs.append(states)
+        assert runs[2] == runs[0] and runs[1] != runs[0]
+
+
+def test_the_default_logger_prints_one_line_per_message_on_stderr(fmu, capsys):
+    with FmuPlant(fmu, instance_name="pend") as plant:
+        plant.initialize(PendulumParameters(), X0)
+        assert plant.do_step(0.0, 0.01, 1e300) is False
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert err[0].startswith("[pend] discard logStatusDiscard: state became non-finite")
