@@ -115,3 +115,23 @@ def test_the_default_logger_prints_one_line_per_message_on_stderr(fmu, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1, err
     assert err[0].startswith("[pend] discard logStatusDiscard: state became non-finite")
+
+
+def test_fmi3_a_set_refused_with_status_ok_is_an_error_and_is_not_remembered():
+    """pythonfmu3 returns OK from a refused set (README, FMI 3.0 plant): the driver must
+    turn the refusal message into an error, once."""
+    from cosim.fmu import FmuError, open_instance
+
+    if not FMU3.is_file():
+        pytest.skip(f"{FMU3} not built: run 'make fmu'")
+    messages, log = collect()
+    with open_instance(FMU3, "plant3", log=log) as inst:
+        inst.initialize({"theta2_0": 0.2})
+        fixed = inst.port(["theta2_0"])
+        with pytest.raises(FmuError, match="theta2_0") as info:
+            fixed.set((1.0,))
+        assert "plant3" in str(info.value) and messages[-1][1] == "error"
+        outputs = inst.port(["theta1", "theta2", "omega1", "omega2"])
+        assert outputs.get() == (0.0, 0.2, 0.0, 0.0)
+        with pytest.raises(FmuError, match="has no variables no_such_variable"):
+            inst.port(["no_such_variable"])

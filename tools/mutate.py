@@ -77,6 +77,7 @@ TESTS = [
     "tests/test_divergence.py",
     "tests/test_fmu.py",
     "tests/test_slaves_in_process.py",
+    "tests/test_fmi3.py",
     "tests/studies/test_metrics.py",
     "tests/test_cli_flags.py",
     "tests/test_system.py",
@@ -245,7 +246,8 @@ def main(argv=None) -> int:
     with open(report, "w") as f:
         for name in survivors:
             tag = f"equivalent: {known[name]}" if name in known else status[name]
-            f.write(f"=== {name} [{tag}]\n{show(name)}\n\n")
+            diff = show(name) if status[name] in ("survived", "timeout") else ""
+            f.write(f"=== {name} [{tag}]\n{diff}\n\n")
     print(f"survivors: {report}")
     if not args.report_only:
         print(f"time: {time.monotonic() - start:.0f} s")
