@@ -135,3 +135,33 @@ def test_fmi3_a_set_refused_with_status_ok_is_an_error_and_is_not_remembered():
         assert outputs.get() == (0.0, 0.2, 0.0, 0.0)
         with pytest.raises(FmuError, match="has no variables no_such_variable"):
             inst.port(["no_such_variable"])
+
+
+def test_a_missing_or_unreadable_fmu_or_one_without_the_variables_is_an_error(fmu, tmp_path):
+    with pytest.raises(PlantError, match="FMU not found"):
+        FmuPlant(tmp_path / "none.fmu")
+    bad = tmp_path / "bad.fmu"
+    bad.write_bytes(b"PK\x03\x04 not really a zip")
+    with pytest.raises(PlantError, match="cannot read"):
+        FmuPlant(bad)
+    controller = ROOT / "build" / "SmcAnnController.fmu"
+    with pytest.raises(PlantError, match="lacks the variables"):
+        FmuPlant(controller)
+
+
+def test_close_frees_the_instance_and_deletes_the_extracted_files(fmu, tmp_path, monkeypatch):
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # fmpy extracts with mkdtemp
+    plant = FmuPlant(fmu, log=collect()[1])
+    assert list(tmp_path.iterdir()), "the FMU was not extracted where expected"
+    plant.initialize(PendulumParameters(), X0)
+    assert plant.do_step(0.0, 0.01, 0.0)
+    plant.close()
+    assert list(tmp_path.iterdir()) == []
+    # Also when initialization was refused.
+    plant = FmuPlant(fmu, log=collect()[1])
+    with pytest.raises(PlantError):
+        plant.initialize(_bad("m2", -1.0), X0)
+    plant.close()
+    assert list(tmp_path.iterdir()) == []
