@@ -334,3 +334,39 @@ def test_the_slave_declares_the_variables_of_its_built_fmu(which, plant_fmu, con
             # one short of a round trip: l1_hat = 0.05 * 1.15 = 0.057499999999999996
             # reads back as 0.0575, one ulp off.
             assert float(f"{float(v.getter()):.16g}") == float(d.start), name
+
+
+# -- rollbacks that carry a refusal or pending outputs --------------------------------------
+
+def test_plant_rollback_to_before_initialization_refuses_steps_again(plant_fmu):
+    calls = [("setup", 0.0), ("save",), ("enter",), ("set", {"theta2_0": 0.1}), ("exit",)]
+    calls += _steps(0.0, [0.01, 0.0]) + [("restore", 0), ("get", PLANT_OUT)]
+    calls += _steps(0.0, [0.01])
+    same_answers(_plant_class(), plant_fmu, calls)
+
+
+def test_controller_rollback_to_before_initialization_refuses_steps_again(controller_fmu):
+    calls = [("setup", 0.0), ("save",)] + ctrl_init()[1:] + _ctrl_steps(_states(3))
+    calls += [("restore", 0), ("get", CTRL_OUT), ("step", 0.0, 0.01)]
+    same_answers(_controller_class(), controller_fmu, calls)
+
+
+@pytest.mark.parametrize("variant", [0, 2])
+def test_controller_rollback_keeps_the_pending_outputs(controller_fmu, variant):
+    """Saved between reading the outputs at t_k and the step: restored, the outputs
+    (not recomputed) and the step from t_k are those of the first pass."""
+    states = _states(8)
+    calls = ctrl_init(variant=variant) + _ctrl_steps(states[:4])
+    calls += [("set", states[4]), ("get", CTRL_OUT), ("save",), ("step", 0.04, 0.01)]
+    calls += _ctrl_steps(states[5:], t0=0.05)
+    calls += [("restore", 0), ("get", CTRL_OUT), ("step", 0.04, 0.01), ("get", CTRL_OUT)]
+    calls += _ctrl_steps(states[5:], t0=0.05)
+    # Saved right after a step (outputs held), restored after more steps.
+    calls += [("save",)] + _ctrl_steps(states[:3], t0=0.08) + [("restore", 1), ("get", CTRL_OUT)]
+    same_answers(_controller_class(), controller_fmu, calls)
+
+
+def test_controller_rollback_of_a_refused_initialization_stays_refused(controller_fmu):
+    calls = ctrl_init(phi=0.0) + [("save",)] + _ctrl_steps(_states(1))
+    calls += [("restore", 0)] + _ctrl_steps(_states(2))
+    same_answers(_controller_class(), controller_fmu, calls)
