@@ -370,3 +370,10 @@ def test_controller_rollback_of_a_refused_initialization_stays_refused(controlle
     calls = ctrl_init(phi=0.0) + [("save",)] + _ctrl_steps(_states(1))
     calls += [("restore", 0)] + _ctrl_steps(_states(2))
     same_answers(_controller_class(), controller_fmu, calls)
+
+
+def test_controller_outputs_right_after_initialization(controller_fmu):
+    """No input set yet: the outputs at the inputs' start values (the upright state)."""
+    calls = ctrl_init(theta1_ref=0.1) + [("get", CTRL_OUT), ("step", 0.0, 0.01),
+                                         ("get", CTRL_OUT)]
+    same_answers(_controller_class(), controller_fmu, calls)

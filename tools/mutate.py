@@ -29,8 +29,9 @@ Output: killed / survived / timeout / other per module on stdout, the
 survivors (name and diff) in ``build/mutation/survivors.txt``; survivors
 listed with a reason in ``tests/mutation_equivalents.txt`` (mutants that
 change nothing observable) are counted apart, the others are the gaps.
-Exit status 0 when at least :data:`GOAL` of the mutants are killed and every
-survivor is explained, 1 otherwise.
+Exit status 0 when at least :data:`GOAL` of the mutants are detected (killed,
+or timed out: a mutant that makes the tests hang is caught) and every survivor
+is explained, 1 otherwise.
 """
 
 from __future__ import annotations
@@ -76,6 +77,8 @@ TESTS = [
     "tests/test_closed_loop_golden.py",
     "tests/test_divergence.py",
     "tests/test_fmu.py",
+    "tests/test_fmu_drivers.py",
+    "tests/test_contracts.py",
     "tests/test_slaves_in_process.py",
     "tests/test_fmi3.py",
     "tests/studies/test_metrics.py",
@@ -89,10 +92,12 @@ TESTS = [
     "--deselect", "tests/test_system.py::test_corrupt_ssp_is_a_one_line_error",
 ]
 
-#: mutmut's exit codes of a mutant's test run (mutmut.stats.status_by_exit_code).
+#: mutmut's exit codes of a mutant's test run (mutmut.stats.status_by_exit_code); a
+#: test process that crashed (SIGSEGV, SIGKILL: mutmut's "segfault") failed its tests,
+#: so that mutant counts as killed.
 STATUS = {0: "survived", 1: "killed", 3: "killed", 2: "interrupted", 5: "no tests",
           33: "no tests", 34: "skipped", 35: "suspicious", 36: "timeout", -24: "timeout",
-          24: "timeout", 152: "timeout", 255: "timeout", -11: "segfault", -9: "segfault",
+          24: "timeout", 152: "timeout", 255: "timeout", -11: "killed", -9: "killed",
           37: "caught by type check"}
 
 
@@ -123,6 +128,18 @@ def stage() -> None:
             continue
         (shutil.copytree if item.is_dir() else shutil.copy2)(item, build / item.name)
     shutil.copy2(ROOT / "README.md", STAGE / "README.md")
+    write_config()
+
+
+def refresh_tests() -> None:
+    """The working tree's tests (and test selection) into an existing stage, results kept."""
+    for target in (STAGE / "tests", STAGE / "mutants" / "tests"):
+        shutil.copytree(ROOT / "tests", target, dirs_exist_ok=True,
+                        ignore=shutil.ignore_patterns("__pycache__"))
+    write_config()
+
+
+def write_config() -> None:
     (STAGE / "pyproject.toml").write_text(f"""[tool.pytest.ini_options]
 testpaths = ["tests"]
 markers = ["slow: closed-loop or multi-process tests that take more than a second"]
@@ -196,16 +213,25 @@ def main(argv=None) -> int:
     parser.add_argument("--max-children", type=int, default=os.cpu_count() or 2)
     parser.add_argument("--report-only", action="store_true",
                         help="summarise the last run in build/mutation/ without running")
+    parser.add_argument("--rerun-survivors", action="store_true",
+                        help="keep the last run, take the working tree's tests and run the "
+                             "mutants it did not kill again")
     parser.add_argument("patterns", nargs="*", help="mutant-name patterns (default: all targets)")
     args = parser.parse_args(argv)
     start = time.monotonic()
-    if not args.report_only:
+    if args.rerun_survivors:
+        survivors = [k for k, v in results().items() if v not in ("killed", "timeout")]
+        refresh_tests()
+        args.patterns = survivors
+        print(f"running {len(survivors)} mutants not killed before again", file=sys.stderr)
+    elif not args.report_only:
         stage()
+    if not args.report_only:
         env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
         env.pop("CI", None)
         cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(args.max_children),
                *(args.patterns or TARGETS)]
-        with open(STAGE / "mutmut.log", "w") as log:
+        with open(STAGE / "mutmut.log", "a" if args.rerun_survivors else "w") as log:
             # mutmut's own exit status is not its verdict (and pythonfmu can
             # abort the process at exit after the results are written): the
             # verdict is read from the .meta files below.
@@ -232,16 +258,19 @@ def main(argv=None) -> int:
               + f"{other:>8}{100.0 * counts.get('killed', 0) / n:>9.1f}%")
     n = sum(total.values())
     killed = total.get("killed", 0)
-    survivors = sorted(k for k, v in status.items() if v != "killed")
+    survivors = sorted(k for k, v in status.items() if v not in ("killed", "timeout"))
     explained = [s for s in survivors if s in known]
     gaps = [s for s in survivors if s not in known]
     print(f"{'all':<28}" + "".join(f"{total.get(c, 0):>10}" for c in columns)
           + f"{sum(v for k, v in total.items() if k not in columns):>8}"
           + f"{100.0 * killed / n:>9.1f}%")
-    print(f"{n} mutants: {killed} killed ({100.0 * killed / n:.1f} %), {len(survivors)} not "
-          f"killed, of which {len(explained)} listed as equivalent in "
+    detected = killed + total.get("timeout", 0)
+    print(f"{n} mutants: {killed} killed ({100.0 * killed / n:.1f} %), "
+          f"{total.get('timeout', 0)} timeouts (a mutant that makes the tests hang is "
+          f"detected: {100.0 * detected / n:.1f} % detected), {len(survivors)} not "
+          f"detected, of which {len(explained)} listed as equivalent in "
           f"{EQUIVALENTS.relative_to(ROOT)} and {len(gaps)} unexplained; "
-          f"killed or equivalent: {100.0 * (killed + len(explained)) / n:.1f} %")
+          f"detected or equivalent: {100.0 * (detected + len(explained)) / n:.1f} %")
     report = STAGE / "survivors.txt"
     with open(report, "w") as f:
         for name in survivors:
@@ -251,7 +280,7 @@ def main(argv=None) -> int:
     print(f"survivors: {report}")
     if not args.report_only:
         print(f"time: {time.monotonic() - start:.0f} s")
-    return 0 if killed / n >= GOAL and not gaps else 1
+    return 0 if (killed + total.get("timeout", 0)) / n >= GOAL and not gaps else 1
 
 
 if __name__ == "__main__":
