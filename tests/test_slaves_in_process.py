@@ -74,9 +74,6 @@ class ViaFmpy:
     """The FMU through fmpy's FMU2Slave, with a logger that keeps the messages."""
 
     def __init__(self, fmu_path):
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave
-
         from cosim.fmu import FmuInstance
 
         self._log = []
