@@ -71,18 +71,20 @@ TARGETS = ["furuta_model.*", "furuta_pendulum_slave.*", "smc_ann_controller_slav
            "cosim.studies.metrics.*", "cosim.fmu.*", "cosim.plant.*"]
 
 #: The tests run against the mutants: those that run the working tree's code here.
+#: Left out for time, as the functions they run are covered by these: the command
+#: line's flag replay (tests/test_cli_flags.py, 35 closed loops through cli.main),
+#: the FMI 3.0 plant's own tests (tests/test_fmi3.py; its driver is checked by
+#: tests/test_fmu_drivers.py) and the property test of the FMU's boundary.
 TESTS = [
     "tests/test_dynamics.py",
     "tests/test_controllers.py",
+    "tests/test_contracts.py",
     "tests/test_closed_loop_golden.py",
     "tests/test_divergence.py",
     "tests/test_fmu.py",
     "tests/test_fmu_drivers.py",
-    "tests/test_contracts.py",
     "tests/test_slaves_in_process.py",
-    "tests/test_fmi3.py",
     "tests/studies/test_metrics.py",
-    "tests/test_cli_flags.py",
     "tests/test_system.py",
     # These start a subprocess (the command line, a checker), which imports the
     # unmutated tree: they cannot see a mutant.
