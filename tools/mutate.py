@@ -179,17 +179,47 @@ def module_of(name: str) -> str:
     return name.rsplit(".", 1)[0]
 
 
+#: mutmut's status marks in its "Mutant results" listing (mutmut.stats.emoji_by_status).
+EMOJI = {"\U0001f389": "killed", "\U0001f4a5": "killed", "\U0001f641": "survived",
+         "\u23f0": "timeout", "\U0001fae5": "no tests", "\U0001f914": "suspicious",
+         "\U0001f507": "skipped", "\U0001f9d9": "caught by type check",
+         "\U0001f6d1": "interrupted"}
+
+
 def results() -> dict[str, str]:
-    """Status of every mutant of the run, by name, from mutmut's .meta files."""
+    """Status of every mutant, by name: the latest verdict of any run in build/mutation/.
+
+    mutmut's .meta files hold the verdicts of the last run only (a run with another
+    test selection clears the others), so the "Mutant results" listings that each
+    run leaves in mutmut.log are read first, in order, and the .meta files last;
+    a mutant not checked by a later run keeps its earlier verdict.
+    """
     import fnmatch
 
-    out = {}
+    out: dict[str, str] = {}
+    log = STAGE / "mutmut.log"
+    if log.is_file():
+        listing = False
+        for line in log.read_text(errors="replace").replace("\r", "\n").splitlines():
+            if line.startswith("Mutant results"):
+                listing = True
+                continue
+            if line.startswith("Running mutation testing"):
+                listing = False
+            mark, _, name = line.partition(" ")
+            if listing and name and "__mutmut_" in name:
+                if mark in EMOJI:
+                    out[name.strip()] = EMOJI[mark]
+                else:
+                    out.setdefault(name.strip(), "not run")
     for meta in (STAGE / "mutants").rglob("*.meta"):
         data = json.loads(meta.read_text())
         for name, code in data.get("exit_code_by_key", {}).items():
-            if any(fnmatch.fnmatch(name, p) for p in TARGETS):
-                out[name] = "not run" if code is None else STATUS.get(code, "suspicious")
-    return out
+            if code is not None:
+                out[name] = STATUS.get(code, "suspicious")
+            else:
+                out.setdefault(name, "not run")
+    return {k: v for k, v in out.items() if any(fnmatch.fnmatch(k, p) for p in TARGETS)}
 
 
 def equivalents() -> dict[str, str]:
