@@ -18,6 +18,9 @@ from __future__ import annotations
 
 import math
 import os
+import signal
+import threading
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -126,8 +129,33 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
+@contextmanager
+def _ctrl_c_held():
+    """Hold a Ctrl-C (SIGINT) until the block is over; yields a list that records it.
+
+    The FMU's slave runs in this interpreter: a KeyboardInterrupt raised while
+    its Python code runs is an exception inside the slave, which pythonfmu 0.7
+    answers with fmi2Fatal and a crash of this process (README, "Why no
+    fmi2Error"; seen: exit by SIGSEGV instead of 130).  Only the main thread
+    receives signals, so elsewhere nothing is held.
+    """
+    held: list = []
+    if threading.current_thread() is not threading.main_thread():
+        yield held
+        return
+    previous = signal.signal(signal.SIGINT, lambda *_: held.append(True))
+    try:
+        yield held
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 class InlineExecutor:
-    """Runs the batches in this process, one after the other, without Dask."""
+    """Runs the batches in this process, one after the other, without Dask.
+
+    A Ctrl-C is held while a batch runs (:func:`_ctrl_c_held`) and raised as
+    KeyboardInterrupt once the batch's rows are handed over.
+    """
 
     workers = 0
     description = "in this process"
@@ -137,7 +165,11 @@ class InlineExecutor:
         digest = fmu_digest(fmu_bytes)
         try:
             for batch in batches:
-                yield batch, run_batch(batch, fmu_bytes, digest), ""
+                with _ctrl_c_held() as interrupted:
+                    results = run_batch(batch, fmu_bytes, digest)
+                yield batch, results, ""
+                if interrupted:
+                    raise KeyboardInterrupt
         finally:
             release_plants()
 
