@@ -165,3 +165,44 @@ def test_close_frees_the_instance_and_deletes_the_extracted_files(fmu, tmp_path,
         plant.initialize(_bad("m2", -1.0), X0)
     plant.close()
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+def test_each_driver_names_what_is_wrong_with_the_fmu(version, plant_fmu, tmp_path):
+    """The FMI 2.0 and 3.0 instance classes, opened directly."""
+    from cosim.fmu import FmuError, FmuInstance, Fmu3Instance
+
+    if not FMU3.is_file():
+        pytest.skip(f"{FMU3} not built: run 'make fmu'")
+    cls, good = (FmuInstance, plant_fmu) if version == "fmi2" else (Fmu3Instance, FMU3)
+    missing = tmp_path / "none.fmu"
+    with pytest.raises(FmuError, match=f"FMU not found: {missing}"):
+        cls(missing, "p")
+    bad = tmp_path / "bad.fmu"
+    bad.write_bytes(b"not a zip")
+    with pytest.raises(FmuError, match=f"cannot read {bad}"):
+        cls(bad, "p")
+    with pytest.raises(FmuError, match=f"{good} lacks the variables x, y"):
+        cls(good, "p", required=("theta1", "x", "y"))
+    inst = cls(good, "p", log=collect()[1], required=("theta1",))
+    with inst:
+        assert inst.name == "p"
+        inst.initialize({"theta2_0": 0.25})
+        assert inst.port(["theta2", "theta1"]).get() == (0.25, 0.0)
+        assert inst.do_step(0.0, 0.01) is True
+        with pytest.raises(FmuError, match="p has no variables nope"):
+            inst.initialize({"nope": 1.0})
+
+
+def test_fmi3_interfaces_are_checked(plant_fmu):
+    from cosim.fmu import FmuError, Fmu3Instance
+
+    if not FMU3.is_file():
+        pytest.skip(f"{FMU3} not built: run 'make fmu'")
+    with pytest.raises(ValueError, match="unknown interface 'co-sim'"):
+        Fmu3Instance(FMU3, "p", interface="co-sim")
+    with pytest.raises(FmuError, match="has no Model Exchange interface"):
+        Fmu3Instance(plant_fmu, "p", interface="model-exchange")
+    with Fmu3Instance(FMU3, "me", log=collect()[1], interface="model-exchange") as inst:
+        assert inst.interface == "model-exchange"
+        assert inst.model_description.fmiVersion == "3.0"
