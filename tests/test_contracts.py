@@ -28,3 +28,21 @@ def test_variant_codes_are_the_integers_0_1_2_only(code):
 def test_variant_codes_round_trip():
     assert [Variant.from_code(v.code) for v in Variant] == list(Variant)
     assert [v.code for v in Variant] == [0, 1, 2]
+
+
+def test_model_estimate_takes_per_parameter_errors_and_names_bad_ones():
+    from furuta_model import PendulumParameters
+
+    p = PendulumParameters()
+    m = p.model_estimate(0.1, m2=-0.2, I2=0.5)
+    assert (m.m2, m.l1, m.l2, m.I1, m.I2) == (p.m2 * 0.8, p.l1 * 1.1, p.l2 * 1.1, p.I1 * 1.1,
+                                             p.I2 * 1.5)
+    assert (m.c1, m.c2, m.g) == (0.0, 0.0, p.g)
+    with pytest.raises(ParameterError, match="no model error for 'g'; uncertain parameters: "
+                                             "m2, l1, l2, I1, I2"):
+        p.model_estimate(0.1, g=0.1)
+    for bad in (-1.0, -1.5, float("nan"), True, "0.1"):
+        with pytest.raises(ParameterError, match=f"model error of l1 must be finite and > -1, "
+                                                 f"got {bad!r}"):
+            p.model_estimate(0.1, l1=bad)
+    assert p.model_estimate(-0.999).m2 == pytest.approx(p.m2 * 0.001)

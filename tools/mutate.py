@@ -86,6 +86,7 @@ TESTS = [
     "tests/test_slaves_in_process.py",
     "tests/studies/test_metrics.py",
     "tests/test_system.py",
+    "tests/test_system_divergence.py",
     # These start a subprocess (the command line, a checker), which imports the
     # unmutated tree: they cannot see a mutant.
     "--deselect", "tests/test_fmu.py::test_host_survives_many_refusals",
