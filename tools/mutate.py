@@ -49,6 +49,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 STAGE = ROOT / "build" / "mutation"
 EQUIVALENTS = ROOT / "tests" / "mutation_equivalents.txt"
+VERDICTS = STAGE / "verdicts.json"
 GOAL = 0.95
 
 #: Top-level modules and packages of the tree, where they live in the checkout
@@ -111,7 +112,7 @@ def _toml_list(values) -> str:
 def stage() -> None:
     """A copy of the tree in build/mutation/ with every top-level module under src/."""
     if STAGE.exists():
-        shutil.rmtree(STAGE)
+        shutil.rmtree(STAGE)   # verdicts.json and the logs of earlier runs go too
     (STAGE / "src").mkdir(parents=True)
     ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "embedded")
     for module in (ROOT / "fmu_src" / "embedded").glob("*.py"):
@@ -198,6 +199,8 @@ def results() -> dict[str, str]:
     import fnmatch
 
     out: dict[str, str] = {}
+    if VERDICTS.is_file():   # the merged verdicts of the runs before the last rerun
+        out.update(json.loads(VERDICTS.read_text()))
     log = STAGE / "mutmut.log"
     if log.is_file():
         listing = False
@@ -211,15 +214,15 @@ def results() -> dict[str, str]:
             if listing and name and "__mutmut_" in name:
                 if mark in EMOJI:
                     out[name.strip()] = EMOJI[mark]
-                else:
-                    out.setdefault(name.strip(), "not run")
+                elif out.get(name.strip()) in (None, "not run"):
+                    out[name.strip()] = "not run"
     for meta in (STAGE / "mutants").rglob("*.meta"):
         data = json.loads(meta.read_text())
         for name, code in data.get("exit_code_by_key", {}).items():
             if code is not None:
                 out[name] = STATUS.get(code, "suspicious")
-            else:
-                out.setdefault(name, "not run")
+            elif out.get(name) in (None, "not run"):
+                out[name] = "not run"
     return {k: v for k, v in out.items() if any(fnmatch.fnmatch(k, p) for p in TARGETS)}
 
 
@@ -253,7 +256,11 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     start = time.monotonic()
     if args.rerun_survivors:
-        survivors = [k for k, v in results().items() if v not in ("killed", "timeout")]
+        before = results()
+        survivors = [k for k, v in before.items() if v not in ("killed", "timeout")]
+        # mutmut clears its verdicts when the tests change: keep them, and start a new log.
+        VERDICTS.write_text(json.dumps(before, indent=0, sort_keys=True))
+        (STAGE / "mutmut.log").rename(STAGE / f"mutmut-{int(time.time())}.log")
         refresh_tests()
         args.patterns = survivors
         print(f"running {len(survivors)} mutants not killed before again", file=sys.stderr)
@@ -264,7 +271,7 @@ def main(argv=None) -> int:
         env.pop("CI", None)
         cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(args.max_children),
                *(args.patterns or TARGETS)]
-        with open(STAGE / "mutmut.log", "a" if args.rerun_survivors else "w") as log:
+        with open(STAGE / "mutmut.log", "w") as log:
             # mutmut's own exit status is not its verdict (and pythonfmu can
             # abort the process at exit after the results are written): the
             # verdict is read from the .meta files below.
