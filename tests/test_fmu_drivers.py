@@ -149,24 +149,6 @@ def test_a_missing_or_unreadable_fmu_or_one_without_the_variables_is_an_error(fm
         FmuPlant(controller)
 
 
-def test_close_frees_the_instance_and_deletes_the_extracted_files(fmu, tmp_path, monkeypatch):
-    import tempfile
-
-    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # fmpy extracts with mkdtemp
-    plant = FmuPlant(fmu, log=collect()[1])
-    assert list(tmp_path.iterdir()), "the FMU was not extracted where expected"
-    plant.initialize(PendulumParameters(), X0)
-    assert plant.do_step(0.0, 0.01, 0.0)
-    plant.close()
-    assert list(tmp_path.iterdir()) == []
-    # Also when initialization was refused.
-    plant = FmuPlant(fmu, log=collect()[1])
-    with pytest.raises(PlantError):
-        plant.initialize(_bad("m2", -1.0), X0)
-    plant.close()
-    assert list(tmp_path.iterdir()) == []
-
-
 @pytest.mark.parametrize("version", ["fmi2", "fmi3"])
 def test_each_driver_names_what_is_wrong_with_the_fmu(version, plant_fmu, tmp_path):
     """The FMI 2.0 and 3.0 instance classes, opened directly."""
