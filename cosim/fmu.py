@@ -35,7 +35,7 @@ from pathlib import Path
 
 _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 
-# The model descriptions of FMI 2.0 FMUs this process has parsed, by the SHA-256
+# The model descriptions of the FMUs this process has parsed, by the SHA-256
 # of the FMU file.
 _DESCRIPTIONS: dict = {}
 # The folders this process extracted FMUs into, by the SHA-256 of the FMU file.
@@ -161,7 +161,8 @@ class FmuInstance(_Instance):
         self.last_status = ""
         self._unzip_dir = None
         self._slave = None
-        md = _model_description(fmu_path)
+        digest = _digest(fmu_path)
+        md = _model_description(fmu_path, digest)
         if md.coSimulation is None:
             raise FmuError(f"{fmu_path} has no Co-Simulation interface")
         self.model_description = md
@@ -171,7 +172,7 @@ class FmuInstance(_Instance):
         if missing:
             raise FmuError(f"{fmu_path} lacks the variables {', '.join(missing)}")
         try:
-            self._unzip_dir = _extracted(fmu_path)
+            self._unzip_dir = _extracted(fmu_path, digest)
             self._slave = FMU2Slave(guid=md.guid, unzipDirectory=self._unzip_dir,
                                     modelIdentifier=md.coSimulation.modelIdentifier,
                                     instanceName=instance_name)
@@ -268,15 +269,10 @@ def fmi_version(fmu_path) -> str:
     FmuError
         If the file is missing or is no FMU.
     """
-    from fmpy import read_model_description
-
     fmu_path = Path(fmu_path)
     if not fmu_path.is_file():
         raise FmuError(f"FMU not found: {fmu_path} (build it with 'make fmu')")
-    try:
-        return read_model_description(str(fmu_path), validate=False).fmiVersion
-    except Exception as exc:  # fmpy raises bare Exception for a bad archive
-        raise FmuError(f"cannot read {fmu_path}: {exc}") from exc
+    return _model_description(fmu_path, _digest(fmu_path)).fmiVersion
 
 
 def open_instance(fmu_path, instance_name: str, log=stderr_log, required=()):
@@ -335,7 +331,6 @@ class Fmu3Instance(_Instance):
 
     def __init__(self, fmu_path, instance_name: str, log=stderr_log, required=(),
                  interface: str = "co-simulation"):
-        from fmpy import read_model_description
         from fmpy.fmi3 import FMU3Model, FMU3Slave
 
         fmu_path = Path(fmu_path)
@@ -349,10 +344,8 @@ class Fmu3Instance(_Instance):
         self.last_status = ""
         self._unzip_dir = None
         self._slave = None
-        try:
-            md = read_model_description(str(fmu_path), validate=False)
-        except Exception as exc:  # fmpy raises bare Exception for a bad archive
-            raise FmuError(f"cannot read {fmu_path}: {exc}") from exc
+        digest = _digest(fmu_path)
+        md = _model_description(fmu_path, digest)
         part = md.coSimulation if interface == "co-simulation" else md.modelExchange
         if interface not in ("co-simulation", "model-exchange"):
             raise ValueError(f"unknown interface {interface!r}")
@@ -366,7 +359,7 @@ class Fmu3Instance(_Instance):
             raise FmuError(f"{fmu_path} lacks the variables {', '.join(missing)}")
         cls = FMU3Slave if interface == "co-simulation" else FMU3Model
         try:
-            self._unzip_dir = _extracted(fmu_path)
+            self._unzip_dir = _extracted(fmu_path, digest)
             self._slave = cls(guid=md.guid, unzipDirectory=self._unzip_dir,
                               modelIdentifier=part.modelIdentifier, instanceName=instance_name)
             self._logger = self._make_logger()
@@ -453,11 +446,10 @@ def _digest(fmu_path: Path) -> str:
         raise FmuError(f"cannot read {fmu_path}: {exc.strerror or exc}") from exc
 
 
-def _extracted(fmu_path: Path) -> str:
-    """The folder into which this process extracted the FMU file (once per content)."""
+def _extracted(fmu_path: Path, digest: str) -> str:
+    """The folder into which this process extracted the FMU file of content ``digest``."""
     from fmpy import extract
 
-    digest = _digest(fmu_path)
     with _EXTRACTED_LOCK:
         folder = _EXTRACTED.get(digest)
         if folder is None or not os.path.isdir(folder):
@@ -476,11 +468,10 @@ def release_extracted() -> None:
         shutil.rmtree(folder, ignore_errors=True)
 
 
-def _model_description(fmu_path: Path):
-    """The model description of the FMU file, parsed once per content (SHA-256)."""
+def _model_description(fmu_path: Path, digest: str):
+    """The model description of the FMU file of content ``digest``, parsed once."""
     from fmpy import read_model_description
 
-    digest = _digest(fmu_path)
     md = _DESCRIPTIONS.get(digest)
     if md is None:
         try:
