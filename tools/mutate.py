@@ -136,6 +136,9 @@ def stage() -> None:
             continue
         (shutil.copytree if item.is_dir() else shutil.copy2)(item, build / item.name)
     shutil.copy2(ROOT / "README.md", STAGE / "README.md")
+    # the tests run the example plug-ins (tests/test_plugins.py)
+    shutil.copytree(ROOT / "examples", STAGE / "examples",
+                    ignore=shutil.ignore_patterns("__pycache__"))
     write_config()
 
 
@@ -156,7 +159,7 @@ addopts = "-p no:cacheprovider"
 [tool.mutmut]
 source_paths = ["src"]
 only_mutate = {_toml_list(ONLY_MUTATE)}
-also_copy = ["build", "README.md"]
+also_copy = ["build", "README.md", "examples"]
 pytest_add_cli_args_test_selection = {_toml_list(_existing(TESTS))}
 """)
 
