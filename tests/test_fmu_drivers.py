@@ -188,3 +188,39 @@ def test_fmi3_interfaces_are_checked(plant_fmu):
     with Fmu3Instance(FMU3, "me", log=collect()[1], interface="model-exchange") as inst:
         assert inst.interface == "model-exchange"
         assert inst.model_description.fmiVersion == "3.0"
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+def test_the_logger_callback_takes_any_c_strings_and_status(version, plant_fmu):
+    """A foreign FMU may log invalid UTF-8, NULL strings or a status beyond fatal.
+
+    The callback runs inside the FMU's call, so it must never raise: bytes
+    that are not UTF-8 become U+FFFD, NULL becomes "", an unknown status is
+    shown as its number.  The callback called here is the very function
+    object the driver handed to the FMU at instantiation.
+    """
+    from cosim.fmu import Fmu3Instance, FmuInstance
+
+    if not FMU3.is_file():
+        pytest.skip(f"{FMU3} not built: run 'make fmu'")
+    messages, log = collect()
+    if version == "fmi2":
+        inst = FmuInstance(plant_fmu, "p", log=log)
+        callback = lambda status, category, message: inst._callbacks.logger(  # noqa: E731
+            None, b"inst \xff", status, category, message)
+        instance = "inst \ufffd"
+    else:
+        inst = Fmu3Instance(FMU3, "p", log=log)
+        callback = lambda status, category, message: inst._logger(  # noqa: E731
+            None, status, category, message)
+        instance = "p"
+    with inst:
+        callback(3, b"cat \xfe", b"msg \xff")
+        assert messages[-1] == (instance, "error", "cat \ufffd", "msg \ufffd")
+        assert (inst.last_status, inst.last_message) == ("error", "msg \ufffd")
+        callback(9, None, None)
+        assert messages[-1][1:] == ("9", "", "")
+        assert (inst.last_status, inst.last_message) == ("9", "")
+        if version == "fmi2":
+            inst._callbacks.logger(None, None, 1, b"c", b"m")
+            assert messages[-1] == ("", "warning", "c", "m")

@@ -64,3 +64,20 @@ def test_instances_leave_the_slave_module_its_references(fmu_name):
     # ... and not by more than the one reference taken at import plus those of the
     # module object and its imports' bindings, whatever the number of instances.
     assert out["count"] - out["referrers"] <= 2, out
+
+
+def test_the_offset_adds_exactly_one_reference_to_the_dict_it_is_given():
+    """The working tree's helper itself (the test above runs the FMUs' copies)."""
+    from furuta_fmu_support import offset_find_class_decref
+
+    namespace = {"x": 1}
+    before = sys.getrefcount(namespace)
+    offset_find_class_decref(namespace)
+    offset_find_class_decref(namespace)
+    assert sys.getrefcount(namespace) - before == 2
+    # Give them back so that the dict is freed (a test must not leak on purpose).
+    import ctypes
+
+    ctypes.pythonapi.Py_DecRef(ctypes.py_object(namespace))
+    ctypes.pythonapi.Py_DecRef(ctypes.py_object(namespace))
+    assert sys.getrefcount(namespace) == before
