@@ -91,6 +91,77 @@ class _Instance:
     """
 
     _FMI = ""
+    #: The port class of the version (RealPort or Float64Port), set below.
+    _PORT = None
+
+    def _open(self, fmu_path, instance_name: str, log, required):
+        """Check the file, read its model description and check ``required``; return it."""
+        fmu_path = Path(fmu_path)
+        if not fmu_path.is_file():
+            raise FmuError(f"FMU not found: {fmu_path} (build it with 'make fmu')")
+        self.name = instance_name
+        self._initialized = False
+        self._log = log
+        self.last_message = ""
+        self.last_status = ""
+        self._unzip_dir = None
+        self._slave = None
+        self._digest = _digest(fmu_path)
+        md = _model_description(fmu_path, self._digest)
+        self.model_description = md
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.types = {v.name: v.type for v in md.modelVariables}
+        return fmu_path, md
+
+    def _check_required(self, fmu_path: Path, required) -> None:
+        missing = [n for n in required if n not in self.vr]
+        if missing:
+            raise FmuError(f"{fmu_path} lacks the variables {', '.join(missing)}")
+
+    def _instantiate(self, fmu_path: Path, make_slave, instantiate) -> None:
+        """Extract the FMU (once per process), make fmpy's object and instantiate it.
+
+        On any error the instance is closed before the error propagates.
+        """
+        try:
+            self._unzip_dir = _extracted(fmu_path, self._digest)
+            self._slave = make_slave(self._unzip_dir)
+            instantiate(self._slave)
+        except Exception:
+            self.close()
+            raise
+        self.dll = self._slave.dll
+        self.component = self._slave.component
+
+    def _check_names(self, names) -> None:
+        unknown = [n for n in names if n not in self.vr]
+        if unknown:
+            raise FmuError(f"{self.name} has no variables {', '.join(unknown)}")
+
+    def _record(self, instance: str, status: int, category, message) -> None:
+        """Remember one message of the FMU (for refusals) and forward it to the log.
+
+        ``category`` and ``message`` are the C strings of the logger callback
+        (bytes or None); invalid UTF-8 is replaced, never raised on: the
+        callback runs inside the FMU's call.
+        """
+        text = _text(message)
+        label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+        self.last_message, self.last_status = text, label
+        self._log(instance, label, _text(category), text)
+
+    def _refusal_detail(self) -> str:
+        return f": {self.last_message}" if self.last_message else ""
+
+    def port(self, names):
+        """A :class:`RealPort` (FMI 2.0) or :class:`Float64Port` (FMI 3.0) on ``names``."""
+        self._check_names(names)
+        return self._PORT(self, list(names))
+
+    @property
+    def slave(self):
+        """fmpy's FMU2Slave, FMU3Slave or FMU3Model, for calls this class does not wrap."""
+        return self._slave
 
     def do_step(self, t: float, h: float) -> bool:
         """doStep(t, h): True when done, False when discarded (not a refusal)."""
@@ -147,49 +218,24 @@ class FmuInstance(_Instance):
     """
 
     _FMI = "fmi2"
+    _PORT = RealPort
 
     def __init__(self, fmu_path, instance_name: str, log=stderr_log, required=()):
         from fmpy.fmi2 import FMU2Slave
 
-        fmu_path = Path(fmu_path)
-        if not fmu_path.is_file():
-            raise FmuError(f"FMU not found: {fmu_path} (build it with 'make fmu')")
-        self.name = instance_name
-        self._initialized = False
-        self._log = log
-        self.last_message = ""
-        self.last_status = ""
-        self._unzip_dir = None
-        self._slave = None
-        digest = _digest(fmu_path)
-        md = _model_description(fmu_path, digest)
+        fmu_path, md = self._open(fmu_path, instance_name, log, required)
         if md.coSimulation is None:
             raise FmuError(f"{fmu_path} has no Co-Simulation interface")
-        self.model_description = md
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.types = {v.name: v.type for v in md.modelVariables}
-        missing = [n for n in required if n not in self.vr]
-        if missing:
-            raise FmuError(f"{fmu_path} lacks the variables {', '.join(missing)}")
-        try:
-            self._unzip_dir = _extracted(fmu_path, digest)
-            self._slave = FMU2Slave(guid=md.guid, unzipDirectory=self._unzip_dir,
-                                    modelIdentifier=md.coSimulation.modelIdentifier,
-                                    instanceName=instance_name)
-            self._callbacks = self._make_callbacks()
-            self._slave.instantiate(callbacks=self._callbacks, loggingOn=True)
-        except Exception:
-            self.close()
-            raise
-        self.dll = self._slave.dll
-        self.component = self._slave.component
+        self._check_required(fmu_path, required)
+        self._callbacks = self._make_callbacks()
+        self._instantiate(
+            fmu_path,
+            lambda folder: FMU2Slave(guid=md.guid, unzipDirectory=folder,
+                                     modelIdentifier=md.coSimulation.modelIdentifier,
+                                     instanceName=instance_name),
+            lambda slave: slave.instantiate(callbacks=self._callbacks, loggingOn=True))
         self._do_step = self.dll.fmi2DoStep
         self._step_args = (1,)  # noSetFMUStatePriorToCurrentPoint: no rollback
-
-    @property
-    def slave(self):
-        """fmpy's FMU2Slave, for calls this class does not wrap (FMU state...)."""
-        return self._slave
 
     def _make_callbacks(self):
         from fmpy import calloc, free
@@ -198,11 +244,7 @@ class FmuInstance(_Instance):
         from fmpy.logging import addLoggerProxy
 
         def logger(_env, instance, status, category, message):
-            text = message.decode("utf-8", "replace") if message else ""
-            label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
-            self.last_message, self.last_status = text, label
-            self._log(instance.decode("utf-8", "replace") if instance else "", label,
-                      category.decode("utf-8", "replace") if category else "", text)
+            self._record(_text(instance), status, category, message)
 
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(logger)
@@ -215,15 +257,7 @@ class FmuInstance(_Instance):
         """Raise FmuError for an FMI status above warning."""
         if status > 1:
             label = _STATUS[status] if status < len(_STATUS) else str(status)
-            detail = f": {self.last_message}" if self.last_message else ""
-            raise FmuError(f"{self.name}: {what} returned {label}{detail}")
-
-    def port(self, names) -> RealPort:
-        """A :class:`RealPort` on the Real variables ``names``."""
-        unknown = [n for n in names if n not in self.vr]
-        if unknown:
-            raise FmuError(f"{self.name} has no variables {', '.join(unknown)}")
-        return RealPort(self, list(names))
+            raise FmuError(f"{self.name}: {what} returned {label}{self._refusal_detail()}")
 
     def initialize(self, start_values: dict, start_time: float = 0.0) -> None:
         """Set start values (Real or Integer, by name), enter and exit initialization mode.
@@ -235,9 +269,7 @@ class FmuInstance(_Instance):
         """
         from fmpy.fmi1 import FMICallException
 
-        unknown = [n for n in start_values if n not in self.vr]
-        if unknown:
-            raise FmuError(f"{self.name} has no variables {', '.join(unknown)}")
+        self._check_names(start_values)
         reals = {n: v for n, v in start_values.items() if self.types[n] == "Real"}
         integers = {n: v for n, v in start_values.items() if self.types[n] == "Integer"}
         s = self._slave
@@ -252,8 +284,7 @@ class FmuInstance(_Instance):
             s.exitInitializationMode()
             self._initialized = True
         except FMICallException as exc:
-            detail = f": {self.last_message}" if self.last_message else ""
-            raise FmuError(f"{self.name}: {exc}{detail}") from exc
+            raise FmuError(f"{self.name}: {exc}{self._refusal_detail()}") from exc
         if self.last_status in ("error", "fatal"):
             raise FmuError(f"{self.name}: {self.last_message}")
 
@@ -328,47 +359,27 @@ class Fmu3Instance(_Instance):
     """
 
     _FMI = "fmi3"
+    _PORT = Float64Port
 
     def __init__(self, fmu_path, instance_name: str, log=stderr_log, required=(),
                  interface: str = "co-simulation"):
         from fmpy.fmi3 import FMU3Model, FMU3Slave
 
-        fmu_path = Path(fmu_path)
-        if not fmu_path.is_file():
-            raise FmuError(f"FMU not found: {fmu_path} (build it with 'make fmu')")
-        self.name = instance_name
-        self.interface = interface
-        self._initialized = False
-        self._log = log
-        self.last_message = ""
-        self.last_status = ""
-        self._unzip_dir = None
-        self._slave = None
-        digest = _digest(fmu_path)
-        md = _model_description(fmu_path, digest)
-        part = md.coSimulation if interface == "co-simulation" else md.modelExchange
         if interface not in ("co-simulation", "model-exchange"):
             raise ValueError(f"unknown interface {interface!r}")
+        self.interface = interface
+        fmu_path, md = self._open(fmu_path, instance_name, log, required)
+        part = md.coSimulation if interface == "co-simulation" else md.modelExchange
         if part is None:
             raise FmuError(f"{fmu_path} has no {interface.replace('-', ' ').title()} interface")
-        self.model_description = md
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.types = {v.name: v.type for v in md.modelVariables}
-        missing = [n for n in required if n not in self.vr]
-        if missing:
-            raise FmuError(f"{fmu_path} lacks the variables {', '.join(missing)}")
+        self._check_required(fmu_path, required)
         cls = FMU3Slave if interface == "co-simulation" else FMU3Model
-        try:
-            self._unzip_dir = _extracted(fmu_path, digest)
-            self._slave = cls(guid=md.guid, unzipDirectory=self._unzip_dir,
-                              modelIdentifier=part.modelIdentifier, instanceName=instance_name)
-            self._logger = self._make_logger()
-            self._slave.instantiate(loggingOn=True, logMessage=self._logger)
-        except Exception:
-            self.close()
-            raise
-        self.dll = self._slave.dll
-        self.component = self._slave.component
+        self._logger = self._make_logger()
+        self._instantiate(
+            fmu_path,
+            lambda folder: cls(guid=md.guid, unzipDirectory=folder,
+                               modelIdentifier=part.modelIdentifier, instanceName=instance_name),
+            lambda slave: slave.instantiate(loggingOn=True, logMessage=self._logger))
         if interface == "co-simulation":
             from fmpy.fmi3 import fmi3Boolean, fmi3Float64
 
@@ -378,34 +389,17 @@ class Fmu3Instance(_Instance):
                                ctypes.byref(self._step_end))
             self._do_step = self.dll.fmi3DoStep
 
-    @property
-    def slave(self):
-        """fmpy's FMU3Slave (or FMU3Model), for calls this class does not wrap."""
-        return self._slave
-
     def _make_logger(self):
         def logger(_env, status, category, message):
-            text = message.decode("utf-8", "replace") if message else ""
-            label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
-            self.last_message, self.last_status = text, label
-            self._log(self.name, label, category.decode("utf-8", "replace") if category else "",
-                      text)
+            self._record(self.name, status, category, message)
         return logger
 
     def check(self, what: str, status: int) -> None:
         """Raise FmuError for an FMI status above warning or a refusal logged at error."""
         if status > 1 or self.last_status in ("error", "fatal"):
             label = _STATUS[status] if status < len(_STATUS) else str(status)
-            detail = f": {self.last_message}" if self.last_message else ""
             self.last_status = ""
-            raise FmuError(f"{self.name}: {what} returned {label}{detail}")
-
-    def port(self, names) -> Float64Port:
-        """A :class:`Float64Port` on the Float64 variables ``names``."""
-        unknown = [n for n in names if n not in self.vr]
-        if unknown:
-            raise FmuError(f"{self.name} has no variables {', '.join(unknown)}")
-        return Float64Port(self, list(names))
+            raise FmuError(f"{self.name}: {what} returned {label}{self._refusal_detail()}")
 
     def initialize(self, start_values: dict, start_time: float = 0.0) -> None:
         """Set Float64 start values (by name), enter and exit initialization mode.
@@ -417,9 +411,7 @@ class Fmu3Instance(_Instance):
         """
         from fmpy.fmi1 import FMICallException
 
-        unknown = [n for n in start_values if n not in self.vr]
-        if unknown:
-            raise FmuError(f"{self.name} has no variables {', '.join(unknown)}")
+        self._check_names(start_values)
         other = [n for n in start_values if self.types[n] != "Float64"]
         if other:
             raise FmuError(f"{self.name}: {', '.join(other)} are not Float64 variables")
@@ -433,10 +425,14 @@ class Fmu3Instance(_Instance):
             s.exitInitializationMode()
             self._initialized = True
         except FMICallException as exc:
-            detail = f": {self.last_message}" if self.last_message else ""
-            raise FmuError(f"{self.name}: {exc}{detail}") from exc
+            raise FmuError(f"{self.name}: {exc}{self._refusal_detail()}") from exc
         if self.last_status in ("error", "fatal"):
             raise FmuError(f"{self.name}: {self.last_message}")
+
+
+def _text(c_string) -> str:
+    """A C string of a logger callback as text ("" for NULL)."""
+    return c_string.decode("utf-8", "replace") if c_string else ""
 
 
 def _digest(fmu_path: Path) -> str:
