@@ -63,11 +63,12 @@ LAYOUT = {
 
 #: Files mutated (in the staging tree's src/) and the mutant-name patterns run.
 ONLY_MUTATE = ["src/furuta_model/*.py", "src/furuta_pendulum_slave.py",
-               "src/smc_ann_controller_slave.py", "src/controllers/*.py", "src/cosim/loop.py",
+               "src/smc_ann_controller_slave.py", "src/furuta_fmu_common.py",
+               "src/furuta_fmu_support.py", "src/controllers/*.py", "src/cosim/loop.py",
                "src/cosim/system.py", "src/cosim/studies/metrics.py", "src/cosim/fmu.py",
                "src/cosim/plant.py"]
 TARGETS = ["furuta_model.*", "furuta_pendulum_slave.*", "smc_ann_controller_slave.*",
-           "controllers.*", "cosim.loop.*", "cosim.system.x_run_system__*",
+           "furuta_fmu_common.*", "furuta_fmu_support.*", "controllers.*", "cosim.loop.*", "cosim.system.x_run_system__*",
            "cosim.system.x__master_loop__*", "cosim.system.x__is_output__*",
            "cosim.studies.metrics.*", "cosim.fmu.*", "cosim.plant.*"]
 
@@ -80,6 +81,7 @@ TESTS = [
     "tests/test_dynamics.py",
     "tests/test_controllers.py",
     "tests/test_plugins.py",
+    "tests/test_protocol.py",
     "tests/test_lqr.py",
     "tests/test_contracts.py",
     "tests/test_closed_loop_golden.py",
@@ -92,12 +94,14 @@ TESTS = [
     "tests/studies/test_metrics.py",
     "tests/test_system.py",
     "tests/test_system_divergence.py",
+    "tests/test_reference_counts.py",
     # These start a subprocess (the command line, a checker), which imports the
     # unmutated tree: they cannot see a mutant.
     "--deselect", "tests/test_fmu.py::test_host_survives_many_refusals",
     "--deselect", "tests/test_system.py::test_controller_fmu_passes_both_checkers",
     "--deselect", "tests/test_system.py::test_cli_runs_the_system",
     "--deselect", "tests/test_system.py::test_corrupt_ssp_is_a_one_line_error",
+    "--deselect", "tests/test_reference_counts.py::test_instances_leave_the_slave_module_its_references",
 ]
 
 #: mutmut's exit codes of a mutant's test run (mutmut.stats.status_by_exit_code); a
