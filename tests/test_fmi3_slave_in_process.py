@@ -122,7 +122,9 @@ class InProcess:
     LOGGING_ON = True  # Fmu3Instance instantiates with loggingOn=True
 
     def __init__(self, interface: str):
-        # The same class serves both interfaces; the C++ layer instantiates it alike.
+        # One class serves both interfaces: the C++ layer instantiates it alike for
+        # either.  ``logger`` is the address of its C++ logger (unused by the slave),
+        # ``resources`` the extracted FMU's folder (read by nothing in the slave).
         self.s = FurutaPendulum(instance_name="x", resources=str(ROOT / "resources"),
                                 logger=0, visible=0)
         self.queue = self.s._get_log_queue()
@@ -204,7 +206,7 @@ class InProcess:
         return OK, value
 
     def close(self):
-        pass
+        """fmi3FreeInstance calls nothing of the slave (the C++ layer drops its references)."""
 
 
 class ViaFmpy:
@@ -439,8 +441,7 @@ def test_initial_value_setters_update_the_outputs_only_before_initialization(fmu
 def test_forbidden_float64_access_is_refused(fmu3, when):
     """Outputs, the time, derivatives, fixed parameters after initialization, unknown
     value references, a wrong number of values: a message, nothing set, NaN read."""
-    vr = FurutaPendulum(instance_name="v").vars
-    vr = {v.name: k for k, v in vr.items()}
+    vr = {v.name: k for k, v in FurutaPendulum(instance_name="v").vars.items()}
     calls = {"instantiated": [], "initialization": [("enter",)],
              "after": [("enter",), ("exit",)]}[when]
     for name in ("theta1", "omega2", "time", "der(omega1)", "m2", "theta2_0", "tau"):
