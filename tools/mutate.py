@@ -64,11 +64,13 @@ LAYOUT = {
 #: Files mutated (in the staging tree's src/) and the mutant-name patterns run.
 ONLY_MUTATE = ["src/furuta_model/*.py", "src/furuta_pendulum_slave.py",
                "src/smc_ann_controller_slave.py", "src/furuta_fmu_common.py",
-               "src/furuta_fmu_support.py", "src/controllers/*.py", "src/cosim/loop.py",
+               "src/furuta_fmu_support.py", "src/furuta_pendulum_fmi3_slave.py",
+               "src/controllers/*.py", "src/cosim/loop.py",
                "src/cosim/system.py", "src/cosim/studies/metrics.py", "src/cosim/fmu.py",
                "src/cosim/plant.py"]
 TARGETS = ["furuta_model.*", "furuta_pendulum_slave.*", "smc_ann_controller_slave.*",
-           "furuta_fmu_common.*", "furuta_fmu_support.*", "controllers.*", "cosim.loop.*", "cosim.system.x_run_system__*",
+           "furuta_fmu_common.*", "furuta_fmu_support.*", "furuta_pendulum_fmi3_slave.*",
+           "controllers.*", "cosim.loop.*", "cosim.system.x_run_system__*",
            "cosim.system.x__master_loop__*", "cosim.system.x__is_output__*",
            "cosim.studies.metrics.*", "cosim.fmu.*", "cosim.plant.*"]
 
@@ -91,6 +93,7 @@ TESTS = [
     "tests/test_fmu_access.py",
     "tests/test_fmi3_refusals.py",
     "tests/test_slaves_in_process.py",
+    "tests/test_fmi3_slave_in_process.py",
     "tests/studies/test_metrics.py",
     "tests/test_system.py",
     "tests/test_system_divergence.py",

@@ -241,8 +241,11 @@ class FurutaPendulum(Fmi3Slave, ModelExchange):
                 return f"{var.name} is a fixed parameter: it can be set before initialization ends"
         return ""
 
-    def _no_such_type(self, what: str, vrs, neutral):
+    def _refuse_type(self, what: str) -> None:
         self.log(f"{what} refused: the FMU has Float64 variables only", Fmi3Status.error)
+
+    def _no_such_type(self, what: str, vrs, neutral):
+        self._refuse_type(what)
         return [neutral] * len(vrs)
 
     def get_int32(self, vrs):
@@ -261,19 +264,19 @@ class FurutaPendulum(Fmi3Slave, ModelExchange):
         return self._no_such_type("fmi3GetString", vrs, "")
 
     def set_int32(self, vrs, values):
-        self._no_such_type("fmi3SetInt32", vrs, 0)
+        self._refuse_type("fmi3SetInt32")
 
     def set_int64(self, vrs, values):
-        self._no_such_type("fmi3SetInt64", vrs, 0)
+        self._refuse_type("fmi3SetInt64")
 
     def set_uint64(self, vrs, values):
-        self._no_such_type("fmi3SetUInt64", vrs, 0)
+        self._refuse_type("fmi3SetUInt64")
 
     def set_boolean(self, vrs, values):
-        self._no_such_type("fmi3SetBoolean", vrs, False)
+        self._refuse_type("fmi3SetBoolean")
 
     def set_string(self, vrs, values):
-        self._no_such_type("fmi3SetString", vrs, "")
+        self._refuse_type("fmi3SetString")
 
     # -- FMU state: every variable that holds a value, plus the internal flags
 
