@@ -94,10 +94,16 @@ TESTS = [
     "tests/test_fmi3_refusals.py",
     "tests/test_slaves_in_process.py",
     "tests/test_fmi3_slave_in_process.py",
+    "tests/test_fmu_common.py",
     "tests/studies/test_metrics.py",
     "tests/test_system.py",
     "tests/test_system_divergence.py",
     "tests/test_reference_counts.py",
+    # A step of 5000 s, the largest accepted: a million RK4 steps in this process
+    # and in the FMU, 40 s, for each of the hundreds of mutants of the step's path.
+    # tests/test_fmu_common.py checks that boundary of the rule itself.
+    "--deselect",
+    "tests/test_slaves_in_process.py::test_plant_refuses_or_discards_steps_like_the_fmu[0.0-5000.0-0.0]",
     # These start a subprocess (the command line, a checker), which imports the
     # unmutated tree: they cannot see a mutant.
     "--deselect", "tests/test_fmu.py::test_host_survives_many_refusals",
