@@ -90,6 +90,7 @@ TESTS = [
     "tests/test_divergence.py",
     "tests/test_fmu.py",
     "tests/test_fmu_drivers.py",
+    "tests/test_fmu_driver_contract.py",
     "tests/test_fmu_access.py",
     "tests/test_fmi3_refusals.py",
     "tests/test_slaves_in_process.py",
