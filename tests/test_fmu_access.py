@@ -75,3 +75,76 @@ def test_wrong_value_references_are_refused_not_fatal(fmu_name):
     assert any(m.startswith("fmi2GetString refused: valueReference ") and
                "not a String variable" in m for m in logged), logged
     assert len(logged) >= 8
+
+
+# -- the same refusals from the working tree's slaves, compared with the FMUs ----------
+
+def _slave_classes():
+    from furuta_pendulum_slave import FurutaPendulum
+    from smc_ann_controller_slave import SmcAnnController
+
+    return {"FurutaPendulum.fmu": FurutaPendulum, "SmcAnnController.fmu": SmcAnnController}
+
+
+_KINDS = ("Real", "Integer", "Boolean", "String")
+
+
+@pytest.mark.parametrize("fmu_name", ["FurutaPendulum.fmu", "SmcAnnController.fmu"])
+def test_the_slaves_refuse_and_answer_every_typed_access_like_their_fmus(fmu_name):
+    """Every fmi2Get*/fmi2Set* with a valid, an unknown and a wrong-type reference.
+
+    The slave class runs here as pythonfmu's binary calls it; the FMU (its own
+    copy of the same code, README) answers the same calls through fmpy in this
+    process, which is safe because it refuses instead of raising.  Values,
+    and messages with their statuses, must be the same; a refused set changes
+    nothing (the valid get after it shows it).
+    """
+    from cosim.fmu import FmuInstance
+
+    fmu = ROOT / "build" / fmu_name
+    if not fmu.is_file():
+        pytest.skip(f"{fmu} not built: run 'make fmu'")
+    slave = _slave_classes()[fmu_name](instance_name="x", resources=None)
+    slave.log_queue.clear()
+    logged = []
+    inst = FmuInstance(fmu, "x", log=lambda i, status, category, msg: logged.append((status, msg)))
+    try:
+        by_kind = {k: [vr for vr, v in slave.vars.items() if type(v).__name__ == k]
+                   for k in _KINDS}
+        real, other = by_kind["Real"][0], by_kind["Integer"] or by_kind["Real"][1:2]
+        neutral = {"Real": 1.5, "Integer": 7, "Boolean": True, "String": "s"}
+        cases = []
+        for kind in _KINDS:
+            valid = by_kind[kind][:1]
+            wrong = [real] if kind != "Real" else [by_kind["Integer"][0]] if by_kind["Integer"] \
+                else []
+            for vrs in (valid, [999_999], [*valid, 999_999], wrong):
+                if vrs:
+                    cases.append((kind, vrs))
+        assert other   # the controller has an Integer (variant), the plant more Reals
+        for kind, vrs in cases:
+            here = getattr(slave, f"get_{kind.lower()}")(vrs)
+            there = getattr(inst.slave, f"get{kind}")(vrs)
+            if kind == "String":
+                there = [s.decode() if isinstance(s, bytes) else s for s in there]
+            assert _same(here, there), (kind, vrs, here, there)
+            getattr(slave, f"set_{kind.lower()}")(vrs, [neutral[kind]] * len(vrs))
+            getattr(inst.slave, f"set{kind}")(vrs, [neutral[kind]] * len(vrs))
+            mine = [(m.status.name, m.msg) for m in slave.log_queue]
+            slave.log_queue.clear()
+            assert mine == logged, (kind, vrs, mine, logged)
+            logged.clear()
+        # After all the refusals, the valid values are the same on both.
+        assert _same(slave.get_real(by_kind["Real"]), inst.slave.getReal(by_kind["Real"]))
+    finally:
+        inst.close()
+        slave.terminate()
+
+
+def _same(a, b) -> bool:
+    """Equal lists, NaN equal to NaN (a refused get returns NaN)."""
+    import math
+
+    return len(a) == len(b) and all(
+        x == y or (isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y))
+        for x, y in zip(a, b))

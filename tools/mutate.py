@@ -112,6 +112,7 @@ TESTS = [
     "--deselect", "tests/test_system.py::test_cli_runs_the_system",
     "--deselect", "tests/test_system.py::test_corrupt_ssp_is_a_one_line_error",
     "--deselect", "tests/test_reference_counts.py::test_instances_leave_the_slave_module_its_references",
+    "--deselect", "tests/test_fmu_access.py::test_wrong_value_references_are_refused_not_fatal",
 ]
 
 #: mutmut's exit codes of a mutant's test run (mutmut.stats.status_by_exit_code); a
