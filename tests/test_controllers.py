@@ -360,3 +360,55 @@ class TestSlidingDynamics:
         ev = sliding_eigenvalues_exact(PAPER_MODEL, ControllerGains(lambda_u=3.0))
         assert ev.real.max() < -1.0
         assert_allclose(_sorted(ev), _sorted(DEMO_SLIDING_EIGS_MODEL), atol=PRINTED_ATOL)
+
+
+# -- construction: defaults, refusals, the scenario's settings -------------------------
+
+def test_defaults_are_the_papers_100_hz_smc_ann_at_set_point_zero():
+    """Defaults of the docstring: smc-ann, the paper's 100 Hz controller (dt = 10 ms),
+    theta1_ref = 0; the same outputs as with every setting given explicitly."""
+    default = SlidingModeController(PAPER_MODEL)
+    explicit = SlidingModeController(PAPER_MODEL, ControllerGains(), "smc-ann", dt=0.01,
+                                     theta1_ref=0.0)
+    assert default.variant is Variant.SMC_ANN
+    assert default.dt == 0.01 and default.theta1_ref == 0.0
+    # theta1 = 0 is the default set-point: e1 = 0, so s = lambda_u theta2 at rest
+    assert default.sliding_variable((0.0, 0.1, 0.0, 0.0))[0] == pytest.approx(0.1, abs=1e-15)
+    for x in np.random.default_rng(24).uniform(-0.3, 0.3, (5, 4)).tolist():
+        assert default.step(x) == explicit.step(x)  # the adaptation integrates with dt
+
+
+@pytest.mark.parametrize("variant", ["pid", "SMC-ANN", ""])
+def test_unknown_variant_is_refused_naming_the_known_ones(variant):
+    from controllers import ControllerError
+
+    with pytest.raises(ControllerError) as info:
+        SlidingModeController(PAPER_MODEL, variant=variant)
+    assert str(info.value) == f"unknown controller {variant!r}; known: smc-sgn, smc-sat, smc-ann"
+
+
+def test_from_scenario_takes_its_step_set_point_gains_or_the_given_gains():
+    scenario = make_scenario("demo", controller="smc-ann", step=0.005, theta1_ref=0.2,
+                             t_end=1.0)
+    ctrl = SlidingModeController.from_scenario(scenario)
+    assert ctrl.dt == 0.005 and ctrl.theta1_ref == 0.2 and ctrl.variant is Variant.SMC_ANN
+    assert ctrl.gains == scenario.gains == ControllerGains(lambda_u=3.0)  # the demo preset
+    assert ctrl.model == scenario.controller_model()
+    other = ControllerGains(lambda_u=2.0, eta=50.0)
+    assert SlidingModeController.from_scenario(scenario, other).gains == other
+    # the step is the adaptation's dt: the same outputs as a controller built by hand
+    by_hand = SlidingModeController(scenario.controller_model(), scenario.gains, "smc-ann",
+                                    dt=0.005, theta1_ref=0.2)
+    for x in np.random.default_rng(25).uniform(-0.3, 0.3, (5, 4)).tolist():
+        assert ctrl.step(x) == by_hand.step(x)
+
+
+def test_sliding_model_of_other_parameters_is_their_closed_form():
+    """``params`` replaces the controller's own model (the true plant, for instance)."""
+    ctrl = SlidingModeController(PAPER_MODEL, ControllerGains())
+    plant = PAPER_PLANT.with_values(c1=0.0, c2=0.0)
+    for x in np.random.default_rng(26).uniform(-1.0, 1.0, (10, 4)).tolist():
+        got = ctrl.sliding_model(x, plant)
+        expected = paper_ms_fs(x[1], x[2], x[3], 0.1, 1.0, _as_dict(plant, mirror=True))
+        assert_allclose(got, expected, rtol=CLOSED_FORM_RTOL, atol=CLOSED_FORM_ATOL)
+        assert got[0] != ctrl.sliding_model(x)[0]  # not the 15 %-off model's
