@@ -613,9 +613,11 @@ def test_damping_rejects_invalid(name, value):
 
 
 def test_with_values_rejects_unknown_name():
-    """with_values(m3=...) raises ParameterError naming 'm3'."""
-    with pytest.raises(ParameterError, match=r"\bm3\b"):
+    """with_values(m3=...) raises ParameterError naming 'm3' and the known names."""
+    with pytest.raises(ParameterError) as info:
         PendulumParameters().with_values(m3=1.0)
+    assert str(info.value) == ("unknown plant parameter 'm3'; "
+                               "known: m2, l1, l2, I1, I2, c1, c2, g")
 
 
 def test_model_estimate_scales_uncertain_parameters():
@@ -628,6 +630,14 @@ def test_model_estimate_scales_uncertain_parameters():
     assert est.g == p.g
     assert (est.c1, est.c2) == (0.0, 0.0)
     assert p.c1 > 0.0 and p.c2 > 0.0   # the original is unchanged (frozen copy)
+
+
+def test_model_estimate_without_error_is_the_undamped_plant():
+    """No relative error given: the parameters of the plant itself, damping set to 0."""
+    p = PendulumParameters(m2=0.3, l1=0.07, I2=0.002, c1=0.01)
+    assert p.model_estimate() == p.with_values(c1=0.0, c2=0.0)
+    assert p.model_estimate(l2=0.1).l2 == pytest.approx(1.1 * p.l2, rel=RTOL_ESTIMATE)
+    assert p.model_estimate(l2=0.1).m2 == p.m2   # the others without error
 
 
 @pytest.mark.parametrize("err", [-1.0, -1.5, math.nan, math.inf])
