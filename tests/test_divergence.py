@@ -24,7 +24,7 @@ import pytest
 from controllers import ControllerGains, SlidingModeController
 from cosim import cli, runner
 from cosim.config import make_scenario
-from cosim.loop import COLUMNS, run_closed_loop
+from cosim.loop import COLUMNS, divergence_reason, run_closed_loop
 from cosim.plant import PythonPlant
 from furuta_model import PendulumParameters
 
@@ -174,6 +174,28 @@ def test_theta2_exactly_at_the_horizontal_has_not_yet_fallen(theta2):
                                            controller="smc-sat"), PythonPlant())
     assert not math.isnan(result.frame.iloc[0]["tau"])
     beyond = math.nextafter(theta2, 2 * theta2)
-    result = run_closed_loop(make_scenario("demo", t_end=0.02, theta2_0=beyond), PythonPlant())
-    assert result.diverged_at == 0.0 and "> pi/2" in result.reason
+    result = run_closed_loop(make_scenario("demo", t_end=0.02, theta2_0=beyond, omega1_0=0.3),
+                             PythonPlant())
+    assert result.diverged_at == 0.0 and result.reason == "|theta2| = 1.571 rad > pi/2"
     assert len(result.frame) == 1 and math.isnan(result.frame.iloc[0]["tau"])
+    # the rule the system master applies to the outputs it reads (cosim/system.py)
+    assert divergence_reason((0.0, theta2, 0.3, 0.0)) == ""
+    assert divergence_reason((0.0, beyond, 0.3, 0.0)) == "|theta2| = 1.571 rad > pi/2"
+    assert divergence_reason((0.0, 2.5, math.inf, 0.0)) == "an output is not finite"
+
+
+@pytest.mark.parametrize("backend", ["python", "fmu"])
+def test_a_run_from_a_later_start_time_is_the_same_run_shifted(backend, plant_fmu):
+    """``start_time`` t0 reaches the plant (its clock), the rows are t0 + k h, k = 0..N,
+    and as nothing depends on the time itself the states are those of a run from 0."""
+    scenario = make_scenario("demo", t_end=0.5)
+    results = []
+    for t0 in (0.0, 2.0):
+        with runner.open_plant(backend, plant_fmu) as plant:
+            results.append(run_closed_loop(scenario, plant, start_time=t0))
+    from_zero, later = results
+    assert not later.diverged and later.diverged_at is None and later.reason == ""
+    assert len(later.rows) == scenario.n_steps + 1 == 51
+    # t_k = t0 + k h computed, never accumulated
+    assert [r[0] for r in later.rows] == [2.0 + k * 0.01 for k in range(51)]
+    assert [r[1:] for r in later.rows] == [r[1:] for r in from_zero.rows]
