@@ -224,3 +224,51 @@ def test_the_logger_callback_takes_any_c_strings_and_status(version, plant_fmu):
         if version == "fmi2":
             inst._callbacks.logger(None, None, 1, b"c", b"m")
             assert messages[-1] == ("", "warning", "c", "m")
+
+
+def _drive(plant, messages):
+    """A refused initialization, a reset, a discarded and a refused step; what was logged
+    and raised after each call."""
+    seen = []
+
+    def call(f, *args):
+        try:
+            result = f(*args)
+        except PlantError as exc:
+            result = ("PlantError", exc)
+        seen.append((result, list(messages)))
+        messages.clear()
+        return result
+
+    error = call(plant.initialize, _bad("m2", -1.0), X0)
+    call(plant.reset)
+    call(plant.initialize, PendulumParameters(), X0)
+    call(plant.do_step, 0.0, 0.01, 1e300)
+    call(plant.do_step, 0.5, 0.01, 0.0)
+    return seen, error
+
+
+def test_the_python_backend_logs_and_refuses_like_the_fmu(plant_fmu):
+    """PythonPlant (the slave class in this process) forwards each message as the FMU
+    backend does: default instance name ``plant``, status, category and text; a message
+    at status error is a PlantError naming the problem."""
+    from cosim.plant import PythonPlant
+
+    got, want = [], []
+    for make, into in ((lambda log: FmuPlant(plant_fmu, log=log), want),
+                       (lambda log: PythonPlant(log=log), got)):
+        messages, log = collect()
+        with make(log) as plant:
+            into.append(_drive(plant, messages))
+    (python_calls, python_error), (fmu_calls, fmu_error) = got[0], want[0]
+    assert [m for _, m in python_calls] == [m for _, m in fmu_calls]
+    assert [r for r, _ in python_calls[1:4]] == [r for r, _ in fmu_calls[1:4]]
+    init_message = fmu_calls[0][1]
+    assert len(init_message) == 1
+    instance, status, category, text = init_message[0]
+    assert (instance, status, category) == ("plant", "error", "logStatusError")
+    assert text.startswith("initialization refused:") and "m2" in text
+    assert python_error[0] == "PlantError" and str(python_error[1]) == text
+    assert fmu_calls[3][1][0][1:3] == ("discard", "logStatusDiscard")
+    assert python_calls[4][0][0] == "PlantError"
+    assert "currentCommunicationPoint" in str(python_calls[4][0][1])
