@@ -374,3 +374,50 @@ def test_controller_outputs_right_after_initialization(controller_fmu):
     calls = ctrl_init(theta1_ref=0.1) + [("get", CTRL_OUT), ("step", 0.0, 0.01),
                                          ("get", CTRL_OUT)]
     same_answers(_controller_class(), controller_fmu, calls)
+
+
+def test_controller_rollback_to_parameters_set_after_initialization_is_refused(controller_fmu):
+    """pythonfmu does not stop a fixed parameter set after initialization (FMI forbids
+    it); a state saved then carries phi = 0: restored, the controller cannot be built
+    again, which is an error message and every later step refused."""
+    calls = ctrl_init() + _ctrl_steps(_states(2))
+    calls += [("set", {"phi": 0.0}), ("save",)] + _ctrl_steps(_states(3)[2:], t0=0.02)
+    calls += [("restore", 0), ("get", CTRL_OUT)] + _ctrl_steps(_states(3)[2:], t0=0.02)
+    same_answers(_controller_class(), controller_fmu, calls)
+    a = InProcess(_controller_class())
+    for op, *args in calls[:-4]:
+        a.call(op, *args)
+    assert ("error", "restored state has invalid parameters") in a.messages()
+    a.close()
+
+
+@pytest.mark.parametrize("which", ["plant", "controller"])
+def test_without_setup_experiment_the_clock_starts_at_zero(which, plant_fmu, controller_fmu):
+    """A master that skips fmi2SetupExperiment (FMI 2.0 asks for it) steps from t = 0."""
+    if which == "plant":
+        calls = plant_init(theta2_0=0.1)[1:] + _steps(0.0, [0.01, 0.0])
+        same_answers(_plant_class(), plant_fmu, calls)
+    else:
+        calls = ctrl_init()[1:] + _ctrl_steps(_states(2))
+        same_answers(_controller_class(), controller_fmu, calls)
+
+
+def test_controller_state_without_its_extra_entries_restores_without_raising():
+    """No method of the slave raises (pythonfmu 0.7 corrupts its host after an
+    exception): a state holding only the variables, _time and _refusal restores them."""
+    a = InProcess(_controller_class())
+    try:
+        for op, *args in ctrl_init() + _ctrl_steps(_states(3)):
+            a.call(op, *args)
+        full = a.s._get_fmu_state()
+        a.s._set_fmu_state({k: v for k, v in full.items() if k not in ("_weights", "_pending")})
+        assert a.messages() == []
+        # no weights stored: those of a new controller (zero), at the restored inputs
+        fresh = InProcess(_controller_class())
+        for op, *args in ctrl_init() + [("set", _states(3)[-1])]:
+            fresh.call(op, *args)
+        assert a.call("get", CTRL_OUT) == fresh.call("get", CTRL_OUT)
+        fresh.close()
+        assert a.call("step", 0.03, 0.01) == "ok"
+    finally:
+        a.close()

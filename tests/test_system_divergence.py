@@ -80,6 +80,9 @@ def test_non_finite_controller_outputs_end_the_run(fmu_dir):
     assert got.reason == "the controller's outputs are not finite"
     assert len(got.frame) == 1 and got.frame.iloc[0][CONTROLLER_COLUMNS].isna().all()
     assert got.frame.iloc[0]["theta2"] == 0.01
+    # RunResult.rows holds floats: the empty controller columns are NaN, as in the loop's
+    assert all(isinstance(v, float) for row in got.rows for v in row), got.rows
+    assert all(math.isnan(v) for v in got.rows[0][5:])
     assert any(i == "controller" and status == "error" and "M_s" in msg
                for i, status, msg in messages), messages
 
@@ -94,3 +97,39 @@ def test_a_stop_time_off_the_step_grid_and_an_unknown_coupling_are_refused(fmu_d
         run_system(desc, fmu_dir, "gs", log=quiet)
     got = run_system(replace(desc, start_time=0.5, stop_time=1.0), fmu_dir, log=quiet)
     assert got.frame["time"].iloc[0] == 0.5 and len(got.frame) == 51
+
+
+@pytest.mark.parametrize("steps, off, on_grid", [
+    (100, 1e-8, True),     # rounding-sized: within 1e-9 of the 100 steps
+    (1, 1.5e-9, False),    # one step: the tolerance is 1e-9 of one step, not less...
+    (1, 0.5e-9, True),     # ...nor more
+])
+def test_the_stop_time_grid_rule_is_the_scenarios(fmu_dir, steps, off, on_grid):
+    """A stop time counts as a whole number of steps by the rule of a scenario's t_end
+    (cosim.config: within 1e-9 x max(1, steps) steps); such a run has steps + 1 rows."""
+    from cosim.config import ScenarioError
+
+    h = 0.01
+    stop = h * (steps + off)
+    try:
+        make_scenario("demo", t_end=stop, step=h)
+        scenario_accepts = True
+    except ScenarioError:
+        scenario_accepts = False
+    assert scenario_accepts is on_grid
+    desc = replace(closed_loop_system(make_scenario("demo", t_end=1.0)), stop_time=stop)
+    if on_grid:
+        got = run_system(desc, fmu_dir, log=quiet)
+        assert not got.diverged and len(got.rows) == steps + 1
+    else:
+        with pytest.raises(SystemFileError, match="is not a whole number of steps of 0.01 s"):
+            run_system(desc, fmu_dir, log=quiet)
+
+
+def test_a_system_without_the_controllers_outputs_is_refused(fmu_dir):
+    """The master logs the plant's outputs and the controller's tau, s, d_hat, kappa."""
+    desc = closed_loop_system(make_scenario("demo", t_end=1.0))
+    plant_only = replace(desc, components=(desc.component("plant"),), connections=())
+    with pytest.raises(SystemFileError) as info:
+        run_system(plant_only, fmu_dir, log=quiet)
+    assert str(info.value) == "no component has an output 'tau' to log"
