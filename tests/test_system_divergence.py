@@ -100,9 +100,9 @@ def test_a_stop_time_off_the_step_grid_and_an_unknown_coupling_are_refused(fmu_d
 
 
 @pytest.mark.parametrize("steps, off, on_grid", [
-    (100, 1e-8, True),     # rounding-sized: within 1e-9 of the 100 steps
-    (1, 1.5e-9, False),    # one step: the tolerance is 1e-9 of one step, not less...
-    (1, 0.5e-9, True),     # ...nor more
+    (100, 1e-8, True),     # within the tolerance 1e-9 x 100 steps
+    (1, 1.5e-9, False),    # beyond 1e-9 x max(1, 1) steps
+    (1, 0.5e-9, True),     # within it
 ])
 def test_the_stop_time_grid_rule_is_the_scenarios(fmu_dir, steps, off, on_grid):
     """A stop time counts as a whole number of steps by the rule of a scenario's t_end
