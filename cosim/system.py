@@ -435,7 +435,7 @@ def _master_loop(desc, n, coupling, instances, outputs_of, inputs_of, out_ports,
 
     rows = []
     nan = math.nan
-    diverged_at, reason = None, ""
+    diverged_at = None   # reason: set by each row's check of the outputs
     for k in range(n + 1):
         t = desc.start_time + k * h
         finish_exchange = exchange(k)
