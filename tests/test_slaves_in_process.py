@@ -14,7 +14,9 @@ the working tree's slave shows here.
 from __future__ import annotations
 
 import math
+import zipfile
 from pathlib import Path
+from xml.etree import ElementTree as ET
 
 import numpy as np
 import pytest
@@ -308,19 +310,25 @@ def test_controller_step_before_initialization_like_the_fmu(controller_fmu):
 
 @pytest.mark.parametrize("which", ["plant", "controller"])
 def test_the_slave_declares_the_variables_of_its_built_fmu(which, plant_fmu, controller_fmu):
-    """Name, value reference, causality, variability, start, unit and description of every
-    variable: the working tree's slave (its model package's and gains' metadata) and the
-    modelDescription of the built FMU agree."""
+    """Name, value reference, causality, variability, initial, start, unit and description
+    of every variable: the working tree's slave (its model package's and gains' metadata)
+    and the modelDescription of the built FMU agree."""
     from fmpy import read_model_description
 
     slave_class, fmu = ((_plant_class(), plant_fmu) if which == "plant"
                         else (_controller_class(), controller_fmu))
     slave = slave_class(instance_name="x", resources=None)
     declared = {v.name: v for v in read_model_description(str(fmu)).modelVariables}
+    # the initial attribute as written (fmpy fills in FMI's defaults): the build lists
+    # the outputs whose initial says calculated in <InitialUnknowns>
+    with zipfile.ZipFile(fmu) as archive:
+        root = ET.fromstring(archive.read("modelDescription.xml"))
+    written_initial = {sv.get("name"): sv.get("initial") for sv in root.iter("ScalarVariable")}
     mine = {v.name: v for v in slave.vars.values()}
     assert sorted(mine) == sorted(declared)
     for name, v in mine.items():
         d = declared[name]
+        assert getattr(v.initial, "name", None) == written_initial[name], name
         assert v.value_reference == d.valueReference, name
         assert v.causality.name == d.causality, name
         assert v.variability.name == d.variability, name
