@@ -41,6 +41,14 @@ class AnnotationError(ValueError):
     """The modelDescription cannot be completed (a variable lacks a unit, ...)."""
 
 
+def _initial_of_output(var: ET.Element) -> str:
+    """``initial`` of an output ScalarVariable; where it is not written, FMI 2.0's
+    default (exact for a constant, calculated otherwise: pythonfmu omits it unless
+    the slave declares it)."""
+    default = "exact" if var.get("variability") == "constant" else "calculated"
+    return var.get("initial", default)
+
+
 def annotate_model_description(xml: bytes, units: dict[str, str],
                                unit_definitions: dict[str, dict[str, int]],
                                direct_dependencies: dict[str, list[str]],
@@ -112,7 +120,7 @@ def annotate_model_description(xml: bytes, units: dict[str, str],
         structure.remove(old)
     calculated = [var for var in variables.findall("ScalarVariable")
                   if var.get("causality") == "output"
-                  and var.get("initial") in ("approx", "calculated")]
+                  and _initial_of_output(var) in ("approx", "calculated")]
     if calculated:
         initial = ET.Element("InitialUnknowns")
         for var in calculated:
