@@ -254,13 +254,13 @@ def test_the_python_backend_logs_and_refuses_like_the_fmu(plant_fmu):
     at status error is a PlantError naming the problem."""
     from cosim.plant import PythonPlant
 
-    got, want = [], []
-    for make, into in ((lambda log: FmuPlant(plant_fmu, log=log), want),
-                       (lambda log: PythonPlant(log=log), got)):
+    runs = {}
+    for backend, make in (("fmu", lambda log: FmuPlant(plant_fmu, log=log)),
+                          ("python", lambda log: PythonPlant(log=log))):
         messages, log = collect()
         with make(log) as plant:
-            into.append(_drive(plant, messages))
-    (python_calls, python_error), (fmu_calls, fmu_error) = got[0], want[0]
+            runs[backend] = _drive(plant, messages)
+    (python_calls, python_error), (fmu_calls, _) = runs["python"], runs["fmu"]
     assert [m for _, m in python_calls] == [m for _, m in fmu_calls]
     assert [r for r, _ in python_calls[1:4]] == [r for r, _ in fmu_calls[1:4]]
     init_message = fmu_calls[0][1]
