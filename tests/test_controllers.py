@@ -412,3 +412,18 @@ def test_sliding_model_of_other_parameters_is_their_closed_form():
         expected = paper_ms_fs(x[1], x[2], x[3], 0.1, 1.0, _as_dict(plant, mirror=True))
         assert_allclose(got, expected, rtol=CLOSED_FORM_RTOL, atol=CLOSED_FORM_ATOL)
         assert got[0] != ctrl.sliding_model(x)[0]  # not the 15 %-off model's
+
+
+def test_gains_take_numbers_zero_where_nonnegative_and_refuse_bools_and_text():
+    """The rules of the gain table: zeta, delta and eta may be 0 (>= 0), not below;
+    a bool or a text is not a gain (bool is an int in Python)."""
+    from controllers import ControllerError
+
+    gains = ControllerGains(zeta=0.0, delta=0.0, eta=0, alpha_u=0.0)
+    assert (gains.zeta, gains.delta, gains.eta, gains.alpha_u) == (0.0, 0.0, 0, 0.0)
+    with pytest.raises(ControllerError, match=r"^gain delta must be >= 0, got -1e-300$"):
+        ControllerGains(delta=-1e-300)
+    for value in (True, "0.4", None):
+        with pytest.raises(ControllerError) as info:
+            ControllerGains(phi=value)
+        assert str(info.value) == f"gain phi must be a finite number, got {value!r}"

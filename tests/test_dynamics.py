@@ -33,7 +33,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 from scipy.integrate import solve_ivp
 
 import furuta_model as fm
-from furuta_model import ParameterError, PendulumParameters
+from furuta_model import ParameterError, PendulumParameters, check_state
 
 # --------------------------------------------------------------------------
 # Seeds and tolerances
@@ -610,6 +610,18 @@ def test_damping_rejects_invalid(name, value):
     with pytest.raises(ParameterError) as info:
         PendulumParameters(**{name: value})
     assert _names_field(str(info.value), name), str(info.value)
+
+
+@pytest.mark.parametrize("value", [True, False, "0.5", None])
+def test_parameters_and_states_refuse_bools_and_text(value):
+    """A bool (an int in Python) or a text is not a parameter value nor a state value."""
+    with pytest.raises(ParameterError) as info:
+        PendulumParameters(m2=value)
+    assert str(info.value) == f"parameter m2 must be a real number, got {value!r}"
+    with pytest.raises(ParameterError) as info:
+        check_state((0.0, value, 0.0, 0.0))
+    assert str(info.value) == f"initial state theta2 must be a finite number, got {value!r}"
+    assert check_state((0, 1, 0.5, -2)) == (0.0, 1.0, 0.5, -2.0)   # ints are numbers
 
 
 def test_with_values_rejects_unknown_name():
