@@ -33,7 +33,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 from scipy.integrate import solve_ivp
 
 import furuta_model as fm
-from furuta_model import ParameterError, PendulumParameters
+from furuta_model import ParameterError, PendulumParameters, check_state
 
 # --------------------------------------------------------------------------
 # Seeds and tolerances
@@ -612,10 +612,24 @@ def test_damping_rejects_invalid(name, value):
     assert _names_field(str(info.value), name), str(info.value)
 
 
+@pytest.mark.parametrize("value", [True, False, "0.5", None])
+def test_parameters_and_states_refuse_bools_and_text(value):
+    """A bool (an int in Python) or a text is not a parameter value nor a state value."""
+    with pytest.raises(ParameterError) as info:
+        PendulumParameters(m2=value)
+    assert str(info.value) == f"parameter m2 must be a real number, got {value!r}"
+    with pytest.raises(ParameterError) as info:
+        check_state((0.0, value, 0.0, 0.0))
+    assert str(info.value) == f"initial state theta2 must be a finite number, got {value!r}"
+    assert check_state((0, 1, 0.5, -2)) == (0.0, 1.0, 0.5, -2.0)   # ints are numbers
+
+
 def test_with_values_rejects_unknown_name():
-    """with_values(m3=...) raises ParameterError naming 'm3'."""
-    with pytest.raises(ParameterError, match=r"\bm3\b"):
+    """with_values(m3=...) raises ParameterError naming 'm3' and the known names."""
+    with pytest.raises(ParameterError) as info:
         PendulumParameters().with_values(m3=1.0)
+    assert str(info.value) == ("unknown plant parameter 'm3'; "
+                               "known: m2, l1, l2, I1, I2, c1, c2, g")
 
 
 def test_model_estimate_scales_uncertain_parameters():
@@ -628,6 +642,14 @@ def test_model_estimate_scales_uncertain_parameters():
     assert est.g == p.g
     assert (est.c1, est.c2) == (0.0, 0.0)
     assert p.c1 > 0.0 and p.c2 > 0.0   # the original is unchanged (frozen copy)
+
+
+def test_model_estimate_without_error_is_the_undamped_plant():
+    """No relative error given: the parameters of the plant itself, damping set to 0."""
+    p = PendulumParameters(m2=0.3, l1=0.07, I2=0.002, c1=0.01)
+    assert p.model_estimate() == p.with_values(c1=0.0, c2=0.0)
+    assert p.model_estimate(l2=0.1).l2 == pytest.approx(1.1 * p.l2, rel=RTOL_ESTIMATE)
+    assert p.model_estimate(l2=0.1).m2 == p.m2   # the others without error
 
 
 @pytest.mark.parametrize("err", [-1.0, -1.5, math.nan, math.inf])

@@ -14,7 +14,9 @@ the working tree's slave shows here.
 from __future__ import annotations
 
 import math
+import zipfile
 from pathlib import Path
+from xml.etree import ElementTree as ET
 
 import numpy as np
 import pytest
@@ -308,19 +310,25 @@ def test_controller_step_before_initialization_like_the_fmu(controller_fmu):
 
 @pytest.mark.parametrize("which", ["plant", "controller"])
 def test_the_slave_declares_the_variables_of_its_built_fmu(which, plant_fmu, controller_fmu):
-    """Name, value reference, causality, variability, start, unit and description of every
-    variable: the working tree's slave (its model package's and gains' metadata) and the
-    modelDescription of the built FMU agree."""
+    """Name, value reference, causality, variability, initial, start, unit and description
+    of every variable: the working tree's slave (its model package's and gains' metadata)
+    and the modelDescription of the built FMU agree."""
     from fmpy import read_model_description
 
     slave_class, fmu = ((_plant_class(), plant_fmu) if which == "plant"
                         else (_controller_class(), controller_fmu))
     slave = slave_class(instance_name="x", resources=None)
     declared = {v.name: v for v in read_model_description(str(fmu)).modelVariables}
+    # the initial attribute as written (fmpy fills in FMI's defaults): the build lists
+    # the outputs whose initial says calculated in <InitialUnknowns>
+    with zipfile.ZipFile(fmu) as archive:
+        root = ET.fromstring(archive.read("modelDescription.xml"))
+    written_initial = {sv.get("name"): sv.get("initial") for sv in root.iter("ScalarVariable")}
     mine = {v.name: v for v in slave.vars.values()}
     assert sorted(mine) == sorted(declared)
     for name, v in mine.items():
         d = declared[name]
+        assert getattr(v.initial, "name", None) == written_initial[name], name
         assert v.value_reference == d.valueReference, name
         assert v.causality.name == d.causality, name
         assert v.variability.name == d.variability, name
@@ -374,3 +382,50 @@ def test_controller_outputs_right_after_initialization(controller_fmu):
     calls = ctrl_init(theta1_ref=0.1) + [("get", CTRL_OUT), ("step", 0.0, 0.01),
                                          ("get", CTRL_OUT)]
     same_answers(_controller_class(), controller_fmu, calls)
+
+
+def test_controller_rollback_to_parameters_set_after_initialization_is_refused(controller_fmu):
+    """pythonfmu does not stop a fixed parameter set after initialization (FMI forbids
+    it); a state saved then carries phi = 0: restored, the controller cannot be built
+    again, which is an error message and every later step refused."""
+    calls = ctrl_init() + _ctrl_steps(_states(2))
+    calls += [("set", {"phi": 0.0}), ("save",)] + _ctrl_steps(_states(3)[2:], t0=0.02)
+    calls += [("restore", 0), ("get", CTRL_OUT)] + _ctrl_steps(_states(3)[2:], t0=0.02)
+    same_answers(_controller_class(), controller_fmu, calls)
+    a = InProcess(_controller_class())
+    for op, *args in calls[:-4]:
+        a.call(op, *args)
+    assert ("error", "restored state has invalid parameters") in a.messages()
+    a.close()
+
+
+@pytest.mark.parametrize("which", ["plant", "controller"])
+def test_without_setup_experiment_the_clock_starts_at_zero(which, plant_fmu, controller_fmu):
+    """A master that skips fmi2SetupExperiment (FMI 2.0 asks for it) steps from t = 0."""
+    if which == "plant":
+        calls = plant_init(theta2_0=0.1)[1:] + _steps(0.0, [0.01, 0.0])
+        same_answers(_plant_class(), plant_fmu, calls)
+    else:
+        calls = ctrl_init()[1:] + _ctrl_steps(_states(2))
+        same_answers(_controller_class(), controller_fmu, calls)
+
+
+def test_controller_state_without_its_extra_entries_restores_without_raising():
+    """No method of the slave raises (pythonfmu 0.7 corrupts its host after an
+    exception): a state holding only the variables, _time and _refusal restores them."""
+    a = InProcess(_controller_class())
+    try:
+        for op, *args in ctrl_init() + _ctrl_steps(_states(3)):
+            a.call(op, *args)
+        full = a.s._get_fmu_state()
+        a.s._set_fmu_state({k: v for k, v in full.items() if k not in ("_weights", "_pending")})
+        assert a.messages() == []
+        # no weights stored: those of a new controller (zero), at the restored inputs
+        fresh = InProcess(_controller_class())
+        for op, *args in ctrl_init() + [("set", _states(3)[-1])]:
+            fresh.call(op, *args)
+        assert a.call("get", CTRL_OUT) == fresh.call("get", CTRL_OUT)
+        fresh.close()
+        assert a.call("step", 0.03, 0.01) == "ok"
+    finally:
+        a.close()
