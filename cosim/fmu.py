@@ -94,8 +94,8 @@ class _Instance:
     #: The port class of the version (RealPort or Float64Port), set below.
     _PORT = None
 
-    def _open(self, fmu_path, instance_name: str, log, required):
-        """Check the file, read its model description and check ``required``; return it."""
+    def _open(self, fmu_path, instance_name: str, log):
+        """Check the file and read its model description; return the path and it."""
         fmu_path = Path(fmu_path)
         if not fmu_path.is_file():
             raise FmuError(f"FMU not found: {fmu_path} (build it with 'make fmu')")
@@ -104,7 +104,6 @@ class _Instance:
         self._log = log
         self.last_message = ""
         self.last_status = ""
-        self._unzip_dir = None
         self._slave = None
         self._digest = _digest(fmu_path)
         md = _model_description(fmu_path, self._digest)
@@ -186,16 +185,15 @@ class _Instance:
     def close(self) -> None:
         """Terminate and free the instance (idempotent)."""
         slave, self._slave = self._slave, None
-        try:
-            if slave is not None and getattr(slave, "component", None) is not None:
-                if self._initialized:  # Terminate is allowed after initialization only
-                    try:
-                        slave.terminate()
-                    except Exception:  # an instance in error state may refuse
-                        pass
-                slave.freeInstance()
-        finally:
-            self._unzip_dir = None  # shared: release_extracted deletes it
+        # No component: instantiation failed or the instance is freed already.
+        if getattr(slave, "component", None) is not None:
+            if self._initialized:  # Terminate is allowed after initialization only
+                try:
+                    slave.terminate()
+                except Exception:  # an instance in error state may refuse
+                    pass
+            slave.freeInstance()
+        # The extracted folder is shared by the instances: release_extracted deletes it.
 
     def __enter__(self):
         return self
@@ -223,7 +221,7 @@ class FmuInstance(_Instance):
     def __init__(self, fmu_path, instance_name: str, log=stderr_log, required=()):
         from fmpy.fmi2 import FMU2Slave
 
-        fmu_path, md = self._open(fmu_path, instance_name, log, required)
+        fmu_path, md = self._open(fmu_path, instance_name, log)
         if md.coSimulation is None:
             raise FmuError(f"{fmu_path} has no Co-Simulation interface")
         self._check_required(fmu_path, required)
@@ -368,7 +366,7 @@ class Fmu3Instance(_Instance):
         if interface not in ("co-simulation", "model-exchange"):
             raise ValueError(f"unknown interface {interface!r}")
         self.interface = interface
-        fmu_path, md = self._open(fmu_path, instance_name, log, required)
+        fmu_path, md = self._open(fmu_path, instance_name, log)
         part = md.coSimulation if interface == "co-simulation" else md.modelExchange
         if part is None:
             raise FmuError(f"{fmu_path} has no {interface.replace('-', ' ').title()} interface")

@@ -237,9 +237,11 @@ def test_fmi3_the_fmu_is_asked_to_log_and_cs_promises_no_rollback(monkeypatch):
     assert cs_calls[0][1]["loggingOn"] is True and me_calls[0][1]["loggingOn"] is True
 
 
-def _variant(path: Path, tmp_path: Path, name: str, drop: str | None = None) -> Path:
-    """A copy of the FMU, its model description without the element ``drop``; a copy
-    always has new content (a comment), so a new digest."""
+def _variant(path: Path, tmp_path: Path, name: str, drop: str | None = None,
+             add_me: bool = False, extra_attribute: str = "") -> Path:
+    """A copy of the FMU, its model description without the element ``drop``, with a
+    ModelExchange element (FMI 2.0) or an attribute of the root element the schema does
+    not know; a copy always has new content (a comment), so a new digest."""
     out = tmp_path / name
     with zipfile.ZipFile(path) as src, zipfile.ZipFile(out, "w") as dst:
         for item in src.infolist():
@@ -249,6 +251,12 @@ def _variant(path: Path, tmp_path: Path, name: str, drop: str | None = None) -> 
                 if drop:
                     start = text.index(f"<{drop} ")
                     text = text[:start] + text[text.index("/>", start) + 2:]
+                if add_me:
+                    text = text.replace("<UnitDefinitions>", '<ModelExchange modelIdentifier='
+                                        '"FurutaPendulum" />\n  <UnitDefinitions>', 1)
+                if extra_attribute:
+                    text = text.replace("<fmiModelDescription ",
+                                        f"<fmiModelDescription {extra_attribute} ", 1)
                 data = text.encode()
             dst.writestr(item, data)
         dst.comment = name.encode()
@@ -308,3 +316,167 @@ def test_release_deletes_the_extracted_folders_and_tolerates_missing_ones(tmp_pa
     assert fmu_module._EXTRACTED == {}
     with FmuInstance(FMU2, "c", log=quiet) as again:   # extracts anew
         assert os.path.isdir(again._unzip_dir)
+
+
+def _fmi(instance) -> str:
+    return "fmi2" if isinstance(instance, FmuInstance) else "fmi3"
+
+
+def _stand_in(instance, status, logged=None):
+    """A doStep that logs ``logged`` (status, message) through the driver's logger
+    callback, as an FMU does inside its call, and returns ``status``."""
+    def do_step(component, t, h, *args):
+        if logged:
+            instance._record(instance.name, logged[0], b"category", logged[1].encode())
+        return status
+    return do_step
+
+
+@pytest.mark.parametrize("status,logged,answer", [
+    (0, None, True), (1, (1, "slow"), True),
+    (2, None, False), (2, (2, "diverged"), False), (2, (1, "hm"), False),
+    (2, (3, "refused: why"), "p: refused: why"), (2, (4, "dead"), "p: dead"),
+    (3, None, "p: {fmi}DoStep returned error"),
+    (3, (3, "bad"), "p: {fmi}DoStep returned error: bad"),
+    (4, None, "p: {fmi}DoStep returned fatal"),
+])
+def test_do_step_tells_a_divergence_from_a_refusal(instance, monkeypatch, status, logged, answer):
+    """True when done; False for a discard (a divergence); FmuError for a discard behind
+    a refusal logged at error or fatal, and for error and fatal."""
+    monkeypatch.setattr(instance, "_do_step", _stand_in(instance, status, logged))
+    instance.last_status = "error"            # left by an earlier call: not this step's
+    if isinstance(answer, bool):
+        assert instance.do_step(0.0, 0.01) is answer
+        return
+    with pytest.raises(FmuError) as info:
+        instance.do_step(0.0, 0.01)
+    assert str(info.value) == answer.format(fmi=_fmi(instance))
+
+
+def test_fmi2_do_step_promises_no_rollback(monkeypatch):
+    with FmuInstance(FMU2, "p", log=quiet) as inst:
+        calls = []
+        monkeypatch.setattr(inst, "_do_step", lambda c, t, h, *a: calls.append((t, h, a)) or 0)
+        assert inst.do_step(0.5, 0.01) is True
+        assert calls == [(0.5, 0.01, (1,))]    # fmi2True, not merely true
+
+
+@pytest.mark.parametrize("status,label", [(0, "ok"), (5, "pending"), (6, "6"), (-1, "-1")])
+def test_the_logger_labels_each_status(instance, status, label):
+    messages = []
+    instance._log = lambda *m: messages.append(m)
+    instance._record("p", status, b"c", b"m")
+    assert messages == [("p", label, "c", "m")] and instance.last_status == label
+
+
+def test_a_failed_fmi_call_in_initialization_names_it_and_the_message(instance, monkeypatch):
+    from fmpy.fmi1 import FMICallException
+
+    def refuse():
+        instance._record("p", 3, b"c", b"the FMU's reason")
+        raise FMICallException(function=f"{_fmi(instance)}ExitInitializationMode", status=3)
+    monkeypatch.setattr(instance.slave, "exitInitializationMode", refuse)
+    with pytest.raises(FmuError) as info:
+        instance.initialize({"theta2_0": 0.1})
+    exc = info.value.__cause__
+    assert isinstance(exc, FMICallException)
+    assert str(info.value) == f"p: {exc}: the FMU's reason"
+
+
+@pytest.mark.parametrize("level", [3, 4])
+def test_a_refusal_logged_during_initialization_is_an_error(instance, monkeypatch, level):
+    real = instance.slave.exitInitializationMode
+
+    def exit_logging():
+        real()
+        instance._record("p", level, b"c", b"no, not these values")
+    monkeypatch.setattr(instance.slave, "exitInitializationMode", exit_logging)
+    with pytest.raises(FmuError) as info:
+        instance.initialize({"theta2_0": 0.1})
+    assert str(info.value) == "p: no, not these values"
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+def test_a_failed_instantiation_propagates_and_frees_nothing(version, monkeypatch):
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
+
+    cls, path, slave_cls = ((FmuInstance, FMU2, FMU2Slave) if version == "fmi2"
+                            else (Fmu3Instance, FMU3, FMU3Slave))
+    if not path.is_file():
+        pytest.skip(f"{path} not built: run 'make fmu'")
+
+    def fail(self, *args, **kwargs):
+        raise RuntimeError("instantiation failed")
+    monkeypatch.setattr(slave_cls, "instantiate", fail)
+    freed = _spy(monkeypatch, slave_cls, "freeInstance")
+    with pytest.raises(RuntimeError, match="^instantiation failed$"):
+        cls(path, "p", log=quiet)
+    assert freed == []
+
+
+def test_close_frees_an_instance_whose_terminate_fails(instance, monkeypatch):
+    from fmpy.fmi1 import FMICallException
+
+    instance.initialize({"theta2_0": 0.1})
+
+    def refuse():
+        raise FMICallException(function="terminate", status=3)
+    monkeypatch.setattr(instance.slave, "terminate", refuse)
+    freed = _spy(monkeypatch, instance.slave, "freeInstance")
+    instance.close()
+    assert len(freed) == 1
+
+
+def test_fmi2_an_fmu_without_co_simulation_is_refused(tmp_path):
+    me_only = _variant(FMU2, tmp_path, "me2.fmu", drop="CoSimulation", add_me=True)
+    with pytest.raises(FmuError) as info:
+        FmuInstance(me_only, "p", log=quiet)
+    assert str(info.value) == f"{me_only} has no Co-Simulation interface"
+
+
+def test_an_unreadable_fmu_file_is_an_error_naming_why(tmp_path, monkeypatch):
+    path = tmp_path / "locked.fmu"
+    shutil.copy(FMU2, path)
+
+    def locked(self):
+        raise PermissionError(13, "Permission denied", str(self))
+    monkeypatch.setattr(Path, "read_bytes", locked)
+    with pytest.raises(FmuError) as info:
+        FmuInstance(path, "p", log=quiet)
+    assert str(info.value) == f"cannot read {path}: Permission denied"
+
+    def odd(self):
+        raise OSError("no reason given")
+    monkeypatch.setattr(Path, "read_bytes", odd)
+    with pytest.raises(FmuError) as info:
+        fmi_version(path)
+    assert str(info.value) == f"cannot read {path}: no reason given"
+
+
+def test_instances_of_one_fmu_share_its_description_and_folder(tmp_path, monkeypatch):
+    """Read and extracted once per process (README); the folders are deleted at exit."""
+    registered = []
+    monkeypatch.setattr(fmu_module.atexit, "register", registered.append)
+    release_extracted()                        # as at the start of a process
+    copy = _variant(FMU2, tmp_path, "shared.fmu")
+    with FmuInstance(copy, "a", log=quiet) as a:
+        assert registered == [release_extracted]   # with the first folder
+        with FmuInstance(copy, "b", log=quiet) as b, FmuInstance(FMU2, "c", log=quiet) as c:
+            assert a.model_description is b.model_description
+            assert a._unzip_dir == b._unzip_dir != c._unzip_dir
+    assert registered == [release_extracted]       # and once only
+    release_extracted()
+
+
+def test_an_fmu_outside_the_schema_is_read_as_far_as_it_goes(tmp_path):
+    """The driver does not validate (``fmpy validate`` does): an attribute the schema
+    does not know does not keep it from running the FMU."""
+    from fmpy import read_model_description
+
+    odd = _variant(FMU2, tmp_path, "odd.fmu", extra_attribute='vendorFlag="1"')
+    with pytest.raises(Exception):
+        read_model_description(str(odd), validate=True)   # truly outside the schema
+    with FmuInstance(odd, "p", log=quiet) as inst:
+        inst.initialize({"theta2_0": 0.1})
+        assert inst.do_step(0.0, 0.01)
