@@ -558,6 +558,17 @@ def test_substep_count(step, expected):
     assert fm.substep_count(step) == expected
 
 
+@pytest.mark.parametrize("ratio, expected", [
+    (1000 * (1 + 0.5e-9), 1000),   # within the slack of 1e-9 relative: rounded down
+    (1000 * (1 + 2e-9), 1001),     # beyond it: one substep more
+    (1 + 0.5e-9, 1), (1 + 1.5e-9, 2),   # near 1 the slack is 1e-9 absolute
+    (0.5, 1),
+])
+def test_substep_count_slack_is_relative_to_the_larger_of_one_and_the_ratio(ratio, expected):
+    """The rounding slack (integrator.py) is 1e-9 of max(1, step / MAX_SUBSTEP)."""
+    assert fm.substep_count(ratio * fm.MAX_SUBSTEP) == expected
+
+
 @pytest.mark.parametrize("step", [0.0, -1.0, math.nan, math.inf])
 def test_substep_count_rejects_invalid_steps(step):
     """Zero, negative and non-finite steps raise ValueError."""

@@ -39,6 +39,13 @@ def test_a_communication_point_within_the_tolerance_is_the_fmus_time(own):
             f"(steps must be contiguous)")
 
 
+def test_a_point_exactly_at_the_tolerance_is_accepted():
+    # 1e-9 s off at 0 s is exactly TIME_RELATIVE_TOLERANCE * 1 s: "within" includes it.
+    assert time_problem(1e-9, 0.0) == ""
+    assert time_problem(-1e-9, 0.0) == ""
+    assert time_problem(math.nextafter(1e-9, 1.0), 0.0) != ""
+
+
 def test_the_tolerance_is_relative_to_the_larger_of_one_second_and_the_time():
     # At 1000 s, 5e-7 s is 0.5e-9 relative: inside; at 0 s it is far outside.
     assert time_problem(1000.0 + 5e-7, 1000.0) == ""
