@@ -171,6 +171,7 @@ class _Instance:
         if status == 2 and self.last_status not in ("error", "fatal"):
             return False
         if status == 2:
+            self.last_status = ""  # reported now, not again by the next call
             raise FmuError(f"{self.name}: {self.last_message}")
         self.check(f"{self._FMI}DoStep", status)
         return True

@@ -480,3 +480,12 @@ def test_an_fmu_outside_the_schema_is_read_as_far_as_it_goes(tmp_path):
     with FmuInstance(odd, "p", log=quiet) as inst:
         inst.initialize({"theta2_0": 0.1})
         assert inst.do_step(0.0, 0.01)
+
+
+def test_a_refused_step_is_reported_once_not_again_by_the_next_call(instance, monkeypatch):
+    """The FMI 3.0 driver raises on a refusal remembered from the FMU's log: after
+    do_step has raised it, the next get must not raise it a second time."""
+    monkeypatch.setattr(instance, "_do_step", _stand_in(instance, 2, (3, "refused: why")))
+    with pytest.raises(FmuError, match="^p: refused: why$"):
+        instance.do_step(0.0, 0.01)
+    assert instance.port(["theta1"]).get() == (0.0,)
