@@ -27,10 +27,12 @@ from __future__ import annotations
 import atexit
 import ctypes
 import hashlib
+import itertools
 import os
 import shutil
 import threading
 import sys
+import weakref
 from pathlib import Path
 
 _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
@@ -41,6 +43,22 @@ _DESCRIPTIONS: dict = {}
 # The folders this process extracted FMUs into, by the SHA-256 of the FMU file.
 _EXTRACTED: dict = {}
 _EXTRACTED_LOCK = threading.Lock()
+
+# fmpy formats an FMI 2.0 message (its printf-style arguments) in a native
+# proxy that holds one logger per process, the one registered last: with one
+# Python logger per instance, every message went to the newest instance.  So
+# every FMI 2.0 instance registers the same dispatcher and gives its FMU its own
+# componentEnvironment, by which the dispatcher finds the instance's logger.
+_FMI2_LOGGERS: dict = {}            # componentEnvironment -> WeakMethod of _record
+_FMI2_ENVIRONMENTS = itertools.count(1)
+_FMI2_DISPATCHER = None             # the ctypes callback, made at the first instance
+
+
+def _fmi2_dispatch(env, instance, status, category, message) -> None:
+    record = _FMI2_LOGGERS.get(env)
+    target = record() if record is not None else None
+    if target is not None:          # else a message of an instance already closed
+        target(_text(instance), status, category, message)
 
 
 class FmuError(RuntimeError):
@@ -237,20 +255,33 @@ class FmuInstance(_Instance):
         self._step_args = (1,)  # noSetFMUStatePriorToCurrentPoint: no rollback
 
     def _make_callbacks(self):
+        """The FMU's callbacks: its messages reach this instance's logger (see _fmi2_dispatch)."""
+        global _FMI2_DISPATCHER
         from fmpy import calloc, free
         from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                                fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
         from fmpy.logging import addLoggerProxy
 
-        def logger(_env, instance, status, category, message):
-            self._record(_text(instance), status, category, message)
-
+        if _FMI2_DISPATCHER is None:
+            _FMI2_DISPATCHER = fmi2CallbackLoggerTYPE(_fmi2_dispatch)
+        self._environment = next(_FMI2_ENVIRONMENTS)
+        _FMI2_LOGGERS[self._environment] = weakref.WeakMethod(self._record)
         callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.logger = _FMI2_DISPATCHER
+        callbacks.componentEnvironment = self._environment
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        # Registered again at every instantiation: fmpy's own calls (simulate_fmu)
+        # register theirs.
         addLoggerProxy(ctypes.byref(callbacks))
         return callbacks
+
+    def close(self) -> None:
+        """Terminate and free the instance (idempotent)."""
+        try:
+            super().close()
+        finally:
+            _FMI2_LOGGERS.pop(getattr(self, "_environment", None), None)
 
     def check(self, what: str, status: int) -> None:
         """Raise FmuError for an FMI status above warning."""

@@ -207,7 +207,7 @@ def test_the_logger_callback_takes_any_c_strings_and_status(version, plant_fmu):
     if version == "fmi2":
         inst = FmuInstance(plant_fmu, "p", log=log)
         callback = lambda status, category, message: inst._callbacks.logger(  # noqa: E731
-            None, b"inst \xff", status, category, message)
+            inst._callbacks.componentEnvironment, b"inst \xff", status, category, message)
         instance = "inst \ufffd"
     else:
         inst = Fmu3Instance(FMU3, "p", log=log)
@@ -222,7 +222,7 @@ def test_the_logger_callback_takes_any_c_strings_and_status(version, plant_fmu):
         assert messages[-1][1:] == ("9", "", "")
         assert (inst.last_status, inst.last_message) == ("9", "")
         if version == "fmi2":
-            inst._callbacks.logger(None, None, 1, b"c", b"m")
+            inst._callbacks.logger(inst._callbacks.componentEnvironment, None, 1, b"c", b"m")
             assert messages[-1] == ("", "warning", "c", "m")
 
 
@@ -272,3 +272,35 @@ def test_the_python_backend_logs_and_refuses_like_the_fmu(plant_fmu):
     assert fmu_calls[3][1][0][1:3] == ("discard", "logStatusDiscard")
     assert python_calls[4][0][0] == "PlantError"
     assert "currentCommunicationPoint" in str(python_calls[4][0][1])
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+def test_each_instance_gets_its_own_messages(version, plant_fmu):
+    """Several instances in one process (the system master's plant and controller):
+    a refusal reaches the logger of the instance that refused, and is raised there.
+
+    fmpy's FMI 2.0 logging goes through a native proxy that holds one logger per
+    process; a driver that registered one logger per instance sent every
+    message to the newest instance, and the refused initialization of the older
+    one went unnoticed.
+    """
+    from cosim.fmu import FmuError, open_instance
+
+    path = plant_fmu if version == "fmi2" else FMU3
+    if not path.is_file():
+        pytest.skip(f"{path} not built: run 'make fmu'")
+    got = {"a": [], "b": [], "c": []}
+    a = open_instance(path, "a", log=lambda *m: got["a"].append(m))
+    b = open_instance(path, "b", log=lambda *m: got["b"].append(m))
+    with a, b:
+        with pytest.raises(FmuError, match="^a: initialization refused: parameter m2"):
+            a.initialize({"m2": -1.0})
+        assert got["b"] == [] and [m[0] for m in got["a"]] == ["a"]
+        with open_instance(path, "c", log=lambda *m: got["c"].append(m)) as c:
+            with pytest.raises(FmuError, match="^b: initialization refused: parameter l1"):
+                b.initialize({"l1": 0.0})
+            c.initialize({})
+        assert got["c"] == [] and len(got["b"]) == 1 and len(got["a"]) == 1
+        with pytest.raises(FmuError, match="^a: .*refused"):
+            a.do_step(0.0, 0.01)            # c is closed: a's messages still reach a
+        assert len(got["a"]) == 2 and got["a"][-1][1] == "error"
