@@ -458,7 +458,9 @@ def test_instances_of_one_fmu_share_its_description_and_folder(tmp_path, monkeyp
     """Read and extracted once per process (README); the folders are deleted at exit."""
     registered = []
     monkeypatch.setattr(fmu_module.atexit, "register", registered.append)
-    release_extracted()                        # as at the start of a process
+    # As at the start of a process (a test process may have read this very content).
+    monkeypatch.setattr(fmu_module, "_DESCRIPTIONS", {})
+    release_extracted()
     copy = _variant(FMU2, tmp_path, "shared.fmu")
     with FmuInstance(copy, "a", log=quiet) as a:
         assert registered == [release_extracted]   # with the first folder
@@ -469,11 +471,12 @@ def test_instances_of_one_fmu_share_its_description_and_folder(tmp_path, monkeyp
     release_extracted()
 
 
-def test_an_fmu_outside_the_schema_is_read_as_far_as_it_goes(tmp_path):
+def test_an_fmu_outside_the_schema_is_read_as_far_as_it_goes(tmp_path, monkeypatch):
     """The driver does not validate (``fmpy validate`` does): an attribute the schema
     does not know does not keep it from running the FMU."""
     from fmpy import read_model_description
 
+    monkeypatch.setattr(fmu_module, "_DESCRIPTIONS", {})   # not read by an earlier test
     odd = _variant(FMU2, tmp_path, "odd.fmu", extra_attribute='vendorFlag="1"')
     with pytest.raises(Exception):
         read_model_description(str(odd), validate=True)   # truly outside the schema

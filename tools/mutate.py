@@ -1,11 +1,17 @@
 """Mutation testing of the physics and decision code with mutmut 3 (``make mutate``).
 
 What is mutated (:data:`TARGETS`): the model package ``furuta_model``, the
-slaves' logic (``furuta_pendulum_slave``, ``smc_ann_controller_slave``),
-``controllers/``, the Gauss-Seidel master (``cosim/loop.py``), the system
-master (``cosim/system.py``: ``run_system``, ``_master_loop``,
-``_is_output``), the metrics (``cosim/studies/metrics.py``) and the FMU
-drivers (``cosim/fmu.py``, ``cosim/plant.py``).
+slaves (``furuta_pendulum_slave``, ``smc_ann_controller_slave``,
+``furuta_pendulum_fmi3_slave``) and their shared refusal rules and access
+checks (``furuta_fmu_common``, ``furuta_fmu_support``), ``controllers/``, the
+Gauss-Seidel master (``cosim/loop.py``), the system master
+(``cosim/system.py``: ``run_system``, ``_master_loop``, ``_is_output``), the
+metrics (``cosim/studies/metrics.py``) and the FMU drivers (``cosim/fmu.py``,
+``cosim/plant.py``).
+
+A test that depends on a per-process cache (``cosim.fmu``'s model
+descriptions, extracted folders) must empty it first: mutmut runs each
+mutant's tests in a fork of a process that has run the whole selection once.
 
 Which tests run against each mutant: those of :data:`TESTS` that execute the
 mutated function (mutmut records that in one run of the unmutated code), in
