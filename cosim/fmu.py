@@ -281,7 +281,7 @@ class FmuInstance(_Instance):
         try:
             super().close()
         finally:
-            _FMI2_LOGGERS.pop(getattr(self, "_environment", None), None)
+            _FMI2_LOGGERS.pop(self._environment, None)
 
     def check(self, what: str, status: int) -> None:
         """Raise FmuError for an FMI status above warning."""

@@ -304,3 +304,27 @@ def test_each_instance_gets_its_own_messages(version, plant_fmu):
         with pytest.raises(FmuError, match="^a: .*refused"):
             a.do_step(0.0, 0.01)            # c is closed: a's messages still reach a
         assert len(got["a"]) == 2 and got["a"][-1][1] == "error"
+
+
+def test_fmi2_messages_reach_the_logger_from_the_first_instance_and_none_is_kept_after_close(
+        plant_fmu):
+    """The dispatcher of FMI 2.0 messages (see the test above) is made with the first
+    instance of a process and forgets an instance when it is closed; a message for an
+    instance that is gone is dropped, never raised into the FMU's call."""
+    import cosim.fmu as fmu_module
+    from cosim.fmu import FmuError, FmuInstance
+
+    # As in a fresh process.  Not restored: fmpy's native proxy keeps the dispatcher
+    # made here, which must stay alive for the rest of the process.
+    fmu_module._FMI2_DISPATCHER = None
+    before = dict(fmu_module._FMI2_LOGGERS)
+    got = []
+    with FmuInstance(plant_fmu, "first", log=lambda *m: got.append(m)) as inst:
+        assert fmu_module._FMI2_DISPATCHER is not None
+        with pytest.raises(FmuError, match="^first: initialization refused"):
+            inst.initialize({"m2": -2.0})
+        environment = inst._callbacks.componentEnvironment
+    assert len(got) == 1 and got[0][0] == "first"
+    assert fmu_module._FMI2_LOGGERS == before
+    fmu_module._fmi2_dispatch(environment, b"first", 3, b"c", b"late message")
+    assert len(got) == 1
