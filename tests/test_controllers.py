@@ -427,3 +427,17 @@ def test_gains_take_numbers_zero_where_nonnegative_and_refuse_bools_and_text():
         with pytest.raises(ControllerError) as info:
             ControllerGains(phi=value)
         assert str(info.value) == f"gain phi must be a finite number, got {value!r}"
+
+
+def test_the_gain_field_helper_files_each_argument_under_its_key():
+    """``_gain`` builds every field of ControllerGains at import, where a mutation tester
+    cannot switch a mutant on; called here, its default and metadata are checked."""
+    from dataclasses import fields
+
+    from controllers.smc import ControllerGains, _gain
+
+    f = _gain(2.5, "a weight", "1/s", "positive")
+    assert f.default == 2.5
+    assert dict(f.metadata) == {"description": "a weight", "unit": "1/s", "rule": "positive"}
+    assert all(set(f.metadata) == {"description", "unit", "rule"}
+               for f in fields(ControllerGains))

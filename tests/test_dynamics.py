@@ -668,3 +668,22 @@ def test_model_estimate_rejects_invalid_error(err):
     """A relative error <= -1 or non-finite raises ParameterError."""
     with pytest.raises(ParameterError):
         PendulumParameters().model_estimate(err)
+
+
+def test_the_parameter_field_helper_files_each_argument_under_its_key():
+    """``_param`` builds every field of PendulumParameters (at import, where a mutation
+    tester cannot switch a mutant on): called here, its default and each metadata key are
+    checked, and so is the rule that a parameter is positive unless told otherwise."""
+    from dataclasses import fields
+
+    from furuta_model.parameters import _param
+
+    f = _param(0.25, "kg", "m_x", "a mass")
+    assert f.default == 0.25
+    assert dict(f.metadata) == {"unit": "kg", "symbol": "m_x", "description": "a mass",
+                                "positive": True}
+    g = _param(0.0, "N.m.s/rad", "c_x", "a damping", positive=False)
+    assert g.default == 0.0 and g.metadata["positive"] is False
+    # Every field of the dataclass carries exactly these keys (parameter_info reads them).
+    assert all(set(f.metadata) == {"unit", "symbol", "description", "positive"}
+               for f in fields(fm.PendulumParameters))
