@@ -146,17 +146,23 @@ def content_guid(fmu: Path) -> str:
     ``generationDateAndTime`` attributes, so a rebuild of unchanged sources
     gives the same GUID.
     """
+    return content_uuid(fmu, _GUID_NAMESPACE, ("guid", "generationDateAndTime"))
+
+
+def content_uuid(fmu: Path, namespace: uuid.UUID, volatile) -> str:
+    """``{uuid5}`` of every file of ``fmu``, the modelDescription without the
+    root attributes ``volatile`` (those a rebuild of the same sources changes)."""
     digest = hashlib.sha256()
     with zipfile.ZipFile(fmu) as z:
         for name in sorted(z.namelist()):
             data = z.read(name)
             if name == MODEL_DESCRIPTION:
                 root = ET.fromstring(data)
-                root.attrib.pop("guid", None)
-                root.attrib.pop("generationDateAndTime", None)
+                for attribute in volatile:
+                    root.attrib.pop(attribute, None)
                 data = ET.tostring(root)
             digest.update(name.encode() + b"\0" + hashlib.sha256(data).digest())
-    return "{" + str(uuid.uuid5(_GUID_NAMESPACE, digest.hexdigest())) + "}"
+    return "{" + str(uuid.uuid5(namespace, digest.hexdigest())) + "}"
 
 
 def rewrite_model_description(fmu: Path, transform) -> None:

@@ -19,13 +19,11 @@ Standard library only.
 
 from __future__ import annotations
 
-import hashlib
 import uuid
-import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from .annotate import MODEL_DESCRIPTION, AnnotationError, rewrite_model_description
+from .annotate import AnnotationError, content_uuid, rewrite_model_description
 
 # Fixed namespace of this project's FMI 3 instantiation tokens (uuid5 needs one).
 _TOKEN_NAMESPACE = uuid.UUID("7c2d9e41-3b6a-5f08-a1d4-6e9b0c3f2a57")
@@ -95,17 +93,7 @@ def complete_fmi3_model_description(xml: bytes, dependencies: dict[str, list[str
 
 def content_token(fmu: Path) -> str:
     """A token derived from every file of ``fmu`` but the build-varying attributes."""
-    digest = hashlib.sha256()
-    with zipfile.ZipFile(fmu) as z:
-        for name in sorted(z.namelist()):
-            data = z.read(name)
-            if name == MODEL_DESCRIPTION:
-                root = ET.fromstring(data)
-                for attribute in _VOLATILE:
-                    root.attrib.pop(attribute, None)
-                data = ET.tostring(root)
-            digest.update(name.encode() + b"\0" + hashlib.sha256(data).digest())
-    return "{" + str(uuid.uuid5(_TOKEN_NAMESPACE, digest.hexdigest())) + "}"
+    return content_uuid(fmu, _TOKEN_NAMESPACE, _VOLATILE)
 
 
 def complete_fmi3_fmu(fmu: Path, dependencies, initial_dependencies) -> None:
