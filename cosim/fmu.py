@@ -73,14 +73,17 @@ def stderr_log(instance: str, status: str, category: str, message: str) -> None:
 class RealPort:
     """Fast access to a fixed list of Real variables of one instance."""
 
-    def __init__(self, instance: "FmuInstance", names):
+    #: The FMI functions of the version (Float64Port: FMI 3.0's).
+    _GET, _SET = "fmi2GetReal", "fmi2SetReal"
+
+    def __init__(self, instance, names):
         self._instance = instance
         self._component = instance.component
         self._n = len(names)
         self._vr = (ctypes.c_uint * self._n)(*(instance.vr[n] for n in names))
         self._values = (ctypes.c_double * self._n)()
-        self._get = instance.dll.fmi2GetReal
-        self._set = instance.dll.fmi2SetReal
+        self._get = getattr(instance.dll, self._GET)
+        self._set = getattr(instance.dll, self._SET)
 
     # get and set run at every communication step: the status test is inline
     # and check() is called only to raise.
@@ -350,17 +353,10 @@ def open_instance(fmu_path, instance_name: str, log=stderr_log, required=()):
     raise FmuError(f"{fmu_path}: FMI version {version} is not supported (2.0 or 3.0)")
 
 
-class Float64Port:
+class Float64Port(RealPort):
     """Fast access to a fixed list of Float64 variables of one FMI 3.0 instance."""
 
-    def __init__(self, instance: "Fmu3Instance", names):
-        self._instance = instance
-        self._component = instance.component
-        self._n = len(names)
-        self._vr = (ctypes.c_uint * self._n)(*(instance.vr[n] for n in names))
-        self._values = (ctypes.c_double * self._n)()
-        self._get = instance.dll.fmi3GetFloat64
-        self._set = instance.dll.fmi3SetFloat64
+    _GET, _SET = "fmi3GetFloat64", "fmi3SetFloat64"
 
     def get(self) -> tuple:
         """The current values."""
