@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import math
 
-from furuta_model import PendulumParameters, PendulumState, parameter_names
+from furuta_model import PendulumParameters, PendulumState
 
 from .fmu import FmuError, Fmu3Instance, fmi_version, stderr_log
-from .plant import INITIAL_STATE_NAMES, OUTPUT_NAMES, _start_values
+from .plant import OUTPUT_NAMES, REQUIRED_NAMES, _attach, _start_values
 
 #: Default relative tolerance of CVode: far below the RK4's truncation error.
 DEFAULT_RTOL = 1e-10
@@ -68,12 +68,8 @@ class ModelExchangePlant:
             raise FmuError(f"{fmu_path} is FMI {version}: Model Exchange needs the FMI 3.0 "
                            f"plant (build/fmi3/FurutaPendulum.fmu)")
         self.relative_tolerance = relative_tolerance
-        self._fmu = Fmu3Instance(
-            fmu_path, instance_name, log, interface="model-exchange",
-            required=(*parameter_names(), *INITIAL_STATE_NAMES, "tau", *OUTPUT_NAMES))
-        self.vr = self._fmu.vr
-        self._outputs = self._fmu.port(OUTPUT_NAMES).get
-        self._set_tau = self._fmu.port(["tau"]).set
+        _attach(self, Fmu3Instance(fmu_path, instance_name, log, interface="model-exchange",
+                                   required=REQUIRED_NAMES))
         self._solver = None
 
     @property

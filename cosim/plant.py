@@ -33,6 +33,17 @@ INITIAL_STATE_NAMES = tuple(f"{n}_0" for n in PendulumState._fields)
 #: The plant failed or refused a call; see :class:`cosim.fmu.FmuError`.
 PlantError = FmuError
 
+#: Variables a plant FMU must have, whatever its FMI version and interface.
+REQUIRED_NAMES = (*parameter_names(), *INITIAL_STATE_NAMES, "tau", *OUTPUT_NAMES)
+
+
+def _attach(plant, fmu) -> None:
+    """Give ``plant`` the instance ``fmu``, its value references and fast ports."""
+    plant._fmu = fmu
+    plant.vr = fmu.vr
+    plant._outputs = fmu.port(OUTPUT_NAMES).get
+    plant._set_tau = fmu.port(["tau"]).set
+
 
 def _start_values(params: PendulumParameters, x0: PendulumState) -> dict:
     """The plant FMU's parameter values for ``params`` and initial state ``x0``."""
@@ -53,12 +64,7 @@ class FmuPlant:
     """
 
     def __init__(self, fmu_path, instance_name: str = "plant", log=stderr_log):
-        self._fmu = open_instance(
-            fmu_path, instance_name, log,
-            required=(*parameter_names(), *INITIAL_STATE_NAMES, "tau", *OUTPUT_NAMES))
-        self.vr = self._fmu.vr
-        self._outputs = self._fmu.port(OUTPUT_NAMES).get
-        self._set_tau = self._fmu.port(["tau"]).set
+        _attach(self, open_instance(fmu_path, instance_name, log, required=REQUIRED_NAMES))
         self._do_step = self._fmu.do_step
 
     @property
