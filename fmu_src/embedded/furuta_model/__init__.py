@@ -15,8 +15,9 @@ from .parameters import (INPUT_INFO, RANGES, STATE_INFO, UNCERTAIN_PARAMETERS, P
 from .units import UNIT_DEFINITIONS
 
 __all__ = [
-    "accelerations", "applied_torque", "dynamics", "energy", "equations_of_motion", "generalized_forces", "mass_matrix",
-    "solve_mass", "MAX_SUBSTEP", "advance", "rk4_step", "substep_count",
-    "INPUT_INFO", "RANGES", "STATE_INFO", "UNCERTAIN_PARAMETERS", "UNIT_DEFINITIONS", "ParameterError",
-    "PendulumParameters", "PendulumState", "Range", "check_state", "parameter_info", "parameter_names",
+    "accelerations", "applied_torque", "dynamics", "energy", "equations_of_motion",
+    "generalized_forces", "mass_matrix", "solve_mass", "MAX_SUBSTEP", "advance", "rk4_step",
+    "substep_count", "INPUT_INFO", "RANGES", "STATE_INFO", "UNCERTAIN_PARAMETERS",
+    "UNIT_DEFINITIONS", "ParameterError", "PendulumParameters", "PendulumState", "Range",
+    "check_state", "parameter_info", "parameter_names",
 ]
