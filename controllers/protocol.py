@@ -31,6 +31,21 @@ A controller is a class.  The master (:mod:`cosim.loop`) uses it so:
    :class:`~controllers.smc.SingularControlError`) when it cannot compute a
    torque at this state; the run ends there as diverged, with the reason
    logged.  Any other exception is a failure of the controller (exit status 1).
+5. **Full circle** (optional class attribute ``full_circle``, default False):
+   a controller with ``full_circle = True`` handles the pendulum all the way
+   round (a swing-up from hanging,
+   :class:`~controllers.swingup.SwingUpController`): the master does not end
+   its run at |theta2| > pi/2, only at an output that is not finite or at a
+   :class:`ControlDivergence`; theta2 reaches it unwrapped (the controller
+   wraps what it needs).  The paper's controllers keep the rule
+   (:func:`handles_full_circle`).
+6. **Logged columns** (optional class attribute ``log_columns``; proposed,
+   the master logs ``s``, ``d_hat``, ``kappa`` today): a tuple of
+   ``(name, unit, description)`` naming attributes of ``step``'s return value
+   that a master logs as columns of their own after ``tau``.  A controller
+   returns a :class:`NamedTuple` whose first fields are :class:`Control`'s
+   and whose further fields are these, so that a master that knows only
+   :class:`Control` reads it unchanged (:func:`logged_columns`).
 
 The built-in variants (:class:`~controllers.smc.SlidingModeController` for
 ``smc-sgn``, ``smc-sat``, ``smc-ann``; ``lqr`` in :mod:`cosim.lqr`) are such
@@ -87,6 +102,34 @@ def parameter_table(cls) -> tuple[ParameterInfo, ...]:
             raise TypeError(f"{cls.__name__}.Parameters.{f.name} has no default")
         out.append(ParameterInfo(f.name, f.default, str(f.metadata.get("unit", "")),
                                  str(f.metadata.get("description", ""))))
+    return tuple(out)
+
+
+def handles_full_circle(cls) -> bool:
+    """True if controller class ``cls`` declares ``full_circle = True`` (rule 5)."""
+    return getattr(cls, "full_circle", False) is True
+
+
+def logged_columns(cls) -> tuple[tuple[str, str, str], ...]:
+    """The ``(name, unit, description)`` columns controller ``cls`` declares (rule 6).
+
+    Raises
+    ------
+    TypeError
+        If ``log_columns`` is not a sequence of (name, unit, description)
+        strings, or names a column of :class:`Control` or one twice.
+    """
+    columns = getattr(cls, "log_columns", ())
+    out, seen = [], set(Control._fields)
+    for entry in columns:
+        if not (isinstance(entry, tuple) and len(entry) == 3
+                and all(isinstance(v, str) for v in entry) and entry[0].isidentifier()):
+            raise TypeError(f"{cls.__name__}.log_columns: {entry!r} is not a (name, unit, "
+                            f"description) tuple of strings")
+        if entry[0] in seen:
+            raise TypeError(f"{cls.__name__}.log_columns: column {entry[0]!r} is taken")
+        seen.add(entry[0])
+        out.append(entry)
     return tuple(out)
 
 

@@ -146,3 +146,39 @@ def test_a_type_error_of_the_dataclass_names_the_class():
                 raise TypeError("gain: wrong kind")
     with pytest.raises(ValueError, match=r"^Strict: gain: wrong kind$"):
         make_parameters(Strict, {"gain": "2"})
+
+
+# --------------------------------------------------------------------------
+# Rules 5 and 6: the full circle and the logged columns, declared by the class
+# --------------------------------------------------------------------------
+
+from controllers import Control, handles_full_circle, logged_columns  # noqa: E402
+
+
+class FullCircle:
+    full_circle = True
+    log_columns = (("energy_error", "J", "E - E_up"), ("mode", "1", "0 or 1"))
+
+
+class Truthy:
+    full_circle = 1        # only True itself declares it
+
+
+def test_only_full_circle_true_lifts_the_rule():
+    assert handles_full_circle(FullCircle)
+    assert not handles_full_circle(WithoutParameters)
+    assert not handles_full_circle(Truthy)
+
+
+def test_the_logged_columns_are_read_and_checked():
+    assert logged_columns(FullCircle) == FullCircle.log_columns
+    assert logged_columns(WithoutParameters) == ()
+    for bad, needle in [((("x", "J"),), "is not a (name, unit, description)"),
+                        ((("not a name", "J", ""),), "is not a (name, unit, description)"),
+                        ((("s", "rad", "taken"),), "column 's' is taken"),
+                        ((("e", "J", ""), ("e", "J", "")), "column 'e' is taken")]:
+        class Bad:
+            log_columns = bad
+        with pytest.raises(TypeError, match=needle.replace("(", r"\(").replace(")", r"\)")):
+            logged_columns(Bad)
+    assert "tau" in Control._fields   # the protocol's own columns are not re-declared
