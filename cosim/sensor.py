@@ -166,7 +166,7 @@ class Sensor:
         return radius * math.cos(angle), radius * math.sin(angle)
 
     def measure(self, x) -> tuple[float, float, float, float]:
-        """The measured (theta1 [rad], theta2 [rad], omega1 [rad/s], omega2 [rad/s]) of state ``x``.
+        """The measured (theta1, theta2 [rad], omega1, omega2 [rad/s]) of the state ``x``.
 
         Called once per communication point, in order: the rates are estimated
         from the previous call's angles.
