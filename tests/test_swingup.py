@@ -310,3 +310,22 @@ def test_the_controller_is_built_with_the_lqr_designed_on_its_model():
     assert controller.catch.gain == design_gain(model, SWINGUP_PRESET.step,
                                                 SWINGUP_PRESET.catch_weights)
     assert SWINGUP_PRESET.sensor == SensorParameters(encoder_counts=2048, rate_filter=0.007)
+
+
+@pytest.mark.slow
+def test_the_readme_shows_what_the_study_prints():
+    """The README's swing-up block is the output of its command (100 runs, ~10 s)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "README.md").read_text(encoding="utf-8")
+    command = ".venv/bin/python benchmarks/swingup_study.py --draws 20 --seed 2024"
+    block = text[text.index(command) + len(command) + 1:]
+    shown = block[:block.index("```")].splitlines()
+    p = subprocess.run([sys.executable, "benchmarks/swingup_study.py", "--draws", "20",
+                        "--seed", "2024"], capture_output=True, text=True, cwd=root,
+                       timeout=600)
+    assert p.returncode == 0, p.stderr
+    assert shown == p.stdout.splitlines()[1:], p.stdout   # its first line names the study
