@@ -108,8 +108,10 @@ def _run(host: Path, args, env) -> subprocess.CompletedProcess:
 
 
 def _scenario():
-    """Non-default parameters and state, random torques: nothing the defaults hide."""
-    params = PendulumParameters().with_values(m2=0.3, c1=0.01)
+    """Non-default parameters and state, random torques: nothing the defaults hide
+    (a torque limit that the torques of +-0.3 N.m exceed, Coulomb friction)."""
+    params = PendulumParameters().with_values(m2=0.3, c1=0.01, tau_max=0.25, fc1=0.004,
+                                              fc2=0.0005)
     x0 = PendulumState(0.1, 0.3, -0.5, 1.0)
     taus = np.random.default_rng(SEED).uniform(-0.3, 0.3, size=200)
     return params, x0, 0.01, taus
