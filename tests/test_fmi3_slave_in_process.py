@@ -562,8 +562,11 @@ def test_the_slave_describes_itself_as_its_built_fmu(fmu3):
     """pythonfmu3's XML of the working tree's slave and the built FMU's
     modelDescription.xml agree on the model's attributes, units, default experiment,
     every variable (all its attributes) and the structure; the build adds only the
-    volatile token and date and the ``dependencies`` (fmu_src/packaging/complete_fmi3.py)."""
+    volatile token and date and the ``dependencies``, and spells the starts as xs:double
+    does (``INF`` for pythonfmu3's ``inf``: fmu_src/packaging/complete_fmi3.py)."""
     import zipfile
+
+    from fmu_src.packaging.annotate import xs_double_start
 
     slave = FurutaPendulum(instance_name="x")
     # pythonfmu3 0.3.4 writes the start of a parameter or an input from its getter
@@ -573,6 +576,9 @@ def test_the_slave_describes_itself_as_its_built_fmu(fmu3):
         if v.causality.name in ("parameter", "input"):
             assert v.start is not None and _bits(v.start) == _bits(v.getter()), v.name
     mine = slave.to_xml()
+    assert mine.find("ModelVariables/Float64[@name='tau_max']").get("start") == "inf"
+    for variable in mine.find("ModelVariables"):
+        xs_double_start(variable)
     with zipfile.ZipFile(fmu3) as z:
         built = ElementTree.fromstring(z.read("modelDescription.xml"))
     volatile = ("instantiationToken", "generationDateAndTime")
