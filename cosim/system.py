@@ -47,7 +47,7 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from controllers import Variant, gain_names
-from furuta_model import UNCERTAIN_PARAMETERS
+from furuta_model import UNCERTAIN_PARAMETERS, parameter_info, parameter_names
 
 from .config import Scenario
 from .fmu import FmuError, FmuInstance, stderr_log
@@ -108,6 +108,29 @@ class SystemDescription:
         raise SystemFileError(f"system {self.name} has no component {name!r}")
 
 
+def _finite_values(values: dict) -> dict:
+    """``values`` without the non-finite ones, which are left to the FMU's start value.
+
+    The one parameter that may be non-finite is tau_max, whose default inf (no
+    torque limit) is the FMU's start; libcosim reads neither ``inf`` nor XML
+    Schema's ``INF`` in an SSP, so the files leave it out and the FMU keeps its
+    start.  A non-finite value other than a parameter's default cannot be said so.
+
+    Raises
+    ------
+    SystemFileError
+        For a non-finite value that is not the parameter's default.
+    """
+    out = {}
+    for name, value in values.items():
+        if math.isfinite(value):
+            out[name] = value
+        elif name not in parameter_names() or parameter_info(name)["default"] != value:
+            raise SystemFileError(f"a system file cannot set {name} = {value!r}: only its "
+                                  f"default may be non-finite")
+    return out
+
+
 def closed_loop_system(scenario: Scenario) -> SystemDescription:
     """The plant + controller system of ``scenario`` (its parameters, 0 to t_end).
 
@@ -121,8 +144,8 @@ def closed_loop_system(scenario: Scenario) -> SystemDescription:
         raise SystemFileError(f"the controller FMU implements the SMC variants only, not "
                               f"{scenario.controller_name}")
     model = scenario.controller_model()
-    plant = Component("plant", PLANT_FMU,
-                      _start_values(scenario.plant, scenario.initial_state))
+    plant = Component("plant", PLANT_FMU, _finite_values(
+        _start_values(scenario.plant, scenario.initial_state)))
     controller = Component("controller", CONTROLLER_FMU, {
         "variant": scenario.controller.code,
         **{n: getattr(scenario.gains, n) for n in gain_names()},
