@@ -56,7 +56,8 @@ every operation and every double is the paper model's.
   the friction acts as a viscous damper of coefficient fc/omega_c
   [N.m.s/rad]; a joint under a constant torque tau smaller than fc does not
   stick but creeps at the rate where friction balances it,
-  omega = omega_c atanh(tau/fc) (about tau omega_c / fc for tau << fc).
+  omega = omega_c atanh(tau/fc) (about tau omega_c / fc for tau << fc; with
+  viscous damping c as well, the slower root of tau = c omega + fc tanh(omega/omega_c)).
   Above a few omega_c the friction is the constant fc sign(omega) of the dry
   model.  A smaller omega_c is closer to true sticking but stiffer: its
   equivalent damper fc/omega_c must stay within the stability region of RK4
