@@ -7,11 +7,9 @@ FMU    := build/FurutaPendulum.fmu
 FMUS   := $(FMU) build/SmcAnnController.fmu
 FMU3   := build/fmi3/FurutaPendulum.fmu
 SYSTEMS := build/FurutaClosedLoop.ssp build/FurutaClosedLoop/OspSystemStructure.xml
-FMU_SOURCES := $(wildcard fmu_src/embedded/*.py fmu_src/embedded/furuta_model/*.py fmu_src/packaging/*.py fmu_src/packaging/native_loader/* controllers/*.py)
-FMU3_SOURCES := fmu_src/embedded/furuta_pendulum_fmi3_slave.py fmu_src/embedded/furuta_fmu_common.py \
-                $(wildcard fmu_src/embedded/furuta_model/*.py) fmu_src/packaging/build_fmi3.py \
-                fmu_src/packaging/complete_fmi3.py fmu_src/packaging/annotate.py \
-                fmu_src/packaging/isolate.py $(wildcard fmu_src/packaging/native_loader/*)
+FMU_SOURCES := $(wildcard fmu_src/embedded/*.py fmu_src/embedded/furuta_model/*.py \
+                 fmu_src/framework/*.py fmu_src/models/*.py fmu_src/models/*/* \
+                 fmu_src/packaging/*.py fmu_src/packaging/native_loader/* controllers/*.py)
 
 .PHONY: all venv fmu demo animate test mutate bench report crosscheck clean
 
@@ -28,15 +26,11 @@ $(STAMP): pyproject.toml
 
 fmu: $(FMUS) $(SYSTEMS) $(FMU3)
 
-# One build makes both FMUs (grouped target), then the two system files of them.
-$(FMUS) &: $(STAMP) $(FMU_SOURCES)
+# One build makes every FMU (grouped target), then the two system files of them.
+$(FMUS) $(FMU3) &: $(STAMP) $(FMU_SOURCES)
 	$(PY) -m fmu_src.packaging.build --dest build
 
-# The FMI 3.0 plant (Co-Simulation and Model Exchange in one FMU).
-$(FMU3): $(STAMP) $(FMU3_SOURCES)
-	$(PY) -m fmu_src.packaging.build_fmi3 --dest build/fmi3
-
-$(SYSTEMS) &: $(FMUS) cosim/system.py cosim/config.py
+$(SYSTEMS) &: $(FMUS) $(wildcard cosim/system/*.py) cosim/config.py
 	$(PY) -m cosim.system --dest build
 
 demo: $(FMU)

@@ -5,11 +5,12 @@ May import only the plant's model package :mod:`furuta_model` and the standard l
 Pure Python: the controller FMU packages it alongside the model package.
 """
 
-from .protocol import (Control, ControlDivergence, ParameterInfo, make_parameters,
-                       parameter_table)
+from .protocol import (Column, Control, ControlDivergence, ParameterInfo, logged_columns,
+                       make_parameters, parameter_table)
 from .smc import (ControlOutput, ControllerError, ControllerGains, SingularControlError,
                   SlidingModeController, Variant, gain_info, gain_names, sat, sgn)
 
-__all__ = ["Control", "ControlDivergence", "ParameterInfo", "make_parameters",
+__all__ = ["Column", "Control", "ControlDivergence", "ParameterInfo", "logged_columns",
+           "make_parameters",
            "parameter_table", "ControlOutput", "ControllerError", "ControllerGains", "SingularControlError",
            "SlidingModeController", "Variant", "gain_info", "gain_names", "sat", "sgn"]

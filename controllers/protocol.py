@@ -22,12 +22,17 @@ A controller is a class.  The master (:mod:`cosim.loop`) uses it so:
    ``step(y)`` with the measured outputs
    ``y = (theta1 [rad], theta2 [rad], omega1 [rad/s], omega2 [rad/s])`` at
    t_k.  It returns the torque u_k [N.m] that the plant holds over
-   [t_k, t_k + h): a float, or a :class:`Control` (or any object with a
-   ``tau`` attribute and optionally ``s``, ``d_hat``, ``kappa``, which are
-   logged; missing ones are logged empty).  ``step`` is not called at a row
-   where the run has already diverged (an output not finite or
-   |theta2| > pi/2), nor after the last row.
-4. **Divergence**: ``step`` raises :class:`ControlDivergence` (for example
+   [t_k, t_k + h): a float, or an object with a ``tau`` attribute (such as
+   :class:`Control`) and one attribute per logged column (one it lacks, or
+   every one when it returns a float, is logged empty).  ``step`` is not
+   called at a row where the run has already diverged (an output not finite
+   or |theta2| > pi/2), nor after the last row.
+4. **Logged columns.** ``Class.columns`` (optional) is a tuple of
+   :class:`Column`: the values the controller logs besides the torque, in
+   the order of the CSV's columns after ``tau`` (the SMC variants: ``s``,
+   ``d_hat``, ``kappa``).  The object ``step`` returns has an attribute of
+   each name.
+5. **Divergence**: ``step`` raises :class:`ControlDivergence` (for example
    :class:`~controllers.smc.SingularControlError`) when it cannot compute a
    torque at this state; the run ends there as diverged, with the reason
    logged.  Any other exception is a failure of the controller (exit status 1).
@@ -43,20 +48,40 @@ import dataclasses
 import math
 from typing import NamedTuple
 
-_NAN = float("nan")
-
-
 class ControlDivergence(ArithmeticError):
     """The controller cannot compute a torque at this state: the run diverges here."""
 
 
 class Control(NamedTuple):
-    """What a controller returns at one communication point; unused fields are NaN."""
+    """What a controller that logs nothing else returns at one communication point."""
 
     tau: float             #: torque on the base [N.m]
-    s: float = _NAN        #: sliding variable [rad] (logged)
-    d_hat: float = _NAN    #: compensation term [rad/s] (logged)
-    kappa: float = _NAN    #: switching gain [rad/s] (logged)
+
+
+class Column(NamedTuple):
+    """A value a controller logs besides the torque (a CSV column, an FMU output)."""
+
+    name: str
+    unit: str
+    description: str
+
+
+def logged_columns(cls) -> tuple[Column, ...]:
+    """The columns controller class ``cls`` logs besides ``tau`` (empty if it declares none).
+
+    Raises
+    ------
+    TypeError
+        If ``cls.columns`` is not a tuple of :class:`Column` with distinct
+        names other than ``tau``.
+    """
+    columns = getattr(cls, "columns", ())
+    if not isinstance(columns, tuple) or not all(isinstance(c, Column) for c in columns):
+        raise TypeError(f"{cls.__name__}.columns must be a tuple of controllers.Column")
+    names = [c.name for c in columns]
+    if "tau" in names or len(set(names)) != len(names):
+        raise TypeError(f"{cls.__name__}.columns must have distinct names other than tau")
+    return columns
 
 
 class ParameterInfo(NamedTuple):

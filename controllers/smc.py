@@ -34,10 +34,10 @@ from dataclasses import dataclass, field, fields
 from enum import Enum
 from typing import NamedTuple
 
-from furuta_model import PendulumParameters, accelerations, equations_of_motion, solve_mass
+from furuta_model import PendulumParameters, accelerations, equations_of_motion, paper, solve_mass
 
 from . import rbf
-from .protocol import ControlDivergence
+from .protocol import Column, ControlDivergence
 
 
 class ControllerError(ValueError):
@@ -71,14 +71,15 @@ class Variant(str, Enum):
         return variants[code]
 
 
-def _gain(default: float, description: str, unit: str, rule: str) -> float:
-    return field(default=default,
+def _gain(name: str, description: str, unit: str, rule: str) -> float:
+    """The gain field ``name``: the paper's published value is its default."""
+    return field(default=paper.GAINS[name],
                  metadata={"description": description, "unit": unit, "rule": rule})
 
 
 @dataclass(frozen=True)
 class ControllerGains:
-    """Gains of the sliding mode controller; defaults: paper Sec. "Applied Example".
+    """Gains of the sliding mode controller; defaults: the paper's (:data:`furuta_model.paper.GAINS`).
 
     Raises
     ------
@@ -86,15 +87,15 @@ class ControllerGains:
         If a gain is not finite or outside its range; the message names it.
     """
 
-    alpha_a: float = _gain(0.1, "weight of the base rate error in s", "s", "nonzero")
-    alpha_u: float = _gain(1.0, "weight of the pendulum rate error in s", "s", "any")
-    lambda_a: float = _gain(0.1, "weight of the base angle error in s", "1", "any")
-    lambda_u: float = _gain(1.0, "weight of the pendulum angle error in s", "1", "any")
-    phi: float = _gain(0.4, "boundary layer width of sat(s/phi)", "rad", "positive")
-    psi: float = _gain(0.4, "scale of the RBF widths", "rad", "positive")
-    zeta: float = _gain(0.1, "margin of the switching gain kappa", "rad/s", "nonnegative")
-    delta: float = _gain(0.5, "uncertainty bound in kappa", "rad/s", "nonnegative")
-    eta: float = _gain(200.0, "learning rate of the RBF weights", "1/s2", "nonnegative")
+    alpha_a: float = _gain("alpha_a", "weight of the base rate error in s", "s", "nonzero")
+    alpha_u: float = _gain("alpha_u", "weight of the pendulum rate error in s", "s", "any")
+    lambda_a: float = _gain("lambda_a", "weight of the base angle error in s", "1", "any")
+    lambda_u: float = _gain("lambda_u", "weight of the pendulum angle error in s", "1", "any")
+    phi: float = _gain("phi", "boundary layer width of sat(s/phi)", "rad", "positive")
+    psi: float = _gain("psi", "scale of the RBF widths", "rad", "positive")
+    zeta: float = _gain("zeta", "margin of the switching gain kappa", "rad/s", "nonnegative")
+    delta: float = _gain("delta", "uncertainty bound in kappa", "rad/s", "nonnegative")
+    eta: float = _gain("eta", "learning rate of the RBF weights", "1/s2", "nonnegative")
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -161,10 +162,15 @@ class SlidingModeController:
         Constant base set-point [rad].
 
     It follows the controller protocol (:mod:`controllers.protocol`): its
-    parameters are the gains, built by :meth:`from_scenario`.
+    parameters are the gains, built by :meth:`from_scenario`; it logs s,
+    d_hat and kappa (:attr:`columns`, the fields of :class:`ControlOutput`
+    after ``tau``).
     """
 
     Parameters = ControllerGains
+    columns = (Column("s", "rad", "sliding variable s, Eq. (3)"),
+               Column("d_hat", "rad/s", "RBF compensation term d_hat, Eq. (9)"),
+               Column("kappa", "rad/s", "switching gain kappa = zeta + delta + |d_hat|"))
 
     def __init__(self, model: PendulumParameters, gains: ControllerGains = ControllerGains(),
                  variant: Variant | str = Variant.SMC_ANN, dt: float = 0.01,
@@ -191,9 +197,9 @@ class SlidingModeController:
     def from_scenario(cls, scenario, params: ControllerGains | None = None):
         """The controller of ``scenario`` (its variant, model, step and set-point).
 
-        ``params`` replaces the scenario's gains when given.
+        ``params`` replaces the scenario's parameter set (its gains) when given.
         """
-        return cls(scenario.controller_model(), scenario.gains if params is None else params,
+        return cls(scenario.controller_model(), scenario.params if params is None else params,
                    scenario.controller, dt=scenario.step, theta1_ref=scenario.theta1_ref)
 
     def reset(self) -> None:

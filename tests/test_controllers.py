@@ -392,12 +392,12 @@ def test_from_scenario_takes_its_step_set_point_gains_or_the_given_gains():
                              t_end=1.0)
     ctrl = SlidingModeController.from_scenario(scenario)
     assert ctrl.dt == 0.005 and ctrl.theta1_ref == 0.2 and ctrl.variant is Variant.SMC_ANN
-    assert ctrl.gains == scenario.gains == ControllerGains(lambda_u=3.0)  # the demo preset
+    assert ctrl.gains == scenario.params == ControllerGains(lambda_u=3.0)  # the demo preset
     assert ctrl.model == scenario.controller_model()
     other = ControllerGains(lambda_u=2.0, eta=50.0)
     assert SlidingModeController.from_scenario(scenario, other).gains == other
     # the step is the adaptation's dt: the same outputs as a controller built by hand
-    by_hand = SlidingModeController(scenario.controller_model(), scenario.gains, "smc-ann",
+    by_hand = SlidingModeController(scenario.controller_model(), scenario.params, "smc-ann",
                                     dt=0.005, theta1_ref=0.2)
     for x in np.random.default_rng(25).uniform(-0.3, 0.3, (5, 4)).tolist():
         assert ctrl.step(x) == by_hand.step(x)
@@ -436,8 +436,8 @@ def test_the_gain_field_helper_files_each_argument_under_its_key():
 
     from controllers.smc import ControllerGains, _gain
 
-    f = _gain(2.5, "a weight", "1/s", "positive")
-    assert f.default == 2.5
+    f = _gain("eta", "a weight", "1/s", "positive")
+    assert f.default == 200.0   # the paper's eta: the default is the published gain of the name
     assert dict(f.metadata) == {"description": "a weight", "unit": "1/s", "rule": "positive"}
     assert all(set(f.metadata) == {"description", "unit", "rule"}
                for f in fields(ControllerGains))

@@ -37,7 +37,8 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from cosim.fmu import FmuError, Fmu3Instance
 from cosim.plant import FmuPlant, PlantError
-from furuta_model import (MAX_SUBSTEP, UNIT_DEFINITIONS, PendulumParameters, PendulumState,
+from furuta_fmi.units import UNIT_DEFINITIONS
+from furuta_model import (MAX_SUBSTEP, PendulumParameters, PendulumState,
                           advance, parameter_names)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -248,11 +249,13 @@ def test_fmutool_check_reports_nothing(fmu3):
 
 
 def test_rebuild_gives_the_same_instantiation_token(fmu3, tmp_path):
-    subprocess.run([sys.executable, "-m", "fmu_src.packaging.build_fmi3", "--dest",
-                    str(tmp_path)], check=True, capture_output=True, cwd=ROOT, timeout=300)
-    assert _root(tmp_path / "FurutaPendulum.fmu").get("instantiationToken") == \
+    subprocess.run([sys.executable, "-m", "fmu_src.packaging.build", "--dest", str(tmp_path),
+                    "--only", "fmi3/FurutaPendulum.fmu"], check=True, capture_output=True,
+                   cwd=ROOT, timeout=300)
+    assert _root(tmp_path / "fmi3" / "FurutaPendulum.fmu").get("instantiationToken") == \
         _root(fmu3).get("instantiationToken")
-    assert [p.name for p in tmp_path.iterdir()] == ["FurutaPendulum.fmu"]  # no leftovers
+    assert [p.name for p in tmp_path.iterdir()] == ["fmi3"]  # no leftovers
+    assert [p.name for p in (tmp_path / "fmi3").iterdir()] == ["FurutaPendulum.fmu"]
 
 
 # -- Co-Simulation: the FMI 2 plant bit for bit ---------------------------------
@@ -544,8 +547,9 @@ def test_cli_model_exchange_run_is_close_to_co_simulation(fmu3, tmp_path):
 
 @pytest.mark.parametrize("args,expected", [
     (("--interface", "model-exchange"), "FMI 3.0"),                 # the FMI 2 default FMU
-    (("--rtol", "1e-8"), "--rtol applies"),
-    (("--interface", "model-exchange", "--backend", "python"), "--backend fmu"),
+    (("--rtol", "1e-8"), "rtol applies to the model-exchange interface only"),
+    (("--interface", "model-exchange", "--backend", "python"),
+     "the model-exchange interface needs the fmu backend"),
 ])
 def test_cli_interface_usage_errors(args, expected, tmp_path, plant_fmu):
     p = _cli(*args, "--out", str(tmp_path / "x.csv"), cwd=ROOT)

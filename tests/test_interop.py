@@ -21,7 +21,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from cosim.plant import OUTPUT_NAMES, FmuPlant
-from furuta_model import UNIT_DEFINITIONS, PendulumParameters, PendulumState, advance
+from furuta_fmi.units import UNIT_DEFINITIONS
+from furuta_model import PendulumParameters, PendulumState, advance
 
 # Every importer runs the same slave code in the same interpreter: results
 # agree to the last bit; 1e-12 is the bound for "the same states".

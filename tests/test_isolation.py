@@ -50,14 +50,16 @@ def modified_fmu(tmp_path_factory) -> Path:
     for folder in ("fmu_src", "controllers"):
         shutil.copytree(ROOT / folder, tree / folder,
                         ignore=shutil.ignore_patterns("__pycache__"))
-    integrator = tree / "fmu_src" / "embedded" / "furuta_model" / "integrator.py"
-    text = integrator.read_text()
-    assert "MAX_SUBSTEP = 0.005\n" in text
-    integrator.write_text(text.replace("MAX_SUBSTEP = 0.005\n", f"MAX_SUBSTEP = {MODIFIED_SUBSTEP}\n"))
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tree), str(tree / "fmu_src" / "embedded")])}
+    paper = tree / "fmu_src" / "embedded" / "furuta_model" / "paper.py"
+    text = paper.read_text()
+    assert "PLANT_STEP = 0.005\n" in text
+    paper.write_text(text.replace("PLANT_STEP = 0.005\n", f"PLANT_STEP = {MODIFIED_SUBSTEP}\n"))
+    # The build reads its own tree (fmu_src.packaging.build stages it): only the
+    # package fmu_src itself must come from the copy.
+    env = {**os.environ, "PYTHONPATH": str(tree)}
     dest = tree / "build"
     subprocess.run([sys.executable, "-m", "fmu_src.packaging.build", "--dest", str(dest),
-                    "--only", "FurutaPendulum"], cwd=tree, env=env, check=True,
+                    "--only", "FurutaPendulum.fmu"], cwd=tree, env=env, check=True,
                    capture_output=True, timeout=TIMEOUT)
     return dest / "FurutaPendulum.fmu"
 
@@ -133,7 +135,8 @@ def _broken(*args, **kwargs):
     raise RuntimeError("the working tree's furuta_model ran")
 furuta_model.advance = furuta_model.integrator.advance = _broken
 furuta_model.dynamics = furuta_model.rk4_step = _broken
-for _name in ("furuta_fmu_support", "furuta_pendulum_slave", "pythonfmu", "pythonfmu.enums"):
+for _name in ("furuta_fmi", "furuta_fmi.fmi2", "furuta_fmus", "furuta_pendulum_slave", "pythonfmu",
+              "pythonfmu.enums"):
     sys.modules[_name] = types.ModuleType(_name)
 """
 
@@ -149,7 +152,8 @@ def test_the_modules_that_ran_are_the_files_inside_the_fmu(plant_fmu):
     digest = slave.rsplit("_", 1)[1]
     assert slave == f"furuta_pendulum_slave_{digest}"
     modules = _run("sequential", [plant_fmu])["modules"]
-    for name in ("furuta_pendulum_slave", "furuta_model", "furuta_fmu_support", "pythonfmu"):
+    for name in ("furuta_pendulum_slave", "furuta_model", "furuta_fmi", "furuta_fmus",
+                 "pythonfmu"):
         path = modules[f"{name}_{digest}"]
         assert path is not None and f"/resources/{name}_{digest}" in path, (name, path)
         assert not Path(path).is_relative_to(ROOT)  # extracted by fmpy, not the working tree

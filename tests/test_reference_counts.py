@@ -6,7 +6,7 @@ Uncompensated, each instance leaves the dict's count one short of the
 references that exist; the dict is then freed while in use, and the host
 dies with heap corruption (seen at the exit of Dask workers and of a process
 that imported scipy on the thread that had instantiated the FMU).  The slaves
-offset it (furuta_fmu_support.offset_find_class_decref).
+offset it (furuta_fmi.fmi2.offset_find_class_decref).
 
 Oracle: the garbage collector's list of the objects that refer to the dict
 (``gc.get_referrers``); the reference count may exceed it (one reference
@@ -68,7 +68,7 @@ def test_instances_leave_the_slave_module_its_references(fmu_name):
 
 def test_the_offset_adds_exactly_one_reference_to_the_dict_it_is_given():
     """The working tree's helper itself (the test above runs the FMUs' copies)."""
-    from furuta_fmu_support import offset_find_class_decref
+    from furuta_fmi.fmi2 import offset_find_class_decref
 
     namespace = {"x": 1}
     before = sys.getrefcount(namespace)

@@ -333,7 +333,7 @@ def test_the_slave_declares_the_variables_of_its_built_fmu(which, plant_fmu, con
         assert v.causality.name == d.causality, name
         assert v.variability.name == d.variability, name
         assert v.description == d.description, name
-        assert slave.units.get(name) == d.unit, name
+        assert slave.TABLE.units.get(name) == d.unit, name
         if d.start is not None:
             # pythonfmu writes start values with 16 significant digits ("%.16g"),
             # one short of a round trip: l1_hat = 0.05 * 1.15 = 0.057499999999999996
@@ -395,7 +395,8 @@ def test_controller_rollback_to_parameters_set_after_initialization_is_refused(c
     a = InProcess(_controller_class())
     for op, *args in calls[:-4]:
         a.call(op, *args)
-    assert ("error", "restored state has invalid parameters") in a.messages()
+    assert ("error", "restored state has invalid parameters: gain phi must be > 0, got 0.0") \
+        in a.messages()
     a.close()
 
 
@@ -412,13 +413,14 @@ def test_without_setup_experiment_the_clock_starts_at_zero(which, plant_fmu, con
 
 def test_controller_state_without_its_extra_entries_restores_without_raising():
     """No method of the slave raises (pythonfmu 0.7 corrupts its host after an
-    exception): a state holding only the variables, _time and _refusal restores them."""
+    exception): a state holding only the variables, the time and the lifecycle restores
+    them."""
     a = InProcess(_controller_class())
     try:
         for op, *args in ctrl_init() + _ctrl_steps(_states(3)):
             a.call(op, *args)
         full = a.s._get_fmu_state()
-        a.s._set_fmu_state({k: v for k, v in full.items() if k not in ("_weights", "_pending")})
+        a.s._set_fmu_state({k: v for k, v in full.items() if k != "_model"})
         assert a.messages() == []
         # no weights stored: those of a new controller (zero), at the restored inputs
         fresh = InProcess(_controller_class())

@@ -1,9 +1,10 @@
 """Build step: complete the modelDescription.xml that pythonfmu writes.
 
 pythonfmu 0.7 writes no units, no unit definitions, no output dependencies
-and a new GUID on every build.  :func:`annotate_fmu` rewrites the
-modelDescription of a built FMU (atomically, the rest of the archive
-unchanged) so that FMI tools can trust it:
+and a new GUID on every build.  :func:`annotate_model_description` completes
+the modelDescription of a built FMU so that FMI tools can trust it (the build,
+:mod:`fmu_src.packaging.build`, fills in its arguments from the model's
+variable table):
 
 * ``<UnitDefinitions>`` with the SI base-unit exponents of every unit used,
   and a ``unit`` on every Real variable;
@@ -12,8 +13,9 @@ unchanged) so that FMI tools can trust it:
   ``<InitialUnknowns>`` that FMI 2.0 requires for outputs whose ``initial``
   is ``approx`` or ``calculated`` (with the dependencies given, or none,
   i.e. depending on everything, which is always correct);
-* a GUID derived from the FMU's content, so the same sources give the same
-  GUID and any change gives another one.
+* a GUID derived from the FMU's content (:func:`stamp_guid`, the build's
+  last step), so the same sources give the same GUID and any change gives
+  another one.
 
 Standard library only.
 """
@@ -21,14 +23,10 @@ Standard library only.
 from __future__ import annotations
 
 import hashlib
-import os
-import tempfile
 import uuid
-import zipfile
-from pathlib import Path
 from xml.etree import ElementTree as ET
 
-MODEL_DESCRIPTION = "modelDescription.xml"
+from .archive import MODEL_DESCRIPTION
 # Fixed namespace of this project's content GUIDs (uuid5 needs one).
 _GUID_NAMESPACE = uuid.UUID("0f4c1e2a-8d3b-5a7e-9c61-2b7f0e5d4a10")
 # Element order of fmiModelDescription in the FMI 2.0 schema.
@@ -139,54 +137,39 @@ def annotate_model_description(xml: bytes, units: dict[str, str],
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
-def content_guid(fmu: Path) -> str:
-    """A GUID derived from every file of ``fmu`` except the GUID-bearing lines.
+def content_guid(members: dict[str, bytes]) -> str:
+    """A GUID derived from every member of an FMU except the GUID-bearing lines.
 
     The modelDescription enters without its ``guid`` and
     ``generationDateAndTime`` attributes, so a rebuild of unchanged sources
     gives the same GUID.
     """
-    return content_uuid(fmu, _GUID_NAMESPACE, ("guid", "generationDateAndTime"))
+    return content_uuid(members, _GUID_NAMESPACE, ("guid", "generationDateAndTime"))
 
 
-def content_uuid(fmu: Path, namespace: uuid.UUID, volatile) -> str:
-    """``{uuid5}`` of every file of ``fmu``, the modelDescription without the
+def content_uuid(members: dict[str, bytes], namespace: uuid.UUID, volatile) -> str:
+    """``{uuid5}`` of every member of an FMU, the modelDescription without the
     root attributes ``volatile`` (those a rebuild of the same sources changes)."""
     digest = hashlib.sha256()
-    with zipfile.ZipFile(fmu) as z:
-        for name in sorted(z.namelist()):
-            data = z.read(name)
-            if name == MODEL_DESCRIPTION:
-                root = ET.fromstring(data)
-                for attribute in volatile:
-                    root.attrib.pop(attribute, None)
-                data = ET.tostring(root)
-            digest.update(name.encode() + b"\0" + hashlib.sha256(data).digest())
+    for name in sorted(members):
+        data = members[name]
+        if name == MODEL_DESCRIPTION:
+            root = ET.fromstring(data)
+            for attribute in volatile:
+                root.attrib.pop(attribute, None)
+            data = ET.tostring(root)
+        digest.update(name.encode() + b"\0" + hashlib.sha256(data).digest())
     return "{" + str(uuid.uuid5(namespace, digest.hexdigest())) + "}"
 
 
-def rewrite_model_description(fmu: Path, transform) -> None:
-    """Replace the modelDescription of ``fmu`` by ``transform(old_bytes)``, atomically."""
-    fmu = Path(fmu)
-    fd, tmp = tempfile.mkstemp(dir=fmu.parent, prefix=f".{fmu.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
-            for info in src.infolist():
-                data = src.read(info.filename)
-                if info.filename == MODEL_DESCRIPTION:
-                    data = transform(data)
-                dst.writestr(info, data, compress_type=zipfile.ZIP_DEFLATED)
-        os.replace(tmp, fmu)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+def set_root_attribute(xml: bytes, name: str, value: str) -> bytes:
+    """``xml`` with the root element's attribute ``name`` set to ``value``."""
+    root = ET.fromstring(xml)
+    root.set(name, value)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
-def annotate_fmu(fmu: Path, units, unit_definitions, direct_dependencies,
-                 initial_dependencies=None) -> str:
-    """Complete the modelDescription of ``fmu`` in place; return its new GUID."""
-    guid = content_guid(fmu)
-    rewrite_model_description(fmu, lambda xml: annotate_model_description(
-        xml, units, unit_definitions, direct_dependencies, guid, initial_dependencies))
-    return guid
+def stamp_guid(members: dict[str, bytes]) -> dict[str, bytes]:
+    """The FMI 2.0 archive with its GUID set to :func:`content_guid` (the build's last step)."""
+    return {**members, MODEL_DESCRIPTION: set_root_attribute(
+        members[MODEL_DESCRIPTION], "guid", content_guid(members))}

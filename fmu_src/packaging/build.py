@@ -1,101 +1,249 @@
-"""Build the project's FMUs with pythonfmu: ``python -m fmu_src.packaging.build [--dest DIR]``.
+"""Build the project's FMUs: ``python -m fmu_src.packaging.build [--dest DIR] [--only NAME]``.
 
-* ``FurutaPendulum.fmu``: the plant; embeds its slave and ``furuta_model``.
-* ``SmcAnnController.fmu``: the controller; embeds its slave, ``controllers``
-  and ``furuta_model`` (the controller's internal model).
+One pipeline for every edition (:data:`EDITIONS`), the FMI version its
+parameter, fed by the model's variable table (``fmu_src/models/<Model>/``):
 
-Everything embedded uses only the standard library, so the FMUs run in any
-Python 3.10+ that can load pythonfmu's binary.  After pythonfmu, each FMU is
-rewritten in three steps:
+==============================  =======  ====================================
+edition                         FMI      slave (``fmu_src/embedded/``)
+==============================  =======  ====================================
+``FurutaPendulum.fmu``          2.0 CS   ``furuta_pendulum_slave`` (pythonfmu)
+``SmcAnnController.fmu``        2.0 CS   ``smc_ann_controller_slave``
+``fmi3/FurutaPendulum.fmu``     3.0      ``furuta_pendulum_fmi3_slave``
+                                CS + ME  (pythonfmu3)
+==============================  =======  ====================================
 
-1. :mod:`fmu_src.packaging.isolate`: every embedded module gets a name unique
-   to the build, so FMUs never share modules with each other or the host;
-2. :mod:`fmu_src.packaging.native_loader`: the linux64 binary becomes a loader
-   that finds a CPython by itself, so native FMI tools need no set-up;
-3. :mod:`fmu_src.packaging.annotate`: the modelDescription is completed (units,
-   dependencies, content GUID: last, as it hashes the final content).
+Each FMU embeds its slave, the framework :mod:`furuta_fmi` (with the adapter
+of its FMI version only), its own model folder as :mod:`furuta_fmus`, and the
+packages the model needs (``furuta_model``; the controller also
+``controllers``): standard library only, so the FMUs run in any Python 3.10+
+that can load the exporter's binary.
+
+The stages, in a temporary folder next to the target:
+
+1. the exporter (pythonfmu or pythonfmu3) builds the archive, which is read
+   into memory (:mod:`fmu_src.packaging.archive`);
+2. the steps change its members in order: the modelDescription completed
+   from the table (units, dependencies, initial unknowns:
+   :mod:`~fmu_src.packaging.annotate`, :mod:`~fmu_src.packaging.complete_fmi3`),
+   every embedded module renamed per build (:mod:`~fmu_src.packaging.isolate`),
+   the native loader in front of the linux binary
+   (:mod:`~fmu_src.packaging.native_loader`), the model's readme under
+   ``documentation/``, and last the content-derived GUID or instantiation token;
+3. the archive is written once, reproducibly, and renamed to the target: an
+   interrupted build leaves no half-written FMU under the final name.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import shutil
 import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from pythonfmu import FmuBuilder
-
-from .annotate import annotate_fmu
+from .annotate import annotate_model_description, stamp_guid
+from .archive import MODEL_DESCRIPTION, read_members, write_fmu
+from .complete_fmi3 import complete_fmi3_model_description, stamp_content_token
 from .isolate import isolate_modules
 from .native_loader import install_loader
-from furuta_model import INPUT_INFO, STATE_INFO, UNIT_DEFINITIONS
 
 ROOT = Path(__file__).resolve().parents[2]
-EMBEDDED = ROOT / "fmu_src" / "embedded"   # what the FMUs embed
+#: Embedded packages by import name: their folder in the source tree.
+PACKAGES = {"furuta_model": Path("fmu_src", "embedded", "furuta_model"),
+            "controllers": Path("controllers"),
+            "furuta_fmi": Path("fmu_src", "framework"),
+            "furuta_fmus": Path("fmu_src", "models")}
+#: Folder of the slave modules in the source tree.
+SLAVES = Path("fmu_src", "embedded")
+#: The framework's modules that every FMU embeds; the adapter is added by FMI version.
+FRAMEWORK_CORE = ("__init__.py", "lifecycle.py", "slave.py", "units.py", "variables.py")
+ADAPTERS = {2: "fmi2.py", 3: "fmi3.py"}
+README = "readme.md"
+CO_SIMULATION, MODEL_EXCHANGE = "co-simulation", "model-exchange"
 
 
 @dataclass(frozen=True)
-class FmuRecipe:
-    """What one FMU is built from."""
+class Edition:
+    """One FMU the pipeline builds."""
 
-    slave_module: str            #: module of the Fmi2Slave subclass, in fmu_src/embedded/
-    class_name: str              #: its class; also the model identifier and file name
-    packages: tuple              #: packages and modules embedded in resources/
-    direct_dependencies: dict    #: output name -> inputs it depends on directly
-    initial_dependencies: dict   #: calculated output -> what its initial value depends on
+    model: str          #: model identifier = its folder in fmu_src/models/ and the FMU's name
+    fmi_version: int    #: 2 or 3
+    slave: str          #: slave module in fmu_src/embedded/
+    packages: tuple     #: embedded packages the model needs besides furuta_fmi and furuta_fmus
+    subfolder: str      #: where in the build folder the FMU goes ("" for the top)
+    interfaces: tuple   #: the FMI interfaces the FMU offers
+
+    @property
+    def table(self):
+        """The model's variable table (from the staged tree: :func:`use_tree`)."""
+        return importlib.import_module(f"furuta_fmus.{self.model}").TABLE
+
+    def target(self, dest: Path) -> Path:
+        return Path(dest) / self.subfolder / f"{self.model}.fmu"
+
+    @property
+    def name(self) -> str:
+        """How ``--only`` names the edition: its path under the build folder."""
+        return str(Path(self.subfolder) / f"{self.model}.fmu")
 
 
-STATES = tuple(STATE_INFO)
-# What both FMI 2.0 slaves share: pythonfmu helpers and the version-independent refusals.
-SUPPORT = (EMBEDDED / "furuta_fmu_support.py", EMBEDDED / "furuta_fmu_common.py")
-RECIPES = (
-    # The plant's outputs are its states: they depend on no input directly.
-    # Their initial values are the initial-state parameters.
-    FmuRecipe("furuta_pendulum_slave", "FurutaPendulum", (EMBEDDED / "furuta_model", *SUPPORT),
-              {name: [] for name in STATES}, {name: [f"{name}_0"] for name in STATES}),
-    # The controller's outputs are functions of the measured state.
-    FmuRecipe("smc_ann_controller_slave", "SmcAnnController",
-              (ROOT / "controllers", EMBEDDED / "furuta_model", *SUPPORT),
-              {name: list(STATES) for name in ("tau", "s", "d_hat", "kappa")}, {}),
+EDITIONS = (
+    Edition("FurutaPendulum", 2, "furuta_pendulum_slave", ("furuta_model",), "",
+            (CO_SIMULATION,)),
+    Edition("SmcAnnController", 2, "smc_ann_controller_slave", ("controllers", "furuta_model"),
+            "", (CO_SIMULATION,)),
+    Edition("FurutaPendulum", 3, "furuta_pendulum_fmi3_slave", ("furuta_model",), "fmi3",
+            (CO_SIMULATION, MODEL_EXCHANGE)),
 )
-assert set(INPUT_INFO) == {"tau"}
+
+#: pythonfmu's and pythonfmu3's options.  For FMI 3.0, needsCompletedIntegratorStep
+#: and canHandleVariableCommunicationStepSize are given because pythonfmu3 0.3.4
+#: otherwise writes the value of its last common option into them.
+EXPORTER_OPTIONS = {
+    2: dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True),
+    3: dict(canGetAndSetFMUState=True, canSerializeFMUState=True,
+            needsCompletedIntegratorStep=False, canHandleVariableCommunicationStepSize=True),
+}
 
 
-def build(recipe: FmuRecipe, dest: Path) -> Path:
-    """Build the FMU of ``recipe`` into the folder ``dest`` and return its path."""
-    dest.mkdir(parents=True, exist_ok=True)
-    target = dest / f"{recipe.class_name}.fmu"
-    # Build next to the target and rename: an interrupted build leaves no
-    # half-written FMU under the final name.
-    with tempfile.TemporaryDirectory(dir=dest, prefix=".build-") as tmp:
-        built = FmuBuilder.build_FMU(EMBEDDED / f"{recipe.slave_module}.py",
-                                     dest=Path(tmp) / target.name,
-                                     project_files=list(recipe.packages),
-                                     canGetAndSetFMUstate=True, canSerializeFMUstate=True)
-        isolate_modules(Path(built))
-        install_loader(Path(built), recipe.class_name, fmi=2)
-        slave_class = getattr(importlib.import_module(recipe.slave_module), recipe.class_name)
-        slave = slave_class(instance_name="build")
-        annotate_fmu(Path(built), slave.units, UNIT_DEFINITIONS, recipe.direct_dependencies,
-                     recipe.initial_dependencies)
-        Path(built).replace(target)
+class BuildError(RuntimeError):
+    """An FMU cannot be built as its edition says."""
+
+
+# -- the sources ----------------------------------------------------------------
+
+def _copy_py(src: Path, dst: Path, names=None) -> None:
+    dst.mkdir(parents=True, exist_ok=True)
+    for path in sorted(src.glob("*.py")):
+        if names is None or path.name in names:
+            shutil.copy2(path, dst / path.name)
+
+
+def stage_tree(root: Path, folder: Path) -> Path:
+    """Copy what the FMUs may embed from the source tree ``root`` into ``folder``, by import name.
+
+    The source folders are not all named as their packages (``fmu_src/framework``
+    is ``furuta_fmi``); the staged tree is, so that the build imports the
+    tables and slaves of ``root`` (:func:`use_tree`), not those installed.
+    """
+    for name, src in PACKAGES.items():
+        _copy_py(root / src, folder / name)
+        for sub in sorted(p for p in (root / src).iterdir() if (p / "__init__.py").is_file()):
+            _copy_py(sub, folder / name / sub.name)
+    _copy_py(root / SLAVES, folder)
+    return folder
+
+
+def use_tree(folder: Path) -> None:
+    """Import the embedded packages from the staged ``folder``, whatever else is installed.
+
+    Raises
+    ------
+    BuildError
+        If one of them was imported already (from elsewhere).
+    """
+    names = (*PACKAGES, *(p.stem for p in folder.glob("*.py")))
+    loaded = sorted(n for n in names if n in sys.modules)
+    if loaded:
+        raise BuildError(f"{', '.join(loaded)} imported before the build staged its sources")
+    sys.path.insert(0, str(folder))
+    importlib.invalidate_caches()
+
+
+def stage_sources(edition: Edition, tree: Path, folder: Path) -> list[Path]:
+    """Copy what ``edition`` embeds from the staged ``tree`` into ``folder``; the paths to embed."""
+    staged = []
+    for name in edition.packages:
+        shutil.copytree(tree / name, folder / name)
+        staged.append(folder / name)
+    _copy_py(tree / "furuta_fmi", folder / "furuta_fmi",
+             (*FRAMEWORK_CORE, ADAPTERS[edition.fmi_version]))
+    models = folder / "furuta_fmus"
+    _copy_py(tree / "furuta_fmus", models, ("__init__.py",))
+    shutil.copytree(tree / "furuta_fmus" / edition.model, models / edition.model)
+    staged += [folder / "furuta_fmi", models]
+    return staged
+
+
+# -- the stages -------------------------------------------------------------------
+
+def export(edition: Edition, tree: Path, folder: Path) -> dict[str, bytes]:
+    """The exporter's archive of ``edition`` (built in ``folder``), as members."""
+    if edition.fmi_version == 2:
+        from pythonfmu import FmuBuilder
+    else:
+        from pythonfmu3 import FmuBuilder
+    staged = stage_sources(edition, tree, folder / "stage")
+    built = Path(FmuBuilder.build_FMU(tree / f"{edition.slave}.py", dest=folder / "out",
+                                      project_files=staged,
+                                      **EXPORTER_OPTIONS[edition.fmi_version]))
+    if built.name != f"{edition.model}.fmu":
+        raise BuildError(f"the exporter built {built.name}, expected {edition.model}.fmu")
+    return read_members(built)
+
+
+def complete_description(edition: Edition, members: dict[str, bytes]) -> dict[str, bytes]:
+    """Step: the modelDescription's units, dependencies and initial unknowns, from the table."""
+    from furuta_fmi.units import UNIT_DEFINITIONS
+
+    table = edition.table
+    xml = members[MODEL_DESCRIPTION]
+    direct = table.direct_dependencies(edition.fmi_version, edition.interfaces)
+    initial = table.initial_dependencies()
+    if edition.fmi_version == 2:
+        units = {v.name: v.unit for v in table.edition(2, edition.interfaces) if v.unit}
+        xml = annotate_model_description(xml, units, UNIT_DEFINITIONS, direct,
+                                         initial_dependencies=initial)
+    else:
+        xml = complete_fmi3_model_description(xml, direct, initial)
+    return {**members, MODEL_DESCRIPTION: xml}
+
+
+def add_documentation(edition: Edition, root: Path,
+                      members: dict[str, bytes]) -> dict[str, bytes]:
+    """Step: the model's readme under ``documentation/`` (FMI 2.0 and 3.0 both define it)."""
+    readme = root / PACKAGES["furuta_fmus"] / edition.model / README
+    return {**members, f"documentation/{README}": readme.read_bytes()}
+
+
+def build(edition: Edition, dest: Path, tree: Path, root: Path = ROOT) -> Path:
+    """Build the FMU of ``edition`` under the folder ``dest``; return its path.
+
+    ``tree`` is the staged source tree of ``root`` (:func:`stage_tree`), in
+    use (:func:`use_tree`).
+    """
+    target = edition.target(dest)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=target.parent, prefix=".build-") as tmp:
+        members = export(edition, tree, Path(tmp))
+        members = complete_description(edition, members)
+        members = isolate_modules(members)
+        members = install_loader(members, edition.model, fmi=edition.fmi_version)
+        members = add_documentation(edition, root, members)
+        stamp = stamp_guid if edition.fmi_version == 2 else stamp_content_token
+        write_fmu(stamp(members), target)
     return target
+
+
+def build_editions(dest: Path, names=None, root: Path = ROOT) -> list[Path]:
+    """Build the editions named ``names`` (default all) from the source tree ``root``."""
+    with tempfile.TemporaryDirectory(prefix="fmu-sources-") as tmp:
+        tree = stage_tree(root, Path(tmp))
+        use_tree(tree)
+        return [build(e, dest, tree, root) for e in EDITIONS if not names or e.name in names]
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dest", type=Path, default=Path("build"),
                         help="output folder (default: build)")
-    parser.add_argument("--only", choices=[r.class_name for r in RECIPES], action="append",
+    parser.add_argument("--only", choices=[e.name for e in EDITIONS], action="append",
                         help="build only this FMU (repeatable; default: all)")
     args = parser.parse_args(argv)
-    if str(ROOT) not in sys.path:
-        sys.path.insert(0, str(ROOT))  # the controllers package, when not installed
-    for recipe in RECIPES:
-        if not args.only or recipe.class_name in args.only:
-            print(build(recipe, args.dest))
+    for path in build_editions(args.dest, args.only):
+        print(path)
     return 0
 
 

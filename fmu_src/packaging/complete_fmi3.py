@@ -13,17 +13,16 @@ every build.
   content-derived instantiation token, so that the same sources give the same
   token and any change gives another one.
 
-The archive is rewritten atomically by :func:`fmu_src.packaging.annotate.rewrite_model_description`.
 Standard library only.
 """
 
 from __future__ import annotations
 
 import uuid
-from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from .annotate import AnnotationError, content_uuid, rewrite_model_description
+from .annotate import AnnotationError, content_uuid, set_root_attribute
+from .archive import MODEL_DESCRIPTION
 
 # Fixed namespace of this project's FMI 3 instantiation tokens (uuid5 needs one).
 _TOKEN_NAMESPACE = uuid.UUID("7c2d9e41-3b6a-5f08-a1d4-6e9b0c3f2a57")
@@ -91,29 +90,16 @@ def complete_fmi3_model_description(xml: bytes, dependencies: dict[str, list[str
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
-def content_token(fmu: Path) -> str:
-    """A token derived from every file of ``fmu`` but the build-varying attributes."""
-    return content_uuid(fmu, _TOKEN_NAMESPACE, _VOLATILE)
+def content_token(members: dict[str, bytes]) -> str:
+    """A token derived from every member of an FMU but the build-varying attributes."""
+    return content_uuid(members, _TOKEN_NAMESPACE, _VOLATILE)
 
 
-def complete_fmi3_fmu(fmu: Path, dependencies, initial_dependencies) -> None:
-    """Complete the modelDescription of ``fmu`` in place (the token is left as it is)."""
-    rewrite_model_description(fmu, lambda xml: complete_fmi3_model_description(
-        xml, dependencies, initial_dependencies))
+def stamp_content_token(members: dict[str, bytes]) -> dict[str, bytes]:
+    """The archive with its instantiation token set to :func:`content_token`.
 
-
-def stamp_content_token(fmu: Path) -> str:
-    """Set the instantiation token of ``fmu`` to :func:`content_token`; return it.
-
-    Run it after every other change of the archive, so that the token covers
-    the final content.
+    The build's last change of the archive, so that the token covers the
+    final content.
     """
-    token = content_token(fmu)
-
-    def set_token(xml: bytes) -> bytes:
-        root = ET.fromstring(xml)
-        root.set("instantiationToken", token)
-        return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
-
-    rewrite_model_description(fmu, set_token)
-    return token
+    return {**members, MODEL_DESCRIPTION: set_root_attribute(
+        members[MODEL_DESCRIPTION], "instantiationToken", content_token(members))}

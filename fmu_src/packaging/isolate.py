@@ -23,10 +23,7 @@ from __future__ import annotations
 
 import ast
 import hashlib
-import os
-import tempfile
-import zipfile
-from pathlib import Path, PurePosixPath
+from pathlib import PurePosixPath
 
 RESOURCES = "resources/"
 SLAVE_MODULE_FILE = RESOURCES + "slavemodule.txt"
@@ -155,28 +152,6 @@ def isolate_files(files: dict[str, bytes]) -> tuple[dict[str, bytes], dict[str, 
     return out, renames
 
 
-def isolate_modules(fmu: Path) -> dict[str, str]:
-    """Rename the embedded modules of the FMU file ``fmu`` in place (atomically).
-
-    Returns the renames (old top-level name -> new).
-    """
-    fmu = Path(fmu)
-    with zipfile.ZipFile(fmu) as zin:
-        infos = zin.infolist()
-        files = {info.filename: zin.read(info) for info in infos}
-    renamed, renames = isolate_files(files)
-    old_to_new = {name: renamed_member(name, renames) for name in files}
-    fd, tmp = tempfile.mkstemp(dir=fmu.parent, prefix=".isolate-", suffix=".fmu")
-    os.close(fd)
-    try:
-        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
-            for info in infos:
-                new_info = zipfile.ZipInfo(old_to_new[info.filename], date_time=info.date_time)
-                new_info.compress_type = zipfile.ZIP_DEFLATED
-                new_info.external_attr = info.external_attr
-                zout.writestr(new_info, renamed[old_to_new[info.filename]])
-        os.replace(tmp, fmu)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return renames
+def isolate_modules(members: dict[str, bytes]) -> dict[str, bytes]:
+    """The archive ``members`` with its embedded modules renamed (a build step)."""
+    return isolate_files(members)[0]

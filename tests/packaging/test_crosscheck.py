@@ -288,9 +288,9 @@ def test_a_failing_build_leaves_no_bundle(plant_fmu, bundle, tmp_path, monkeypat
     assert "FAILED" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("module", ["fmu_src.packaging.crosscheck", "cosim.crosscheck"])
-def test_both_command_spellings_check_the_bundle(bundle, module):
-    """The new spelling and the old one (a forwarding module) run the same check."""
+def test_the_command_checks_the_bundle(bundle):
+    """``python -m fmu_src.packaging.crosscheck --check``: the command of the README."""
+    module = "fmu_src.packaging.crosscheck"
     r = subprocess.run([sys.executable, "-m", module, "--check", str(bundle)],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == xc.EXIT_PASS, r.stderr

@@ -1,4 +1,4 @@
-"""Damped Furuta pendulum: parameters, equations of motion and integrator.
+"""Damped Furuta pendulum: parameters, equations of motion, integrator and the paper's experiment.
 
 May import only the standard library: it is embedded in both FMUs.
 
@@ -8,15 +8,16 @@ Its name is unique on purpose: a pythonfmu FMU runs in its host's
 
 from .dynamics import (accelerations, dynamics, energy, equations_of_motion,
                        generalized_forces, mass_matrix, solve_mass)
+from . import paper
 from .integrator import MAX_SUBSTEP, advance, rk4_step, substep_count
 from .parameters import (INPUT_INFO, STATE_INFO, UNCERTAIN_PARAMETERS, ParameterError,
                          PendulumParameters, PendulumState, check_state,
                          parameter_info, parameter_names)
-from .units import UNIT_DEFINITIONS
 
 __all__ = [
     "accelerations", "dynamics", "energy", "equations_of_motion", "generalized_forces", "mass_matrix",
     "solve_mass", "MAX_SUBSTEP", "advance", "rk4_step", "substep_count",
-    "INPUT_INFO", "STATE_INFO", "UNCERTAIN_PARAMETERS", "UNIT_DEFINITIONS", "ParameterError",
-    "PendulumParameters", "PendulumState", "check_state", "parameter_info", "parameter_names",
+    "INPUT_INFO", "STATE_INFO", "UNCERTAIN_PARAMETERS", "ParameterError",
+    "PendulumParameters", "PendulumState", "check_state", "paper", "parameter_info",
+    "parameter_names",
 ]

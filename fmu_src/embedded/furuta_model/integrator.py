@@ -11,10 +11,11 @@ from __future__ import annotations
 import math
 
 from .dynamics import dynamics
+from .paper import PLANT_STEP
 from .parameters import PendulumParameters
 
 #: Internal step of the plant [s]: 200 Hz, paper Sec. "Applied Example".
-MAX_SUBSTEP = 0.005
+MAX_SUBSTEP = PLANT_STEP
 
 # A step of 0.035 s is 7.000000000000001 substeps of 0.005 s in binary floating
 # point; ceil() of that must still be 7, so ratios within this relative slack

@@ -154,7 +154,7 @@ def build_bundle(fmu: Path, out: Path, fmi_type: str = FMI_TYPE) -> Verdict:
 
     fmu, out = Path(fmu), Path(out)
     if not fmu.is_file():
-        raise BundleError(f"FMU not found: {fmu} (build it with 'make fmu')")
+        raise BundleError(f"FMU not found: {fmu}")
     try:
         md = read_model_description(str(fmu), validate=False)
         platforms = supported_platforms(str(fmu))

@@ -28,11 +28,12 @@ import math
 import numpy as np
 import pandas as pd
 
-from furuta_model import (INPUT_INFO, ParameterError, PendulumParameters, PendulumState,
-                          dynamics, parameter_names)
+from furuta_fmus.FurutaPendulum import TABLE
+from furuta_model import ParameterError, PendulumParameters, PendulumState, dynamics, parameter_names
 
-#: Experiment of the bundle [s]: the paper's run length and the master's 100 Hz.
-START_TIME, STOP_TIME, STEP_SIZE = 0.0, 10.0, 0.01
+#: Experiment of the bundle [s]: the FMU's default experiment (the paper's run at
+#: the master's 100 Hz).
+START_TIME, STOP_TIME, STEP_SIZE = TABLE.default_experiment
 
 #: Input staircase: (time [s] from which the torque holds, torque tau [N.m]).
 #: Free fall for 1 s, then alternating pushes of the base of at most 0.01 N.m.
@@ -56,8 +57,10 @@ _TIME_DIGITS = 12
 # ulp off an integer multiple, a real mismatch a whole fraction of a step.
 _GRID_TOLERANCE = 1e-9
 
-OUTPUT_NAMES = PendulumState._fields
-INPUT_NAMES = tuple(INPUT_INFO)
+#: The FMU's outputs (its states) and inputs, from its variable table.
+OUTPUT_NAMES = tuple(TABLE.initial_values)
+INPUT_NAMES = TABLE.inputs
+_INITIAL_VALUES = tuple(TABLE.initial_values[n] for n in OUTPUT_NAMES)
 
 
 class BundleError(RuntimeError):
@@ -127,7 +130,7 @@ def plant_from_start_values(model_description) -> tuple[PendulumParameters, Pend
     the start values of the modelDescription, not this project's defaults.
     """
     starts = {v.name: v.start for v in model_description.modelVariables}
-    names = (*parameter_names(), *(f"{n}_0" for n in OUTPUT_NAMES))
+    names = (*parameter_names(), *_INITIAL_VALUES)
     missing = [n for n in names if starts.get(n) is None]
     if missing:
         raise BundleError(f"the FMU has no start value for {', '.join(missing)}")
@@ -135,7 +138,7 @@ def plant_from_start_values(model_description) -> tuple[PendulumParameters, Pend
         params = PendulumParameters(**{n: float(starts[n]) for n in parameter_names()})
     except (ParameterError, ValueError) as exc:
         raise BundleError(f"the FMU's default parameters are invalid: {exc}") from exc
-    x0 = PendulumState(*(float(starts[f"{n}_0"]) for n in OUTPUT_NAMES))
+    x0 = PendulumState(*(float(starts[n]) for n in _INITIAL_VALUES))
     return params, x0
 
 

@@ -6,7 +6,7 @@ compiles the C sources beside this file with gcc.
 pythonfmu's ``binaries/linux64/<id>.so`` (FMI 3: ``binaries/x86_64-linux/``) is not linked to libpython.  In a
 Python host that is fine; a native FMI tool has no interpreter to give it,
 and fails with ``undefined symbol: _Py_NoneStruct`` (or crashes).
-:func:`install_loader` rewrites a built FMU so that
+:func:`install_loader` rewrites a built FMU (its members, a build step) so that
 
 * ``binaries/linux64/<id>.so`` is a small C library compiled here: it finds
   and loads a CPython (see ``find_python.c`` for the order of search), sets
@@ -33,7 +33,6 @@ import subprocess
 import sys
 import sysconfig
 import tempfile
-import zipfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -233,37 +232,25 @@ def compile_loader(backend: Path, fmi: int, backend_name: str, out: Path,
 
 # -- rewriting the FMU -----------------------------------------------------------
 
-def install_loader(fmu: Path, model_identifier: str, fmi: int,
-                   refused: dict[str, str] | None = None) -> None:
-    """Replace ``<linux binaries>/<id>.so`` of ``fmu`` by the loader (in place, atomically).
+def install_loader(members: dict[str, bytes], model_identifier: str, fmi: int,
+                   refused: dict[str, str] | None = None) -> dict[str, bytes]:
+    """The archive ``members`` with ``<linux binaries>/<id>.so`` replaced by the loader.
 
+    The original binary stays beside it as ``<id>.pythonfmu.so``.
     ``refused``: functions the loader answers with an error itself instead of
     forwarding them (default: for FMI 3.0, :data:`PYTHONFMU3_ABORTING`).
     """
     if refused is None:
         refused = PYTHONFMU3_ABORTING if fmi == 3 else {}
-    fmu = Path(fmu)
     platform_dir = PLATFORM_DIRS[fmi]
     original = f"{platform_dir}/{model_identifier}.so"
     backend_name = model_identifier + BACKEND_SUFFIX
-    with tempfile.TemporaryDirectory(prefix="loader-", dir=fmu.parent) as tmp:
-        tmp = Path(tmp)
-        with zipfile.ZipFile(fmu) as zin:
-            if original not in zin.namelist():
-                raise LoaderBuildError(f"{fmu} has no {original}")
-            backend = tmp / backend_name
-            backend.write_bytes(zin.read(original))
-            loader = tmp / f"{model_identifier}.so"
-            compile_loader(backend, fmi, backend_name, loader, refused)
-            rewritten = tmp / fmu.name
-            with zipfile.ZipFile(rewritten, "w", zipfile.ZIP_DEFLATED) as zout:
-                for item in zin.infolist():
-                    data = loader.read_bytes() if item.filename == original else zin.read(item)
-                    zout.writestr(item, data)
-                    if item.filename == original:
-                        backend_info = zipfile.ZipInfo(f"{platform_dir}/{backend_name}",
-                                                       date_time=item.date_time)
-                        backend_info.compress_type = zipfile.ZIP_DEFLATED
-                        backend_info.external_attr = item.external_attr
-                        zout.writestr(backend_info, backend.read_bytes())
-        os.replace(rewritten, fmu)
+    if original not in members:
+        raise LoaderBuildError(f"the FMU has no {original}")
+    with tempfile.TemporaryDirectory(prefix="loader-") as tmp:
+        backend = Path(tmp) / backend_name
+        backend.write_bytes(members[original])
+        loader = Path(tmp) / f"{model_identifier}.so"
+        compile_loader(backend, fmi, backend_name, loader, refused)
+        return {**members, original: loader.read_bytes(),
+                f"{platform_dir}/{backend_name}": members[original]}

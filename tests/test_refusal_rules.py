@@ -1,4 +1,5 @@
-"""The plants' shared refusal rules (``furuta_fmu_common``), called directly.
+"""The plant's refusal rules (``furuta_fmus.FurutaPendulum.model``) and the framework's
+step rule (``furuta_fmi.lifecycle``), called directly.
 
 The slaves of both FMI versions take their refusals from these functions;
 the in-process tests compare whole slaves with their FMUs.  Here the rules
@@ -16,8 +17,8 @@ import math
 
 import pytest
 
-from furuta_fmu_common import (MAX_SUBSTEPS_PER_STEP, NOT_INITIALIZED, TIME_RELATIVE_TOLERANCE,
-                               read_setup, step_problem, time_problem)
+from furuta_fmi.lifecycle import NOT_INITIALIZED, TIME_RELATIVE_TOLERANCE, time_problem
+from furuta_fmus.FurutaPendulum.model import MAX_SUBSTEPS_PER_STEP, read_setup, step_problem
 from furuta_model import ParameterError, PendulumParameters, PendulumState, parameter_names
 
 

@@ -1,5 +1,7 @@
 """Units of the project's FMU variables, with their SI base-unit exponents.
 
+Standard library only (embedded in the FMUs).
+
 Unit names follow the FMI convention of the variables' ``unit`` attribute;
 the exponents go into the modelDescription's ``<UnitDefinitions>`` as
 ``<BaseUnit>`` attributes (FMI 2.0 Sec. 2.2.2).

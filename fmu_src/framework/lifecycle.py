@@ -1,0 +1,55 @@
+"""The lifecycle of a slave, and the one step rule every model obeys.
+
+A slave is in exactly one :class:`Lifecycle` state; why it refuses to step,
+when it does, is a separate message (``Slave.refusal``), so that the state
+can be compared without parsing text:
+
+=======================  ===================================================
+state                    FMI 2.0 / 3.0 state it stands for
+=======================  ===================================================
+``INSTANTIATED``         instantiated, and initialization mode: parameters
+                         and initial values may be set, no step is taken
+``STEPPING``             slaveInitialized / Step Mode: doStep advances time
+``REFUSED``              initialization (or a restored FMU state) was refused:
+                         every step is refused with the reason, until reset
+=======================  ===================================================
+
+Standard library only (embedded in the FMUs).
+"""
+
+from __future__ import annotations
+
+from enum import Enum
+
+# currentCommunicationPoint must equal the FMU's own time; masters that compute
+# t_k = t0 + k h differ from t_{k-1} + h by a few ulp, far below this relative
+# tolerance, while a skipped or repeated step is off by a whole step.
+TIME_RELATIVE_TOLERANCE = 1e-9
+
+
+class Lifecycle(Enum):
+    """Where a slave is in its life (module docstring)."""
+
+    INSTANTIATED = "instantiated"
+    STEPPING = "stepping"
+    REFUSED = "refused"
+
+    @property
+    def before_initialization(self) -> bool:
+        """True until initialization mode is left: fixed parameters may be set."""
+        return self is Lifecycle.INSTANTIATED
+
+
+#: Why a slave that has not been initialized refuses to step.
+NOT_INITIALIZED = "not initialized"
+
+
+def time_problem(current_time: float, own_time: float) -> str:
+    """Why ``currentCommunicationPoint`` is refused ("" if it equals the FMU's time)."""
+    if abs(current_time - own_time) <= TIME_RELATIVE_TOLERANCE * max(1.0, abs(own_time)):
+        return ""
+    return (f"currentCommunicationPoint {current_time!r} s is not the FMU's time "
+            f"{own_time!r} s (steps must be contiguous)")
+
+
+__all__ = ["Lifecycle", "NOT_INITIALIZED", "TIME_RELATIVE_TOLERANCE", "time_problem"]

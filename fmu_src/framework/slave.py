@@ -1,0 +1,133 @@
+"""What the FMI 2.0 and 3.0 adapters share, whatever the exporter: the lifecycle of a slave.
+
+:class:`SlaveCore` is a mixin of both adapters (:class:`furuta_fmi.fmi2.TableSlave`,
+:class:`furuta_fmi.fmi3.TableSlave3`).  It applies the rules every model
+obeys and calls the model's hooks (documented in :mod:`furuta_fmi.fmi2`):
+
+* exitInitializationMode builds the model; a refusal is a message at status
+  error, and every later step is refused with it (:attr:`Lifecycle.REFUSED`);
+* doStep is refused outside :attr:`Lifecycle.STEPPING` and whenever the model
+  says why (``step_problem``); a step the model discards is a message at
+  status discard, the state kept;
+* an initial-value parameter (``theta1_0``) also sets its output until
+  initialization ends;
+* an FMU state holds the lifecycle, the refusal and the model's own part; a
+  restored state of a stepping slave builds the model again from it.
+
+An adapter provides ``log_error(message)`` and ``log_discard(message)``.
+Standard library only (embedded in the FMUs).
+"""
+
+from __future__ import annotations
+
+from .lifecycle import NOT_INITIALIZED, Lifecycle
+
+_LIFECYCLE, _REFUSAL, _MODEL = "_lifecycle", "_refusal", "_model"
+
+
+class SlaveCore:
+    """The lifecycle, the step rules and the FMU state of a table-made slave."""
+
+    TABLE = None
+    lifecycle = Lifecycle.INSTANTIATED
+    #: Why the slave refuses to step in state REFUSED ("" otherwise).
+    refusal = ""
+
+    # -- hooks of the model: defaults ----------------------------------------
+
+    def variable_getter(self, name: str):
+        return None
+
+    def variable_setter(self, name: str):
+        return None
+
+    def start_model(self) -> None:
+        pass
+
+    def model_state(self) -> dict:
+        return {}
+
+    def restore_model_state(self, state: dict) -> None:
+        pass
+
+    # -- the rules -------------------------------------------------------------
+
+    def start_value(self, name: str):
+        """The value a variable holds when the slave is made: its start value, or for
+        an output the start value of the parameter that initializes it (else 0.0)."""
+        table = self.TABLE
+        source = table.initial_values.get(name, name)
+        return table.start_values().get(source, 0.0)
+
+    def initial_value_setter(self, name: str, state: str, setter=None):
+        """Setter of the initial-value parameter ``name`` that, before initialization
+        ends, also sets the output ``state`` (then its initial value).  A fixed parameter
+        set later (FMI forbids it; pythonfmu does not stop it) changes neither the state
+        nor the output."""
+        def set_initial_value(value):
+            if setter is None:
+                setattr(self, name, value)
+            else:
+                setter(value)
+            if self.lifecycle.before_initialization:
+                setattr(self, state, value)
+        return set_initial_value
+
+    def _build(self, refused: str) -> bool:
+        """Build the model; on a refusal enter REFUSED with ``refused: <why>`` and log it."""
+        problem = self.build_model()
+        if problem:
+            self.lifecycle = Lifecycle.REFUSED
+            self.refusal = f"{refused}: {problem}"
+            self.log_error(self.refusal)
+            return False
+        return True
+
+    def exit_initialization_mode(self):
+        if self._build("initialization refused"):
+            self.lifecycle = Lifecycle.STEPPING
+            self.refusal = ""
+            self.start_model()
+
+    def step_refusal(self) -> str:
+        """Why the lifecycle forbids a step ("" in STEPPING)."""
+        if self.lifecycle is Lifecycle.STEPPING:
+            return ""
+        return self.refusal or NOT_INITIALIZED
+
+    def take_step(self, current_time: float, step_size: float) -> bool:
+        """doStep's rules and the model's step; False (and a message) when not taken."""
+        problem = self.step_refusal() or self.step_problem(current_time, step_size)
+        if problem:
+            self.log_error(f"doStep refused: {problem}")
+            return False
+        discarded = self.advance_model(current_time, step_size)
+        if discarded:
+            self.log_discard(discarded)
+            return False
+        return True
+
+    # -- FMU state ---------------------------------------------------------------
+
+    def core_state(self) -> dict:
+        """The lifecycle's part of an FMU state (JSON values)."""
+        return {_LIFECYCLE: self.lifecycle.name, _REFUSAL: self.refusal,
+                _MODEL: self.model_state()}
+
+    def restore_core_state(self, state: dict) -> dict:
+        """Take the lifecycle's part out of ``state`` (a copy); return the rest."""
+        state = dict(state)
+        self.lifecycle = Lifecycle[state.pop(_LIFECYCLE, self.lifecycle.name)]
+        self.refusal = state.pop(_REFUSAL, self.refusal)
+        self._restored_model = state.pop(_MODEL, {})
+        return state
+
+    def finish_restore(self) -> None:
+        """After the variables are restored: build the model again if it steps."""
+        if self.lifecycle is Lifecycle.STEPPING \
+                and not self._build("restored state has invalid parameters"):
+            return
+        self.restore_model_state(self._restored_model)
+
+
+__all__ = ["SlaveCore"]

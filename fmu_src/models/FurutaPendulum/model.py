@@ -1,0 +1,130 @@
+"""What the plant FMU's calls do, whatever its FMI version: set-up, step, derivatives, refusals.
+
+:class:`PlantModel` is the model half of each plant slave (FMI 2.0:
+``furuta_pendulum_slave``, FMI 3.0: ``furuta_pendulum_fmi3_slave``); the
+adapters of :mod:`furuta_fmi` call its hooks and hold its variables as
+attributes named as in :data:`furuta_fmus.FurutaPendulum.TABLE`.  The physics
+is :mod:`furuta_model`'s: this module only reads the variables, applies the
+refusal rules below and calls the model.
+
+Refusal rules (each a message, "" when the call can be taken):
+
+* a parameter out of its range (a mass that is not > 0, ...) or an initial
+  state that is not finite: initialization is refused
+  (:class:`furuta_model.ParameterError`'s message);
+* a communication step that is not finite and > 0, or needs more than
+  :data:`MAX_SUBSTEPS_PER_STEP` internal steps;
+* a ``currentCommunicationPoint`` that is not the FMU's time;
+* an input ``tau`` that is not finite.
+
+A step whose state would become non-finite is discarded, the state kept.
+"""
+
+from __future__ import annotations
+
+import math
+
+from furuta_fmi.lifecycle import time_problem
+from furuta_model import (MAX_SUBSTEP, ParameterError, PendulumParameters, PendulumState,
+                          advance, check_state, dynamics, parameter_names)
+
+from .variables import TABLE
+
+# One doStep integrates ceil(H / 5 ms) substeps; a step needing more than this
+# (H > 5000 s) is refused, so that one call cannot run for hours (H = 1e300
+# would never return).
+MAX_SUBSTEPS_PER_STEP = 1_000_000
+
+_INITIAL_VALUES = tuple(TABLE.initial_values[name] for name in PendulumState._fields)
+_NAN = float("nan")
+
+
+def step_problem(current_time: float, step_size: float, own_time: float, tau: float) -> str:
+    """Why ``doStep(current_time, step_size)`` with input ``tau`` cannot be taken ("" if it can)."""
+    if not (step_size > 0.0 and math.isfinite(step_size)):
+        return f"communication step size must be finite and > 0, got {step_size!r}"
+    if step_size > MAX_SUBSTEPS_PER_STEP * MAX_SUBSTEP:
+        return (f"communication step size {step_size!r} s needs more than "
+                f"{MAX_SUBSTEPS_PER_STEP} internal steps of {MAX_SUBSTEP} s")
+    problem = time_problem(current_time, own_time)
+    if problem:
+        return problem
+    if not math.isfinite(tau):
+        return f"input tau must be finite, got {tau!r}"
+    return ""
+
+
+def read_setup(values) -> tuple[PendulumParameters, PendulumState]:
+    """Parameters and initial state from ``values(name)``, the slave's current values.
+
+    Raises
+    ------
+    furuta_model.ParameterError
+        Naming the first parameter or initial-state value out of range.
+    """
+    params = PendulumParameters(**{n: values(n) for n in parameter_names()})
+    x0 = check_state(PendulumState(*(values(n) for n in _INITIAL_VALUES)))
+    return params, x0
+
+
+class PlantModel:
+    """The plant's hooks for the adapters of :mod:`furuta_fmi` (see :mod:`furuta_fmi.fmi2`)."""
+
+    TABLE = TABLE
+    description = TABLE.description
+
+    _params = PendulumParameters()
+    _x0 = PendulumState()
+
+    def build_model(self) -> str:
+        try:
+            self._params, self._x0 = read_setup(lambda name: getattr(self, name))
+        except ParameterError as exc:
+            return str(exc)
+        return ""
+
+    def start_model(self) -> None:
+        self.set_state(self._x0)
+
+    def step_problem(self, current_time, step_size) -> str:
+        return step_problem(current_time, step_size, self.own_time, self.tau)
+
+    def advance_model(self, current_time, step_size) -> str:
+        x = advance((self.theta1, self.theta2, self.omega1, self.omega2),
+                    self.tau, self._params, step_size)
+        if not all(math.isfinite(v) for v in x):
+            return (f"state became non-finite in the step from t = {current_time!r} s "
+                    f"(tau = {self.tau!r} N.m); step discarded, state kept")
+        self.theta1, self.theta2, self.omega1, self.omega2 = x
+        return ""
+
+    # -- Model Exchange ---------------------------------------------------------
+
+    def state(self) -> tuple[float, float, float, float]:
+        return (self.theta1, self.theta2, self.omega1, self.omega2)
+
+    def set_state(self, x) -> None:
+        self.theta1, self.theta2, self.omega1, self.omega2 = x
+
+    def derivative_problem(self, before_initialization: bool) -> tuple[str, PendulumParameters]:
+        """Why the derivatives cannot be computed now ("" if they can), and the parameters.
+
+        In initialization mode the derivatives are initial unknowns of the
+        parameters as they are then.
+        """
+        params = self._params
+        if before_initialization:
+            try:
+                params, _ = read_setup(lambda name: getattr(self, name))
+            except ParameterError as exc:
+                return str(exc), params
+        if not math.isfinite(self.tau):
+            return f"input tau must be finite, got {self.tau!r}", params
+        return "", params
+
+    def derivatives(self, params: PendulumParameters) -> list:
+        """dx/dt at the current state and input for ``params``."""
+        return list(dynamics(self.state(), self.tau, params))
+
+
+__all__ = ["MAX_SUBSTEPS_PER_STEP", "PlantModel", "read_setup", "step_problem"]

@@ -1,0 +1,140 @@
+"""What the controller FMU's calls do: a sampled-data sliding mode controller.
+
+:class:`ControllerModel` is the model half of ``smc_ann_controller_slave``: a
+thin wrapper of :class:`controllers.SlidingModeController`, the same code the
+Python master runs, whose internal model is :mod:`furuta_model` called with
+the ``*_hat`` parameters.
+
+Sampled-data semantics
+----------------------
+* The outputs at t_k (``tau`` and the logged columns ``s``, ``d_hat``,
+  ``kappa``) are a function of the inputs set at t_k and of the controller's
+  state (the RBF weights): direct feedthrough, declared in the table.  They
+  are computed when first read after an input changed.
+* ``doStep(t_k, h)`` commits the state update computed at t_k (the adapted
+  weights); the outputs then stay those of t_k until an input is set again.
+* The sampling period is the communication step: ``sample_period``; doStep
+  refuses any other step size, with a message.
+"""
+
+from __future__ import annotations
+
+import math
+
+from controllers import (ControlOutput, ControllerError, ControllerGains, SingularControlError,
+                         SlidingModeController, Variant, gain_names)
+from furuta_fmi.lifecycle import time_problem
+from furuta_model import ParameterError, PendulumParameters, PendulumState
+
+from .variables import MODEL_PARAMETERS, TABLE
+
+# Step sizes within this relative tolerance of sample_period are accepted:
+# masters that keep time in integer nanoseconds hand over steps a few ulp off.
+_STEP_RELATIVE_TOLERANCE = 1e-9
+_OUTPUTS = frozenset(TABLE.outputs)
+_INPUTS = frozenset(TABLE.inputs)
+
+
+class ControllerModel:
+    """The controller's hooks for the adapters of :mod:`furuta_fmi` (see :mod:`furuta_fmi.fmi2`).
+
+    ``log_error(message)`` is the adapter's: a message at status error.
+    """
+
+    TABLE = TABLE
+    description = TABLE.description
+
+    _controller = None
+    _pending = None      # ControlOutput at the current inputs, not yet committed
+
+    def variable_getter(self, name: str):
+        if name not in _OUTPUTS:
+            return None
+
+        def getter():
+            out = self._evaluate()
+            return math.nan if out is None else getattr(out, name)
+        return getter
+
+    def variable_setter(self, name: str):
+        if name not in _INPUTS:
+            return None
+
+        def setter(value):
+            setattr(self, name, value)
+            self._pending = None
+        return setter
+
+    def build_model(self) -> str:
+        """Make the controller from the parameters; return why not ("" on success)."""
+        try:
+            model = PendulumParameters().with_values(
+                c1=0.0, c2=0.0, **{n: getattr(self, v) for n, v in MODEL_PARAMETERS.items()})
+            gains = ControllerGains(**{n: getattr(self, n) for n in gain_names()})
+            self._controller = SlidingModeController(
+                model, gains, Variant.from_code(self.variant), dt=self.sample_period,
+                theta1_ref=self.theta1_ref)
+        except (ControllerError, ParameterError) as exc:
+            self._controller = None
+            return str(exc)
+        return ""
+
+    def start_model(self) -> None:
+        self._pending = None
+
+    def step_problem(self, current_time, step_size) -> str:
+        period = self.sample_period
+        if not abs(step_size - period) <= _STEP_RELATIVE_TOLERANCE * period:
+            return (f"communication step {step_size!r} s is not the controller's sampling "
+                    f"period sample_period = {period!r} s")
+        problem = time_problem(current_time, self.own_time)
+        if problem:
+            return problem
+        if self._evaluate() is None:
+            return "no control output at the current inputs (see the previous message)"
+        return ""
+
+    def advance_model(self, current_time, step_size) -> str:
+        out = self._evaluate()
+        self._controller.commit(out)
+        # The outputs keep the values of t_k until an input is set again.
+        self._pending = out._replace(weights=self._controller.weights)
+        return ""
+
+    def _evaluate(self):
+        """ControlOutput at the current inputs (computed once per input change)."""
+        if self._pending is not None:
+            return self._pending
+        if self._controller is None:
+            return None
+        x = (self.theta1, self.theta2, self.omega1, self.omega2)
+        if not all(math.isfinite(v) for v in x):
+            self.log_error(f"measured state {x} is not finite")
+            return None
+        try:
+            self._pending = self._controller.compute(x)
+        except SingularControlError as exc:
+            self.log_error(str(exc))
+            return None
+        return self._pending
+
+    # -- FMU state: the weights and the pending output -------------------------
+
+    def model_state(self) -> dict:
+        pending = self._pending
+        return {"weights": list(self._controller.weights) if self._controller else None,
+                "pending": None if pending is None else [*pending[:4], list(pending.weights)]}
+
+    def restore_model_state(self, state: dict) -> None:
+        weights, pending = state.get("weights"), state.get("pending")
+        if self.lifecycle.before_initialization:
+            self._controller = None  # built at exitInitializationMode, not before
+        if self._controller is not None and weights is not None:
+            self._controller.weights = tuple(weights)
+        self._pending = None if pending is None else ControlOutput(
+            *pending[:4], weights=tuple(pending[4]))
+
+
+assert set(PendulumState._fields) == _INPUTS
+
+__all__ = ["ControllerModel"]
