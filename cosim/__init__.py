@@ -5,8 +5,7 @@ and scipy (only inside the LQR design of :mod:`cosim.lqr`).
 
 The studies run with the master (metrics, comparison, sweeps, report) are the
 subpackage :mod:`cosim.studies`; besides ``fmu_src.packaging``, only this
-package imports fmpy.  ``cosim.crosscheck`` only forwards the old spelling of
-:mod:`fmu_src.packaging.crosscheck`.
+package imports fmpy.
 
 The Python API is at package level (:mod:`cosim.api`), imported on first use
 so that ``import cosim`` stays cheap::
@@ -25,7 +24,7 @@ import importlib
 #: Public name -> the module that defines it.
 _API = {"make_scenario": "cosim.config", "Scenario": "cosim.config",
         "ScenarioError": "cosim.config", "simulate": "cosim.api", "sweep": "cosim.api",
-        "FmuNotBuiltError": "cosim.api", "RunResult": "cosim.loop",
+        "FmuNotBuiltError": "cosim.plant", "RunResult": "cosim.master",
         "compute_metrics": "cosim.studies.metrics"}
 
 __all__ = sorted(_API)

@@ -4,7 +4,8 @@ Re-exported at package level, lazily (``import cosim`` imports nothing
 heavy): :func:`cosim.make_scenario`, :func:`cosim.simulate`,
 :func:`cosim.sweep`, :func:`cosim.compute_metrics`.  Without ``fmu`` they use
 the project's ``build/FurutaPendulum.fmu`` (``make fmu``), found from this
-package's location, not from the working directory.
+package's location, not from the working directory
+(:func:`cosim.plant.plant_fmu`).
 """
 
 from __future__ import annotations
@@ -12,26 +13,12 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
-#: The project's plant FMU, as ``make fmu`` builds it (beside this package).
-PROJECT_FMU = Path(__file__).resolve().parents[1] / "build" / "FurutaPendulum.fmu"
+from .plant import plant_fmu
 
 
-class FmuNotBuiltError(FileNotFoundError):
-    """The plant FMU is not where it is looked for."""
-
-
-def plant_fmu(fmu: str | Path | None = None) -> Path:
-    """``fmu``, or the project's ``build/FurutaPendulum.fmu``; FmuNotBuiltError if absent."""
-    path = PROJECT_FMU if fmu is None else Path(fmu)
-    if not path.is_file():
-        hint = ("run 'make fmu' in the project folder" if fmu is None
-                else "pass the path of a built FurutaPendulum.fmu")
-        raise FmuNotBuiltError(f"plant FMU not found: {path} ({hint})")
-    return path
-
-
-def simulate(scenario, fmu: str | Path | None = None, backend: str = "fmu"):
-    """Run ``scenario`` once and return its :class:`cosim.loop.RunResult`.
+def simulate(scenario, fmu: str | Path | None = None, backend: str = "fmu", *,
+             interface: str = "co-simulation", rtol: float | None = None):
+    """Run ``scenario`` once on a new plant instance and return its :class:`cosim.RunResult`.
 
     Parameters
     ----------
@@ -42,30 +29,35 @@ def simulate(scenario, fmu: str | Path | None = None, backend: str = "fmu"):
     backend : {"fmu", "python"}
         ``fmu``: the FMU through fmpy; ``python``: the same slave class
         in-process, without FMI (``fmu`` is not used).
+    interface : {"co-simulation", "model-exchange"}
+        ``model-exchange``: the FMI 3.0 FMU's Model Exchange interface,
+        integrated in the master with CVode at relative tolerance ``rtol``.
 
     Returns
     -------
     RunResult
-        ``frame`` (pandas DataFrame, the CSV's columns ``time theta1 theta2
-        omega1 omega2 tau s d_hat kappa``), ``diverged_at`` [s] or None,
-        ``reason``.
+        ``frame`` (pandas DataFrame of the CSV's columns: ``time theta1 theta2
+        omega1 omega2 tau`` and the columns the controller logs, for the SMC
+        variants ``s d_hat kappa``), ``diverged_at`` [s] or None, ``reason``.
 
     Raises
     ------
     FmuNotBuiltError
         If the FMU is not there.
+    cosim.plant.PlantSettingError
+        If the backend, interface and ``rtol`` do not go together.
     TypeError
         If ``scenario`` is not a Scenario.
     """
     from .config import Scenario
-    from .runner import simulate as run
+    from .loop import run_closed_loop
+    from .plant import open_plant
 
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario must be a cosim Scenario (cosim.make_scenario), "
                         f"got {type(scenario).__name__}")
-    if backend not in ("fmu", "python"):
-        raise ValueError(f"unknown backend {backend!r}; known: fmu, python")
-    return run(scenario, backend, plant_fmu(fmu) if backend == "fmu" else None)
+    with open_plant(backend, fmu, interface=interface, rtol=rtol) as plant:
+        return run_closed_loop(scenario, plant)
 
 
 def sweep(grid=(), controllers=None, controller_params: dict | None = None, *,

@@ -1,12 +1,13 @@
 """Experiment configuration of a closed-loop run: scenario, presets, validation.
 
-A :class:`Scenario` holds everything one run needs.  It is built from a preset
-plus overrides with flat names (the ``run`` flags with underscores:
-``theta2_0``, ``lambda_u``, ``param_error``, ``t_end``, ...), and plant
-parameters by their FMU names.
+A :class:`Scenario` holds everything one run needs, with one parameter set
+for its controller.  It is built from a preset plus overrides with flat names
+(the ``run`` flags with underscores: ``theta2_0``, ``lambda_u``,
+``param_error``, ``t_end``, ...), plant parameters by their FMU names, and
+the controller's parameters by name.
 
-Presets
--------
+Presets (their numbers are :mod:`furuta_model.paper`'s)
+-------------------------------------------------------
 paper
     The paper's Applied Example: theta2(0) = 0.4 rad, published gains, +15 %
     model error, 10 s.  With these gains the linearised sliding dynamics are
@@ -14,28 +15,33 @@ paper
 demo
     The same with theta2(0) = 0.2 rad and lambda_u = 3, where the sliding
     dynamics are stable and the comparison of the paper can be made.
+
+A preset's value of a controller parameter (``lambda_u``) applies to the
+controllers that have that parameter.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 
-from controllers import ControllerError, ControllerGains, Variant, gain_names
-from furuta_model import PendulumParameters, PendulumState, check_state
+from controllers import ControllerError, gain_names
+from furuta_model import PendulumParameters, PendulumState, check_state, paper
 
 from . import registry
+from .master import whole_steps
+from .variables import INITIAL_STATE_NAMES
 
 #: Communication step of the master [s]: the controller runs at 100 Hz (paper).
-DEFAULT_STEP = 0.01
+DEFAULT_STEP = paper.STEP
 
 #: Most communication steps one run may have: a run is logged in memory (one
 #: row per step) and takes ~40 us per step.
 MAX_STEPS = 10_000_000
 
-# t_end must be a whole number of steps; t_end / step computed in floating
-# point differs from an integer by a few ulp, a real mismatch by far more.
-_GRID_TOLERANCE = 1e-9
+
+#: The scenario settings of the initial state: the plant FMU's names (``theta1_0`` ...).
+INITIAL_STATE_KEYS = INITIAL_STATE_NAMES
 
 
 class ScenarioError(ValueError):
@@ -48,19 +54,19 @@ class Scenario:
 
     Attributes
     ----------
-    controller : Variant or str
-        A :class:`controllers.Variant` for the SMC variants, else the name of
-        :mod:`cosim.registry` (``lqr``, ``PATH.py:Class``, ``module:Class``).
-    controller_params : tuple of (name, value) pairs
-        Parameters of a controller other than the SMC variants (whose
-        parameters are ``gains``); those not given take their defaults.
+    controller : str
+        A name of :mod:`cosim.registry`: ``smc-sgn``, ``smc-sat``, ``smc-ann``,
+        ``lqr``, ``PATH.py:Class`` or ``module:Class``.
+    params : object or None
+        The controller's parameter set, an instance of its ``Parameters``
+        dataclass (for the SMC variants :class:`controllers.ControllerGains`);
+        None: its defaults.
     initial_state : PendulumState
         theta1(0) [rad], theta2(0) [rad], omega1(0) [rad/s], omega2(0) [rad/s].
     theta1_ref : float
         Constant base set-point [rad].
     param_error : float
         Relative error of the controller's model parameters m2 l1 l2 I1 I2 [1].
-    gains : ControllerGains
     plant : PendulumParameters
         The true plant (the FMU's parameters).
     model_errors : tuple of (name, value) pairs
@@ -72,41 +78,38 @@ class Scenario:
         Communication step and controller sampling period [s].
     """
 
-    controller: Variant | str = Variant.SMC_ANN
-    controller_params: tuple = ()
-    initial_state: PendulumState = PendulumState(0.0, 0.4, 0.0, 0.0)
-    theta1_ref: float = 0.0
-    param_error: float = 0.15
-    gains: ControllerGains = field(default_factory=ControllerGains)
+    controller: str = "smc-ann"
+    params: object = None
+    initial_state: PendulumState = paper.INITIAL_STATE
+    theta1_ref: float = paper.THETA1_REF
+    param_error: float = paper.MODEL_ERROR
     plant: PendulumParameters = field(default_factory=PendulumParameters)
     model_errors: tuple = ()
-    t_end: float = 10.0
+    t_end: float = paper.STOP_TIME
     step: float = DEFAULT_STEP
 
     def __post_init__(self) -> None:
         try:
             name = registry.canonical_name(self.controller)
-            registry.controller_class(name)
-            if registry.is_smc(name):
-                if self.controller_params:
-                    raise ScenarioError(f"the parameters of {name} are its gains: set "
-                                        f"{self.controller_params[0][0]} as a gain")
-                name = Variant(name)
-            else:
-                params = tuple((str(k), v) for k, v in self.controller_params)
-                object.__setattr__(self, "controller_params", params)
-                registry.check_parameters(name, dict(params))
+            cls = registry.controller_class(name)
+            params = self.params
+            if params is None:
+                params = registry.check_parameters(name, {})
+            elif not isinstance(params, getattr(cls, "Parameters", ())):
+                raise ScenarioError(f"the parameters of controller {registry.label(name)} are "
+                                    f"a {_parameters_class_name(cls)}, got {type(params).__name__}")
         except registry.ControllerSpecError as exc:
             raise ScenarioError(str(exc)) from None
         object.__setattr__(self, "controller", name)
+        object.__setattr__(self, "params", params)
         for name in ("t_end", "step"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ScenarioError(f"{name} must be finite and > 0, got {value!r}")
-        ratio = self.t_end / self.step
-        if abs(ratio - round(ratio)) > _GRID_TOLERANCE * max(1.0, ratio):
+        if whole_steps(self.t_end, self.step) is None:
             raise ScenarioError(
                 f"t_end = {self.t_end!r} s is not a whole number of steps of {self.step!r} s")
+        ratio = self.t_end / self.step
         if ratio > MAX_STEPS:
             raise ScenarioError(f"t_end / step = {ratio:.4g} steps; at most {MAX_STEPS} "
                                 f"(about {MAX_STEPS * 40e-6 / 60:.0f} min of computation)")
@@ -123,34 +126,70 @@ class Scenario:
     @property
     def controller_name(self) -> str:
         """The controller's name: ``smc-ann``, ``lqr``, ``/abs/path.py:Class``, ..."""
-        return getattr(self.controller, "value", self.controller)
-
-    def controller_parameters(self):
-        """The controller's ``Parameters`` instance (the gains for the SMC variants)."""
-        if isinstance(self.controller, Variant):
-            return self.gains
-        return registry.check_parameters(self.controller, dict(self.controller_params))
+        return self.controller
 
     @property
     def n_steps(self) -> int:
         """Number N of communication steps; rows k = 0..N are logged."""
-        return round(self.t_end / self.step)
+        return whole_steps(self.t_end, self.step)
 
     def controller_model(self) -> PendulumParameters:
         """The controller's model: the plant scaled by 1 + error, no damping."""
         return self.plant.model_estimate(self.param_error, **dict(self.model_errors))
 
+    def __reduce__(self):
+        # A plug-in's Parameters class lives in a module loaded from a file, which
+        # another process (a sweep's Dask worker) has not imported: the scenario
+        # travels with its parameters as plain values, and the parameter set is
+        # made again where it arrives (the registry loads the file there).
+        values = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "params"}
+        params = None if self.params is None else \
+            {f.name: getattr(self.params, f.name) for f in fields(self.params)}
+        return _scenario_from_values, (values, params)
 
-_STATE_KEYS = tuple(f"{n}_0" for n in PendulumState._fields)
-#: Flat override names accepted by :func:`make_scenario` (besides ``plant``).
-SCENARIO_KEYS = ("controller", *_STATE_KEYS, "theta1_ref", "param_error", *gain_names(),
+
+def _scenario_from_values(values: dict, params: dict | None) -> Scenario:
+    """The Scenario of :meth:`Scenario.__reduce__`'s plain values."""
+    if params is not None:
+        params = controller_parameters(values["controller"], params)
+    return Scenario(**values, params=params)
+
+
+def _parameters_class_name(cls) -> str:
+    params = getattr(cls, "Parameters", None)
+    return "no parameters (None)" if params is None else params.__name__
+
+
+#: Flat override names accepted by :func:`make_scenario` (besides ``plant`` and
+#: ``controller_params``); the gains are the SMC variants' parameters.
+SCENARIO_KEYS = ("controller", *INITIAL_STATE_KEYS, "theta1_ref", "param_error", *gain_names(),
                  "t_end", "step")
 
 #: Overrides of the Scenario defaults (which are the paper's run) per preset.
 PRESETS: dict[str, dict] = {
     "paper": {},
-    "demo": {"theta2_0": 0.2, "lambda_u": 3.0},
+    "demo": {**dict(zip(INITIAL_STATE_KEYS, paper.DEMO_INITIAL_STATE)), **paper.DEMO_GAINS},
 }
+
+
+def controller_parameters(controller: str, values: dict, base=None):
+    """The parameter set of ``controller`` with ``values`` (numbers or text) over ``base``.
+
+    ``base``: a parameter set of the same class whose values are the starting
+    point (default: the controller's defaults).
+
+    Raises
+    ------
+    ScenarioError
+        On a name the controller does not have, or a value it refuses.
+    """
+    try:
+        name = registry.canonical_name(controller)
+        if base is not None:
+            values = {**{f.name: getattr(base, f.name) for f in fields(base)}, **values}
+        return registry.check_parameters(name, values)
+    except registry.ControllerSpecError as exc:
+        raise ScenarioError(str(exc)) from None
 
 
 def make_scenario(preset: str = "demo", plant: dict | None = None,
@@ -180,41 +219,46 @@ def make_scenario(preset: str = "demo", plant: dict | None = None,
     unknown = sorted(set(overrides) - set(SCENARIO_KEYS))
     if unknown:
         raise ScenarioError(f"unknown scenario setting {unknown[0]!r}")
-    values = {**PRESETS[preset], **{k: v for k, v in overrides.items() if v is not None}}
+    given = {k: v for k, v in overrides.items() if v is not None}
+    values = {**PRESETS[preset], **given}
     try:
         controller = registry.canonical_name(values.get("controller", Scenario.controller))
+        known = {info.name for info in registry.parameters(controller)}
         params = dict(controller_params or {})
-        if registry.is_smc(controller):
-            for name, value in params.items():
-                if name not in gain_names():
-                    raise ScenarioError(f"unknown parameter {name!r} of {controller}; "
-                                        f"known: {', '.join(gain_names())}")
-                if overrides.get(name) is not None:
-                    raise ScenarioError(f"gain {name} is set twice")
-                values[name] = _gain_value(name, value)
-            params = {}
-        gains = ControllerGains(**{k: values[k] for k in gain_names() if k in values})
+        flat = {k: v for k, v in given.items() if k in gain_names()}
+        for name in flat:
+            if name not in known:
+                raise ScenarioError(f"controller {registry.label(controller)} has no parameter "
+                                    f"{name}; its parameters: {', '.join(sorted(known)) or 'none'}")
+            if name in params:
+                raise ScenarioError(f"parameter {name} is set twice")
+        preset_params = {k: v for k, v in PRESETS[preset].items() if k in known}
+        params = controller_parameters(controller, {**preset_params, **flat, **params})
         plant_params = PendulumParameters().with_values(**(plant or {}))
         x0 = PendulumState(*(float(values.get(k, d))
-                             for k, d in zip(_STATE_KEYS, Scenario.initial_state)))
+                             for k, d in zip(INITIAL_STATE_KEYS, Scenario.initial_state)))
         kwargs = {k: float(values[k]) for k in ("theta1_ref", "param_error", "t_end", "step")
                   if k in values}
-        return Scenario(controller=controller, controller_params=tuple(params.items()),
-                        initial_state=x0, gains=gains, plant=plant_params, **kwargs)
+        return Scenario(controller=controller, params=params, initial_state=x0,
+                        plant=plant_params, **kwargs)
+    except registry.ControllerSpecError as exc:
+        raise ScenarioError(str(exc)) from None
     except (ControllerError, ValueError) as exc:
         if isinstance(exc, ScenarioError):
             raise
         raise ScenarioError(str(exc)) from exc
 
 
-def _gain_value(name: str, value) -> float:
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise ScenarioError(f"gain {name}: {value!r} is not a number") from None
+def with_controller(scenario: Scenario, controller: str, params: dict | None = None) -> Scenario:
+    """The same scenario with another controller and ``params`` (names to values) for it.
 
-
-def with_controller(scenario: Scenario, controller: Variant | str,
-                    controller_params: tuple = ()) -> Scenario:
-    """The same scenario with another controller (and that controller's parameters)."""
-    return replace(scenario, controller=controller, controller_params=tuple(controller_params))
+    The parameters start from the controller's defaults, or from the
+    scenario's own parameter set when the controller takes the same class
+    (one SMC variant for another keeps the gains).
+    """
+    name = registry.canonical_name(controller)
+    cls = registry.controller_class(name)
+    base = scenario.params if isinstance(scenario.params, getattr(cls, "Parameters", ())) \
+        else None
+    return replace(scenario, controller=name,
+                   params=controller_parameters(name, dict(params or {}), base))

@@ -12,8 +12,9 @@ A controller is named by
 
 Every one follows :mod:`controllers.protocol`.  A plug-in class is checked
 when it is named (it must define ``step``, its ``Parameters`` must be a
-dataclass with defaults) and its outputs are checked at every step (a float
-or an object with ``tau``); the built-ins are called directly, the loop's hot
+dataclass with defaults, its ``columns`` a tuple of :class:`controllers.Column`)
+and its outputs are checked at every step (a float or an object with ``tau``
+and the logged columns); the built-ins are called directly, the loop's hot
 path is theirs.
 """
 
@@ -23,10 +24,11 @@ import functools
 import hashlib
 import importlib
 import importlib.util
+import operator
 import sys
 from pathlib import Path
 
-from controllers import (Control, ControlDivergence, SlidingModeController, Variant,
+from controllers import (ControlDivergence, SlidingModeController, Variant, logged_columns,
                          make_parameters, parameter_table)
 
 #: Built-in controller names, in the order of the tables and plots.
@@ -35,6 +37,7 @@ LQR = "lqr"
 BUILTIN_NAMES = (*SMC_NAMES, LQR)
 
 _NAN = float("nan")
+
 
 
 class ControllerSpecError(ValueError):
@@ -46,7 +49,7 @@ class ControllerFailure(RuntimeError):
 
 
 def is_smc(name: str) -> bool:
-    """True for the three sliding mode variants (their parameters are the scenario's gains)."""
+    """True for the three sliding mode variants (their parameters are the gains)."""
     return name in SMC_NAMES
 
 
@@ -114,6 +117,7 @@ def controller_class(name: str) -> type:
                                   f"(see controllers.protocol)")
     try:
         parameter_table(cls)
+        logged_columns(cls)
     except TypeError as exc:
         raise ControllerSpecError(f"{target}:{cls_name}: {exc}") from None
     return cls
@@ -144,6 +148,11 @@ def parameters(name: str):
     return parameter_table(controller_class(canonical_name(name)))
 
 
+def columns(name: str) -> tuple[str, ...]:
+    """Names of the columns controller ``name`` logs besides ``tau`` (its ``columns``)."""
+    return tuple(c.name for c in logged_columns(controller_class(canonical_name(name))))
+
+
 def check_parameters(name: str, values: dict):
     """The ``Parameters`` instance of ``name`` with ``values``; ControllerSpecError if refused."""
     cls = controller_class(canonical_name(name))
@@ -166,6 +175,20 @@ def parameter_help(name: str) -> str:
     return "\n".join(lines)
 
 
+def value_reader(name: str):
+    """``read(u)``: ``(tau, *logged columns)`` of what controller ``name``'s ``step`` returns.
+
+    The built-ins' outputs are read by attribute; a plug-in's step is checked
+    and returns that tuple already (:class:`_CheckedPlugin`).
+    """
+    logged = columns(name)
+    if name not in BUILTIN_NAMES:
+        return tuple
+    if not logged:
+        return lambda u: (u.tau,)
+    return operator.attrgetter("tau", *logged)
+
+
 def build_controller(scenario):
     """A new controller of ``scenario`` (its class, parameters, model, step and set-point).
 
@@ -176,25 +199,26 @@ def build_controller(scenario):
     """
     name = scenario.controller_name
     cls = controller_class(name)
-    params = scenario.controller_parameters()
     factory = getattr(cls, "from_scenario", None) or cls
     try:
-        controller = factory(scenario, params)
+        controller = factory(scenario, scenario.params)
     except ValueError as exc:
         raise ControllerSpecError(f"controller {label(name)}: {exc}") from None
     if name in BUILTIN_NAMES:
         return controller
-    return _CheckedPlugin(controller, label(name))
+    return _CheckedPlugin(controller, label(name), columns(name))
 
 
 class _CheckedPlugin:
-    """A plug-in controller whose outputs are turned into :class:`controllers.Control`."""
+    """A plug-in controller whose outputs are checked: a torque and its logged columns."""
 
-    def __init__(self, controller, name: str):
+    def __init__(self, controller, name: str, column_names: tuple[str, ...]):
         self._step = controller.step
         self._name = name
+        self._columns = column_names
+        self._empty = (_NAN,) * len(column_names)
 
-    def step(self, y) -> Control:
+    def step(self, y) -> tuple:
         try:
             u = self._step(y)
         except ControlDivergence:
@@ -205,9 +229,9 @@ class _CheckedPlugin:
                                     f"{type(exc).__name__}: {exc}") from exc
         try:
             if isinstance(u, (int, float)):
-                return Control(float(u))
-            return Control(float(u.tau), float(getattr(u, "s", _NAN)),
-                           float(getattr(u, "d_hat", _NAN)), float(getattr(u, "kappa", _NAN)))
+                return (float(u), *self._empty)
+            # A logged column the output does not have is logged empty.
+            return (float(u.tau), *(float(getattr(u, c, _NAN)) for c in self._columns))
         except (AttributeError, TypeError, ValueError):
             raise ControllerFailure(f"controller {self._name} returned {u!r}: expected a "
                                     f"torque [N.m] or an object with tau") from None

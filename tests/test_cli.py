@@ -11,7 +11,7 @@ import sys
 import pandas as pd
 import pytest
 
-from cosim.loop import COLUMNS
+from contract import SMC_COLUMNS as COLUMNS
 
 
 def cosim(*args, cwd):
@@ -141,3 +141,16 @@ def test_run_imports_no_pandas_plotting_dask_or_scipy(plant_fmu, tmp_path):
     assert p.returncode == 0, p.stderr
     assert p.stdout.split() == ["0", "[]"]
     assert len(pd.read_csv(tmp_path / "r.csv")) == 2
+
+
+def test_the_installed_command_finds_the_project_fmu_from_any_folder(plant_fmu, tmp_path):
+    """``furuta-cosim run`` without --fmu, started outside the project, runs the project's
+    FMU (found beside the installed package, as cosim.simulate() finds it)."""
+    from pathlib import Path
+
+    command = Path(sys.executable).with_name("furuta-cosim")
+    assert command.is_file(), f"{command}: the console script of pyproject.toml"
+    p = subprocess.run([str(command), "run", "--t-end", "0.2", "--out", "r.csv"], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert len(pd.read_csv(tmp_path / "r.csv")) == 21

@@ -20,7 +20,7 @@ import pandas as pd
 import pytest
 
 from cosim import cli
-from cosim.loop import COLUMNS
+from contract import SMC_COLUMNS as COLUMNS
 
 STATE = ["theta1", "theta2", "omega1", "omega2"]
 CONTROL = ["tau", "s", "d_hat", "kappa"]

@@ -32,8 +32,8 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from cosim.config import make_scenario
-from cosim.loop import COLUMNS
-from cosim.runner import simulate
+from contract import SMC_COLUMNS as COLUMNS
+from cosim.api import simulate
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 GOLDEN_DIR = REPO_ROOT / "tests" / "golden"
@@ -99,7 +99,7 @@ def _run(name: str, backend: str) -> pd.DataFrame:
 @lru_cache(maxsize=None)
 def _run_once(name: str, backend: str, _mutant: str) -> pd.DataFrame:
     fmu = _fmu_or_skip() if backend == "fmu" else None
-    result = simulate(_scenario(name), backend, fmu)
+    result = simulate(_scenario(name), fmu, backend)
     assert not result.diverged, f"{name} ({backend}) diverged: {result.reason}"
     return result.frame
 
@@ -158,7 +158,7 @@ def test_matches_independent_rk4(name, backend):
 def test_matches_solve_ivp_to_rk4_truncation(name, backend):
     golden = _golden(name, "ivp")
     rows = None
-    if _scenario(name).controller.value == "smc-sgn":
+    if _scenario(name).controller == "smc-sgn":
         rows = robust_switching_rows(golden, IVP_GOLDEN_TOL)
         assert rows >= MIN_ROBUST_ROWS, f"{name}: only {rows} rows to compare"
     _compare(_run(name, backend), golden, IVP_GOLDEN_TOL, f"{name} {backend} vs solve_ivp",
@@ -167,8 +167,8 @@ def test_matches_solve_ivp_to_rk4_truncation(name, backend):
 
 def test_repeated_runs_are_identical():
     name = sorted(SCENARIOS)[0]
-    first = simulate(_scenario(name), "python").frame
-    second = simulate(_scenario(name), "python").frame
+    first = simulate(_scenario(name), backend="python").frame
+    second = simulate(_scenario(name), backend="python").frame
     assert_array_equal(first.to_numpy(), second.to_numpy())
 
 
@@ -176,7 +176,7 @@ def test_repeated_runs_are_identical():
 @pytest.mark.parametrize("controller", ["smc-ann", "smc-sat", "smc-sgn"])
 def test_paper_preset_diverges_early(controller, backend):
     fmu = _fmu_or_skip() if backend == "fmu" else None
-    result = simulate(make_scenario("paper", controller=controller), backend, fmu)
+    result = simulate(make_scenario("paper", controller=controller), fmu, backend)
     assert result.diverged, "the paper preset was expected to diverge"
     assert result.diverged_at <= PAPER_DIVERGENCE_BY + TIME_ATOL
     frame = result.frame

@@ -22,9 +22,12 @@ import pandas as pd
 import pytest
 
 from controllers import ControllerGains, SlidingModeController
-from cosim import cli, runner
+from cosim import cli
+from cosim import plant as plant_module
 from cosim.config import make_scenario
-from cosim.loop import COLUMNS, divergence_reason, run_closed_loop
+from contract import SMC_COLUMNS as COLUMNS
+from cosim.loop import run_closed_loop
+from cosim.master import divergence_reason
 from cosim.plant import PythonPlant
 from furuta_model import PendulumParameters
 
@@ -155,7 +158,7 @@ def test_a_non_finite_output_ends_the_run_at_that_row(which, value):
 
 
 def test_a_non_finite_output_is_exit_3_with_the_csv_kept(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(runner, "open_plant", lambda *a, **k: NanAfter(k=3, which=1))
+    monkeypatch.setattr(plant_module, "open_plant", lambda *a, **k: NanAfter(k=3, which=1))
     out = tmp_path / "nan.csv"
     status, err = run_cli(["--backend", "python", "--t-end", "1", "--out", out], tmp_path,
                           monkeypatch, capsys)
@@ -191,7 +194,7 @@ def test_a_run_from_a_later_start_time_is_the_same_run_shifted(backend, plant_fm
     scenario = make_scenario("demo", t_end=0.5)
     results = []
     for t0 in (0.0, 2.0):
-        with runner.open_plant(backend, plant_fmu) as plant:
+        with plant_module.open_plant(backend, plant_fmu) as plant:
             results.append(run_closed_loop(scenario, plant, start_time=t0))
     from_zero, later = results
     assert not later.diverged and later.diverged_at is None and later.reason == ""

@@ -32,7 +32,7 @@ import pandas as pd
 import pytest
 from numpy.testing import assert_allclose
 
-from cosim.loop import COLUMNS
+from contract import SMC_COLUMNS as COLUMNS
 from cosim.plant import OUTPUT_NAMES, FmuPlant
 from cosim.system import run_ssp
 from furuta_model import PendulumParameters, PendulumState, parameter_names

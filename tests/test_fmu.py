@@ -17,7 +17,7 @@ from numpy.testing import assert_allclose
 
 from cosim.config import make_scenario
 from cosim.plant import FmuPlant, PlantError, PythonPlant
-from cosim.runner import simulate
+from cosim.api import simulate
 from furuta_model import PendulumParameters, PendulumState, advance, parameter_names
 
 # The FMU runs the very same Python code as the in-process model in the same
@@ -119,8 +119,8 @@ def test_fmu_steps_equal_model_advance(plant_fmu, step):
 ])
 def test_fmu_backend_equals_python_backend(plant_fmu, overrides):
     scenario = make_scenario("demo", **overrides)
-    a = simulate(scenario, "fmu", plant_fmu).frame
-    b = simulate(scenario, "python").frame
+    a = simulate(scenario, plant_fmu).frame
+    b = simulate(scenario, backend="python").frame
     assert a.shape == b.shape == (scenario.n_steps + 1, 9)
     assert_allclose(a.to_numpy(), b.to_numpy(), rtol=SAME_CODE_RTOL, atol=0)
 
@@ -257,7 +257,7 @@ def test_missing_or_invalid_fmu_file(tmp_path):
 def test_reset_and_new_initialization_repeat_the_first_run(plant_fmu, backend):
     """One instance, several runs: fmi2Reset then initialize gives the first run again."""
     from cosim.loop import run_closed_loop
-    from cosim.runner import open_plant
+    from cosim.plant import open_plant
 
     scenario = make_scenario("demo", t_end=1.0)
     other = make_scenario("demo", t_end=0.5, theta2_0=-0.1, controller="smc-sat")

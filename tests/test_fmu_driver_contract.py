@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 
-import cosim.fmu as fmu_module
+import cosim.fmu.common as fmu_module   # the caches shared by both FMI versions
 from cosim.fmu import (Float64Port, Fmu3Instance, FmuError, FmuInstance, RealPort, fmi_version,
                        open_instance, release_extracted)
 

@@ -311,7 +311,7 @@ def test_fmi2_messages_reach_the_logger_from_the_first_instance_and_none_is_kept
     """The dispatcher of FMI 2.0 messages (see the test above) is made with the first
     instance of a process and forgets an instance when it is closed; a message for an
     instance that is gone is dropped, never raised into the FMU's call."""
-    import cosim.fmu as fmu_module
+    import cosim.fmu.fmi2 as fmu_module   # the FMI 2.0 dispatcher
     from cosim.fmu import FmuError, FmuInstance
 
     # As in a fresh process.  Not restored: fmpy's native proxy keeps the dispatcher

@@ -18,9 +18,10 @@ import pandas as pd
 import pytest
 from numpy.testing import assert_allclose
 
+from contract import TORQUE_COLUMNS
+from cosim.api import simulate
 from cosim.config import make_scenario
 from cosim.lqr import LqrWeights, design_gain, linearise_upright
-from cosim.runner import simulate
 from cosim.studies.sweep import stabilized
 
 H = 0.01
@@ -99,23 +100,23 @@ def test_linearised_closed_loop_is_inside_the_unit_circle(demo):
 
 
 def test_closed_loop_through_the_fmu_stabilises_the_demo(plant_fmu, demo):
-    result = simulate(demo, "fmu", plant_fmu)
+    result = simulate(demo, plant_fmu)
     assert not result.diverged
     assert stabilized(result)
     f = result.frame
     assert abs(f["theta1"].iloc[-1]) < 1e-6  # back to theta1_ref = 0 rad
     assert f["tau"].notna().all()
-    assert f[["s", "d_hat", "kappa"]].isna().all().all()  # logged empty
+    assert list(f.columns) == list(TORQUE_COLUMNS)  # it logs nothing but the torque
 
 
 def test_it_tracks_the_base_set_point(plant_fmu):
     # at rest with theta2 = 0 the only equilibrium of the damped plant is theta1 = ref
     result = simulate(make_scenario("demo", controller="lqr", theta1_ref=0.5, t_end=15.0),
-                      "fmu", plant_fmu)
+                      plant_fmu)
     assert_allclose(result.frame["theta1"].iloc[-1], 0.5, atol=1e-4)
 
 
-def test_cli_writes_tau_and_empty_smc_columns(plant_fmu, tmp_path):
+def test_cli_writes_tau_and_no_smc_columns(plant_fmu, tmp_path):
     out = tmp_path / "lqr.csv"
     p = subprocess.run([sys.executable, "-m", "cosim", "run", "--controller", "lqr",
                         "--controller-param", "q_theta2=20", "--t-end", "2",
@@ -123,7 +124,7 @@ def test_cli_writes_tau_and_empty_smc_columns(plant_fmu, tmp_path):
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
     lines = out.read_text().splitlines()
-    assert lines[1].endswith(",,,")  # s, d_hat, kappa empty
+    assert lines[0] == ",".join(f'"{c}"' for c in TORQUE_COLUMNS)  # the LQR logs no s, d_hat
     frame = pd.read_csv(out)
     model = make_scenario("demo").controller_model()
     k = design_gain(model, H, LqrWeights(q_theta2=20.0))

@@ -30,7 +30,8 @@ def cosim(*args, cwd):
 
 PLUGIN = '''
 from dataclasses import dataclass, field
-from controllers import Control, ControlDivergence
+from typing import NamedTuple
+from controllers import Column, ControlDivergence
 
 
 @dataclass(frozen=True)
@@ -60,7 +61,18 @@ class Mine:
             return "not a torque"
         k1, k2, k3, k4 = self.k
         tau = -(k1 * (y[0] - self.ref) + k2 * y[1] + k3 * y[2] + k4 * y[3])
-        return tau if self.p.mode == 0 else Control(tau, s=1.0)
+        return tau if self.p.mode == 0 else Logged(tau, s=1.0)
+
+
+class Logged(NamedTuple):
+    tau: float
+    s: float
+
+
+class Logging(Mine):
+    """Mine, logging two columns: s (1.0 in mode 3) and d_hat (never given: empty)."""
+
+    columns = (Column("s", "rad", "a logged value"), Column("d_hat", "rad/s", "not given"))
 
 
 class NoStep:
@@ -120,12 +132,14 @@ def test_help_lists_names_defaults_and_units(plugin, tmp_path):
 
 def test_logged_extras_and_divergence(plant_fmu, plugin, tmp_path):
     out = tmp_path / "d.csv"
-    p = cosim("run", "--controller", f"{plugin}:Mine", *_k_args(), "--controller-param",
+    p = cosim("run", "--controller", f"{plugin}:Logging", *_k_args(), "--controller-param",
               "give_up_at=0.19", "--controller-param", "mode=3", "--fmu", plant_fmu,
               "--out", out, cwd=tmp_path)
     assert p.returncode == 3, p.stderr
     assert "gave up" in p.stderr
     frame = pd.read_csv(out)
+    assert list(frame.columns) == ["time", "theta1", "theta2", "omega1", "omega2", "tau", "s",
+                                   "d_hat"]   # the columns Logging declares, in order
     assert (frame["s"].iloc[:-1] == 1.0).all() and frame["d_hat"].isna().all()
     assert frame[["tau", "s"]].iloc[-1].isna().all()  # the divergence row
 
@@ -141,7 +155,7 @@ def test_logged_extras_and_divergence(plant_fmu, plugin, tmp_path):
     ("{d}/absent.py:Mine", [], "controller file not found"),
     ("no_such_module_xyz:Mine", [], "cannot import controller module"),
     ("pid", [], "unknown controller 'pid'"),
-    ("smc-ann", ["q_theta2=1"], "unknown parameter 'q_theta2' of smc-ann"),
+    ("smc-ann", ["q_theta2=1"], "controller smc-ann: unknown parameter 'q_theta2'"),
 ])
 def test_bad_controller_input_is_one_line_exit_2(plugin, tmp_path, controller, params, needle):
     out = tmp_path / "x.csv"
@@ -175,20 +189,20 @@ def test_a_failing_plugin_is_exit_1_with_one_line(plugin, tmp_path, mode, needle
 
 def test_smc_controller_params_are_its_gains():
     a = make_scenario("demo", controller="smc-sat", controller_params={"lambda_u": "2.5"})
-    assert a.gains.lambda_u == 2.5
+    assert a.params.lambda_u == 2.5
     with pytest.raises(ScenarioError, match="set twice"):
         make_scenario("demo", lambda_u=2.0, controller_params={"lambda_u": 2.5})
 
 
 def test_the_example_controller_stabilises_the_demo(plant_fmu, tmp_path):
-    from cosim.runner import simulate
+    from cosim.api import simulate
     from cosim.studies.sweep import stabilized
 
     scenario = make_scenario("demo", controller=f"{EXAMPLE}:StateFeedback")
-    assert stabilized(simulate(scenario, "fmu", plant_fmu))
+    assert stabilized(simulate(scenario, plant_fmu))
     limited = make_scenario("demo", controller=f"{EXAMPLE}:StateFeedback",
                             controller_params={"tau_max": 0.05})
-    frame = simulate(limited, "fmu", plant_fmu).frame
+    frame = simulate(limited, plant_fmu).frame
     assert frame["tau"].abs().max() <= 0.05
 
 
@@ -241,12 +255,12 @@ def test_sweep_axis_and_fixed_parameter_reach_the_controller(plant_fmu, tmp_path
     frame = pd.read_csv(tmp_path / "s.csv")
     assert list(frame["q_theta2"]) == [1.0, 100.0] and (frame["r"] == 0.5).all()
     # each row is the run of its weights: the same metric as a direct run
-    from cosim.runner import simulate
+    from cosim.api import simulate
     from cosim.studies.metrics import compute_metrics
 
     direct = simulate(make_scenario("demo", controller="lqr", t_end=1.0,
                                     controller_params={"q_theta2": 100.0, "r": 0.5}),
-                      "fmu", plant_fmu)
+                      plant_fmu)
     assert frame["int_tau2"].iloc[1] == compute_metrics(direct.frame)["int_tau2"]
     assert frame["int_tau2"].iloc[0] != frame["int_tau2"].iloc[1]
 

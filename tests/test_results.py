@@ -136,9 +136,8 @@ def test_reference_formatting_equals_pandas_on_random_doubles():
 def test_closed_loop_result_file_equals_pandas(tmp_path):
     """A real run's CSV (outputs, torques, RBF terms down to 1e-6) as pandas writes it."""
     from cosim.config import make_scenario
-    from cosim.loop import COLUMNS
-    from cosim.runner import simulate
+    from cosim.api import simulate
 
-    result = simulate(make_scenario("demo", t_end=3.0), "python")
-    write_rows(result.rows, COLUMNS, tmp_path / "run.csv")
+    result = simulate(make_scenario("demo", t_end=3.0), backend="python")
+    write_rows(result.rows, result.names, tmp_path / "run.csv")
     assert (tmp_path / "run.csv").read_bytes() == pandas_bytes(result.frame)

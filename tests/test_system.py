@@ -21,8 +21,8 @@ from numpy.testing import assert_allclose
 
 from cosim.config import make_scenario
 from cosim.fmu import FmuError, FmuInstance
-from cosim.loop import COLUMNS
-from cosim.runner import simulate
+from contract import SMC_COLUMNS as COLUMNS
+from cosim.api import simulate
 from cosim.system import (build_system_files, closed_loop_system, read_ssp, run_ssp,
                           run_system)
 
@@ -90,7 +90,7 @@ def test_controller_model_description(built):
 @pytest.mark.parametrize("variant", ["smc-sgn", "smc-sat", "smc-ann"])
 def test_controller_fmu_fed_the_plant_states_gives_the_python_torques(built, variant):
     scenario = make_scenario("demo", controller=variant)
-    reference = simulate(scenario, "python").frame
+    reference = simulate(scenario, backend="python").frame
     got = []
     with FmuInstance(CONTROLLER_FMU, "controller") as fmu:
         fmu.initialize(_controller_parameters(scenario))
@@ -145,7 +145,7 @@ def test_controller_refuses_invalid_parameters(built, name, value, expected):
 
 def test_controller_state_rollback_is_bit_for_bit(built):
     scenario = make_scenario("demo")
-    states = simulate(scenario, "python").frame[list(INPUTS)].to_numpy()
+    states = simulate(scenario, backend="python").frame[list(INPUTS)].to_numpy()
     with FmuInstance(CONTROLLER_FMU, "controller") as fmu:
         fmu.initialize(_controller_parameters(scenario))
         inputs, outputs = fmu.port(INPUTS), fmu.port(OUTPUTS)
@@ -214,7 +214,7 @@ def test_gauss_seidel_system_run_equals_the_python_controller(built, tmp_path, o
     scenario = make_scenario("demo", **overrides)
     ssp, _ = build_system_files(scenario, BUILD, tmp_path)
     got = run_ssp(ssp).frame
-    expected = simulate(scenario, "python").frame
+    expected = simulate(scenario, backend="python").frame
     assert list(got.columns) == list(COLUMNS)
     assert_allclose(got.to_numpy(), expected.to_numpy(), rtol=SAME_CODE_RTOL, atol=0)
 

@@ -5,7 +5,7 @@ Python-controller run: at the first t_k with |theta2| > pi/2 (the paper
 preset), at t_(k+1) after a step the plant discards (the overflow scenario of
 ``tests/test_divergence.py``), or where the controller FMU's outputs are not
 finite (M_s = 0: it says so and outputs NaN).  The oracle is the Gauss-Seidel
-Python master of the same scenario (``cosim.runner.simulate``), which the
+Python master of the same scenario (``cosim.simulate``), which the
 README says the system run equals.
 """
 
@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from cosim.config import make_scenario
-from cosim.runner import simulate
+from cosim.api import simulate
 from cosim.system import SystemFileError, closed_loop_system, run_system
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -42,7 +42,7 @@ def quiet(*_):
 @pytest.mark.parametrize("coupling", ["gauss-seidel", "jacobi"])
 def test_the_paper_preset_diverges_at_the_python_masters_row(fmu_dir, coupling):
     scenario = make_scenario("paper", controller="smc-sat")
-    expected = simulate(scenario, "python")
+    expected = simulate(scenario, backend="python")
     got = run_system(closed_loop_system(scenario), fmu_dir, coupling, log=quiet)
     if coupling == "gauss-seidel":
         assert got.diverged_at == pytest.approx(expected.diverged_at, abs=1e-12)

@@ -13,25 +13,25 @@ that the true plant gives minus what the controller's model predicts).  With
 other controllers, (c) and (d) show the first two controllers' phase
 portraits and (f) is drawn when smc-ann is among them.
 
-It prints a metrics table (:mod:`cosim.studies.metrics`).  A diverged variant is kept
-up to its divergence and marked in the table; the exit status stays 0.
+:func:`compare` returns the runs, their metrics (:mod:`cosim.studies.metrics`)
+and the files written; the CLI prints the table (:func:`format_table`).  A
+diverged variant is kept up to its divergence and marked in the table.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from controllers import Variant
-
 from cosim import registry
+from cosim.api import simulate
 from cosim.config import Scenario, ScenarioError, with_controller
 from cosim.loop import make_controller
 from cosim.results import check_writable, save_figure, write_csv
-from cosim.runner import report_divergence, simulate
+from cosim.variables import PLANT_OUTPUTS, TORQUE
 
 from .metrics import compute_metrics
 
@@ -41,7 +41,7 @@ PLOT_NAME = "compare.png"
 def actual_disturbance(scenario: Scenario, frame) -> np.ndarray:
     """The disturbance d of s at each logged row [rad/s] (NaN where no torque)."""
     controller = make_controller(scenario)
-    values = frame[["theta1", "theta2", "omega1", "omega2", "tau"]].to_numpy()
+    values = frame[[*PLANT_OUTPUTS, TORQUE]].to_numpy()
     out = np.full(len(values), np.nan)
     for i, (*x, tau) in enumerate(values):
         if math.isfinite(tau):
@@ -112,7 +112,7 @@ def plot(runs: dict, scenario: Scenario, path: Path) -> None:
         panel.set_title(f"({letter}) phase portrait, {styles[variant][1]}")
     if "smc-ann" in runs:
         ann = runs["smc-ann"]
-        scen_ann = replace(scenario, controller=Variant.SMC_ANN, controller_params=())
+        scen_ann = with_controller(scenario, "smc-ann")
         ax[2, 1].plot(ann.frame["time"], actual_disturbance(scen_ann, ann.frame), color="k",
                       lw=1, label="actual d")
         ax[2, 1].plot(ann.frame["time"], ann.frame["d_hat"], color="tab:red", lw=1,
@@ -127,7 +127,7 @@ def plot(runs: dict, scenario: Scenario, path: Path) -> None:
         a.grid(alpha=0.3)
     x0 = scenario.initial_state
     fig.suptitle(f"Furuta pendulum, theta2(0) = {x0.theta2:g} rad, lambda_u = "
-                 f"{scenario.gains.lambda_u:g}, model error {scenario.param_error:+.0%}")
+                 f"{scenario.params.lambda_u:g}, model error {scenario.param_error:+.0%}")
     save_figure(fig, path)
 
 
@@ -152,14 +152,7 @@ def controller_scenarios(scenario: Scenario, controllers, params: dict | None = 
             raise ScenarioError(str(exc)) from None
         mine = {k: v for k, v in params.items() if k in own}
         used.update(mine)
-        if registry.is_smc(name):
-            try:
-                gains = replace(scenario.gains, **{k: float(v) for k, v in mine.items()})
-            except ValueError as exc:  # ControllerError too
-                raise ScenarioError(f"controller {name}: {exc}") from None
-            out[name] = replace(with_controller(scenario, name), gains=gains)
-        else:
-            out[name] = with_controller(scenario, name, tuple(mine.items()))
+        out[name] = with_controller(scenario, name, mine)
     unused = [k for k in params if k not in used]
     if unused:
         raise ScenarioError(f"--controller-param {unused[0]}: no controller of "
@@ -169,10 +162,21 @@ def controller_scenarios(scenario: Scenario, controllers, params: dict | None = 
     return out
 
 
+@dataclass(frozen=True)
+class Comparison:
+    """What :func:`compare` did: the runs, their metrics and the files, by controller name."""
+
+    runs: dict        #: {name: RunResult}
+    metrics: dict     #: {label: metrics of cosim.studies.metrics, diverged_at, theta1_ref}
+    labels: dict      #: {name: label} (the CSV's name stem)
+    csvs: dict        #: {name: Path}
+    plot: Path
+
+
 def compare(scenario: Scenario, out_dir: Path, backend: str = "fmu",
             fmu: Path | None = None, controllers=registry.SMC_NAMES,
-            controller_params: dict | None = None) -> int:
-    """Run the controllers, write CSVs and the plot, print the metrics table."""
+            controller_params: dict | None = None) -> Comparison:
+    """Run the controllers on ``scenario``; write their CSVs and the plot into ``out_dir``."""
     out_dir = Path(out_dir)
     scenarios = controller_scenarios(scenario, controllers, controller_params)
     labels = {name: registry.label(name) for name in scenarios}
@@ -182,16 +186,12 @@ def compare(scenario: Scenario, out_dir: Path, backend: str = "fmu",
     check_writable(out_dir / PLOT_NAME)
     runs, metrics = {}, {}
     for variant, scen in scenarios.items():
-        result = simulate(scen, backend, fmu)
+        result = simulate(scen, fmu, backend)
         runs[variant] = result
-        if result.diverged:
-            report_divergence(result, labels[variant])
         metrics[labels[variant]] = {
             **compute_metrics(result.frame, scenario.theta1_ref, result.diverged),
             "diverged_at": result.diverged_at, "theta1_ref": scenario.theta1_ref}
     plot(runs, scenario, out_dir / PLOT_NAME)  # first: a failing plot leaves no CSV
     for variant, result in runs.items():
         write_csv(result.frame, paths[variant])
-    print(format_table(metrics))
-    print(f"wrote {', '.join(str(p) for p in paths.values())} and {out_dir / PLOT_NAME}")
-    return 0
+    return Comparison(runs, metrics, labels, paths, out_dir / PLOT_NAME)

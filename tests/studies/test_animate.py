@@ -24,9 +24,9 @@ from PIL import Image
 
 from cosim.cli import main
 from cosim.config import make_scenario
-from cosim.loop import COLUMNS
+from contract import SMC_COLUMNS as COLUMNS
 from cosim.results import write_csv
-from cosim.runner import simulate
+from cosim.api import simulate
 from cosim.studies import animate as anim
 from furuta_model import PendulumParameters, energy
 

@@ -17,8 +17,9 @@ import pytest
 from numpy.testing import assert_allclose
 
 from cosim.config import make_scenario
-from cosim.loop import COLUMNS, RunResult
-from cosim.runner import simulate
+from contract import SMC_COLUMNS as COLUMNS
+from cosim.master import RunResult
+from cosim.api import simulate
 from cosim.studies.compare import actual_disturbance
 from cosim.studies.metrics import compute_metrics, settling_time
 from cosim.studies.sweep.execute import stabilized
@@ -177,7 +178,7 @@ def test_a_diverged_run_integrates_only_the_rows_with_a_torque():
 # -- stabilized: |theta2| < 1 deg during the last second -------------------------------
 
 def _result(theta2, diverged_at=None):
-    return RunResult(frame(theta2=theta2), diverged_at, "x" if diverged_at else "")
+    return RunResult(frame(theta2=theta2), diverged_at, "x" if diverged_at else "", COLUMNS)
 
 
 @pytest.mark.parametrize("k_out,expected", [
@@ -208,13 +209,13 @@ def test_actual_disturbance_is_the_true_rate_of_s_minus_the_model_prediction(gol
     """
     accel, _, _ = golden_equations
     scenario = make_scenario("demo", t_end=1.0, param_error=0.15)
-    result = simulate(scenario, "python")
+    result = simulate(scenario, backend="python")
     got = actual_disturbance(scenario, result.frame)
     p = scenario.plant
     true = (p.m2, p.l1, p.l2, p.I1, p.I2, p.c1, p.c2, p.g)
     k = 1.15
     model = (p.m2 * k, p.l1 * k, p.l2 * k, p.I1 * k, p.I2 * k, 0.0, 0.0, p.g)
-    g = scenario.gains
+    g = scenario.params
     expected = []
     for _, th1, th2, w1, w2, tau in result.frame[["time", *COLUMNS[1:6]]].itertuples(index=False):
         a_true = accel(th2, w1, w2, tau, *true)
@@ -231,6 +232,6 @@ def test_actual_disturbance_is_the_true_rate_of_s_minus_the_model_prediction(gol
 
 def test_actual_disturbance_is_nan_where_no_torque_was_computed():
     scenario = make_scenario("paper")
-    result = simulate(scenario, "python")
+    result = simulate(scenario, backend="python")
     d = actual_disturbance(scenario, result.frame)
     assert result.diverged and np.isnan(d[-1]) and np.isfinite(d[:-1]).all()

@@ -27,7 +27,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 from controllers import gain_names
 from cosim.config import SCENARIO_KEYS, make_scenario
 from cosim.studies.metrics import compute_metrics
-from cosim.runner import simulate
+from cosim.api import simulate
 from cosim.studies.sweep import (ALL_CONTROLLERS, OUTCOME_COLUMNS, InlineExecutor,
                                  SweepSpec, SweepSpecError, monte_carlo_draws, parse_controllers,
                                  parse_grid, plan_runs, read_finished, release_plants, run_sweep)
@@ -169,9 +169,9 @@ def test_runs_are_the_cartesian_product_in_order():
     expected = list(itertools.product(axes[0].values, axes[1].values, range(5), controllers))
     assert got == expected
     for r in runs:
-        assert r.scenario.controller.value == r.settings[0]
+        assert r.scenario.controller == r.settings[0]
         assert r.scenario.initial_state.theta2 == r.settings[columns.index("theta2_0")]
-        assert r.scenario.gains.lambda_u == r.settings[columns.index("lambda_u")]
+        assert r.scenario.params.lambda_u == r.settings[columns.index("lambda_u")]
 
 
 def test_without_axes_one_run_per_controller_and_plant_axes_reach_the_plant():
@@ -231,7 +231,7 @@ class TestMonteCarlo:
     def test_draws_do_not_depend_on_the_controllers(self):
         a = [r.scenario.model_errors for r in plan_runs(small_spec(controllers=("smc-ann",)))]
         b = [r.scenario.model_errors for r in plan_runs(small_spec())
-             if r.scenario.controller.value == "smc-ann"]
+             if r.scenario.controller == "smc-ann"]
         assert a == b
 
 
@@ -266,7 +266,7 @@ def test_metric_columns_equal_a_single_simulate_run(plant_fmu, tmp_path):
     assert frame["diverged_at"].notna().any() and frame["diverged_at"].isna().any()
     for row in frame.to_dict("records"):
         scenario = _scenario_of_row(row, "paper")
-        result = simulate(scenario, "fmu", plant_fmu)
+        result = simulate(scenario, plant_fmu)
         expected = compute_metrics(result.frame, scenario.theta1_ref, result.diverged)
         for name, value in expected.items():
             got = row[name]

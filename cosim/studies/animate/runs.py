@@ -1,6 +1,6 @@
 """Run CSVs as what an animation draws, and the frame times.
 
-A run CSV of the master (:mod:`cosim.results`, columns :data:`cosim.loop.COLUMNS`)
+A run CSV of the master (:mod:`cosim.results`, columns of :func:`cosim.master.run_columns`)
 becomes a :class:`Track`: times and angles, the label, where it diverged.
 Frames are the logged rows, not interpolated: frame n shows simulation time
 t_n = t_0 + n speed / fps, n = 0..N with N = floor(duration fps / speed)
@@ -17,7 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.loop import COLUMNS
+from furuta_model import PendulumState
+
+from cosim.master import TIME, TORQUE, run_columns
+
+#: The angles the animation draws: the state vector's first two, theta1 and theta2.
+ANGLES = PendulumState._fields[:2]
 
 #: Most frames one animation may have (~7 min at 25 fps).
 MAX_FRAMES = 10_000
@@ -97,15 +102,15 @@ def read_track(path, label: str | None = None) -> Track:
             pd.errors.EmptyDataError) as exc:
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise AnimationError(f"{path}: not a run CSV: {reason}") from None
-    missing = [c for c in COLUMNS if c not in table.columns]
+    missing = [c for c in run_columns() if c not in table.columns]
     if missing:
         raise AnimationError(f"{path}: not a run CSV of the master: no column {missing[0]!r} "
-                             f"(expected {' '.join(COLUMNS)})")
+                             f"(expected {' '.join(run_columns())} and the controller's)")
     if table.empty:
         raise AnimationError(f"{path}: the run CSV has no rows")
     values = {c: np.array([_parse_number(v, path, i + 1, c) for i, v in enumerate(table[c])])
-              for c in ("time", "theta1", "theta2", "tau")}
-    t = values["time"]
+              for c in (TIME, *ANGLES, TORQUE)}
+    t = values[TIME]
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
         raise AnimationError(f"{path}: row {bad[0] + 1}: time is not a finite number")
@@ -113,7 +118,7 @@ def read_track(path, label: str | None = None) -> Track:
         row = int(np.flatnonzero(np.diff(t) <= 0)[0]) + 2
         raise AnimationError(f"{path}: row {row}: time does not increase")
     # Only the divergence row, the last, lacks a torque or a measured angle.
-    for column in ("theta1", "theta2", "tau"):
+    for column in (*ANGLES, TORQUE):
         bad = np.flatnonzero(~np.isfinite(values[column][:-1]))
         if bad.size:
             raise AnimationError(f"{path}: row {bad[0] + 1}: {column} is not a finite number "

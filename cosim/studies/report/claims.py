@@ -105,7 +105,7 @@ def eigenvalue_table(config: ReportConfig) -> list[dict]:
     rows = []
     for preset in GAIN_SETS:
         scenario = make_scenario(preset, t_end=config.t_end)
-        gains = scenario.gains
+        gains = scenario.params
         cases = {
             "true plant without damping": sliding_eigenvalues(conservative, gains),
             "true plant with damping (the FMU's)": sliding_eigenvalues(nominal, gains),
@@ -143,7 +143,7 @@ def errata_numbers() -> dict:
     printed_inv = np.linalg.inv(printed)
     corrected_inv = np.linalg.inv(-printed)
     scenario = make_scenario("paper")
-    ctrl = SlidingModeController(scenario.controller_model(), scenario.gains)
+    ctrl = SlidingModeController(scenario.controller_model(), scenario.params)
     m_s, _ = ctrl.sliding_model((0.0, 0.0, 0.0, 0.0))
     return {
         "printed_mass_eigs": np.linalg.eigvalsh(printed),

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from furuta_model import paper
+
 from ..sweep import SweepSpecError
 
 REPORT_NAME = "report.md"
@@ -14,8 +16,13 @@ COMPARE_FIGURE = "report_compare.png"
 LQR_BASIN_FIGURE = "report_basin_lqr.png"
 SWEEP_FOLDER = "sweeps"
 
+#: lambda_u of the published gains and of the demo's, as the report writes them.
+PAPER_LAMBDA_U = f"lambda_u = {paper.GAINS['lambda_u']:g}"
+DEMO_LAMBDA_U = f"lambda_u = {paper.DEMO_GAINS['lambda_u']:g}"
+#: The paper's model error as the report writes it ("+15 %").
+MODEL_ERROR = f"{paper.MODEL_ERROR * 100:+.0f} %"
 #: The two gain sets of the report: preset name -> label.
-GAIN_SETS = {"paper": "published gains (lambda_u = 1)", "demo": "demo gains (lambda_u = 3)"}
+GAIN_SETS = {"paper": f"published gains ({PAPER_LAMBDA_U})", "demo": f"demo gains ({DEMO_LAMBDA_U})"}
 #: Controllers in the order of the tables, with their labels.
 LABELS = {"smc-sgn": "SMC (sgn)", "smc-sat": "SMC (sat)", "smc-ann": "SMC+ANN"}
 #: The LQR baseline: its name and label; its basin is run beside the SMC variants'.
@@ -24,7 +31,7 @@ LQR, LQR_LABEL = "lqr", "LQR"
 #: the two gain sets give it the same runs; it is run once, with the demo preset.
 LQR_PRESET = "demo"
 #: Initial pendulum angles of the point runs [rad]: the demo's and the paper's (~23 deg).
-POINT_ANGLES = (0.2, 0.4)
+POINT_ANGLES = (paper.DEMO_INITIAL_STATE.theta2, paper.INITIAL_STATE.theta2)
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ import numpy as np
 from cosim.results import save_figure
 
 from .claims import _rows
-from .config import GAIN_SETS, LABELS, LQR, LQR_LABEL, POINT_ANGLES, ReportConfig
+from .config import GAIN_SETS, LABELS, LQR, LQR_LABEL, MODEL_ERROR, POINT_ANGLES, ReportConfig
 
 _BASIN_COLORS = ["#d9544d", "#f2c14e", "#3c9a5f"]  # diverged, survived, stabilised
 
@@ -76,7 +76,7 @@ def plot_lqr_basin(frame, config: ReportConfig, path: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(5.2, 4.4), constrained_layout=True)
     k, n = _draw_basin(ax, _rows(frame, controller=LQR))
-    ax.set_title(f"{LQR_LABEL} (default weights), +15 % model error\nstabilised {k}/{n}",
+    ax.set_title(f"{LQR_LABEL} (default weights), {MODEL_ERROR} model error\nstabilised {k}/{n}",
                  fontsize=9)
     handles = [Patch(color=_BASIN_COLORS[2], label="stabilised"),
                Patch(color=_BASIN_COLORS[1], label="not diverged, not stabilised"),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from furuta_model import UNCERTAIN_PARAMETERS
@@ -9,8 +10,9 @@ from furuta_model import UNCERTAIN_PARAMETERS
 from .claims import (basin_counts, error_sensitivity, format_eigenvalues, mc_success,
                      paired_fraction, paired_success, point_row, sign_test_significant,
                      stability)
-from .config import (BASIN_FIGURE, COMPARE_FIGURE, GAIN_SETS, LABELS, LQR, LQR_BASIN_FIGURE,
-                     LQR_LABEL, MC_FIGURE, POINT_ANGLES, SWEEP_FOLDER, ReportConfig)
+from .config import (BASIN_FIGURE, COMPARE_FIGURE, DEMO_LAMBDA_U, GAIN_SETS, LABELS, LQR,
+                     LQR_BASIN_FIGURE, MC_FIGURE, MODEL_ERROR, POINT_ANGLES, SWEEP_FOLDER,
+                     ReportConfig)
 
 
 def _g(x, digits: int = 3) -> str:
@@ -117,8 +119,8 @@ def _claims(points: dict, mc: dict, estimate: dict, basins: dict, success: dict,
     all_div = all(paper_04[c]["diverged_at"] is not None for c in LABELS)
     basin_paper = basin_counts(basins["paper"])
     lines.append(
-        f"| Fig. 3: every controller recovers from theta2(0) ~ 23 deg with the published "
-        f"gains, SMC+ANN best | published gains from {POINT_ANGLES[1]:g} rad: diverged "
+        f"| Fig. 3: every controller recovers from theta2(0) ~ "
+        f"{math.degrees(POINT_ANGLES[1]):.0f} deg with the published gains, SMC+ANN best | published gains from {POINT_ANGLES[1]:g} rad: diverged "
         f"{div}. From {POINT_ANGLES[0]:g} rad: {stab02}. Basin with the published gains: "
         + ", ".join(f"{LABELS[c]} {_frac(*basin_paper[c])}" for c in LABELS)
         + f" of the grid. | {'does not hold' if all_div else 'partly holds'}: "
@@ -162,7 +164,7 @@ def _summary(points: dict, basins: dict, success: dict, eig: list, mc: dict,
                                            for c in LABELS) + ".")
     ann, sat = demo["smc-ann"], demo["smc-sat"]
     ref = ann["theta1_ref"]
-    out.append(f"- **Demo gains** (lambda_u = 3): {format_eigenvalues(ev['demo'])} 1/s "
+    out.append(f"- **Demo gains** ({DEMO_LAMBDA_U}): {format_eigenvalues(ev['demo'])} 1/s "
                f"({stability(ev['demo'])}). From {POINT_ANGLES[0]:g} rad SMC+ANN ends with "
                f"|theta1| = {_g(abs(ann['final_theta1'] - ref))} rad where SMC (sat) keeps "
                f"{_g(abs(sat['final_theta1'] - ref))} rad, with "
@@ -199,7 +201,7 @@ def _lqr_summary(lqr_basin, basins: dict) -> str:
     """The summary's line on the LQR baseline's basin against the SMC variants'."""
     k, n = _lqr_count(lqr_basin)
     best = max(((basin_counts(f)[c][0], c, p) for p, f in basins.items() for c in LABELS))
-    return (f"- **LQR baseline** (u = -K x, designed on the same +15 % model, default "
+    return (f"- **LQR baseline** (u = -K x, designed on the same {MODEL_ERROR} model, default "
             f"weights): stabilises {_frac(k, n)} of the basin grid; the largest basin of an "
             f"SMC variant is {LABELS[best[1]]} with the {GAIN_SETS[best[2]]}, "
             f"{_frac(best[0], n)}.")
@@ -213,7 +215,7 @@ def _lqr_basin_section(lqr_basin, basins: dict) -> list[str]:
                        for c in LABELS if p == "demo")
     return [f"The LQR baseline (`--controller lqr`: u = -K (x - x_ref), K from the discrete "
             f"Riccati equation of the zero-order-hold model at 0.01 s, linearised at upright "
-            f"from the same +15 % model, Q = diag(1, 10, 0.1, 0.1), R = 1) on the same grid "
+            f"from the same {MODEL_ERROR} model, Q = diag(1, 10, 0.1, 0.1), R = 1) on the same grid "
             f"(sweep `basin_lqr`; it does not use the sliding-surface gains, so one map): "
             f"stabilised {_frac(k, n)}, diverged {_frac(diverged, n)}; the SMC variants with "
             f"the demo gains: {ratios} of {n}. The same model, sampling and plant with a "
@@ -252,7 +254,7 @@ def render(config: ReportConfig, points: dict, basins: dict, mc: dict, eig: list
     w("The paper (Applied Example and the discussion of Fig. 3) compares SMC+ANN with "
       "\"the traditional SMC\" and does not say whether that one switches with sgn or sat, "
       "so both are compared. *Demo scenario*: theta2(0) = "
-      f"{POINT_ANGLES[0]:g} rad, lambda_u = 3, other gains and the +15 % model error as "
+      f"{POINT_ANGLES[0]:g} rad, {DEMO_LAMBDA_U}, other gains and the {MODEL_ERROR} model error as "
       "published (`--preset demo`). *Published gains*: `--preset paper`.\n")
     w("\n".join(_claims(points, mc, estimate, basins, success, config)) + "\n")
 
@@ -315,7 +317,7 @@ def render(config: ReportConfig, points: dict, basins: dict, mc: dict, eig: list
     n = config.basin_points
     w(f"Runs from theta2(0) in [{config.basin_theta2[0]:g}, {config.basin_theta2[1]:g}] rad x "
       f"omega2(0) in [{config.basin_omega2[0]:g}, {config.basin_omega2[1]:g}] rad/s "
-      f"({n} x {n} points, theta1(0) = omega1(0) = 0), +15 % model error, {config.t_end:g} s. "
+      f"({n} x {n} points, theta1(0) = omega1(0) = 0), {MODEL_ERROR} model error, {config.t_end:g} s. "
       f"*Stabilised*: not diverged and |theta2| < 1 deg during the last second.\n")
     w(f"![basins]({BASIN_FIGURE})\n")
     w("| gains | " + " | ".join(LABELS.values()) + " |")
@@ -354,7 +356,7 @@ def render(config: ReportConfig, points: dict, basins: dict, mc: dict, eig: list
     w("")
 
     w("## 6. The demo comparison\n")
-    w(f"`--preset demo` (theta2(0) = {POINT_ANGLES[0]:g} rad, lambda_u = 3, +15 % model "
+    w(f"`--preset demo` (theta2(0) = {POINT_ANGLES[0]:g} rad, {DEMO_LAMBDA_U}, {MODEL_ERROR} model "
       f"error, {config.t_end:g} s), the table of `python -m cosim compare`:\n")
     w("```\n" + metrics_block(demo_rows) + "\n```\n")
     w(f"![demo comparison]({COMPARE_FIGURE})\n")

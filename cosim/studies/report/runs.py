@@ -26,7 +26,6 @@ LQR's map), ``report_mc.png`` (success rate against E), ``report_compare.png``
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -120,7 +119,8 @@ def build_report(config: ReportConfig, out_dir: Path, fmu: Path, workers: int | 
     import pandas as pd
 
     from cosim.results import check_writable
-    from cosim.runner import simulate
+    from cosim.api import simulate
+    from cosim.config import with_controller
 
     from ..compare import plot as plot_compare
 
@@ -146,9 +146,9 @@ def build_report(config: ReportConfig, out_dir: Path, fmu: Path, workers: int | 
 
     # The demo comparison's time series (Fig. 3 panels and d_hat), run directly.
     demo = make_scenario("demo", t_end=config.t_end)
-    runs = {v: simulate(replace(demo, controller=v), "fmu", fmu) for v in Variant}
-    estimate = estimate_quality(replace(demo, controller=Variant.SMC_ANN),
-                                runs[Variant.SMC_ANN].frame)
+    runs = {v.value: simulate(with_controller(demo, v.value), fmu) for v in Variant}
+    estimate = estimate_quality(with_controller(demo, Variant.SMC_ANN.value),
+                                runs[Variant.SMC_ANN.value].frame)
     plot_compare(runs, demo, out_dir / COMPARE_FIGURE)
     plot_basins(basins, config, out_dir / BASIN_FIGURE)
     plot_lqr_basin(frames["basin_lqr"], config, out_dir / LQR_BASIN_FIGURE)

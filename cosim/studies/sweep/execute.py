@@ -25,7 +25,8 @@ from contextlib import contextmanager
 import numpy as np
 
 from cosim.config import Scenario
-from cosim.loop import RunResult, run_closed_loop
+from cosim.loop import run_closed_loop
+from cosim.master import RunResult
 from cosim.plant import PlantError
 from cosim.registry import ControllerFailure, ControllerSpecError
 

@@ -7,11 +7,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from controllers import gain_names
+from controllers import ControllerGains, gain_names
 from furuta_model import UNCERTAIN_PARAMETERS, parameter_names
 
 from cosim import registry
-from cosim.config import Scenario, ScenarioError, make_scenario, with_controller
+from cosim.config import INITIAL_STATE_KEYS, Scenario, ScenarioError, make_scenario, with_controller
 
 from .spec import (_SCENARIO_SETTINGS, _STATE_SETTINGS, ERROR_BOUND, MODEL_ERROR_PREFIX,
                    PLANT_PREFIX, SweepSpec, SweepSpecError)
@@ -51,18 +51,21 @@ def _bounds(spec: SweepSpec) -> np.ndarray:
     return np.array([p.get(ERROR_BOUND, spec.param_error_max) for p in _points(spec)])
 
 
-def scenario_values(scenario: Scenario) -> dict:
+def scenario_values(scenario: Scenario, gains: ControllerGains) -> dict:
     """The resolved scenario as flat columns (controller, settings, plant, model errors).
 
-    A controller other than the SMC variants adds its parameters, resolved.
+    The gain columns are ``gains``, the sweep's setting of the SMC variants'
+    gains at this grid point (a controller without them does not use them);
+    a controller other than the SMC variants adds its parameters, resolved.
     """
     values = {"controller": scenario.controller_name}
     errors = dict(scenario.model_errors)
+    initial = dict(zip(INITIAL_STATE_KEYS, scenario.initial_state))
     for key in _SCENARIO_SETTINGS:
         if key in _STATE_SETTINGS:
-            values[key] = getattr(scenario.initial_state, key[:-2])
+            values[key] = initial[key]
         elif key in gain_names():
-            values[key] = getattr(scenario.gains, key)
+            values[key] = getattr(gains, key)
         else:
             values[key] = getattr(scenario, key)
     for name in parameter_names():
@@ -70,9 +73,8 @@ def scenario_values(scenario: Scenario) -> dict:
     for name in UNCERTAIN_PARAMETERS:
         values[MODEL_ERROR_PREFIX + name] = float(errors.get(name, scenario.param_error))
     if not registry.is_smc(scenario.controller_name):
-        params = scenario.controller_parameters()
         for info in registry.parameters(scenario.controller_name):
-            values[info.name] = getattr(params, info.name)
+            values[info.name] = getattr(scenario.params, info.name)
     return values
 
 
@@ -106,6 +108,8 @@ def plan_runs(spec: SweepSpec) -> list[PlannedRun]:
         if spec.t_end is not None:
             overrides["t_end"] = spec.t_end
         try:
+            # The point's settings on the default controller, an SMC variant: its
+            # parameters are the point's gain settings.
             base = make_scenario(spec.preset, plant=plant, **overrides)
             if model_errors:
                 base = replace(base, model_errors=tuple(model_errors.items()))
@@ -121,10 +125,10 @@ def plan_runs(spec: SweepSpec) -> list[PlannedRun]:
                 extra = {"sample": k, ERROR_BOUND: float(bound)}
             for controller in spec.controllers:
                 try:
-                    scenario = with_controller(sampled, controller, tuple(params.items()))
+                    scenario = with_controller(sampled, controller, params)
                 except ScenarioError as exc:
                     raise SweepSpecError(f"grid point {_describe(point)}: {exc}") from None
-                values = {**scenario_values(scenario), **extra}
+                values = {**scenario_values(scenario, base.params), **extra}
                 runs.append(PlannedRun(len(runs), scenario,
                                        tuple(values.get(c) for c in columns)))
     return runs

@@ -88,7 +88,7 @@ def run_sweep(spec: SweepSpec, out: Path, fmu: Path, executor, *, resume: bool =
     out = check_writable(Path(out))
     fmu = Path(fmu)
     if not fmu.is_file():
-        raise SweepSpecError(f"FMU not found: {fmu} (build it with 'make fmu')")
+        raise SweepSpecError(f"FMU not found: {fmu}")
     runs = plan_runs(spec)
     exists = out.is_file() and out.stat().st_size > 0
     if exists and not (resume or overwrite):

@@ -51,10 +51,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers import Variant
-from furuta_model import UNCERTAIN_PARAMETERS, parameter_names
+from furuta_model import UNCERTAIN_PARAMETERS, paper, parameter_names
 
 from cosim import registry
-from cosim.config import PRESETS, SCENARIO_KEYS
+from cosim.config import INITIAL_STATE_KEYS, PRESETS, SCENARIO_KEYS
 
 
 class SweepSpecError(ValueError):
@@ -70,13 +70,13 @@ MODEL_ERROR_PREFIX = "model_error."
 #: Axis and column of the Monte Carlo bound E.
 ERROR_BOUND = "param_error_max"
 #: Default Monte Carlo bound E: the paper's 15 % error.
-DEFAULT_ERROR_BOUND = 0.15
+DEFAULT_ERROR_BOUND = paper.MODEL_ERROR
 #: Outcome columns, after the scenario columns.
 OUTCOME_COLUMNS = ("stabilized", "diverged_at", "settling_time", "iae_theta1", "iae_theta2",
                    "int_tau2", "tv_tau", "final_theta1")
 
 _SCENARIO_SETTINGS = tuple(k for k in SCENARIO_KEYS if k != "controller")
-_STATE_SETTINGS = tuple(k for k in _SCENARIO_SETTINGS if k.endswith("_0"))
+_STATE_SETTINGS = INITIAL_STATE_KEYS
 _PLANT_AXES = tuple(PLANT_PREFIX + n for n in parameter_names())
 _MODEL_ERROR_AXES = tuple(MODEL_ERROR_PREFIX + n for n in UNCERTAIN_PARAMETERS)
 ALL_CONTROLLERS = tuple(v.value for v in Variant)

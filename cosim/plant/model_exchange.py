@@ -1,9 +1,7 @@
 """The plant's FMI 3.0 Model Exchange interface, integrated inside the master.
 
-:class:`ModelExchangePlant` is a plant driver with the interface of
-:mod:`cosim.plant` (``initialize``, ``outputs``, ``do_step``, ``reset``,
-``close``): between two communication points it integrates the FMU's
-continuous states with fmpy's CVode (SUNDIALS, BDF, the relative tolerance
+:class:`ModelExchangePlant` is a plant driver (:class:`cosim.plant.PlantDriver`):
+between two communication points it integrates the FMU's continuous states with fmpy's CVode (SUNDIALS, BDF, the relative tolerance
 given and an absolute tolerance of the same size, as fmpy's ``simulate_fmu``),
 the torque held over the step.  The torque jumps at every communication
 point, so the integrator is restarted there (``CVodeReInit``) from the
@@ -20,8 +18,9 @@ import math
 
 from furuta_model import PendulumParameters, PendulumState
 
-from .fmu import FmuError, Fmu3Instance, fmi_version, stderr_log
-from .plant import OUTPUT_NAMES, REQUIRED_NAMES, _attach, _start_values
+from cosim.fmu import FmuError, Fmu3Instance, fmi_version, stderr_log
+
+from .driver import OUTPUT_NAMES, REQUIRED_NAMES, PlantDriver, PlantSettingError
 
 #: Default relative tolerance of CVode: far below the RK4's truncation error.
 DEFAULT_RTOL = 1e-10
@@ -38,7 +37,7 @@ class _NoInput:
         return None
 
 
-class ModelExchangePlant:
+class ModelExchangePlant(PlantDriver):
     """The plant FMU's Model Exchange interface, integrated by CVode between communication points.
 
     Parameters
@@ -48,41 +47,41 @@ class ModelExchangePlant:
         (``build/fmi3/FurutaPendulum.fmu``).
     instance_name : str
     log : callable(instance, status, category, message), optional
-    relative_tolerance : float
-        CVode's relative tolerance (and absolute tolerance) [1].
+    relative_tolerance : float, optional
+        CVode's relative tolerance (and absolute tolerance) [1]; default
+        :data:`DEFAULT_RTOL`.
 
     Raises
     ------
+    cosim.plant.PlantSettingError
+        If the FMU is not FMI 3.0, or ``relative_tolerance`` is not finite and in (0, 1).
     cosim.fmu.FmuError
-        If the FMU is not FMI 3.0 or has no Model Exchange interface.
-    ValueError
-        If ``relative_tolerance`` is not finite and in (0, 1).
+        If the FMU has no Model Exchange interface.
     """
 
     def __init__(self, fmu_path, instance_name: str = "plant", log=stderr_log,
-                 relative_tolerance: float = DEFAULT_RTOL):
+                 relative_tolerance: float | None = None):
+        if relative_tolerance is None:
+            relative_tolerance = DEFAULT_RTOL
         if not (math.isfinite(relative_tolerance) and 0.0 < relative_tolerance < 1.0):
-            raise ValueError(f"relative tolerance must be in (0, 1), got {relative_tolerance!r}")
+            raise PlantSettingError(f"relative tolerance must be in (0, 1), got "
+                                    f"{relative_tolerance!r}")
         version = fmi_version(fmu_path)
         if not version.startswith("3."):
-            raise FmuError(f"{fmu_path} is FMI {version}: Model Exchange needs the FMI 3.0 "
-                           f"plant (build/fmi3/FurutaPendulum.fmu)")
+            raise PlantSettingError(f"Model Exchange needs an FMI 3.0 FMU "
+                                    f"(build/fmi3/FurutaPendulum.fmu); {fmu_path} is FMI "
+                                    f"{version}")
         self.relative_tolerance = relative_tolerance
-        _attach(self, Fmu3Instance(fmu_path, instance_name, log, interface="model-exchange",
-                                   required=REQUIRED_NAMES))
+        self.attach(Fmu3Instance(fmu_path, instance_name, log, interface="model-exchange",
+                                 required=REQUIRED_NAMES))
         self._solver = None
-
-    @property
-    def slave(self):
-        """fmpy's FMU3Model of the instance."""
-        return self._fmu.slave
 
     def initialize(self, params: PendulumParameters, x0: PendulumState,
                    start_time: float = 0.0) -> None:
         """Set parameters and initial state, initialize, enter continuous-time mode."""
         from fmpy.sundials import CVodeSolver
 
-        self._fmu.initialize(_start_values(params, x0), start_time)
+        self._fmu.initialize(self.start_values(params, x0), start_time)
         m = self._fmu.slave
         m.setTime(start_time)
         # The plant has no events: one update settles the discrete states.
@@ -95,9 +94,6 @@ class ModelExchangePlant:
             set_time=m.setTime, input=_NoInput(), startTime=start_time,
             relativeTolerance=self.relative_tolerance, maxNumSteps=_MAX_STEPS_PER_INTERVAL)
         self._fmu.check("initialization", 0)
-
-    def outputs(self) -> tuple[float, float, float, float]:
-        return self._outputs()
 
     def do_step(self, t: float, h: float, tau: float) -> bool:
         """Integrate from ``t`` to ``t + h`` with ``tau`` held; False if CVode fails."""
@@ -119,15 +115,9 @@ class ModelExchangePlant:
     def reset(self) -> None:
         """fmi3Reset: the instance is as after instantiation, ready for ``initialize``."""
         self._solver = None
-        self._fmu.reset()
+        super().reset()
 
     def close(self) -> None:
         """Terminate and free the instance and delete the extracted FMU."""
         self._solver = None
-        self._fmu.close()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
+        super().close()

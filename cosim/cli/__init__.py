@@ -1,0 +1,248 @@
+"""Command line of the master: ``python -m cosim {run,compare,sweep,report,animate} ...``.
+
+May import :mod:`cosim` and its studies (each command imports its own modules
+when it runs, so that ``run`` starts fast).  The parser is
+:mod:`cosim.cli.parser`; this module runs the commands and owns the exit
+statuses and what is printed.
+
+Exit status
+-----------
+0  the run (or every run of ``compare``, ``sweep`` or ``report``) finished; a
+   diverged run of ``sweep`` is a result, not a failure
+1  the FMU or the program failed (message on stderr); ``sweep``: some runs
+   failed or the cluster was lost (the finished rows are kept)
+2  usage or invalid input: one line on stderr, nothing written
+3  ``run`` only: the closed loop diverged; the CSV up to the divergence row is kept
+130  interrupted (Ctrl-C); ``sweep`` keeps every finished row
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from cosim.config import ScenarioError, make_scenario
+
+from .parser import HELP, SCENARIO_FLAGS, UsageError, build_parser
+
+EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+
+__all__ = ["EXIT_DIVERGED", "EXIT_FAILURE", "EXIT_INTERRUPTED", "EXIT_OK", "EXIT_USAGE",
+           "UsageError", "build_parser", "main", "scenario_from_args"]
+
+
+def report_divergence(result, label: str = "") -> None:
+    """Say on stderr where and why a run diverged."""
+    prefix = f"{label}: " if label else ""
+    print(f"{prefix}diverged at t = {result.diverged_at:.10g} s ({result.reason})",
+          file=sys.stderr)
+
+
+def _plant_fmu(args: argparse.Namespace) -> Path:
+    """The ``--fmu`` of the command, or the project's (UsageError if it is not there)."""
+    from cosim.plant import FmuNotBuiltError, plant_fmu
+
+    try:
+        return plant_fmu(args.fmu)
+    except FmuNotBuiltError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _sweep_errors(command):
+    """``command`` with the sweep's errors turned into exit statuses (2 and 1)."""
+    def guarded(args: argparse.Namespace) -> int:
+        from cosim.studies.sweep import SweepError, SweepSpecError
+
+        try:
+            return command(args)
+        except SweepSpecError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_USAGE
+        except SweepError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_FAILURE
+    return guarded
+
+
+@_sweep_errors
+def _sweep_command(args: argparse.Namespace) -> int:
+    from cosim.results import check_writable
+    from cosim.studies.sweep import (SweepSpecError, build_spec, open_executor, plan_runs,
+                                     read_finished, run_sweep)
+
+    spec = build_spec(args.grid, args.controllers, _controller_params(args), preset=args.preset,
+                      monte_carlo=args.monte_carlo, param_error_max=args.param_error_max,
+                      seed=args.seed, t_end=args.t_end)
+    # Everything that can be refused is checked before a cluster is started.
+    runs = plan_runs(spec)
+    fmu = _plant_fmu(args)
+    check_writable(args.out)
+    workers = args.workers
+    if args.out.is_file() and args.out.stat().st_size > 0:
+        if args.resume:
+            if len(read_finished(args.out, spec, runs)) == len(runs):
+                workers = 0  # nothing left to run: no cluster
+        elif not args.overwrite:
+            raise SweepSpecError(f"{args.out} exists: pass --resume to continue it or "
+                                 f"--overwrite to replace it")
+    with open_executor(workers, None if workers == 0 else args.scheduler) as executor:
+        print(f"sweep: {spec.n_runs} runs ({spec.n_points} grid points x {spec.n_samples} "
+              f"samples x {len(spec.controllers)} controllers) {executor.description}",
+              file=sys.stderr)
+        summary = run_sweep(spec, args.out, fmu, executor, resume=args.resume,
+                            overwrite=args.overwrite, progress=not args.no_progress)
+    rate = summary.done / summary.wall_time if summary.wall_time > 0 else float("nan")
+    print(f"wrote {summary.skipped + summary.done} of {summary.total} runs to {summary.path} "
+          f"({summary.skipped} kept, {summary.done} run in {summary.wall_time:.1f} s, "
+          f"{rate:.1f} runs/s; stabilized {summary.stabilized} of {summary.done})")
+    if summary.failed:
+        index, message = summary.failed[0]
+        print(f"error: {len(summary.failed)} runs failed (first: run {index}: {message}); "
+              f"--resume runs them again", file=sys.stderr)
+        return EXIT_FAILURE
+    return EXIT_OK
+
+
+@_sweep_errors
+def _report_command(args: argparse.Namespace) -> int:
+    from cosim.studies.report import ReportConfig, build_report, check_config
+
+    config = ReportConfig(basin_points=args.basin, mc_samples=args.mc_samples,
+                          mc_bounds=args.mc_bounds, seed=args.seed, t_end=args.t_end)
+    check_config(config)
+    path = build_report(config, args.out_dir, _plant_fmu(args), workers=args.workers,
+                        scheduler=args.scheduler, resume=args.resume,
+                        progress=not args.no_progress)
+    print(f"wrote {path}")
+    return EXIT_OK
+
+
+def scenario_from_args(args: argparse.Namespace):
+    """The Scenario of parsed arguments (preset, then explicit flags)."""
+    overrides = {k: getattr(args, k, None) for k in SCENARIO_FLAGS}
+    # compare hands its controllers their parameters itself (each takes its own)
+    params = _controller_params(args) if args.command == "run" else None
+    return make_scenario(args.preset, plant=dict(args.plant), controller_params=params,
+                         **overrides)
+
+
+def _controller_params(args: argparse.Namespace) -> dict:
+    params = {}
+    for name, value in args.controller_param:
+        if name in params:
+            raise UsageError(f"--controller-param {name} is given twice")
+        params[name] = value
+    return params
+
+
+def _parameter_help(args: argparse.Namespace) -> int:
+    """``--controller-param help``: the parameters of each controller, on stdout."""
+    from cosim.registry import SMC_NAMES, canonical_name, parameter_help
+
+    names = ((args.controller or "smc-ann",) if args.command == "run"
+             else tuple(args.controllers or SMC_NAMES))
+    print("\n\n".join(parameter_help(canonical_name(c)) for c in names))
+    return EXIT_OK
+
+
+def _system_command(args: argparse.Namespace) -> int:
+    """``run --system SSP``: the system's own scenario, the project's master."""
+    from cosim.results import check_writable, write_rows
+    from cosim.system import SystemFileError, run_ssp
+
+    given = [k for k in SCENARIO_FLAGS if getattr(args, k, None) is not None] \
+        + (["plant"] if args.plant else []) \
+        + (["controller_param"] if args.controller_param else [])
+    given += [k for k, default in (("backend", "fmu"), ("fmu", None),
+                                   ("interface", "co-simulation"), ("rtol", None))
+              if getattr(args, k) != default]
+    if given:
+        raise UsageError(f"--system takes its scenario from the system file; "
+                         f"--{given[0].replace('_', '-')} does not apply")
+    if not args.system.is_file():
+        raise UsageError(f"system file not found: {args.system}")
+    out = check_writable(args.out or Path("results") / f"{args.system.stem}.csv")
+    try:
+        result = run_ssp(args.system, args.coupling)
+    except SystemFileError as exc:
+        raise UsageError(str(exc)) from exc
+    write_rows(result.rows, result.names, out)
+    return _finished(result)
+
+
+def _finished(result) -> int:
+    if result.diverged:
+        report_divergence(result)
+        return EXIT_DIVERGED
+    return EXIT_OK
+
+
+def _run_command(args: argparse.Namespace) -> int:
+    from cosim.loop import run_closed_loop
+    from cosim.plant import open_plant
+    from cosim.registry import label
+    from cosim.results import check_writable, write_rows
+
+    scenario = scenario_from_args(args)
+    fmu = _plant_fmu(args) if args.backend == "fmu" else None
+    out = check_writable(args.out or Path("results") / f"{label(scenario.controller_name)}.csv")
+    with open_plant(args.backend, fmu, interface=args.interface, rtol=args.rtol) as plant:
+        result = run_closed_loop(scenario, plant)
+    write_rows(result.rows, result.names, out)
+    return _finished(result)
+
+
+def _compare_command(args: argparse.Namespace) -> int:
+    from cosim.studies.compare import compare, format_table
+
+    scenario = scenario_from_args(args)
+    fmu = _plant_fmu(args) if args.backend == "fmu" else None
+    done = compare(scenario, args.out_dir, backend=args.backend, fmu=fmu,
+                   controllers=args.controllers, controller_params=_controller_params(args))
+    for name, result in done.runs.items():
+        if result.diverged:
+            report_divergence(result, done.labels[name])
+    print(format_table(done.metrics))
+    print(f"wrote {', '.join(str(p) for p in done.csvs.values())} and {done.plot}")
+    return EXIT_OK
+
+
+def _animate_command(args: argparse.Namespace) -> int:
+    from cosim.studies.animate import command
+
+    return command(args)
+
+
+_COMMANDS = {"sweep": _sweep_command, "report": _report_command,
+             "animate": _animate_command, "compare": _compare_command}
+
+
+def main(argv: list[str] | None = None) -> int:
+    # Only what every command needs is imported here; each command imports its
+    # own modules and turns their errors into exit statuses.
+    from cosim.plant import PlantError, PlantSettingError
+    from cosim.registry import ControllerFailure, ControllerSpecError
+    from cosim.results import ResultFileError
+
+    argv = sys.argv[1:] if argv is None else list(argv)
+    # The first word that is not an option is the subcommand (the top level has
+    # no option that takes a value).
+    command = next((a for a in argv if not a.startswith("-")), None)
+    try:
+        args = build_parser(command, __doc__.splitlines()[0]).parse_args(argv)
+        if any(name == HELP for name, _ in getattr(args, "controller_param", [])):
+            return _parameter_help(args)
+        if args.command == "run":
+            return _system_command(args) if args.system is not None else _run_command(args)
+        return _COMMANDS[args.command](args)
+    except (UsageError, ScenarioError, ResultFileError, ControllerSpecError,
+            PlantSettingError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except (PlantError, ControllerFailure) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED

@@ -1,0 +1,283 @@
+"""The command line's parser: ``python -m cosim {run,compare,sweep,report,animate} ...``.
+
+:func:`build_parser` is the one definition of every flag; the documentation's
+CLI reference is generated from it.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from controllers import gain_names
+from furuta_model import paper, parameter_names
+
+from cosim.config import PRESETS
+from cosim.plant import BACKENDS, INTERFACES, PROJECT_FMU
+from cosim.registry import BUILTIN_NAMES, SMC_NAMES
+from cosim.system import COUPLINGS
+from cosim.variables import initial_state_units
+
+#: The ``--controller-param`` value that lists the parameters instead.
+HELP = "help"
+_CONTROLLER_FORMS = f"{', '.join(BUILTIN_NAMES)}, PATH.py:ClassName or package.module:ClassName"
+_FMU_HELP = f"plant FMU (default: the project's {PROJECT_FMU.relative_to(PROJECT_FMU.parents[1])})"
+
+
+class UsageError(ValueError):
+    """Bad command-line input."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error and exit status 2, and no abbreviated flags.
+
+    (``--controller`` would otherwise be taken for ``--controllers`` or
+    ``--controller-param`` where it does not exist.)
+    """
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message):
+        raise UsageError(f"{self.prog}: {message}")
+
+
+# -- argument types -------------------------------------------------------------
+
+def plant_assignment(text: str) -> tuple[str, float]:
+    """``NAME=VALUE`` of a plant parameter."""
+    name, sep, value = text.partition("=")
+    if not sep:
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
+    if name not in parameter_names():
+        raise argparse.ArgumentTypeError(
+            f"unknown plant parameter {name!r}; known: {', '.join(parameter_names())}")
+    try:
+        return name, float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{name}: {value!r} is not a number") from None
+
+
+def _controller_param(text: str) -> tuple[str, str]:
+    if text.strip() == HELP:
+        return HELP, ""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip():
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE (or 'help'), got {text!r}")
+    return name.strip(), value.strip()
+
+
+def _from_spec(parse):
+    """An argparse ``type`` that reports a SweepSpecError's message as is."""
+    def convert(text):
+        from cosim.studies.sweep import SweepSpecError
+
+        try:
+            return parse(text)
+        except SweepSpecError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+    return convert
+
+
+def _controller_list(text: str) -> tuple[str, ...]:
+    names = tuple(n.strip() for n in text.split(","))
+    if not text.strip() or any(not n for n in names):
+        raise argparse.ArgumentTypeError(f"empty name in {text!r}")
+    if len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(f"repeated controller in {text!r}")
+    return names
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def _float_list(text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a list of numbers") from None
+
+
+# -- flags ------------------------------------------------------------------------
+
+#: The scenario settings that ``run`` and ``compare`` take as flags (their dest names).
+SCENARIO_FLAGS = ("controller", *initial_state_units(), "theta1_ref", "param_error",
+                  *gain_names(), "t_end", "step")
+
+
+def _add_controller_param_flag(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--controller-param", type=_controller_param, action="append", default=[],
+                   metavar="NAME=VALUE",
+                   help="a parameter of the controller (repeatable); "
+                        "'--controller-param help' lists them with defaults and units")
+
+
+def _add_scenario_flags(p: argparse.ArgumentParser, with_controller: bool) -> None:
+    p.add_argument("--preset", choices=sorted(PRESETS), default="demo",
+                   help="base scenario (default: demo); explicit flags override it")
+    if with_controller:
+        p.add_argument("--controller", default=None, metavar="NAME",
+                       help=f"controller: {_CONTROLLER_FORMS} (default: smc-ann)")
+    _add_controller_param_flag(p)
+    for name, unit in {**initial_state_units(), "theta1_ref": "rad"}.items():
+        p.add_argument(f"--{name.replace('_', '-')}", type=float, metavar="X", help=f"[{unit}]")
+    p.add_argument("--param-error", type=float, metavar="E",
+                   help="relative error of the controller's m2 l1 l2 I1 I2 "
+                        f"(paper: {paper.MODEL_ERROR:g})")
+    for name in gain_names():
+        p.add_argument(f"--{name.replace('_', '-')}", type=float, metavar="X",
+                       help="gain of the SMC variants")
+    p.add_argument("--t-end", type=float, metavar="S", help="final time [s]")
+    p.add_argument("--step", type=float, metavar="H",
+                   help=f"communication step = controller period [s] (default {paper.STEP:g})")
+    p.add_argument("--plant", type=plant_assignment, action="append", default=[],
+                   metavar="NAME=VALUE", help=f"plant parameter ({', '.join(parameter_names())})")
+    p.add_argument("--fmu", type=Path, default=None, help=_FMU_HELP)
+    p.add_argument("--backend", choices=BACKENDS, default="fmu",
+                   help="fmu: the FMU through fmpy; python: the same slave in-process")
+
+
+def _add_cluster_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--workers", type=_count, default=None, metavar="N",
+                   help="LocalCluster workers, one process each (default: the core count; "
+                        "0: run in this process without Dask)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="use the existing Dask cluster at ADDRESS (tcp://host:port) instead")
+    p.add_argument("--fmu", type=Path, default=None, help=_FMU_HELP)
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
+def _add_run_parser(sub) -> None:
+    run = sub.add_parser("run", help="one closed-loop run to CSV")
+    _add_scenario_flags(run, with_controller=True)
+    run.add_argument("--system", type=Path, default=None, metavar="SSP",
+                     help="run this SSP system of FMUs (plant + controller FMU) instead; "
+                          "its scenario comes from the file")
+    run.add_argument("--coupling", choices=COUPLINGS, default="gauss-seidel",
+                     help="with --system: exchange order (jacobi reproduces libcosim)")
+    run.add_argument("--out", type=Path, default=None,
+                     help="CSV path (default results/<controller>.csv)")
+    run.add_argument("--interface", choices=INTERFACES, default="co-simulation",
+                     help="model-exchange: integrate the FMI 3.0 plant's Model Exchange "
+                          "interface in the master with CVode (torque held over each step)")
+    run.add_argument("--rtol", type=float, default=None, metavar="R",
+                     help="with --interface model-exchange: CVode's relative tolerance "
+                          "(default 1e-10)")
+
+
+def _add_compare_parser(sub) -> None:
+    cmp_ = sub.add_parser("compare", help="controllers on one scenario (default the three SMC "
+                                          "variants): CSVs, plot, metrics")
+    _add_scenario_flags(cmp_, with_controller=False)
+    cmp_.add_argument("--controllers", type=_controller_list, default=SMC_NAMES,
+                      metavar="LIST", help=f"comma-separated controllers ({_CONTROLLER_FORMS}; "
+                                           f"default: {','.join(SMC_NAMES)})")
+    cmp_.add_argument("--out-dir", type=Path, default=Path("results"),
+                      help="folder of the CSVs and compare.png (default results)")
+
+
+def _add_sweep_parser(sub, flags: bool = True) -> None:
+    p = sub.add_parser("sweep", help="many runs on Dask: grid and Monte Carlo, one CSV row each")
+    if not flags:
+        return
+    from cosim.studies.sweep import DEFAULT_ERROR_BOUND, parse_controllers
+
+    # parsed with the controllers known (an axis may name a controller's parameter)
+    p.add_argument("--grid", action="append", default=[],
+                   metavar="NAME=START:STOP:COUNT|NAME=v1,v2,...",
+                   help="a sweep axis (repeatable; the runs are the Cartesian product): a run "
+                        "setting with underscores (theta2_0, lambda_u, ...), plant.NAME, "
+                        "model_error.NAME, param_error_max with --monte-carlo, or a "
+                        "parameter of the controllers")
+    p.add_argument("--controllers", type=_from_spec(parse_controllers), default=None,
+                   metavar="LIST", help=f"comma-separated controllers ({_CONTROLLER_FORMS}; "
+                                        f"default: the three SMC variants)")
+    _add_controller_param_flag(p)
+    p.add_argument("--preset", choices=sorted(PRESETS), default="demo",
+                   help="base scenario (default: demo)")
+    p.add_argument("--monte-carlo", type=_count, default=0, metavar="N",
+                   help="Monte Carlo samples per grid point (default 0: none)")
+    p.add_argument("--param-error-max", type=float, default=None, metavar="E",
+                   help="Monte Carlo bound: each of m2 l1 l2 I1 I2 of the controller's model "
+                        f"gets an error uniform in [-E, E] (default {DEFAULT_ERROR_BOUND:g})")
+    p.add_argument("--seed", type=_count, default=0, metavar="S",
+                   help="seed of the Monte Carlo draws (default 0)")
+    p.add_argument("--t-end", type=float, default=None, metavar="S", help="final time [s]")
+    _add_cluster_flags(p)
+    p.add_argument("--out", type=Path, default=Path("results") / "sweep.csv",
+                   help="output CSV (default results/sweep.csv)")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--resume", action="store_true",
+                      help="keep the runs already in --out, run the others")
+    mode.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+
+
+def _add_report_parser(sub, flags: bool = True) -> None:
+    p = sub.add_parser("report", help="run the sweeps of the reproduction report and write it")
+    if not flags:
+        return
+    from cosim.studies.report import ReportConfig
+
+    d = ReportConfig()
+    p.add_argument("--out-dir", type=Path, default=Path("results"),
+                   help="folder of report.md, its figures and sweeps/ (default results)")
+    p.add_argument("--basin", type=_count, default=d.basin_points, metavar="N",
+                   help=f"points per axis of the basin maps (default {d.basin_points})")
+    p.add_argument("--mc-samples", type=_count, default=d.mc_samples, metavar="N",
+                   help=f"Monte Carlo samples per error bound (default {d.mc_samples})")
+    p.add_argument("--mc-bounds", type=_float_list, default=d.mc_bounds, metavar="E1,E2,...",
+                   help="Monte Carlo error bounds (default "
+                        f"{','.join(f'{e:g}' for e in d.mc_bounds)})")
+    p.add_argument("--seed", type=_count, default=d.seed, metavar="S",
+                   help=f"seed of the Monte Carlo draws (default {d.seed})")
+    p.add_argument("--t-end", type=float, default=d.t_end, metavar="S",
+                   help=f"final time of every run [s] (default {d.t_end:g})")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the finished runs of sweep files of the same specification")
+    _add_cluster_flags(p)
+
+
+def _add_animate_parser(sub) -> None:
+    p = sub.add_parser("animate", help="logged runs as a 3D animation side by side (GIF/MP4)")
+    p.add_argument("runs", type=Path, nargs="+", metavar="RUN.csv", help="run CSVs")
+    p.add_argument("--out", type=Path, required=True, metavar="FILE",
+                   help="FILE.gif, or FILE.mp4 where ffmpeg is installed")
+    p.add_argument("--label", action="append", default=None, metavar="TEXT",
+                   help="panel title, once per CSV in order (default: the CSV's "
+                        "controller column, else its file name stem)")
+    p.add_argument("--fps", type=int, default=25, help="frames per second (default 25)")
+    p.add_argument("--speed", type=float, default=1.0, metavar="X",
+                   help="simulated seconds per second of animation (default 1: real time)")
+    p.add_argument("--size", default=None, metavar="WxH",
+                   help="image size [px] (default 300 x 320 per run)")
+    p.add_argument("--plant", type=plant_assignment, action="append", default=[],
+                   metavar="NAME=VALUE",
+                   help="plant parameter; l1 and l2 set the drawn lengths (default the paper's)")
+
+
+def build_parser(command: str | None = None, description: str = "") -> argparse.ArgumentParser:
+    """The parser of every subcommand; with ``command``, ``sweep`` and ``report`` get
+    their flags only if they are that command.
+
+    Their flags need their modules (numpy, the sweep planner), which ``run``
+    must not pay for at start-up; ``--help`` still lists them.
+    """
+    parser = _Parser(prog="python -m cosim", description=description)
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser, required=True)
+    _add_run_parser(sub)
+    _add_compare_parser(sub)
+    _add_sweep_parser(sub, flags=command in (None, "sweep"))
+    _add_report_parser(sub, flags=command in (None, "report"))
+    _add_animate_parser(sub)
+    return parser
+
+
+__all__ = ["HELP", "SCENARIO_FLAGS", "UsageError", "build_parser", "plant_assignment"]

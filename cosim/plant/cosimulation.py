@@ -1,0 +1,104 @@
+"""The plant's Co-Simulation: the FMU through fmpy (:class:`FmuPlant`), or its slave in-process."""
+
+from __future__ import annotations
+
+from furuta_model import PendulumParameters, PendulumState
+
+from cosim.fmu import open_instance, stderr_log
+
+from .driver import OUTPUT_NAMES, REQUIRED_NAMES, TORQUE, PlantDriver, PlantError
+
+
+class FmuPlant(PlantDriver):
+    """The plant FMU's Co-Simulation, instantiated with fmpy (:func:`cosim.fmu.open_instance`).
+
+    Parameters
+    ----------
+    fmu_path : str or Path
+        Path of a plant FMU (FMI 2.0 or 3.0).
+    instance_name : str
+    log : callable(instance, status, category, message), optional
+        Receives the FMU's log messages; default: print them on stderr.
+    """
+
+    def __init__(self, fmu_path, instance_name: str = "plant", log=stderr_log):
+        self.attach(open_instance(fmu_path, instance_name, log, required=REQUIRED_NAMES))
+        self._do_step = self._fmu.do_step
+
+    def initialize(self, params: PendulumParameters, x0: PendulumState,
+                   start_time: float = 0.0) -> None:
+        """Set parameters and initial state and leave initialization mode."""
+        self._fmu.initialize(self.start_values(params, x0), start_time)
+
+    def do_step(self, t: float, h: float, tau: float) -> bool:
+        self._set_tau((tau,))
+        return self._do_step(t, h)
+
+
+class PythonPlant(PlantDriver):
+    """The plant FMU's slave class run in-process, without FMI: the baseline backend.
+
+    Calls the same methods, in the same order, as the FMU's binary does, so
+    results equal the FMU backend's.
+    """
+
+    def __init__(self, instance_name: str = "plant", log=stderr_log):
+        self._log = log
+        self._name = instance_name
+        self.reset()
+        self.vr = {v.name: vr for vr, v in self._slave.vars.items()}
+        self._out_vr = [self.vr[n] for n in OUTPUT_NAMES]
+        self._tau_vr = [self.vr[TORQUE]]
+
+    @property
+    def slave(self):
+        """The slave object itself."""
+        return self._slave
+
+    def _flush_log(self) -> str:
+        """Forward the slave's queued messages; return the last error message ("" if none)."""
+        error = ""
+        for msg in self._slave.log_queue:
+            self._log(self._name, msg.status.name, msg.category, msg.msg)
+            if msg.status.name in ("error", "fatal"):
+                error = msg.msg
+        self._slave.log_queue.clear()
+        return error
+
+    def initialize(self, params: PendulumParameters, x0: PendulumState,
+                   start_time: float = 0.0) -> None:
+        s = self._slave
+        values = self.start_values(params, x0)
+        s.setup_experiment(start_time, None, None)
+        s.enter_initialization_mode()
+        s.set_real([self.vr[n] for n in values], list(values.values()))
+        s.exit_initialization_mode()
+        error = self._flush_log()
+        if error:
+            raise PlantError(error)
+
+    def outputs(self) -> tuple[float, float, float, float]:
+        return tuple(self._slave.get_real(self._out_vr))
+
+    def do_step(self, t: float, h: float, tau: float) -> bool:
+        s = self._slave
+        s.set_real(self._tau_vr, [tau])
+        ok = s.do_step(t, h)
+        if s.log_queue:
+            error = self._flush_log()
+            if error:
+                raise PlantError(error)
+        return bool(ok)
+
+    def reset(self) -> None:
+        """Like pythonfmu's fmi2Reset: a new instance of the slave class."""
+        from furuta_pendulum_slave import FurutaPendulum
+
+        self._slave = FurutaPendulum(instance_name=self._name, resources=None)
+        self._slave.log_queue.clear()
+
+    def close(self) -> None:
+        self._slave.terminate()
+
+
+__all__ = ["FmuPlant", "PythonPlant"]

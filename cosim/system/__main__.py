@@ -1,0 +1,33 @@
+"""``python -m cosim.system [--dest build] [--preset demo]``: the system files of a preset."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from cosim.config import make_scenario
+
+from . import build_system_files
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0].strip("`"))
+    parser.add_argument("--dest", type=Path, default=Path("build"),
+                        help="folder with the two FMUs; the system files go there too")
+    parser.add_argument("--preset", default="demo",
+                        help="scenario of the parameter values; also the name of the SSP "
+                             "file's parameter set")
+    args = parser.parse_args(argv)
+    try:
+        for path in build_system_files(make_scenario(args.preset), args.dest, args.dest,
+                                       parameter_set=args.preset):
+            print(path)
+    except (OSError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,11 @@
+"""The result files' columns as the README documents them: the tests' own copy of the contract.
+
+Written out here, not imported from the project, so that a change of the
+project's columns fails the tests that read a CSV.
+"""
+
+#: Columns of a run of an SMC variant: time, the plant's states, the torque, and
+#: the controller's s, d_hat and kappa.
+SMC_COLUMNS = ("time", "theta1", "theta2", "omega1", "omega2", "tau", "s", "d_hat", "kappa")
+#: Columns of a run of a controller that logs nothing besides the torque (the LQR).
+TORQUE_COLUMNS = SMC_COLUMNS[:6]
