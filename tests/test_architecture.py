@@ -4,9 +4,21 @@ Every module of ``cosim/``, ``controllers/`` and ``fmu_src/`` is parsed and all
 its imports are collected, function-local ones included (a lazy import is a
 dependency all the same).  The rules:
 
-* the embedded code (``fmu_src/embedded/``, packaged into the FMUs) imports only
-  the standard library, pythonfmu or pythonfmu3, other embedded modules and
-  ``controllers`` (which the controller FMU packages alongside);
+* the embedded code (``fmu_src/embedded/``, ``fmu_src/framework/`` installed as
+  ``furuta_fmi``, ``fmu_src/models/`` installed as ``furuta_fmus``: packaged
+  into the FMUs) imports only the standard library, pythonfmu or pythonfmu3,
+  other embedded modules and ``controllers`` (which the controller FMU
+  packages alongside);
+* the FMI framework ``furuta_fmi`` is generic: it imports no model (neither
+  ``furuta_model`` nor ``furuta_fmus`` nor ``controllers``);
+* the variable tables (``furuta_fmus``) are read by the slaves, the build steps
+  (``fmu_src.packaging``) and, in the master, by ``cosim.variables`` alone;
+  ``furuta_model`` and ``controllers`` (the tables' sources) never read them;
+* no module outside the model folders (and the model package ``furuta_model``
+  and the controllers, whose fields the tables list) builds a list of the
+  FMUs' variables of its own: no literal of three or more of their names, no
+  f-string that makes an ``_0``, ``_hat`` or ``der(`` name, no call that
+  registers a variable outside ``furuta_fmi`` (:func:`list_violations`);
 * only ``fmu_src/`` imports pythonfmu and pythonfmu3;
 * fmpy is imported only by ``cosim/`` (not its studies) and by ``fmu_src/packaging``;
 * ``controllers/`` imports only the model package ``furuta_model`` and the
@@ -36,7 +48,12 @@ STDLIB = frozenset(sys.stdlib_module_names)
 #: The modules that may import scipy (see the module docstring).
 SCIPY_IMPORTERS = ("cosim.lqr", "fmu_src.packaging.crosscheck")
 SOURCE_ROOTS = (("cosim", "cosim"), ("controllers", "controllers"), ("fmu_src", "fmu_src"),
-                ("fmu_src/embedded", None))
+                ("fmu_src/embedded", None), ("fmu_src/framework", "furuta_fmi"),
+                ("fmu_src/models", "furuta_fmus"))
+#: The folders of fmu_src that install under names of their own.
+_INSTALLED_APART = ("embedded", "framework", "models")
+#: Where the embedded code lives (a path part).
+EMBEDDED_PARTS = frozenset(_INSTALLED_APART)
 
 
 @dataclass(frozen=True)
@@ -57,8 +74,8 @@ def module_names(root: Path) -> dict[str, Path]:
             continue
         for path in sorted(base.rglob("*.py")):
             rel = path.relative_to(base)
-            if package == "fmu_src" and rel.parts[0] == "embedded":
-                continue  # installed top-level, named by the ("fmu_src/embedded", None) root
+            if package == "fmu_src" and rel.parts[0] in _INSTALLED_APART:
+                continue  # installed under its own name, by its own root
             parts = list(rel.with_suffix("").parts)
             if parts[-1] == "__init__":
                 parts.pop()
@@ -110,7 +127,7 @@ FMU_EXPORTERS = ("pythonfmu", "pythonfmu3")
 
 def rule_violations(names: dict[str, Path], imports: list[Import]) -> list[str]:
     """One line per import that breaks a rule of the module docstring."""
-    embedded = {m for m, p in names.items() if "embedded" in p.parts}
+    embedded = {m for m, p in names.items() if EMBEDDED_PARTS & set(p.parts)}
     embedded_tops = {_top(m) for m in embedded}
     problems = []
     for imp in imports:
@@ -134,6 +151,63 @@ def rule_violations(names: dict[str, Path], imports: list[Import]) -> list[str]:
                             f"standard library")
         if top == "scipy" and not any(_is_under(imp.module, m) for m in SCIPY_IMPORTERS):
             problems.append(f"{where}: only {', '.join(SCIPY_IMPORTERS)} import scipy")
+        if _is_under(imp.module, "furuta_fmi") and top in ("furuta_model", "furuta_fmus",
+                                                             "controllers"):
+            problems.append(f"{where}: the FMI framework imports no model")
+        if top == "furuta_fmus" and not _may_read_tables(imp.module, embedded):
+            problems.append(f"{where}: the variable tables are read by the slaves, the "
+                            f"build and cosim.variables only")
+    return problems
+
+
+def _may_read_tables(module: str, embedded: set) -> bool:
+    if _is_under(module, "furuta_model") or _is_under(module, "controllers") \
+            or _is_under(module, "furuta_fmi"):
+        return False
+    return (module in embedded or _is_under(module, "fmu_src.packaging")
+            or module == "cosim.variables")
+
+
+#: Calls that register an FMU variable (pythonfmu, pythonfmu3): the adapters' only.
+_REGISTERING = {"register_variable", "Real", "Float64", "Integer", "Int32"}
+#: Where the variable lists may be written: the tables and their sources.
+LIST_OWNERS = ("furuta_fmus", "furuta_model", "controllers")
+
+
+def fmu_variable_names() -> frozenset:
+    """The names of every variable of the project's FMUs, from their tables."""
+    from furuta_fmus.FurutaPendulum import TABLE as plant
+    from furuta_fmus.SmcAnnController import TABLE as controller
+
+    return frozenset(v.name for table in (plant, controller) for v in table)
+
+
+def list_violations(names: dict[str, Path], variables: frozenset) -> list[str]:
+    """One line per place outside :data:`LIST_OWNERS` that lists the FMUs' variables itself."""
+    problems = []
+    for module, path in names.items():
+        if any(_is_under(module, owner) for owner in LIST_OWNERS):
+            continue
+        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+        for node in ast.walk(tree):
+            where = f"{module} (line {getattr(node, 'lineno', '?')})"
+            strings = []
+            if isinstance(node, (ast.Tuple, ast.List, ast.Set)):
+                strings = [e.value for e in node.elts if isinstance(e, ast.Constant)]
+            elif isinstance(node, ast.Dict):
+                strings = [k.value for k in node.keys if isinstance(k, ast.Constant)]
+            listed = sorted({v for v in strings if isinstance(v, str)} & variables)
+            if len(listed) >= 3:
+                problems.append(f"{where} lists the FMU variables {', '.join(listed)}")
+            if isinstance(node, ast.JoinedStr):
+                texts = [v.value for v in node.values if isinstance(v, ast.Constant)]
+                if any(t in ("_0", "_hat") or t.startswith("der(") for t in texts):
+                    problems.append(f"{where} makes FMU variable names: {ast.unparse(node)}")
+            if isinstance(node, ast.Call) and not _is_under(module, "furuta_fmi"):
+                called = node.func.attr if isinstance(node.func, ast.Attribute) else \
+                    getattr(node.func, "id", "")
+                if called in _REGISTERING:
+                    problems.append(f"{where} registers an FMU variable ({called})")
     return problems
 
 
@@ -181,18 +255,33 @@ def test_every_package_is_read(project):
     for name in ("cosim.cli", "cosim.plant", "cosim.studies.sweep.execute",
                  "cosim.studies.report.runs", "controllers.smc", "furuta_model.dynamics",
                  "furuta_pendulum_slave", "fmu_src.packaging.build",
-                 "fmu_src.packaging.crosscheck.check"):
+                 "fmu_src.packaging.crosscheck.check", "furuta_fmi.fmi2",
+                 "furuta_fmus.FurutaPendulum.variables"):
         assert name in names, name
     importers = {(i.module, _top(i.target)) for i in imports}
     # function-local imports are read: fmpy is imported only inside functions here
-    assert ("cosim.fmu", "fmpy") in importers
+    assert ("cosim.fmu.common", "fmpy") in importers
     assert ("fmu_src.packaging.crosscheck.check", "fmpy") in importers
-    assert ("furuta_pendulum_slave", "pythonfmu") in importers
+    assert ("furuta_fmi.fmi2", "pythonfmu") in importers
 
 
 def test_dependency_rules(project):
     problems = rule_violations(*project)
     assert problems == [], "\n".join(problems)
+
+
+def test_no_module_lists_the_fmu_variables_of_its_own(project):
+    problems = list_violations(project[0], fmu_variable_names())
+    assert problems == [], "\n".join(problems)
+
+
+def test_modules_stay_small():
+    """A module does one job: at about 400 lines, the second job hiding in it is split off."""
+    names, _ = read_imports(ROOT)
+    long = {m: n for m, p in names.items()
+            if (n := len(p.read_text(encoding="utf-8").splitlines())) > 400
+            and not _is_under(m, "controllers")}
+    assert long == {}, long
 
 
 def test_no_import_cycles(project):
@@ -238,6 +327,10 @@ BROKEN = {
     "fmu_src/embedded/furuta_model/__init__.py": "from fmu_src.packaging import build\n",
     "fmu_src/packaging/__init__.py": "",
     "fmu_src/packaging/build.py": "import pythonfmu\nimport fmpy\nimport furuta_model\n",
+    "fmu_src/framework/__init__.py": "",
+    "fmu_src/framework/fmi2.py": "import pythonfmu\nfrom furuta_model import dynamics\n",
+    "fmu_src/models/__init__.py": "from furuta_fmi import AUTHOR\n",
+    "cosim/master.py": "from furuta_fmus.FurutaPendulum import TABLE\n",
 }
 
 
@@ -254,6 +347,8 @@ def test_checker_reports_every_broken_rule(tmp_path):
         "cosim.loop (line 2) imports scipy.linalg: only cosim.lqr",
         "slave (line 1) imports numpy: embedded code",
         "furuta_model (line 1) imports fmu_src.packaging.build: embedded code",
+        "furuta_fmi.fmi2 (line 2) imports furuta_model: the FMI framework",
+        "cosim.master (line 1) imports furuta_fmus.FurutaPendulum: the variable tables",
     ]
     for start in expected:
         assert sum(p.startswith(start) for p in problems) == 1, (start, problems)
@@ -274,3 +369,26 @@ def test_checker_passes_a_tree_without_cycles(tmp_path):
              "fmu_src/packaging/build.py": "import pythonfmu\nimport fmpy\n"}
     names, imports = read_imports(_tree(tmp_path, files))
     assert find_cycle(names, imports) is None
+
+
+def test_list_checker_reports_each_way_of_listing_the_variables(tmp_path):
+    variables = frozenset({"theta1", "theta2", "omega1", "m2"})
+    files = {
+        "cosim/__init__.py": "",
+        "cosim/ports.py": ('NAMES = ("theta1", "theta2", "omega1")\n'
+                           'UNITS = {"theta1": "rad", "theta2": "rad", "m2": "kg"}\n'
+                           'def f(n):\n    return f"{n}_0"\n'
+                           'def g(slave, v):\n    slave.register_variable(v)\n'),
+        "cosim/reader.py": 'def h(frame):\n    return frame["theta1"], ("theta2", "x", "y")\n',
+        "controllers/__init__.py": 'STATE = ("theta1", "theta2", "omega1")\n',
+        "fmu_src/__init__.py": "",
+        "fmu_src/models/__init__.py": 'ALL = ["theta1", "theta2", "omega1"]\n',
+    }
+    names, _ = read_imports(_tree(tmp_path, files))
+    problems = list_violations(names, variables)
+    assert sorted(problems) == sorted([
+        "cosim.ports (line 1) lists the FMU variables omega1, theta1, theta2",
+        "cosim.ports (line 2) lists the FMU variables m2, theta1, theta2",
+        "cosim.ports (line 4) makes FMU variable names: f'{n}_0'",
+        "cosim.ports (line 6) registers an FMU variable (register_variable)",
+    ]), problems
