@@ -4,9 +4,10 @@
 10 ms) it reports
 
 * the run as ``python -m cosim run`` does it, through the FMU (fmpy) and
-  **including its CSV** (:func:`cosim.runner.run_to_csv`): wall time per
-  step and real-time factor (simulated time / wall time);
-* the run without the CSV (:func:`cosim.runner.simulate`) through the FMU and
+  **including its CSV** (:func:`cosim.simulate`, then
+  :func:`cosim.results.write_rows`): wall time per step and real-time factor
+  (simulated time / wall time);
+* the run without the CSV (:func:`cosim.simulate`) through the FMU and
   through ``--backend python`` (the same slave class in-process), and their
   ratio;
 * the same run through the FMI 3.0 plant's Co-Simulation interface (when
@@ -31,10 +32,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from cosim.api import simulate as api_simulate
 from cosim.config import make_scenario
 from cosim.loop import make_controller
-from cosim.results import atomic_open, write_csv
-from cosim.runner import run_to_csv, simulate
+from cosim.results import atomic_open, write_csv, write_rows
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -47,6 +48,20 @@ def best_of(repeat: int, fn) -> float:
         fn()
         times.append(time.perf_counter() - t0)
     return min(times)
+
+
+def simulate(scenario, backend: str, fmu: Path | None = None):
+    """One run (:func:`cosim.simulate`, whose arguments every version takes in this order)."""
+    return api_simulate(scenario, fmu, backend)
+
+
+def run_to_csv(scenario, out: Path, fmu: Path) -> None:
+    """``python -m cosim run``: the run, then its CSV."""
+    result = simulate(scenario, "fmu", fmu)
+    names = getattr(result, "names", None)
+    if names is None:  # before a run carried its columns
+        from cosim.loop import COLUMNS as names
+    write_rows(result.rows, names, out)
 
 
 def pandas_csv(frame, path: Path) -> None:
@@ -66,7 +81,7 @@ def measure(t_end: float, repeat: int, fmu: Path, folder: Path, fmu3: Path | Non
         if result.diverged:
             raise RuntimeError(f"benchmark scenario diverged with {backend}")
     out = folder / "run.csv"
-    t_all = best_of(repeat, lambda: run_to_csv(scenario, out, "fmu", fmu))
+    t_all = best_of(repeat, lambda: run_to_csv(scenario, out, fmu))
     t_fmu = best_of(repeat, lambda: simulate(scenario, "fmu", fmu))
     t_py = best_of(repeat, lambda: simulate(scenario, "python"))
     frame = result.frame

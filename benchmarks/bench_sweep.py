@@ -38,7 +38,7 @@ from pathlib import Path
 
 from bench_closed_loop import best_of  # the benchmarks folder is on sys.path
 from cosim.config import make_scenario
-from cosim.runner import simulate
+from cosim.api import simulate
 from cosim.studies.sweep import (GridAxis, SweepSpec, cached_plant, fmu_digest, open_executor,
                                  release_plants, run_outcome, run_sweep)
 
@@ -124,7 +124,7 @@ def main(argv=None) -> int:
                                                  for _ in range(n_single)]) / n_single
     finally:
         release_plants()
-    t_fresh = best_of(args.repeat, lambda: [simulate(scenario, "fmu", args.fmu)
+    t_fresh = best_of(args.repeat, lambda: [simulate(scenario, args.fmu)
                                             for _ in range(n_single)]) / n_single
 
     spec = spec_of(args.runs)

@@ -1,13 +1,12 @@
 """Mutation testing of the physics and decision code with mutmut 3 (``make mutate``).
 
 What is mutated (:data:`TARGETS`): the model package ``furuta_model``, the
-slaves (``furuta_pendulum_slave``, ``smc_ann_controller_slave``,
-``furuta_pendulum_fmi3_slave``) and their shared refusal rules and access
-checks (``furuta_fmu_common``, ``furuta_fmu_support``), ``controllers/``, the
-Gauss-Seidel master (``cosim/loop.py``), the system master
-(``cosim/system.py``: ``run_system``, ``_master_loop``, ``_is_output``), the
-metrics (``cosim/studies/metrics.py``) and the FMU drivers (``cosim/fmu.py``,
-``cosim/plant.py``).
+FMI framework of the slaves (``furuta_fmi``: lifecycle, refusals, access
+checks), the model folders (``furuta_fmus``: the tables and what each FMU's
+calls do), ``controllers/``, the master core and the Gauss-Seidel master
+(``cosim/master.py``, ``cosim/loop.py``), the system master
+(``cosim/system/simulation.py``), the metrics (``cosim/studies/metrics.py``)
+and the FMU and plant drivers (``cosim/fmu/``, ``cosim/plant/``).
 
 A test that depends on a per-process cache (``cosim.fmu``'s model
 descriptions, extracted folders) must empty it first: mutmut runs each
@@ -62,23 +61,21 @@ GOAL = 0.95
 #: (besides every module of fmu_src/embedded/, see :func:`stage`).
 LAYOUT = {
     "furuta_model": "fmu_src/embedded/furuta_model",
+    "furuta_fmi": "fmu_src/framework",
+    "furuta_fmus": "fmu_src/models",
     "controllers": "controllers",
     "cosim": "cosim",
     "fmu_src": "fmu_src",
 }
 
 #: Files mutated (in the staging tree's src/) and the mutant-name patterns run.
-ONLY_MUTATE = ["src/furuta_model/*.py", "src/furuta_pendulum_slave.py",
-               "src/smc_ann_controller_slave.py", "src/furuta_fmu_common.py",
-               "src/furuta_fmu_support.py", "src/furuta_pendulum_fmi3_slave.py",
-               "src/controllers/*.py", "src/cosim/loop.py",
-               "src/cosim/system.py", "src/cosim/studies/metrics.py", "src/cosim/fmu.py",
-               "src/cosim/plant.py"]
-TARGETS = ["furuta_model.*", "furuta_pendulum_slave.*", "smc_ann_controller_slave.*",
-           "furuta_fmu_common.*", "furuta_fmu_support.*", "furuta_pendulum_fmi3_slave.*",
-           "controllers.*", "cosim.loop.*", "cosim.system.x_run_system__*",
-           "cosim.system.x__master_loop__*", "cosim.system.x__is_output__*",
-           "cosim.studies.metrics.*", "cosim.fmu.*", "cosim.plant.*"]
+ONLY_MUTATE = ["src/furuta_model/*.py", "src/furuta_fmi/*.py", "src/furuta_fmus/*/*.py",
+               "src/controllers/*.py", "src/cosim/loop.py", "src/cosim/master.py",
+               "src/cosim/system/simulation.py", "src/cosim/studies/metrics.py",
+               "src/cosim/fmu/*.py", "src/cosim/plant/*.py"]
+TARGETS = ["furuta_model.*", "furuta_fmi.*", "furuta_fmus.*", "controllers.*", "cosim.loop.*",
+           "cosim.master.*", "cosim.system.simulation.*", "cosim.studies.metrics.*",
+           "cosim.fmu.*", "cosim.plant.*"]
 
 #: The tests run against the mutants: those that run the working tree's code here.
 #: Left out for time, as the functions they run are covered by these: the command
@@ -101,14 +98,15 @@ TESTS = [
     "tests/test_fmi3_refusals.py",
     "tests/test_slaves_in_process.py",
     "tests/test_fmi3_slave_in_process.py",
-    "tests/test_fmu_common.py",
+    "tests/test_refusal_rules.py",
+    "tests/test_references.py",
     "tests/studies/test_metrics.py",
     "tests/test_system.py",
     "tests/test_system_divergence.py",
     "tests/test_reference_counts.py",
     # A step of 5000 s, the largest accepted: a million RK4 steps in this process
     # and in the FMU, 40 s, for each of the hundreds of mutants of the step's path.
-    # tests/test_fmu_common.py checks that boundary of the rule itself.
+    # tests/test_refusal_rules.py checks that boundary of the rule itself.
     "--deselect",
     "tests/test_slaves_in_process.py::test_plant_refuses_or_discards_steps_like_the_fmu[0.0-5000.0-0.0]",
     # These start a subprocess (the command line, a checker), which imports the
@@ -139,7 +137,8 @@ def stage() -> None:
     if STAGE.exists():
         shutil.rmtree(STAGE)   # verdicts.json and the logs of earlier runs go too
     (STAGE / "src").mkdir(parents=True)
-    ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "embedded")
+    ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "embedded", "framework",
+                                    "models")
     for module in (ROOT / "fmu_src" / "embedded").glob("*.py"):
         shutil.copy2(module, STAGE / "src" / module.name)
     for name, where in LAYOUT.items():
