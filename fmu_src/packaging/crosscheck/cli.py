@@ -21,8 +21,11 @@ from .reference import BundleError
 
 EXIT_PASS, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 
-DEFAULT_FMU = Path("build") / "FurutaPendulum.fmu"
-DEFAULT_OUT = Path("build") / "cross-check"
+#: The project's build folder, beside the sources whatever the working directory
+#: (where the master looks for the FMU too: cosim.plant.plant_fmu).
+_BUILD = Path(__file__).resolve().parents[3] / "build"
+DEFAULT_FMU = _BUILD / "FurutaPendulum.fmu"
+DEFAULT_OUT = _BUILD / "cross-check"
 
 
 class UsageError(ValueError):
