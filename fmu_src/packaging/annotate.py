@@ -15,7 +15,10 @@ variable table):
   i.e. depending on everything, which is always correct);
 * a GUID derived from the FMU's content (:func:`stamp_guid`, the build's
   last step), so the same sources give the same GUID and any change gives
-  another one.
+  another one;
+* ``start`` values in the lexical form of ``xs:double``: pythonfmu writes
+  Python's ``inf`` (the default of ``tau_max``, no torque limit), the schema
+  spells it ``INF``.
 
 Standard library only.
 """
@@ -37,6 +40,17 @@ _ORDER = ("ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefinitions",
 
 class AnnotationError(ValueError):
     """The modelDescription cannot be completed (a variable lacks a unit, ...)."""
+
+
+# Python's spelling of the non-finite doubles -> that of XML Schema's xs:double.
+_XS_DOUBLE = {"inf": "INF", "-inf": "-INF", "nan": "NaN"}
+
+
+def xs_double_start(element: ET.Element) -> None:
+    """Rewrite the ``start`` of ``element`` (one value or a list) in xs:double spelling."""
+    start = element.get("start")
+    if start is not None:
+        element.set("start", " ".join(_XS_DOUBLE.get(v.lower(), v) for v in start.split()))
 
 
 def _initial_of_output(var: ET.Element) -> str:
@@ -89,6 +103,7 @@ def annotate_model_description(xml: bytes, units: dict[str, str],
         if unit not in unit_definitions:
             raise AnnotationError(f"unit {unit!r} of {name!r} has no definition")
         real.set("unit", unit)
+        xs_double_start(real)
         used.add(unit)
 
     for old in root.findall("UnitDefinitions"):

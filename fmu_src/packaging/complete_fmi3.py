@@ -7,8 +7,9 @@ every build.
 * :func:`complete_fmi3_model_description` adds ``dependencies`` on every
   ``<Output>`` and ``<ContinuousStateDerivative>`` (the continuous states and
   inputs it depends on) and on the ``<InitialUnknown>`` entries given (an entry
-  without them depends on everything, which is always correct), and checks
-  that every Float64 variable has a unit with a definition;
+  without them depends on everything, which is always correct), checks
+  that every Float64 variable has a unit with a definition and writes its
+  ``start`` in xs:double spelling (``INF`` for the ``inf`` that pythonfmu3 writes);
 * :func:`stamp_content_token`, the build's last change of the archive, sets a
   content-derived instantiation token, so that the same sources give the same
   token and any change gives another one.
@@ -21,7 +22,7 @@ from __future__ import annotations
 import uuid
 from xml.etree import ElementTree as ET
 
-from .annotate import AnnotationError, content_uuid, set_root_attribute
+from .annotate import AnnotationError, content_uuid, set_root_attribute, xs_double_start
 from .archive import MODEL_DESCRIPTION
 
 # Fixed namespace of this project's FMI 3 instantiation tokens (uuid5 needs one).
@@ -70,6 +71,7 @@ def complete_fmi3_model_description(xml: bytes, dependencies: dict[str, list[str
                 raise AnnotationError(f"Float64 variable {name!r} has no unit")
             if unit not in defined:
                 raise AnnotationError(f"unit {unit!r} of {name!r} has no definition")
+            xs_double_start(var)
 
     def vrs(names, owner):
         missing = [n for n in names if n not in vr_of]

@@ -42,3 +42,16 @@ def test_initial_unknowns_are_the_outputs_calculated_or_approx(variability, init
         xml.encode(), {"u": "1", "y": "1"}, {"1": {}}, {"y": ["u"]}))
     unknowns = out.findall("ModelStructure/InitialUnknowns/Unknown")
     assert [u.get("index") for u in unknowns] == (["2"] if listed else [])
+
+
+@pytest.mark.parametrize("python, schema", [
+    ("inf", "INF"), ("-inf", "-INF"), ("nan", "NaN"), ("0.01", "0.01"), ("1e+300", "1e+300")])
+def test_start_values_are_written_in_xs_double_spelling(python, schema):
+    """XML Schema's xs:double spells infinity INF (fmpy's validation refuses 'inf',
+    which pythonfmu writes for tau_max's default); finite values stay as written."""
+    xml = _XML.format(variability="continuous", initial="", start="").replace(
+        '<Real start="0.0"/>', f'<Real start="{python}"/>')
+    out = ET.fromstring(annotate_model_description(
+        xml.encode(), {"u": "1", "y": "1"}, {"1": {}}, {"y": ["u"]}))
+    assert out.find("ModelVariables/ScalarVariable/Real").get("start") == schema
+    assert float(schema) == float(python) or python == "nan"

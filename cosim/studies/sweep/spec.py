@@ -13,7 +13,7 @@ name                        meaning
 ``theta2_0``, ``lambda_u``  any run setting of :data:`cosim.config.SCENARIO_KEYS`
 ... (not ``controller``)    with underscores; ``controller`` is ``--controllers``
 ``plant.NAME``              a parameter of the true plant (the FMU's), NAME one
-                            of ``m2 l1 l2 I1 I2 c1 c2 g``
+                            of ``m2 l1 l2 I1 I2 c1 c2 g tau_max fc1 fc2 omega_c``
 ``model_error.NAME``        relative error of one parameter of the controller's
                             model (NAME one of ``m2 l1 l2 I1 I2``); not with
                             Monte Carlo, whose draws set these

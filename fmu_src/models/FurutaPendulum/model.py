@@ -26,9 +26,9 @@ import math
 
 from furuta_fmi.lifecycle import time_problem
 from furuta_model import (MAX_SUBSTEP, ParameterError, PendulumParameters, PendulumState,
-                          advance, check_state, dynamics, parameter_names)
+                          advance, applied_torque, check_state, dynamics, parameter_names)
 
-from .variables import TABLE
+from .variables import APPLIED_TORQUE, TABLE
 
 # One doStep integrates ceil(H / 5 ms) substeps; a step needing more than this
 # (H > 5000 s) is refused, so that one call cannot run for hours (H = 1e300
@@ -75,6 +75,22 @@ class PlantModel:
 
     _params = PendulumParameters()
     _x0 = PendulumState()
+
+    def variable_getter(self, name: str):
+        if name == APPLIED_TORQUE:
+            return self._applied_torque
+        return None
+
+    def _applied_torque(self) -> float:
+        """tau clipped to +-tau_max: the parameters in force, or those set so far
+        before initialization ends (NaN while they are invalid)."""
+        params = self._params
+        if self.lifecycle.before_initialization:
+            try:
+                params, _ = read_setup(lambda name: getattr(self, name))
+            except ParameterError:
+                return _NAN
+        return applied_torque(self.tau, params)
 
     def build_model(self) -> str:
         try:
