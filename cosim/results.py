@@ -16,6 +16,7 @@ from __future__ import annotations
 import itertools
 import os
 import tempfile
+import zipfile
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -151,6 +152,41 @@ def save_figure(fig, path) -> Path:
             fig.savefig(f, format="png", dpi=110)
     finally:
         plt.close(fig)
+    return Path(path)
+
+
+#: The time stamp of every member of an archive the master writes: the earliest a
+#: zip file can hold (as fmu_src/packaging/archive.py gives the FMUs' members).
+ZIP_DATE_TIME = (1980, 1, 1, 0, 0, 0)
+_ZIP_MEMBER_MODE, _UNIX = 0o644, 3
+
+
+def write_zip(members, path) -> Path:
+    """Write the zip archive of ``members`` (``(name, bytes)`` pairs, in archive
+    order) to ``path``, atomically and reproducibly: fixed time stamps,
+    permissions and compression, so the same members give the same bytes.
+
+    The FMUs' writer (``fmu_src.packaging.archive``) does the same; the master
+    keeps its own dozen lines because it does not depend on the build pipeline
+    (it runs FMUs built elsewhere).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path, suffix=".tmp") as tmp:
+        with zipfile.ZipFile(tmp, "w") as z:
+            for name, data in members:
+                info = zipfile.ZipInfo(name, date_time=ZIP_DATE_TIME)
+                info.compress_type = zipfile.ZIP_DEFLATED
+                info.create_system = _UNIX
+                info.external_attr = _ZIP_MEMBER_MODE << 16
+                z.writestr(info, data)
+    return path
+
+
+def write_bytes(path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (:func:`atomic_open`)."""
+    with atomic_open(path, "wb") as f:
+        f.write(data)
     return Path(path)
 
 

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 from xml.etree import ElementTree as ET
+
+from cosim.results import write_bytes
 
 from .description import SystemDescription, fmu_variables
 
@@ -29,7 +30,9 @@ def write_osp(desc: SystemDescription, fmu_dir: Path, folder: Path) -> Path:
             typ = variables[name][1]
             iv = ET.SubElement(initial, "InitialValue", variable=name)
             ET.SubElement(iv, typ, value=repr(value) if typ == "Real" else str(value))
-        shutil.copyfile(Path(fmu_dir) / c.fmu, folder / c.fmu)
+        # Atomic copies with the mode of a new file (copyfile would leave a half
+        # copy under the final name if interrupted).
+        write_bytes(folder / c.fmu, (Path(fmu_dir) / c.fmu).read_bytes())
     connections = ET.SubElement(root, "Connections")
     for conn in desc.connections:
         vc = ET.SubElement(connections, "VariableConnection")
@@ -37,7 +40,7 @@ def write_osp(desc: SystemDescription, fmu_dir: Path, folder: Path) -> Path:
         ET.SubElement(vc, "Variable", simulator=conn.end[0], name=conn.end[1])
     ET.indent(root, space="  ")
     path = folder / "OspSystemStructure.xml"
-    path.write_bytes(ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n")
+    write_bytes(path, ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n")
     return path
 
 

@@ -16,6 +16,8 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
+from cosim.results import write_zip
+
 from .description import (Component, Connection, SystemDescription, SystemFileError,
                           fmu_variables, unit_definitions)
 
@@ -94,18 +96,11 @@ def write_ssp(desc: SystemDescription, fmu_dir: Path, path: Path,
     The components' parameter values form the parameter set ``parameter_set``
     (``ecos simulate --parameterSet NAME`` applies it).
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     ssd = _ssd(desc, Path(fmu_dir), parameter_set)
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr("SystemStructure.ssd", ssd)
-            for c in desc.components:
-                z.write(Path(fmu_dir) / c.fmu, f"resources/{c.fmu}")
-        tmp.replace(path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    members = [("SystemStructure.ssd", ssd)]
+    members += [(f"resources/{c.fmu}", (Path(fmu_dir) / c.fmu).read_bytes())
+                for c in desc.components]
+    path = write_zip(members, path)
     return path
 
 

@@ -137,6 +137,38 @@ def annotate_model_description(xml: bytes, units: dict[str, str],
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
+def start_text(value) -> str:
+    """``value`` as a ``start`` attribute: Python's repr of a float, the shortest text
+    that reads back as the same double (pythonfmu writes ``%.16g``, which does not:
+    0.057499999999999996 becomes 0.0575), ``str`` of an int."""
+    return repr(float(value)) if isinstance(value, float) else str(int(value))
+
+
+def exact_start_values(xml: bytes, starts: dict[str, float | int]) -> bytes:
+    """``xml`` (FMI 2.0 or 3.0) with every ``start`` rewritten from ``starts`` (by name).
+
+    Raises
+    ------
+    AnnotationError
+        If a variable has a ``start`` and no value in ``starts`` or the other way
+        round: the modelDescription and the table disagree.
+    """
+    root = ET.fromstring(xml)
+    fmi2 = root.get("fmiVersion") == "2.0"
+    for var in root.find("ModelVariables"):
+        name = var.get("name")
+        # FMI 2.0: <ScalarVariable name=...><Real start=.../>; FMI 3.0: <Float64 name=... start=...>
+        holder = next(iter(var), None) if fmi2 else var
+        has_start = holder is not None and "start" in holder.attrib
+        if has_start != (name in starts):
+            raise AnnotationError(f"variable {name!r}: the modelDescription "
+                                  f"{'has' if has_start else 'has no'} start value, the "
+                                  f"table {'has none' if has_start else 'has one'}")
+        if has_start:
+            holder.set("start", start_text(starts[name]))
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
+
+
 def content_guid(members: dict[str, bytes]) -> str:
     """A GUID derived from every member of an FMU except the GUID-bearing lines.
 

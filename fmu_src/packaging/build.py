@@ -23,8 +23,9 @@ The stages, in a temporary folder next to the target:
 1. the exporter (pythonfmu or pythonfmu3) builds the archive, which is read
    into memory (:mod:`fmu_src.packaging.archive`);
 2. the steps change its members in order: the modelDescription completed
-   from the table (units, dependencies, initial unknowns:
-   :mod:`~fmu_src.packaging.annotate`, :mod:`~fmu_src.packaging.complete_fmi3`),
+   from the table (units, dependencies, initial unknowns, exact start values:
+   :mod:`~fmu_src.packaging.annotate`, :mod:`~fmu_src.packaging.complete_fmi3`), its
+   date from the sources (:mod:`~fmu_src.packaging.generation_date`),
    every embedded module renamed per build (:mod:`~fmu_src.packaging.isolate`),
    the native loader in front of the linux binary
    (:mod:`~fmu_src.packaging.native_loader`), the model's readme under
@@ -43,9 +44,10 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from .annotate import annotate_model_description, stamp_guid
+from .annotate import annotate_model_description, exact_start_values, stamp_guid
 from .archive import MODEL_DESCRIPTION, read_members, write_fmu
 from .complete_fmi3 import complete_fmi3_model_description, stamp_content_token
+from .generation_date import date_and_time, set_generation_date, source_epoch
 from .isolate import isolate_modules
 from .native_loader import install_loader
 
@@ -198,7 +200,16 @@ def complete_description(edition: Edition, members: dict[str, bytes]) -> dict[st
                                          initial_dependencies=initial)
     else:
         xml = complete_fmi3_model_description(xml, direct, initial)
+    starts = {v.name: v.start for v in table.edition(edition.fmi_version, edition.interfaces)
+              if v.start is not None}
+    xml = exact_start_values(xml, starts)
     return {**members, MODEL_DESCRIPTION: xml}
+
+
+def date_description(members: dict[str, bytes], root: Path) -> dict[str, bytes]:
+    """Step: a reproducible ``generationDateAndTime`` (:mod:`~fmu_src.packaging.generation_date`)."""
+    when = date_and_time(source_epoch(root))
+    return {**members, MODEL_DESCRIPTION: set_generation_date(members[MODEL_DESCRIPTION], when)}
 
 
 def add_documentation(edition: Edition, root: Path,
@@ -219,6 +230,7 @@ def build(edition: Edition, dest: Path, tree: Path, root: Path = ROOT) -> Path:
     with tempfile.TemporaryDirectory(dir=target.parent, prefix=".build-") as tmp:
         members = export(edition, tree, Path(tmp))
         members = complete_description(edition, members)
+        members = date_description(members, root)
         members = isolate_modules(members)
         members = install_loader(members, edition.model, fmi=edition.fmi_version)
         members = add_documentation(edition, root, members)
