@@ -446,14 +446,15 @@ def test_forbidden_access_refused_with_a_message(fmu3):
         dll, c = inst.dll, inst.component
         vr = (fmi3ValueReference * 1)(999)
         value = (fmi3Float64 * 1)(1.0)
-        assert dll.fmi3GetFloat64(c, vr, 1, value, 1) == 0
+        # pythonfmu3 returns OK after a logged refusal; the loader returns fmi3Error (3).
+        assert dll.fmi3GetFloat64(c, vr, 1, value, 1) == 3
         assert math.isnan(value[0])
         for name in ("theta1", "time", "der(omega1)", "m2"):  # output, independent, local, fixed
             vr[0] = inst.vr[name]
-            dll.fmi3SetFloat64(c, vr, 1, (fmi3Float64 * 1)(7.0), 1)
+            assert dll.fmi3SetFloat64(c, vr, 1, (fmi3Float64 * 1)(7.0), 1) == 3
             assert messages[-1][0] == "error" and name in messages[-1][1], messages[-1]
         integer = (fmi3Int32 * 1)()
-        dll.fmi3GetInt32(c, vr, 1, integer, 1)
+        assert dll.fmi3GetInt32(c, vr, 1, integer, 1) == 3
         assert "Float64 variables only" in messages[-1][1]
         assert inst.slave.getFloat64([inst.vr["m2"]]) == [PendulumParameters().m2]
 
@@ -465,6 +466,7 @@ def test_host_survives_many_refusals(fmu3, tmp_path):
     script.write_text(textwrap.dedent(f"""
         import gc, math
         from cosim.fmu import Fmu3Instance, FmuError
+        from fmpy.fmi1 import FMICallException
         quiet = lambda *args: None
         for _ in range(60):
             with Fmu3Instance({str(fmu3)!r}, "p", log=quiet) as inst:
@@ -477,11 +479,17 @@ def test_host_survives_many_refusals(fmu3, tmp_path):
                         inst.do_step(t, h)
                     except FmuError:
                         pass
-                inst.slave.getFloat64([12345])
+                try:
+                    inst.slave.getFloat64([12345])
+                except FMICallException:
+                    pass
             with Fmu3Instance({str(fmu3)!r}, "m", log=quiet,
                               interface="model-exchange") as me:
                 me.initialize({{"tau": math.nan}})
-                me.slave.getContinuousStateDerivatives((__import__("ctypes").c_double * 4)(), 4)
+                try:
+                    me.slave.getContinuousStateDerivatives((__import__("ctypes").c_double * 4)(), 4)
+                except FMICallException:
+                    pass
             gc.collect()
         print("survived")
     """))
@@ -498,7 +506,9 @@ def test_model_exchange_refuses_non_finite_input_with_nan_derivatives(fmu3):
     with Fmu3Instance(fmu3, "m", log=log, interface="model-exchange") as me:
         me.initialize({"tau": math.nan})
         der = (ctypes.c_double * 4)()
-        me.slave.getContinuousStateDerivatives(der, 4)
+        f = me.dll.fmi3GetContinuousStateDerivatives
+        f.restype = ctypes.c_int
+        assert f(me.component, der, 4) == 3  # refused (the loader's honest status)
         assert all(math.isnan(d) for d in der)
     assert messages[-1][0] == "error" and "tau" in messages[-1][1]
 

@@ -58,7 +58,7 @@ from furuta_pendulum_fmi3_slave import FurutaPendulum
 ROOT = Path(__file__).resolve().parents[1]
 FMU3 = ROOT / "build" / "fmi3" / "FurutaPendulum.fmu"
 _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
-OK, DISCARD = 0, 2
+OK, DISCARD, ERROR, FATAL = 0, 2, 3, 4
 #: Seed of the random parameters, initial states and torques.
 SEED = 20261215
 OUT = ["theta1", "theta2", "omega1", "omega2"]
@@ -145,7 +145,19 @@ class InProcess:
         return out
 
     def call(self, op, *args):
-        """(status, value) of one FMI call, as the FMU's binary would return them."""
+        """(status, value) of one FMI call, as the FMU's binary would return them: the
+        FMU's native loader returns the worst status >= error that the slave logged
+        during the call when pythonfmu3 returned less (pythonfmu3 returns OK)."""
+        before = len(self.delivered)
+        status, value = self._pythonfmu3_call(op, *args)
+        logged = [_STATUS.index(m[0]) for m in self.delivered[before:]]
+        worst = max([s for s in logged if s in (ERROR, FATAL)], default=OK)
+        if worst > status and op != "step":
+            return worst, None  # fmpy raises on the error status: no value to compare
+        return max(status, worst), value
+
+    def _pythonfmu3_call(self, op, *args):
+        """(status, value) of one FMI call, as pythonfmu3's C++ layer returns them."""
         s = self.s
         value = None
         if op == "enter":
@@ -558,11 +570,21 @@ def _tree(element):
     return element.tag, dict(element.attrib), [_tree(child) for child in element]
 
 
+def _values(tree):
+    """``tree`` with each ``start`` as the double it reads as: the build rewrites the
+    text (repr, the shortest round trip; pythonfmu3 writes %.16g)."""
+    tag, attrib, children = tree
+    if "start" in attrib:
+        attrib = {**attrib, "start": float(attrib["start"])}
+    return tag, attrib, [_values(c) for c in children]
+
+
 def test_the_slave_describes_itself_as_its_built_fmu(fmu3):
     """pythonfmu3's XML of the working tree's slave and the built FMU's
     modelDescription.xml agree on the model's attributes, units, default experiment,
     every variable (all its attributes) and the structure; the build adds only the
-    volatile token and date and the ``dependencies`` (fmu_src/packaging/complete_fmi3.py)."""
+    volatile token and date and the ``dependencies`` (fmu_src/packaging/complete_fmi3.py),
+    and writes each start value's text anew (the same double)."""
     import zipfile
 
     slave = FurutaPendulum(instance_name="x")
@@ -580,7 +602,7 @@ def test_the_slave_describes_itself_as_its_built_fmu(fmu3):
             == {k: v for k, v in built.attrib.items() if k not in volatile})
     assert [e.tag for e in mine] == [e.tag for e in built]
     for section in ("UnitDefinitions", "LogCategories", "DefaultExperiment", "ModelVariables"):
-        assert _tree(mine.find(section)) == _tree(built.find(section)), section
+        assert _values(_tree(mine.find(section))) == _values(_tree(built.find(section))), section
     strip = ("dependencies", "dependenciesKind")
     assert ([(e.tag, {k: v for k, v in e.attrib.items() if k not in strip})
              for e in mine.find("ModelStructure")]

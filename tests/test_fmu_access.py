@@ -10,6 +10,7 @@ in the same process must still give the model's numbers.
 
 from __future__ import annotations
 
+import ctypes
 import json
 import subprocess
 import sys
@@ -66,9 +67,9 @@ def test_wrong_value_references_are_refused_not_fatal(fmu_name):
                             capture_output=True, text=True, timeout=TIMEOUT)
     assert result.returncode == 0, result.stderr[-2000:]
     out = json.loads(result.stdout.splitlines()[-1])
-    # pythonfmu cannot return fmi2Error from Python: the calls return OK (never fatal)
-    # and the refusal is logged at status error (3).
-    assert out["statuses"] == [0]
+    # pythonfmu cannot return fmi2Error from Python (it returns OK); the FMU's loader
+    # sees the refusal logged at status error (3) and returns fmi2Error: never fatal.
+    assert out["statuses"] == [3]
     logged = [m for status, m in out["messages"] if status == 3]
     assert any(m.startswith("fmi2GetReal refused: no variable has valueReference 999999")
                for m in logged), logged
@@ -124,21 +125,43 @@ def test_the_slaves_refuse_and_answer_every_typed_access_like_their_fmus(fmu_nam
         assert other   # the controller has an Integer (variant), the plant more Reals
         for kind, vrs in cases:
             here = getattr(slave, f"get_{kind.lower()}")(vrs)
-            there = getattr(inst.slave, f"get{kind}")(vrs)
-            if kind == "String":
-                there = [s.decode() if isinstance(s, bytes) else s for s in there]
+            status, there = _call(inst, "Get", kind, vrs)
             assert _same(here, there), (kind, vrs, here, there)
+            refused_get = any(m.status.name == "error" for m in slave.log_queue)
             getattr(slave, f"set_{kind.lower()}")(vrs, [neutral[kind]] * len(vrs))
-            getattr(inst.slave, f"set{kind}")(vrs, [neutral[kind]] * len(vrs))
+            set_status, _ = _call(inst, "Set", kind, vrs, [neutral[kind]] * len(vrs))
             mine = [(m.status.name, m.msg) for m in slave.log_queue]
             slave.log_queue.clear()
             assert mine == logged, (kind, vrs, mine, logged)
+            refused_set = len([m for m in mine if m[0] == "error"]) > refused_get
+            # A refusal logged at status error is the call's status (FMI 2.0: fmi2Error = 3).
+            assert (status, set_status) == (3 if refused_get else 0, 3 if refused_set else 0), \
+                (kind, vrs, mine)
             logged.clear()
         # After all the refusals, the valid values are the same on both.
         assert _same(slave.get_real(by_kind["Real"]), inst.slave.getReal(by_kind["Real"]))
     finally:
         inst.close()
         slave.terminate()
+
+
+_CTYPES = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int,
+           "String": ctypes.c_char_p}
+
+
+def _call(inst, op: str, kind: str, vrs, values=None):
+    """fmi2<op><kind> on ``vrs`` through the FMU's binary: (status, values read)."""
+    n = len(vrs)
+    array = (_CTYPES[kind] * n)()
+    if values is not None:
+        array[:] = [v.encode() if kind == "String" else v for v in values]
+    f = getattr(inst.dll, f"fmi2{op}{kind}")
+    f.restype = ctypes.c_int
+    status = f(inst.component, (ctypes.c_uint * n)(*vrs), n, array)
+    read = [v.decode() if isinstance(v, bytes) else v for v in array[:]]
+    if kind == "Boolean":
+        read = [bool(v) for v in read]
+    return status, read
 
 
 def _same(a, b) -> bool:

@@ -369,7 +369,9 @@ def test_the_logger_labels_each_status(instance, status, label):
     assert messages == [("p", label, "c", "m")] and instance.last_status == label
 
 
-def test_a_failed_fmi_call_in_initialization_names_it_and_the_message(instance, monkeypatch):
+def test_a_refusal_with_an_error_status_raises_the_fmus_message_once(instance, monkeypatch):
+    """The loader returns fmi2Error/fmi3Error after a logged refusal: the error is the
+    FMU's message, as when the status was OK (pythonfmu alone), not the message twice."""
     from fmpy.fmi1 import FMICallException
 
     def refuse():
@@ -378,9 +380,22 @@ def test_a_failed_fmi_call_in_initialization_names_it_and_the_message(instance, 
     monkeypatch.setattr(instance.slave, "exitInitializationMode", refuse)
     with pytest.raises(FmuError) as info:
         instance.initialize({"theta2_0": 0.1})
+    assert isinstance(info.value.__cause__, FMICallException)
+    assert str(info.value) == "p: the FMU's reason"
+
+
+def test_a_failed_fmi_call_without_a_logged_error_names_the_call(instance, monkeypatch):
+    from fmpy.fmi1 import FMICallException
+
+    def fail():
+        instance._record("p", 1, b"c", b"a warning")
+        raise FMICallException(function=f"{_fmi(instance)}ExitInitializationMode", status=3)
+    monkeypatch.setattr(instance.slave, "exitInitializationMode", fail)
+    with pytest.raises(FmuError) as info:
+        instance.initialize({"theta2_0": 0.1})
     exc = info.value.__cause__
     assert isinstance(exc, FMICallException)
-    assert str(info.value) == f"p: {exc}: the FMU's reason"
+    assert str(info.value) == f"p: {exc}: a warning"
 
 
 @pytest.mark.parametrize("level", [3, 4])

@@ -187,13 +187,13 @@ def test_native_host_reset_replays_the_first_run(host, fmu_dir):
 
 
 def test_native_host_reports_a_refused_initialization(host, fmu_dir):
-    """The FMU's refusal reaches the C logger with its status, and the host says which
-    call failed."""
+    """The FMU's refusal reaches the C logger with its status, and the refusing call
+    returns fmi2Error (pythonfmu alone returns fmi2OK there; the loader makes it honest)."""
     result = _run(host, [fmu_dir, 0.01, 10, 0.0, "m2=-1"], _clean_env())
     assert result.returncode == EXIT_FMI, result.stderr
     assert "[plant] error" in result.stderr
     assert "parameter m2 (pendulum mass) must be > 0" in result.stderr
-    assert "fmi2DoStep (t = 0 s, h = 0.01 s) returned discard" in result.stderr
+    assert "fmi2ExitInitializationMode returned error" in result.stderr
 
 
 def _loaded_libpythons(stderr: str) -> list[str]:

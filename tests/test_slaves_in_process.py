@@ -45,6 +45,16 @@ class InProcess:
         return out
 
     def call(self, op, *args):
+        """The answer of one call as the FMU gives it: its native loader turns a
+        refusal the slave logged at status error into the call's status (pythonfmu
+        returns OK, or discard for a refused step)."""
+        before = len(self.s.log_queue)
+        answer = self._pythonfmu_call(op, *args)
+        logged = {m.status.name for m in self.s.log_queue[before:]}
+        worst = "fatal" if "fatal" in logged else "error" if "error" in logged else None
+        return worst or answer
+
+    def _pythonfmu_call(self, op, *args):
         s = self.s
         if op == "setup":
             s.setup_experiment(args[0], None, None)
@@ -132,7 +142,7 @@ def same_answers(slave_class, fmu_path, calls):
     try:
         for i, (op, *args) in enumerate(calls):
             got, want = a.call(op, *args), b.call(op, *args)
-            if op == "get":
+            if op == "get" and not isinstance(want, str):  # a str: the refused get's status
                 # Bit for bit, NaN included.
                 assert np.array_equal(np.array(got), np.array(want), equal_nan=True), \
                     (i, op, args, got, want)
@@ -335,10 +345,9 @@ def test_the_slave_declares_the_variables_of_its_built_fmu(which, plant_fmu, con
         assert v.description == d.description, name
         assert slave.TABLE.units.get(name) == d.unit, name
         if d.start is not None:
-            # pythonfmu writes start values with 16 significant digits ("%.16g"),
-            # one short of a round trip: l1_hat = 0.05 * 1.15 = 0.057499999999999996
-            # reads back as 0.0575, one ulp off.
-            assert float(f"{float(v.getter()):.16g}") == float(d.start), name
+            # pythonfmu writes "%.16g", one digit short of a round trip; the build
+            # rewrites every start with repr (l1_hat = 0.057499999999999996 exactly).
+            assert float(v.getter()) == float(d.start), name
 
 
 # -- rollbacks that carry a refusal or pending outputs --------------------------------------

@@ -158,6 +158,8 @@ class _Instance:
             self._initialization_calls(start_values, start_time)
             self._initialized = True
         except FMICallException as exc:
+            if self.last_status in ("error", "fatal"):  # the FMU's own words, once
+                raise FmuError(f"{self.name}: {self.last_message}") from exc
             raise FmuError(f"{self.name}: {exc}{self._refusal_detail()}") from exc
         if self.last_status in ("error", "fatal"):
             raise FmuError(f"{self.name}: {self.last_message}")

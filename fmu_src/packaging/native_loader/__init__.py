@@ -88,7 +88,7 @@ PYTHONFMU3_ABORTING = {
 
 _TYPEDEF = re.compile(r"typedef\s+([\w\s\*]+?)\s*\b(fmi[23]\w+)TYPE\s*\(([^)]*)\)\s*;", re.S)
 _SPECIAL = {
-    "fmi2GetTypesPlatform", "fmi2GetVersion", "fmi2Instantiate",
+    "fmi2GetTypesPlatform", "fmi2GetVersion", "fmi2Instantiate", "fmi2FreeInstance",
     "fmi3GetVersion", "fmi3InstantiateModelExchange", "fmi3InstantiateCoSimulation",
     "fmi3InstantiateScheduledExecution",
 }
@@ -160,9 +160,15 @@ def forwarders_source(fmi: int, exported: list[str], header: str, backend_name: 
             unused = "".join(f"    (void)a{i};\n" for i in range(1, len(params)))
             body = f'{unused}    refuse(a0, "{name}", REFUSE_{name});\n    return fmi{fmi}Error;'
         elif name == "fmi3FreeInstance":
-            body = "    forget_instance(a0);\n    if (p_fmi3FreeInstance) p_fmi3FreeInstance(a0);"
+            # The backend may log while it frees: its watch goes after it.
+            body = "    if (p_fmi3FreeInstance) p_fmi3FreeInstance(a0);\n    forget_instance(a0);"
         elif ret == "void":
             body = f"    if (p_{name}) p_{name}({args});"
+        elif ret == status and params and params[0][0] in ("fmi2Component", "fmi3Instance"):
+            # An error the backend logged during the call is returned (loader_common.inc).
+            body = (f"    Watch *w = watch_begin(a0);\n"
+                    f"    {status} s = p_{name} ? p_{name}({args}) : {status[:-6]}Error;\n"
+                    f"    return ({status})watch_end(w, (int)s);")
         elif ret == status:
             body = f"    return p_{name} ? p_{name}({args}) : {status[:-6]}Error;"
         else:

@@ -20,64 +20,67 @@ static void log_refusal(fmi3InstanceEnvironment environment, fmi3LogMessageCallb
 }
 
 /*
- * The logger of each live instance, for the functions the loader answers itself
- * (REFUSE_*: pythonfmu3 implements them by throwing a C++ exception through the
- * C interface, which aborts the host).
+ * Each live instance's logger.  The backend gets the loader's logger in front of
+ * it (with the Known as its environment): errors it logs during a call become
+ * the call's status (loader_common.inc); and the functions the loader answers
+ * itself (REFUSE_*: pythonfmu3 implements them by throwing a C++ exception
+ * through the C interface, which aborts the host) log through it.
  */
 typedef struct Known {
-    fmi3Instance instance;
+    Watch watch;                    /* first: a Watch * is a Known * */
     fmi3InstanceEnvironment environment;
     fmi3LogMessageCallback log;
-    struct Known *next;
+    fmi3IntermediateUpdateCallback intermediate_update;
 } Known;
 
-static Known *known;
-static pthread_mutex_t known_lock = PTHREAD_MUTEX_INITIALIZER;
-
-static fmi3Instance remember_instance(fmi3Instance instance, fmi3InstanceEnvironment environment,
-                                      fmi3LogMessageCallback log)
+static void known_log(fmi3InstanceEnvironment environment, fmi3Status status,
+                      fmi3String category, fmi3String message)
 {
-    Known *entry = instance ? malloc(sizeof *entry) : NULL;
-    if (entry) {
-        *entry = (Known){instance, environment, log, NULL};
-        pthread_mutex_lock(&known_lock);
-        entry->next = known;
-        known = entry;
-        pthread_mutex_unlock(&known_lock);
-    }
+    Known *k = environment;
+    watch_note(&k->watch, (int)status);
+    if (k->log) k->log(k->environment, status, category, message);
+}
+
+static Known *new_known(fmi3InstanceEnvironment environment, fmi3LogMessageCallback log)
+{
+    Known *k = calloc(1, sizeof *k);
+    if (k) *k = (Known){{NULL, 0, NULL}, environment, log, NULL};
+    return k;
+}
+
+/* The backend calls back with the Known as the environment: the host's goes on. */
+static void known_intermediate_update(
+    fmi3InstanceEnvironment environment, fmi3Float64 intermediateUpdateTime,
+    fmi3Boolean intermediateVariableSetRequested, fmi3Boolean intermediateVariableGetAllowed,
+    fmi3Boolean intermediateStepFinished, fmi3Boolean canReturnEarly,
+    fmi3Boolean *earlyReturnRequested, fmi3Float64 *earlyReturnTime)
+{
+    Known *k = environment;
+    k->intermediate_update(k->environment, intermediateUpdateTime,
+                           intermediateVariableSetRequested, intermediateVariableGetAllowed,
+                           intermediateStepFinished, canReturnEarly, earlyReturnRequested,
+                           earlyReturnTime);
+}
+
+/* `instance` as the backend made it; its Known is kept (NULL: freed). */
+static fmi3Instance remember_instance(fmi3Instance instance, Known *k)
+{
+    if (instance && k) watch_add(&k->watch, instance);
+    else free(k);
     return instance;
 }
 
 static void forget_instance(fmi3Instance instance)
 {
-    pthread_mutex_lock(&known_lock);
-    for (Known **p = &known; *p; p = &(*p)->next) {
-        if ((*p)->instance == instance) {
-            Known *gone = *p;
-            *p = gone->next;
-            free(gone);
-            break;
-        }
-    }
-    pthread_mutex_unlock(&known_lock);
+    free(watch_remove(instance));
 }
 
 static void refuse(fmi3Instance instance, const char *function, const char *reason)
 {
     char why[512];
     snprintf(why, sizeof why, "%s refused: %s", function, reason);
-    fmi3InstanceEnvironment environment = NULL;
-    fmi3LogMessageCallback log = NULL;
-    pthread_mutex_lock(&known_lock);
-    for (Known *k = known; k; k = k->next) {
-        if (k->instance == instance) {
-            environment = k->environment;
-            log = k->log;
-            break;
-        }
-    }
-    pthread_mutex_unlock(&known_lock);
-    log_refusal(environment, log, "", why);
+    Known *k = (Known *)watch_find(instance);
+    log_refusal(k ? k->environment : NULL, k ? k->log : NULL, "", why);
 }
 
 #ifdef HAVE_fmi3InstantiateCoSimulation
@@ -93,10 +96,17 @@ EXPORT fmi3Instance fmi3InstantiateCoSimulation(
         log_refusal(instanceEnvironment, logMessage, instanceName, why);
         return NULL;
     }
+    Known *k = new_known(instanceEnvironment, logMessage);
+    if (!k)
+        return p_fmi3InstantiateCoSimulation(
+            instanceName, instantiationToken, resourcePath, visible, loggingOn, eventModeUsed,
+            earlyReturnAllowed, requiredIntermediateVariables, nRequiredIntermediateVariables,
+            instanceEnvironment, logMessage, intermediateUpdate);
+    k->intermediate_update = intermediateUpdate;
     return remember_instance(p_fmi3InstantiateCoSimulation(
         instanceName, instantiationToken, resourcePath, visible, loggingOn, eventModeUsed,
         earlyReturnAllowed, requiredIntermediateVariables, nRequiredIntermediateVariables,
-        instanceEnvironment, logMessage, intermediateUpdate), instanceEnvironment, logMessage);
+        k, known_log, intermediateUpdate ? known_intermediate_update : NULL), k);
 }
 #endif
 
@@ -111,10 +121,14 @@ EXPORT fmi3Instance fmi3InstantiateModelExchange(
         log_refusal(instanceEnvironment, logMessage, instanceName, why);
         return NULL;
     }
+    Known *k = new_known(instanceEnvironment, logMessage);
+    if (!k)
+        return p_fmi3InstantiateModelExchange(instanceName, instantiationToken, resourcePath,
+                                              visible, loggingOn, instanceEnvironment,
+                                              logMessage);
     return remember_instance(
         p_fmi3InstantiateModelExchange(instanceName, instantiationToken, resourcePath, visible,
-                                       loggingOn, instanceEnvironment, logMessage),
-        instanceEnvironment, logMessage);
+                                       loggingOn, k, known_log), k);
 }
 #endif
 
