@@ -83,7 +83,7 @@ def test_non_finite_controller_outputs_end_the_run(fmu_dir):
     # RunResult.rows holds floats: the empty controller columns are NaN, as in the loop's
     assert all(isinstance(v, float) for row in got.rows for v in row), got.rows
     assert all(math.isnan(v) for v in got.rows[0][5:])
-    assert any(i == "controller" and status == "error" and "M_s" in msg
+    assert any(i == "controller" and status == "warning" and "M_s" in msg
                for i, status, msg in messages), messages
 
 

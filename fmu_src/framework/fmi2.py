@@ -185,6 +185,10 @@ class TableSlave(SlaveCore, RefusingAccess, Fmi2Slave):
         """Log ``message`` at status discard (a step not taken)."""
         self.log(message, Fmi2Status.discard)
 
+    def log_warning(self, message: str) -> None:
+        """Log ``message`` at status warning (an answer the host should look at)."""
+        self.log(message, Fmi2Status.warning)
+
     # -- FMI calls ---------------------------------------------------------------
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):

@@ -101,6 +101,10 @@ class TableSlave3(SlaveCore, Fmi3Slave, ModelExchange):
         """Log ``message`` at status discard (a step not taken)."""
         self.log(message, Fmi3Status.discard)
 
+    def log_warning(self, message: str) -> None:
+        """Log ``message`` at status warning (an answer the host should look at)."""
+        self.log(message, Fmi3Status.warning)
+
     @property
     def own_time(self) -> float:
         """The FMU's time [s] (``time``); before the first step, doStep's

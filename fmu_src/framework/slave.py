@@ -14,7 +14,8 @@ obeys and calls the model's hooks (documented in :mod:`furuta_fmi.fmi2`):
 * an FMU state holds the lifecycle, the refusal and the model's own part; a
   restored state of a stepping slave builds the model again from it.
 
-An adapter provides ``log_error(message)`` and ``log_discard(message)``.
+An adapter provides ``log_error(message)``, ``log_discard(message)`` and
+``log_warning(message)``.
 Standard library only (embedded in the FMUs).
 """
 

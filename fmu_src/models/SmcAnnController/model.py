@@ -38,7 +38,7 @@ _INPUTS = frozenset(TABLE.inputs)
 class ControllerModel:
     """The controller's hooks for the adapters of :mod:`furuta_fmi` (see :mod:`furuta_fmi.fmi2`).
 
-    ``log_error(message)`` is the adapter's: a message at status error.
+    ``log_warning(message)`` is the adapter's: a message at status warning.
     """
 
     TABLE = TABLE
@@ -108,13 +108,16 @@ class ControllerModel:
         if self._controller is None:
             return None
         x = (self.theta1, self.theta2, self.omega1, self.omega2)
+        # No torque for this state: the outputs are NaN, the master's rule ends the run
+        # there (a divergence).  A warning, not an error: the call is answered, not
+        # refused (the FMU's loader returns fmi2Error for a message at status error).
         if not all(math.isfinite(v) for v in x):
-            self.log_error(f"measured state {x} is not finite")
+            self.log_warning(f"measured state {x} is not finite")
             return None
         try:
             self._pending = self._controller.compute(x)
         except SingularControlError as exc:
-            self.log_error(str(exc))
+            self.log_warning(str(exc))
             return None
         return self._pending
 
