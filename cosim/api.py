@@ -13,6 +13,7 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
+from . import interrupts
 from .plant import plant_fmu
 
 
@@ -56,7 +57,9 @@ def simulate(scenario, fmu: str | Path | None = None, backend: str = "fmu", *,
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario must be a cosim Scenario (cosim.make_scenario), "
                         f"got {type(scenario).__name__}")
-    with open_plant(backend, fmu, interface=interface, rtol=rtol) as plant:
+    # Ctrl-C raises KeyboardInterrupt at a step boundary, never inside the FMU;
+    # the with block frees the instance.
+    with interrupts.held(), open_plant(backend, fmu, interface=interface, rtol=rtol) as plant:
         return run_closed_loop(scenario, plant)
 
 

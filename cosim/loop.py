@@ -14,6 +14,7 @@ import math
 
 from controllers import ControlDivergence
 
+from . import interrupts
 from .config import Scenario
 from .master import (THETA2_LIMIT, RunLog, RunResult, discard_reason,
                      divergence_reason, run_columns)
@@ -38,6 +39,8 @@ def run_closed_loop(scenario: Scenario, plant, start_time: float = 0.0) -> RunRe
     log = RunLog(run_columns(logged))
     # The torque and the logged columns of what step returns, as one tuple.
     values = value_reader(scenario.controller_name)
+    interrupted = interrupts.pending
+    interrupts.check(start_time)
     plant.initialize(scenario.plant, scenario.initial_state, start_time)
     h = scenario.step
     n = scenario.n_steps
@@ -51,6 +54,8 @@ def run_closed_loop(scenario: Scenario, plant, start_time: float = 0.0) -> RunRe
     # the checks are inline, one row is one tuple.
     for k in range(n + 1):
         t = start_time + k * h
+        if interrupted[0] is not None:  # Ctrl-C or SIGTERM (cosim.interrupts)
+            interrupts.check(t)
         y0, y1, y2, y3 = y = outputs()
         if not (isfinite(y0) and isfinite(y1) and isfinite(y2) and isfinite(y3)
                 and -limit <= y1 <= limit):

@@ -21,6 +21,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from .csv_format import fast_body
+from .interrupts import check
 
 
 class ResultFileError(OSError):
@@ -139,6 +140,7 @@ def _write_text(path, header: str, body) -> Path:
     with atomic_open(path, newline="") as f:
         f.write(header)
         for piece in body():
+            check()  # Ctrl-C: atomic_open removes the temporary file, the path stays
             f.write(piece)
     return path
 

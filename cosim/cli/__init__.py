@@ -13,7 +13,10 @@ Exit status
    failed or the cluster was lost (the finished rows are kept)
 2  usage or invalid input: one line on stderr, nothing written
 3  ``run`` only: the closed loop diverged; the CSV up to the divergence row is kept
-130  interrupted (Ctrl-C); ``sweep`` keeps every finished row
+130  interrupted (Ctrl-C) at a step boundary, never inside an FMU: one line
+   ``interrupted at t = ... s``, no file half-written; ``sweep`` keeps every
+   finished row
+143  terminated (SIGTERM), as 130
 """
 
 from __future__ import annotations
@@ -243,6 +246,13 @@ def main(argv: list[str] | None = None) -> int:
     except (PlantError, ControllerFailure) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_FAILURE
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    except KeyboardInterrupt as exc:
+        from cosim.interrupts import exit_status
+
+        t, runs = getattr(exc, "time", None), getattr(exc, "sweep_runs", None)
+        if runs is not None:
+            print(f"interrupted: {runs[0]} of {runs[1]} runs in {runs[2]}", file=sys.stderr)
+        else:
+            print("interrupted" if t is None else f"interrupted at t = {t:.10g} s",
+                  file=sys.stderr)
+        return exit_status(exc)

@@ -28,6 +28,7 @@ import math
 import tempfile
 from pathlib import Path
 
+from cosim import interrupts
 from cosim.fmu import open_instance, stderr_log
 from cosim.master import (PLANT_OUTPUTS, TORQUE, RunLog, RunResult, discard_reason,
                           divergence_reason, run_columns, whole_steps)
@@ -114,6 +115,7 @@ class _SystemRun:
         values = self.values
         for k in range(n + 1):
             t = start + k * h
+            interrupts.check(t)  # Ctrl-C or SIGTERM (cosim.interrupts)
             finish_exchange = self.exchange(k)
             y = tuple(values[key] for key in states)
             reason = divergence_reason(y)
@@ -153,12 +155,15 @@ def run_system(desc: SystemDescription, fmu_dir: Path, coupling: str = "gauss-se
                               f"steps of {h!r} s")
     instances = {}
     try:
-        for c in desc.components:
-            instances[c.name] = open_instance(Path(fmu_dir) / c.fmu, c.name, log)
-        system = _SystemRun(desc, instances, coupling)
-        for c in desc.components:
-            instances[c.name].initialize(c.parameters, desc.start_time)
-        return system.run(desc.start_time, h, n)
+        with interrupts.held():
+            for c in desc.components:
+                interrupts.check(desc.start_time)
+                instances[c.name] = open_instance(Path(fmu_dir) / c.fmu, c.name, log)
+            system = _SystemRun(desc, instances, coupling)
+            for c in desc.components:
+                interrupts.check(desc.start_time)
+                instances[c.name].initialize(c.parameters, desc.start_time)
+            return system.run(desc.start_time, h, n)
     finally:
         for inst in instances.values():
             inst.close()

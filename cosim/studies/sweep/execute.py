@@ -18,12 +18,10 @@ from __future__ import annotations
 
 import math
 import os
-import signal
-import threading
-from contextlib import contextmanager
 
 import numpy as np
 
+from cosim import interrupts
 from cosim.config import Scenario
 from cosim.loop import run_closed_loop
 from cosim.master import RunResult
@@ -130,9 +128,9 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
-@contextmanager
 def _ctrl_c_held():
-    """Hold a Ctrl-C (SIGINT) until the block is over; yields a list that records it.
+    """Hold a Ctrl-C (SIGINT) or SIGTERM until the block is over; yields a list that
+    records them (:func:`cosim.interrupts.deferred`).
 
     The FMU's slave runs in this interpreter: a KeyboardInterrupt raised while
     its Python code runs is an exception inside the slave, which pythonfmu 0.7
@@ -140,15 +138,7 @@ def _ctrl_c_held():
     fmi2Error"; seen: exit by SIGSEGV instead of 130).  Only the main thread
     receives signals, so elsewhere nothing is held.
     """
-    held: list = []
-    if threading.current_thread() is not threading.main_thread():
-        yield held
-        return
-    previous = signal.signal(signal.SIGINT, lambda *_: held.append(True))
-    try:
-        yield held
-    finally:
-        signal.signal(signal.SIGINT, previous)
+    return interrupts.deferred()
 
 
 class InlineExecutor:
@@ -170,7 +160,7 @@ class InlineExecutor:
                     results = run_batch(batch, fmu_bytes, digest)
                 yield batch, results, ""
                 if interrupted:
-                    raise KeyboardInterrupt
+                    interrupts.raise_signal(interrupted[-1])
         finally:
             release_plants()
 
@@ -225,7 +215,10 @@ class DaskExecutor:
                 # statistical profiler (it samples the simulating thread 100
                 # times a second) and a slower system monitor (there is no
                 # dashboard to feed); on 2 cores the master's CPU is the workers'.
-                with dask.config.set(_LOCAL_CLUSTER_CONFIG):
+                # A terminal's Ctrl-C reaches the whole process group: the worker
+                # processes, started with SIGINT ignored, keep ignoring it (their
+                # FMUs would take it inside the slave); the master stops them.
+                with dask.config.set(_LOCAL_CLUSTER_CONFIG), interrupts.sigint_ignored():
                     self._cluster = LocalCluster(n_workers=n, threads_per_worker=1,
                                                  processes=True, dashboard_address=":0",
                                                  silence_logs=logging.ERROR)
@@ -260,16 +253,18 @@ class DaskExecutor:
         fmu = client.submit(_fmu_payload, fmu_bytes, pure=False)
         futures = client.map(run_batch, batches, fmu=fmu, digest=digest, pure=False)
         batch_of = {f.key: b for f, b in zip(futures, batches)}
+        # This process runs no FMU (the workers do): Ctrl-C stops it at once.
         try:
-            for future in as_completed(futures):
-                batch = batch_of[future.key]
-                try:
-                    results = future.result()
-                except KilledWorker as exc:
-                    yield batch, None, f"lost its worker too often ({exc})"
-                else:
-                    yield batch, results, ""
-                future.release()
+            with interrupts.immediate():
+                for future in as_completed(futures):
+                    batch = batch_of[future.key]
+                    try:
+                        results = future.result()
+                    except KilledWorker as exc:
+                        yield batch, None, f"lost its worker too often ({exc})"
+                    else:
+                        yield batch, results, ""
+                    future.release()
         except (OSError, CancelledError) as exc:
             # The scheduler went away, or Dask gave up on tasks (their data lost).
             raise SweepError(f"the Dask cluster failed: {exc}") from exc

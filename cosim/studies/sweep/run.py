@@ -131,6 +131,9 @@ def run_sweep(spec: SweepSpec, out: Path, fmu: Path, executor, *, resume: bool =
                 bar.update(len(batch), stabilized=n_stable)
             f.flush()
             os.fsync(f.fileno())
+    except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: the CLI says how far it got
+        exc.sweep_runs = (summary.skipped + summary.done, summary.total, out)
+        raise
     finally:
         bar.close()
         if hasattr(results, "close"):
