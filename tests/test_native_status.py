@@ -96,3 +96,86 @@ def test_a_native_host_reads_error_from_every_refused_call(fmi, tmp_path):
     # Each error status has its message, logged at status error (3) by the slave.
     refusals = [line for line in result.stderr.splitlines() if " 3 logStatusError: " in line]
     assert len(refusals) == sum(status == ERROR for _, status in EXPECTED[fmi]), result.stderr
+
+
+# -- forbidden orders, under valgrind --------------------------------------------------
+
+MISUSE_SOURCE = ROOT / "tools" / "fmi_host" / "misuse_host.c"
+VALGRIND_TIMEOUT = 600  # safety net [s]; memcheck of an embedded CPython runs ~10 s here
+#: The calls of misuse_host.c and the status FMI 2.0 requires (or allows) of each.
+MISUSE_EXPECTED = [
+    ("getReal(NULL component)", "3"), ("doStep(NULL component)", "3"),
+    ("freeInstance(NULL) returned", "0"), ("instantiate(a)", "instance"),
+    ("doStep(before initialization)", "3"),
+    ("getReal(nvr = 0, NULL arrays)", "0"), ("setReal(nvr = 0, NULL arrays)", "0"),
+    ("setReal(unknown)", "3"),
+    ("setupExperiment(a)", "0"), ("enterInitializationMode(a)", "0"),
+    ("exitInitializationMode(a)", "0"),
+    ("exitInitializationMode(again)", None),       # see FORBIDDEN_BUT_ACCEPTED
+    ("setReal(tau)", "0"), ("doStep", "0"), ("reset(mid-run)", "0"),
+    ("setupExperiment(a after reset)", "0"), ("enterInitializationMode(a after reset)", "0"),
+    ("exitInitializationMode(a after reset)", "0"), ("doStep(after reset)", "0"),
+    ("getReal(after reset)", "0"), ("getFMUstate(a)", "0"), ("terminate", "0"),
+    ("getReal(after terminate)", "0"),              # allowed in state terminated
+    ("doStep(after terminate)", None),              # see FORBIDDEN_BUT_ACCEPTED
+    ("instantiate(b)", "instance"), ("setupExperiment(b)", "0"),
+    ("enterInitializationMode(b)", "0"), ("exitInitializationMode(b)", "0"),
+    # Another instance's state of the same FMU is a valid state of this model: taken,
+    # with its time (0.01 s), so that a step from 0 s is then refused.
+    ("setFMUstate(b, a's state)", "0"), ("doStep(b)", "3"),
+    ("freeFMUstate(a's state)", "0"), ("instantiate(c after a was freed)", "instance"),
+    ("setupExperiment(c)", "0"), ("enterInitializationMode(c)", "0"),
+    ("exitInitializationMode(c)", "0"), ("doStep(c)", "0"), ("terminate(b)", "0"),
+    ("terminate(c)", "0"),
+]
+#: FMI 2.0 forbids these; the slave's lifecycle does not track them yet and answers OK.
+FORBIDDEN_BUT_ACCEPTED = ("exitInitializationMode(again)", "doStep(after terminate)")
+
+
+@pytest.fixture(scope="module")
+def misuse_run(tmp_path_factory):
+    """misuse_host's output under valgrind's memcheck: (returncode, stdout, stderr)."""
+    valgrind, gcc = shutil.which("valgrind"), shutil.which("gcc")
+    if valgrind is None or gcc is None:
+        pytest.skip("valgrind and gcc are needed for the misuse sequence")
+    import fmpy
+
+    folder = tmp_path_factory.mktemp("misuse")
+    exe = folder / "misuse_host"
+    build = subprocess.run([gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-I",
+                            str(Path(fmpy.__file__).parent / "c-code"), str(MISUSE_SOURCE),
+                            "-o", str(exe), "-ldl"], capture_output=True, text=True,
+                           timeout=TIMEOUT)
+    assert build.returncode == 0, build.stderr
+    fmu_dir, _, guid, _, tau, theta1 = _arguments(2, folder / "fmu")
+    result = subprocess.run([valgrind, "--error-exitcode=99", "--errors-for-leak-kinds=none",
+                             str(exe), fmu_dir, "FurutaPendulum", guid, tau, theta1],
+                            capture_output=True, text=True,
+                            env={"PATH": "/usr/bin:/bin", "LANG": "C.UTF-8"},
+                            timeout=VALGRIND_TIMEOUT)
+    return result.returncode, result.stdout, result.stderr
+
+
+def _misuse_calls(stdout: str) -> list[tuple[str, str]]:
+    return [tuple(line.rsplit(" ", 1)) for line in stdout.splitlines()]
+
+
+def test_forbidden_orders_get_errors_and_valgrind_finds_no_error(misuse_run):
+    returncode, stdout, stderr = misuse_run
+    assert returncode == 0, stderr[-3000:]
+    assert "ERROR SUMMARY: 0 errors" in stderr, stderr[-3000:]
+    calls = _misuse_calls(stdout)
+    assert [name for name, _ in calls] == [name for name, _ in MISUSE_EXPECTED]
+    for (name, got), (_, want) in zip(calls, MISUSE_EXPECTED):
+        if want is not None:
+            assert got == want, (name, got, want)
+    # Each error of an instance comes with its message (a NULL component has no logger).
+    assert stderr.count(" 3 logStatusError: ") == sum(
+        got == "3" for name, got in calls if "NULL" not in name)
+
+
+@pytest.mark.xfail(strict=True, reason="the slave's lifecycle has no terminated state and "
+                                       "does not refuse a second exitInitializationMode")
+def test_forbidden_orders_the_slave_does_not_refuse_yet(misuse_run):
+    calls = dict(_misuse_calls(misuse_run[1]))
+    assert [calls[name] for name in FORBIDDEN_BUT_ACCEPTED] == ["3", "3"]
