@@ -111,13 +111,13 @@ MISUSE_EXPECTED = [
     ("setReal(unknown)", "3"),
     ("setupExperiment(a)", "0"), ("enterInitializationMode(a)", "0"),
     ("exitInitializationMode(a)", "0"),
-    ("exitInitializationMode(again)", None),       # see FORBIDDEN_BUT_ACCEPTED
+    ("exitInitializationMode(again)", "3"),
     ("setReal(tau)", "0"), ("doStep", "0"), ("reset(mid-run)", "0"),
     ("setupExperiment(a after reset)", "0"), ("enterInitializationMode(a after reset)", "0"),
     ("exitInitializationMode(a after reset)", "0"), ("doStep(after reset)", "0"),
     ("getReal(after reset)", "0"), ("getFMUstate(a)", "0"), ("terminate", "0"),
     ("getReal(after terminate)", "0"),              # allowed in state terminated
-    ("doStep(after terminate)", None),              # see FORBIDDEN_BUT_ACCEPTED
+    ("doStep(after terminate)", "3"),
     ("instantiate(b)", "instance"), ("setupExperiment(b)", "0"),
     ("enterInitializationMode(b)", "0"), ("exitInitializationMode(b)", "0"),
     # Another instance's state of the same FMU is a valid state of this model: taken,
@@ -128,8 +128,6 @@ MISUSE_EXPECTED = [
     ("exitInitializationMode(c)", "0"), ("doStep(c)", "0"), ("terminate(b)", "0"),
     ("terminate(c)", "0"),
 ]
-#: FMI 2.0 forbids these; the slave's lifecycle does not track them yet and answers OK.
-FORBIDDEN_BUT_ACCEPTED = ("exitInitializationMode(again)", "doStep(after terminate)")
 
 
 @pytest.fixture(scope="module")
@@ -167,15 +165,8 @@ def test_forbidden_orders_get_errors_and_valgrind_finds_no_error(misuse_run):
     calls = _misuse_calls(stdout)
     assert [name for name, _ in calls] == [name for name, _ in MISUSE_EXPECTED]
     for (name, got), (_, want) in zip(calls, MISUSE_EXPECTED):
-        if want is not None:
-            assert got == want, (name, got, want)
+        assert got == want, (name, got, want)
     # Each error of an instance comes with its message (a NULL component has no logger).
     assert stderr.count(" 3 logStatusError: ") == sum(
         got == "3" for name, got in calls if "NULL" not in name)
 
-
-@pytest.mark.xfail(strict=True, reason="the slave's lifecycle has no terminated state and "
-                                       "does not refuse a second exitInitializationMode")
-def test_forbidden_orders_the_slave_does_not_refuse_yet(misuse_run):
-    calls = dict(_misuse_calls(misuse_run[1]))
-    assert [calls[name] for name in FORBIDDEN_BUT_ACCEPTED] == ["3", "3"]

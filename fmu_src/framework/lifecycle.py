@@ -12,6 +12,7 @@ state                    FMI 2.0 / 3.0 state it stands for
 ``STEPPING``             slaveInitialized / Step Mode: doStep advances time
 ``REFUSED``              initialization (or a restored FMU state) was refused:
                          every step is refused with the reason, until reset
+``TERMINATED``           terminated: outputs may be read, no step is taken
 =======================  ===================================================
 
 Standard library only (embedded in the FMUs).
@@ -33,6 +34,7 @@ class Lifecycle(Enum):
     INSTANTIATED = "instantiated"
     STEPPING = "stepping"
     REFUSED = "refused"
+    TERMINATED = "terminated"
 
     @property
     def before_initialization(self) -> bool:
@@ -42,6 +44,8 @@ class Lifecycle(Enum):
 
 #: Why a slave that has not been initialized refuses to step.
 NOT_INITIALIZED = "not initialized"
+#: Why a terminated slave refuses to step.
+TERMINATED = "terminated"
 
 
 def time_problem(current_time: float, own_time: float) -> str:
@@ -52,4 +56,4 @@ def time_problem(current_time: float, own_time: float) -> str:
             f"{own_time!r} s (steps must be contiguous)")
 
 
-__all__ = ["Lifecycle", "NOT_INITIALIZED", "TIME_RELATIVE_TOLERANCE", "time_problem"]
+__all__ = ["Lifecycle", "NOT_INITIALIZED", "TERMINATED", "TIME_RELATIVE_TOLERANCE", "time_problem"]

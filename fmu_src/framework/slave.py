@@ -21,7 +21,7 @@ Standard library only (embedded in the FMUs).
 
 from __future__ import annotations
 
-from .lifecycle import NOT_INITIALIZED, Lifecycle
+from .lifecycle import NOT_INITIALIZED, TERMINATED, Lifecycle
 
 _LIFECYCLE, _REFUSAL, _MODEL = "_lifecycle", "_refusal", "_model"
 
@@ -85,10 +85,21 @@ class SlaveCore:
         return True
 
     def exit_initialization_mode(self):
+        if self.lifecycle is not Lifecycle.INSTANTIATED:
+            # FMI: only in initialization mode (a second call, after a refusal, ...).
+            self.log_error(f"exitInitializationMode refused: the FMU is "
+                           f"{self.lifecycle.value}, not in initialization mode")
+            return
         if self._build("initialization refused"):
             self.lifecycle = Lifecycle.STEPPING
             self.refusal = ""
             self.start_model()
+
+    def terminate(self):
+        """No step after terminate (FMI); outputs can still be read."""
+        self.lifecycle = Lifecycle.TERMINATED
+        self.refusal = TERMINATED
+        return super().terminate()
 
     def step_refusal(self) -> str:
         """Why the lifecycle forbids a step ("" in STEPPING)."""
