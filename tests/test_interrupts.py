@@ -31,7 +31,10 @@ import pytest
 
 from cosim.plant import FmuNotBuiltError, plant_fmu
 
-T_END = "300"  # [s] of simulated time: a run of several seconds, still going at the signal
+# [s] of simulated time: a run of about 5 s here (the loop starts after ~0.6 s), still
+# going at the last delay below even on a machine several times faster; a shorter run
+# could finish first, and a signal after the last file is written is not an interruption.
+T_END = "600"
 #: Delays after the handler is in place [s]: start-up and FMU instantiation (the first
 #: tenths of a second), then the closed loop.
 SIGINT_DELAYS = (0.0, 0.0, 0.001, 0.002, 0.005, 0.01, 0.02, 0.03, 0.05, 0.07, 0.1, 0.13, 0.16,
@@ -173,8 +176,10 @@ def test_ctrl_c_to_the_process_group_stops_a_dask_sweep_cleanly(fmu, tmp_path):
 
 _SIMULATE = """
 import os, signal, threading, cosim
-scenario = cosim.make_scenario("demo", t_end=300.0)
-threading.Timer(1.5, os.kill, (os.getpid(), signal.SIGINT)).start()
+# 3000 s of simulated time take far longer than the timer's second: the signal always
+# arrives during the run.
+scenario = cosim.make_scenario("demo", t_end=3000.0)
+threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGINT)).start()
 try:
     cosim.simulate(scenario)
 except KeyboardInterrupt as exc:
