@@ -130,28 +130,59 @@ MISUSE_EXPECTED = [
 ]
 
 
-@pytest.fixture(scope="module")
-def misuse_run(tmp_path_factory):
-    """misuse_host's output under valgrind's memcheck: (returncode, stdout, stderr)."""
+MISUSE_SOURCE3 = ROOT / "tools" / "fmi_host" / "misuse_host3.c"
+#: The calls of misuse_host3.c (the same sequence in FMI 3.0: no setupExperiment, the
+#: start time given to enterInitializationMode) and the status FMI 3.0 requires of each.
+MISUSE_EXPECTED3 = [
+    (name.replace("getReal", "getFloat64").replace("setReal", "setFloat64")
+     .replace("(tau)", "(input)").replace("FMUstate", "FMUState")
+     .replace("NULL component", "NULL instance"), status)
+    for name, status in MISUSE_EXPECTED if not name.startswith("setupExperiment")]
+
+#: The FMUs of the misuse sequence: (FMU, host source, an input, an output, expected).
+MISUSE_FMUS = {
+    "plant": (ROOT / "build" / "FurutaPendulum.fmu", MISUSE_SOURCE, "tau", "theta1",
+              MISUSE_EXPECTED),
+    "controller": (ROOT / "build" / "SmcAnnController.fmu", MISUSE_SOURCE, "theta1", "tau",
+                   MISUSE_EXPECTED),
+    "fmi3 plant": (ROOT / "build" / "fmi3" / "FurutaPendulum.fmu", MISUSE_SOURCE3, "tau",
+                   "theta1", MISUSE_EXPECTED3),
+}
+
+
+@pytest.fixture(scope="module", params=sorted(MISUSE_FMUS))
+def misuse_run(request, tmp_path_factory):
+    """The misuse host's run under valgrind's memcheck, for each FMU:
+    (returncode, stdout, stderr, the expected calls)."""
+    fmu, source, input_name, output_name, expected = MISUSE_FMUS[request.param]
+    if not fmu.is_file():
+        pytest.skip(f"{fmu} not built: run 'make fmu'")
     valgrind, gcc = shutil.which("valgrind"), shutil.which("gcc")
     if valgrind is None or gcc is None:
         pytest.skip("valgrind and gcc are needed for the misuse sequence")
     import fmpy
 
     folder = tmp_path_factory.mktemp("misuse")
-    exe = folder / "misuse_host"
+    exe = folder / source.stem
     build = subprocess.run([gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-I",
-                            str(Path(fmpy.__file__).parent / "c-code"), str(MISUSE_SOURCE),
+                            str(Path(fmpy.__file__).parent / "c-code"), str(source),
                             "-o", str(exe), "-ldl"], capture_output=True, text=True,
                            timeout=TIMEOUT)
     assert build.returncode == 0, build.stderr
-    fmu_dir, _, guid, _, tau, theta1 = _arguments(2, folder / "fmu")
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(folder / "fmu")
+    root = ET.parse(folder / "fmu" / "modelDescription.xml").getroot()
+    fmi3 = root.get("fmiVersion").startswith("3.")
+    variables = root.find("ModelVariables") if fmi3 else root.iter("ScalarVariable")
+    vr = {v.get("name"): v.get("valueReference") for v in variables}
+    token = root.get("instantiationToken" if fmi3 else "guid")
     result = subprocess.run([valgrind, "--error-exitcode=99", "--errors-for-leak-kinds=none",
-                             str(exe), fmu_dir, "FurutaPendulum", guid, tau, theta1],
+                             str(exe), str(folder / "fmu"), root.get("modelName"), token,
+                             vr[input_name], vr[output_name]],
                             capture_output=True, text=True,
                             env={"PATH": "/usr/bin:/bin", "LANG": "C.UTF-8"},
                             timeout=VALGRIND_TIMEOUT)
-    return result.returncode, result.stdout, result.stderr
+    return result.returncode, result.stdout, result.stderr, expected
 
 
 def _misuse_calls(stdout: str) -> list[tuple[str, str]]:
@@ -159,12 +190,12 @@ def _misuse_calls(stdout: str) -> list[tuple[str, str]]:
 
 
 def test_forbidden_orders_get_errors_and_valgrind_finds_no_error(misuse_run):
-    returncode, stdout, stderr = misuse_run
+    returncode, stdout, stderr, expected = misuse_run
     assert returncode == 0, stderr[-3000:]
     assert "ERROR SUMMARY: 0 errors" in stderr, stderr[-3000:]
     calls = _misuse_calls(stdout)
-    assert [name for name, _ in calls] == [name for name, _ in MISUSE_EXPECTED]
-    for (name, got), (_, want) in zip(calls, MISUSE_EXPECTED):
+    assert [name for name, _ in calls] == [name for name, _ in expected]
+    for (name, got), (_, want) in zip(calls, expected):
         assert got == want, (name, got, want)
     # Each error of an instance comes with its message (a NULL component has no logger).
     assert stderr.count(" 3 logStatusError: ") == sum(

@@ -1,8 +1,12 @@
 /*
- * misuse_host: an FMI 2.0 host that calls the plant FMU in orders the standard
- * forbids, and in a few legal but unusual ones, and prints each call's status.
+ * misuse_host: an FMI 2.0 host that calls an FMU (the plant, the controller) in
+ * orders the standard forbids, and in a few legal but unusual ones, and prints
+ * each call's status.
  *
- *   misuse_host FMU_DIR MODEL_ID GUID VR_TAU VR_THETA1
+ *   misuse_host FMU_DIR MODEL_ID GUID VR_INPUT VR_OUTPUT
+ *
+ * VR_INPUT is a Real input the host sets, VR_OUTPUT a Real output it reads
+ * (the plant: tau and theta1; the controller: theta1 and tau).
  *
  * stdout: "NAME STATUS" per call (STATUS the integer returned, or "instance" /
  * "null" for an instantiation).  stderr: the FMU's log messages.  Exit status 0
@@ -73,7 +77,7 @@ static void initialize(fmi2Component c, const char *what)
 int main(int argc, char **argv)
 {
     if (argc != 6) {
-        fprintf(stderr, "usage: misuse_host FMU_DIR MODEL_ID GUID VR_TAU VR_THETA1\n");
+        fprintf(stderr, "usage: misuse_host FMU_DIR MODEL_ID GUID VR_INPUT VR_OUTPUT\n");
         return 2;
     }
     char path[4096];
