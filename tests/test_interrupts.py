@@ -199,3 +199,44 @@ def test_simulate_raises_keyboard_interrupt_at_a_step_boundary(fmu, tmp_path):
     assert word == "interrupted" and float(t) >= 0
     assert abs(float(t) / step - round(float(t) / step)) < 1e-6  # on the grid
     assert p.stdout.splitlines()[1:] == ["11", "True"]
+
+
+def _command_try(tmp_path: Path, name: str, args: list[str], delay: float) -> tuple[int, str]:
+    """``python -m cosim ARGS`` in ``tmp_path/name``, SIGINT ``delay`` s after the handler."""
+    folder = tmp_path / name
+    folder.mkdir()
+    p = subprocess.Popen([sys.executable, "-m", "cosim", *args], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, cwd=folder)
+    try:
+        _wait_until(p, lambda: _catches_sigterm(p.pid), "signal handler")
+        time.sleep(delay)
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=TIMEOUT)
+    finally:
+        p.kill()
+        p.wait()
+    left = sorted(str(f.relative_to(folder)) for f in folder.rglob("*.tmp"))
+    assert left == [], (name, left)
+    return p.returncode, err.strip()
+
+
+@pytest.mark.parametrize("delay", [0.05, 1.0])
+def test_ctrl_c_stops_compare_run_system_and_report_with_130(fmu, tmp_path, delay):
+    """The other commands of the one mechanism: each stopped with exit 130, one line."""
+    from cosim.config import make_scenario
+    from cosim.system import build_system_files
+
+    # A system whose experiment lasts long enough to be still running at the signal.
+    ssp, _ = build_system_files(make_scenario("demo", t_end=600.0), fmu.parent, tmp_path)
+    commands = {
+        "compare": ["compare", "--t-end", T_END, "--fmu", str(fmu), "--out-dir", "out"],
+        "system": ["run", "--system", str(ssp), "--out", "system.csv"],
+        "report": ["report", "--basin", "5", "--mc-samples", "4", "--t-end", "10",
+                   "--workers", "0", "--no-progress", "--fmu", str(fmu), "--out-dir", "out"],
+    }
+    for name, args in commands.items():
+        status, err = _command_try(tmp_path, f"{name}-{delay}", args, delay)
+        assert status == 130, (name, status, err[-2000:])
+        assert "Traceback" not in err, (name, err[-2000:])
+        assert re.fullmatch(r"interrupted(: \d+ of \d+ runs in \S+| at t = \S+ s)?",
+                            err.splitlines()[-1]), (name, err)
