@@ -29,7 +29,7 @@ from cosim.plant import PlantError
 from cosim.registry import ControllerFailure, ControllerSpecError
 
 from ..metrics import SETTLING_BAND, compute_metrics
-from .cache import _drop_plant, cached_plant, fmu_digest, release_plants
+from .cache import _drop_plant, fmu_digest, plant_in_use, release_plants
 from .plan import PlannedRun
 from .spec import SweepError, SweepSpecError
 
@@ -103,8 +103,8 @@ def run_batch(batch: list, fmu: bytes, digest: str) -> list:
     out = []
     for index, scenario in batch:
         try:
-            plant = cached_plant(digest, fmu)
-            out.append((index, run_outcome(scenario, plant), ""))
+            with plant_in_use(digest, fmu) as plant:
+                out.append((index, run_outcome(scenario, plant), ""))
         except PlantError as exc:
             _drop_plant(digest)
             out.append((index, None, str(exc)))
