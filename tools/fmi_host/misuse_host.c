@@ -16,31 +16,13 @@
  * Build: gcc -std=c99 -Wall -Wextra -O2 -I <fmpy>/c-code misuse_host.c -o misuse_host -ldl
  */
 
-#include <dlfcn.h>
 #include <stdio.h>
 #include <stdlib.h>
 
 #include "fmi2FunctionTypes.h"
 
-static void *lib;
-
-static void *symbol(const char *name)
-{
-    void *f = dlsym(lib, name);
-    if (!f) {
-        fprintf(stderr, "misuse_host: no %s\n", name);
-        exit(3);
-    }
-    return f;
-}
-
-#define SYM(name) ((name##TYPE *)symbol(#name))
-
-static void report(const char *call, int status)
-{
-    printf("%s %d\n", call, status);
-    fflush(stdout);
-}
+#define HOST_NAME "misuse_host"
+#include "host_common.h"
 
 static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
                    fmi2String category, fmi2String message, ...)

@@ -14,31 +14,13 @@
  * Build: gcc -std=c99 -Wall -Wextra -O2 -I <fmpy>/c-code misuse_host3.c -o misuse_host3 -ldl
  */
 
-#include <dlfcn.h>
 #include <stdio.h>
 #include <stdlib.h>
 
 #include "fmi3FunctionTypes.h"
 
-static void *lib;
-
-static void *symbol(const char *name)
-{
-    void *f = dlsym(lib, name);
-    if (!f) {
-        fprintf(stderr, "misuse_host3: no %s\n", name);
-        exit(3);
-    }
-    return f;
-}
-
-#define SYM(name) ((name##TYPE *)symbol(#name))
-
-static void report(const char *call, int status)
-{
-    printf("%s %d\n", call, status);
-    fflush(stdout);
-}
+#define HOST_NAME "misuse_host3"
+#include "host_common.h"
 
 static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category,
                    fmi3String message)

@@ -18,7 +18,6 @@
  *        status_host.c -o status_host2 -ldl
  */
 
-#include <dlfcn.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -36,25 +35,8 @@
 #define PLATFORM "x86_64-linux"
 #endif
 
-static void *lib;
-
-static void *symbol(const char *name)
-{
-    void *f = dlsym(lib, name);
-    if (!f) {
-        fprintf(stderr, "status_host: %s lacks %s\n", PLATFORM, name);
-        exit(3);
-    }
-    return f;
-}
-
-#define SYM(name) ((name##TYPE *)symbol(#name))
-
-static void report(const char *call, int status)
-{
-    printf("%s %d\n", call, status);
-    fflush(stdout);
-}
+#define HOST_NAME "status_host"
+#include "host_common.h"
 
 #if FMI_VERSION == 2
 static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
