@@ -54,11 +54,9 @@ class SlaveCore:
     # -- the rules -------------------------------------------------------------
 
     def start_value(self, name: str):
-        """The value a variable holds when the slave is made: its start value, or for
-        an output the start value of the parameter that initializes it (else 0.0)."""
-        table = self.TABLE
-        source = table.initial_values.get(name, name)
-        return table.start_values().get(source, 0.0)
+        """The value a variable holds when the slave is made
+        (:meth:`furuta_fmi.variables.VariableTable.start_value`)."""
+        return self.TABLE.start_value(name)
 
     def initial_value_setter(self, name: str, state: str, setter=None):
         """Setter of the initial-value parameter ``name`` that, before initialization

@@ -151,7 +151,12 @@ class VariableTable:
             elif restricted:
                 raise TableError(f"{self.model_identifier}: {v.name!r} follows a variable of "
                                  f"fewer interfaces; those come last (module docstring)")
+        # Made once (the table is frozen): a slave looks them up for every variable.
         object.__setattr__(self, "_by_name", {v.name: v for v in self.variables})
+        object.__setattr__(self, "_initial_values", {
+            v.initializes: v.name for v in self.variables if v.initializes is not None})
+        object.__setattr__(self, "_start_values", {
+            v.name: v.start for v in self.variables if v.start is not None})
 
     def __getitem__(self, name: str) -> Variable:
         try:
@@ -205,7 +210,7 @@ class VariableTable:
     @property
     def initial_values(self) -> dict[str, str]:
         """Initial-value parameter of each state that has one: ``{"theta1": "theta1_0", ...}``."""
-        return {v.initializes: v.name for v in self.variables if v.initializes is not None}
+        return dict(self._initial_values)
 
     @property
     def derivatives(self) -> dict[str, str]:
@@ -219,7 +224,12 @@ class VariableTable:
 
     def start_values(self) -> dict[str, float | int]:
         """Start value of every variable that has one, by name."""
-        return {v.name: v.start for v in self.variables if v.start is not None}
+        return dict(self._start_values)
+
+    def start_value(self, name: str):
+        """The value a variable holds when a slave is made: its start value, or for a
+        state the start value of the parameter that initializes it (else 0.0)."""
+        return self._start_values.get(self._initial_values.get(name, name), 0.0)
 
     def direct_dependencies(self, fmi_version: int, interfaces) -> dict[str, list[str]]:
         """What each output (and, with Model Exchange, each derivative) depends on.
