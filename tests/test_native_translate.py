@@ -1,0 +1,137 @@
+"""The C generator of the native edition (fmu_src.packaging.native.translate / .generate).
+
+Oracles: the Python model itself, bit for bit (the generator keeps its order
+of operations; built with ``-ffp-contract=off`` the C must give the same
+doubles), and the generator's own contract: a construct it does not
+translate is an error naming the file and line.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import random
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from furuta_model import PendulumParameters, advance, dynamics, parameter_names, substep_count
+from fmu_src.packaging.native.generate import generate
+from fmu_src.packaging.native.translate import (DOUBLE, Source, TranslationError, Tuple,
+                                                c_double, translate)
+
+ROOT = Path(__file__).resolve().parents[1]
+FRAMEWORK = ROOT / "fmu_src" / "framework" / "native"
+SEED = 20261217
+N_RANDOM = 3000
+
+
+def _module(tmp_path, name: str, code: str) -> str:
+    """A module ``name`` of ``code`` in ``tmp_path``, importable."""
+    (tmp_path / f"{name}.py").write_text(textwrap.dedent(code))
+    if str(tmp_path) not in sys.path:
+        sys.path.insert(0, str(tmp_path))
+    return name
+
+
+@pytest.mark.parametrize("case, body, construct", [(i, *c) for i, c in enumerate([
+    ("return x ** 2", "the operator Pow"),
+    ("while x > 0.0:\n        x = x - 1.0\n    return x", "the statement While"),
+    ("return [x, x]", "the expression List"),
+    ("return 0.0 < x < 1.0", "a chained comparison"),
+    ("return x.real", "an attribute other than a field of the parameters"),
+    ("return undefined_name", "the name undefined_name"),
+])])
+def test_an_unsupported_construct_names_its_file_and_line(tmp_path, case, body, construct):
+    name = _module(tmp_path, f"unsupported_{case}",
+                   f"def f(x):\n    \"\"\"doc\"\"\"\n    {body}\n")
+    with pytest.raises(TranslationError) as err:
+        translate(Source.of_modules(name), [("f", [DOUBLE])], "m_", "P")
+    message = str(err.value)
+    assert f"{name}.py:3: {construct}" in message and "is not supported" in message
+
+
+def test_a_raise_is_allowed_only_where_a_count_is_returned(tmp_path):
+    name = _module(tmp_path, "raises_in_float", """\
+        def f(x):
+            if x > 1.0:
+                raise ValueError("too big")
+            return x
+        """)
+    with pytest.raises(TranslationError, match=r"raises_in_float\.py:3: raise in a function"):
+        translate(Source.of_modules(name), [("f", [DOUBLE])], "m_", "P")
+
+
+def test_literals_read_back_as_the_same_double():
+    rng = random.Random(SEED)
+    values = [0.1, 1e-9, 2.0, -0.0, 1e300, 5e-324, 0.005, 9.81] + \
+             [rng.uniform(-1, 1) * 10 ** rng.randint(-300, 300) for _ in range(200)]
+    for v in values:
+        text = c_double(v).strip("()")
+        assert float(text) == v and repr(float(text)) == repr(v)
+
+
+def test_the_generated_tables_are_the_models():
+    files = generate()
+    c = files["model.c"]
+    for name in parameter_names():
+        assert f'"{name}"' in c
+    assert "#define MODEL_N_STATES 4" in files["model_config.h"]
+    # the translation keeps Python's grouping: (-2.0) * m2l2 * l2 ... left to right
+    assert "((((((((-2.0) * m2l2) * p->l2) * s2) * c2) * w1) * w2)" in c
+
+
+@pytest.fixture(scope="module")
+def physics(tmp_path_factory):
+    """The generated model.c compiled with gcc -O2 -ffp-contract=off into a ctypes library."""
+    folder = tmp_path_factory.mktemp("generated")
+    for name, text in generate().items():
+        (folder / name).write_text(text)
+    lib = folder / "libmodel.so"
+    subprocess.run(["gcc", "-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Wextra",
+                    "-Werror", "-shared", "-fPIC", "-I", str(folder), "-I", str(FRAMEWORK),
+                    str(folder / "model.c"), "-o", str(lib), "-lm"], check=True)
+    return ctypes.CDLL(str(lib))
+
+
+class _Params(ctypes.Structure):
+    _fields_ = [(name, ctypes.c_double) for name in parameter_names()]
+
+
+def _random_case(rng):
+    p = PendulumParameters(m2=rng.uniform(0.05, 2.0), l1=rng.uniform(0.01, 0.3),
+                           l2=rng.uniform(0.05, 0.6), I1=rng.uniform(1e-4, 1e-2),
+                           I2=rng.uniform(1e-4, 1e-2), c1=rng.uniform(0.0, 0.02),
+                           c2=rng.uniform(0.0, 0.02), g=rng.uniform(1.0, 20.0))
+    x = tuple(rng.uniform(-4.0, 4.0) for _ in range(4))
+    return p, x, rng.uniform(-2.0, 2.0), rng.choice([0.001, 0.005, 0.01, 0.0123, 0.035, 0.1])
+
+
+def test_the_generated_physics_equals_the_python_bit_for_bit(physics):
+    rng = random.Random(SEED)
+    D4, D1 = ctypes.c_double * 4, ctypes.c_double * 1
+    for _ in range(N_RANDOM):
+        p, x, tau, h = _random_case(rng)
+        cp = _Params(*(getattr(p, n) for n in parameter_names()))
+        out, dx = D4(), D4()
+        physics.model_advance(D4(*x), D1(tau), ctypes.byref(cp), ctypes.c_double(h), out)
+        physics.model_derivatives(D4(*x), D1(tau), ctypes.byref(cp), dx)
+        assert tuple(out) == advance(x, tau, p, h)
+        assert tuple(dx) == dynamics(x, tau, p)
+
+
+def test_the_generated_substep_rule_is_the_pythons(physics):
+    physics.model_substep_count.restype = ctypes.c_longlong
+    physics.model_substep_count.argtypes = [ctypes.c_double]
+    for step in (0.005, 0.01, 0.035, 0.0050000001, 1e-6, 12.3, 0.7 * 3):
+        assert physics.model_substep_count(step) == substep_count(step)
+    for bad in (0.0, -1.0, float("inf"), float("nan")):
+        assert physics.model_substep_count(bad) == -1  # Python raises ValueError
+
+
+def test_the_entry_points_are_typed_as_the_framework_calls_them():
+    source = Source.of_modules("furuta_model.dynamics", "furuta_model.integrator")
+    fns, _ = translate(source, [("dynamics", [Tuple(4), DOUBLE, "params"])], "f_", "P")
+    assert fns[0].result == Tuple(4)
