@@ -6,10 +6,13 @@ STAMP  := $(VENV)/.installed
 FMU    := build/FurutaPendulum.fmu
 FMUS   := $(FMU) build/SmcAnnController.fmu
 FMU3   := build/fmi3/FurutaPendulum.fmu
+# The native edition (C generated from the model, every platform): FMI 2.0 and 3.0.
+NATIVE := build/native/FurutaPendulum.fmu build/native/fmi3/FurutaPendulum.fmu
 SYSTEMS := build/FurutaClosedLoop.ssp build/FurutaClosedLoop/OspSystemStructure.xml
 FMU_SOURCES := $(wildcard fmu_src/embedded/*.py fmu_src/embedded/furuta_model/*.py \
                  fmu_src/framework/*.py fmu_src/models/*.py fmu_src/models/*/* \
-                 fmu_src/packaging/*.py fmu_src/packaging/native_loader/* controllers/*.py)
+                 fmu_src/packaging/*.py fmu_src/packaging/native_loader/* controllers/*.py \
+                 fmu_src/framework/native/* fmu_src/packaging/native/*.py)
 
 .PHONY: all venv fmu demo animate test mutate bench report crosscheck clean
 
@@ -24,10 +27,10 @@ $(STAMP): pyproject.toml
 	$(PY) tools/ecos_run_bits.py
 	touch $@
 
-fmu: $(FMUS) $(SYSTEMS) $(FMU3)
+fmu: $(FMUS) $(SYSTEMS) $(FMU3) $(NATIVE)
 
 # One build makes every FMU (grouped target), then the two system files of them.
-$(FMUS) $(FMU3) &: $(STAMP) $(FMU_SOURCES)
+$(FMUS) $(FMU3) $(NATIVE) &: $(STAMP) $(FMU_SOURCES)
 	$(PY) -m fmu_src.packaging.build --dest build
 
 $(SYSTEMS) &: $(FMUS) $(wildcard cosim/system/*.py) cosim/config.py
@@ -50,7 +53,7 @@ results/compare.gif: $(DEMO_CSVS)
 
 # The venv holds the Python prerequisites; the rest (gcc, unshare, other
 # CPythons, ...) is checked first: with CI=true a missing one stops here.
-test: $(FMUS) $(SYSTEMS) $(FMU3)
+test: $(FMUS) $(SYSTEMS) $(FMU3) $(NATIVE)
 	$(PY) tools/check_test_prerequisites.py
 	$(PY) -m pytest
 

@@ -31,7 +31,8 @@ def simulate(scenario, fmu: str | Path | None = None, backend: str = "fmu", *,
         ``fmu``: the FMU through fmpy; ``python``: the same slave class
         in-process, without FMI (``fmu`` is not used).
     interface : {"co-simulation", "model-exchange"}
-        ``model-exchange``: the FMI 3.0 FMU's Model Exchange interface,
+        ``model-exchange``: the FMU's Model Exchange interface (FMI 3.0, or a
+        native edition's FMI 2.0),
         integrated in the master with CVode at relative tolerance ``rtol``.
 
     Returns

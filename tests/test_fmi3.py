@@ -556,7 +556,7 @@ def test_cli_model_exchange_run_is_close_to_co_simulation(fmu3, tmp_path):
 
 
 @pytest.mark.parametrize("args,expected", [
-    (("--interface", "model-exchange"), "FMI 3.0"),                 # the FMI 2 default FMU
+    (("--interface", "model-exchange"), "no Model Exchange interface"),  # the default FMU
     (("--rtol", "1e-8"), "rtol applies to the model-exchange interface only"),
     (("--interface", "model-exchange", "--backend", "python"),
      "the model-exchange interface needs the fmu backend"),

@@ -166,8 +166,9 @@ def _add_run_parser(sub) -> None:
     run.add_argument("--out", type=Path, default=None,
                      help="CSV path (default results/<controller>.csv)")
     run.add_argument("--interface", choices=INTERFACES, default="co-simulation",
-                     help="model-exchange: integrate the FMI 3.0 plant's Model Exchange "
-                          "interface in the master with CVode (torque held over each step)")
+                     help="model-exchange: integrate the plant's Model Exchange interface "
+                          "in the master with CVode (torque held over each step); needs an "
+                          "FMU that has one (build/fmi3/ or build/native/)")
     run.add_argument("--rtol", type=float, default=None, metavar="R",
                      help="with --interface model-exchange: CVode's relative tolerance "
                           "(default 1e-10)")

@@ -27,7 +27,7 @@ def _fmi2_dispatch(env, instance, status, category, message) -> None:
 
 
 class FmuInstance(_Instance):
-    """An FMI 2.0 CS instance of the FMU at ``fmu_path``.
+    """An FMI 2.0 instance of the FMU at ``fmu_path``, Co-Simulation by default.
 
     Parameters
     ----------
@@ -37,27 +37,38 @@ class FmuInstance(_Instance):
         Receives the FMU's log messages; default :func:`stderr_log`.
     required : iterable of str
         Variable names the FMU must have (checked before instantiation).
+    interface : str, optional
+        ``"co-simulation"`` or ``"model-exchange"`` (for
+        :mod:`cosim.plant.model_exchange`, which integrates it; ``do_step`` is
+        then not available).
     """
 
     _FMI = "fmi2"
     _PORT = RealPort
 
-    def __init__(self, fmu_path, instance_name: str, log=stderr_log, required=()):
-        from fmpy.fmi2 import FMU2Slave
+    def __init__(self, fmu_path, instance_name: str, log=stderr_log, required=(),
+                 interface: str = "co-simulation"):
+        from fmpy.fmi2 import FMU2Model, FMU2Slave
 
+        if interface not in ("co-simulation", "model-exchange"):
+            raise ValueError(f"unknown interface {interface!r}")
+        self.interface = interface
         fmu_path, md = self._open(fmu_path, instance_name, log)
-        if md.coSimulation is None:
-            raise FmuError(f"{fmu_path} has no Co-Simulation interface")
+        part = md.coSimulation if interface == "co-simulation" else md.modelExchange
+        if part is None:
+            raise FmuError(f"{fmu_path} has no {interface.replace('-', ' ').title()} interface")
         self._check_required(fmu_path, required)
         self._callbacks = self._make_callbacks()
+        cls = FMU2Slave if interface == "co-simulation" else FMU2Model
         self._instantiate(
             fmu_path,
-            lambda folder: FMU2Slave(guid=md.guid, unzipDirectory=folder,
-                                     modelIdentifier=md.coSimulation.modelIdentifier,
-                                     instanceName=instance_name),
+            lambda folder: cls(guid=md.guid, unzipDirectory=folder,
+                               modelIdentifier=part.modelIdentifier,
+                               instanceName=instance_name),
             lambda slave: slave.instantiate(callbacks=self._callbacks, loggingOn=True))
-        self._do_step = self.dll.fmi2DoStep
-        self._step_args = (1,)  # noSetFMUStatePriorToCurrentPoint: no rollback
+        if interface == "co-simulation":
+            self._do_step = self.dll.fmi2DoStep
+            self._step_args = (1,)  # noSetFMUStatePriorToCurrentPoint: no rollback
 
     def _make_callbacks(self):
         """The FMU's callbacks: its messages reach this instance's logger (see _fmi2_dispatch)."""

@@ -1,4 +1,4 @@
-"""The plant's FMI 3.0 Model Exchange interface, integrated inside the master.
+"""The plant's Model Exchange interface (FMI 2.0 or 3.0), integrated inside the master.
 
 :class:`ModelExchangePlant` is a plant driver (:class:`cosim.plant.PlantDriver`):
 between two communication points it integrates the FMU's continuous states with fmpy's CVode (SUNDIALS, BDF, the relative tolerance
@@ -18,7 +18,8 @@ import math
 
 from furuta_model import PendulumParameters, PendulumState
 
-from cosim.fmu import FmuError, Fmu3Instance, fmi_version, stderr_log
+from cosim.fmu import (FmuError, FmuInstance, Fmu3Instance, fmi_version, model_description,
+                       stderr_log)
 
 from .driver import OUTPUT_NAMES, REQUIRED_NAMES, PlantDriver, PlantSettingError
 
@@ -43,8 +44,9 @@ class ModelExchangePlant(PlantDriver):
     Parameters
     ----------
     fmu_path : str or Path
-        An FMI 3.0 plant FMU with a Model Exchange interface
-        (``build/fmi3/FurutaPendulum.fmu``).
+        A plant FMU with a Model Exchange interface: FMI 3.0
+        (``build/fmi3/FurutaPendulum.fmu``, ``build/native/fmi3/FurutaPendulum.fmu``)
+        or FMI 2.0 (``build/native/FurutaPendulum.fmu``).
     instance_name : str
     log : callable(instance, status, category, message), optional
     relative_tolerance : float, optional
@@ -54,7 +56,8 @@ class ModelExchangePlant(PlantDriver):
     Raises
     ------
     cosim.plant.PlantSettingError
-        If the FMU is not FMI 3.0, or ``relative_tolerance`` is not finite and in (0, 1).
+        If the FMU has no Model Exchange interface (the FMI 2.0 pythonfmu
+        edition), or ``relative_tolerance`` is not finite and in (0, 1).
     cosim.fmu.FmuError
         If the FMU has no Model Exchange interface.
     """
@@ -66,15 +69,19 @@ class ModelExchangePlant(PlantDriver):
         if not (math.isfinite(relative_tolerance) and 0.0 < relative_tolerance < 1.0):
             raise PlantSettingError(f"relative tolerance must be in (0, 1), got "
                                     f"{relative_tolerance!r}")
-        version = fmi_version(fmu_path)
-        if not version.startswith("3."):
-            raise PlantSettingError(f"Model Exchange needs an FMI 3.0 FMU "
-                                    f"(build/fmi3/FurutaPendulum.fmu); {fmu_path} is FMI "
-                                    f"{version}")
+        if model_description(fmu_path).modelExchange is None:
+            raise PlantSettingError(
+                f"{fmu_path} has no Model Exchange interface; these FMUs have one: "
+                f"build/fmi3/FurutaPendulum.fmu, build/native/FurutaPendulum.fmu, "
+                f"build/native/fmi3/FurutaPendulum.fmu")
+        self.fmi3 = fmi_version(fmu_path).startswith("3.")
         self.relative_tolerance = relative_tolerance
-        self.attach(Fmu3Instance(fmu_path, instance_name, log, interface="model-exchange",
-                                 required=REQUIRED_NAMES))
+        instance = Fmu3Instance if self.fmi3 else FmuInstance
+        self.attach(instance(fmu_path, instance_name, log, interface="model-exchange",
+                             required=REQUIRED_NAMES))
         self._solver = None
+        self._derivatives_call = ("fmi3GetContinuousStateDerivatives" if self.fmi3
+                                  else "fmi2GetDerivatives")
 
     def initialize(self, params: PendulumParameters, x0: PendulumState,
                    start_time: float = 0.0) -> None:
@@ -85,11 +92,15 @@ class ModelExchangePlant(PlantDriver):
         m = self._fmu.slave
         m.setTime(start_time)
         # The plant has no events: one update settles the discrete states.
-        m.updateDiscreteStates()
+        if self.fmi3:
+            m.updateDiscreteStates()
+        else:
+            m.newDiscreteStates()
         m.enterContinuousTimeMode()
         self._solver = CVodeSolver(
             nx=len(OUTPUT_NAMES), nz=0, get_x=m.getContinuousStates,
-            set_x=m.setContinuousStates, get_dx=m.getContinuousStateDerivatives,
+            set_x=m.setContinuousStates,
+            get_dx=m.getContinuousStateDerivatives if self.fmi3 else m.getDerivatives,
             get_z=m.getEventIndicators, get_nominals=m.getNominalsOfContinuousStates,
             set_time=m.setTime, input=_NoInput(), startTime=start_time,
             relativeTolerance=self.relative_tolerance, maxNumSteps=_MAX_STEPS_PER_INTERVAL)
@@ -105,11 +116,11 @@ class ModelExchangePlant(PlantDriver):
         try:
             _, _, t_end = solver.step(t, t + h)
         except RuntimeError as exc:  # CVode's failure (e.g. non-finite derivatives)
-            self._fmu.check("fmi3GetContinuousStateDerivatives", 0)
+            self._fmu.check(self._derivatives_call, 0)
             self._fmu.last_message = str(exc)
             return False
         self._fmu.slave.setTime(t_end)
-        self._fmu.check("fmi3GetContinuousStateDerivatives", 0)
+        self._fmu.check(self._derivatives_call, 0)
         return True
 
     def reset(self) -> None:

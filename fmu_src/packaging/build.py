@@ -10,6 +10,10 @@ edition                         FMI      slave (``fmu_src/embedded/``)
 ``SmcAnnController.fmu``        2.0 CS   ``smc_ann_controller_slave``
 ``fmi3/FurutaPendulum.fmu``     3.0      ``furuta_pendulum_fmi3_slave``
                                 CS + ME  (pythonfmu3)
+``native/FurutaPendulum.fmu``   2.0      none: C generated from ``furuta_model``
+                                CS + ME  (:mod:`fmu_src.packaging.native`)
+``native/fmi3/FurutaPendulum``  3.0      the same
+``.fmu``                        CS + ME
 ==============================  =======  ====================================
 
 Each FMU embeds its slave, the framework :mod:`furuta_fmi` (with the adapter
@@ -21,7 +25,9 @@ that can load the exporter's binary.
 The stages, in a temporary folder next to the target:
 
 1. the exporter (pythonfmu or pythonfmu3) builds the archive, which is read
-   into memory (:mod:`fmu_src.packaging.archive`);
+   into memory (:mod:`fmu_src.packaging.archive`); for a native edition,
+   :func:`fmu_src.packaging.native.native_members` writes the modelDescription
+   from the table, generates the C model and compiles it for every platform;
 2. the steps change its members in order: the modelDescription completed
    from the table (units, dependencies, initial unknowns, exact start values:
    :mod:`~fmu_src.packaging.annotate`, :mod:`~fmu_src.packaging.complete_fmi3`), its
@@ -49,6 +55,7 @@ from .archive import MODEL_DESCRIPTION, read_members, write_fmu
 from .complete_fmi3 import complete_fmi3_model_description, stamp_content_token
 from .generation_date import date_and_time, set_generation_date, source_epoch
 from .isolate import isolate_modules
+from .native import native_members
 from .native_loader import install_loader
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -76,6 +83,7 @@ class Edition:
     packages: tuple     #: embedded packages the model needs besides furuta_fmi and furuta_fmus
     subfolder: str      #: where in the build folder the FMU goes ("" for the top)
     interfaces: tuple   #: the FMI interfaces the FMU offers
+    native: bool = False  #: C generated from the model (no slave, no Python at run time)
 
     @property
     def table(self):
@@ -98,6 +106,9 @@ EDITIONS = (
             "", (CO_SIMULATION,)),
     Edition("FurutaPendulum", 3, "furuta_pendulum_fmi3_slave", ("furuta_model",), "fmi3",
             (CO_SIMULATION, MODEL_EXCHANGE)),
+    Edition("FurutaPendulum", 2, "", (), "native", (CO_SIMULATION, MODEL_EXCHANGE), native=True),
+    Edition("FurutaPendulum", 3, "", (), "native/fmi3", (CO_SIMULATION, MODEL_EXCHANGE),
+            native=True),
 )
 
 #: pythonfmu's and pythonfmu3's options.  For FMI 3.0, needsCompletedIntegratorStep
@@ -228,11 +239,15 @@ def build(edition: Edition, dest: Path, tree: Path, root: Path = ROOT) -> Path:
     target = edition.target(dest)
     target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=target.parent, prefix=".build-") as tmp:
-        members = export(edition, tree, Path(tmp))
-        members = complete_description(edition, members)
-        members = date_description(members, root)
-        members = isolate_modules(members)
-        members = install_loader(members, edition.model, fmi=edition.fmi_version)
+        if edition.native:
+            members = native_members(edition.table, edition.fmi_version, root)
+            members = date_description(members, root)
+        else:
+            members = export(edition, tree, Path(tmp))
+            members = complete_description(edition, members)
+            members = date_description(members, root)
+            members = isolate_modules(members)
+            members = install_loader(members, edition.model, fmi=edition.fmi_version)
         members = add_documentation(edition, root, members)
         stamp = stamp_guid if edition.fmi_version == 2 else stamp_content_token
         write_fmu(stamp(members), target)
@@ -253,8 +268,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="output folder (default: build)")
     parser.add_argument("--only", choices=[e.name for e in EDITIONS], action="append",
                         help="build only this FMU (repeatable; default: all)")
+    parser.add_argument("--root", type=Path, default=ROOT,
+                        help="the source tree to build from (default: this checkout)")
     args = parser.parse_args(argv)
-    for path in build_editions(args.dest, args.only):
+    for path in build_editions(args.dest, args.only, args.root.resolve()):
         print(path)
     return 0
 
