@@ -15,7 +15,15 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* The standard's header declares two callbacks without a prototype, `()`. */
+#if defined(__clang__)
+#pragma clang diagnostic push
+#pragma clang diagnostic ignored "-Wstrict-prototypes"
+#endif
 #include "fmi3Functions.h"
+#if defined(__clang__)
+#pragma clang diagnostic pop
+#endif
 #include "instance.h"
 
 #define ME_MODES (IN(MODE_INITIALIZATION) | IN(MODE_EVENT) | IN(MODE_CONTINUOUS) \
