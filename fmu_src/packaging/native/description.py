@@ -17,11 +17,10 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 
-from furuta_fmi import AUTHOR, LICENSE
-from furuta_fmi.units import UNIT_DEFINITIONS
-from furuta_fmi.variables import INTERFACES
-
 from ..annotate import start_text
+
+# The framework's facts (author, units, interfaces) are imported from the tree the
+# build staged (fmu_src.packaging.build.use_tree), when a description is written.
 
 GENERATION_TOOL = "furuta-smc-ann native edition (fmu_src.packaging.native)"
 #: The log categories of every edition (as pythonfmu's).
@@ -45,6 +44,9 @@ def _category_description(name: str, version: int) -> str:
 
 
 def _root(table, version: int, date: str, capabilities) -> ET.Element:
+    from furuta_fmi import AUTHOR, LICENSE
+    from furuta_fmi.variables import INTERFACES
+
     start, stop, step = table.default_experiment
     attrs = {"fmiVersion": f"{version}.0", "modelName": table.model_identifier}
     attrs["guid" if version == 2 else "instantiationToken"] = UNSTAMPED
@@ -59,6 +61,9 @@ def _root(table, version: int, date: str, capabilities) -> ET.Element:
 
 
 def _units(root, table, version):
+    from furuta_fmi.units import UNIT_DEFINITIONS
+    from furuta_fmi.variables import INTERFACES
+
     units = sorted({v.unit for v in table.edition(version, INTERFACES) if v.unit})
     defs = ET.SubElement(root, "UnitDefinitions")
     for unit in units:
@@ -78,6 +83,8 @@ def _log_and_experiment(root, version, experiment):
 
 def fmi2_model_description(table, date: str, sources) -> bytes:
     """FMI 2.0 modelDescription.xml (CS + ME) of ``table``'s native edition."""
+    from furuta_fmi.variables import INTERFACES
+
     caps = {"canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true"}
     root, common, experiment = _root(table, 2, date, caps)
     for interface, extra in (("ModelExchange", {"completedIntegratorStepNotNeeded": "true"}),
@@ -132,6 +139,8 @@ def fmi2_model_description(table, date: str, sources) -> bytes:
 
 def fmi3_model_description(table, date: str) -> bytes:
     """FMI 3.0 modelDescription.xml (CS + ME) of ``table``'s native edition."""
+    from furuta_fmi.variables import INTERFACES
+
     caps = {"canGetAndSetFMUState": "true", "canSerializeFMUState": "true"}
     root, common, experiment = _root(table, 3, date, caps)
     ET.SubElement(root, "ModelExchange", {**common, "needsCompletedIntegratorStep": "false"})
