@@ -17,7 +17,8 @@ Refusal rules (each a message, "" when the call can be taken):
 * a ``currentCommunicationPoint`` that is not the FMU's time;
 * an input ``tau`` that is not finite.
 
-A step whose state would become non-finite is discarded, the state kept.
+A step whose state would become non-finite is discarded, the state kept
+(also when an RK4 stage reaches an infinite angle, where ``math.sin`` raises).
 """
 
 from __future__ import annotations
@@ -37,6 +38,9 @@ MAX_SUBSTEPS_PER_STEP = 1_000_000
 
 _INITIAL_VALUES = tuple(TABLE.initial_values[name] for name in PendulumState._fields)
 _NAN = float("nan")
+# What Python's math raises on a non-finite or overflowing argument (sin(inf),
+# cos(inf)) where IEEE arithmetic, and the native edition's C, give inf or NaN.
+_NON_FINITE_ERRORS = (ValueError, ArithmeticError)
 
 
 def step_problem(current_time: float, step_size: float, own_time: float, tau: float) -> str:
@@ -90,8 +94,11 @@ class PlantModel:
         return step_problem(current_time, step_size, self.own_time, self.tau)
 
     def advance_model(self, current_time, step_size) -> str:
-        x = advance((self.theta1, self.theta2, self.omega1, self.omega2),
-                    self.tau, self._params, step_size)
+        try:
+            x = advance((self.theta1, self.theta2, self.omega1, self.omega2),
+                        self.tau, self._params, step_size)
+        except _NON_FINITE_ERRORS:  # math.sin(inf) raises where C's sin gives NaN
+            x = (_NAN,)
         if not all(math.isfinite(v) for v in x):
             return (f"state became non-finite in the step from t = {current_time!r} s "
                     f"(tau = {self.tau!r} N.m); step discarded, state kept")
@@ -123,8 +130,12 @@ class PlantModel:
         return "", params
 
     def derivatives(self, params: PendulumParameters) -> list:
-        """dx/dt at the current state and input for ``params``."""
-        return list(dynamics(self.state(), self.tau, params))
+        """dx/dt at the current state and input for ``params`` (NaN where the state
+        is not finite, as in C)."""
+        try:
+            return list(dynamics(self.state(), self.tau, params))
+        except _NON_FINITE_ERRORS:
+            return [_NAN] * len(_INITIAL_VALUES)
 
 
 __all__ = ["MAX_SUBSTEPS_PER_STEP", "PlantModel", "read_setup", "step_problem"]
