@@ -122,6 +122,7 @@ static int load(const char *path, Fmi2 *f)
     if (!f->lib) {
         const char *why = host_dlerror();
         fail("cannot load the FMU's binary %s: %s", path, why);
+        explain_load_failure(path);
         if (strstr(why, "undefined symbol: Py") || strstr(why, "undefined symbol: _Py"))
             fail("this is a bare pythonfmu binary (no native loader): it is not linked to "
                  "libpython and needs the Python interpreter's shared library already loaded "
@@ -215,7 +216,7 @@ int main(int argc, char **argv)
         goto done;
     }
     if (binary_path(&e, HOST_FMI2_PLATFORM, path, sizeof path) != 0) goto done;
-    if (load(path, &f) != 0) {
+    if (binary_missing(path, host_platform(e.platform, HOST_FMI2_PLATFORM)) || load(path, &f) != 0) {
         status = EXIT_LOAD;
         goto done;
     }

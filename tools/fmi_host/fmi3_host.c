@@ -68,6 +68,7 @@ static int load(const char *path, Fmi3 *f)
     f->lib = host_dlopen(path);
     if (!f->lib) {
         fail("cannot load the FMU's binary %s: %s", path, host_dlerror());
+        explain_load_failure(path);
         return -1;
     }
     for (i = 0; i < sizeof names / sizeof names[0]; i++) {
@@ -166,7 +167,7 @@ int main(int argc, char **argv)
         goto done;
     }
     if (binary_path(&e, HOST_FMI3_PLATFORM, path, sizeof path) != 0) goto done;
-    if (load(path, &f) != 0) {
+    if (binary_missing(path, host_platform(e.platform, HOST_FMI3_PLATFORM)) || load(path, &f) != 0) {
         status = EXIT_LOAD;
         goto done;
     }

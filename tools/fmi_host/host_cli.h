@@ -501,6 +501,25 @@ static int binary_path(const Experiment *e, const char *compiled_in, char *out, 
     return 0;
 }
 
+/* Before loading: the binary exists?  After a failed load: which DLLs it lacks. */
+static int binary_missing(const char *path, const char *platform)
+{
+    if (host_is_file(path)) return 0;
+    fail("the FMU has no binary %s: no platform %s in it (--platform DIR or "
+         "FMI_HOST_PLATFORM chooses another binaries folder)", path, platform);
+    return 1;
+}
+
+static void explain_load_failure(const char *path)
+{
+    char missing[512];
+    host_missing_imports(path, missing, sizeof missing);
+    if (missing[0])
+        fail("the DLLs it needs that cannot be found: %s%s", missing,
+             strstr(missing, "python") ? " (a pythonfmu binary: it needs that CPython's "
+                                         "DLL on PATH or beside it)" : "");
+}
+
 /* The torque held over [t_k, t_k + h), from the outputs y at t_k (see the header). */
 static double torque(const Experiment *e, long k, const double *y)
 {

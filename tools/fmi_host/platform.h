@@ -79,10 +79,35 @@ static const char *host_dlerror(void)
     len = strlen(text);
     while (len && (text[len - 1] == '\n' || text[len - 1] == '\r' || text[len - 1] == ' '))
         text[--len] = '\0';
-    if (code == ERROR_MOD_NOT_FOUND)
-        snprintf(text + len, sizeof text - len,
-                 " (the file, or a DLL it depends on, was not found)");
     return text;
+}
+
+/* After ERROR_MOD_NOT_FOUND on an existing file: the DLLs it imports that cannot be
+ * loaded, in out ("python3.dll, ..."); the image is mapped without resolving its
+ * imports and its import directory walked.  Empty if none is found missing. */
+static void host_missing_imports(const char *path, char *out, size_t n)
+{
+    HMODULE image = LoadLibraryExA(path, NULL, DONT_RESOLVE_DLL_REFERENCES);
+    const unsigned char *base = (const unsigned char *)image;
+    const IMAGE_NT_HEADERS *nt;
+    const IMAGE_DATA_DIRECTORY *dir;
+    const IMAGE_IMPORT_DESCRIPTOR *d;
+    size_t k = 0;
+    out[0] = '\0';
+    if (!image) return;
+    nt = (const IMAGE_NT_HEADERS *)(base + ((const IMAGE_DOS_HEADER *)base)->e_lfanew);
+    dir = &nt->OptionalHeader.DataDirectory[IMAGE_DIRECTORY_ENTRY_IMPORT];
+    for (d = (const IMAGE_IMPORT_DESCRIPTOR *)(base + dir->VirtualAddress);
+         dir->VirtualAddress && d->Name; d++) {
+        const char *name = (const char *)(base + d->Name);
+        HMODULE dep = LoadLibraryExA(name, NULL, DONT_RESOLVE_DLL_REFERENCES);
+        if (dep) {
+            FreeLibrary(dep);
+        } else if (k + strlen(name) + 3 < n) {
+            k += (size_t)snprintf(out + k, n - k, "%s%s", k ? ", " : "", name);
+        }
+    }
+    FreeLibrary(image);
 }
 
 /* The absolute path of an existing file or folder; -1 (errno set) if there is none. */
@@ -159,8 +184,22 @@ static int host_fullpath(const char *path, char *out, size_t n)
     return 0;
 }
 
+static void host_missing_imports(const char *path, char *out, size_t n)
+{
+    (void)path;
+    if (n) out[0] = '\0'; /* dlerror() names the missing library itself */
+}
+
 static void host_binary_stdout(void) {}
 #endif
+
+/* Is path an existing file (not a folder)? */
+static int host_is_file(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    if (f) fclose(f);
+    return f != NULL;
+}
 
 /* The binaries subfolder to load from: option (--platform DIR) if given, else
  * $FMI_HOST_PLATFORM if set and not empty, else the compiled-in default. */
