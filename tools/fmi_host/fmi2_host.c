@@ -151,7 +151,8 @@ static int check(const char *what, fmi2Status s)
 
 static int initialize(const Fmi2 *f, fmi2Component c, const Experiment *e)
 {
-    return check("fmi2SetupExperiment", f->SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0)) ||
+    return check("fmi2SetupExperiment",
+                 f->SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0)) ||
            check("fmi2EnterInitializationMode", f->EnterInitializationMode(c)) ||
            (e->n_start && check("fmi2SetReal (start values)",
                                 f->SetReal(c, e->start_vr, e->n_start, e->start_value))) ||
@@ -216,7 +217,8 @@ int main(int argc, char **argv)
         goto done;
     }
     if (binary_path(&e, HOST_FMI2_PLATFORM, path, sizeof path) != 0) goto done;
-    if (binary_missing(path, host_platform(e.platform, HOST_FMI2_PLATFORM)) || load(path, &f) != 0) {
+    if (binary_missing(path, host_platform(e.platform, HOST_FMI2_PLATFORM)) ||
+        load(path, &f) != 0) {
         status = EXIT_LOAD;
         goto done;
     }

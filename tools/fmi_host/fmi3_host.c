@@ -167,7 +167,8 @@ int main(int argc, char **argv)
         goto done;
     }
     if (binary_path(&e, HOST_FMI3_PLATFORM, path, sizeof path) != 0) goto done;
-    if (binary_missing(path, host_platform(e.platform, HOST_FMI3_PLATFORM)) || load(path, &f) != 0) {
+    if (binary_missing(path, host_platform(e.platform, HOST_FMI3_PLATFORM)) ||
+        load(path, &f) != 0) {
         status = EXIT_LOAD;
         goto done;
     }

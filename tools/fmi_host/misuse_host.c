@@ -16,6 +16,8 @@
  * Build: gcc -std=c99 -Wall -Wextra -O2 -I <fmpy>/c-code misuse_host.c -o misuse_host -ldl
  */
 
+#include "platform.h"
+
 #include <stdio.h>
 #include <stdlib.h>
 
@@ -63,15 +65,17 @@ int main(int argc, char **argv)
         return 2;
     }
     char path[4096];
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", argv[1], argv[2]);
+    snprintf(path, sizeof path,
+             "%s" HOST_SEP "binaries" HOST_SEP "%s" HOST_SEP "%s" HOST_LIB_SUFFIX, argv[1],
+             host_platform(NULL, HOST_FMI2_PLATFORM), argv[2]);
     snprintf(resources, sizeof resources, "file://%s/resources", argv[1]);
     guid = argv[3];
     fmi2ValueReference tau = (fmi2ValueReference)strtoul(argv[4], NULL, 10);
     fmi2ValueReference theta1 = (fmi2ValueReference)strtoul(argv[5], NULL, 10);
     fmi2ValueReference unknown = 999999;
-    lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    lib = host_dlopen(path);
     if (!lib) {
-        fprintf(stderr, "misuse_host: %s\n", dlerror());
+        fprintf(stderr, "misuse_host: %s\n", host_dlerror());
         return 3;
     }
     fmi2GetRealTYPE *get = SYM(fmi2GetReal);

@@ -14,6 +14,8 @@
  * Build: gcc -std=c99 -Wall -Wextra -O2 -I <fmpy>/c-code misuse_host3.c -o misuse_host3 -ldl
  */
 
+#include "platform.h"
+
 #include <stdio.h>
 #include <stdlib.h>
 
@@ -65,15 +67,17 @@ int main(int argc, char **argv)
         return 2;
     }
     char path[4096];
-    snprintf(path, sizeof path, "%s/binaries/x86_64-linux/%s.so", argv[1], argv[2]);
+    snprintf(path, sizeof path,
+             "%s" HOST_SEP "binaries" HOST_SEP "%s" HOST_SEP "%s" HOST_LIB_SUFFIX, argv[1],
+             host_platform(NULL, HOST_FMI3_PLATFORM), argv[2]);
     snprintf(resources, sizeof resources, "%s/resources/", argv[1]);
     token = argv[3];
     fmi3ValueReference input = (fmi3ValueReference)strtoul(argv[4], NULL, 10);
     fmi3ValueReference output = (fmi3ValueReference)strtoul(argv[5], NULL, 10);
     fmi3ValueReference unknown = 999999;
-    lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    lib = host_dlopen(path);
     if (!lib) {
-        fprintf(stderr, "misuse_host3: %s\n", dlerror());
+        fprintf(stderr, "misuse_host3: %s\n", host_dlerror());
         return 3;
     }
     fmi3GetFloat64TYPE *get = SYM(fmi3GetFloat64);

@@ -51,12 +51,12 @@ typedef HMODULE host_lib;
 
 /* LOAD_WITH_ALTERED_SEARCH_PATH: the DLLs the binary depends on are looked for in
  * its own folder first, as dlopen does with an $ORIGIN rpath. */
-static host_lib host_dlopen(const char *path)
+static inline host_lib host_dlopen(const char *path)
 {
     return LoadLibraryExA(path, NULL, LOAD_WITH_ALTERED_SEARCH_PATH);
 }
 
-static void *host_dlsym(host_lib lib, const char *name)
+static inline void *host_dlsym(host_lib lib, const char *name)
 {
     FARPROC f = GetProcAddress(lib, name);
     void *p;
@@ -64,10 +64,10 @@ static void *host_dlsym(host_lib lib, const char *name)
     return p;
 }
 
-static void host_dlclose(host_lib lib) { FreeLibrary(lib); }
+static inline void host_dlclose(host_lib lib) { FreeLibrary(lib); }
 
 /* The reason of the last failed host_dlopen / host_dlsym, as dlerror(). */
-static const char *host_dlerror(void)
+static inline const char *host_dlerror(void)
 {
     static char text[600];
     DWORD code = GetLastError();
@@ -85,7 +85,7 @@ static const char *host_dlerror(void)
 /* After ERROR_MOD_NOT_FOUND on an existing file: the DLLs it imports that cannot be
  * loaded, in out ("python3.dll, ..."); the image is mapped without resolving its
  * imports and its import directory walked.  Empty if none is found missing. */
-static void host_missing_imports(const char *path, char *out, size_t n)
+static inline void host_missing_imports(const char *path, char *out, size_t n)
 {
     HMODULE image = LoadLibraryExA(path, NULL, DONT_RESOLVE_DLL_REFERENCES);
     const unsigned char *base = (const unsigned char *)image;
@@ -111,7 +111,7 @@ static void host_missing_imports(const char *path, char *out, size_t n)
 }
 
 /* The absolute path of an existing file or folder; -1 (errno set) if there is none. */
-static int host_fullpath(const char *path, char *out, size_t n)
+static inline int host_fullpath(const char *path, char *out, size_t n)
 {
     if (!_fullpath(out, path, n)) {
         errno = ENAMETOOLONG;
@@ -125,7 +125,7 @@ static int host_fullpath(const char *path, char *out, size_t n)
 }
 
 /* stdout without "\n" -> "\r\n": the CSV is byte for byte that of the other systems. */
-static void host_binary_stdout(void) { _setmode(_fileno(stdout), _O_BINARY); }
+static inline void host_binary_stdout(void) { _setmode(_fileno(stdout), _O_BINARY); }
 
 #else /* POSIX */
 #include <dlfcn.h>
@@ -162,17 +162,20 @@ typedef void *host_lib;
 #endif
 
 /* RTLD_NOW: an unresolved symbol is reported when loading, not as a crash mid-run. */
-static host_lib host_dlopen(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
-static void *host_dlsym(host_lib lib, const char *name) { return dlsym(lib, name); }
-static void host_dlclose(host_lib lib) { dlclose(lib); }
+static inline host_lib host_dlopen(const char *path)
+{
+    return dlopen(path, RTLD_NOW | RTLD_LOCAL);
+}
+static inline void *host_dlsym(host_lib lib, const char *name) { return dlsym(lib, name); }
+static inline void host_dlclose(host_lib lib) { dlclose(lib); }
 
-static const char *host_dlerror(void)
+static inline const char *host_dlerror(void)
 {
     const char *why = dlerror();
     return why ? why : "(no reason given)";
 }
 
-static int host_fullpath(const char *path, char *out, size_t n)
+static inline int host_fullpath(const char *path, char *out, size_t n)
 {
     char buf[PATH_MAX];
     if (!realpath(path, buf)) return -1;
@@ -184,17 +187,17 @@ static int host_fullpath(const char *path, char *out, size_t n)
     return 0;
 }
 
-static void host_missing_imports(const char *path, char *out, size_t n)
+static inline void host_missing_imports(const char *path, char *out, size_t n)
 {
     (void)path;
     if (n) out[0] = '\0'; /* dlerror() names the missing library itself */
 }
 
-static void host_binary_stdout(void) {}
+static inline void host_binary_stdout(void) {}
 #endif
 
 /* Is path an existing file (not a folder)? */
-static int host_is_file(const char *path)
+static inline int host_is_file(const char *path)
 {
     FILE *f = fopen(path, "rb");
     if (f) fclose(f);
@@ -203,7 +206,7 @@ static int host_is_file(const char *path)
 
 /* The binaries subfolder to load from: option (--platform DIR) if given, else
  * $FMI_HOST_PLATFORM if set and not empty, else the compiled-in default. */
-static const char *host_platform(const char *option, const char *compiled_in)
+static inline const char *host_platform(const char *option, const char *compiled_in)
 {
     const char *env = getenv("FMI_HOST_PLATFORM");
     if (option) return option;

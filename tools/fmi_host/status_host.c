@@ -18,6 +18,8 @@
  *        status_host.c -o status_host2 -ldl
  */
 
+#include "platform.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -29,10 +31,10 @@
 
 #if FMI_VERSION == 2
 #include "fmi2FunctionTypes.h"
-#define PLATFORM "linux64"
+#define PLATFORM HOST_FMI2_PLATFORM
 #else
 #include "fmi3FunctionTypes.h"
-#define PLATFORM "x86_64-linux"
+#define PLATFORM HOST_FMI3_PLATFORM
 #endif
 
 #define HOST_NAME "status_host"
@@ -66,10 +68,12 @@ int main(int argc, char **argv)
     unsigned m2 = (unsigned)strtoul(argv[4], NULL, 10), tau = (unsigned)strtoul(argv[5], NULL, 10);
     unsigned theta1 = (unsigned)strtoul(argv[6], NULL, 10), unknown = 999999;
     char path[4096], resources[4200];
-    snprintf(path, sizeof path, "%s/binaries/" PLATFORM "/%s.so", dir, id);
-    lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    snprintf(path, sizeof path,
+             "%s" HOST_SEP "binaries" HOST_SEP "%s" HOST_SEP "%s" HOST_LIB_SUFFIX, dir,
+             host_platform(NULL, PLATFORM), id);
+    lib = host_dlopen(path);
     if (!lib) {
-        fprintf(stderr, "status_host: %s\n", dlerror());
+        fprintf(stderr, "status_host: %s\n", host_dlerror());
         return 3;
     }
     double one = 1.0, nan_value = NAN, value = 0.0, mass = 0.5;
