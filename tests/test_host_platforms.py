@@ -212,3 +212,54 @@ def test_an_unknown_value_reference_is_an_error_on_every_platform(version, fmu_d
             return
     assert result.returncode == 0, result.stdout + result.stderr
     assert result.stdout.strip() == "probe vr 999999 error 3", result.stdout
+
+
+# -- the hosts themselves, on the pythonfmu FMUs of build/ (Linux, now) ----------------
+
+PYTHONFMU_FMUS = {2: ROOT / "build" / "FurutaPendulum.fmu",
+                  3: ROOT / "build" / "fmi3" / "FurutaPendulum.fmu"}
+
+
+@pytest.fixture(scope="module")
+def pythonfmu_runs(tmp_path_factory):
+    """run(version, args): the gcc-built host of that FMI version on the extracted
+    pythonfmu FMU of build/ (FMU_DIR is the placeholder string "FMU" in args)."""
+    gcc = shutil.which("gcc")
+    if gcc is None or not sys.platform.startswith("linux"):
+        pytest.skip("gcc on Linux is needed for the hosts")
+    hosts, folders = {}, {}
+    for v, fmu in PYTHONFMU_FMUS.items():
+        if not fmu.is_file():
+            pytest.skip(f"{fmu} not built: run 'make fmu'")
+        folders[v] = tmp_path_factory.mktemp(f"pythonfmu{v}")
+        with zipfile.ZipFile(fmu) as z:
+            z.extractall(folders[v])
+        hosts[v] = folders[v] / _host(v)
+        build = subprocess.run(
+            [gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-ffp-contract=off", "-I",
+             str(_build_hosts_module().fmi_headers()), str(HOSTS_DIR / f"{_host(v)}.c"),
+             "-o", str(hosts[v]), "-ldl"], capture_output=True, text=True, timeout=TIMEOUT)
+        assert build.returncode == 0, build.stderr
+    return lambda v, args: _linux(hosts[v], [folders[v] if a == "FMU" else a for a in args])
+
+
+@pytest.mark.parametrize("scenario", ["open loop", "closed loop"])
+def test_fmi3_host_prints_fmi2_hosts_bytes(pythonfmu_runs, torque_file, scenario):
+    """The FMI 2.0 and 3.0 FMUs run the same slave code: the two hosts print the same CSV,
+    byte for byte, open loop and in the hosts' own closed loop (which must settle)."""
+    args = _scenarios("FMU", torque_file)[scenario]
+    two, three = pythonfmu_runs(2, args), pythonfmu_runs(3, args)
+    rows = _csv(three)
+    assert three.stdout == two.stdout
+    if scenario == "closed loop":
+        assert np.abs(rows[-1, 1:]).max() < 1e-6  # the LQR brought the pendulum up
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_the_hosts_probe_and_reset_check_on_the_pythonfmu_fmus(pythonfmu_runs, fmi):
+    result = pythonfmu_runs(fmi, ["--probe-unknown-vr", "FMU"])
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert result.stdout.strip() == "probe vr 999999 error 3"
+    result = pythonfmu_runs(fmi, ["--reset-check", "--gains", ",".join(map(repr, GAINS)),
+                                  "FMU", STEP, 100, 0.0, *CLOSED_LOOP_START])
+    assert result.returncode == 0, result.stderr
