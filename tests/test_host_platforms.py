@@ -37,6 +37,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cosim.lqr import design_gain
+from furuta_model import PendulumParameters
+
 ROOT = Path(__file__).resolve().parents[1]
 HOSTS_DIR = ROOT / "tools" / "fmi_host"
 NATIVE_FMUS = {2: ROOT / "build" / "native" / "FurutaPendulum.fmu",
@@ -47,9 +50,9 @@ SEED = 20261217
 STEP, N_STEPS = 0.01, 1000
 EARLY_STEPS = 100  # the first second
 EARLY_RTOL, RUN_RTOL = 1e-12, 1e-9  # of each output's range (module docstring)
-# An LQR gain of the default pendulum at h = 0.01 s (cosim.lqr.design_gain): the upright
-# is stable, so the closed loop's states shrink and every platform follows them.
-GAINS = (-0.5325342255732176, -16.483869975622326, -0.3401042337101362, -2.399050361291539)
+# The LQR gain of the default pendulum at h = 0.01 s (the master's own design): the
+# upright equilibrium is stable in closed loop from CLOSED_LOOP_START.
+GAINS = design_gain(PendulumParameters(), 0.01)
 START = ["m2=0.3", "c1=0.01", "theta1_0=0.1", "theta2_0=0.3", "omega1_0=-0.5", "omega2_0=1.0"]
 # Inside the LQR's basin: the closed loop brings the pendulum upright and the base back.
 CLOSED_LOOP_START = ["theta1_0=0.2", "theta2_0=0.1", "omega2_0=0.2"]
