@@ -1,5 +1,9 @@
 """The native edition of the plant: C generated from the model's Python, compiled for every platform.
 
+May import the standard library, fmpy (its FMI headers) and the packages the
+build stages (``furuta_model``, ``furuta_fmi``, ``furuta_fmus``: imported from
+the staged tree, when an FMU is built); it runs ``python -m ziglang``.
+
 * :mod:`.translate`: the model's Python functions in C, operation for operation;
 * :mod:`.generate`: ``model_config.h`` and ``model.c`` from ``furuta_model``
   and the variable table;

@@ -158,11 +158,11 @@ def generate(model: str = "FurutaPendulum") -> dict[str, str]:
               f"#define MODEL_N_INPUTS {len(inputs)}",
               f"#define MODEL_FMI2_N_VARIABLES {len(fmi[2])}",
               f"#define MODEL_FMI3_N_VARIABLES {len(fmi[3])}",
-              f"/* furuta_model.MAX_SUBSTEP [s] */",
+              "/* furuta_model.MAX_SUBSTEP [s] */",
               f"#define MODEL_MAX_SUBSTEP {c_double(fm.MAX_SUBSTEP)}",
               f"/* {model}.model.MAX_SUBSTEPS_PER_STEP */",
               f"#define MODEL_MAX_SUBSTEPS_PER_STEP {int(plant.MAX_SUBSTEPS_PER_STEP)}LL",
-              f"/* furuta_fmi.lifecycle.TIME_RELATIVE_TOLERANCE */",
+              "/* furuta_fmi.lifecycle.TIME_RELATIVE_TOLERANCE */",
               f"#define MODEL_TIME_RELATIVE_TOLERANCE "
               f"{c_double(lifecycle.TIME_RELATIVE_TOLERANCE)}", "",
               f"/* furuta_model.{params_class.__name__} */",
