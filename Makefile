@@ -73,12 +73,16 @@ bench: $(FMU)
 report: $(FMU)
 	$(PY) -m cosim report --out-dir results
 
-# FMI cross-check bundles under build/cross-check/ (FMI 2.0 CS, FMI 3.0 CS and ME);
-# fails unless each passes its own check.
-crosscheck: $(FMU) $(FMU3)
+# FMI cross-check bundles under build/cross-check/ (FMI 2.0 CS, FMI 3.0 CS and ME; the
+# native editions: FMI 2.0 and 3.0, CS and ME); fails unless each passes its own check.
+crosscheck: $(FMU) $(FMU3) $(NATIVE)
 	$(PY) -m fmu_src.packaging.crosscheck --fmu $(FMU) --out build/cross-check
 	$(PY) -m fmu_src.packaging.crosscheck --fmu $(FMU3) --type cs --out build/cross-check
 	$(PY) -m fmu_src.packaging.crosscheck --fmu $(FMU3) --type me --out build/cross-check
+	$(PY) -m fmu_src.packaging.crosscheck --fmu build/native/FurutaPendulum.fmu --type cs --out build/cross-check
+	$(PY) -m fmu_src.packaging.crosscheck --fmu build/native/FurutaPendulum.fmu --type me --out build/cross-check
+	$(PY) -m fmu_src.packaging.crosscheck --fmu build/native/fmi3/FurutaPendulum.fmu --type cs --out build/cross-check
+	$(PY) -m fmu_src.packaging.crosscheck --fmu build/native/fmi3/FurutaPendulum.fmu --type me --out build/cross-check
 
 clean:
 	rm -rf build results .pytest_cache

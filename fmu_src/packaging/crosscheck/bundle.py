@@ -62,6 +62,13 @@ def readme_text(md, tool: str, version: str, platform: str, params: PendulumPara
     """The bundle's README.md."""
     model = md.modelName
     fmu_kind = "pythonfmu3" if md.fmiVersion.startswith("3.") else "pythonfmu"
+    if tool.startswith("furuta-smc-ann"):   # the native edition: C, no interpreter
+        kind = ("The FMU is the project's native edition: C generated from the model's Python,\n"
+                "compiled for every platform (its sources are in the FMU); it needs no Python.")
+    else:
+        kind = (f"The FMU is a {fmu_kind} FMU: its binary runs the model in a Python 3 "
+                "interpreter of\nthe host process (see the project's README for the set-up "
+                "in non-Python tools).")
     solver = ("the FMU itself has a fixed step and ignores it" if fmi_type == "cs"
               else "the importer's solver should use it")
     plant = ", ".join(f"{n} = {getattr(params, n):g} {parameter_info(n)['unit']}"
@@ -85,8 +92,7 @@ The damped Furuta (rotary inverted) pendulum of "Angular Position Control of Fur
 Pendulum with an Intelligent Sliding Modes Approach", torque `tau` [N.m] on the base,
 {_INTEGRATION[fmi_type]}
 
-The FMU is a {fmu_kind} FMU: its binary runs the model in a Python 3 interpreter of
-the host process (see the project's README for the set-up in non-Python tools).
+{kind}
 
 ### Experiment
 

@@ -49,7 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help=f"root of the fmus/ tree (default {DEFAULT_OUT})")
     parser.add_argument("--type", choices=("cs", "me"), default="cs", dest="fmi_type",
                         help="interface of the bundle: cs (Co-Simulation, default) or me "
-                             "(Model Exchange, FMI 3.0 plant)")
+                             "(Model Exchange: the FMI 3.0 plant, the native editions)")
     parser.add_argument("--check", type=Path, metavar="MODEL_DIR",
                         help="only check an existing bundle folder "
                              "(.../fmus/<2.0|3.0>/<cs|me>/<platform>/<tool>/<version>/<model>)")
