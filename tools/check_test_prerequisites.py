@@ -10,7 +10,11 @@ tests that need it and how to get it:
 - another shared CPython 3.10+ and a shared CPython 3.9 under ~/.pyenv
   (FURUTA_FMU_LIBPYTHON selecting another interpreter, refusing a too old one);
 - a statically linked /usr/bin/python3 (tests/test_python_hosts.py);
-- libcosimpy, fmutool, ecospy's ``ecos`` with its run bit and tbb's libtbb.so.12.
+- libcosimpy, fmutool, ecospy's ``ecos`` with its run bit and tbb's libtbb.so.12;
+- the native editions' other platforms: wine (the Windows binaries,
+  tests/test_host_platforms.py), qemu-aarch64-static with an arm64 C library
+  in /usr/aarch64-linux-gnu (the aarch64 binary), cmake (``fmpy compile`` of
+  the source-code FMUs, tests/test_native_interop.py).
 
 It prints one line per prerequisite.  A missing one makes its tests skip with
 the reason; with CI=true (``.ci/run``) a skip fails the run
@@ -80,6 +84,21 @@ def _importable(module: str) -> bool:
     return importlib.util.find_spec(module) is not None
 
 
+def _wine() -> bool:
+    return any(shutil.which(n) for n in ("wine64", "wine")) or \
+        Path("/usr/lib/wine/wine64").is_file()
+
+
+def _qemu_aarch64() -> bool:
+    return shutil.which("qemu-aarch64-static") is not None and \
+        Path("/usr/aarch64-linux-gnu/lib/ld-linux-aarch64.so.1").exists()
+
+
+def _cmake() -> bool:
+    return shutil.which("cmake", path=os.path.dirname(sys.executable)) is not None or \
+        shutil.which("cmake") is not None
+
+
 #: (what, check, how to get it)
 CHECKS = [
     ("gcc", lambda: shutil.which(os.environ.get("CC", "gcc")) is not None,
@@ -101,6 +120,10 @@ CHECKS = [
      "pip install -e '.[test]' then python tools/ecos_run_bits.py"),
     ("libtbb.so.12 (tbb)", lambda: _distribution_file("tbb", "libtbb.so.12"),
      "pip install -e '.[test]'"),
+    ("wine (Windows binaries)", _wine, "apt-get install wine64"),
+    ("qemu-aarch64-static and an arm64 C library (aarch64 binaries)", _qemu_aarch64,
+     "apt-get install qemu-user-static libc6-arm64-cross"),
+    ("cmake (fmpy compile)", _cmake, "pip install -e '.[test]'"),
 ]
 
 
