@@ -63,10 +63,11 @@ mutate: $(FMUS) $(SYSTEMS)
 	$(PY) -m pip install --quiet -e '.[test,mutate]'
 	$(PY) tools/mutate.py
 
-bench: $(FMU)
+bench: $(FMU) $(FMU3) $(NATIVE)
 	$(PY) benchmarks/bench_startup.py
 	$(PY) benchmarks/bench_closed_loop.py
 	$(PY) benchmarks/bench_sweep.py
+	$(PY) benchmarks/bench_native.py
 
 # Runs the report's sweeps on a LocalCluster (a few minutes on 2 cores) and
 # writes results/report.md, its figures and results/sweeps/*.csv.

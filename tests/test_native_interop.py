@@ -643,7 +643,7 @@ def test_native_cross_check_bundles_pass_their_check(tmp_path):
                            cwd=ROOT, capture_output=True, text=True, timeout=TIMEOUT)
         assert p.returncode == xc.EXIT_PASS, p.stdout + p.stderr
         fmi = read_model_description(str(ROOT / fmu)).fmiVersion
-        model_dir = (tmp_path / "fmus" / fmi / kind / platform / "furuta-smc-ann_native_edition"
+        model_dir = (tmp_path / "fmus" / fmi / kind / platform / "furuta-smc-ann-native"
                      / version / MODEL)
         assert f"cross-check bundle PASSED: {model_dir}" in p.stdout
         assert sorted(c.name for c in model_dir.iterdir()) == sorted(

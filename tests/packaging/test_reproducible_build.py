@@ -32,7 +32,9 @@ BUILD = ROOT / "build"
 #: The built editions: (path under build/, FMI version, model of the table).
 EDITIONS = (("FurutaPendulum.fmu", 2, "FurutaPendulum"),
             ("SmcAnnController.fmu", 2, "SmcAnnController"),
-            ("fmi3/FurutaPendulum.fmu", 3, "FurutaPendulum"))
+            ("fmi3/FurutaPendulum.fmu", 3, "FurutaPendulum"),
+            ("native/FurutaPendulum.fmu", 2, "FurutaPendulum"),
+            ("native/fmi3/FurutaPendulum.fmu", 3, "FurutaPendulum"))
 TIMEOUT = 300  # safety net of one build [s]; a build takes a few seconds
 
 

@@ -43,21 +43,9 @@ _MAX_CSV_BYTES = 1_000_000
 _NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
 
 
-#: The project's distribution: a ``generationTool`` of its own (the native editions',
-#: "furuta-smc-ann native edition (fmu_src.packaging.native)") names no version, the
-#: generator being part of the project; the bundle's version folder is the project's.
-_PROJECT = "furuta-smc-ann"
-_OWN_TOOL = re.compile(re.escape(_PROJECT) + r"( [^()]+)? \([^()]*\)")
-
-
 def generation_tool(model_description) -> tuple[str, str]:
-    """(tool, version) of the FMU's ``generationTool``, e.g. ("PythonFMU", "0.7.0"),
-    or ("furuta-smc-ann_native_edition", <the project's version>) for the native editions."""
+    """(tool, version) of the FMU's ``generationTool``, e.g. ("PythonFMU", "0.7.0")."""
     text = (model_description.generationTool or "").strip()
-    if _OWN_TOOL.fullmatch(text):
-        from importlib.metadata import version as distribution_version
-
-        return text[:text.rindex(" (")].replace(" ", "_"), distribution_version(_PROJECT)
     tool, _, version = text.rpartition(" ")
     if not tool or not version or not version[0].isdigit():
         raise BundleError(f"generationTool {text!r} does not read '<tool> <version>'")

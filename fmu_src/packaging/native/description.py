@@ -22,7 +22,16 @@ from ..annotate import start_text
 # The framework's facts (author, units, interfaces) are imported from the tree the
 # build staged (fmu_src.packaging.build.use_tree), when a description is written.
 
-GENERATION_TOOL = "furuta-smc-ann native edition (fmu_src.packaging.native)"
+def generation_tool() -> str:
+    """``generationTool``: this project's generator and the project's version (``<tool> <version>``,
+    as the FMI cross-check's folders need it)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return f"furuta-smc-ann-native {version('furuta-smc-ann')}"
+    except PackageNotFoundError:  # a source tree that is not installed
+        return "furuta-smc-ann-native 0+unknown"
+
 #: The log categories of every edition (as pythonfmu's).
 LOG_CATEGORIES = ("logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal",
                   "logAll")
@@ -50,7 +59,7 @@ def _root(table, version: int, date: str, capabilities) -> ET.Element:
     start, stop, step = table.default_experiment
     attrs = {"fmiVersion": f"{version}.0", "modelName": table.model_identifier}
     attrs["guid" if version == 2 else "instantiationToken"] = UNSTAMPED
-    attrs.update(generationTool=GENERATION_TOOL, generationDateAndTime=date,
+    attrs.update(generationTool=generation_tool(), generationDateAndTime=date,
                  variableNamingConvention="structured",
                  description=table.description_for(INTERFACES), author=AUTHOR, license=LICENSE)
     if version == 2:
@@ -192,5 +201,5 @@ def build_description(table, sources, language: str = "C99") -> bytes:
     return _text(root)
 
 
-__all__ = ["GENERATION_TOOL", "build_description", "fmi2_model_description",
+__all__ = ["build_description", "generation_tool", "fmi2_model_description",
            "fmi3_model_description"]

@@ -79,16 +79,22 @@ def fmi_include_dir() -> Path:
 
 
 def compile_target(target: Target, sources: Path, c_files, identifier: str) -> bytes:
-    """The binary of ``target`` built from ``c_files`` in the folder ``sources``."""
+    """The binary of ``target`` built from ``c_files`` in the folder ``sources``.
+
+    The compiler runs in ``sources`` on relative names, and a dylib is named
+    ``@rpath/<identifier>.dylib`` (not after the temporary output path), so that
+    no build path reaches a binary: two builds of the same sources give the same bytes.
+    """
     with tempfile.TemporaryDirectory(prefix="zig-") as tmp:
-        out = Path(tmp) / f"{identifier}{target.suffix}"
+        name = f"{identifier}{target.suffix}"
+        out = Path(tmp) / name
         command = [*zig_cc(), "-target", target.triple, *CFLAGS, "-shared",
-                   "-I", str(sources), "-I", str(fmi_include_dir()), "-o", str(out),
-                   *(str(sources / name) for name in c_files)]
+                   "-I", ".", "-I", str(fmi_include_dir()), "-o", str(out), *c_files]
         if target.is_linux:
-            command[len(zig_cc()):len(zig_cc())] = ["-fPIC"]
-            command.append("-lm")
-        done = subprocess.run(command, capture_output=True, text=True, cwd=tmp)
+            command += ["-fPIC", "-lm"]
+        if target.suffix == ".dylib":
+            command.append(f"-Wl,-install_name,@rpath/{name}")
+        done = subprocess.run(command, capture_output=True, text=True, cwd=sources)
         if done.returncode != 0 or not out.is_file():
             raise CompileError(f"zig cc -target {target.triple} failed "
                                f"(exit {done.returncode}):\n{done.stderr.strip()}")
