@@ -275,7 +275,7 @@ def test_fmi3_each_interface_is_taken_from_its_own_element(tmp_path):
         Fmu3Instance(cs_only, "p", log=quiet, interface="model-exchange")
     with Fmu3Instance(me_only, "p", log=quiet, interface="model-exchange") as inst:
         assert inst.interface == "model-exchange"
-    with pytest.raises(FmuError, match=f"^{me_only} has no Co Simulation interface$"):
+    with pytest.raises(FmuError, match=f"^{me_only} has no Co-Simulation interface$"):
         Fmu3Instance(me_only, "p", log=quiet)
 
 

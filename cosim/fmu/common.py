@@ -12,6 +12,8 @@ import threading
 from pathlib import Path
 
 _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+#: The FMI interfaces by the master's name, as the standard spells them.
+INTERFACE_NAMES = {"co-simulation": "Co-Simulation", "model-exchange": "Model Exchange"}
 
 # The model descriptions of the FMUs this process has parsed, by the SHA-256
 # of the FMU file.

@@ -6,7 +6,7 @@ import ctypes
 import itertools
 import weakref
 
-from .common import _STATUS, FmuError, RealPort, _Instance, _text, stderr_log
+from .common import _STATUS, INTERFACE_NAMES, FmuError, RealPort, _Instance, _text, stderr_log
 
 # fmpy formats an FMI 2.0 message (its printf-style arguments) in a native
 # proxy that holds one logger per process, the one registered last: with one
@@ -56,7 +56,7 @@ class FmuInstance(_Instance):
         fmu_path, md = self._open(fmu_path, instance_name, log)
         part = md.coSimulation if interface == "co-simulation" else md.modelExchange
         if part is None:
-            raise FmuError(f"{fmu_path} has no {interface.replace('-', ' ').title()} interface")
+            raise FmuError(f"{fmu_path} has no {INTERFACE_NAMES[interface]} interface")
         self._check_required(fmu_path, required)
         self._callbacks = self._make_callbacks()
         cls = FMU2Slave if interface == "co-simulation" else FMU2Model

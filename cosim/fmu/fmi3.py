@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import ctypes
 
-from .common import _STATUS, FmuError, RealPort, _Instance, stderr_log
+from .common import _STATUS, INTERFACE_NAMES, FmuError, RealPort, _Instance, stderr_log
 
 class Float64Port(RealPort):
     """Fast access to a fixed list of Float64 variables of one FMI 3.0 instance."""
@@ -50,7 +50,7 @@ class Fmu3Instance(_Instance):
         fmu_path, md = self._open(fmu_path, instance_name, log)
         part = md.coSimulation if interface == "co-simulation" else md.modelExchange
         if part is None:
-            raise FmuError(f"{fmu_path} has no {interface.replace('-', ' ').title()} interface")
+            raise FmuError(f"{fmu_path} has no {INTERFACE_NAMES[interface]} interface")
         self._check_required(fmu_path, required)
         cls = FMU3Slave if interface == "co-simulation" else FMU3Model
         self._logger = self._make_logger()
