@@ -7,7 +7,9 @@ sum_k (x_k - x_ref)^T Q (x_k - x_ref) + R u_k^2 for the linear model
 * linearised at upright (x = 0, tau = 0) from the controller's model, i.e.
   :func:`furuta_model.dynamics` with the *estimated* parameters and no
   damping, as the SMC variants see the plant (central differences: the
-  equations exist once);
+  equations exist once), without its torque limit: the linear model is that
+  of small torques, and a unit torque difference through a limit below
+  1 N.m would measure the limit instead of the input gain B;
 * discretised with a zero-order hold at the communication step h (the torque
   is held over each step): A_d = e^(A h), B_d = int_0^h e^(A s) ds B, from the
   exponential of the augmented matrix [[A, B], [0, 0]] h;
@@ -24,7 +26,7 @@ does not load them.  The control law itself is plain Python.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 from controllers import Control
 from furuta_model import PendulumParameters, dynamics
@@ -80,6 +82,8 @@ def linearise_upright(model: PendulumParameters) -> tuple[list, list]:
     B : list of 4 float
         [rad/(N.m.s2)] in the rate rows, 0 in the angle rows.
     """
+    # The linearisation is that of the unsaturated plant (see the module docstring).
+    model = replace(model, tau_max=math.inf)
     zero = (0.0, 0.0, 0.0, 0.0)
     columns = []
     for j in range(4):

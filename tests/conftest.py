@@ -63,5 +63,16 @@ def golden_equations():
     return _golden_equations()
 
 
+@functools.lru_cache(maxsize=None)
+def _golden_friction_equations():
+    return load_golden_generator().derive_friction_equations()
+
+
+@pytest.fixture(scope="session")
+def golden_friction_equations():
+    """(accel, force) of the generator's derivation with a torque limit and Coulomb friction."""
+    return _golden_friction_equations()
+
+
 # No silent skips in CI: with CI=true every skip fails, with its reason (tests/ci_no_skip.py).
 from ci_no_skip import pytest_make_collect_report, pytest_runtest_makereport  # noqa: E402,F401

@@ -366,7 +366,7 @@ def test_printed_mass_matrix_is_minus_project_mass_with_l1_flipped():
     p = PendulumParameters(**PAPER)
     # l1 < 0 is a sign convention, not a length: PendulumParameters rightly
     # rejects it, so hand mass_matrix a plain namespace.
-    p_flipped = SimpleNamespace(**{**PAPER, "l1": -PAPER["l1"]})
+    p_flipped = SimpleNamespace(**{**vars(p), "l1": -PAPER["l1"]})
     S = np.diag([-1.0, 1.0])
     mass = paper_eq11()["mass"]
     for th2 in PAPER_ANGLES:
@@ -387,7 +387,7 @@ def test_printed_eq11_is_project_model_hanging_and_corrected_is_l1_flipped():
       project's model with l1 -> -l1.
     """
     p = PendulumParameters(**PAPER).with_values(c1=0.0, c2=0.0)
-    p_flipped = SimpleNamespace(**{**PAPER, "l1": -PAPER["l1"], "c1": 0.0, "c2": 0.0})
+    p_flipped = SimpleNamespace(**{**vars(p), "l1": -PAPER["l1"]})
     eq11 = paper_eq11()
     rng = np.random.default_rng(SEED_SYMBOLIC + 1)
     printed, hanging, corrected, flipped = [], [], [], []
@@ -640,7 +640,7 @@ def test_with_values_rejects_unknown_name():
     with pytest.raises(ParameterError) as info:
         PendulumParameters().with_values(m3=1.0)
     assert str(info.value) == ("unknown plant parameter 'm3'; "
-                               "known: m2, l1, l2, I1, I2, c1, c2, g")
+                               "known: m2, l1, l2, I1, I2, c1, c2, g, tau_max, fc1, fc2, omega_c")
 
 
 def test_model_estimate_scales_uncertain_parameters():
@@ -681,9 +681,95 @@ def test_the_parameter_field_helper_files_each_argument_under_its_key():
     f = _param(0.25, "kg", "m_x", "a mass")
     assert f.default == 0.25
     assert dict(f.metadata) == {"unit": "kg", "symbol": "m_x", "description": "a mass",
-                                "positive": True}
-    g = _param(0.0, "N.m.s/rad", "c_x", "a damping", positive=False)
-    assert g.default == 0.0 and g.metadata["positive"] is False
-    # Every field of the dataclass carries exactly these keys (parameter_info reads them).
-    assert all(set(f.metadata) == {"unit", "symbol", "description", "positive"}
+                                "range": "positive"}
+    g = _param(0.0, "N.m.s/rad", "c_x", "a damping", valid="nonnegative")
+    assert g.default == 0.0 and g.metadata["range"] == "nonnegative"
+    with pytest.raises(ValueError, match="unknown parameter range 'finite'"):
+        _param(0.0, "N.m", "x", "a torque", valid="finite")
+    # Every field of the dataclass carries exactly these keys (parameter_info reads them),
+    # and its range is one a code generator can look up.
+    assert all(set(f.metadata) == {"unit", "symbol", "description", "range"}
                for f in fields(fm.PendulumParameters))
+    assert all(f.metadata["range"] in fm.RANGES for f in fields(fm.PendulumParameters))
+
+
+#: The range each field declares, written out from the issue (not read from the code).
+DECLARED_RANGES = {"m2": "positive", "l1": "positive", "l2": "positive", "I1": "positive",
+                   "I2": "positive", "c1": "nonnegative", "c2": "nonnegative", "g": "positive",
+                   "tau_max": "positive_or_inf", "fc1": "nonnegative", "fc2": "nonnegative",
+                   "omega_c": "positive"}
+
+
+def test_each_field_declares_its_range():
+    """The metadata states the issue's range of every field, the defaults are in it."""
+    assert {n: fm.parameter_info(n)["range"] for n in fm.parameter_names()} == DECLARED_RANGES
+    defaults = PendulumParameters()
+    assert defaults.tau_max == math.inf
+    assert (defaults.fc1, defaults.fc2, defaults.omega_c) == (0.0, 0.0, 0.01)
+
+
+@pytest.mark.parametrize("kind, value, admitted", [
+    ("positive", 1e-300, True), ("positive", 0.0, False), ("positive", -0.0, False),
+    ("positive", math.inf, False), ("positive", math.nan, False),
+    ("nonnegative", 0.0, True), ("nonnegative", -0.0, True), ("nonnegative", -1e-300, False),
+    ("nonnegative", math.inf, False), ("nonnegative", math.nan, False),
+    ("positive_or_inf", math.inf, True), ("positive_or_inf", 1e-300, True),
+    ("positive_or_inf", 0.0, False), ("positive_or_inf", -math.inf, False),
+    ("positive_or_inf", math.nan, False),
+])
+def test_a_range_admits_what_its_name_says(kind, value, admitted):
+    """The ranges as data: bound, inclusive, inf allowed; NaN never admitted."""
+    assert fm.RANGES[kind].admits(value) is admitted
+
+
+@pytest.mark.parametrize("value", [0.5, 1e-3, math.inf])
+def test_tau_max_takes_a_positive_limit_or_inf(value):
+    assert PendulumParameters(tau_max=value).tau_max == value
+
+
+@pytest.mark.parametrize("value", [0.0, -0.2, -math.inf, math.nan])
+def test_tau_max_refuses_zero_negative_and_nan(value):
+    """tau_max must be > 0 or inf; the message names the field, its unit and the rule."""
+    with pytest.raises(ParameterError) as info:
+        PendulumParameters(tau_max=value)
+    assert str(info.value) == (
+        "parameter tau_max (actuator torque limit, the applied torque is tau clipped to "
+        f"+-tau_max) must be > 0 (inf: no limit) [N.m], got {value!r}")
+
+
+@pytest.mark.parametrize("name", ["fc1", "fc2"])
+@pytest.mark.parametrize("value", [-1e-9, -1.0, math.nan, math.inf])
+def test_coulomb_friction_refuses_negative_and_non_finite(name, value):
+    with pytest.raises(ParameterError) as info:
+        PendulumParameters(**{name: value})
+    assert _names_field(str(info.value), name), str(info.value)
+    assert PendulumParameters(**{name: 0.0}) == PendulumParameters()
+
+
+@pytest.mark.parametrize("value", [0.0, -0.01, math.nan, math.inf])
+def test_omega_c_must_be_finite_and_positive(value):
+    with pytest.raises(ParameterError) as info:
+        PendulumParameters(omega_c=value)
+    assert _names_field(str(info.value), "omega_c"), str(info.value)
+
+
+def test_the_paper_fields_keep_their_messages():
+    """The messages of the paper's fields are those of before the range metadata."""
+    with pytest.raises(ParameterError) as info:
+        PendulumParameters(m2=0.0)
+    assert str(info.value) == "parameter m2 (pendulum mass) must be > 0 [kg], got 0.0"
+    with pytest.raises(ParameterError) as info:
+        PendulumParameters(c1=-1.0)
+    assert str(info.value) == ("parameter c1 (viscous damping of the base joint) must be "
+                               ">= 0 [N.m.s/rad], got -1.0")
+    with pytest.raises(ParameterError) as info:
+        PendulumParameters(g=math.inf)
+    assert str(info.value) == "parameter g must be finite, got inf"
+
+
+def test_model_estimate_drops_the_friction_and_keeps_the_actuator():
+    """The model knows tau_max and omega_c; fc1, fc2 are unmodelled like c1, c2."""
+    p = PendulumParameters(tau_max=0.2, fc1=0.004, fc2=0.0003, omega_c=0.05)
+    est = p.model_estimate(0.15)
+    assert (est.tau_max, est.omega_c) == (0.2, 0.05)
+    assert (est.fc1, est.fc2, est.c1, est.c2) == (0.0, 0.0, 0.0, 0.0)

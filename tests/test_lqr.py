@@ -75,6 +75,17 @@ def test_linearisation_equals_the_hand_derivation(demo):
     assert_allclose(np.array(b), b_ref[:, 0], rtol=1e-12)
 
 
+def test_a_torque_limit_does_not_change_the_linear_model(demo):
+    """B is the input gain of small torques: a limit below the 1 N.m difference
+    that measures it (as the swing-up preset has) must not scale it."""
+    model = demo.controller_model()
+    limited = model.with_values(tau_max=0.05)
+    assert linearise_upright(limited) == linearise_upright(model)
+    b_ref = _by_hand(model)[1][:, 0]
+    # as in test_linearisation_equals_the_hand_derivation: rounding of one difference
+    assert_allclose(np.array(linearise_upright(limited)[1]), b_ref, rtol=1e-12)
+
+
 @pytest.mark.parametrize("weights", [LqrWeights(), LqrWeights(5.0, 50.0, 1.0, 0.5, 0.2)])
 def test_gain_equals_an_independent_design(demo, weights):
     model = demo.controller_model()

@@ -333,7 +333,8 @@ def test_the_exit_releases_pythonfmus_state_once(host, fmu_dir):
 @pytest.mark.parametrize("arg, message", [
     ("m3=1", "the FMU has no variable m3"),
     ("theta1=1", "variable theta1 has causality output and type Real"),
-    ("m2=abc", "m2: not a finite number: abc"),
+    ("m2=abc", "m2: not a number or +-inf: abc"),
+    ("m2=nan", "m2: not a number or +-inf: nan"),
 ])
 def test_host_refuses_unknown_or_unsettable_variables(host, fmu_dir, arg, message):
     """Value references come from modelDescription.xml; a wrong name is an error."""

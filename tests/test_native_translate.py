@@ -9,6 +9,7 @@ translate is an error naming the file and line.
 from __future__ import annotations
 
 import ctypes
+import math
 import random
 import subprocess
 import sys
@@ -104,7 +105,12 @@ def _random_case(rng):
     p = PendulumParameters(m2=rng.uniform(0.05, 2.0), l1=rng.uniform(0.01, 0.3),
                            l2=rng.uniform(0.05, 0.6), I1=rng.uniform(1e-4, 1e-2),
                            I2=rng.uniform(1e-4, 1e-2), c1=rng.uniform(0.0, 0.02),
-                           c2=rng.uniform(0.0, 0.02), g=rng.uniform(1.0, 20.0))
+                           c2=rng.uniform(0.0, 0.02), g=rng.uniform(1.0, 20.0),
+                           # half the cases with a binding limit and friction (their branches)
+                           tau_max=rng.choice([math.inf, rng.uniform(0.05, 1.0)]),
+                           fc1=rng.choice([0.0, rng.uniform(0.0, 0.02)]),
+                           fc2=rng.choice([0.0, rng.uniform(0.0, 0.02)]),
+                           omega_c=rng.uniform(0.005, 0.1))
     x = tuple(rng.uniform(-4.0, 4.0) for _ in range(4))
     return p, x, rng.uniform(-2.0, 2.0), rng.choice([0.001, 0.005, 0.01, 0.0123, 0.035, 0.1])
 

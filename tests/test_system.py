@@ -8,6 +8,7 @@ with schema validation for the SSD; both offline FMU checkers.
 
 from __future__ import annotations
 
+import math
 import shutil
 import subprocess
 import sys
@@ -286,29 +287,50 @@ def test_cli_runs_the_system(built, tmp_path):
     assert p.returncode == 2 and "--lambda-u does not apply" in p.stderr
 
 
-def _corrupt_copy(tmp_path, old: str, new: str) -> Path:
+def _corrupt_copy(tmp_path, old: str, new: str, after: str = "") -> Path:
+    """The SSP with the first ``old`` after the first ``after`` replaced by ``new``."""
     out = tmp_path / "corrupt.ssp"
     with zipfile.ZipFile(SSP) as src, zipfile.ZipFile(out, "w") as dst:
         for info in src.infolist():
             data = src.read(info.filename)
             if info.filename == "SystemStructure.ssd":
-                assert old.encode() in data
-                data = data.replace(old.encode(), new.encode(), 1)
+                start = data.index(after.encode())
+                assert old.encode() in data[start:]
+                data = data[:start] + data[start:].replace(old.encode(), new.encode(), 1)
             dst.writestr(info, data)
     return out
 
 
-@pytest.mark.parametrize("old,new,expected", [
-    ('stopTime="10.0"', 'stopTime="ten"', "stopTime"),
-    ('<ssv:Real value="0.1" />', '<ssv:Real value="abc" />', "not a valid Real"),
-    ('endElement="plant"', 'endElement="plantX"', "plantX"),
-    ('<ssv:Real value="0.01" />', '<ssv:Real value="0.0" />', "sample_period > 0"),
+@pytest.mark.parametrize("old,new,after,expected", [
+    ('stopTime="10.0"', 'stopTime="ten"', "", "stopTime"),
+    ('<ssv:Real value="0.1" />', '<ssv:Real value="abc" />', "", "not a valid Real"),
+    ('endElement="plant"', 'endElement="plantX"', "", "plantX"),
+    # The sample period's value, not the plant's omega_c of the same 0.01.
+    ('<ssv:Real value="0.01" />', '<ssv:Real value="0.0" />',
+     '<ssv:Parameter name="sample_period">', "sample_period > 0"),
 ])
-def test_corrupt_ssp_is_a_one_line_error(built, tmp_path, old, new, expected):
-    bad = _corrupt_copy(tmp_path, old, new)
+def test_corrupt_ssp_is_a_one_line_error(built, tmp_path, old, new, after, expected):
+    bad = _corrupt_copy(tmp_path, old, new, after)
     p = subprocess.run([sys.executable, "-m", "cosim", "run", "--system", str(bad),
                         "--out", str(tmp_path / "x.csv")], capture_output=True, text=True,
                        timeout=300, cwd=tmp_path)
     assert p.returncode == 2, p.stderr
     assert expected in p.stderr and "Traceback" not in p.stderr
     assert not (tmp_path / "x.csv").exists()
+
+
+def test_the_system_files_leave_an_infinite_default_to_the_fmu():
+    """tau_max's default inf (no torque limit) is the FMU's start: the description leaves
+    it out (libcosim reads no INF in an SSP); a finite limit is written as any value."""
+    from cosim.config import make_scenario
+    from cosim.system import SystemFileError, closed_loop_system
+
+    default = closed_loop_system(make_scenario("demo", controller="smc-ann"))
+    plant = default.components[0].parameters
+    assert "tau_max" not in plant and plant["fc1"] == 0.0 and plant["omega_c"] == 0.01
+    limited = closed_loop_system(make_scenario("demo", controller="smc-ann",
+                                               plant={"tau_max": 0.3}))
+    assert limited.components[0].parameters["tau_max"] == 0.3
+    from cosim.system.description import _finite_values
+    with pytest.raises(SystemFileError, match="cannot set m2 = inf"):
+        _finite_values({"m2": math.inf})

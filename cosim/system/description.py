@@ -10,6 +10,7 @@ files (:mod:`cosim.system.ssd`, :mod:`cosim.system.osp`) and the master
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -63,6 +64,30 @@ class SystemDescription:
         raise SystemFileError(f"system {self.name} has no component {name!r}")
 
 
+def _finite_values(values: dict) -> dict:
+    """``values`` without the non-finite ones, which are left to the FMU's start value.
+
+    The one parameter that may be non-finite is tau_max, whose default inf (no
+    torque limit) is the FMU's start; libcosim reads neither ``inf`` nor XML
+    Schema's ``INF`` in an SSP, so the files leave it out and the FMU keeps its
+    start.  A non-finite value other than a parameter's start cannot be said so.
+
+    Raises
+    ------
+    SystemFileError
+        For a non-finite value that is not the plant's start value.
+    """
+    starts = PLANT.start_values()
+    out = {}
+    for name, value in values.items():
+        if math.isfinite(value):
+            out[name] = value
+        elif starts.get(name) != value:
+            raise SystemFileError(f"a system file cannot set {name} = {value!r}: only its "
+                                  f"start value may be non-finite")
+    return out
+
+
 def closed_loop_system(scenario: Scenario) -> SystemDescription:
     """The plant + controller system of ``scenario`` (its parameters, 0 to t_end).
 
@@ -75,8 +100,8 @@ def closed_loop_system(scenario: Scenario) -> SystemDescription:
     if not is_smc(scenario.controller_name):
         raise SystemFileError(f"the controller FMU implements the SMC variants only, not "
                               f"{scenario.controller_name}")
-    plant = Component("plant", PLANT_FMU,
-                      plant_start_values(scenario.plant, scenario.initial_state))
+    plant = Component("plant", PLANT_FMU, _finite_values(
+        plant_start_values(scenario.plant, scenario.initial_state)))
     controller = Component("controller", CONTROLLER_FMU, controller_parameter_values(
         scenario.controller_name, scenario.params, scenario.theta1_ref, scenario.step,
         scenario.controller_model()))

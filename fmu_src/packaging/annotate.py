@@ -23,6 +23,7 @@ Standard library only.
 from __future__ import annotations
 
 import hashlib
+import math
 import uuid
 from xml.etree import ElementTree as ET
 
@@ -140,8 +141,14 @@ def annotate_model_description(xml: bytes, units: dict[str, str],
 def start_text(value) -> str:
     """``value`` as a ``start`` attribute: Python's repr of a float, the shortest text
     that reads back as the same double (pythonfmu writes ``%.16g``, which does not:
-    0.057499999999999996 becomes 0.0575), ``str`` of an int."""
-    return repr(float(value)) if isinstance(value, float) else str(int(value))
+    0.057499999999999996 becomes 0.0575), ``str`` of an int; the non-finite doubles in
+    the spelling of xs:double (``INF``, ``-INF``, ``NaN``; Python's ``inf`` is not one,
+    and ``tau_max``'s default, no torque limit, is infinite)."""
+    if isinstance(value, float):
+        if math.isinf(value):
+            return "INF" if value > 0 else "-INF"
+        return "NaN" if math.isnan(value) else repr(value)
+    return str(int(value))
 
 
 def exact_start_values(xml: bytes, starts: dict[str, float | int]) -> bytes:

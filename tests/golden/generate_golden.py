@@ -15,6 +15,8 @@ imports none of ``furuta_model``, ``controllers`` or ``cosim``.
 
   with the Euler-Lagrange equations d/dt dL/dq' - dL/dq = Q and the
   generalized forces Q = (tau - c1 th1', -c2 th2').
+  :func:`derive_friction_equations` derives the plant beyond the paper
+  (torque limit, Coulomb friction) for the tests; the CSVs do not use it.
 * The controller (SMC and SMC+ANN) is re-implemented from the issue's
   specification (surface, M_s, f_s, RBF compensator, update-then-evaluate).
 * Master: at t_k = k h read the state, compute u_k, hold tau = u_k over
@@ -135,6 +137,69 @@ def derive_equations():
     force = sp.lambdify((x2, w1, w2, m2, l1, l2, g), [f_model[0], f_model[1]],
                         modules="math")
     return accel, mass, force
+
+
+def derive_friction_equations():
+    """Plant accelerations with a torque limit and smoothed Coulomb friction (sympy).
+
+    Beyond the paper, and not used for the golden CSVs (which are the paper's
+    plant): the tests check the project's dynamics against it with friction
+    on.  The Euler-Lagrange equations of the same Lagrangian as
+    :func:`derive_equations`, with the generalized forces
+
+        Q = (tau_a - c1 th1' - fc1 tanh(th1'/omega_c), -c2 th2' - fc2 tanh(th2'/omega_c))
+
+    where tau_a is the commanded torque clipped to [-tau_max, tau_max].
+
+    Returns
+    -------
+    accel : callable(th2, w1, w2, tau, m2, l1, l2, I1, I2, c1, c2, g, fc1, fc2, omega_c,
+    tau_max) -> [a1, a2]
+        Angular accelerations [rad/s2] for the commanded torque ``tau`` [N m].
+    force : callable(th2, w1, w2, m2, l1, l2, c1, c2, g, fc1, fc2, omega_c) -> [f1, f2]
+        Generalized force without the torque: gravity minus centrifugal/Coriolis
+        terms, minus viscous and Coulomb friction [N m].
+    """
+    import sympy as sp
+
+    t = sp.symbols("t")
+    m2, l1, l2, I1, I2, c1, c2, g, tau_a = sp.symbols("m2 l1 l2 I1 I2 c1 c2 g tau_a", real=True)
+    fc1, fc2, omega_c = sp.symbols("fc1 fc2 omega_c", positive=True)
+    th1 = sp.Function("th1")(t)
+    th2 = sp.Function("th2")(t)
+    q = [th1, th2]
+    qd = [sp.diff(v, t) for v in q]
+    T = (sp.Rational(1, 2) * (I1 + m2 * l1**2 + m2 * l2**2 * sp.sin(th2)**2) * qd[0]**2
+         + m2 * l1 * l2 * sp.cos(th2) * qd[0] * qd[1]
+         + sp.Rational(1, 2) * (I2 + m2 * l2**2) * qd[1]**2)
+    V = m2 * g * l2 * sp.cos(th2)
+    L = T - V
+    Q = [tau_a - c1 * qd[0] - fc1 * sp.tanh(qd[0] / omega_c),
+         -c2 * qd[1] - fc2 * sp.tanh(qd[1] / omega_c)]
+    el = [sp.diff(sp.diff(L, qd[i]), t) - sp.diff(L, q[i]) - Q[i] for i in range(2)]
+
+    x2, w1, w2, a1, a2 = sp.symbols("x2 w1 w2 a1 a2", real=True)
+    el = [e.subs({sp.diff(th1, t, 2): a1, sp.diff(th2, t, 2): a2}) for e in el]
+    el = [e.subs({sp.diff(th1, t): w1, sp.diff(th2, t): w2}) for e in el]
+    el = [sp.expand(e.subs({th2: x2, th1: sp.Symbol("x1")})) for e in el]
+
+    M = sp.Matrix(2, 2, lambda i, j: sp.diff(el[i], (a1, a2)[j]))
+    rest = sp.Matrix([sp.simplify(e - M[i, 0] * a1 - M[i, 1] * a2) for i, e in enumerate(el)])
+    assert all(sp.diff(r, v) == 0 for r in rest for v in (a1, a2))
+    acc = -M.LUsolve(rest)
+    f_all = (-rest).subs({tau_a: 0})
+
+    accel_a = sp.lambdify((x2, w1, w2, tau_a, m2, l1, l2, I1, I2, c1, c2, g, fc1, fc2, omega_c),
+                          [acc[0], acc[1]], modules="math")
+    force = sp.lambdify((x2, w1, w2, m2, l1, l2, c1, c2, g, fc1, fc2, omega_c),
+                        [f_all[0], f_all[1]], modules="math")
+
+    def accel(x2_, w1_, w2_, tau_, m2_, l1_, l2_, I1_, I2_, c1_, c2_, g_, fc1_, fc2_,
+              omega_c_, tau_max_):
+        applied = max(-tau_max_, min(tau_max_, tau_))   # the actuator's limit
+        return accel_a(x2_, w1_, w2_, applied, m2_, l1_, l2_, I1_, I2_, c1_, c2_, g_,
+                       fc1_, fc2_, omega_c_)
+    return accel, force
 
 
 def resolve(scenario: dict) -> dict:

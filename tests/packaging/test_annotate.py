@@ -7,6 +7,7 @@ an output that is not constant, exact for a constant one).
 
 from __future__ import annotations
 
+import math
 from xml.etree import ElementTree as ET
 
 import pytest
@@ -42,3 +43,15 @@ def test_initial_unknowns_are_the_outputs_calculated_or_approx(variability, init
         xml.encode(), {"u": "1", "y": "1"}, {"1": {}}, {"y": ["u"]}))
     unknowns = out.findall("ModelStructure/InitialUnknowns/Unknown")
     assert [u.get("index") for u in unknowns] == (["2"] if listed else [])
+
+
+@pytest.mark.parametrize("value, text", [
+    (math.inf, "INF"), (-math.inf, "-INF"), (math.nan, "NaN"), (0.01, "0.01"),
+    (0.057499999999999996, "0.057499999999999996"), (1e300, "1e+300"), (3, "3")])
+def test_start_values_are_written_in_xs_double_spelling(value, text):
+    """XML Schema's xs:double spells infinity INF (fmpy's validation refuses Python's
+    'inf', the default of tau_max); finite values are Python's exact repr."""
+    from fmu_src.packaging.annotate import start_text
+
+    assert start_text(value) == text
+    assert float(text) == value or math.isnan(value)

@@ -313,6 +313,16 @@ static int parse_real(const char *s, double *x)
     return end != s && *end == '\0' && errno == 0 && isfinite(*x) ? 0 : -1;
 }
 
+/* A parameter's value: a finite number, or inf / -inf (tau_max's "no limit"); the
+   FMU judges its range.  NaN is refused here, as no parameter takes it. */
+static int parse_parameter(const char *s, double *x)
+{
+    char *end;
+    if (parse_real(s, x) == 0) return 0;
+    *x = strtod(s, &end);
+    return end != s && *end == '\0' && isinf(*x) ? 0 : -1;
+}
+
 /* tau_k for k = 0..n-1 from a constant or a file of exactly n numbers. */
 static double *read_torques(const char *arg, long n)
 {
@@ -478,8 +488,8 @@ static int prepare(int argc, char **argv, Experiment *e)
         }
         *eq = '\0';
         if (real_vr(&e->md, arg, "parameter|input", &e->start_vr[i]) != 0) return EXIT_USAGE;
-        if (parse_real(eq + 1, &e->start_value[i]) != 0) {
-            fail("%s: not a finite number: %s", arg, eq + 1);
+        if (parse_parameter(eq + 1, &e->start_value[i]) != 0) {
+            fail("%s: not a number or +-inf: %s", arg, eq + 1);
             return EXIT_USAGE;
         }
     }

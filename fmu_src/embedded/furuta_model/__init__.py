@@ -6,18 +6,19 @@ Its name is unique on purpose: a pythonfmu FMU runs in its host's
 ``sys.modules``, so two FMUs whose modules share a name would run one copy.
 """
 
-from .dynamics import (accelerations, dynamics, energy, equations_of_motion,
+from .dynamics import (accelerations, applied_torque, dynamics, energy, equations_of_motion,
                        generalized_forces, mass_matrix, solve_mass)
 from . import paper
 from .integrator import MAX_SUBSTEP, advance, rk4_step, substep_count
-from .parameters import (INPUT_INFO, STATE_INFO, UNCERTAIN_PARAMETERS, ParameterError,
-                         PendulumParameters, PendulumState, check_state,
+from .parameters import (INPUT_INFO, RANGES, STATE_INFO, UNCERTAIN_PARAMETERS, ParameterError,
+                         PendulumParameters, PendulumState, Range, check_state,
                          parameter_info, parameter_names)
 
 __all__ = [
-    "accelerations", "dynamics", "energy", "equations_of_motion", "generalized_forces", "mass_matrix",
+    "accelerations", "applied_torque", "dynamics", "energy", "equations_of_motion",
+    "generalized_forces", "mass_matrix",
     "solve_mass", "MAX_SUBSTEP", "advance", "rk4_step", "substep_count",
-    "INPUT_INFO", "STATE_INFO", "UNCERTAIN_PARAMETERS", "ParameterError",
-    "PendulumParameters", "PendulumState", "check_state", "paper", "parameter_info",
+    "INPUT_INFO", "RANGES", "STATE_INFO", "UNCERTAIN_PARAMETERS", "ParameterError",
+    "PendulumParameters", "PendulumState", "Range", "check_state", "paper", "parameter_info",
     "parameter_names",
 ]

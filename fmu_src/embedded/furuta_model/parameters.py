@@ -28,12 +28,42 @@ class ParameterError(ValueError):
     """A physical parameter or an initial state is outside its valid range."""
 
 
+class Range(NamedTuple):
+    """A valid range of a parameter, as data: ``value > minimum`` (or ``>=``), finite or not.
+
+    A C code generator reads these to emit the same test and the same refusal.
+    """
+
+    minimum: float        #: lower bound [unit of the parameter]
+    inclusive: bool       #: the bound itself is valid (``>=``) or not (``>``)
+    allow_inf: bool       #: +inf is valid (an absent limit)
+    text: str             #: the rule as the refusal message states it
+
+    def admits(self, value: float) -> bool:
+        """True if ``value`` is in the range (NaN never is)."""
+        if math.isnan(value) or (math.isinf(value) and not self.allow_inf):
+            return False
+        return value >= self.minimum if self.inclusive else value > self.minimum
+
+
+#: The valid ranges by the name a field's ``range`` metadata gives.
+RANGES = {
+    "positive": Range(0.0, False, False, "> 0"),
+    "nonnegative": Range(0.0, True, False, ">= 0"),
+    "positive_or_inf": Range(0.0, False, True, "> 0 (inf: no limit)"),
+}
+
+
 def _param(default: float, unit: str, symbol: str, description: str,
-           positive: bool = True) -> float:
-    """Dataclass field carrying the unit, paper symbol and meaning of a parameter."""
+           valid: str = "positive") -> float:
+    """Dataclass field carrying the unit, symbol, meaning and valid range of a parameter.
+
+    ``valid`` is a key of :data:`RANGES`, stored as the metadata's ``range``.
+    """
+    if valid not in RANGES:
+        raise ValueError(f"unknown parameter range {valid!r}; known: {', '.join(RANGES)}")
     return field(default=default, metadata={
-        "unit": unit, "symbol": symbol, "description": description,
-        "positive": positive})
+        "unit": unit, "symbol": symbol, "description": description, "range": valid})
 
 
 @dataclass(frozen=True)
@@ -43,11 +73,17 @@ class PendulumParameters:
     The base mass m1 = 2.16 kg of the paper is not a field: it does not enter
     the equations of motion (Eq. 11), where the base enters through I1 only.
 
+    The last four fields go beyond the paper (an actuator limit and Coulomb
+    friction, see :mod:`furuta_model.dynamics`); their defaults are the
+    paper's ideal plant, with which every result is the same as without them.
+
     Raises
     ------
     ParameterError
-        If a mass, length, inertia or g is not finite and > 0, or a damping
-        coefficient is not finite and >= 0.  The message names the field.
+        If a value is outside the range its field's ``range`` metadata names
+        (:data:`RANGES`): a mass, length, inertia, g or omega_c not finite and
+        > 0, a damping or friction coefficient not finite and >= 0, tau_max
+        not > 0 (inf is allowed, NaN is not).  The message names the field.
     """
 
     m2: float = _param(0.494, "kg", "m_2", "pendulum mass")
@@ -56,10 +92,21 @@ class PendulumParameters:
     I1: float = _param(0.0027, "kg.m2", "I_1", "moment of inertia of the base about its axis Z1")
     I2: float = _param(0.0016, "kg.m2", "I_2", "moment of inertia of the pendulum about its axis Y2")
     c1: float = _param(0.003, "N.m.s/rad", "c_1", "viscous damping of the base joint",
-                       positive=False)
+                       valid="nonnegative")
     c2: float = _param(0.001, "N.m.s/rad", "c_2", "viscous damping of the pendulum joint",
-                       positive=False)
+                       valid="nonnegative")
     g: float = _param(9.81, "m/s2", "g", "gravitational acceleration")
+    # Beyond the paper, whose plant has neither (no symbol there): each default
+    # switches its effect off, so that the paper's plant is the default one.
+    tau_max: float = _param(math.inf, "N.m", "tau_max",
+                            "actuator torque limit, the applied torque is tau clipped to "
+                            "+-tau_max", valid="positive_or_inf")
+    fc1: float = _param(0.0, "N.m", "f_c1", "Coulomb friction torque of the base joint",
+                        valid="nonnegative")
+    fc2: float = _param(0.0, "N.m", "f_c2", "Coulomb friction torque of the pendulum joint",
+                        valid="nonnegative")
+    omega_c: float = _param(0.01, "rad/s", "omega_c",
+                            "rate scale of the smoothed friction fc tanh(omega / omega_c)")
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -67,15 +114,14 @@ class PendulumParameters:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ParameterError(
                     f"parameter {f.name} must be a real number, got {value!r}")
-            if not math.isfinite(value):
+            valid = RANGES[f.metadata["range"]]
+            # The finiteness message comes first where inf is no valid value (the
+            # messages of the paper's fields, which tests and users know).
+            if not valid.allow_inf and not math.isfinite(value):
                 raise ParameterError(f"parameter {f.name} must be finite, got {value!r}")
-            if f.metadata["positive"] and value <= 0.0:
+            if not valid.admits(value):
                 raise ParameterError(
-                    f"parameter {f.name} ({f.metadata['description']}) must be > 0 "
-                    f"[{f.metadata['unit']}], got {value!r}")
-            if not f.metadata["positive"] and value < 0.0:
-                raise ParameterError(
-                    f"parameter {f.name} ({f.metadata['description']}) must be >= 0 "
+                    f"parameter {f.name} ({f.metadata['description']}) must be {valid.text} "
                     f"[{f.metadata['unit']}], got {value!r}")
 
     @property
@@ -99,7 +145,10 @@ class PendulumParameters:
         Each of m2, l1, l2, I1 and I2 is multiplied by ``1 + relative_error``,
         or by ``1 + errors[name]`` where a per-parameter error is given; g is
         known exactly; the damping c1, c2 is set to zero because it is the
-        unmodelled dynamics that the neural compensator has to learn.
+        unmodelled dynamics that the neural compensator has to learn, and so
+        is the Coulomb friction fc1, fc2 (unmodelled in the same way).  The
+        torque limit tau_max and the friction's rate scale omega_c are kept:
+        the controller knows its actuator.
         """
         unknown = sorted(set(errors) - set(UNCERTAIN_PARAMETERS))
         if unknown:
@@ -114,7 +163,7 @@ class PendulumParameters:
                 raise ParameterError(
                     f"model error of {name} must be finite and > -1, got {e!r}")
             factors[name] = getattr(self, name) * (1.0 + e)
-        return replace(self, c1=0.0, c2=0.0, **factors)
+        return replace(self, c1=0.0, c2=0.0, fc1=0.0, fc2=0.0, **factors)
 
 
 #: Parameters the controller's model scales by (1 + param_error).

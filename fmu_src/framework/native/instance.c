@@ -406,18 +406,21 @@ static void setup_problem(const double parameters[], const double initial[], cha
     for (i = 0; i < MODEL_N_PARAMETERS; ++i) {
         const ModelParameter *p = &MODEL_PARAMETERS[i];
         double v = parameters[i];
-        if (!isfinite(v)) {
+        const ParameterRange *range = &p->range;
+        int admitted;
+        /* furuta_model.Range.admits, and the finiteness message first where inf is
+           no valid value (PendulumParameters.__post_init__) */
+        if (!range->allow_inf && !isfinite(v)) {
             snprintf(buf, size, "parameter %s must be finite, got %s", p->name, pyrepr(v, r));
             return;
         }
-        if (p->range == RANGE_POSITIVE && v <= 0.0) {
-            snprintf(buf, size, "parameter %s (%s) must be > 0 [%s], got %s", p->name,
-                     p->description, p->unit, pyrepr(v, r));
-            return;
-        }
-        if (p->range == RANGE_NON_NEGATIVE && v < 0.0) {
-            snprintf(buf, size, "parameter %s (%s) must be >= 0 [%s], got %s", p->name,
-                     p->description, p->unit, pyrepr(v, r));
+        if (isnan(v) || (isinf(v) && !range->allow_inf))
+            admitted = 0;
+        else
+            admitted = range->inclusive ? v >= range->minimum : v > range->minimum;
+        if (!admitted) {
+            snprintf(buf, size, "parameter %s (%s) must be %s [%s], got %s", p->name,
+                     p->description, range->text, p->unit, pyrepr(v, r));
             return;
         }
     }

@@ -36,10 +36,12 @@ typedef struct {
     int index;
 } ModelVariable;
 
-/* The valid range of a parameter (furuta_model.PendulumParameters' field metadata). */
-typedef enum {
-    RANGE_POSITIVE,      /* finite and > 0 */
-    RANGE_NON_NEGATIVE   /* finite and >= 0 */
+/* The valid range of a parameter: furuta_model.Range, as data. */
+typedef struct {
+    double minimum;      /* lower bound */
+    int inclusive;       /* the bound itself is valid (>=) or not (>) */
+    int allow_inf;       /* +inf is valid (an absent limit) */
+    const char *text;    /* the rule as the refusal message states it ("> 0") */
 } ParameterRange;
 
 typedef struct {

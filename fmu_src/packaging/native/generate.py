@@ -6,8 +6,8 @@ Everything in them comes from the one source of the model:
 generated                              from
 =====================================  =============================================
 ``struct ModelParameters``,            the fields of
-``MODEL_PARAMETERS`` (default, unit,   :class:`furuta_model.PendulumParameters`
-meaning, valid range)                  and their metadata
+``MODEL_PARAMETERS`` (default, unit,   :class:`furuta_model.PendulumParameters`,
+meaning, valid range)                  their metadata and :data:`furuta_model.RANGES`
 ``MODEL_STATES``, ``MODEL_INPUTS``,    the variable table
 ``MODEL_FMI2_VARIABLES``,              :data:`furuta_fmus.FurutaPendulum.TABLE`
 ``MODEL_FMI3_VARIABLES``               (value references = positions)
@@ -177,7 +177,9 @@ def generate(model: str = "FurutaPendulum") -> dict[str, str]:
          "const ModelParameter MODEL_PARAMETERS[] = {"]
     for name in parameters:
         info = fm.parameter_info(name)
-        rng = "RANGE_POSITIVE" if info["positive"] else "RANGE_NON_NEGATIVE"
+        valid = fm.RANGES[info["range"]]
+        rng = (f"{{{c_double(valid.minimum)}, {int(valid.inclusive)}, {int(valid.allow_inf)}, "
+               f"{c_string(valid.text)}}}")
         c.append(f"    {{{c_string(name)}, {c_string(info['unit'])}, "
                  f"{c_string(info['description'])}, {c_double(float(info['default']))}, {rng}}},")
     c.append("};\n")
