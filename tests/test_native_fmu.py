@@ -77,6 +77,10 @@ def _random_case(rng: random.Random):
     base = PendulumParameters()
     p = {n: getattr(base, n) * rng.uniform(0.5, 1.5)
          for n in ("m2", "l1", "l2", "I1", "I2", "c1", "c2", "g")}
+    # half the cases with a binding torque limit and Coulomb friction (their branches)
+    if rng.random() < 0.5:
+        p.update(tau_max=rng.uniform(0.05, 0.4), fc1=rng.uniform(0.0, 0.01),
+                 fc2=rng.uniform(0.0, 0.001), omega_c=rng.uniform(0.005, 0.05))
     x0 = {"theta1_0": rng.uniform(-3, 3), "theta2_0": rng.uniform(-3, 3),
           "omega1_0": rng.uniform(-5, 5), "omega2_0": rng.uniform(-5, 5)}
     taus = [rng.uniform(-0.5, 0.5) for _ in range(N_STEPS)]
@@ -182,6 +186,13 @@ REFUSAL_CASES = {
                                  ("get", "omega2")],
     "initial value sets the output": [ENTER, ("set", "theta2_0", 0.7), ("get", "theta2"), EXIT,
                                       ("get", "theta2")],
+    # tau_applied is computed with the parameters set so far: NaN while they are invalid
+    "computed output": [("get", "tau_applied"), ENTER, ("set", "tau_max", 0.3),
+                        ("set", "tau", 0.5), ("get", "tau_applied"), ("set", "m2", -1.0),
+                        ("get", "tau_applied"), EXIT, ("get", "tau_applied"),
+                        ("set", "tau", -2.0), ("get", "tau_applied")],
+    "torque limit not positive": [ENTER, ("set", "tau_max", 0.0), EXIT, ("step", 0.0, 0.01)],
+    "friction scale nan": [ENTER, ("set", "omega_c", NAN), EXIT],
 }
 
 
@@ -204,7 +215,7 @@ def test_native_refuses_as_the_pythonfmu_edition_does(version, case):
     native = _transcript(NATIVE[version], ops)
     assert native == _transcript(PYTHONFMU[version], ops)
     logged = {status for _, _, messages in native for status, _ in messages}
-    if case != "initial value sets the output":
+    if case not in ("initial value sets the output",):
         assert logged & {"error", "discard"}, f"{case}: nothing was refused: {native}"
 
 

@@ -69,8 +69,14 @@ class TableSlave3(SlaveCore, Fmi3Slave, ModelExchange):
                     kwargs["start"] = var.start
             if var.initial is not None:
                 kwargs["initial"] = _INITIAL[var.initial]
+            getter = self.variable_getter(var.name)
+            if getter is not None:
+                kwargs["getter"] = getter
+            setter = self.variable_setter(var.name)
             if var.initializes is not None:
-                kwargs["setter"] = self.initial_value_setter(var.name, var.initializes)
+                setter = self.initial_value_setter(var.name, var.initializes, setter)
+            if setter is not None:
+                kwargs["setter"] = setter
             self.register_variable(Float64(var.name, unit=var.unit,
                                            description=var.documented_description, **kwargs))
             vr_of[var.name] = len(self.vars) - 1

@@ -67,6 +67,11 @@ class Variable:
         output also follows it until initialization ends.
     derivative_of : str or None
         For a state derivative (``der(theta1)``): the state.
+    computed_by : str or None
+        For an output that is not a state (``tau_applied``): the function of the
+        model package that computes it, whose arguments are named after the
+        state (``x``), the inputs and the parameters (``p``); every edition
+        calls it (the native one translates it).
     fmi_versions : tuple of int
         The FMI versions that have the variable (``time`` is FMI 3.0's only).
     interfaces : tuple of str
@@ -84,6 +89,7 @@ class Variable:
     depends_on: tuple[str, ...] | None = None
     initializes: str | None = None
     derivative_of: str | None = None
+    computed_by: str | None = None
     fmi_versions: tuple[int, ...] = (2, 3)
     interfaces: tuple[str, ...] = INTERFACES
 
@@ -211,6 +217,11 @@ class VariableTable:
     def initial_values(self) -> dict[str, str]:
         """Initial-value parameter of each state that has one: ``{"theta1": "theta1_0", ...}``."""
         return dict(self._initial_values)
+
+    @property
+    def computed_outputs(self) -> dict[str, str]:
+        """The model function of each computed output: ``{"tau_applied": "applied_torque"}``."""
+        return {v.name: v.computed_by for v in self.variables if v.computed_by is not None}
 
     @property
     def derivatives(self) -> dict[str, str]:

@@ -229,7 +229,8 @@ static const char *causality(VariableKind kind)
     case VAR_PARAMETER:
     case VAR_START: return "parameter";
     case VAR_INPUT: return "input";
-    case VAR_STATE: return "output";
+    case VAR_STATE:
+    case VAR_OUTPUT: return "output";
     default: return "local";
     }
 }
@@ -284,6 +285,25 @@ static Status check_arrays(Instance *inst, const char *call, const void *vr, siz
     return STATUS_OK;
 }
 
+static void setup_problem(const double parameters[], const double initial[], char *buf,
+                          size_t size);
+
+/* A computed output (model.py's _computed_output): with the parameters in force; before
+   initialization ends, or after it was refused, with the values set so far (NaN while
+   they are invalid). */
+static double computed_output(const Instance *inst, int index)
+{
+    struct ModelParameters params = inst->built;
+    if (inst->d.mode == MODE_REFUSED || before_initialization(inst->d.mode)) {
+        char problem[MESSAGE_SIZE];
+        setup_problem(inst->d.parameters, inst->d.initial, problem, sizeof problem);
+        if (problem[0] != '\0')
+            return NAN;
+        model_parameters(inst->d.parameters, &params);
+    }
+    return model_output(index, inst->d.states, inst->d.inputs, &params);
+}
+
 Status instance_get_real(Instance *inst, const char *call, const unsigned vr[], size_t nvr,
                          double values[], size_t nvalues)
 {
@@ -314,6 +334,7 @@ Status instance_get_real(Instance *inst, const char *call, const unsigned vr[], 
         case VAR_START: values[i] = inst->d.initial[v->index]; break;
         case VAR_INPUT: values[i] = inst->d.inputs[v->index]; break;
         case VAR_STATE: values[i] = inst->d.states[v->index]; break;
+        case VAR_OUTPUT: values[i] = computed_output(inst, v->index); break;
         case VAR_DERIVATIVE:
             if (!have_dx) {   /* once per call, however many derivatives are asked for */
                 if (instance_derivatives(inst, dx) != STATUS_OK)

@@ -27,7 +27,9 @@ typedef enum {
     VAR_START,       /* an initial-value parameter (theta1_0): index of the state it sets */
     VAR_INPUT,       /* an input: index into MODEL_INPUTS */
     VAR_STATE,       /* an output that is a continuous state: index into MODEL_STATES */
-    VAR_DERIVATIVE   /* a state derivative der(x) (Model Exchange): index of the state */
+    VAR_DERIVATIVE,  /* a state derivative der(x) (Model Exchange): index of the state */
+    VAR_OUTPUT       /* an output computed from state, inputs and parameters (tau_applied):
+                        index for model_output */
 } VariableKind;
 
 typedef struct {
@@ -76,6 +78,10 @@ void model_derivatives(const double x[MODEL_N_STATES], const double u[MODEL_N_IN
    model_substep_count(step) equal RK4 substeps.  The step must be finite and > 0. */
 void model_advance(const double x[MODEL_N_STATES], const double u[MODEL_N_INPUTS],
                    const struct ModelParameters *p, double step, double out[MODEL_N_STATES]);
+
+/* The computed output `index` (VAR_OUTPUT) at the state x and inputs u. */
+double model_output(int index, const double x[MODEL_N_STATES], const double u[MODEL_N_INPUTS],
+                    const struct ModelParameters *p);
 
 /* Number of internal substeps of a communication step (furuta_model.substep_count);
    -1 if the step is not finite and > 0. */

@@ -23,9 +23,11 @@ A step whose state would become non-finite is discarded, the state kept
 
 from __future__ import annotations
 
+import inspect
 import math
 
-from furuta_fmi.lifecycle import time_problem
+import furuta_model
+from furuta_fmi.lifecycle import Lifecycle, time_problem
 from furuta_model import (MAX_SUBSTEP, ParameterError, PendulumParameters, PendulumState,
                           advance, check_state, dynamics, parameter_names)
 
@@ -79,6 +81,27 @@ class PlantModel:
 
     _params = PendulumParameters()
     _x0 = PendulumState()
+
+    def variable_getter(self, name: str):
+        function = TABLE.computed_outputs.get(name)
+        if function is None:
+            return None
+        return lambda: self._computed_output(function)
+
+    def _computed_output(self, function: str) -> float:
+        """A computed output (``tau_applied``) with the parameters in force; before
+        initialization ends, or after it was refused, with the values set so far
+        (NaN while they are invalid)."""
+        params = self._params
+        if self.lifecycle in (Lifecycle.INSTANTIATED, Lifecycle.REFUSED):
+            try:
+                params, _ = read_setup(lambda name: getattr(self, name))
+            except ParameterError:
+                return _NAN
+        fn = getattr(furuta_model, function)
+        args = {"x": self.state(), "p": params}
+        return fn(*(args[n] if n in args else getattr(self, n)
+                    for n in inspect.signature(fn).parameters))
 
     def build_model(self) -> str:
         try:

@@ -11,11 +11,15 @@ variables                      causality    from
 ``tau``                        input        :data:`furuta_model.INPUT_INFO`
 ``theta1 ... omega2``          output       the state; continuous states in Model
                                             Exchange
+``tau_applied``                output       the torque that acts: ``tau`` clipped to
+                                            +-``tau_max``
+                                            (:func:`furuta_model.applied_torque`)
 ``der(theta1) ... der(omega2)``local        Model Exchange only: the state derivatives
 =============================  ===========  ==========================================
 
-The outputs are the states: they depend on no input directly (no direct
-feedthrough), and their initial values are the ``*_0`` parameters.  The
+The state outputs depend on no input directly (no direct feedthrough), and
+their initial values are the ``*_0`` parameters; ``tau_applied`` depends on
+``tau`` directly.  The
 derivatives' dependencies are those of :func:`furuta_model.dynamics`
 (``tests`` check them against the equations).
 """
@@ -30,6 +34,8 @@ from furuta_model import (INPUT_INFO, STATE_INFO, PendulumParameters, PendulumSt
 _PER_SECOND = {"rad": "rad/s", "rad/s": "rad/s2"}
 #: The input the rates' derivatives depend on, besides the states.
 (_TAU,) = INPUT_INFO
+#: The output of the torque that acts on the base (the input, limited).
+APPLIED_TORQUE = "tau_applied"
 
 
 def _variables():
@@ -43,11 +49,15 @@ def _variables():
         unit, meaning = STATE_INFO[name]
         yield Variable(f"{name}_0", "parameter", "fixed", f"initial value of {meaning}",
                        unit=unit, start=value, initializes=name)
-    unit, meaning = INPUT_INFO[_TAU]
-    yield Variable(_TAU, "input", "continuous", meaning, unit=unit, start=0.0)
+    unit_tau, meaning = INPUT_INFO[_TAU]
+    yield Variable(_TAU, "input", "continuous", meaning, unit=unit_tau, start=0.0)
     for name, (unit, meaning) in STATE_INFO.items():
         yield Variable(name, "output", "continuous", meaning, unit=unit, initial="calculated",
                        depends_on=(name,))
+    # The torque that acts: tau clipped to +-tau_max, a function of the input now.
+    yield Variable(APPLIED_TORQUE, "output", "continuous",
+                   "torque applied to the base: tau clipped to +-tau_max", unit=unit_tau,
+                   initial="calculated", depends_on=(_TAU,), computed_by="applied_torque")
     theta1, theta2, omega1, omega2 = STATE_INFO
     # d(theta)/dt = omega; d(omega)/dt depends on the angle of the pendulum, both
     # rates and the torque (Eq. 2; no term in theta1: the base is symmetric).
@@ -79,4 +89,4 @@ def start_values(params: PendulumParameters, x0: PendulumState) -> dict:
             **{initial[n]: float(v) for n, v in zip(PendulumState._fields, x0)}}
 
 
-__all__ = ["TABLE", "start_values"]
+__all__ = ["APPLIED_TORQUE", "TABLE", "start_values"]

@@ -90,6 +90,11 @@ def _log_and_experiment(root, version, experiment):
                   stopTime=repr(float(stop)), stepSize=repr(float(step)))
 
 
+def _calculated_output(v) -> bool:
+    """An output computed in initialization mode (FMI lists it as an initial unknown)."""
+    return v.causality == "output" and v.initial in ("calculated", "approx")
+
+
 def fmi2_model_description(table, date: str, sources) -> bytes:
     """FMI 2.0 modelDescription.xml (CS + ME) of ``table``'s native edition."""
     from furuta_fmi.variables import INTERFACES
@@ -141,7 +146,7 @@ def fmi2_model_description(table, date: str, sources) -> bytes:
         if v.name in set_by:
             ET.SubElement(initial, "Unknown", index=str(index[v.name]),
                           dependencies=" ".join(str(index[d]) for d in set_by[v.name]))
-        elif v.derivative_of is not None:
+        elif v.derivative_of is not None or _calculated_output(v):
             ET.SubElement(initial, "Unknown", index=str(index[v.name]))  # on every known
     return _text(root)
 
@@ -186,7 +191,7 @@ def fmi3_model_description(table, date: str) -> bytes:
         if v.name in set_by:
             ET.SubElement(ms, "InitialUnknown", valueReference=str(vr[v.name]),
                           dependencies=" ".join(str(vr[d]) for d in set_by[v.name]))
-        elif v.derivative_of is not None:
+        elif v.derivative_of is not None or _calculated_output(v):
             ET.SubElement(ms, "InitialUnknown", valueReference=str(vr[v.name]))
     return _text(root)
 

@@ -105,6 +105,8 @@ def variable_kinds(table, fmi_version: int, parameters, states, inputs):
             rows.append((v.name, "VAR_DERIVATIVE", state_names.index(v.derivative_of)))
         elif v.name in state_names:
             rows.append((v.name, "VAR_STATE", state_names.index(v.name)))
+        elif v.computed_by is not None:
+            rows.append((v.name, "VAR_OUTPUT", list(table.computed_outputs).index(v.name)))
         else:
             raise TranslationError(f"{table.model_identifier}: the native framework has no "
                                    f"kind of variable for {v.name!r} ({v.causality})")
@@ -137,13 +139,18 @@ def generate(model: str = "FurutaPendulum") -> dict[str, str]:
     states, inputs = quantities(table)
     n = len(states)
     entries = {}
-    for name in ("dynamics", "advance", "substep_count"):
+    computed = list(dict.fromkeys(table.computed_outputs.values()))
+    for name in ("dynamics", "advance", "substep_count", *computed):
         entries[name] = _entry_args(getattr(fm, name), table, n, params_class)
     source = Source.of_modules(*MODEL_MODULES)
     fns, definitions = translate(
         source, [(name, [t for _, t in args]) for name, args in entries.items()],
         PREFIX, STRUCT)
-    dynamics, advance, substep_count = fns
+    dynamics, advance, substep_count = fns[:3]
+    by_function = dict(zip(computed, fns[3:]))
+    for fname, fn in by_function.items():
+        if fn.result != DOUBLE:
+            raise TranslationError(f"{fname}, which computes an output, must return one float")
     if dynamics.result != Tuple(n) or advance.result != Tuple(n):
         raise TranslationError(f"dynamics and advance must return {n} floats")
     call = {name: ", ".join(code for code, _ in args) for name, args in entries.items()}
@@ -205,6 +212,12 @@ def generate(model: str = "FurutaPendulum") -> dict[str, str]:
           "void model_advance(const double x[MODEL_N_STATES], const double u[MODEL_N_INPUTS],",
           f"                   const struct {STRUCT} *p, double step, double out[MODEL_N_STATES])",
           "{", f"    {advance.name}({call['advance']}, out);", "}", "",
+          "double model_output(int index, const double x[MODEL_N_STATES],",
+          "                    const double u[MODEL_N_INPUTS], const struct ModelParameters *p)",
+          "{", "    (void)x; (void)u; (void)p;", "    switch (index) {",
+          *(f"    case {i}: return {by_function[f].name}({call[f]});  /* {name} */"
+            for i, (name, f) in enumerate(table.computed_outputs.items())),
+          "    default: return NAN;", "    }", "}", "",
           "long long model_substep_count(double step)",
           "{", f"    return {substep_count.name}({call['substep_count']});", "}", ""]
     return {"model_config.h": "\n".join(config), "model.c": "\n".join(c)}
