@@ -656,7 +656,10 @@ def test_native_cross_check_bundles_pass_their_check(tmp_path):
         assert verdict.passed, verdict.summary()
         assert [r.outlier_fraction for r in verdict.runs] == [0.0, 0.0]
         for name, rel in verdict.runs[0].relative_deviation.items():
-            if kind == "cs":
+            if name == "tau_applied":  # the held input itself (no limit at the defaults),
+                # as fmpy's input interpolation applies it: up to an ulp of the torque
+                assert verdict.runs[0].max_deviation[name] <= 4 * np.spacing(0.01), (fmu, rel)
+            elif kind == "cs":
                 assert CS_RELATIVE[0] < rel <= CS_RELATIVE[1], (fmu, name, rel)
             else:
                 assert rel < ME_MAX_RELATIVE, (fmu, name, rel)

@@ -95,7 +95,7 @@ def test_layout_of_the_rules(built, plant_fmu):
 
 
 @pytest.mark.parametrize("name, columns", [("FurutaPendulum_in.csv", ("tau",)),
-                                           ("FurutaPendulum_ref.csv", OUTPUTS)])
+                                           ("FurutaPendulum_ref.csv", (*OUTPUTS, "tau_applied"))])
 def test_csv_conventions(bundle, name, columns):
     path = bundle / name
     assert path.stat().st_size < 1_000_000
@@ -114,7 +114,7 @@ def test_csv_conventions(bundle, name, columns):
 
 def test_reference_is_sampled_at_every_communication_point(bundle):
     ref = pd.read_csv(bundle / "FurutaPendulum_ref.csv")
-    assert list(ref.columns) == ["time", *OUTPUTS]
+    assert list(ref.columns) == ["time", *OUTPUTS, "tau_applied"]
     assert_allclose(ref["time"], np.arange(1001) * 0.01, rtol=0, atol=1e-12)
     assert_allclose(ref.iloc[0][list(OUTPUTS)], [0.0, 0.4, 0.0, 0.0], rtol=0, atol=0)
 
@@ -208,7 +208,10 @@ def test_verdict_passes(built, capsys):
     _, verdict = built
     assert verdict.passed, verdict.summary()
     assert [r.outlier_fraction for r in verdict.runs] == [0.0, 0.0]
-    assert set(verdict.runs[0].max_deviation) == set(OUTPUTS)
+    assert set(verdict.runs[0].max_deviation) == {*OUTPUTS, "tau_applied"}
+    # the applied torque is the held input itself (no limit at the defaults), as fmpy
+    # applies it: up to an ulp (test_fmpy_feeds_the_fmu_the_held_staircase)
+    assert verdict.runs[0].max_deviation["tau_applied"] <= TORQUE_ULP_TOLERANCE
     assert xc.main(["--check", str(verdict.model_dir)]) == xc.EXIT_PASS
     out = capsys.readouterr().out
     assert "PASSED" in out and "validate_result outliers 0.0 %" in out

@@ -22,6 +22,8 @@ pytestmark = pytest.mark.slow  # each bundle build runs the FMU twice and solve_
 
 FMU3 = Path(__file__).resolve().parents[2] / "build" / "fmi3" / "FurutaPendulum.fmu"
 OUTPUTS = ("theta1", "theta2", "omega1", "omega2")
+# fmpy interpolates between two equal input samples: a few ulp of 0.01 N.m (test_crosscheck.py)
+TORQUE_ULP_TOLERANCE = 4 * np.spacing(0.01)
 FILES = sorted(["FurutaPendulum.fmu", "FurutaPendulum_in.csv", "FurutaPendulum_ref.csv",
                 "FurutaPendulum_ref.opt", "README.md"])
 # The 200 Hz RK4 of Co-Simulation: measured 1.3e-5 to 6.8e-5 of the ranges, as
@@ -60,7 +62,9 @@ def test_both_bundles_pass_with_the_deviation_of_their_interface(built):
     for fmi_type, verdict in verdicts.items():
         assert verdict.passed, verdict.summary()
         assert [r.outlier_fraction for r in verdict.runs] == [0.0, 0.0]
-        assert set(verdict.runs[0].relative_deviation) == set(OUTPUTS)
+        assert set(verdict.runs[0].relative_deviation) == {*OUTPUTS, "tau_applied"}
+        # the held input itself, as fmpy applies it: up to an ulp of the torque
+        assert verdict.runs[0].max_deviation["tau_applied"] <= TORQUE_ULP_TOLERANCE
     cs = verdicts["cs"].runs[0].relative_deviation
     me = verdicts["me"].runs[0].relative_deviation
     for name in OUTPUTS:

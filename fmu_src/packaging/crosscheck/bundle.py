@@ -33,7 +33,7 @@ from furuta_model import (STATE_INFO, PendulumParameters, PendulumState, paramet
 from cosim.results import write_csv
 
 from .check import FMI_TYPE, FMI_TYPES, Verdict, bundle_path, check_bundle, generation_tool
-from .reference import (OUTPUT_NAMES, REFERENCE_ATOL, REFERENCE_RTOL, START_TIME, STEP_SIZE,
+from .reference import (OUTPUT_NAMES, STATE_NAMES, TABLE, REFERENCE_ATOL, REFERENCE_RTOL, START_TIME, STEP_SIZE,
                         STOP_TIME, TORQUE_STEPS, BundleError, held_torques, input_table,
                         plant_from_start_values, reference_solution)
 
@@ -73,9 +73,9 @@ def readme_text(md, tool: str, version: str, platform: str, params: PendulumPara
               else "the importer's solver should use it")
     plant = ", ".join(f"{n} = {getattr(params, n):g} {parameter_info(n)['unit']}"
                       for n in parameter_names())
-    state = ", ".join(f"{n}(0) = {v:g} {STATE_INFO[n][0]}" for n, v in zip(OUTPUT_NAMES, x0))
+    state = ", ".join(f"{n}(0) = {v:g} {STATE_INFO[n][0]}" for n, v in zip(STATE_NAMES, x0))
     steps = "; ".join(f"{tau:g} N.m from {t:g} s" for t, tau in TORQUE_STEPS)
-    outputs = ", ".join(f"`{n}` [{STATE_INFO[n][0]}]" for n in OUTPUT_NAMES)
+    outputs = ", ".join(f"`{n}` [{TABLE[n].unit}]" for n in OUTPUT_NAMES)
     return f"""## {model} FMU
 
 ### Model info

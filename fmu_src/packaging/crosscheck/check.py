@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from furuta_model import STATE_INFO
+from furuta_fmus.FurutaPendulum import TABLE
 
 from .reference import _GRID_TOLERANCE, BundleError
 from .simulate import RUN_LABELS, _read_opt, simulate_bundle
@@ -100,7 +100,7 @@ class Verdict:
         """Lines for the terminal: the runs' numbers, then PASSED or the problems."""
         lines = []
         for run in self.runs:
-            dev = ", ".join(f"{n} {d:.2e} {STATE_INFO[n][0]} ({self.relative(run, n):.1e})"
+            dev = ", ".join(f"{n} {d:.2e} {TABLE[n].unit} ({self.relative(run, n):.1e})"
                             for n, d in run.max_deviation.items())
             lines.append(f"{run.label}: validate_result outliers "
                          f"{100 * run.outlier_fraction:.1f} %"
@@ -153,18 +153,43 @@ def check_csv_conventions(path: Path, columns: tuple[str, ...]) -> list[str]:
     return problems
 
 
-def _deviation(result, reference) -> tuple[dict, dict]:
+def feedthrough_outputs(model_description) -> set[str]:
+    """The outputs that depend directly on an input (their dependencies name one)."""
+    inputs = {v.name for v in model_description.modelVariables if v.causality == "input"}
+    return {u.variable.name for u in model_description.outputs
+            if any(d.name in inputs for d in (u.dependencies or ()))}
+
+
+def _deviation(result, reference, jumps=(), feedthrough=()) -> tuple[dict, dict]:
+    """max |result - reference| and its fraction of the range, per output.
+
+    At an input's jump (``jumps`` [s]) an output of direct feedthrough
+    (``feedthrough``) has two values, before and after it, and an importer
+    samples either (fmpy: the one before in Co-Simulation, after in Model
+    Exchange): those rows are left out for those outputs.
+    """
     t_res, t_ref = result["time"], reference["time"]
     if len(t_res) != len(t_ref) or np.any(
             np.abs(t_res - t_ref) > _GRID_TOLERANCE * np.maximum(1.0, np.abs(t_ref))):
         return {}, {}
+    at_jump = np.zeros(len(t_ref), dtype=bool)
+    for t in jumps:
+        at_jump |= np.abs(t_ref - t) <= _GRID_TOLERANCE * max(1.0, abs(t))
     absolute, relative = {}, {}
     for name in reference.dtype.names[1:]:
+        keep = ~at_jump if name in feedthrough else np.ones(len(t_ref), dtype=bool)
         y_ref = np.asarray(reference[name], dtype=float)
         span = float(np.ptp(y_ref)) or max(1.0, float(np.max(np.abs(y_ref))))
-        absolute[name] = float(np.max(np.abs(np.asarray(result[name], dtype=float) - y_ref)))
+        error = np.abs(np.asarray(result[name], dtype=float) - y_ref)[keep]
+        absolute[name] = float(np.max(error))
         relative[name] = absolute[name] / span
     return absolute, relative
+
+
+def _jump_times(path: Path) -> list[float]:
+    """The times an input CSV repeats: where its signals jump (Appendix B)."""
+    times = [float(line.split(",")[0]) for line in path.read_text().splitlines()[1:] if line]
+    return sorted({a for a, b in zip(times, times[1:]) if a == b})
 
 
 def check_bundle(model_dir: Path) -> Verdict:
@@ -178,7 +203,8 @@ def check_bundle(model_dir: Path) -> Verdict:
        ``fmpy.cross_check`` does; fmpy's ``validate_result`` against
        ``_ref.csv`` must find no outlier (:data:`MAX_OUTLIER_FRACTION`);
     3. on the ``_ref.opt`` run: max |FMU - reference| / range per output
-       <= :data:`MAX_RELATIVE_DEVIATION`.
+       <= :data:`MAX_RELATIVE_DEVIATION` (an output of direct feedthrough is
+       not compared at the input's jumps, where it has two values).
 
     Parameters
     ----------
@@ -272,7 +298,9 @@ def check_bundle(model_dir: Path) -> Verdict:
                             f"around {model}_ref.csv ({', '.join(worst)})")
         if how != "opt":
             continue
-        run.max_deviation, run.relative_deviation = _deviation(result, reference)
+        run.max_deviation, run.relative_deviation = _deviation(
+            result, reference, _jump_times(model_dir / f"{model}_in.csv"),
+            feedthrough_outputs(md))
         if not run.max_deviation:
             problems.append(f"simulated {label}: the result's time grid is not the "
                             f"reference's")
@@ -280,6 +308,6 @@ def check_bundle(model_dir: Path) -> Verdict:
             if not rel <= MAX_RELATIVE_DEVIATION:
                 problems.append(
                     f"simulated {label}: {name} deviates from {model}_ref.csv by "
-                    f"{run.max_deviation[name]:.3g} {STATE_INFO.get(name, ('',))[0]} = "
+                    f"{run.max_deviation[name]:.3g} {TABLE[name].unit if name in TABLE else ''} = "
                     f"{rel:.2e} of its range (bound {MAX_RELATIVE_DEVIATION:g})")
     return verdict

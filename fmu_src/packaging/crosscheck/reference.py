@@ -29,7 +29,8 @@ import numpy as np
 import pandas as pd
 
 from furuta_fmus.FurutaPendulum import TABLE
-from furuta_model import ParameterError, PendulumParameters, PendulumState, dynamics, parameter_names
+from furuta_model import (ParameterError, PendulumParameters, PendulumState, applied_torque,
+                          dynamics, parameter_names)
 
 #: Experiment of the bundle [s]: the FMU's default experiment (the paper's run at
 #: the master's 100 Hz).
@@ -57,10 +58,14 @@ _TIME_DIGITS = 12
 # ulp off an integer multiple, a real mismatch a whole fraction of a step.
 _GRID_TOLERANCE = 1e-9
 
-#: The FMU's outputs (its states) and inputs, from its variable table.
-OUTPUT_NAMES = tuple(TABLE.initial_values)
+#: The FMU's states, its outputs (the states and the applied torque) and its
+#: inputs, from its variable table.
+STATE_NAMES = tuple(TABLE.initial_values)
+OUTPUT_NAMES = TABLE.outputs
 INPUT_NAMES = TABLE.inputs
-_INITIAL_VALUES = tuple(TABLE.initial_values[n] for n in OUTPUT_NAMES)
+_INITIAL_VALUES = tuple(TABLE.initial_values[n] for n in STATE_NAMES)
+#: The output of the torque that acts (the input, limited to +-tau_max).
+(_APPLIED,) = (n for n in OUTPUT_NAMES if n not in STATE_NAMES)
 
 
 class BundleError(RuntimeError):
@@ -159,7 +164,10 @@ def reference_solution(params: PendulumParameters, x0: PendulumState, taus: np.n
     Returns
     -------
     pandas.DataFrame
-        Columns ``time`` [s] and the outputs ``theta1 theta2 omega1 omega2``.
+        Columns ``time`` [s] and the outputs ``theta1 theta2 omega1 omega2``
+        and ``tau_applied``: the limited torque that acted over the step that
+        ends at t_k (at t_0 the first one), what an importer samples after each
+        step, before it sets the next input (the left limit at a jump).
     """
     try:
         from scipy.integrate import solve_ivp
@@ -167,7 +175,7 @@ def reference_solution(params: PendulumParameters, x0: PendulumState, taus: np.n
         raise BundleError("the reference needs scipy (pip install -e '.[test]')") from exc
 
     n = len(taus)
-    states = np.empty((n + 1, len(OUTPUT_NAMES)))
+    states = np.empty((n + 1, len(STATE_NAMES)))
     states[0] = x0
     for k, tau in enumerate(taus):
         t0, t1 = start + k * step, start + (k + 1) * step
@@ -181,6 +189,7 @@ def reference_solution(params: PendulumParameters, x0: PendulumState, taus: np.n
                               f"{sol.message}")
         states[k + 1] = sol.y[:, -1]
     times = [_file_time(start + k * step) for k in range(n + 1)]
-    frame = pd.DataFrame(states, columns=list(OUTPUT_NAMES))
+    frame = pd.DataFrame(states, columns=list(STATE_NAMES))
     frame.insert(0, "time", times)
-    return frame
+    frame[_APPLIED] = [applied_torque(float(tau), params) for tau in (taus[0], *taus)]
+    return frame[["time", *OUTPUT_NAMES]]
