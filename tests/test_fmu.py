@@ -62,11 +62,13 @@ def test_model_description_interface(plant_fmu):
     assert "m1" not in variables
     outputs = [u.get("index") for u in root.find("ModelStructure/Outputs")]
     names = list(variables)
-    assert sorted(names[int(i) - 1] for i in outputs) == sorted(PendulumState._fields)
-    initial = {names[int(u.get("index")) - 1]: [names[int(d) - 1] for d in
-                                                u.get("dependencies").split()]
+    assert sorted(names[int(i) - 1] for i in outputs) == \
+        sorted((*PendulumState._fields, "tau_applied"))
+    initial = {names[int(u.get("index")) - 1]: u.get("dependencies")
                for u in root.find("ModelStructure/InitialUnknowns")}
-    assert initial == {n: [f"{n}_0"] for n in PendulumState._fields}
+    # the states from their *_0; the applied torque (no dependencies given: on every known)
+    assert initial == {**{n: f"{names.index(n + '_0') + 1}" for n in PendulumState._fields},
+                       "tau_applied": None}
 
 
 def test_outputs_follow_the_initial_state_in_initialization_mode(plant_fmu):

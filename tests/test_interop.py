@@ -98,9 +98,11 @@ def test_default_experiment_capabilities_and_structure(plant_fmu):
     assert cs.get("canSerializeFMUstate") == "true"
     names = [v.get("name") for v in root.iter("ScalarVariable")]
     outputs = root.find("ModelStructure/Outputs")
-    assert sorted(names[int(u.get("index")) - 1] for u in outputs) == sorted(OUTPUT_NAMES)
-    # The outputs are states: no direct feedthrough from tau.
-    assert all(u.get("dependencies") == "" for u in outputs)
+    deps = {names[int(u.get("index")) - 1]: u.get("dependencies") for u in outputs}
+    assert sorted(deps) == sorted((*OUTPUT_NAMES, "tau_applied"))
+    # The states have no direct feedthrough from tau; the applied torque is tau, limited.
+    assert all(deps[n] == "" for n in OUTPUT_NAMES)
+    assert deps["tau_applied"] == str(names.index("tau") + 1)
 
 
 def test_guid_is_a_function_of_the_content(plant_fmu, tmp_path):
