@@ -36,6 +36,14 @@ A controller is a class.  The master (:mod:`cosim.loop`) uses it so:
    :class:`~controllers.smc.SingularControlError`) when it cannot compute a
    torque at this state; the run ends there as diverged, with the reason
    logged.  Any other exception is a failure of the controller (exit status 1).
+6. **Full circle** (optional class attribute ``full_circle``, default
+   False): a controller with ``full_circle = True`` handles the pendulum all
+   the way round (the swing-up from hanging,
+   :class:`~controllers.swingup.SwingUpController`): the master does not end
+   its run at |theta2| > pi/2, only at an output that is not finite or at a
+   :class:`ControlDivergence`; theta2 reaches it unwrapped (the controller
+   wraps what it needs).  The paper's controllers keep the rule
+   (:func:`handles_full_circle`).
 
 The built-in variants (:class:`~controllers.smc.SlidingModeController` for
 ``smc-sgn``, ``smc-sat``, ``smc-ann``; ``lqr`` in :mod:`cosim.lqr`) are such
@@ -82,6 +90,15 @@ def logged_columns(cls) -> tuple[Column, ...]:
     if "tau" in names or len(set(names)) != len(names):
         raise TypeError(f"{cls.__name__}.columns must have distinct names other than tau")
     return columns
+
+
+def handles_full_circle(cls) -> bool:
+    """True if controller class ``cls`` declares ``full_circle = True`` (rule 6).
+
+    Only ``True`` itself declares it: a truthy value that is not a bool is
+    more likely a mistake than a promise to handle the full circle.
+    """
+    return getattr(cls, "full_circle", False) is True
 
 
 class ParameterInfo(NamedTuple):

@@ -15,6 +15,11 @@ paper
 demo
     The same with theta2(0) = 0.2 rad and lambda_u = 3, where the sliding
     dynamics are stable and the comparison of the paper can be made.
+swingup
+    Beyond the paper: a rig's swing-up from hanging (:mod:`cosim.swingup`
+    holds its facts and their justification): the ``swingup`` controller,
+    theta2(0) = pi at rest, tau_max = 0.3 N.m, Coulomb friction, 2048-count
+    encoders, +15 % model error, 15 s.
 
 A preset's value of a controller parameter (``lambda_u``) applies to the
 controllers that have that parameter.
@@ -30,6 +35,7 @@ from furuta_model import PendulumParameters, PendulumState, check_state, paper
 
 from . import registry
 from .master import whole_steps
+from .sensor import SensorError, SensorParameters
 from .variables import INITIAL_STATE_NAMES
 
 #: Communication step of the master [s]: the controller runs at 100 Hz (paper).
@@ -76,6 +82,9 @@ class Scenario:
         Final time [s]; a whole number of steps.
     step : float
         Communication step and controller sampling period [s].
+    sensor : SensorParameters
+        What the controller measures (:mod:`cosim.sensor`); the default is
+        the exact state, the paper's case.
     """
 
     controller: str = "smc-ann"
@@ -87,6 +96,7 @@ class Scenario:
     model_errors: tuple = ()
     t_end: float = paper.STOP_TIME
     step: float = DEFAULT_STEP
+    sensor: SensorParameters = SensorParameters()
 
     def __post_init__(self) -> None:
         try:
@@ -117,6 +127,9 @@ class Scenario:
             raise ScenarioError(f"theta1_ref must be finite, got {self.theta1_ref!r}")
         if not math.isfinite(self.param_error) or self.param_error <= -1.0:
             raise ScenarioError(f"param_error must be finite and > -1, got {self.param_error!r}")
+        if not isinstance(self.sensor, SensorParameters):
+            raise ScenarioError(f"sensor must be a cosim.sensor.SensorParameters, "
+                                f"got {type(self.sensor).__name__}")
         check_state(self.initial_state)
         try:
             self.controller_model()
@@ -165,7 +178,13 @@ def _parameters_class_name(cls) -> str:
 SCENARIO_KEYS = ("controller", *INITIAL_STATE_KEYS, "theta1_ref", "param_error", *gain_names(),
                  "t_end", "step")
 
-#: Overrides of the Scenario defaults (which are the paper's run) per preset.
+#: The sensor's settings as :func:`make_scenario` takes them, to the fields of
+#: :class:`cosim.sensor.SensorParameters` (``noise_seed`` is its ``seed``).
+SENSOR_KEYS = {"encoder_counts": "encoder_counts", "noise_std": "noise_std",
+               "rate_filter": "rate_filter", "noise_seed": "seed"}
+
+#: Overrides of the Scenario defaults (which are the paper's run) per preset; a
+#: preset's ``plant`` entry is its true plant (default: the paper's).
 PRESETS: dict[str, dict] = {
     "paper": {},
     "demo": {**dict(zip(INITIAL_STATE_KEYS, paper.DEMO_INITIAL_STATE)), **paper.DEMO_GAINS},
@@ -192,6 +211,35 @@ def controller_parameters(controller: str, values: dict, base=None):
         raise ScenarioError(str(exc)) from None
 
 
+def _register_swingup_preset() -> None:
+    # The preset's facts live with their justification in cosim.swingup.
+    from .swingup import SWINGUP_PRESET
+
+    PRESETS["swingup"] = SWINGUP_PRESET
+
+
+def _sensor(values: dict) -> SensorParameters:
+    """The sensor of ``values``' sensor settings (:data:`SENSOR_KEYS`)."""
+    settings = {}
+    for key, name in SENSOR_KEYS.items():
+        if key not in values:
+            continue
+        value = values[key]
+        if name in ("encoder_counts", "seed"):
+            number = float(value)
+            if not number.is_integer():
+                raise ScenarioError(f"{key} must be a whole number, got {value!r}")
+            value = int(number)
+        else:
+            value = float(value)
+        settings[name] = value
+    try:
+        return SensorParameters(**settings)
+    except SensorError as exc:
+        raise ScenarioError(str(exc).replace("sensor setting seed", "sensor setting noise_seed")) \
+            from None
+
+
 def make_scenario(preset: str = "demo", plant: dict | None = None,
                   controller_params: dict | None = None, **overrides) -> Scenario:
     """Scenario of ``preset`` with flat ``overrides`` and plant parameter values.
@@ -199,7 +247,7 @@ def make_scenario(preset: str = "demo", plant: dict | None = None,
     Parameters
     ----------
     preset : str
-        ``demo`` or ``paper`` (:data:`PRESETS`).
+        ``demo``, ``paper`` or ``swingup`` (:data:`PRESETS`).
     plant : dict, optional
         True plant parameters by their FMU names (``m2``, ``c1``, ...).
     controller_params : dict, optional
@@ -207,7 +255,10 @@ def make_scenario(preset: str = "demo", plant: dict | None = None,
         SMC variants these are gains, as the flat gain overrides.
     **overrides
         :data:`SCENARIO_KEYS`: ``controller`` (a name of :mod:`cosim.registry`),
-        ``theta2_0``, ``lambda_u``, ``t_end``, ...
+        ``theta2_0``, ``lambda_u``, ``t_end``, ...; and the sensor's
+        :data:`SENSOR_KEYS`: ``encoder_counts`` (counts per revolution, 0:
+        exact angles), ``noise_std`` [rad], ``rate_filter`` [s],
+        ``noise_seed``.
 
     Raises
     ------
@@ -216,11 +267,12 @@ def make_scenario(preset: str = "demo", plant: dict | None = None,
     """
     if preset not in PRESETS:
         raise ScenarioError(f"unknown preset {preset!r}; known: {', '.join(PRESETS)}")
-    unknown = sorted(set(overrides) - set(SCENARIO_KEYS))
+    unknown = sorted(set(overrides) - set(SCENARIO_KEYS) - set(SENSOR_KEYS))
     if unknown:
         raise ScenarioError(f"unknown scenario setting {unknown[0]!r}")
     given = {k: v for k, v in overrides.items() if v is not None}
     values = {**PRESETS[preset], **given}
+    preset_plant = values.pop("plant", PendulumParameters())
     try:
         controller = registry.canonical_name(values.get("controller", Scenario.controller))
         known = {info.name for info in registry.parameters(controller)}
@@ -234,13 +286,13 @@ def make_scenario(preset: str = "demo", plant: dict | None = None,
                 raise ScenarioError(f"parameter {name} is set twice")
         preset_params = {k: v for k, v in PRESETS[preset].items() if k in known}
         params = controller_parameters(controller, {**preset_params, **flat, **params})
-        plant_params = PendulumParameters().with_values(**(plant or {}))
+        plant_params = preset_plant.with_values(**(plant or {}))
         x0 = PendulumState(*(float(values.get(k, d))
                              for k, d in zip(INITIAL_STATE_KEYS, Scenario.initial_state)))
         kwargs = {k: float(values[k]) for k in ("theta1_ref", "param_error", "t_end", "step")
                   if k in values}
         return Scenario(controller=controller, params=params, initial_state=x0,
-                        plant=plant_params, **kwargs)
+                        plant=plant_params, sensor=_sensor(values), **kwargs)
     except registry.ControllerSpecError as exc:
         raise ScenarioError(str(exc)) from None
     except (ControllerError, ValueError) as exc:
@@ -262,3 +314,6 @@ def with_controller(scenario: Scenario, controller: str, params: dict | None = N
         else None
     return replace(scenario, controller=name,
                    params=controller_parameters(name, dict(params or {}), base))
+
+
+_register_swingup_preset()

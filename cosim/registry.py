@@ -3,8 +3,9 @@
 A controller is named by
 
 * a built-in name: ``smc-sgn``, ``smc-sat``, ``smc-ann``
-  (:class:`controllers.SlidingModeController`) or ``lqr``
-  (:class:`cosim.lqr.LqrController`);
+  (:class:`controllers.SlidingModeController`), ``lqr``
+  (:class:`cosim.lqr.LqrController`) or ``swingup`` (the swing-up from
+  hanging, :class:`cosim.swingup.SwingUp`);
 * ``PATH.py:ClassName``: the class ``ClassName`` defined in the Python file
   ``PATH.py`` (a relative path is taken from the current directory and stored
   absolute, so that sweep workers find the same file);
@@ -28,13 +29,14 @@ import operator
 import sys
 from pathlib import Path
 
-from controllers import (ControlDivergence, SlidingModeController, Variant, logged_columns,
-                         make_parameters, parameter_table)
+from controllers import (ControlDivergence, SlidingModeController, Variant,
+                         handles_full_circle, logged_columns, make_parameters, parameter_table)
 
 #: Built-in controller names, in the order of the tables and plots.
 SMC_NAMES = tuple(v.value for v in Variant)
 LQR = "lqr"
-BUILTIN_NAMES = (*SMC_NAMES, LQR)
+SWINGUP = "swingup"
+BUILTIN_NAMES = (*SMC_NAMES, LQR, SWINGUP)
 
 _NAN = float("nan")
 
@@ -98,6 +100,10 @@ def controller_class(name: str) -> type:
         from .lqr import LqrController
 
         return LqrController
+    if name == SWINGUP:
+        from .swingup import SwingUp
+
+        return SwingUp
     target, _, cls_name = canonical_name(name).rpartition(":")
     if target.endswith(".py"):
         module = _load_file(Path(target))
@@ -151,6 +157,11 @@ def parameters(name: str):
 def columns(name: str) -> tuple[str, ...]:
     """Names of the columns controller ``name`` logs besides ``tau`` (its ``columns``)."""
     return tuple(c.name for c in logged_columns(controller_class(canonical_name(name))))
+
+
+def full_circle(name: str) -> bool:
+    """True if controller ``name`` handles the full circle (:mod:`controllers.protocol`)."""
+    return handles_full_circle(controller_class(canonical_name(name)))
 
 
 def check_parameters(name: str, values: dict):

@@ -126,6 +126,10 @@ def scenario_from_args(args: argparse.Namespace):
     overrides = {k: getattr(args, k, None) for k in SCENARIO_FLAGS}
     # compare hands its controllers their parameters itself (each takes its own)
     params = _controller_params(args) if args.command == "run" else None
+    if getattr(args, "catch", None) is not None:
+        if "catch" in params:
+            raise UsageError("the catch is given twice (--catch and --controller-param catch)")
+        params["catch"] = args.catch
     return make_scenario(args.preset, plant=dict(args.plant), controller_params=params,
                          **overrides)
 
@@ -155,7 +159,7 @@ def _system_command(args: argparse.Namespace) -> int:
     from cosim.system import SystemFileError, run_ssp
 
     given = [k for k in SCENARIO_FLAGS if getattr(args, k, None) is not None] \
-        + (["plant"] if args.plant else []) \
+        + (["plant"] if args.plant else []) + (["catch"] if args.catch else []) \
         + (["controller_param"] if args.controller_param else [])
     given += [k for k, default in (("backend", "fmu"), ("fmu", None),
                                    ("interface", "co-simulation"), ("rtol", None))

@@ -7,9 +7,11 @@ CLI reference is generated from it.
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from controllers import gain_names
+from controllers.swingup import CATCH_NAMES
 from furuta_model import paper, parameter_names
 
 from cosim.config import PRESETS
@@ -99,6 +101,27 @@ def _count(text: str) -> int:
     return value
 
 
+def _positive_count(text: str) -> int:
+    value = _count(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value} (leave the flag out for "
+                                         f"exact angles)")
+    return value
+
+
+def _nonnegative(unit: str):
+    """An argparse ``type``: a finite number >= 0 in ``unit``."""
+    def convert(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not (math.isfinite(value) and value >= 0.0):
+            raise argparse.ArgumentTypeError(f"must be finite and >= 0 [{unit}], got {text}")
+        return value
+    return convert
+
+
 def _float_list(text: str) -> tuple[float, ...]:
     try:
         return tuple(float(v) for v in text.split(","))
@@ -110,7 +133,8 @@ def _float_list(text: str) -> tuple[float, ...]:
 
 #: The scenario settings that ``run`` and ``compare`` take as flags (their dest names).
 SCENARIO_FLAGS = ("controller", *initial_state_units(), "theta1_ref", "param_error",
-                  *gain_names(), "t_end", "step")
+                  *gain_names(), "t_end", "step", "encoder_counts", "noise_std", "rate_filter",
+                  "noise_seed")
 
 
 def _add_controller_param_flag(p: argparse.ArgumentParser) -> None:
@@ -140,9 +164,24 @@ def _add_scenario_flags(p: argparse.ArgumentParser, with_controller: bool) -> No
                    help=f"communication step = controller period [s] (default {paper.STEP:g})")
     p.add_argument("--plant", type=plant_assignment, action="append", default=[],
                    metavar="NAME=VALUE", help=f"plant parameter ({', '.join(parameter_names())})")
+    _add_sensor_flags(p)
     p.add_argument("--fmu", type=Path, default=None, help=_FMU_HELP)
     p.add_argument("--backend", choices=BACKENDS, default="fmu",
                    help="fmu: the FMU through fmpy; python: the same slave in-process")
+
+
+def _add_sensor_flags(p: argparse.ArgumentParser) -> None:
+    """The sensor of cosim.sensor: what the controller sees (the CSV logs the true state)."""
+    p.add_argument("--encoder-counts", type=_positive_count, default=None, metavar="N",
+                   help="encoder counts per revolution quantising theta1 and theta2 as the "
+                        "controller sees them (default: exact angles)")
+    p.add_argument("--noise-std", type=_nonnegative("rad"), default=None, metavar="SIGMA",
+                   help="standard deviation of the angle noise [rad] (default 0)")
+    p.add_argument("--rate-filter", type=_nonnegative("s"), default=None, metavar="TAU",
+                   help="time constant of the rates' filtered difference [s] (default 0: "
+                        "the raw difference); any sensor flag makes the rates estimated")
+    p.add_argument("--seed", dest="noise_seed", type=_count, default=None, metavar="S",
+                   help="seed of the angle noise (default 0)")
 
 
 def _add_cluster_flags(p: argparse.ArgumentParser) -> None:
@@ -158,6 +197,9 @@ def _add_cluster_flags(p: argparse.ArgumentParser) -> None:
 def _add_run_parser(sub) -> None:
     run = sub.add_parser("run", help="one closed-loop run to CSV")
     _add_scenario_flags(run, with_controller=True)
+    run.add_argument("--catch", choices=CATCH_NAMES, default=None,
+                     help="with --controller swingup (or --preset swingup): the balancing "
+                          "controller it hands over to (default lqr)")
     run.add_argument("--system", type=Path, default=None, metavar="SSP",
                      help="run this SSP system of FMUs (plant + controller FMU) instead; "
                           "its scenario comes from the file")
