@@ -555,3 +555,18 @@ def test_cli_unreachable_scheduler_is_exit_1(plant_fmu, tmp_path, monkeypatch):
              "--out", str(tmp_path / "s.csv"), timeout=60)
     assert r.returncode == 1
     assert "cannot use the Dask scheduler at tcp://127.0.0.1:9" in r.stderr
+
+
+def test_an_infinite_setting_is_written_and_read_back_as_inf(tmp_path):
+    """The plant's default tau_max is inf (no limit): the row keeps it, so that the
+    row alone rebuilds its scenario and a resume recognises it; NaN stays empty."""
+    from cosim.studies.sweep.store import _format, _same_value
+
+    assert _format(math.inf) == "inf" and _format(-math.inf) == "-inf"
+    assert _format(math.nan) == "" and _format(None) == ""
+    assert _same_value(math.inf, "inf") and not _same_value(math.inf, "")
+    assert _same_value(math.nan, "") and not _same_value(0.3, "inf")
+    spec = small_spec()
+    columns = list(spec.columns())
+    run = plan_runs(spec)[0]
+    assert run.settings[columns.index("plant.tau_max") - 1] == math.inf

@@ -46,7 +46,9 @@ def _format(value) -> str:
     if isinstance(value, str):
         return value
     value = float(value)
-    return repr(value) if math.isfinite(value) else ""
+    # NaN (no value) is an empty field; an infinity is a value (the plant's default
+    # tau_max, no torque limit) and is written as pandas writes it, "inf".
+    return "" if math.isnan(value) else repr(value)
 
 
 def _row(run: PlannedRun, outcome: dict) -> list[str]:
@@ -62,7 +64,7 @@ def _write_atomically(path: Path, header, rows) -> None:
 
 
 def _same_value(planned, text: str) -> bool:
-    if planned is None or (isinstance(planned, float) and not math.isfinite(planned)):
+    if planned is None or (isinstance(planned, float) and math.isnan(planned)):
         return text == ""  # a parameter the run's controller lacks, or written as empty
     if isinstance(planned, str):
         return planned == text
