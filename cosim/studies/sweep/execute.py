@@ -21,7 +21,7 @@ import os
 
 import numpy as np
 
-from cosim import interrupts
+from cosim import interrupts, registry
 from cosim.config import Scenario
 from cosim.loop import run_closed_loop
 from cosim.master import RunResult
@@ -66,13 +66,19 @@ _LOCAL_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False,
 
 
 def stabilized(result: RunResult, window: float = STABILIZED_WINDOW,
-               band: float = SETTLING_BAND) -> bool:
-    """True when the run did not diverge and |theta2| < ``band`` [rad] in the final ``window`` [s]."""
+               band: float = SETTLING_BAND, wrap: bool = False) -> bool:
+    """True when the run did not diverge and |theta2| < ``band`` [rad] in the final ``window`` [s].
+
+    ``wrap``: theta2 wrapped to [-pi, pi) first (a full-circle controller,
+    which may balance the pendulum a turn or more away from where it started).
+    """
     if result.diverged:
         return False
     columns = result.columns()
     t = columns["time"]
     theta2 = columns["theta2"]
+    if wrap:
+        theta2 = np.mod(theta2 + np.pi, 2.0 * np.pi) - np.pi
     last = t >= t[-1] - window - _TIME_SLACK
     return bool(np.all(np.abs(theta2[last]) < band))
 
@@ -86,7 +92,8 @@ def run_outcome(scenario: Scenario, plant) -> dict:
     plant.reset()
     result = run_closed_loop(scenario, plant)
     metrics = compute_metrics(result.columns(), scenario.theta1_ref, result.diverged)
-    return {"stabilized": stabilized(result), "diverged_at": result.diverged_at, **metrics}
+    wrap = registry.full_circle(scenario.controller_name)
+    return {"stabilized": stabilized(result, wrap=wrap), "diverged_at": result.diverged_at, **metrics}
 
 
 def run_batch(batch: list, fmu: bytes, digest: str) -> list:

@@ -11,7 +11,8 @@ from controllers import ControllerGains, gain_names
 from furuta_model import UNCERTAIN_PARAMETERS, parameter_names
 
 from cosim import registry
-from cosim.config import INITIAL_STATE_KEYS, Scenario, ScenarioError, make_scenario, with_controller
+from cosim.config import (INITIAL_STATE_KEYS, SENSOR_KEYS, Scenario, ScenarioError,
+                          make_scenario, with_controller)
 
 from .spec import (_SCENARIO_SETTINGS, _STATE_SETTINGS, ERROR_BOUND, MODEL_ERROR_PREFIX,
                    PLANT_PREFIX, SweepSpec, SweepSpecError)
@@ -68,6 +69,8 @@ def scenario_values(scenario: Scenario, gains: ControllerGains) -> dict:
             values[key] = getattr(gains, key)
         else:
             values[key] = getattr(scenario, key)
+    for key, name in SENSOR_KEYS.items():
+        values[key] = getattr(scenario.sensor, name)
     for name in parameter_names():
         values[PLANT_PREFIX + name] = getattr(scenario.plant, name)
     for name in UNCERTAIN_PARAMETERS:
@@ -110,7 +113,9 @@ def plan_runs(spec: SweepSpec) -> list[PlannedRun]:
         try:
             # The point's settings on the default controller, an SMC variant: its
             # parameters are the point's gain settings.
-            base = make_scenario(spec.preset, plant=plant, **overrides)
+            # (A preset's own controller, the swing-up's, is replaced by the default.)
+            base = make_scenario(spec.preset, plant=plant, controller=Scenario.controller,
+                                 **overrides)
             if model_errors:
                 base = replace(base, model_errors=tuple(model_errors.items()))
         except ScenarioError as exc:

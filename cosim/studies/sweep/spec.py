@@ -18,6 +18,11 @@ name                        meaning
                             model (NAME one of ``m2 l1 l2 I1 I2``); not with
                             Monte Carlo, whose draws set these
 ``param_error_max``         the Monte Carlo bound E; Monte Carlo only
+``encoder_counts``, ...     a sensor setting (:data:`cosim.config.SENSOR_KEYS`:
+                            ``encoder_counts`` (0: exact angles), ``noise_std``,
+                            ``rate_filter``, ``noise_seed``); their columns
+                            follow the run settings when the preset or an
+                            axis has a sensor, and only then
 ``q_theta2``, ``k1``, ...   a parameter of the sweep's controllers other than
                             the SMC variants (whose parameters are the gains);
                             every controller of the sweep must have it
@@ -54,7 +59,7 @@ from controllers import Variant
 from furuta_model import UNCERTAIN_PARAMETERS, paper, parameter_names
 
 from cosim import registry
-from cosim.config import INITIAL_STATE_KEYS, PRESETS, SCENARIO_KEYS
+from cosim.config import INITIAL_STATE_KEYS, PRESETS, SCENARIO_KEYS, SENSOR_KEYS
 
 
 class SweepSpecError(ValueError):
@@ -77,6 +82,7 @@ OUTCOME_COLUMNS = ("stabilized", "diverged_at", "settling_time", "iae_theta1", "
 
 _SCENARIO_SETTINGS = tuple(k for k in SCENARIO_KEYS if k != "controller")
 _STATE_SETTINGS = INITIAL_STATE_KEYS
+_SENSOR_SETTINGS = tuple(SENSOR_KEYS)
 _PLANT_AXES = tuple(PLANT_PREFIX + n for n in parameter_names())
 _MODEL_ERROR_AXES = tuple(MODEL_ERROR_PREFIX + n for n in UNCERTAIN_PARAMETERS)
 ALL_CONTROLLERS = tuple(v.value for v in Variant)
@@ -85,8 +91,8 @@ ALL_CONTROLLERS = tuple(v.value for v in Variant)
 def axis_names(monte_carlo: bool) -> tuple[str, ...]:
     """The names accepted by ``--grid`` (with or without Monte Carlo)."""
     if monte_carlo:
-        return (*_SCENARIO_SETTINGS, *_PLANT_AXES, ERROR_BOUND)
-    return (*_SCENARIO_SETTINGS, *_PLANT_AXES, *_MODEL_ERROR_AXES)
+        return (*_SCENARIO_SETTINGS, *_SENSOR_SETTINGS, *_PLANT_AXES, ERROR_BOUND)
+    return (*_SCENARIO_SETTINGS, *_SENSOR_SETTINGS, *_PLANT_AXES, *_MODEL_ERROR_AXES)
 
 
 @dataclass(frozen=True)
@@ -108,7 +114,8 @@ def _number(name: str, text: str) -> float:
 
 
 def _check_axis_name(name: str, extra: tuple[str, ...] = ()) -> None:
-    known = (*_SCENARIO_SETTINGS, *_PLANT_AXES, *_MODEL_ERROR_AXES, ERROR_BOUND, *extra)
+    known = (*_SCENARIO_SETTINGS, *_SENSOR_SETTINGS, *_PLANT_AXES, *_MODEL_ERROR_AXES,
+             ERROR_BOUND, *extra)
     if name in known:
         return
     if name == "controller":
@@ -238,7 +245,8 @@ class SweepSpec:
                 raise SweepSpecError(f"{name}: the axis is given twice")
         allowed = axis_names(self.monte_carlo > 0)
         params = self.controller_param_names()
-        base = (*_SCENARIO_SETTINGS, *_PLANT_AXES, *_MODEL_ERROR_AXES, ERROR_BOUND, "run",
+        base = (*_SCENARIO_SETTINGS, *_SENSOR_SETTINGS, *_PLANT_AXES, *_MODEL_ERROR_AXES,
+                ERROR_BOUND, "run",
                 "sample", "controller", *OUTCOME_COLUMNS)
         for name in params:
             if name in base:
@@ -302,11 +310,22 @@ class SweepSpec:
                 names += [n for n in _own_parameters(c) if n not in names]
         return tuple(names)
 
+    @property
+    def uses_sensor(self) -> bool:
+        """True if the preset or an axis sets the sensor: its columns are then written.
+
+        Without, the CSV's columns are those of the sweeps before the sensor
+        existed (the paper's runs, whose files stay the same).
+        """
+        return any(a.name in _SENSOR_SETTINGS for a in self.axes) \
+            or any(k in _SENSOR_SETTINGS for k in PRESETS[self.preset])
+
     def scenario_columns(self) -> tuple[str, ...]:
         """The CSV's scenario columns, after ``run``."""
         mc = ("sample", ERROR_BOUND) if self.monte_carlo else ()
-        return ("controller", *mc, *_SCENARIO_SETTINGS, *_PLANT_AXES, *_MODEL_ERROR_AXES,
-                *self.controller_param_names())
+        sensor = _SENSOR_SETTINGS if self.uses_sensor else ()
+        return ("controller", *mc, *_SCENARIO_SETTINGS, *sensor, *_PLANT_AXES,
+                *_MODEL_ERROR_AXES, *self.controller_param_names())
 
     def columns(self) -> tuple[str, ...]:
         """All CSV columns, in order."""
