@@ -14,7 +14,7 @@ FMU_SOURCES := $(wildcard fmu_src/embedded/*.py fmu_src/embedded/furuta_model/*.
                  fmu_src/packaging/*.py fmu_src/packaging/native_loader/* controllers/*.py \
                  fmu_src/framework/native/* fmu_src/packaging/native/*.py)
 
-.PHONY: all venv fmu demo animate test mutate bench report crosscheck clean
+.PHONY: all venv fmu demo animate swingup-study test mutate bench report crosscheck clean
 
 all: fmu
 
@@ -46,10 +46,23 @@ DEMO_CSVS := results/smc-sgn.csv results/smc-sat.csv results/smc-ann.csv
 $(DEMO_CSVS) &: $(FMU)
 	$(PY) -m cosim compare --preset demo --out-dir results
 
-animate: results/compare.gif
+animate: results/compare.gif results/swingup.gif
 
 results/compare.gif: $(DEMO_CSVS)
 	$(PY) -m cosim animate $(DEMO_CSVS) --out $@
+
+# The swing-up from hanging (preset swingup: a rig's torque limit, friction and
+# encoders); its run is not part of make demo.
+results/swingup.csv: $(FMU)
+	$(PY) -m cosim run --preset swingup --out $@
+
+results/swingup.gif: results/swingup.csv
+	$(PY) -m cosim animate $< --out $@ --label "swing-up: 0.3 N m, 2048 counts"
+
+# The swing-up's robustness: 20 model-error draws x 5 initial angles near hanging,
+# through the FMU (~20 s); the success rate on stdout, the runs in the CSV.
+swingup-study: $(FMU)
+	$(PY) -m cosim.studies.swingup_study --draws 20 --seed 2024 --out results/swingup_study.csv
 
 # The venv holds the Python prerequisites; the rest (gcc, unshare, other
 # CPythons, ...) is checked first: with CI=true a missing one stops here.

@@ -1,0 +1,79 @@
+"""The swing-up study (``cosim.studies.swingup_study``) and the sweep's sensor axes.
+
+Oracles: the study's draws are the sweep's Monte Carlo draws
+(``numpy.random.default_rng(seed)``, uniform in [-0.15, 0.15)) recomputed
+here; each row's success is recomputed from a run of the same scenario with
+numpy's own wrapping of theta2; the sweep's columns without a sensor are the
+columns written before the sensor existed, listed here.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.testing import assert_allclose
+
+import cosim
+from cosim.config import make_scenario
+from cosim.studies import swingup_study
+from cosim.studies.sweep import build_spec, plan_runs
+
+#: Draws of the test's study: enough for two models per initial angle, cheap (10 runs).
+DRAWS, SEED = 2, 5
+
+
+def test_the_study_runs_every_draw_from_every_angle_and_scores_it(plant_fmu, tmp_path):
+    rows = swingup_study.study(DRAWS, SEED, plant_fmu)
+    cols = swingup_study.COLUMNS
+    assert len(rows) == DRAWS * len(swingup_study.INITIAL_ANGLES)
+    draws = np.random.default_rng(SEED).uniform(-1.0, 1.0, size=(1, DRAWS, 5))[0] * 0.15
+    for r in rows:
+        errors = r[cols.index("model_error.m2"):cols.index("model_error.I2") + 1]
+        assert_allclose(errors, draws[r[cols.index("draw")]], rtol=0, atol=0)
+    angles = sorted({r[cols.index("theta2_0")] for r in rows})
+    assert_allclose(angles, [math.pi + d for d in (-0.1, -0.05, 0.0, 0.05, 0.1)], rtol=1e-15)
+    # one row's success recomputed independently
+    r = rows[-1]
+    scenario = make_scenario("swingup", theta2_0=r[cols.index("theta2_0")])
+    scenario = type(scenario)(**{**{f: getattr(scenario, f) for f in scenario.__dataclass_fields__},
+                                 "model_errors": tuple(zip(("m2", "l1", "l2", "I1", "I2"),
+                                                           map(float, draws[r[1]])))})
+    columns = cosim.simulate(scenario, plant_fmu).columns()
+    t, theta2 = columns["time"], np.mod(columns["theta2"] + math.pi, 2 * math.pi) - math.pi
+    held = bool(np.all(np.abs(theta2[t >= t[-1] - 2.0 - 1e-9]) < 0.02))
+    assert r[cols.index("success")] == float(held)
+    assert max(r[cols.index("peak_tau")] for r in rows) <= 0.3
+    text = swingup_study.summary(rows, DRAWS, SEED)
+    n_ok = sum(r[cols.index("success")] for r in rows)
+    assert text.startswith(f"swing-up study: {n_ok:.0f} of {len(rows)} runs succeed")
+
+
+def test_bad_study_input_is_exit_status_2(tmp_path, capsys):
+    assert swingup_study.main(["--draws", "0", "--out", str(tmp_path / "s.csv")]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
+    assert not (tmp_path / "s.csv").exists()
+
+
+#: The scenario columns of a demo sweep, as written before the sensor existed.
+DEMO_COLUMNS = ("controller", "theta1_0", "theta2_0", "omega1_0", "omega2_0", "theta1_ref",
+                "param_error", "alpha_a", "alpha_u", "lambda_a", "lambda_u", "phi", "psi",
+                "zeta", "delta", "eta", "t_end", "step")
+
+
+def test_without_a_sensor_the_sweep_keeps_its_columns():
+    spec = build_spec(["theta2_0=0.1,0.2"], ["smc-ann"])
+    assert not spec.uses_sensor
+    assert spec.scenario_columns()[:len(DEMO_COLUMNS)] == DEMO_COLUMNS
+    assert spec.scenario_columns()[len(DEMO_COLUMNS)].startswith("plant.")
+
+
+def test_a_sensor_axis_reaches_the_runs_and_its_columns():
+    spec = build_spec(["encoder_counts=0,2048", "rate_filter=0.01"], ["smc-sat"])
+    assert spec.uses_sensor
+    runs = plan_runs(spec)
+    cols = spec.scenario_columns()
+    assert [r.scenario.sensor.encoder_counts for r in runs] == [0, 2048]
+    assert all(r.scenario.sensor.rate_filter == 0.01 for r in runs)
+    assert [r.settings[cols.index("encoder_counts")] for r in runs] == [0, 2048]
+    assert build_spec([], ["swingup"], preset="swingup").uses_sensor   # the preset has one
