@@ -113,7 +113,8 @@ def test_report_and_figures_are_written(tiny_report):
         assert data.startswith(PNG_MAGIC) and len(data) > 10_000
         assert f"]({figure})" in text
     assert sorted(sweeps) == sorted([f"{kind}_{p}" for kind in ("points", "basin", "mc")
-                                     for p in GAIN_SETS] + ["basin_lqr"])
+                                     for p in GAIN_SETS] + ["basin_lqr"]
+                                    + ["rig_mc", "rig_counts", "rig_basin"])
     assert f"from {sum(len(f) for f in sweeps.values())} closed-loop co-simulations" in text
 
 
@@ -245,3 +246,33 @@ def test_paired_success_counts_discordant_samples():
     assert not sign_test_significant(2, 1)
     assert sign_test_significant(16, 2)  # |14| > 2 sqrt(18) = 8.5
     assert not sign_test_significant(10, 4)  # |6| < 2 sqrt(14) = 7.5
+
+
+def test_rig_section_counts_its_sweep_rows(tiny_report):
+    """Section 9's numbers are the rig sweeps' rows, counted here from the CSVs."""
+    _, text, sweeps = tiny_report
+    section = _section(text, 9)
+    mc = sweeps["rig_mc"]
+    assert set(mc["plant.tau_max"]) == {np.inf, 0.3} and set(mc["encoder_counts"]) == {0, 2048}
+    for (tau_max, counts, controller), rows in mc.groupby(
+            ["plant.tau_max", "encoder_counts", "controller"]):
+        limit = "no torque limit" if np.isinf(tau_max) else f"tau_max = {tau_max:g} N.m"
+        sensor = "exact angles" if counts == 0 else f"{counts} counts"
+        label = {"smc-sat": "SMC (sat)", "smc-ann": "SMC+ANN"}[controller]
+        assert f"| {limit}, {sensor} | {label} | {rows['stabilized'].sum()}/{len(rows)} |" \
+            in section
+    counts = sweeps["rig_counts"]
+    sgn = counts[counts["controller"] == "smc-sgn"].set_index("encoder_counts")["tv_tau"]
+    assert len(sgn) == 4
+    for level, tv in sgn.items():
+        assert f"| {'exact' if level == 0 else level} | {tv:.4g}" in section
+    basin, free = sweeps["rig_basin"], sweeps["basin_lqr"]
+    # every other point of the report's grid, with the friction on
+    assert sorted(set(basin["theta2_0"])) == sorted(set(free["theta2_0"]))[::2]
+    assert set(basin["plant.fc1"]) == {0.005} and set(free["plant.fc1"]) == {0.0}
+    lqr = basin[basin["controller"] == "lqr"]
+    points = free["theta2_0"].isin(basin["theta2_0"]) & free["omega2_0"].isin(basin["omega2_0"])
+    before = free[points]
+    assert len(before) == len(lqr)
+    assert (f"| LQR | {before['stabilized'].sum()}/{len(before)} | "
+            f"{lqr['stabilized'].sum()}/{len(lqr)} |") in section

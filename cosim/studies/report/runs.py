@@ -16,6 +16,7 @@ mc_paper      Monte Carlo over the error bound E from theta2(0) = 0.2 rad,
               published gains
 mc_demo       the same with the demo gains (the same draws: same seed and shape)
 basin_lqr     the basin grid with the LQR baseline (``lqr``, default weights)
+rig_*         a rig's torque limit, encoder and friction (:mod:`.rig`)
 ============  ===================================================================
 
 Figures: ``report_basins.png`` (basin maps), ``report_basin_lqr.png`` (the
@@ -43,13 +44,22 @@ from .config import (BASIN_FIGURE, COMPARE_FIGURE, GAIN_SETS, LQR, LQR_BASIN_FIG
                      ReportConfig)
 from .plots import plot_basins, plot_lqr_basin, plot_mc
 from .render import render
+from .rig import rig_section, rig_sweeps
+
+#: The number of the rig's section, after section 8 (how the report was made).
+RIG_SECTION = 9
+
+
+def basin_grid(config: ReportConfig) -> tuple[GridAxis, GridAxis]:
+    """The axes theta2(0) x omega2(0) of the basin maps."""
+    n = config.basin_points
+    return (GridAxis("theta2_0", tuple(np.linspace(*config.basin_theta2, n).tolist())),
+            GridAxis("omega2_0", tuple(np.linspace(*config.basin_omega2, n).tolist())))
 
 
 def report_sweeps(config: ReportConfig) -> dict[str, SweepSpec]:
     """The sweeps of the report, by name (see the module docstring)."""
-    n = config.basin_points
-    basin_axes = (GridAxis("theta2_0", tuple(np.linspace(*config.basin_theta2, n).tolist())),
-                  GridAxis("omega2_0", tuple(np.linspace(*config.basin_omega2, n).tolist())))
+    basin_axes = basin_grid(config)
     specs = {}
     for preset in GAIN_SETS:
         specs[f"points_{preset}"] = SweepSpec(
@@ -63,6 +73,7 @@ def report_sweeps(config: ReportConfig) -> dict[str, SweepSpec]:
             monte_carlo=config.mc_samples, seed=config.seed, t_end=config.t_end)
     specs["basin_lqr"] = SweepSpec(LQR_PRESET, axes=basin_axes, controllers=(LQR,),
                                    t_end=config.t_end)
+    specs.update(rig_sweeps(config, basin_axes))
     return specs
 
 
@@ -155,5 +166,6 @@ def build_report(config: ReportConfig, out_dir: Path, fmu: Path, workers: int | 
     plot_mc({p: mc_success(f) for p, f in mc.items()}, config, out_dir / MC_FIGURE)
     text = render(config, points, basins, mc, eigenvalue_table(config), errata_numbers(),
                   estimate, summaries, lqr_basin=frames["basin_lqr"])
+    text += "\n" + rig_section(RIG_SECTION, config, frames, basin_grid(config))
     _write_text(report, text)
     return report
