@@ -165,8 +165,9 @@ def _system_command(args: argparse.Namespace) -> int:
                                    ("interface", "co-simulation"), ("rtol", None))
               if getattr(args, k) != default]
     if given:
+        flag = "seed" if given[0] == "noise_seed" else given[0].replace("_", "-")
         raise UsageError(f"--system takes its scenario from the system file; "
-                         f"--{given[0].replace('_', '-')} does not apply")
+                         f"--{flag} does not apply")
     if not args.system.is_file():
         raise UsageError(f"system file not found: {args.system}")
     out = check_writable(args.out or Path("results") / f"{args.system.stem}.csv")
