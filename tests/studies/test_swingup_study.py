@@ -10,8 +10,10 @@ columns written before the sensor existed, listed here.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
+import pytest
 from numpy.testing import assert_allclose
 
 import cosim
@@ -35,10 +37,9 @@ def test_the_study_runs_every_draw_from_every_angle_and_scores_it(plant_fmu, tmp
     assert_allclose(angles, [math.pi + d for d in (-0.1, -0.05, 0.0, 0.05, 0.1)], rtol=1e-15)
     # one row's success recomputed independently
     r = rows[-1]
-    scenario = make_scenario("swingup", theta2_0=r[cols.index("theta2_0")])
-    scenario = type(scenario)(**{**{f: getattr(scenario, f) for f in scenario.__dataclass_fields__},
-                                 "model_errors": tuple(zip(("m2", "l1", "l2", "I1", "I2"),
-                                                           map(float, draws[r[1]])))})
+    scenario = replace(make_scenario("swingup", theta2_0=r[cols.index("theta2_0")]),
+                       model_errors=tuple(zip(("m2", "l1", "l2", "I1", "I2"),
+                                              map(float, draws[r[1]]))))
     columns = cosim.simulate(scenario, plant_fmu).columns()
     t, theta2 = columns["time"], np.mod(columns["theta2"] + math.pi, 2 * math.pi) - math.pi
     held = bool(np.all(np.abs(theta2[t >= t[-1] - 2.0 - 1e-9]) < 0.02))
@@ -77,3 +78,19 @@ def test_a_sensor_axis_reaches_the_runs_and_its_columns():
     assert all(r.scenario.sensor.rate_filter == 0.01 for r in runs)
     assert [r.settings[cols.index("encoder_counts")] for r in runs] == [0, 2048]
     assert build_spec([], ["swingup"], preset="swingup").uses_sensor   # the preset has one
+
+
+@pytest.mark.slow
+def test_the_readmes_study_figures_are_the_studys(plant_fmu):
+    """The README quotes the study with its default seed: those numbers, recomputed."""
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
+    rows = swingup_study.study(swingup_study.DEFAULT_DRAWS, swingup_study.DEFAULT_SEED,
+                               plant_fmu)
+    cols = swingup_study.COLUMNS
+    ok = [r for r in rows if r[cols.index("success")] == 1.0]
+    times = [r[cols.index("catch_time")] for r in ok]
+    quoted = " ".join(readme.split())
+    assert f"gets {len(ok)} of {len(rows)} runs" in quoted
+    assert (f"median of {np.median(times):.2f} s, at most {max(times):.2f} s") in quoted
