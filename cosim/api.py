@@ -40,7 +40,8 @@ def simulate(scenario, fmu: str | Path | None = None, backend: str = "fmu", *,
     RunResult
         ``frame`` (pandas DataFrame of the CSV's columns: ``time theta1 theta2
         omega1 omega2 tau`` and the columns the controller logs, for the SMC
-        variants ``s d_hat kappa``), ``diverged_at`` [s] or None, ``reason``.
+        variants ``s d_hat kappa``; with a sensor model then ``theta1_meas
+        theta2_meas``), ``diverged_at`` [s] or None, ``reason``.
 
     Raises
     ------

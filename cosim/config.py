@@ -224,14 +224,15 @@ def _sensor(values: dict) -> SensorParameters:
     for key, name in SENSOR_KEYS.items():
         if key not in values:
             continue
-        value = values[key]
+        try:
+            number = float(values[key])
+        except (TypeError, ValueError):
+            raise ScenarioError(f"{key}: {values[key]!r} is not a number") from None
+        value = number
         if name in ("encoder_counts", "seed"):
-            number = float(value)
             if not number.is_integer():
-                raise ScenarioError(f"{key} must be a whole number, got {value!r}")
+                raise ScenarioError(f"{key} must be a whole number, got {values[key]!r}")
             value = int(number)
-        else:
-            value = float(value)
         settings[name] = value
     try:
         return SensorParameters(**settings)

@@ -7,8 +7,10 @@ outputs read at t_k, then the controller's torque and the columns it logs.
 A run *diverges* at the first t_k where
 
 * a plant output is not finite, or |theta2| > pi/2 (the pendulum has fallen
-  below the horizontal; :func:`divergence_reason`); that row keeps the
-  outputs and empty controller columns;
+  below the horizontal; :func:`divergence_reason`), unless the controller
+  handles the full circle (:func:`controllers.handles_full_circle`: a
+  swing-up starts below it); that row keeps the outputs and empty controller
+  columns;
 * the controller has no torque there (the SMC's input gain M_s vanishes:
   :class:`controllers.ControlDivergence` in Python, non-finite outputs of the
   controller FMU); the same row;
