@@ -94,3 +94,15 @@ def test_the_readmes_study_figures_are_the_studys(plant_fmu):
     quoted = " ".join(readme.split())
     assert f"gets {len(ok)} of {len(rows)} runs" in quoted
     assert (f"median of {np.median(times):.2f} s, at most {max(times):.2f} s") in quoted
+
+
+def test_a_full_circle_run_is_stabilised_on_theta2_wrapped():
+    """Balanced two turns from upright: stabilised only when theta2 is wrapped."""
+    from cosim.master import RunResult
+    from cosim.studies.sweep.execute import stabilized
+
+    rows = [(k * 0.01, 0.0, 4 * math.pi + 0.001, 0.0, 0.0, 0.0) for k in range(301)]
+    result = RunResult(rows)
+    assert stabilized(result, wrap=True) and not stabilized(result, wrap=False)
+    off = RunResult([(t, a, b + 0.1, c, d, u) for t, a, b, c, d, u in rows])
+    assert not stabilized(off, wrap=True)
