@@ -17,7 +17,7 @@ import pytest
 import cosim
 from cosim import cli
 from cosim.config import make_scenario
-from cosim.swingup import SUCCESS_ANGLE, SUCCESS_HOLD, catch_time, success
+from cosim.swingup import SUCCESS_ANGLE, SUCCESS_HOLD, SwingUp, catch_time, success
 
 #: The issue's criterion: within 0.02 rad of upright over the last 2 s of 15 s.
 ANGLE, HOLD, T_END = 0.02, 2.0, 15.0
@@ -124,3 +124,35 @@ def test_catch_on_another_controller_is_one_line_and_exit_status_2(tmp_path, cap
                      "--out", str(tmp_path / "x.csv")]) == cli.EXIT_USAGE
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "catch" in err
+
+
+#: The push: the full torque over these steps from t = 8 s, after the catch at ~4 s.
+PUSH_START, PUSH_STEPS = 800, 30
+
+
+class PushedSwingUp(SwingUp):
+    """The preset's swing-up, overridden by +tau_max for 0.3 s from t = 8 s: a push
+    that the balancing controller cannot hold."""
+
+    def reset(self):
+        super().reset()
+        self.k = 0
+
+    def step(self, y):
+        out = super().step(y)
+        self.k += 1
+        if PUSH_START < self.k <= PUSH_START + PUSH_STEPS:
+            return out._replace(tau=0.3)
+        return out
+
+
+def test_a_pendulum_pushed_off_is_swung_up_and_caught_again():
+    scenario = make_scenario("swingup", controller=f"{__name__}:PushedSwingUp", t_end=20.0)
+    columns = cosim.simulate(scenario, backend="python").columns()
+    mode, t = columns["mode"], columns["time"]
+    assert mode[PUSH_START] == 1.0                     # balancing when pushed
+    released = np.flatnonzero((t > 8.0) & (mode == 0.0))
+    assert len(released)                                       # it lost the pendulum, swung
+    assert mode[-1] == 1.0 and np.sum(np.diff(mode) > 0) == 2  # caught twice in all
+    theta2 = np.mod(columns["theta2"] + math.pi, 2 * math.pi) - math.pi
+    assert np.all(np.abs(theta2[t >= 18.0 - TIME_SLACK]) < ANGLE)
