@@ -34,8 +34,8 @@ The stages, in a temporary folder next to the target:
    date from the sources (:mod:`~fmu_src.packaging.generation_date`),
    every embedded module renamed per build (:mod:`~fmu_src.packaging.isolate`),
    the native loader in front of the linux binary
-   (:mod:`~fmu_src.packaging.native_loader`), the model's readme under
-   ``documentation/``, and last the content-derived GUID or instantiation token;
+   (:mod:`~fmu_src.packaging.native_loader`), the model's readme, its HTML
+   page and its icon (:mod:`~fmu_src.packaging.documentation`), and last the content-derived GUID or instantiation token;
 3. the archive is written once, reproducibly, and renamed to the target: an
    interrupted build leaves no half-written FMU under the final name.
 """
@@ -53,6 +53,7 @@ from pathlib import Path
 from .annotate import annotate_model_description, exact_start_values, stamp_guid
 from .archive import MODEL_DESCRIPTION, read_members, write_fmu
 from .complete_fmi3 import complete_fmi3_model_description, stamp_content_token
+from .documentation import documentation_members
 from .generation_date import date_and_time, set_generation_date, source_epoch
 from .isolate import isolate_modules
 from .native import native_members
@@ -69,7 +70,6 @@ SLAVES = Path("fmu_src", "embedded")
 #: The framework's modules that every FMU embeds; the adapter is added by FMI version.
 FRAMEWORK_CORE = ("__init__.py", "lifecycle.py", "slave.py", "units.py", "variables.py")
 ADAPTERS = {2: "fmi2.py", 3: "fmi3.py"}
-README = "readme.md"
 CO_SIMULATION, MODEL_EXCHANGE = "co-simulation", "model-exchange"
 
 
@@ -225,9 +225,12 @@ def date_description(members: dict[str, bytes], root: Path) -> dict[str, bytes]:
 
 def add_documentation(edition: Edition, root: Path,
                       members: dict[str, bytes]) -> dict[str, bytes]:
-    """Step: the model's readme under ``documentation/`` (FMI 2.0 and 3.0 both define it)."""
-    readme = root / PACKAGES["furuta_fmus"] / edition.model / README
-    return {**members, f"documentation/{README}": readme.read_bytes()}
+    """Step: the model's readme, its HTML page with the edition's variables, and the icon
+    (:mod:`~fmu_src.packaging.documentation`: where FMI 2.0 and 3.0 put them)."""
+    model_dir = root / PACKAGES["furuta_fmus"] / edition.model
+    variables = edition.table.edition(edition.fmi_version, edition.interfaces)
+    return {**members, **documentation_members(model_dir, variables, edition.fmi_version,
+                                               edition.model)}
 
 
 def build(edition: Edition, dest: Path, tree: Path, root: Path = ROOT) -> Path:
