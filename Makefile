@@ -14,7 +14,7 @@ FMU_SOURCES := $(wildcard fmu_src/embedded/*.py fmu_src/embedded/furuta_model/*.
                  fmu_src/packaging/*.py fmu_src/packaging/native_loader/* controllers/*.py \
                  fmu_src/framework/native/* fmu_src/packaging/native/*.py)
 
-.PHONY: all venv fmu demo animate test mutate bench report crosscheck clean
+.PHONY: all venv fmu demo animate docs test mutate bench report crosscheck clean
 
 all: fmu
 
@@ -51,9 +51,14 @@ animate: results/compare.gif
 results/compare.gif: $(DEMO_CSVS)
 	$(PY) -m cosim animate $(DEMO_CSVS) --out $@
 
+# The documentation site (docs/, mkdocs.yml) into build/site/; strict: a broken link,
+# a missing page or a failed reference is an error.  Needs no FMU.
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict --site-dir build/site
+
 # The venv holds the Python prerequisites; the rest (gcc, unshare, other
 # CPythons, ...) is checked first: with CI=true a missing one stops here.
-test: $(FMUS) $(SYSTEMS) $(FMU3) $(NATIVE)
+test: $(FMUS) $(SYSTEMS) $(FMU3) $(NATIVE) docs
 	$(PY) tools/check_test_prerequisites.py
 	$(PY) -m pytest
 
