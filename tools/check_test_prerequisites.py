@@ -14,7 +14,9 @@ tests that need it and how to get it:
 - the native editions' other platforms: wine (the Windows binaries,
   tests/test_host_platforms.py), qemu-aarch64-static with an arm64 C library
   in /usr/aarch64-linux-gnu (the aarch64 binary), cmake (``fmpy compile`` of
-  the source-code FMUs, tests/test_native_interop.py).
+  the source-code FMUs, tests/test_native_interop.py);
+- chromium (headless: every page of the documentation site and each FMU's
+  documentation page, tests/docs/test_browser.py).
 
 It prints one line per prerequisite.  A missing one makes its tests skip with
 the reason; with CI=true (``.ci/run``) a skip fails the run
@@ -124,6 +126,11 @@ CHECKS = [
     ("qemu-aarch64-static and an arm64 C library (aarch64 binaries)", _qemu_aarch64,
      "apt-get install qemu-user-static libc6-arm64-cross"),
     ("cmake (fmpy compile)", _cmake, "pip install -e '.[test]'"),
+    ("chromium (the documentation seen in a browser)",
+     lambda: any(shutil.which(n) for n in ("chromium", "chromium-browser")),
+     "apt-get install chromium"),
+    ("mkdocs and websocket-client (the documentation's tests)",
+     lambda: _importable("mkdocs") and _importable("websocket"), "pip install -e '.[test]'"),
 ]
 
 
