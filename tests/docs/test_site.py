@@ -69,3 +69,17 @@ def test_the_changelog_page_is_the_changelog(built_site):
     text = (built_site / "changelog.html").read_text(encoding="utf-8")
     assert "Unreleased" in text and "0.1.0" in text
     assert "--8&lt;--" not in text and "--8<--" not in text
+
+
+def test_the_readme_links_reach_existing_files_and_anchors(built_site):
+    """The README is outside the site, so mkdocs does not check its links: this does."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    links = re.findall(r"\]\(([^)\s]+)\)", text)
+    assert links
+    for link in links:
+        assert not link.startswith(("http://", "https://")), f"README links out: {link}"
+        path, _, anchor = link.partition("#")
+        assert (ROOT / path).exists(), f"README links to a missing {path}"
+        if anchor and path.startswith("docs/") and path.endswith(".md"):
+            page = built_site / path.removeprefix("docs/").replace(".md", ".html")
+            assert f'id="{anchor}"' in page.read_text(encoding="utf-8"), link
