@@ -130,9 +130,9 @@ def test_example_sweep_over_a_gain(plant_fmu, tmp_path):
 
 
 def test_the_readme_example_runs(plant_fmu, tmp_path):
-    """The README's Python block, on a smaller sweep (2 values, 2 samples, 2 s)."""
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
-    start = text.index("## Python API")
+    """The Python API page's block (docs/usage/api.md), on a smaller sweep (2 values, 2 samples, 2 s)."""
+    text = (ROOT / "docs" / "usage" / "api.md").read_text(encoding="utf-8")
+    start = text.index("# Python API")
     block = text[text.index("```python\n", start) + len("```python\n"):]
     block = block[:block.index("```\n")]
     small = (block.replace('"lambda_u=1:5:9"', '"lambda_u=1:5:2"')

@@ -189,7 +189,7 @@ def test_paper_preset_diverges_early(controller, backend):
 
 
 def test_the_readme_states_the_bound_of_the_paper_preset_test():
-    text = (REPO_ROOT / "README.md").read_text()
+    text = (REPO_ROOT / "docs" / "model.md").read_text()
     found = re.findall(r"every variant diverges\s+within\s+([0-9.]+)\s+s", text)
-    assert found, "the README no longer says within what time every variant diverges"
+    assert found, "docs/model.md no longer says within what time every variant diverges"
     assert [float(x) for x in found] == [PAPER_DIVERGENCE_BY] * len(found)
