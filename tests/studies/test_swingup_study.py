@@ -81,11 +81,12 @@ def test_a_sensor_axis_reaches_the_runs_and_its_columns():
 
 
 @pytest.mark.slow
-def test_the_readmes_study_figures_are_the_studys(plant_fmu):
-    """The README quotes the study with its default seed: those numbers, recomputed."""
+def test_the_docs_study_figures_are_the_studys(plant_fmu):
+    """The swing-up page quotes the study with its default seed: those numbers, recomputed."""
     from pathlib import Path
 
-    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
+    readme = (Path(__file__).resolve().parents[2] / "docs" / "swingup.md").read_text(
+        encoding="utf-8")
     rows = swingup_study.study(swingup_study.DEFAULT_DRAWS, swingup_study.DEFAULT_SEED,
                                plant_fmu)
     cols = swingup_study.COLUMNS
