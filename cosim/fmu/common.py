@@ -94,6 +94,20 @@ class _Instance:
         self.types = {v.name: v.type for v in md.modelVariables}
         return fmu_path, md
 
+    def _open_interface(self, fmu_path, instance_name: str, log, interface: str, required):
+        """:meth:`_open`, then the model description's part of ``interface``
+        (``"co-simulation"`` or ``"model-exchange"``) and the required names checked;
+        return the path, the model description and that part."""
+        if interface not in INTERFACE_NAMES:
+            raise ValueError(f"unknown interface {interface!r}")
+        self.interface = interface
+        fmu_path, md = self._open(fmu_path, instance_name, log)
+        part = md.coSimulation if interface == "co-simulation" else md.modelExchange
+        if part is None:
+            raise FmuError(f"{fmu_path} has no {INTERFACE_NAMES[interface]} interface")
+        self._check_required(fmu_path, required)
+        return fmu_path, md, part
+
     def _check_required(self, fmu_path: Path, required) -> None:
         missing = [n for n in required if n not in self.vr]
         if missing:

@@ -6,7 +6,7 @@ import ctypes
 import itertools
 import weakref
 
-from .common import _STATUS, INTERFACE_NAMES, FmuError, RealPort, _Instance, _text, stderr_log
+from .common import _STATUS, FmuError, RealPort, _Instance, _text, stderr_log
 
 # fmpy formats an FMI 2.0 message (its printf-style arguments) in a native
 # proxy that holds one logger per process, the one registered last: with one
@@ -50,14 +50,8 @@ class FmuInstance(_Instance):
                  interface: str = "co-simulation"):
         from fmpy.fmi2 import FMU2Model, FMU2Slave
 
-        if interface not in ("co-simulation", "model-exchange"):
-            raise ValueError(f"unknown interface {interface!r}")
-        self.interface = interface
-        fmu_path, md = self._open(fmu_path, instance_name, log)
-        part = md.coSimulation if interface == "co-simulation" else md.modelExchange
-        if part is None:
-            raise FmuError(f"{fmu_path} has no {INTERFACE_NAMES[interface]} interface")
-        self._check_required(fmu_path, required)
+        fmu_path, md, part = self._open_interface(fmu_path, instance_name, log, interface,
+                                                  required)
         self._callbacks = self._make_callbacks()
         cls = FMU2Slave if interface == "co-simulation" else FMU2Model
         self._instantiate(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import ctypes
 
-from .common import _STATUS, INTERFACE_NAMES, FmuError, RealPort, _Instance, stderr_log
+from .common import _STATUS, FmuError, RealPort, _Instance, stderr_log
 
 class Float64Port(RealPort):
     """Fast access to a fixed list of Float64 variables of one FMI 3.0 instance."""
@@ -44,14 +44,8 @@ class Fmu3Instance(_Instance):
                  interface: str = "co-simulation"):
         from fmpy.fmi3 import FMU3Model, FMU3Slave
 
-        if interface not in ("co-simulation", "model-exchange"):
-            raise ValueError(f"unknown interface {interface!r}")
-        self.interface = interface
-        fmu_path, md = self._open(fmu_path, instance_name, log)
-        part = md.coSimulation if interface == "co-simulation" else md.modelExchange
-        if part is None:
-            raise FmuError(f"{fmu_path} has no {INTERFACE_NAMES[interface]} interface")
-        self._check_required(fmu_path, required)
+        fmu_path, md, part = self._open_interface(fmu_path, instance_name, log, interface,
+                                                  required)
         cls = FMU3Slave if interface == "co-simulation" else FMU3Model
         self._logger = self._make_logger()
         self._instantiate(

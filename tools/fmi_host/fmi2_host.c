@@ -116,7 +116,6 @@ static int load(const char *path, Fmi2 *f)
         (void **)&f->EnterInitializationMode, (void **)&f->ExitInitializationMode,
         (void **)&f->SetReal, (void **)&f->GetReal, (void **)&f->DoStep,
         (void **)&f->Terminate, (void **)&f->Reset};
-    size_t i;
     memset(f, 0, sizeof *f);
     f->lib = host_dlopen(path);
     if (!f->lib) {
@@ -129,16 +128,7 @@ static int load(const char *path, Fmi2 *f)
                  "in the process; run with LD_PRELOAD=<path of libpython3.X.so.1.0>");
         return -1;
     }
-    for (i = 0; i < sizeof names / sizeof names[0]; i++) {
-        *slots[i] = host_dlsym(f->lib, names[i]);
-        if (!*slots[i]) {
-            fail("the FMU's binary %s has no function %s", path, names[i]);
-            host_dlclose(f->lib);
-            f->lib = NULL;
-            return -1;
-        }
-    }
-    return 0;
+    return load_functions(&f->lib, path, names, slots, sizeof names / sizeof names[0]);
 }
 
 /* ok and warning let the run go on; anything else stops it. */

@@ -520,6 +520,24 @@ static int binary_missing(const char *path, const char *platform)
     return 1;
 }
 
+/* Resolve names[k] into *slots[k] for k < n in the opened binary *lib (the FMU at path);
+   on a missing function: a message, the binary closed (*lib = NULL), -1. */
+static int load_functions(host_lib *lib, const char *path, const char *const names[],
+                          void **slots[], size_t n)
+{
+    size_t i;
+    for (i = 0; i < n; i++) {
+        *slots[i] = host_dlsym(*lib, names[i]);
+        if (!*slots[i]) {
+            fail("the FMU's binary %s has no function %s", path, names[i]);
+            host_dlclose(*lib);
+            *lib = NULL;
+            return -1;
+        }
+    }
+    return 0;
+}
+
 static void explain_load_failure(const char *path)
 {
     char missing[512];
