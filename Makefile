@@ -18,10 +18,9 @@ NATIVE := build/native/FurutaPendulum.fmu build/native/fmi3/FurutaPendulum.fmu \
 # The closed loop as SSP and OSP systems: of the pythonfmu FMUs, and of the native ones.
 SYSTEMS := build/FurutaClosedLoop.ssp build/FurutaClosedLoop/OspSystemStructure.xml \
            build/native/FurutaClosedLoop.ssp build/native/FurutaClosedLoop/OspSystemStructure.xml
-FMU_SOURCES := $(wildcard fmu_src/embedded/*.py fmu_src/embedded/furuta_model/*.py \
-                 fmu_src/framework/*.py fmu_src/models/*.py fmu_src/models/*/* \
+FMU_SOURCES := $(wildcard fmu_src/embedded/*.py fmu_src/embedded/*/*.py fmu_src/embedded/*/*/* \
                  fmu_src/packaging/*.py fmu_src/packaging/native_loader/* controllers/*.py \
-                 fmu_src/framework/native/* fmu_src/packaging/native/*.py)
+                 fmu_src/packaging/native/*.py)
 
 .PHONY: all venv fmu demo dist animate swingup-study docs docs-pages test mutate bench report crosscheck clean
 

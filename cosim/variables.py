@@ -1,6 +1,6 @@
 """The FMUs' variables as the master uses them, read from the models' variable tables.
 
-The one module of :mod:`cosim` that reads the tables of ``fmu_src/models/``
+The one module of :mod:`cosim` that reads the tables of ``fmu_src/embedded/furuta_fmus/``
 (``furuta_fmus``): the master's port lists, the scenario's initial-state
 settings and the CLI's state flags come from here, so that a variable added
 to or renamed in a table changes them all.

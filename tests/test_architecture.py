@@ -4,9 +4,9 @@ Every module of ``cosim/``, ``controllers/`` and ``fmu_src/`` is parsed and all
 its imports are collected, function-local ones included (a lazy import is a
 dependency all the same).  The rules:
 
-* the embedded code (``fmu_src/embedded/``, ``fmu_src/framework/`` installed as
-  ``furuta_fmi``, ``fmu_src/models/`` installed as ``furuta_fmus``: packaged
-  into the FMUs) imports only the standard library, pythonfmu or pythonfmu3,
+* the embedded code (``fmu_src/embedded/``, each folder named as the package
+  it installs as: ``furuta_model``, the framework ``furuta_fmi``, the model
+  folders ``furuta_fmus``; packaged into the FMUs) imports only the standard library, pythonfmu or pythonfmu3,
   other embedded modules and ``controllers`` (which the controller FMU
   packages alongside);
 * the FMI framework ``furuta_fmi`` is generic: it imports no model (neither
@@ -48,10 +48,9 @@ STDLIB = frozenset(sys.stdlib_module_names)
 #: The modules that may import scipy (see the module docstring).
 SCIPY_IMPORTERS = ("cosim.lqr", "cosim.identification.fit", "fmu_src.packaging.crosscheck")
 SOURCE_ROOTS = (("cosim", "cosim"), ("controllers", "controllers"), ("fmu_src", "fmu_src"),
-                ("fmu_src/embedded", None), ("fmu_src/framework", "furuta_fmi"),
-                ("fmu_src/models", "furuta_fmus"))
-#: The folders of fmu_src that install under names of their own.
-_INSTALLED_APART = ("embedded", "framework", "models")
+                ("fmu_src/embedded", None))
+#: The folder of fmu_src whose modules and packages install top-level.
+_INSTALLED_APART = ("embedded",)
 #: Where the embedded code lives (a path part).
 EMBEDDED_PARTS = frozenset(_INSTALLED_APART)
 
@@ -327,9 +326,9 @@ BROKEN = {
     "fmu_src/embedded/furuta_model/__init__.py": "from fmu_src.packaging import build\n",
     "fmu_src/packaging/__init__.py": "",
     "fmu_src/packaging/build.py": "import pythonfmu\nimport fmpy\nimport furuta_model\n",
-    "fmu_src/framework/__init__.py": "",
-    "fmu_src/framework/fmi2.py": "import pythonfmu\nfrom furuta_model import dynamics\n",
-    "fmu_src/models/__init__.py": "from furuta_fmi import AUTHOR\n",
+    "fmu_src/embedded/furuta_fmi/__init__.py": "",
+    "fmu_src/embedded/furuta_fmi/fmi2.py": "import pythonfmu\nfrom furuta_model import dynamics\n",
+    "fmu_src/embedded/furuta_fmus/__init__.py": "from furuta_fmi import AUTHOR\n",
     "cosim/master.py": "from furuta_fmus.FurutaPendulum import TABLE\n",
 }
 
@@ -382,7 +381,7 @@ def test_list_checker_reports_each_way_of_listing_the_variables(tmp_path):
         "cosim/reader.py": 'def h(frame):\n    return frame["theta1"], ("theta2", "x", "y")\n',
         "controllers/__init__.py": 'STATE = ("theta1", "theta2", "omega1")\n',
         "fmu_src/__init__.py": "",
-        "fmu_src/models/__init__.py": 'ALL = ["theta1", "theta2", "omega1"]\n',
+        "fmu_src/embedded/furuta_fmus/__init__.py": 'ALL = ["theta1", "theta2", "omega1"]\n',
     }
     names, _ = read_imports(_tree(tmp_path, files))
     problems = list_violations(names, variables)

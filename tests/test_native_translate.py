@@ -24,7 +24,7 @@ from fmu_src.packaging.native.translate import (DOUBLE, Source, TranslationError
                                                 c_double, translate)
 
 ROOT = Path(__file__).resolve().parents[1]
-FRAMEWORK = ROOT / "fmu_src" / "framework" / "native"
+FRAMEWORK = ROOT / "fmu_src" / "embedded" / "furuta_fmi" / "native"
 SEED = 20261217
 N_RANDOM = 3000
 

@@ -1,6 +1,6 @@
 """Each model folder's reference result, run through its built FMU; its readme, shipped in it.
 
-Oracle: ``fmu_src/models/<Model>/<Model>_ref.csv``, written by
+Oracle: ``fmu_src/embedded/furuta_fmus/<Model>/<Model>_ref.csv``, written by
 ``tests/golden/generate_references.py``, an implementation that imports none
 of the project (the plant's equations derived with sympy from the Lagrangian,
 integrated with solve_ivp; the controller written from the paper).
@@ -19,7 +19,7 @@ from numpy.testing import assert_array_less
 from cosim.fmu import FmuInstance
 
 ROOT = Path(__file__).resolve().parents[1]
-MODELS = ROOT / "fmu_src" / "models"
+MODELS = ROOT / "fmu_src" / "embedded" / "furuta_fmus"
 STATES = ("theta1", "theta2", "omega1", "omega2")
 CONTROLLER_OUTPUTS = ("tau", "s", "d_hat", "kappa")
 H = 0.01

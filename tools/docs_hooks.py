@@ -154,7 +154,7 @@ def fmu_markdown(model: str, fmi_version: int) -> str:
     from fmu_src.packaging.documentation import model_markdown
 
     table = importlib.import_module(f"furuta_fmus.{model}").TABLE
-    text = model_markdown(ROOT / "fmu_src" / "models" / model, table.edition(fmi_version),
+    text = model_markdown(ROOT / "fmu_src" / "embedded" / "furuta_fmus" / model, table.edition(fmi_version),
                           heading=f"Variables (FMI {fmi_version}.0)")
     # The readme's title is the page's; its sections become subsections.
     body = text.split("\n", 1)[1]
@@ -290,7 +290,7 @@ def write_pages(folder: Path = DOCS) -> list[Path]:
 def on_files(files, config):
     from mkdocs.structure.files import File
 
-    for folder in sorted((ROOT / "fmu_src" / "models").iterdir()):
+    for folder in sorted((ROOT / "fmu_src" / "embedded" / "furuta_fmus").iterdir()):
         icon = folder / "icon.png"
         if icon.is_file():
             files.append(File.generated(config, f"images/{folder.name}-icon.png",

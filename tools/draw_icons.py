@@ -1,4 +1,4 @@
-"""Draw the FMUs' icons, ``fmu_src/models/<Model>/icon.png``: ``python tools/draw_icons.py``.
+"""Draw the FMUs' icons, ``fmu_src/embedded/furuta_fmus/<Model>/icon.png``: ``python tools/draw_icons.py``.
 
 The icons are committed (one file per model, which every edition ships:
 :mod:`fmu_src.packaging.documentation`), so the build reads bytes and does not
@@ -48,7 +48,7 @@ def icon(model: str) -> Image.Image:
 
 
 def main() -> int:
-    for folder in sorted((ROOT / "fmu_src" / "models").iterdir()):
+    for folder in sorted((ROOT / "fmu_src" / "embedded" / "furuta_fmus").iterdir()):
         if (folder / "variables.py").is_file():
             icon(folder.name).save(folder / "icon.png", optimize=True)
             print(folder / "icon.png")

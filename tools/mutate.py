@@ -61,8 +61,8 @@ GOAL = 0.95
 #: (besides every module of fmu_src/embedded/, see :func:`stage`).
 LAYOUT = {
     "furuta_model": "fmu_src/embedded/furuta_model",
-    "furuta_fmi": "fmu_src/framework",
-    "furuta_fmus": "fmu_src/models",
+    "furuta_fmi": "fmu_src/embedded/furuta_fmi",
+    "furuta_fmus": "fmu_src/embedded/furuta_fmus",
     "controllers": "controllers",
     "cosim": "cosim",
     "fmu_src": "fmu_src",
@@ -137,8 +137,7 @@ def stage() -> None:
     if STAGE.exists():
         shutil.rmtree(STAGE)   # verdicts.json and the logs of earlier runs go too
     (STAGE / "src").mkdir(parents=True)
-    ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "embedded", "framework",
-                                    "models")
+    ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "embedded")
     for module in (ROOT / "fmu_src" / "embedded").glob("*.py"):
         shutil.copy2(module, STAGE / "src" / module.name)
     for name, where in LAYOUT.items():

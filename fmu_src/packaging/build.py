@@ -1,7 +1,7 @@
 """Build the project's FMUs: ``python -m fmu_src.packaging.build [--dest DIR] [--only NAME]``.
 
 One pipeline for every edition (:data:`EDITIONS`), the FMI version its
-parameter, fed by the model's variable table (``fmu_src/models/<Model>/``):
+parameter, fed by the model's variable table (``fmu_src/embedded/furuta_fmus/<Model>/``):
 
 ==============================  =======  ====================================
 edition                         FMI      slave (``fmu_src/embedded/``)
@@ -68,8 +68,8 @@ ROOT = Path(__file__).resolve().parents[2]
 #: Embedded packages by import name: their folder in the source tree.
 PACKAGES = {"furuta_model": Path("fmu_src", "embedded", "furuta_model"),
             "controllers": Path("controllers"),
-            "furuta_fmi": Path("fmu_src", "framework"),
-            "furuta_fmus": Path("fmu_src", "models")}
+            "furuta_fmi": Path("fmu_src", "embedded", "furuta_fmi"),
+            "furuta_fmus": Path("fmu_src", "embedded", "furuta_fmus")}
 #: Folder of the slave modules in the source tree.
 SLAVES = Path("fmu_src", "embedded")
 #: The framework's modules that every FMU embeds; the adapter is added by FMI version.
@@ -82,7 +82,7 @@ CO_SIMULATION, MODEL_EXCHANGE = "co-simulation", "model-exchange"
 class Edition:
     """One FMU the pipeline builds."""
 
-    model: str          #: model identifier = its folder in fmu_src/models/ and the FMU's name
+    model: str          #: model identifier = its folder in furuta_fmus and the FMU's name
     fmi_version: int    #: 2 or 3
     slave: str          #: slave module in fmu_src/embedded/
     packages: tuple     #: embedded packages the model needs besides furuta_fmi and furuta_fmus
@@ -144,8 +144,7 @@ def _copy_py(src: Path, dst: Path, names=None) -> None:
 def stage_tree(root: Path, folder: Path) -> Path:
     """Copy what the FMUs may embed from the source tree ``root`` into ``folder``, by import name.
 
-    The source folders are not all named as their packages (``fmu_src/framework``
-    is ``furuta_fmi``); the staged tree is, so that the build imports the
+    The staged tree holds them by import name, so that the build imports the
     tables and slaves of ``root`` (:func:`use_tree`), not those installed.
     """
     for name, src in PACKAGES.items():

@@ -1,6 +1,6 @@
 """An FMU's own documentation: its model's readme as an HTML page, and its icon.
 
-The page is the model folder's ``readme.md`` (``fmu_src/models/<Model>/``)
+The page is the model folder's ``readme.md`` (``fmu_src/embedded/furuta_fmus/<Model>/``)
 followed by the edition's variables from the variable table, rendered with
 Python-Markdown; the documentation site's FMU pages show the same Markdown
 (``docs/hooks.py`` calls :func:`model_markdown`), so the two cannot differ.

@@ -35,7 +35,7 @@ def _built(name: str) -> Path:
 @pytest.mark.parametrize("name", FMUS)
 def test_the_fmu_ships_its_page_readme_and_icon(name):
     model, version, page, icon = FMUS[name]
-    folder = ROOT / "fmu_src" / "models" / model
+    folder = ROOT / "fmu_src" / "embedded" / "furuta_fmus" / model
     with zipfile.ZipFile(_built(name)) as archive:
         members = set(archive.namelist())
         assert {page, icon, "documentation/readme.md"} <= members, sorted(members)
@@ -71,7 +71,7 @@ def test_the_page_does_not_depend_on_anything_but_its_sources(tmp_path):
     from fmu_src.packaging.documentation import documentation_members
 
     table = importlib.import_module("furuta_fmus.FurutaPendulum").TABLE
-    folder = ROOT / "fmu_src" / "models" / "FurutaPendulum"
+    folder = ROOT / "fmu_src" / "embedded" / "furuta_fmus" / "FurutaPendulum"
     first = documentation_members(folder, table.edition(2), 2, "FurutaPendulum")
     again = documentation_members(folder, table.edition(2), 2, "FurutaPendulum")
     assert first == again

@@ -37,7 +37,7 @@ def machine_specific(text: str) -> list[tuple[int, str]]:
 def sources(root: Path) -> list[Path]:
     """The Markdown a reader reads under ``root``: README, CHANGELOG, docs/, the FMUs' readmes."""
     found = [root / "README.md", root / "CHANGELOG.md", *sorted((root / "docs").rglob("*.md")),
-             *sorted((root / "fmu_src" / "models").glob("*/readme.md"))]
+             *sorted((root / "fmu_src" / "embedded" / "furuta_fmus").glob("*/readme.md"))]
     return [p for p in found if p.is_file()]
 
 

@@ -1,4 +1,4 @@
-"""Generate the reference results of the model folders, ``fmu_src/models/<Model>/<Model>_ref.csv``.
+"""Generate the reference results of the model folders, ``fmu_src/embedded/furuta_fmus/<Model>/<Model>_ref.csv``.
 
 Run manually from the repository root, then commit the CSV files::
 
@@ -31,7 +31,7 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-MODELS = HERE.parents[1] / "fmu_src" / "models"
+MODELS = HERE.parents[1] / "fmu_src" / "embedded" / "furuta_fmus"
 
 _spec = importlib.util.spec_from_file_location("generate_golden", HERE / "generate_golden.py")
 golden = importlib.util.module_from_spec(_spec)

@@ -12,7 +12,7 @@ the staged tree, when an FMU is built); it runs ``python -m ziglang``.
 * :mod:`.toolchain`: zig's C compiler, one pinned toolchain for every target.
 
 The FMI framework the generated model plugs into is C in
-``fmu_src/framework/native/``, written once per FMI version.
+``fmu_src/embedded/furuta_fmi/native/``, written once per FMI version.
 :func:`native_members` puts an FMU's members together; the build pipeline
 (:mod:`fmu_src.packaging.build`) dates, documents and stamps them like every
 other edition's.
@@ -28,7 +28,7 @@ from .generate import generate
 from .toolchain import compile_all
 
 #: The C framework in the source tree.
-FRAMEWORK = Path("fmu_src", "framework", "native")
+FRAMEWORK = Path("fmu_src", "embedded", "furuta_fmi", "native")
 #: The framework's FMI API, one file per version; every other file is shared.
 API = {2: "fmi2Functions.c", 3: "fmi3Functions.c"}
 #: A placeholder the build's dating step replaces (:mod:`fmu_src.packaging.generation_date`).

@@ -33,7 +33,7 @@ messages of its parameters taken from the Python controller (its
 with :mod:`controllers.rbf` and :func:`furuta_model.equations_of_motion`,
 translated; the RBF weights are the model's (discrete) states.
 
-The C FMI framework that uses them is ``fmu_src/framework/native/``
+The C FMI framework that uses them is ``fmu_src/embedded/furuta_fmi/native/``
 (``model.h`` is the interface between the two).
 """
 

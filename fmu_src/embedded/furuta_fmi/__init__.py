@@ -9,7 +9,7 @@ module                     what it holds
 =========================  ====================================================
 :mod:`.variables`          :class:`Variable` and :class:`VariableTable`: the
                            declarative table each model folder
-                           (``fmu_src/models/<Model>/``) fills in
+                           (``fmu_src/embedded/furuta_fmus/<Model>/``) fills in
 :mod:`.lifecycle`          the slave lifecycle (an enum) and the rule every
                            step obeys (contiguous communication points)
 :mod:`.fmi2`               FMI 2.0 Co-Simulation through pythonfmu, from a table
@@ -19,7 +19,7 @@ module                     what it holds
 
 The model folders hold what differs between models (the table, what a step
 does); the adapters apply the rules that do not, once for every model.  The C
-framework of the native edition (``c/``) follows the same tables.
+framework of the native edition (``native/``) follows the same tables.
 """
 
 #: The generating project, as every FMU names it (``author``, ``license``).

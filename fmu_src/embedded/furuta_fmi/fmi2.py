@@ -4,7 +4,7 @@ A model's FMI 2.0 slave is ``class Model(ModelBehaviour, TableSlave)``: this
 class registers the variables of the model's :class:`~furuta_fmi.variables.VariableTable`
 (``TABLE``) and keeps the time and the FMU state; the rules every model shares
 are :class:`furuta_fmi.slave.SlaveCore`'s.  The model (a class of
-``fmu_src/models/<Model>/model.py``) says what initialization and a step do,
+``fmu_src/embedded/furuta_fmus/<Model>/model.py``) says what initialization and a step do,
 through these hooks (FMI 3.0 has the same):
 
 ``build_model() -> str``

@@ -1,6 +1,6 @@
 /*
  * The instance of the native edition: see instance.h.  The messages are those of
- * the pythonfmu editions (fmu_src/framework/{slave,lifecycle,fmi2,fmi3}.py, fmu_src/models/<Model>/model.py,
+ * the pythonfmu editions (fmu_src/embedded/furuta_fmi/{slave,lifecycle,fmi2,fmi3}.py, fmu_src/embedded/furuta_fmus/<Model>/model.py,
  * furuta_model.parameters), with Python's repr of the numbers (pyrepr.h).
  */
 /* No fused multiply-add: the arithmetic is Python's, operation by operation (build with

@@ -1,6 +1,6 @@
 """The declarative variable table of an FMU: one :class:`Variable` per FMI variable.
 
-Each model folder (``fmu_src/models/<Model>/variables.py``) fills in one
+Each model folder (``fmu_src/embedded/furuta_fmus/<Model>/variables.py``) fills in one
 :class:`VariableTable`; every edition of the model reads it: the pythonfmu
 slaves register their variables from it, the build writes the
 modelDescription's units, dependencies and initial unknowns from it, the

@@ -4,7 +4,7 @@
  * In the manner of the Modelica Reference-FMUs: the state machine and the rules
  * are written once, here; the model (model.h: generated tables and physics) is
  * separate, and fmi2Functions.c / fmi3Functions.c only translate their version's
- * calls.  The rules are those of the pythonfmu editions (fmu_src/framework/slave.py,
+ * calls.  The rules are those of the pythonfmu editions (fmu_src/embedded/furuta_fmi/slave.py,
  * lifecycle.py, fmi2.py, fmi3.py and the model's model.py), with their messages.
  *
  * What an instance knows of its model is model.h's tables: no name of a variable
