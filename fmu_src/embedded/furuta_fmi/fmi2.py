@@ -5,24 +5,8 @@ class registers the variables of the model's :class:`~furuta_fmi.variables.Varia
 (``TABLE``) and keeps the time and the FMU state; the rules every model shares
 are :class:`furuta_fmi.slave.SlaveCore`'s.  The model (a class of
 ``fmu_src/embedded/furuta_fmus/<Model>/model.py``) says what initialization and a step do,
-through these hooks (FMI 3.0 has the same):
-
-``build_model() -> str``
-    build the model from the variables (parameters, initial values): the
-    reason it refuses, or ""; at exitInitializationMode, and again when an
-    FMU state of a stepping slave is restored;
-``start_model()``
-    at exitInitializationMode, after ``build_model``: set the initial state;
-``step_problem(current_time, step_size) -> str``
-    why this doStep cannot be taken ("" if it can); the model checks the
-    time (:func:`furuta_fmi.lifecycle.time_problem` against ``own_time``);
-``advance_model(current_time, step_size) -> str``
-    take the step; a message if it is discarded (the state is then kept);
-``model_state() -> dict`` and ``restore_model_state(state)``
-    the model's own part of an FMU state (JSON values), beyond the variables;
-``variable_getter(name)``, ``variable_setter(name)``
-    a getter or setter of a variable that is computed or has side effects
-    (None: the attribute of that name).
+through the hooks of :class:`furuta_fmi.slave.CoSimulationHooks` (the contract,
+checked when a slave class is made).
 
 No method raises.  pythonfmu 0.7 answers a Python exception with fmi2Fatal
 *and* releases the slave's Python objects twice (once in its exception
@@ -43,7 +27,7 @@ from pythonfmu.enums import Fmi2Status
 
 from . import AUTHOR, LICENSE
 from .lifecycle import Lifecycle
-from .slave import SlaveCore
+from .slave import CoSimulationHooks, SlaveCore
 from .variables import CO_SIMULATION, INTEGER
 
 _TYPES = {"Real": Real, INTEGER: Integer}
@@ -143,9 +127,11 @@ class TableSlave(SlaveCore, RefusingAccess, Fmi2Slave):
     """An FMI 2.0 Co-Simulation slave whose variables are those of ``TABLE``.
 
     A subclass sets ``TABLE`` and the class attribute ``description``
-    (pythonfmu reads it from the class), and implements the model hooks of
-    the module docstring; the rules are :class:`furuta_fmi.slave.SlaveCore`'s.
+    (pythonfmu reads it from the class), and implements the model hooks
+    (:class:`furuta_fmi.slave.CoSimulationHooks`); the rules are :class:`furuta_fmi.slave.SlaveCore`'s.
     """
+
+    HOOKS = CoSimulationHooks
 
     author = AUTHOR
     license = LICENSE

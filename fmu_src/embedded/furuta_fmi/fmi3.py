@@ -1,9 +1,9 @@
 """FMI 3.0 Co-Simulation and Model Exchange through pythonfmu3 0.3.4, from a variable table.
 
 A model's FMI 3.0 slave is ``class Model(ModelBehaviour, TableSlave3)``: the
-same model hooks as the FMI 2.0 adapter (:mod:`furuta_fmi.fmi2`), plus, for
-Model Exchange, ``derivative_problem(before_initialization)`` and
-``derivatives(params)``; the continuous states are the table's states that
+model hooks of :class:`furuta_fmi.slave.ModelExchangeHooks` (those of the FMI 2.0
+adapter plus, for Model Exchange, ``derivative_problem(before_initialization)``
+and ``derivatives(params)``); the continuous states are the table's states that
 have a derivative (:attr:`~furuta_fmi.variables.VariableTable.derivatives`),
 in table order.
 
@@ -31,7 +31,7 @@ from pythonfmu3 import (DefaultExperiment, Float64, Fmi3Causality, Fmi3Initial, 
 
 from . import AUTHOR, LICENSE
 from .lifecycle import Lifecycle
-from .slave import SlaveCore
+from .slave import ModelExchangeHooks, SlaveCore
 from .units import UNIT_DEFINITIONS
 from .variables import INTERFACES, REAL, TableError
 
@@ -42,6 +42,8 @@ _INITIAL = {"exact": Fmi3Initial.exact, "approx": Fmi3Initial.approx,
 
 class TableSlave3(SlaveCore, Fmi3Slave, ModelExchange):
     """An FMI 3.0 slave (Co-Simulation and Model Exchange) whose variables are ``TABLE``'s."""
+
+    HOOKS = ModelExchangeHooks
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -2,7 +2,14 @@
 
 :class:`SlaveCore` is a mixin of both adapters (:class:`furuta_fmi.fmi2.TableSlave`,
 :class:`furuta_fmi.fmi3.TableSlave3`).  It applies the rules every model
-obeys and calls the model's hooks (documented in :mod:`furuta_fmi.fmi2`):
+obeys and calls the model's hooks, the contract between the framework and a
+model folder (``furuta_fmus.<Model>.model``): :class:`CoSimulationHooks` (and,
+for an adapter that offers Model Exchange, :class:`ModelExchangeHooks`) are the
+hooks a model must give, checked when a slave class is made
+(:func:`missing_hooks`: a class that lacks one is a :class:`HookError`, so the
+build fails instead of the FMU answering fmi2Fatal); :class:`SlaveCore` gives
+defaults for the others (``start_model``, ``model_state``,
+``restore_model_state``, ``variable_getter``, ``variable_setter``).
 
 * exitInitializationMode builds the model; a refusal is a message at status
   error, and every later step is refused with it (:attr:`Lifecycle.REFUSED`);
@@ -21,35 +28,111 @@ Standard library only (embedded in the FMUs).
 
 from __future__ import annotations
 
+from typing import Protocol
+
 from .lifecycle import NOT_INITIALIZED, TERMINATED, Lifecycle
 
 _LIFECYCLE, _REFUSAL, _MODEL = "_lifecycle", "_refusal", "_model"
 
 
+class CoSimulationHooks(Protocol):
+    """The hooks every model gives (no default): what initialization and a step do.
+
+    The model reads and writes its variables as attributes named as in its
+    table.  No hook raises: pythonfmu and pythonfmu3 answer a Python
+    exception with a fatal status and release the slave's objects twice
+    (:mod:`furuta_fmi.fmi2`); a refusal is a message.
+    """
+
+    def build_model(self) -> str:
+        """Build the model from the variables (parameters, initial values): the reason it
+        refuses, or "".  At exitInitializationMode, and again when an FMU state of a
+        stepping slave is restored."""
+
+    def step_problem(self, current_time: float, step_size: float) -> str:
+        """Why this doStep cannot be taken ("" if it can); the model checks the time
+        (:func:`furuta_fmi.lifecycle.time_problem` against ``own_time``)."""
+
+    def advance_model(self, current_time: float, step_size: float) -> str:
+        """Take the step; a message if it is discarded (the state is then kept)."""
+
+
+class ModelExchangeHooks(CoSimulationHooks, Protocol):
+    """The hooks of a model whose adapter also offers Model Exchange (FMI 3.0)."""
+
+    def derivative_problem(self, before_initialization: bool) -> tuple:
+        """Why the derivatives cannot be computed now ("" if they can), and the
+        parameters to compute them with (in initialization mode: those set so far)."""
+
+    def derivatives(self, params) -> list:
+        """The continuous states' derivatives (table order) for ``params``."""
+
+
+class HookError(TypeError):
+    """A slave class lacks a hook its adapter calls (:class:`CoSimulationHooks`)."""
+
+
+def contract_hooks(contract) -> tuple[str, ...]:
+    """The hook names of ``contract`` (a hooks Protocol and its bases), in declaration order."""
+    names = []
+    for klass in reversed(contract.__mro__):
+        if CoSimulationHooks in klass.__mro__:
+            names += [n for n, v in vars(klass).items()
+                      if callable(v) and not n.startswith("_") and n not in names]
+    return tuple(names)
+
+
+def missing_hooks(cls, contract) -> list[str]:
+    """The hooks of ``contract`` that the class ``cls`` does not give."""
+    return [name for name in contract_hooks(contract)
+            if not callable(getattr(cls, name, None))]
+
+
 class SlaveCore:
-    """The lifecycle, the step rules and the FMU state of a table-made slave."""
+    """The lifecycle, the step rules and the FMU state of a table-made slave.
+
+    An adapter derives from it and names the hooks it calls in its own
+    ``HOOKS``; every class made from an adapter (a model's slave) is checked
+    against them when it is made.
+    """
 
     TABLE = None
     lifecycle = Lifecycle.INSTANTIATED
     #: Why the slave refuses to step in state REFUSED ("" otherwise).
     refusal = ""
+    #: The hooks the adapter calls (each adapter sets its own).
+    HOOKS = CoSimulationHooks
 
-    # -- hooks of the model: defaults ----------------------------------------
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if "HOOKS" in vars(cls):   # an adapter: the classes made from it are checked
+            return
+        missing = missing_hooks(cls, cls.HOOKS)
+        if missing:
+            raise HookError(f"{cls.__name__}: the model lacks the hook"
+                            f"{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
+                            f"(furuta_fmi.slave.{cls.HOOKS.__name__})")
+
+    # -- hooks of the model with a default --------------------------------------
 
     def variable_getter(self, name: str):
+        """A getter of a variable that is computed or has side effects (None: the
+        attribute of that name)."""
         return None
 
     def variable_setter(self, name: str):
+        """A setter of a variable that has side effects (None: the attribute)."""
         return None
 
     def start_model(self) -> None:
-        pass
+        """At exitInitializationMode, after ``build_model``: set the initial state."""
 
     def model_state(self) -> dict:
+        """The model's own part of an FMU state (JSON values), beyond the variables."""
         return {}
 
     def restore_model_state(self, state: dict) -> None:
-        pass
+        """Restore what :meth:`model_state` gave."""
 
     # -- the rules -------------------------------------------------------------
 
@@ -140,4 +223,5 @@ class SlaveCore:
         self.restore_model_state(self._restored_model)
 
 
-__all__ = ["SlaveCore"]
+__all__ = ["CoSimulationHooks", "HookError", "ModelExchangeHooks", "SlaveCore",
+           "contract_hooks", "missing_hooks"]
