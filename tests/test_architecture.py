@@ -253,7 +253,7 @@ def test_every_package_is_read(project):
     # A few modules of each area, so that a wrong root cannot make the rules vacuous.
     for name in ("cosim.cli", "cosim.plant", "cosim.studies.sweep.execute",
                  "cosim.studies.report.runs", "controllers.smc", "furuta_model.dynamics",
-                 "furuta_pendulum_slave", "fmu_src.packaging.build",
+                 "fmu_src.packaging.models", "fmu_src.packaging.build",
                  "fmu_src.packaging.crosscheck.check", "furuta_fmi.fmi2",
                  "furuta_fmus.FurutaPendulum.variables"):
         assert name in names, name

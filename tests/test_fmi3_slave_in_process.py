@@ -53,7 +53,9 @@ import numpy as np
 import pytest
 
 from furuta_model import PendulumParameters, parameter_names
-from furuta_pendulum_fmi3_slave import FurutaPendulum
+from fmu_src.packaging.models import load_slave
+
+FurutaPendulum = load_slave("FurutaPendulum", 3)
 
 ROOT = Path(__file__).resolve().parents[1]
 FMU3 = ROOT / "build" / "fmi3" / "FurutaPendulum.fmu"

@@ -81,10 +81,10 @@ def test_wrong_value_references_are_refused_not_fatal(fmu_name):
 # -- the same refusals from the working tree's slaves, compared with the FMUs ----------
 
 def _slave_classes():
-    from furuta_pendulum_slave import FurutaPendulum
-    from smc_ann_controller_slave import SmcAnnController
+    from fmu_src.packaging.models import load_slave
 
-    return {"FurutaPendulum.fmu": FurutaPendulum, "SmcAnnController.fmu": SmcAnnController}
+    return {"FurutaPendulum.fmu": load_slave("FurutaPendulum", 2),
+            "SmcAnnController.fmu": load_slave("SmcAnnController", 2)}
 
 
 _KINDS = ("Real", "Integer", "Boolean", "String")

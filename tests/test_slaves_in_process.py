@@ -165,9 +165,9 @@ def plant_init(**values):
 
 
 def _plant_class():
-    from furuta_pendulum_slave import FurutaPendulum
+    from fmu_src.packaging.models import load_slave
 
-    return FurutaPendulum
+    return load_slave("FurutaPendulum", 2)
 
 
 def _steps(t0, taus, h=0.01):
@@ -231,9 +231,9 @@ def controller_fmu():
 
 
 def _controller_class():
-    from smc_ann_controller_slave import SmcAnnController
+    from fmu_src.packaging.models import load_slave
 
-    return SmcAnnController
+    return load_slave("SmcAnnController", 2)
 
 
 def ctrl_init(**values):

@@ -122,9 +122,9 @@ class PythonPlant(PlantDriver):
 
     def reset(self) -> None:
         """Like pythonfmu's fmi2Reset: a new instance of the slave class."""
-        from furuta_pendulum_slave import FurutaPendulum
+        from fmu_src.packaging.models import load_slave
 
-        self._slave = FurutaPendulum(instance_name=self._name, resources=None)
+        self._slave = load_slave("FurutaPendulum", 2)(instance_name=self._name, resources=None)
         self._slave.log_queue.clear()
 
     def close(self) -> None:

@@ -1,10 +1,12 @@
 """Build the project's FMUs: ``python -m fmu_src.packaging.build [--dest DIR] [--only NAME]``.
 
-One pipeline for every edition (:data:`EDITIONS`), the FMI version its
-parameter, fed by the model's variable table (``fmu_src/embedded/furuta_fmus/<Model>/``):
+One pipeline for every edition (:func:`editions`), the FMI version its
+parameter, fed by the model folders (``fmu_src/embedded/furuta_fmus/<Model>/``,
+found by :func:`fmu_src.packaging.models.model_folders`): each declares its
+editions, and no list here names a model.  Today's:
 
 ==============================  =======  ====================================
-edition                         FMI      slave (``fmu_src/embedded/``)
+edition                         FMI      slave (generated from the folder)
 ==============================  =======  ====================================
 ``FurutaPendulum.fmu``          2.0 CS   ``furuta_pendulum_slave`` (pythonfmu)
 ``SmcAnnController.fmu``        2.0 CS   ``smc_ann_controller_slave``
@@ -61,21 +63,27 @@ from .complete_fmi3 import complete_fmi3_model_description, stamp_content_token
 from .documentation import documentation_members
 from .generation_date import date_and_time, set_generation_date, source_epoch
 from .isolate import isolate_modules
+from .models import MODELS, SUBFOLDERS, model_folders, slave_module, write_slaves
 from .native import native_members
 from .native_loader import install_loader
 
 ROOT = Path(__file__).resolve().parents[2]
-#: Embedded packages by import name: their folder in the source tree.
-PACKAGES = {"furuta_model": Path("fmu_src", "embedded", "furuta_model"),
-            "controllers": Path("controllers"),
-            "furuta_fmi": Path("fmu_src", "embedded", "furuta_fmi"),
-            "furuta_fmus": Path("fmu_src", "embedded", "furuta_fmus")}
-#: Folder of the slave modules in the source tree.
-SLAVES = Path("fmu_src", "embedded")
+#: The folder of what the FMUs embed in the source tree: each of its packages is
+#: named as it installs (furuta_model, furuta_fmi, furuta_fmus).
+EMBEDDED = Path("fmu_src", "embedded")
+#: The embedded package that lives elsewhere (the controller FMU embeds it).
+OTHER_PACKAGES = {"controllers": Path("controllers")}
 #: The framework's modules that every FMU embeds; the adapter is added by FMI version.
 FRAMEWORK_CORE = ("__init__.py", "lifecycle.py", "slave.py", "units.py", "variables.py")
 ADAPTERS = {2: "fmi2.py", 3: "fmi3.py"}
 CO_SIMULATION, MODEL_EXCHANGE = "co-simulation", "model-exchange"
+
+
+def packages(root: Path = ROOT) -> dict[str, Path]:
+    """Embedded packages of the source tree ``root`` by import name: their folder."""
+    found = {p.name: EMBEDDED / p.name for p in sorted((root / EMBEDDED).iterdir())
+             if (p / "__init__.py").is_file()}
+    return {**found, **OTHER_PACKAGES}
 
 
 @dataclass(frozen=True)
@@ -84,7 +92,7 @@ class Edition:
 
     model: str          #: model identifier = its folder in furuta_fmus and the FMU's name
     fmi_version: int    #: 2 or 3
-    slave: str          #: slave module in fmu_src/embedded/
+    slave: str          #: slave module (generated into the staged tree); "" if native
     packages: tuple     #: embedded packages the model needs besides furuta_fmi and furuta_fmus
     subfolder: str      #: where in the build folder the FMU goes ("" for the top)
     interfaces: tuple   #: the FMI interfaces the FMU offers
@@ -104,19 +112,23 @@ class Edition:
         return str(Path(self.subfolder) / f"{self.model}.fmu")
 
 
-EDITIONS = (
-    Edition("FurutaPendulum", 2, "furuta_pendulum_slave", ("furuta_model",), "",
-            (CO_SIMULATION,)),
-    Edition("SmcAnnController", 2, "smc_ann_controller_slave", ("controllers", "furuta_model"),
-            "", (CO_SIMULATION,)),
-    Edition("FurutaPendulum", 3, "furuta_pendulum_fmi3_slave", ("furuta_model",), "fmi3",
-            (CO_SIMULATION, MODEL_EXCHANGE)),
-    Edition("FurutaPendulum", 2, "", (), "native", (CO_SIMULATION, MODEL_EXCHANGE), native=True),
-    Edition("FurutaPendulum", 3, "", (), "native/fmi3", (CO_SIMULATION, MODEL_EXCHANGE),
-            native=True),
-    Edition("SmcAnnController", 2, "", (), "native", (CO_SIMULATION,), native=True),
-    Edition("SmcAnnController", 3, "", (), "native/fmi3", (CO_SIMULATION,), native=True),
-)
+def editions(root: Path = ROOT) -> tuple[Edition, ...]:
+    """Every edition the model folders of ``root`` declare: per model, its pythonfmu
+    editions, then its native ones, each by FMI version."""
+    found = []
+    for folder in model_folders(root):
+        for version, interfaces in folder.pythonfmu.items():
+            found.append(Edition(folder.identifier, version,
+                                 slave_module(folder.identifier, version), folder.embeds,
+                                 SUBFOLDERS["pythonfmu", version], interfaces))
+        for version, interfaces in folder.native.items():
+            found.append(Edition(folder.identifier, version, "", (),
+                                 SUBFOLDERS["native", version], interfaces, native=True))
+    return tuple(found)
+
+
+#: The editions of this checkout.
+EDITIONS = editions()
 
 #: pythonfmu's and pythonfmu3's options.  For FMI 3.0, needsCompletedIntegratorStep
 #: and canHandleVariableCommunicationStepSize are given because pythonfmu3 0.3.4
@@ -142,16 +154,17 @@ def _copy_py(src: Path, dst: Path, names=None) -> None:
 
 
 def stage_tree(root: Path, folder: Path) -> Path:
-    """Copy what the FMUs may embed from the source tree ``root`` into ``folder``, by import name.
+    """Copy what the FMUs may embed from the source tree ``root`` into ``folder``, by import
+    name, with the slave module of every pythonfmu edition (generated from its model folder).
 
-    The staged tree holds them by import name, so that the build imports the
-    tables and slaves of ``root`` (:func:`use_tree`), not those installed.
+    The build then imports the tables and slaves of ``root`` (:func:`use_tree`),
+    not those installed.
     """
-    for name, src in PACKAGES.items():
+    for name, src in packages(root).items():
         _copy_py(root / src, folder / name)
         for sub in sorted(p for p in (root / src).iterdir() if (p / "__init__.py").is_file()):
             _copy_py(sub, folder / name / sub.name)
-    _copy_py(root / SLAVES, folder)
+    write_slaves(root, folder)
     return folder
 
 
@@ -163,7 +176,8 @@ def use_tree(folder: Path) -> None:
     BuildError
         If one of them was imported already (from elsewhere).
     """
-    names = (*PACKAGES, *(p.stem for p in folder.glob("*.py")))
+    names = (*(p.name for p in folder.iterdir() if (p / "__init__.py").is_file()),
+             *(p.stem for p in folder.glob("*.py")))
     loaded = sorted(n for n in names if n in sys.modules)
     if loaded:
         raise BuildError(f"{', '.join(loaded)} imported before the build staged its sources")
@@ -233,7 +247,7 @@ def add_documentation(edition: Edition, root: Path,
                       members: dict[str, bytes]) -> dict[str, bytes]:
     """Step: the model's readme, its HTML page with the edition's variables, and the icon
     (:mod:`~fmu_src.packaging.documentation`: where FMI 2.0 and 3.0 put them)."""
-    model_dir = root / PACKAGES["furuta_fmus"] / edition.model
+    model_dir = root / MODELS / edition.model
     variables = edition.table.edition(edition.fmi_version, edition.interfaces)
     return {**members, **documentation_members(model_dir, variables, edition.fmi_version,
                                                edition.model)}
@@ -266,10 +280,15 @@ def build(edition: Edition, dest: Path, tree: Path, root: Path = ROOT) -> Path:
 
 def build_editions(dest: Path, names=None, root: Path = ROOT) -> list[Path]:
     """Build the editions named ``names`` (default all) from the source tree ``root``."""
+    known = editions(root)
+    unknown = sorted(set(names or ()) - {e.name for e in known})
+    if unknown:
+        raise BuildError(f"no edition {unknown[0]!r} in {root}; known: "
+                         f"{', '.join(e.name for e in known)}")
     with tempfile.TemporaryDirectory(prefix="fmu-sources-") as tmp:
         tree = stage_tree(root, Path(tmp))
         use_tree(tree)
-        return [build(e, dest, tree, root) for e in EDITIONS if not names or e.name in names]
+        return [build(e, dest, tree, root) for e in known if not names or e.name in names]
 
 
 @one_line_for_missing_extras
@@ -277,12 +296,19 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dest", type=Path, default=Path("build"),
                         help="output folder (default: build)")
-    parser.add_argument("--only", choices=[e.name for e in EDITIONS], action="append",
-                        help="build only this FMU (repeatable; default: all)")
+    parser.add_argument("--only", action="append", metavar="NAME",
+                        help="build only this FMU, by its path under the output folder "
+                             f"(repeatable; default: all; this checkout's: "
+                             f"{', '.join(e.name for e in EDITIONS)})")
     parser.add_argument("--root", type=Path, default=ROOT,
                         help="the source tree to build from (default: this checkout)")
     args = parser.parse_args(argv)
-    for path in build_editions(args.dest, args.only, args.root.resolve()):
+    root = args.root.resolve()
+    unknown = sorted(set(args.only or ()) - {e.name for e in editions(root)})
+    if unknown:
+        parser.error(f"--only: no edition {unknown[0]!r}; known: "
+                     f"{', '.join(e.name for e in editions(root))}")
+    for path in build_editions(args.dest, args.only, root):
         print(path)
     return 0
 

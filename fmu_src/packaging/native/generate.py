@@ -48,19 +48,39 @@ from .model_code import (BUILTINS, PLANT_RULES, STRUCT, NativeModel, Parameter, 
                          with_refusals, write)
 from .translate import DOUBLE, PARAMS, Source, TranslationError, Tuple, c_double, translate
 
-#: The modules whose functions are translated.
-MODEL_MODULES = ("furuta_model.dynamics", "furuta_model.integrator")
 PREFIX = "furuta_"
 
 # -- the plant ---------------------------------------------------------------------------
 
-def _model_parts(model: str):
-    """The table, the parameters dataclass and the plant's own constants."""
+def native_source(model: str) -> dict:
+    """What the model folder ``model`` says its native C is generated from
+    (``BUILD["native_source"]``, :mod:`fmu_src.packaging.models`)."""
     package = importlib.import_module(f"furuta_fmus.{model}")
+    source = getattr(package, "BUILD", {}).get("native_source")
+    if not source:
+        raise TranslationError(f"{model}: its folder declares no native_source")
+    return source
+
+
+def _model_parts(model: str):
+    """The table, the physics package, the parameters dataclass, the modules to translate,
+    and the model folder's own constants (``<Model>/model.py``), as the folder names them."""
+    source = native_source(model)
+    table = importlib.import_module(f"furuta_fmus.{model}").TABLE
     plant = importlib.import_module(f"furuta_fmus.{model}.model")
-    furuta_model = importlib.import_module("furuta_model")
+    physics = importlib.import_module(source["package"])
     lifecycle = importlib.import_module("furuta_fmi.lifecycle")
-    return package.TABLE, furuta_model, plant, lifecycle
+    return (table, physics, getattr(physics, source["parameters"]), tuple(source["modules"]),
+            plant, lifecycle)
+
+
+def parameter_info(params_class, name: str) -> dict:
+    """Default, unit, symbol, description and range of the field ``name`` of the parameters
+    dataclass (its metadata)."""
+    for f in fields(params_class):
+        if f.name == name:
+            return {"default": f.default, **f.metadata}
+    raise TranslationError(f"{params_class.__name__} has no field {name!r}")
 
 
 def quantities(table):
@@ -118,10 +138,12 @@ def _entry_args(fn, table, n_states: int, params_class):
     return args
 
 
-def plant_model(model: str = "FurutaPendulum") -> NativeModel:
-    """The plant ``model``: furuta_model's physics and its variable table."""
-    table, fm, plant, lifecycle = _model_parts(model)
-    params_class = fm.PendulumParameters
+def plant_model(model: str) -> NativeModel:
+    """The plant ``model``: the physics its folder names (``native_source``: the package
+    with ``dynamics``, ``advance``, ``substep_count``, ``MAX_SUBSTEP``, ``RANGES`` and
+    ``ParameterError``; the modules translated; the parameters dataclass) and its
+    variable table."""
+    table, fm, params_class, modules, plant, lifecycle = _model_parts(model)
     names = [f.name for f in fields(params_class)]
     states, inputs = quantities(table)
     n = len(states)
@@ -129,7 +151,7 @@ def plant_model(model: str = "FurutaPendulum") -> NativeModel:
     computed = list(dict.fromkeys(table.computed_outputs.values()))
     for name in ("dynamics", "advance", "substep_count", *computed):
         entries[name] = _entry_args(getattr(fm, name), table, n, params_class)
-    source = Source.of_modules(*MODEL_MODULES)
+    source = Source.of_modules(*modules)
     fns, definitions = translate(
         source, [(name, [t for _, t in args]) for name, args in entries.items()],
         PREFIX, STRUCT)
@@ -153,7 +175,7 @@ def plant_model(model: str = "FurutaPendulum") -> NativeModel:
 
     parameters = []
     for name in names:
-        info = fm.parameter_info(name)
+        info = parameter_info(params_class, name)
         param = Parameter(name, info["unit"], info["description"], float(info["default"]),
                           **range_rule(fm.RANGES[info["range"]]))
         parameters.append(with_refusals(param, problem(name), name))
@@ -172,7 +194,7 @@ def plant_model(model: str = "FurutaPendulum") -> NativeModel:
         "{", f"    {advance.name}({call['advance']}, out);", "}", "",
         "void model_outputs(const double x[MODEL_N_STATES], const double u[MODEL_N_INPUTS],",
         f"                   const struct {STRUCT} *p, double out[MODEL_N_OUTPUTS])",
-        "{", "    (void)x; (void)u; (void)p;",
+        "{", "    (void)x; (void)u; (void)p;" + ("" if computed else " (void)out;"),
         *(f"    out[{i}] = {by_function[f].name}({call[f]});  /* {name} */"
           for i, (name, f) in enumerate(table.computed_outputs.items())),
         "}", "",
@@ -184,22 +206,25 @@ def plant_model(model: str = "FurutaPendulum") -> NativeModel:
         "    buf[0] = '\\0';  /* the plant's outputs exist at every state */", "    return 0;",
         "}", ""]
     return NativeModel(
-        table.model_identifier, "furuta_model",
-        [(name, fm.parameter_info(name)["unit"]) for name in names], parameters,
+        table.model_identifier, fm.__name__,
+        [(name, parameter_info(params_class, name)["unit"]) for name in names], parameters,
         [f"    p->{name} = values[{i}];" for i, name in enumerate(names)],
         states, inputs, fmi, rules, definitions, functions)
 
 
-MODELS = {"FurutaPendulum": plant_model, "SmcAnnController": controller_model}
+#: The native generators by the name a model folder's ``native_source`` gives.
+GENERATORS = {"plant": plant_model, "controller": controller_model}
 
 
-def generate(model: str = "FurutaPendulum") -> dict[str, str]:
-    """``{"model_config.h": ..., "model.c": ...}`` for ``model``, from its Python."""
-    if model not in MODELS:
-        raise TranslationError(f"no native generator for the model {model!r}; known: "
-                               f"{', '.join(MODELS)}")
-    return write(MODELS[model](model))
+def generate(model: str) -> dict[str, str]:
+    """``{"model_config.h": ..., "model.c": ...}`` for ``model``, from its Python (the
+    generator its folder names)."""
+    name = native_source(model).get("generator")
+    if name not in GENERATORS:
+        raise TranslationError(f"{model}: no native generator {name!r}; known: "
+                               f"{', '.join(GENERATORS)}")
+    return write(GENERATORS[name](model))
 
 
-__all__ = ["BUILTINS", "MODELS", "MODEL_MODULES", "NativeModel", "Parameter", "generate",
-           "plant_model", "quantities", "variable_kinds", "write"]
+__all__ = ["BUILTINS", "GENERATORS", "NativeModel", "Parameter", "generate", "native_source",
+           "parameter_info", "plant_model", "quantities", "variable_kinds", "write"]
