@@ -391,3 +391,90 @@ def test_list_checker_reports_each_way_of_listing_the_variables(tmp_path):
         "cosim.ports (line 4) makes FMU variable names: f'{n}_0'",
         "cosim.ports (line 6) registers an FMU variable (register_variable)",
     ]), problems
+
+
+# -- a model is a folder: found, never listed ----------------------------------------
+
+#: The models package (a model is a folder there that declares its BUILD).
+MODELS_PACKAGE = Path("fmu_src", "embedded", "furuta_fmus")
+
+
+def model_names(root: Path) -> frozenset[str]:
+    """The model folders of the tree ``root``: every package folder of the models package."""
+    base = root / MODELS_PACKAGE
+    return frozenset(p.name for p in base.iterdir() if (p / "__init__.py").is_file()) \
+        if base.is_dir() else frozenset()
+
+
+def _named_models(node, models) -> set[str]:
+    """The model names a collection literal holds: as items, dict keys, or string arguments
+    of the calls it holds (``(Edition("FurutaPendulum", ...), ...)``)."""
+    items = list(node.keys) + list(node.values) if isinstance(node, ast.Dict) else node.elts
+    found = set()
+    for item in items:
+        for sub in [item, *(item.args if isinstance(item, ast.Call) else ())]:
+            if isinstance(sub, ast.Constant) and isinstance(sub.value, str):
+                found |= {m for m in models if sub.value == m or sub.value.endswith(f".{m}")}
+    return found
+
+
+def model_list_violations(root: Path) -> list[str]:
+    """One line per place that lists model folders instead of finding them: a collection
+    literal in a project module that names two or more models, and pyproject.toml naming a
+    model (its packages and package data must find every folder)."""
+    models = model_names(root)
+    problems = []
+    for module, path in module_names(root).items():
+        if MODELS_PACKAGE.parts[-1] in path.parts:   # a model's own folder names itself
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, (ast.List, ast.Tuple, ast.Set, ast.Dict)):
+                named = _named_models(node, models)
+                if len(named) > 1:
+                    problems.append(f"{module} (line {node.lineno}) lists the models "
+                                    f"{', '.join(sorted(named))}")
+    pyproject = root / "pyproject.toml"
+    if pyproject.is_file():
+        for number, line in enumerate(pyproject.read_text(encoding="utf-8").splitlines(), 1):
+            named = sorted(m for m in models if m in line)
+            if named:
+                problems.append(f"pyproject.toml (line {number}) names the model {named[0]}")
+    return problems
+
+
+def test_every_model_folder_is_found_not_listed():
+    assert {"FurutaPendulum", "SmcAnnController"} <= model_names(ROOT)
+    assert model_list_violations(ROOT) == []
+
+
+def test_the_build_finds_every_model_folder():
+    from fmu_src.packaging.build import EDITIONS
+    from fmu_src.packaging.models import model_folders
+
+    assert {m.identifier for m in model_folders(ROOT)} == model_names(ROOT)
+    assert {e.model for e in EDITIONS} == model_names(ROOT)
+
+
+def test_model_list_checker_reports_each_list(tmp_path):
+    files = {
+        "fmu_src/__init__.py": "",
+        "fmu_src/embedded/furuta_fmus/__init__.py": "",
+        "fmu_src/embedded/furuta_fmus/Alpha/__init__.py": 'BUILD = {"model": "A"}\nME = ("Alpha", "Beta")\n',
+        "fmu_src/embedded/furuta_fmus/Beta/__init__.py": "",
+        "fmu_src/embedded/furuta_fmus/notes/readme.md": "not a package: not a model\n",
+        "fmu_src/packaging/__init__.py": "",
+        "fmu_src/packaging/build.py": ('EDITIONS = (Edition("Alpha", 2), Edition("Beta", 2))\n'
+                                       'ONE = ("Alpha", 2)\n'),
+        "fmu_src/packaging/native.py": 'MODELS = {"Alpha": f, "Beta": g}\n',
+        "cosim/__init__.py": "",
+        "cosim/plant.py": 'PLANT = "Alpha"\nPACKAGES = ["furuta_fmus.Alpha", "furuta_fmus.Beta"]\n',
+        "pyproject.toml": '[x]\n"furuta_fmus.Beta" = ["*.md"]\n',
+    }
+    root = _tree(tmp_path, files)
+    assert model_names(root) == {"Alpha", "Beta"}
+    assert sorted(model_list_violations(root)) == sorted([
+        "fmu_src.packaging.build (line 1) lists the models Alpha, Beta",
+        "fmu_src.packaging.native (line 1) lists the models Alpha, Beta",
+        "cosim.plant (line 2) lists the models Alpha, Beta",
+        "pyproject.toml (line 2) names the model Beta",
+    ])

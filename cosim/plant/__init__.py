@@ -1,7 +1,7 @@
 """Plant drivers of the master: the FMU through fmpy, or the same slave in-process.
 
 May import :mod:`cosim.fmu`, :mod:`cosim.variables`, :mod:`cosim.data`, furuta_model, the slave
-``furuta_pendulum_slave`` (the in-process backend) and fmpy (its CVode, in
+the build generates (:func:`fmu_src.packaging.models.load_slave`: the in-process backend) and fmpy (its CVode, in
 :mod:`.model_exchange`).
 
 Every driver is a :class:`PlantDriver`, the interface :mod:`cosim.loop` uses:
