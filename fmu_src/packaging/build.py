@@ -63,7 +63,8 @@ from .complete_fmi3 import complete_fmi3_model_description, stamp_content_token
 from .documentation import documentation_members
 from .generation_date import date_and_time, set_generation_date, source_epoch
 from .isolate import isolate_modules
-from .models import MODELS, SUBFOLDERS, model_folders, slave_module, write_slaves
+from .models import (MODELS, SUBFOLDERS, ModelFolderError, model_folders, slave_module,
+                     write_slaves)
 from .native import native_members
 from .native_loader import install_loader
 
@@ -208,7 +209,13 @@ def export(edition: Edition, tree: Path, folder: Path) -> dict[str, bytes]:
         from pythonfmu import FmuBuilder
     else:
         from pythonfmu3 import FmuBuilder
+    from furuta_fmi.slave import HookError   # the staged tree's (use_tree)
+
     staged = stage_sources(edition, tree, folder / "stage")
+    try:
+        importlib.import_module(edition.slave)   # makes the slave class: checks its hooks
+    except HookError as exc:
+        raise BuildError(f"{edition.name}: {exc}") from None
     built = Path(FmuBuilder.build_FMU(tree / f"{edition.slave}.py", dest=folder / "out",
                                       project_files=staged,
                                       **EXPORTER_OPTIONS[edition.fmi_version]))
@@ -304,11 +311,16 @@ def main(argv: list[str] | None = None) -> int:
                         help="the source tree to build from (default: this checkout)")
     args = parser.parse_args(argv)
     root = args.root.resolve()
-    unknown = sorted(set(args.only or ()) - {e.name for e in editions(root)})
-    if unknown:
-        parser.error(f"--only: no edition {unknown[0]!r}; known: "
-                     f"{', '.join(e.name for e in editions(root))}")
-    for path in build_editions(args.dest, args.only, root):
+    try:
+        known = editions(root)
+        unknown = sorted(set(args.only or ()) - {e.name for e in known})
+        if unknown:
+            parser.error(f"--only: no edition {unknown[0]!r}; known: "
+                         f"{', '.join(e.name for e in known)}")
+        built = build_editions(args.dest, args.only, root)
+    except (BuildError, ModelFolderError) as exc:
+        parser.exit(1, f"{parser.prog}: error: {exc}\n")
+    for path in built:
         print(path)
     return 0
 

@@ -42,7 +42,6 @@ DECLARATION = "BUILD"
 #: Where in the build folder each kind of edition goes, by FMI version.
 SUBFOLDERS = {("pythonfmu", 2): "", ("pythonfmu", 3): "fmi3",
               ("native", 2): "native", ("native", 3): "native/fmi3"}
-_KINDS = ("pythonfmu", "native")
 _KEYS = {"model", "embeds", "pythonfmu", "native", "native_source"}
 _INTERFACES = ("co-simulation", "model-exchange")
 

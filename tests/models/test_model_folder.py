@@ -134,3 +134,20 @@ def test_the_native_editions_compute_what_the_python_computes(runs):
     assert_array_equal(runs["native/DampedOscillator.fmu"], runs["DampedOscillator.fmu"])
     assert_array_equal(runs["native/fmi3/DampedOscillator.fmu"],
                        runs["fmi3/DampedOscillator.fmu"])
+
+
+def test_a_model_that_lacks_a_hook_fails_the_build_naming_it(tmp_path):
+    root = stage(tmp_path)
+    model = root / "fmu_src" / "embedded" / "furuta_fmus" / FOLDER.name / "model.py"
+    text = model.read_text(encoding="utf-8")
+    assert "    def advance_model(" in text
+    model.write_text(text.replace("    def advance_model(", "    def advance_model_renamed("),
+                     encoding="utf-8")
+    run = subprocess.run([sys.executable, "-m", "fmu_src.packaging.build", "--root", str(root),
+                          "--dest", str(tmp_path / "build"), "--only", "DampedOscillator.fmu"],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 1, run.stderr
+    assert run.stderr.splitlines() == [
+        "build.py: error: DampedOscillator.fmu: DampedOscillator: the model lacks the hook "
+        "advance_model (furuta_fmi.slave.CoSimulationHooks)"], run.stderr
+    assert not (tmp_path / "build" / "DampedOscillator.fmu").exists()

@@ -1,11 +1,14 @@
 """Write the generated half of a native FMU: ``model_config.h`` and ``model.c``.
 
-Two models are generated: the plant ``FurutaPendulum`` (:func:`plant_model`, here) and
-the controller ``SmcAnnController`` (:func:`.controller.controller_model`); what the C
-framework must know of a model's rules is data in them (``model.h``), written by
-:func:`.model_code.write`.
+Two generators (:data:`GENERATORS`), chosen by the model folder's
+``BUILD["native_source"]`` (:mod:`fmu_src.packaging.models`): a plant
+(:func:`plant_model`, here: the physics package, the modules to translate and the
+parameters dataclass are the ones the folder names; ``FurutaPendulum``'s are
+``furuta_model``'s) and the controller ``SmcAnnController``
+(:func:`.controller.controller_model`); what the C framework must know of a model's
+rules is data in them (``model.h``), written by :func:`.model_code.write`.
 
-Everything in the plant's comes from the one source of the model:
+Everything in ``FurutaPendulum``'s comes from the one source of the model:
 
 =====================================  =============================================
 generated                              from
