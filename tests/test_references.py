@@ -17,6 +17,7 @@ import pytest
 from numpy.testing import assert_array_less
 
 from cosim.fmu import FmuInstance
+from fmu_src.packaging.build import EDITIONS
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "fmu_src" / "embedded" / "furuta_fmus"
@@ -72,9 +73,7 @@ def test_the_controller_fmu_reproduces_its_reference():
     _within(np.array(got), ref[list(CONTROLLER_OUTPUTS)].to_numpy(), CONTROLLER_RANGE_TOL)
 
 
-@pytest.mark.parametrize("fmu, model", [("FurutaPendulum.fmu", "FurutaPendulum"),
-                                        ("SmcAnnController.fmu", "SmcAnnController"),
-                                        ("fmi3/FurutaPendulum.fmu", "FurutaPendulum")])
+@pytest.mark.parametrize("fmu, model", [(e.name, e.model) for e in EDITIONS])
 def test_each_fmu_ships_its_model_readme(fmu, model):
     path = ROOT / "build" / fmu
     if not path.is_file():

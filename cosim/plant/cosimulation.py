@@ -5,6 +5,7 @@ from __future__ import annotations
 from furuta_model import PendulumParameters, PendulumState
 
 from cosim.fmu import open_instance, stderr_log
+from cosim.variables import PLANT
 
 from .driver import OUTPUT_NAMES, REQUIRED_NAMES, TORQUE, PlantDriver, PlantError
 
@@ -124,7 +125,8 @@ class PythonPlant(PlantDriver):
         """Like pythonfmu's fmi2Reset: a new instance of the slave class."""
         from fmu_src.packaging.models import load_slave
 
-        self._slave = load_slave("FurutaPendulum", 2)(instance_name=self._name, resources=None)
+        self._slave = load_slave(PLANT.model_identifier, 2)(instance_name=self._name,
+                                                            resources=None)
         self._slave.log_queue.clear()
 
     def close(self) -> None:

@@ -8,21 +8,14 @@ from pathlib import Path
 
 import pytest
 
+from fmu_src.packaging.build import EDITIONS
+
 ROOT = Path(__file__).resolve().parents[2]
-#: Each built FMU: its model, FMI version, page and icon (FMI 2.0 and 3.0 define them).
-FMUS = {
-    "FurutaPendulum.fmu": ("FurutaPendulum", 2, "documentation/_main.html", "model.png"),
-    "SmcAnnController.fmu": ("SmcAnnController", 2, "documentation/_main.html", "model.png"),
-    "fmi3/FurutaPendulum.fmu": ("FurutaPendulum", 3, "documentation/index.html",
-                                "terminalsAndIcons/icon.png"),
-    "native/FurutaPendulum.fmu": ("FurutaPendulum", 2, "documentation/_main.html", "model.png"),
-    "native/fmi3/FurutaPendulum.fmu": ("FurutaPendulum", 3, "documentation/index.html",
-                                       "terminalsAndIcons/icon.png"),
-    "native/SmcAnnController.fmu": ("SmcAnnController", 2, "documentation/_main.html",
-                                    "model.png"),
-    "native/fmi3/SmcAnnController.fmu": ("SmcAnnController", 3, "documentation/index.html",
-                                         "terminalsAndIcons/icon.png"),
-}
+#: Where FMI 2.0 and 3.0 put an FMU's page and icon (the standards' paths).
+PAGE_AND_ICON = {2: ("documentation/_main.html", "model.png"),
+                 3: ("documentation/index.html", "terminalsAndIcons/icon.png")}
+#: Each built FMU (every edition of every model folder): its model, FMI version, page, icon.
+FMUS = {e.name: (e.model, e.fmi_version, *PAGE_AND_ICON[e.fmi_version]) for e in EDITIONS}
 
 
 def _built(name: str) -> Path:
