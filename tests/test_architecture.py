@@ -6,9 +6,9 @@ dependency all the same).  The rules:
 
 * the embedded code (``fmu_src/embedded/``, each folder named as the package
   it installs as: ``furuta_model``, the framework ``furuta_fmi``, the model
-  folders ``furuta_fmus``; packaged into the FMUs) imports only the standard library, pythonfmu or pythonfmu3,
-  other embedded modules and ``controllers`` (which the controller FMU
-  packages alongside);
+  folders ``furuta_fmus``; packaged into the FMUs) imports only the standard
+  library, pythonfmu or pythonfmu3, other embedded modules and
+  ``controllers`` (which the controller FMU packages alongside);
 * the FMI framework ``furuta_fmi`` is generic: it imports no model (neither
   ``furuta_model`` nor ``furuta_fmus`` nor ``controllers``);
 * the variable tables (``furuta_fmus``) are read by the slaves, the build steps
@@ -394,6 +394,9 @@ def test_list_checker_reports_each_way_of_listing_the_variables(tmp_path):
 
 
 # -- a model is a folder: found, never listed ----------------------------------------
+# Every model folder of furuta_fmus is found (by the build, the packaging, the tests);
+# no module outside the model folders, and not pyproject.toml, lists models
+# (model_list_violations), so that a new folder needs no edit elsewhere.
 
 #: The models package (a model is a folder there that declares its BUILD).
 MODELS_PACKAGE = Path("fmu_src", "embedded", "furuta_fmus")
@@ -459,7 +462,8 @@ def test_model_list_checker_reports_each_list(tmp_path):
     files = {
         "fmu_src/__init__.py": "",
         "fmu_src/embedded/furuta_fmus/__init__.py": "",
-        "fmu_src/embedded/furuta_fmus/Alpha/__init__.py": 'BUILD = {"model": "A"}\nME = ("Alpha", "Beta")\n',
+        # a model's own folder may name itself and others (its declaration)
+        "fmu_src/embedded/furuta_fmus/Alpha/__init__.py": 'BUILD = {}\nME = ("Alpha", "Beta")\n',
         "fmu_src/embedded/furuta_fmus/Beta/__init__.py": "",
         "fmu_src/embedded/furuta_fmus/notes/readme.md": "not a package: not a model\n",
         "fmu_src/packaging/__init__.py": "",

@@ -77,7 +77,6 @@ OTHER_PACKAGES = {"controllers": Path("controllers")}
 #: The framework's modules that every FMU embeds; the adapter is added by FMI version.
 FRAMEWORK_CORE = ("__init__.py", "lifecycle.py", "slave.py", "units.py", "variables.py")
 ADAPTERS = {2: "fmi2.py", 3: "fmi3.py"}
-CO_SIMULATION, MODEL_EXCHANGE = "co-simulation", "model-exchange"
 
 
 def packages(root: Path = ROOT) -> dict[str, Path]:

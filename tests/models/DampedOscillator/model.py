@@ -22,7 +22,7 @@ _NAMES = tuple(f.name for f in fields(OscillatorParameters))
 
 
 def read_setup(values):
-    """Parameters and initial state from ``values(name)``; ParameterError names the first bad one."""
+    """Parameters and initial state from ``values(name)`` (ParameterError: the first bad one)."""
     params = OscillatorParameters(**{n: values(n) for n in _NAMES})
     x0 = []
     for name in STATES:
