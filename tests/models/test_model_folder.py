@@ -35,8 +35,8 @@ PARAMS = {"m": 2.0, "c": 0.8, "k": 8.0}       # zeta = c / (2 sqrt(m k)) = 0.1, 
 X0, V0, FORCE = 1.0, -0.5, 0.6
 STEP, STEPS = 0.01, 1000                      # 10 s, 3 periods
 #: RK4's global error is about T w0 (w0 h)^4 / 120 ~ 3e-12 m for T = 10 s, w0 = 2 rad/s and
-#: substeps h = 1 ms, plus rounding over 10^4 substeps (~1e-13): 1e-9 has margin for
-#: both and is 1e7 below the amplitude, so a wrong term (a coefficient 0.1 % off) fails.
+#: substeps h = 1 ms, plus rounding over 10^4 substeps (~1e-13; measured: 9.2e-13 in v):
+#: 1e-9 has margin for both, and a damping 0.1 % off is 7e-4 away, so a wrong term fails.
 CLOSED_FORM_ATOL = 1e-9
 
 
@@ -151,3 +151,23 @@ def test_a_model_that_lacks_a_hook_fails_the_build_naming_it(tmp_path):
         "build.py: error: DampedOscillator.fmu: DampedOscillator: the model lacks the hook "
         "advance_model (furuta_fmi.slave.CoSimulationHooks)"], run.stderr
     assert not (tmp_path / "build" / "DampedOscillator.fmu").exists()
+
+
+#: fmpy's CVode at rtol 1e-10 follows the closed form to ~2e-8 here (measured: 2.1e-8 in v
+#: over 10 s); 1e-6 has margin for that, and a damping 0.1 % off is 7e-4 away.
+MODEL_EXCHANGE_ATOL = 1e-6
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["fmi3/DampedOscillator.fmu", "native/DampedOscillator.fmu",
+                                  "native/fmi3/DampedOscillator.fmu"])
+def test_the_model_exchange_editions_give_the_closed_forms_derivatives(built, name):
+    from fmpy import simulate_fmu
+
+    result = simulate_fmu(str(built[name]), fmi_type="ModelExchange", stop_time=STEPS * STEP,
+                          output_interval=STEP, relative_tolerance=1e-10, output=["x", "v"],
+                          start_values={**PARAMS, "x_0": X0, "v_0": V0, "F": FORCE})
+    expected = closed_form(result["time"], **PARAMS, x0=X0, v0=V0, force=FORCE)
+    assert len(result) == STEPS + 1
+    assert_allclose(np.column_stack([result["x"], result["v"]]), expected, rtol=0,
+                    atol=MODEL_EXCHANGE_ATOL)
