@@ -149,7 +149,7 @@ def test_literals_read_back_as_the_same_double():
 
 
 def test_the_generated_tables_are_the_models():
-    files = generate()
+    files = generate("FurutaPendulum")
     c = files["model.c"]
     for name in parameter_names():
         assert f'"{name}"' in c
@@ -160,14 +160,16 @@ def test_the_generated_tables_are_the_models():
 
 @pytest.fixture(scope="module")
 def physics(tmp_path_factory):
-    """The generated model.c compiled with gcc -O2 -ffp-contract=off into a ctypes library."""
+    """The generated model.c (with pyrepr.c, which its messages use) compiled with gcc -O2
+    -ffp-contract=off into a ctypes library."""
     folder = tmp_path_factory.mktemp("generated")
-    for name, text in generate().items():
+    for name, text in generate("FurutaPendulum").items():
         (folder / name).write_text(text)
     lib = folder / "libmodel.so"
     subprocess.run(["gcc", "-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Wextra",
                     "-Werror", "-shared", "-fPIC", "-I", str(folder), "-I", str(FRAMEWORK),
-                    str(folder / "model.c"), "-o", str(lib), "-lm"], check=True)
+                    str(folder / "model.c"), str(FRAMEWORK / "pyrepr.c"), "-o", str(lib), "-lm"],
+                   check=True)
     return ctypes.CDLL(str(lib))
 
 

@@ -311,9 +311,6 @@ static Status check_arrays(Instance *inst, const char *call, const void *vr, siz
     return STATUS_OK;
 }
 
-static void setup_problem(const double parameters[], const double initial[], char *buf,
-                          size_t size);
-
 /* What computed_outputs found. */
 enum { OUTPUTS_UNKNOWN = 0, OUTPUTS_COMPUTED, OUTPUTS_NAN, OUTPUTS_WARNED };
 
@@ -329,7 +326,7 @@ static int computed_outputs(const Instance *inst, double out[], char *warning, s
     if (inst->d.mode == MODE_REFUSED || before_initialization(inst->d.mode)) {
         if (!MODEL_OUTPUTS_BEFORE_START)
             return OUTPUTS_NAN;
-        setup_problem(inst->d.parameters, inst->d.initial, warning, size);
+        model_setup_problem(inst->d.parameters, inst->d.initial, warning, size);
         if (warning[0] != '\0')
             return OUTPUTS_NAN;
         model_parameters(inst->d.parameters, &params);
@@ -518,56 +515,14 @@ Status instance_check_other_type(Instance *inst, const char *call, const char *t
     return STATUS_OK;
 }
 
-/* ---- initialization: furuta_model.PendulumParameters and check_state ------------- */
-
-/* Why the parameters and initial values cannot start the model ("" if they can):
-   the first parameter out of its range, then the first initial state that is not finite. */
-static void setup_problem(const double parameters[], const double initial[], char *buf,
-                          size_t size)
-{
-    char r[PYREPR_SIZE];
-    int i;
-    buf[0] = '\0';
-    for (i = 0; i < MODEL_N_PARAMETERS; ++i) {
-        const ModelParameter *p = &MODEL_PARAMETERS[i];
-        double v = parameters[i];
-        const ParameterRange *range = &p->range;
-        int admitted;
-        if (p->integer)
-            snprintf(r, sizeof r, "%lld", (long long)v);
-        else
-            pyrepr(v, r);
-        /* furuta_model.Range.admits, and the finiteness message first where inf is
-           no valid value (PendulumParameters.__post_init__) */
-        if (range->finite_message != NULL && !isfinite(v)) {
-            snprintf(buf, size, range->finite_message, r);
-            return;
-        }
-        if (isnan(v) || (isinf(v) && !range->allow_inf))
-            admitted = 0;
-        else
-            admitted = (range->inclusive ? v >= range->minimum : v > range->minimum)
-                       && v <= range->maximum && !(range->nonzero && v == 0.0);
-        if (!admitted) {
-            snprintf(buf, size, range->range_message, r);
-            return;
-        }
-    }
-    for (i = 0; i < MODEL_N_STATES; ++i) {
-        if (!isfinite(initial[i])) {
-            snprintf(buf, size, "initial state %s must be a finite number, got %s",
-                     MODEL_STATES[i].name, pyrepr(initial[i], r));
-            return;
-        }
-    }
-}
+/* ---- initialization ------------------------------------------------------------ */
 
 /* Build the model from the variables (slave.py's _build): on a problem enter
    MODE_REFUSED with "<refused>: <problem>", log it and return 0. */
 static int build(Instance *inst, const char *refused)
 {
     char problem[MESSAGE_SIZE];
-    setup_problem(inst->d.parameters, inst->d.initial, problem, sizeof problem);
+    model_setup_problem(inst->d.parameters, inst->d.initial, problem, sizeof problem);
     if (problem[0] != '\0') {
         inst->d.mode = MODE_REFUSED;
         copy_text(inst->d.refusal, sizeof inst->d.refusal, refused);
@@ -619,63 +574,7 @@ Status instance_terminate(Instance *inst, const char *call)
     return STATUS_OK;
 }
 
-/* ---- doStep: slave.py's take_step, model.py's step_problem and advance_model ------- */
-
-/* lifecycle.time_problem */
-static void time_problem(double current_time, double own_time, char *buf, size_t size)
-{
-    char r1[PYREPR_SIZE], r2[PYREPR_SIZE];
-    double scale = fabs(own_time) > 1.0 ? fabs(own_time) : 1.0;   /* max(1.0, abs(own)) */
-    buf[0] = '\0';
-    if (isnan(own_time))
-        scale = 1.0;
-    if (fabs(current_time - own_time) <= MODEL_TIME_RELATIVE_TOLERANCE * scale)
-        return;
-    snprintf(buf, size,
-             "currentCommunicationPoint %s s is not the FMU's time %s s (steps must be contiguous)",
-             pyrepr(current_time, r1), pyrepr(own_time, r2));
-}
-
-static void step_problem(const Instance *inst, double current_time, double step_size,
-                         char *buf, size_t size)
-{
-    char r[PYREPR_SIZE], r2[PYREPR_SIZE];
-    int i;
-    buf[0] = '\0';
-    if (MODEL_STEP_SUBSTEPS && !(step_size > 0.0 && isfinite(step_size))) {
-        snprintf(buf, size, "communication step size must be finite and > 0, got %s",
-                 pyrepr(step_size, r));
-        return;
-    }
-    if (MODEL_STEP_SUBSTEPS
-        && step_size > (double)MODEL_MAX_SUBSTEPS_PER_STEP * MODEL_MAX_SUBSTEP) {
-        snprintf(buf, size,
-                 "communication step size %s s needs more than %lld internal steps of %s s",
-                 pyrepr(step_size, r), (long long)MODEL_MAX_SUBSTEPS_PER_STEP,
-                 pyrepr(MODEL_MAX_SUBSTEP, r2));
-        return;
-    }
-#if MODEL_STEP_PERIOD_PARAMETER >= 0
-    {
-        double period = inst->d.parameters[MODEL_STEP_PERIOD_PARAMETER];
-        if (!(fabs(step_size - period) <= MODEL_STEP_PERIOD_TOLERANCE * period)) {
-            snprintf(buf, size, MODEL_STEP_PERIOD_MESSAGE, pyrepr(step_size, r),
-                     pyrepr(period, r2));
-            return;
-        }
-    }
-#endif
-    time_problem(current_time, inst->d.time, buf, size);
-    if (buf[0] != '\0')
-        return;
-    for (i = 0; MODEL_STEP_FINITE_INPUTS && i < MODEL_N_INPUTS; ++i) {
-        if (!isfinite(inst->d.inputs[i])) {
-            snprintf(buf, size, "input %s must be finite, got %s", MODEL_INPUTS[i].name,
-                     pyrepr(inst->d.inputs[i], r));
-            return;
-        }
-    }
-}
+/* ---- doStep: slave.py's take_step (the model's refusals: model.h) -------------- */
 
 Status instance_do_step(Instance *inst, double current_time, double step_size)
 {
@@ -686,7 +585,8 @@ Status instance_do_step(Instance *inst, double current_time, double step_size)
         copy_text(problem, sizeof problem,
                   inst->d.refusal[0] != '\0' ? inst->d.refusal : NOT_INITIALIZED);
     else
-        step_problem(inst, current_time, step_size, problem, sizeof problem);
+        model_step_problem(current_time, step_size, inst->d.time, inst->d.parameters,
+                           inst->d.inputs, problem, sizeof problem);
     if (problem[0] == '\0' && MODEL_STEP_NEEDS_OUTPUTS) {
         const double *held = MODEL_OUTPUTS_SAMPLED ? inst->d.held : inst->d.states;
         if (model_output_problem(held, inst->d.inputs, &inst->built, problem,
@@ -701,21 +601,10 @@ Status instance_do_step(Instance *inst, double current_time, double step_size)
     }
     model_advance(MODEL_OUTPUTS_SAMPLED ? inst->d.held : inst->d.states, inst->d.inputs,
                   &inst->built, step_size, x);
-    for (i = 0; MODEL_STEP_DISCARDS && i < MODEL_N_STATES; ++i) {
-        if (!isfinite(x[i])) {
-            char inputs[MESSAGE_SIZE], item[MESSAGE_SIZE], r[PYREPR_SIZE], r2[PYREPR_SIZE];
-            int k;
-            inputs[0] = '\0';
-            for (k = 0; k < MODEL_N_INPUTS; ++k) {
-                snprintf(item, sizeof item, "%s%s = %s %s", k ? ", " : "", MODEL_INPUTS[k].name,
-                         pyrepr(inst->d.inputs[k], r), MODEL_INPUTS[k].unit);
-                append(inputs, sizeof inputs, item);
-            }
-            instance_log(inst, STATUS_DISCARD,
-                         "state became non-finite in the step from t = %s s (%s); "
-                         "step discarded, state kept", pyrepr(current_time, r2), inputs);
-            return STATUS_DISCARD;
-        }
+    model_discard_problem(current_time, x, inst->d.inputs, problem, sizeof problem);
+    if (problem[0] != '\0') {
+        instance_log(inst, STATUS_DISCARD, "%s", problem);
+        return STATUS_DISCARD;
     }
     /* A sampled-data model's outputs stay those of the step's start (held). */
     for (i = 0; i < MODEL_N_STATES; ++i)
@@ -724,7 +613,7 @@ Status instance_do_step(Instance *inst, double current_time, double step_size)
     return STATUS_OK;
 }
 
-/* ---- Model Exchange: model.py's derivative_problem ------------------------------ */
+/* ---- Model Exchange: the derivatives (the model's refusals: model.h) ------------ */
 
 Status instance_derivatives(Instance *inst, double dx[MODEL_N_STATES])
 {
@@ -737,17 +626,12 @@ Status instance_derivatives(Instance *inst, double dx[MODEL_N_STATES])
     } else if (before_initialization(inst->d.mode)) {
         /* In initialization mode the derivatives are initial unknowns of the
            parameters as they are then. */
-        setup_problem(inst->d.parameters, inst->d.initial, problem, sizeof problem);
+        model_setup_problem(inst->d.parameters, inst->d.initial, problem, sizeof problem);
         if (problem[0] == '\0')
             model_parameters(inst->d.parameters, &params);
     }
-    for (i = 0; i < MODEL_N_INPUTS && problem[0] == '\0'; ++i) {
-        if (!isfinite(inst->d.inputs[i])) {
-            char r[PYREPR_SIZE];
-            snprintf(problem, sizeof problem, "input %s must be finite, got %s",
-                     MODEL_INPUTS[i].name, pyrepr(inst->d.inputs[i], r));
-        }
-    }
+    if (problem[0] == '\0')
+        model_derivative_problem(inst->d.inputs, problem, sizeof problem);
     if (problem[0] != '\0') {
         instance_log(inst, STATUS_ERROR, "derivatives refused: %s", problem);
         for (i = 0; i < MODEL_N_STATES; ++i)

@@ -7,7 +7,8 @@
  *
  *   model_config.h  the sizes and constants (MODEL_IDENTIFIER, MODEL_N_*, the
  *                   substep rule, the time tolerance) and `struct ModelParameters`;
- *   model.c         the tables below and the physics (translated from furuta_model).
+ *   model.c         the tables below, the physics (translated from furuta_model) and
+ *                   the refusal rules with their messages (asked of the model's Python).
  *
  * Value references are positions in MODEL_FMI2_VARIABLES / MODEL_FMI3_VARIABLES,
  * as in the model's variable table (furuta_fmi.variables).
@@ -101,21 +102,34 @@ long long model_substep_count(double step);
 int model_output_problem(const double x[MODEL_N_STATES], const double u[MODEL_N_INPUTS],
                          const struct ModelParameters *p, char *buf, size_t size);
 
-/* What model_config.h says of the model's rules (each 0 or 1 unless noted):
+/* The model's refusals, generated from its Python with the Python's messages (the
+   message in buf, Python's wording and repr of the numbers; "" where there is none).
+   The framework calls them; it knows no rule of a model. */
+
+/* Why the parameters (MODEL_PARAMETERS order) and the initial values cannot start the
+   model: the first parameter out of its range, then the initial values' rules. */
+void model_setup_problem(const double values[MODEL_N_PARAMETERS],
+                         const double initial[MODEL_N_STATES], char *buf, size_t size);
+/* Why doStep(current_time, step) cannot be taken at the FMU's time own_time, with the
+   parameters' values and the inputs u. */
+void model_step_problem(double current_time, double step, double own_time,
+                        const double values[MODEL_N_PARAMETERS],
+                        const double u[MODEL_N_INPUTS], char *buf, size_t size);
+/* Why the derivatives cannot be computed at the inputs u (Model Exchange). */
+void model_derivative_problem(const double u[MODEL_N_INPUTS], char *buf, size_t size);
+/* Why the step from current_time to the new state x is discarded (the state kept). */
+void model_discard_problem(double current_time, const double x[MODEL_N_STATES],
+                           const double u[MODEL_N_INPUTS], char *buf, size_t size);
+
+/* What model_config.h says of the model's semantics (each 0 or 1 unless noted):
      MODEL_N_OUTPUTS               the number of computed outputs (model_outputs)
      MODEL_MODEL_EXCHANGE          the FMU offers Model Exchange (else Co-Simulation only)
-     MODEL_STEP_SUBSTEPS           a step must be finite, > 0 and at most
-                                   MODEL_MAX_SUBSTEPS_PER_STEP substeps of MODEL_MAX_SUBSTEP
-     MODEL_STEP_FINITE_INPUTS      a step needs finite inputs
-     MODEL_STEP_PERIOD_PARAMETER   index of the parameter a step must equal (relative
-                                   tolerance MODEL_STEP_PERIOD_TOLERANCE; message
-                                   MODEL_STEP_PERIOD_MESSAGE of the step and the period), -1: none
      MODEL_STEP_NEEDS_OUTPUTS      a step needs the computed outputs (else refused with
                                    MODEL_NO_OUTPUT_REFUSAL, after the getter's warning)
-     MODEL_STEP_DISCARDS           a step whose new state is not finite is discarded
      MODEL_OUTPUTS_BEFORE_START    computed outputs exist before initialization ends (from
                                    the values set so far); else they are NaN until then
      MODEL_OUTPUTS_SAMPLED         computed outputs are those of the state at the last
-                                   input change or step start (a sampled-data model) */
+                                   input change or step start (a sampled-data model)
+     MODEL_HAS_INTEGERS            the model has Integer (Int32) parameters */
 
 #endif

@@ -35,7 +35,7 @@ API = {2: "fmi2Functions.c", 3: "fmi3Functions.c"}
 UNDATED = "1980-01-01T00:00:00Z"
 
 
-def source_files(fmi_version: int, root: Path, model: str = "FurutaPendulum") -> dict[str, bytes]:
+def source_files(fmi_version: int, root: Path, model: str) -> dict[str, bytes]:
     """The C sources of the native FMU of ``model`` and ``fmi_version``: the framework and the
     generated model."""
     framework = root / FRAMEWORK

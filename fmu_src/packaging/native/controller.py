@@ -16,8 +16,8 @@ import inspect
 from dataclasses import fields
 from types import SimpleNamespace
 
-from .model_code import (GAIN_RULES, STRUCT, NativeModel, Parameter, printf_format, range_rule,
-                         with_refusals)
+from .model_code import (GAIN_RULES, STRUCT, NativeModel, Parameter, Rule, Rules, printf_format,
+                         probe_rules, range_rule, time_rule, with_refusals)
 from .translate import DOUBLE, INT, PARAMS, Source, TranslationError, Tuple, c_double, \
     c_string, translate
 
@@ -25,7 +25,7 @@ from .translate import DOUBLE, INT, PARAMS, Source, TranslationError, Tuple, c_d
 CONTROLLER_MODULES = ("furuta_model.dynamics", "controllers.rbf", "controllers.law")
 
 
-def controller_model(model: str = "SmcAnnController") -> NativeModel:
+def controller_model(model: str) -> NativeModel:
     """The sampled-data controller ``model``: controllers.law and its variable table."""
     package = importlib.import_module(f"furuta_fmus.{model}")
     hooks = importlib.import_module(f"furuta_fmus.{model}.model")
@@ -133,17 +133,25 @@ def controller_model(model: str = "SmcAnnController") -> NativeModel:
                                        f"variable for {v.name!r} ({v.causality})")
         fmi[version] = rows
 
-    step_format, step_fields = printf_format(hooks.STEP_MESSAGE, ("step", "period"))
-    if step_fields != ["step", "period"]:
-        raise TranslationError(f"{model}.model.STEP_MESSAGE must name the step, then the period")
-    rules = {"MODEL_N_OUTPUTS": str(n_out), "MODEL_MODEL_EXCHANGE": "0", "MODEL_STEP_SUBSTEPS": "0",
-             "MODEL_STEP_FINITE_INPUTS": "0",
-             "MODEL_STEP_PERIOD_PARAMETER": str(index[hooks.PERIOD_PARAMETER]),
-             "MODEL_STEP_PERIOD_TOLERANCE": c_double(hooks.STEP_RELATIVE_TOLERANCE),
-             "MODEL_STEP_PERIOD_MESSAGE": c_string(step_format),
+    period = index[hooks.PERIOD_PARAMETER]
+
+    def step(v):
+        slave = SimpleNamespace(own_time=v["own_time"], _evaluate=lambda: True,
+                                **{hooks.PERIOD_PARAMETER: v["period"]})
+        return hooks.ControllerModel.step_problem(slave, v["current_time"], v["step_size"])
+
+    step_rules = probe_rules(
+        step, {"current_time": 0.0, "step_size": starts[hooks.PERIOD_PARAMETER], "own_time": 0.0,
+               "period": starts[hooks.PERIOD_PARAMETER]},
+        [Rule(f"!(fabs(step - values[{period}]) <= {c_double(hooks.STEP_RELATIVE_TOLERANCE)} "
+              f"* values[{period}])", {"step_size": 0.0125, "period": 0.0375}),
+         time_rule()],
+        {"current_time": "current_time", "step_size": "step", "own_time": "own_time",
+         "period": f"values[{period}]"}, f"{model}'s doStep")
+    rules = {"MODEL_N_OUTPUTS": str(n_out), "MODEL_MODEL_EXCHANGE": "0",
              "MODEL_STEP_NEEDS_OUTPUTS": "1",
              "MODEL_NO_OUTPUT_REFUSAL": c_string(hooks.NO_OUTPUT_MESSAGE),
-             "MODEL_STEP_DISCARDS": "0", "MODEL_OUTPUTS_BEFORE_START": "0",
+             "MODEL_OUTPUTS_BEFORE_START": "0",
              "MODEL_OUTPUTS_SAMPLED": "1", "MODEL_HAS_INTEGERS": "1",
              "MODEL_MAX_SUBSTEP": "1.0", "MODEL_MAX_SUBSTEPS_PER_STEP": "1LL",
              "MODEL_TIME_RELATIVE_TOLERANCE": c_double(lifecycle.TIME_RELATIVE_TOLERANCE)}
@@ -198,10 +206,7 @@ def controller_model(model: str = "SmcAnnController") -> NativeModel:
         "    default:", "        snprintf(buf, size, \"no control output\");", "        return -1;",
         "    }", "}", ""]
     return NativeModel(table.model_identifier, "controllers.law", struct, parameters, assign,
-                       states, inputs, fmi, rules, definitions, functions)
-
-
-#: The generator of each native model.
+                       states, inputs, fmi, rules, definitions, functions, Rules(step=step_rules))
 
 
 __all__ = ["CONTROLLER_MODULES", "controller_model"]

@@ -41,11 +41,13 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import math
 from dataclasses import fields
+from types import SimpleNamespace
 
 from .controller import controller_model
-from .model_code import (BUILTINS, PLANT_RULES, STRUCT, NativeModel, Parameter, range_rule,
-                         with_refusals, write)
+from .model_code import (BUILTINS, PLANT_RULES, STRUCT, NativeModel, Parameter, Rule, Rules,
+                         probe_rules, range_rule, time_rule, with_refusals, write)
 from .translate import DOUBLE, PARAMS, Source, TranslationError, Tuple, c_double, translate
 
 #: The modules whose functions are translated.
@@ -118,7 +120,7 @@ def _entry_args(fn, table, n_states: int, params_class):
     return args
 
 
-def plant_model(model: str = "FurutaPendulum") -> NativeModel:
+def plant_model(model: str) -> NativeModel:
     """The plant ``model``: furuta_model's physics and its variable table."""
     table, fm, plant, lifecycle = _model_parts(model)
     params_class = fm.PendulumParameters
@@ -187,13 +189,75 @@ def plant_model(model: str = "FurutaPendulum") -> NativeModel:
         table.model_identifier, "furuta_model",
         [(name, fm.parameter_info(name)["unit"]) for name in names], parameters,
         [f"    p->{name} = values[{i}];" for i, name in enumerate(names)],
-        states, inputs, fmi, rules, definitions, functions)
+        states, inputs, fmi, rules, definitions, functions,
+        plant_rules(table, fm, plant, states, inputs))
+
+
+def plant_rules(table, fm, plant, states, inputs) -> Rules:
+    """The plant's refusals, their messages asked of its Python (``model.py``'s hooks and
+    ``read_setup``) at values that break them."""
+    nan = math.nan
+    state_names = [s for s, _, _ in states]
+    input_names = [n for n, _, _ in inputs]
+    starts = table.start_values()
+    c_inputs = {n: f"u[{i}]" for i, n in enumerate(input_names)}
+    at_rest = {n: 0.0 for n in input_names}
+    hooks = plant.PlantModel
+
+    def setup(values):
+        try:
+            plant.read_setup(lambda name: values.get(name, starts[name]))
+        except fm.ParameterError as exc:
+            return str(exc)
+        return ""
+
+    initial_of = table.initial_values     # state -> its initial-value parameter
+    initial = probe_rules(
+        setup, {}, [Rule(f"!isfinite(initial[{i}])", {initial_of[s]: nan})
+                    for i, s in enumerate(state_names)],
+        {initial_of[s]: f"initial[{i}]" for i, s in enumerate(state_names)},
+        f"{table.model_identifier}'s initial values")
+
+    def step(v):
+        slave = SimpleNamespace(own_time=v["own_time"], **{n: v[n] for n in input_names})
+        return hooks.step_problem(slave, v["current_time"], v["step_size"])
+
+    step_rules = probe_rules(
+        step, {"current_time": 0.0, "step_size": fm.MAX_SUBSTEP, "own_time": 0.0, **at_rest},
+        [Rule("!(step > 0.0 && isfinite(step))", {"step_size": nan}),
+         Rule("step > (double)MODEL_MAX_SUBSTEPS_PER_STEP * MODEL_MAX_SUBSTEP",
+              {"step_size": 1e300}),
+         time_rule(),
+         *(Rule(f"!isfinite({c_inputs[n]})", {n: nan}) for n in input_names)],
+        {"current_time": "current_time", "step_size": "step", "own_time": "own_time",
+         **c_inputs}, f"{table.model_identifier}'s doStep")
+
+    def derivatives(v):
+        slave = SimpleNamespace(_params=fm.PendulumParameters(), **v)
+        return hooks.derivative_problem(slave, False)[0]
+
+    derivative_rules = probe_rules(
+        derivatives, at_rest, [Rule(f"!isfinite({c_inputs[n]})", {n: nan}) for n in input_names],
+        c_inputs, f"{table.model_identifier}'s derivatives")
+
+    def discard(v):
+        slave = SimpleNamespace(_params=fm.PendulumParameters(),
+                                **{n: v[n] for n in (*state_names, *input_names)})
+        return hooks.advance_model(slave, v["current_time"], fm.MAX_SUBSTEP)
+
+    finite = " && ".join(f"isfinite(x[{i}])" for i in range(len(state_names)))
+    discard_rules = probe_rules(
+        discard, {"current_time": 0.0, **dict.fromkeys(state_names, 0.0), **at_rest},
+        [Rule(f"!({finite})", {state_names[0]: nan, "current_time": 1.25,
+                              **{n: 0.375 + i for i, n in enumerate(input_names)}})],
+        {"current_time": "current_time", **c_inputs}, f"{table.model_identifier}'s step")
+    return Rules(initial, step_rules, derivative_rules, discard_rules)
 
 
 MODELS = {"FurutaPendulum": plant_model, "SmcAnnController": controller_model}
 
 
-def generate(model: str = "FurutaPendulum") -> dict[str, str]:
+def generate(model: str) -> dict[str, str]:
     """``{"model_config.h": ..., "model.c": ...}`` for ``model``, from its Python."""
     if model not in MODELS:
         raise TranslationError(f"no native generator for the model {model!r}; known: "
