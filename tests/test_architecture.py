@@ -392,3 +392,178 @@ def test_list_checker_reports_each_way_of_listing_the_variables(tmp_path):
         "cosim.ports (line 4) makes FMU variable names: f'{n}_0'",
         "cosim.ports (line 6) registers an FMU variable (register_variable)",
     ]), problems
+
+
+# -- the hand-written C holds no message text of a model rule --------------------------------
+#
+# The native edition's refusals are generated into each model's C from its Python
+# (fmu_src/packaging/native); the framework's C around them is written once for every
+# model.  The messages of the models' rules are asked of the Python here, by breaking
+# each rule through the FMI 2.0 slave of every model folder (a slave made of the
+# folder's model hooks and the adapter, as the FMU's is): a bad value of each
+# parameter, each input, the step size, the time.
+
+#: Values that break a parameter's, an input's or a step's rule (and the integers'),
+#: and the text after which a refusal's message is the model's problem.
+_BAD_FLOATS = (float("nan"), float("inf"), float("-inf"), -1.0, 0.0)
+_BAD_INTEGERS = (-1, 1000)
+_REFUSED = "refused: "
+#: A finite input so large that a step's state overflows (a discarded step).
+_DIVERGING = 1e100
+#: A C literal needs this many characters besides its printf conversions to be
+#: compared: "%s: %s" or "%s refused: %s" say nothing of a rule.
+_MIN_FIXED_TEXT = 12
+_PRINTF = r"%[-+ #0]*\d*(?:\.\d+)?(?:ll|l|h|z)?[diouxXeEfgGsc]"
+
+
+def _model_slaves():
+    """The FMI 2.0 slave class of every model folder of ``furuta_fmus``."""
+    import importlib
+    import pkgutil
+
+    import furuta_fmus
+    from furuta_fmi.fmi2 import TableSlave
+
+    for info in pkgutil.iter_modules(furuta_fmus.__path__):
+        if not info.ispkg:
+            continue
+        model = importlib.import_module(f"furuta_fmus.{info.name}.model")
+        for hooks in vars(model).values():
+            if isinstance(hooks, type) and hooks.__module__ == model.__name__ \
+                    and hasattr(hooks, "build_model"):
+                yield type(info.name, (hooks, TableSlave), {})
+
+
+def _said(slave_class, setup=(), inputs=(), steps=()) -> list:
+    """The messages of one run: set ``setup`` in initialization mode, then the inputs,
+    then the steps (current time, step size)."""
+    s = slave_class(instance_name="probe", resources=None)
+    table = s.TABLE
+    vr = {v.name: k for k, v in s.vars.items()}
+
+    def put(name, value):
+        if table[name].type == "Integer":
+            s.set_integer([vr[name]], [value])
+        else:
+            s.set_real([vr[name]], [value])
+    s.setup_experiment(0.0)
+    s.enter_initialization_mode()
+    for name, value in setup:
+        put(name, value)
+    s.exit_initialization_mode()
+    for name, value in inputs:
+        put(name, value)
+    for t, h in steps:
+        s.do_step(t, h)
+    return [m.msg for m in s.log_queue]
+
+
+def model_rule_messages() -> set:
+    """What the models' Python rules say when broken (the problem, after "refused: ")."""
+    said = []
+    for cls in _model_slaves():
+        table = cls.TABLE
+        h = table.default_experiment[2]
+        for name in (*table.parameters, *table.initial_values.values()):
+            bad = _BAD_INTEGERS if table[name].type == "Integer" else _BAD_FLOATS
+            for value in bad:
+                said += _said(cls, setup=[(name, value)], steps=[(0.0, h)])
+        for name in table.inputs:
+            for value in (*_BAD_FLOATS[:2], _DIVERGING):
+                said += _said(cls, inputs=[(name, value)], steps=[(0.0, h)])
+        for t, step in ((0.0, _BAD_FLOATS[0]), (0.0, 0.0), (0.0, -h), (0.0, 1e300), (1.25, h),
+                        (0.0, 1.25 * h)):
+            said += _said(cls, steps=[(t, step)])
+    return {m.rsplit(_REFUSED, 1)[-1] for m in said}
+
+
+def c_literals(text: str) -> list:
+    """(line, text) of every string literal of C source ``text``, adjacent literals joined,
+    comments skipped."""
+    literals, i, line, n = [], 0, 1, len(text)
+    joining = False   # only whitespace or comments since the last literal
+    while i < n:
+        c = text[i]
+        if text.startswith("/*", i):
+            end = text.find("*/", i + 2)
+            end = n if end < 0 else end + 2
+            line += text.count("\n", i, end)
+            i = end
+        elif text.startswith("//", i):
+            end = text.find("\n", i)
+            i = n if end < 0 else end
+        elif c == "'":
+            end = i + 1
+            while end < n and text[end] != "'":
+                end += 2 if text[end] == "\\" else 1
+            i, joining = end + 1, False
+        elif c == '"':
+            end, chars = i + 1, []
+            while end < n and text[end] != '"':
+                if text[end] == "\\" and end + 1 < n:
+                    chars.append({"n": "\n", "t": "\t", "0": "\0"}.get(text[end + 1],
+                                                                      text[end + 1]))
+                    end += 2
+                else:
+                    chars.append(text[end])
+                    end += 1
+            if joining and literals:
+                literals[-1] = (literals[-1][0], literals[-1][1] + "".join(chars))
+            else:
+                literals.append((line, "".join(chars)))
+            i, joining = end + 1, True
+        else:
+            if c == "\n":
+                line += 1
+            elif not c.isspace():
+                joining = False
+            i += 1
+    return literals
+
+
+def model_message_violations(root: Path, messages) -> list:
+    """Each string literal of the hand-written C (``FRAMEWORK`` under ``root``) that is, or
+    formats like, a part of a model rule's message."""
+    import re
+
+    from fmu_src.packaging.native import FRAMEWORK
+
+    problems = []
+    for path in sorted((root / FRAMEWORK).glob("*.[ch]")):
+        for line, literal in c_literals(path.read_text(encoding="utf-8")):
+            pieces = [p.replace("%%", "%") for p in re.split(_PRINTF, literal)]
+            if sum(len(p) for p in pieces) < _MIN_FIXED_TEXT:
+                continue
+            pattern = re.compile(".+?".join(re.escape(p) for p in pieces), re.DOTALL)
+            said = sorted(m for m in messages if pattern.search(m))
+            if said:
+                problems.append(f"{path.relative_to(root)} (line {line}) writes a message of a "
+                                f"model rule: {literal!r} (the Python says {said[0]!r})")
+    return problems
+
+
+def test_the_hand_written_c_holds_no_message_of_a_model_rule():
+    messages = model_rule_messages()
+    assert len(messages) >= 10, messages   # every folder's rules were broken and answered
+    assert model_message_violations(ROOT, messages) == []
+
+
+def test_message_checker_finds_a_model_rule_written_into_the_framework(tmp_path):
+    from fmu_src.packaging.native import FRAMEWORK
+
+    messages = model_rule_messages()
+    folder = tmp_path / FRAMEWORK
+    folder.mkdir(parents=True)
+    (folder / "instance.c").write_text(
+        '/* "input %s must be finite, got %s" in a comment is no literal */\n'
+        'static const char OK[] = "doStep refused: %s";\n'
+        'void f(char *buf, double t)\n{\n'
+        '    snprintf(buf, 64, "input %s must be finite, got %s", "tau", "nan");\n'
+        '    snprintf(buf, 64, "communication step size must be "\n'
+        '                      "finite and > 0, got %s", "0.0");\n'
+        '    snprintf(buf, 64, "%s is not the FMU\'s time %s s (steps must be contiguous)",\n'
+        '             "1.0", "0.0");\n}\n', encoding="utf-8")
+    (folder / "model.h").write_text('#include "model_config.h"\n', encoding="utf-8")
+    problems = model_message_violations(tmp_path, messages)
+    assert [p.split(" writes")[0] for p in problems] == [
+        f"{Path(FRAMEWORK, 'instance.c')} (line {n})" for n in (5, 6, 8)], problems
