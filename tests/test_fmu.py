@@ -272,11 +272,19 @@ def test_reset_and_new_initialization_repeat_the_first_run(plant_fmu, backend):
     assert_allclose(again.to_numpy(), first.to_numpy(), rtol=0, atol=0)
 
 
-def test_fixed_parameter_set_after_initialization_leaves_the_state(plant_fmu):
-    """FMI forbids it and pythonfmu does not stop it: it must not move the pendulum."""
-    with FmuPlant(plant_fmu) as plant:
+def test_fixed_parameter_set_after_initialization_is_refused_and_leaves_the_state(plant_fmu):
+    """FMI forbids it: refused at status error, as every edition refuses it, with the
+    pendulum unmoved and the value in force still the one read back."""
+    from fmpy.fmi1 import FMICallException
+
+    messages, log = _collecting_log()
+    with FmuPlant(plant_fmu, log=log) as plant:
         plant.initialize(PendulumParameters(), PendulumState(0, 0.2, 0, 0))
         assert plant.do_step(0.0, 0.01, 0.0)
         before = plant.outputs()
-        plant.slave.setReal([plant.vr["theta2_0"]], [1.0])
+        with pytest.raises(FMICallException, match="fmi2SetReal"):
+            plant.slave.setReal([plant.vr["theta2_0"]], [1.0])
+        assert messages[-1] == ("error", "fmi2SetReal refused: theta2_0 is a fixed parameter: "
+                                         "it can be set before initialization ends; nothing set")
         assert plant.outputs() == before
+        assert plant.slave.getReal([plant.vr["theta2_0"]]) == [0.2]

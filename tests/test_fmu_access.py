@@ -71,7 +71,7 @@ def test_wrong_value_references_are_refused_not_fatal(fmu_name):
     # sees the refusal logged at status error (3) and returns fmi2Error: never fatal.
     assert out["statuses"] == [3]
     logged = [m for status, m in out["messages"] if status == 3]
-    assert any(m.startswith("fmi2GetReal refused: no variable has valueReference 999999")
+    assert any(m.startswith("fmi2GetReal refused: unknown value references [999999]")
                for m in logged), logged
     assert any(m.startswith("fmi2GetString refused: valueReference ") and
                "not a String variable" in m for m in logged), logged

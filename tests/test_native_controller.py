@@ -339,15 +339,12 @@ def test_the_native_controller_refuses_as_the_pythonfmu_controller(case):
 @pytest.mark.parametrize("case", list(REFUSAL_CASES))
 def test_the_fmi3_native_controller_refuses_with_the_same_messages(case):
     """FMI 3.0 has no pythonfmu controller: the same refusals as the FMI 2.0 native edition,
-    apart from the names of the calls and of the types."""
+    in the same words apart from the names of the calls and of the types."""
     _need(NATIVE[2], NATIVE[3])
 
     def words(lines):
         return [(op, result, [(s, m.replace("fmi3", "").replace("fmi2", "")
-                               .replace("Float64", "Real").replace("Int32", "Integer")
-                               .replace("unknown value references [999999]",
-                                        "no variable has valueReference 999999")
-                               .replace("; nothing set", ""))
+                               .replace("Float64", "Real").replace("Int32", "Integer"))
                               for s, m in messages])
                 for op, result, messages in lines]
     ops = REFUSAL_CASES[case]
@@ -561,13 +558,16 @@ def test_fmpy_validates_the_native_controllers(version):
 
 @pytest.mark.parametrize("name, value", [("phi", 0.3), ("variant", 0), ("m2_hat", 1.0)])
 def test_a_fixed_parameter_set_after_initialization_is_refused(version, name, value):
-    """Where the native editions are stricter than pythonfmu 0.7 (which takes the value and
-    keeps the old one in force): refused, with a message, and nothing changes."""
-    lines = _transcript(NATIVE[version], [("enter",), ("exit",), ("set", "theta2", 0.1),
-                                          ("get", "tau"), ("set", name, value),
-                                          ("get", "tau")])
+    """FMI forbids it: refused in every edition, with a message, and nothing changes; the
+    pythonfmu FMI 2.0 controller answers as the native one, call for call."""
+    calls = [("enter",), ("exit",), ("set", "theta2", 0.1), ("get", "tau"), ("set", name, value),
+             ("get", "tau")]
+    lines = _transcript(NATIVE[version], calls)
     (_, _, _), (_, _, _), (_, _, _), (_, before, _), (_, status, messages), (_, after, _) = lines
     assert status == 3 and after == before
     assert messages == [("error", messages[0][1])]
     assert f"{name} is a fixed parameter: it can be set before initialization ends" \
         in messages[0][1]
+    if version == 2:
+        _need(PYTHONFMU)
+        assert _transcript(PYTHONFMU, calls) == lines

@@ -28,9 +28,7 @@ OK, ERROR = 0, 3  # fmi2OK/fmi3OK, fmi2Error/fmi3Error
 EXPECTED = {
     2: [("setupExperiment", OK), ("getReal(unknown)", ERROR), ("setReal(unknown)", ERROR),
         ("enterInitializationMode", OK), ("exitInitializationMode", OK),
-        # The FMI 2.0 slave accepts a fixed parameter after initialization without
-        # effect (fmu_src/framework/slave.py, initial_value_setter): no refusal, OK.
-        ("setReal(fixed parameter)", OK), ("getReal(output)", OK),
+        ("setReal(fixed parameter)", ERROR), ("getReal(output)", OK),
         ("setReal(tau = NaN)", OK), ("doStep(after NaN)", ERROR), ("doStep(h = 0)", ERROR),
         ("setReal(tau = 0)", OK), ("doStep", OK), ("getReal(output)", OK), ("terminate", OK)],
     3: [("getFloat64(unknown)", ERROR), ("setFloat64(unknown)", ERROR),

@@ -393,20 +393,27 @@ def test_controller_outputs_right_after_initialization(controller_fmu):
     same_answers(_controller_class(), controller_fmu, calls)
 
 
-def test_controller_rollback_to_parameters_set_after_initialization_is_refused(controller_fmu):
-    """pythonfmu does not stop a fixed parameter set after initialization (FMI forbids
-    it); a state saved then carries phi = 0: restored, the controller cannot be built
-    again, which is an error message and every later step refused."""
+def test_controller_rollback_after_a_refused_set_of_a_fixed_parameter(controller_fmu):
+    """FMI forbids setting a fixed parameter after initialization: the set is refused (an
+    error message, the gain in force unchanged), so a state saved after it restores the
+    controller as it ran, and the steps after the rollback repeat those before it."""
     calls = ctrl_init() + _ctrl_steps(_states(2))
     calls += [("set", {"phi": 0.0}), ("save",)] + _ctrl_steps(_states(3)[2:], t0=0.02)
     calls += [("restore", 0), ("get", CTRL_OUT)] + _ctrl_steps(_states(3)[2:], t0=0.02)
     same_answers(_controller_class(), controller_fmu, calls)
     a = InProcess(_controller_class())
-    for op, *args in calls[:-4]:
-        a.call(op, *args)
-    assert ("error", "restored state has invalid parameters: gain phi must be > 0, got 0.0") \
-        in a.messages()
+    answers = []
+    for op, *args in calls:
+        answers.append(a.call(op, *args))
+        if op == "set" and "phi" in args[0]:
+            assert answers[-1] == "error"
+            assert a.messages() == [("error", "fmi2SetReal refused: phi is a fixed parameter: "
+                                              "it can be set before initialization ends; "
+                                              "nothing set")]
     a.close()
+    after_save = calls.index(("save",)) + 1
+    after_restore = calls.index(("restore", 0)) + 2
+    assert answers[after_save:after_save + 4] == answers[after_restore:after_restore + 4]
 
 
 @pytest.mark.parametrize("which", ["plant", "controller"])

@@ -42,7 +42,7 @@ from pythonfmu import (Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, F
 from pythonfmu.enums import Fmi2Status
 
 from . import AUTHOR, LICENSE
-from .lifecycle import Lifecycle
+from .lifecycle import NOTHING_SET, Lifecycle, set_problem
 from .slave import SlaveCore
 from .variables import CO_SIMULATION, INTEGER
 
@@ -84,14 +84,16 @@ class RefusingAccess:
     now, again in fmi2FreeInstance), which corrupts the host's heap.  A slave
     that lists this class before ``Fmi2Slave`` logs the problem at status
     error instead and leaves everything as it was (a get returns neutral
-    values: NaN, 0, False, "").
+    values: NaN, 0, False, "").  A set of an output, or of a fixed parameter
+    after initialization (pythonfmu takes both), is refused the same way.
     """
 
     def _access_problem(self, vrs, kind) -> str:
+        unknown = [vr for vr in vrs if vr not in self.vars]
+        if unknown:   # as the FMI 3.0 adapter says it
+            return f"unknown value references {unknown}"
         for vr in vrs:
-            var = self.vars.get(vr)
-            if var is None:
-                return f"no variable has valueReference {vr}"
+            var = self.vars[vr]
             if not isinstance(var, kind):
                 return (f"valueReference {vr} is {var.name}, not a {kind.__name__} "
                         f"variable")
@@ -107,10 +109,22 @@ class RefusingAccess:
             return [neutral] * len(vrs)
         return get(vrs)
 
+    def _set_problem(self, vrs) -> str:
+        """Why a set is refused beyond the access: a variable FMI does not let a master set
+        (an output), or a fixed parameter once initialization has ended (pythonfmu would
+        take it, the model would keep the old value in force), as every edition refuses."""
+        for vr in vrs:
+            var = self.vars[vr]
+            problem = set_problem(var.name, var.causality.name,
+                                  self.lifecycle.before_initialization)
+            if problem:
+                return problem
+        return ""
+
     def _set(self, call: str, vrs, values, kind, set_) -> None:
-        problem = self._access_problem(vrs, kind)
+        problem = self._access_problem(vrs, kind) or self._set_problem(vrs)
         if problem:
-            self._refuse(call, problem)
+            self._refuse(call, problem + NOTHING_SET)
             return
         set_(vrs, values)
 

@@ -30,7 +30,7 @@ from pythonfmu3 import (DefaultExperiment, Float64, Fmi3Causality, Fmi3Initial, 
                         Fmi3Status, Fmi3Variability, ModelExchange, Unit)
 
 from . import AUTHOR, LICENSE
-from .lifecycle import Lifecycle
+from .lifecycle import NOTHING_SET, Lifecycle, set_problem
 from .slave import SlaveCore
 from .units import UNIT_DEFINITIONS
 from .variables import INTERFACES, REAL, TableError
@@ -176,7 +176,7 @@ class TableSlave3(SlaveCore, Fmi3Slave, ModelExchange):
                 setters[vr](value)
             return
         problem = self._access_problem(vrs) or self._set_problem(vrs, values)
-        self.log(f"fmi3SetFloat64 refused: {problem}; nothing set", Fmi3Status.error)
+        self.log(f"fmi3SetFloat64 refused: {problem}{NOTHING_SET}", Fmi3Status.error)
 
     def _access_problem(self, vrs) -> str:
         unknown = [vr for vr in vrs if vr not in self.vars]
@@ -187,11 +187,10 @@ class TableSlave3(SlaveCore, Fmi3Slave, ModelExchange):
             return f"{len(vrs)} value references but {len(values)} values"
         for vr in vrs:
             var = self.vars[vr]
-            if var.causality not in (Fmi3Causality.parameter, Fmi3Causality.input):
-                return f"{var.name} ({var.causality.name}) cannot be set"
-            if var.causality is Fmi3Causality.parameter \
-                    and not self.lifecycle.before_initialization:
-                return f"{var.name} is a fixed parameter: it can be set before initialization ends"
+            problem = set_problem(var.name, var.causality.name,
+                                  self.lifecycle.before_initialization)
+            if problem:
+                return problem
         return ""
 
     def _refuse_type(self, what: str) -> None:

@@ -46,6 +46,24 @@ class Lifecycle(Enum):
 NOT_INITIALIZED = "not initialized"
 #: Why a terminated slave refuses to step.
 TERMINATED = "terminated"
+#: Why a set of the fixed parameter ``name`` is refused once initialization has ended
+#: (FMI forbids it), in every edition.
+FIXED_PARAMETER = "{name} is a fixed parameter: it can be set before initialization ends"
+#: What a refused set says after its problem: it sets nothing.
+NOTHING_SET = "; nothing set"
+#: The causalities of the variables FMI lets a master set.
+SETTABLE = ("parameter", "input")
+
+
+def set_problem(name: str, causality: str, before_initialization: bool) -> str:
+    """Why the variable ``name`` of ``causality`` cannot be set now ("" if it can): FMI lets
+    a master set parameters and inputs, and the (fixed) parameters only until
+    initialization ends."""
+    if causality not in SETTABLE:
+        return f"{name} ({causality}) cannot be set"
+    if causality == "parameter" and not before_initialization:
+        return FIXED_PARAMETER.format(name=name)
+    return ""
 
 
 def time_problem(current_time: float, own_time: float) -> str:
@@ -56,4 +74,5 @@ def time_problem(current_time: float, own_time: float) -> str:
             f"{own_time!r} s (steps must be contiguous)")
 
 
-__all__ = ["Lifecycle", "NOT_INITIALIZED", "TERMINATED", "TIME_RELATIVE_TOLERANCE", "time_problem"]
+__all__ = ["FIXED_PARAMETER", "Lifecycle", "NOTHING_SET", "NOT_INITIALIZED", "SETTABLE", "TERMINATED",
+           "TIME_RELATIVE_TOLERANCE", "set_problem", "time_problem"]

@@ -60,9 +60,8 @@ class SlaveCore:
 
     def initial_value_setter(self, name: str, state: str, setter=None):
         """Setter of the initial-value parameter ``name`` that, before initialization
-        ends, also sets the output ``state`` (then its initial value).  A fixed parameter
-        set later (FMI forbids it; pythonfmu does not stop it) changes neither the state
-        nor the output."""
+        ends, also sets the output ``state`` (then its initial value).  Later (a set of a
+        fixed parameter then is refused by the adapters) it changes neither."""
         def set_initial_value(value):
             if setter is None:
                 setattr(self, name, value)

@@ -171,7 +171,8 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     INSTANCE(c);
     if (nvr > 0 && value == NULL)
         return (fmi2Status)instance_unsupported(inst, "fmi2GetBoolean", "value is NULL");
-    return (fmi2Status)instance_check_other_type(inst, "fmi2GetBoolean", "Boolean", vr, nvr);
+    return (fmi2Status)instance_check_other_type(inst, "fmi2GetBoolean", "Boolean", vr, nvr,
+                                                        0);
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -180,7 +181,8 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     INSTANCE(c);
     if (nvr > 0 && value == NULL)
         return (fmi2Status)instance_unsupported(inst, "fmi2GetString", "value is NULL");
-    return (fmi2Status)instance_check_other_type(inst, "fmi2GetString", "String", vr, nvr);
+    return (fmi2Status)instance_check_other_type(inst, "fmi2GetString", "String", vr, nvr,
+                                                        0);
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -208,7 +210,8 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     ALLOWED("fmi2SetBoolean", NOT_TERMINATED);
     if (nvr > 0 && value == NULL)
         return (fmi2Status)instance_unsupported(inst, "fmi2SetBoolean", "value is NULL");
-    return (fmi2Status)instance_check_other_type(inst, "fmi2SetBoolean", "Boolean", vr, nvr);
+    return (fmi2Status)instance_check_other_type(inst, "fmi2SetBoolean", "Boolean", vr, nvr,
+                                                        1);
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -218,7 +221,8 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     ALLOWED("fmi2SetString", NOT_TERMINATED);
     if (nvr > 0 && value == NULL)
         return (fmi2Status)instance_unsupported(inst, "fmi2SetString", "value is NULL");
-    return (fmi2Status)instance_check_other_type(inst, "fmi2SetString", "String", vr, nvr);
+    return (fmi2Status)instance_check_other_type(inst, "fmi2SetString", "String", vr, nvr,
+                                                        1);
 }
 
 /* ---- FMU state ---------------------------------------------------------------------- */

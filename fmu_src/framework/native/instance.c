@@ -1,7 +1,8 @@
 /*
- * The instance of the native edition: see instance.h.  The messages are those of
- * the pythonfmu editions (fmu_src/framework/{slave,lifecycle,fmi2,fmi3}.py, fmu_src/models/<Model>/model.py,
- * furuta_model.parameters), with Python's repr of the numbers (pyrepr.h).
+ * The instance of the native edition: see instance.h.  Its messages are those of the
+ * pythonfmu editions' adapters (fmu_src/framework/{slave,lifecycle,fmi2,fmi3}.py), with
+ * Python's repr of the numbers (pyrepr.h); a model's refusals and their messages are
+ * the model's generated C (model.h's model_*_problem).
  */
 /* No fused multiply-add: the arithmetic is Python's, operation by operation (build with
    -ffp-contract=off too: GCC ignores this pragma). */
@@ -28,6 +29,8 @@ static const char *const MODE_NAMES[MODE_COUNT] = {
     "Instantiated", "Initialization Mode", "Step Mode", "Event Mode", "Continuous-Time Mode",
     "Refused (initialization was refused)", "Terminated"};
 
+/* What a refused set says after its problem (furuta_fmi.fmi2 and fmi3: nothing is set). */
+static const char NOTHING_SET[] = "; nothing set";
 /* Why a step is refused before initialization / after terminate (lifecycle.py). */
 static const char NOT_INITIALIZED[] = "not initialized";
 static const char TERMINATED[] = "terminated";
@@ -251,47 +254,40 @@ static const char *type_name(const Instance *inst, int integer)
     return integer ? "Int32" : "Float64";
 }
 
-/* The first unknown value reference, as the FMI 2.0 edition says it, or the list of
-   them, as the FMI 3.0 edition does; then the first of another type than `integer`
-   ("valueReference 0 is variant, not a Real variable"); "" if there is none. */
-static void unknown_problem(const Instance *inst, const unsigned vr[], size_t nvr,
-                            int integer, char *buf, size_t size)
+/* The unknown value references, listed ("unknown value references [7, 99]"), as both
+   adapters say it (_access_problem); "" if every one is known. */
+static void unknown_references(const Instance *inst, const unsigned vr[], size_t nvr,
+                               char *buf, size_t size)
 {
     size_t i;
     int first = 1;
     char item[24];
     buf[0] = '\0';
     for (i = 0; i < nvr; ++i) {
-        const ModelVariable *v = variable(inst, vr[i]);
-        if (v != NULL) {
-            if (inst->fmi_version == 2 && v->integer != integer) {
-                snprintf(buf, size, "valueReference %u is %s, not a %s variable", vr[i],
-                         v->name, type_name(inst, integer));
-                return;
-            }
+        if (variable(inst, vr[i]) != NULL)
             continue;
-        }
-        if (inst->fmi_version == 2) {
-            snprintf(buf, size, "no variable has valueReference %u", vr[i]);
-            return;
-        }
         if (first)
             append(buf, size, "unknown value references [");
         snprintf(item, sizeof item, first ? "%u" : ", %u", vr[i]);
         append(buf, size, item);
         first = 0;
     }
-    if (!first) {
+    if (!first)
         append(buf, size, "]");
-        return;
-    }
-    for (i = 0; i < nvr; ++i) {
+}
+
+/* The unknown value references, else the first of another type than `integer`
+   ("valueReference 0 is variant, not a Real variable"); "" if there is none. */
+static void unknown_problem(const Instance *inst, const unsigned vr[], size_t nvr,
+                            int integer, char *buf, size_t size)
+{
+    size_t i;
+    unknown_references(inst, vr, nvr, buf, size);
+    for (i = 0; i < nvr && buf[0] == '\0'; ++i) {
         const ModelVariable *v = variable(inst, vr[i]);
-        if (v->integer != integer) {
+        if (v->integer != integer)
             snprintf(buf, size, "valueReference %u is %s, not a %s variable", vr[i], v->name,
                      type_name(inst, integer));
-            return;
-        }
     }
 }
 
@@ -395,9 +391,6 @@ Status instance_set_real(Instance *inst, const char *call, const unsigned vr[], 
                          const double values[], size_t nvalues)
 {
     char problem[MESSAGE_SIZE];
-    /* The FMI 3.0 edition says that a refused set sets nothing; the FMI 2.0 edition's
-       messages do not (it sets nothing either). */
-    const char *suffix = inst->fmi_version == 3 ? "; nothing set" : "";
     size_t i;
     if (check_arrays(inst, call, vr, nvr, values, nvalues) != STATUS_OK)
         return STATUS_ERROR;
@@ -416,7 +409,7 @@ Status instance_set_real(Instance *inst, const char *call, const unsigned vr[], 
                      v->name);
     }
     if (problem[0] != '\0') {
-        instance_log(inst, STATUS_ERROR, "%s refused: %s%s", call, problem, suffix);
+        instance_log(inst, STATUS_ERROR, "%s refused: %s%s", call, problem, NOTHING_SET);
         return STATUS_ERROR;
     }
     for (i = 0; i < nvr; ++i) {
@@ -466,7 +459,6 @@ Status instance_set_integer(Instance *inst, const char *call, const unsigned vr[
                             const int values[], size_t nvalues)
 {
     char problem[MESSAGE_SIZE];
-    const char *suffix = inst->fmi_version == 3 ? "; nothing set" : "";
     size_t i;
     if (check_arrays(inst, call, vr, nvr, values, nvalues) != STATUS_OK)
         return STATUS_ERROR;
@@ -485,7 +477,7 @@ Status instance_set_integer(Instance *inst, const char *call, const unsigned vr[
                      v->name);
     }
     if (problem[0] != '\0') {
-        instance_log(inst, STATUS_ERROR, "%s refused: %s%s", call, problem, suffix);
+        instance_log(inst, STATUS_ERROR, "%s refused: %s%s", call, problem, NOTHING_SET);
         return STATUS_ERROR;
     }
     for (i = 0; i < nvr; ++i)
@@ -494,25 +486,22 @@ Status instance_set_integer(Instance *inst, const char *call, const unsigned vr[
 }
 
 Status instance_check_other_type(Instance *inst, const char *call, const char *type,
-                                 const unsigned vr[], size_t nvr)
+                                 const unsigned vr[], size_t nvr, int setting)
 {
-    size_t i;
+    char problem[MESSAGE_SIZE];
     if (nvr > 0 && vr == NULL) {
         instance_log(inst, STATUS_ERROR, "%s refused: vr is NULL", call);
         return STATUS_ERROR;
     }
-    for (i = 0; i < nvr; ++i) {
-        const ModelVariable *v = variable(inst, vr[i]);
-        if (v == NULL)
-            instance_log(inst, STATUS_ERROR, "%s refused: no variable has valueReference %u",
-                         call, vr[i]);
-        else   /* every variable of the model is a Real or an Integer */
-            instance_log(inst, STATUS_ERROR,
-                         "%s refused: valueReference %u is %s, not a %s variable", call,
-                         vr[i], v->name, type);
-        return STATUS_ERROR;
-    }
-    return STATUS_OK;
+    if (nvr == 0)
+        return STATUS_OK;
+    unknown_references(inst, vr, nvr, problem, sizeof problem);
+    if (problem[0] == '\0')   /* every variable of the model is a Real or an Integer */
+        snprintf(problem, sizeof problem, "valueReference %u is %s, not a %s variable", vr[0],
+                 variable(inst, vr[0])->name, type);
+    instance_log(inst, STATUS_ERROR, "%s refused: %s%s", call, problem,
+                 setting ? NOTHING_SET : "");
+    return STATUS_ERROR;
 }
 
 /* ---- initialization ------------------------------------------------------------ */

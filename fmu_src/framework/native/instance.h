@@ -1,14 +1,16 @@
 /*
  * The instance of the native edition, shared by its FMI 2.0 and FMI 3.0 functions.
  *
- * In the manner of the Modelica Reference-FMUs: the state machine and the rules
- * are written once, here; the model (model.h: generated tables and physics) is
+ * In the manner of the Modelica Reference-FMUs: the FMI state machine is written
+ * once, here; the model (model.h: generated tables, physics and refusal rules) is
  * separate, and fmi2Functions.c / fmi3Functions.c only translate their version's
- * calls.  The rules are those of the pythonfmu editions (fmu_src/framework/slave.py,
- * lifecycle.py, fmi2.py, fmi3.py and the model's model.py), with their messages.
+ * calls.  The state machine is that of the pythonfmu editions' adapters
+ * (fmu_src/framework/slave.py, lifecycle.py, fmi2.py, fmi3.py), with their messages;
+ * a model's rules (its parameters' ranges, its initial values, its steps) and their
+ * messages are generated from the model's Python into model.c.
  *
- * What an instance knows of its model is model.h's tables: no name of a variable
- * or parameter is written here.
+ * What an instance knows of its model is model.h: no name of a variable or
+ * parameter, and no rule of a model, is written here.
  */
 #ifndef FURUTA_NATIVE_INSTANCE_H
 #define FURUTA_NATIVE_INSTANCE_H
@@ -135,10 +137,11 @@ Status instance_get_integer(Instance *inst, const char *call, const unsigned vr[
                             int values[], size_t nvalues);
 Status instance_set_integer(Instance *inst, const char *call, const unsigned vr[], size_t nvr,
                             const int values[], size_t nvalues);
-/* An access of another type (FMI 2.0: Boolean, String): the FMI 2.0 edition's
-   per-value-reference refusal ("valueReference 0 is m2, not a Integer variable"). */
+/* An access of another type (FMI 2.0: Boolean, String): refused as the adapters refuse
+   it (the unknown value references, else "valueReference 0 is m2, not a Boolean
+   variable"; a set adds "; nothing set"). */
 Status instance_check_other_type(Instance *inst, const char *call, const char *type,
-                                 const unsigned vr[], size_t nvr);
+                                 const unsigned vr[], size_t nvr, int setting);
 
 /* The lifecycle. */
 Status instance_enter_initialization(Instance *inst, const char *call, double start_time);
