@@ -3,7 +3,8 @@
 Its parameters, inputs and outputs come from its variable table
 (:data:`furuta_fmus.SmcAnnController.TABLE`); the validity rules and refusal messages
 of its parameters from the Python controller (its ``build_model``, run on one invalid
-value at a time); its step rule from ``SmcAnnController/model.py``; the control law,
+value at a time); its step rules, with their messages, asked of
+``SmcAnnController/model.py``'s ``step_problem`` at values that break each one; the control law,
 :func:`controllers.law.control` with :mod:`controllers.rbf` and
 :func:`furuta_model.equations_of_motion`, translated by :mod:`.translate`.  The RBF
 weights are the model's (discrete) states.

@@ -23,13 +23,19 @@ the physics: ``model_derivatives``,    :func:`furuta_model.dynamics`,
 ``MODEL_MAX_SUBSTEP``,                 :data:`furuta_model.MAX_SUBSTEP`,
 ``MODEL_MAX_SUBSTEPS_PER_STEP``,       ``furuta_fmus.FurutaPendulum.model``,
 ``MODEL_TIME_RELATIVE_TOLERANCE``      :mod:`furuta_fmi.lifecycle`
+the refusals: ``model_setup_problem``  the Python's rules, asked at values that break
+(the ranges, the initial state),       each one (:func:`plant_rules`, with
+``model_step_problem``,                :func:`.model_code.probe_rules`):
+``model_derivative_problem``,          ``read_setup`` and the hooks ``step_problem``,
+``model_discard_problem``, with        ``derivative_problem`` and ``advance_model``
+their messages                         of ``furuta_fmus.FurutaPendulum.model``
 =====================================  =============================================
 
 The controller's: its parameters, inputs and outputs from its variable table
 (:data:`furuta_fmus.SmcAnnController.TABLE`), the validity rules and refusal
 messages of its parameters taken from the Python controller (its
-``build_model``, run on one invalid value at a time), its step rule from
-``SmcAnnController/model.py``, and the control law, :func:`controllers.law.control`
+``build_model``, run on one invalid value at a time), its step rules asked of
+``SmcAnnController/model.py``'s ``step_problem`` in the same way, and the control law, :func:`controllers.law.control`
 with :mod:`controllers.rbf` and :func:`furuta_model.equations_of_motion`,
 translated; the RBF weights are the model's (discrete) states.
 
