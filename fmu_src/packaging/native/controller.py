@@ -154,7 +154,6 @@ def controller_model(model: str) -> NativeModel:
              "MODEL_NO_OUTPUT_REFUSAL": c_string(hooks.NO_OUTPUT_MESSAGE),
              "MODEL_OUTPUTS_BEFORE_START": "0",
              "MODEL_OUTPUTS_SAMPLED": "1", "MODEL_HAS_INTEGERS": "1",
-             "MODEL_MAX_SUBSTEP": "1.0", "MODEL_MAX_SUBSTEPS_PER_STEP": "1LL",
              "MODEL_TIME_RELATIVE_TOLERANCE": c_double(lifecycle.TIME_RELATIVE_TOLERANCE)}
 
     cases = []
