@@ -26,13 +26,19 @@ the physics: ``model_derivatives``,    :func:`furuta_model.dynamics`,
 ``MODEL_MAX_SUBSTEP``,                 :data:`furuta_model.MAX_SUBSTEP`,
 ``MODEL_MAX_SUBSTEPS_PER_STEP``,       ``furuta_fmus.FurutaPendulum.model``,
 ``MODEL_TIME_RELATIVE_TOLERANCE``      :mod:`furuta_fmi.lifecycle`
+the refusals: ``model_setup_problem``  the Python's rules, asked at values that break
+(the ranges, the initial state),       each one (:func:`plant_rules`, with
+``model_step_problem``,                :func:`.model_code.probe_rules`):
+``model_derivative_problem``,          ``read_setup`` and the hooks ``step_problem``,
+``model_discard_problem``, with        ``derivative_problem`` and ``advance_model``
+their messages                         of ``furuta_fmus.FurutaPendulum.model``
 =====================================  =============================================
 
 The controller's: its parameters, inputs and outputs from its variable table
 (:data:`furuta_fmus.SmcAnnController.TABLE`), the validity rules and refusal
 messages of its parameters taken from the Python controller (its
-``build_model``, run on one invalid value at a time), its step rule from
-``SmcAnnController/model.py``, and the control law, :func:`controllers.law.control`
+``build_model``, run on one invalid value at a time), its step rules asked of
+``SmcAnnController/model.py``'s ``step_problem`` in the same way, and the control law, :func:`controllers.law.control`
 with :mod:`controllers.rbf` and :func:`furuta_model.equations_of_motion`,
 translated; the RBF weights are the model's (discrete) states.
 
@@ -44,11 +50,13 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import math
 from dataclasses import fields
+from types import SimpleNamespace
 
 from .controller import controller_model
-from .model_code import (BUILTINS, PLANT_RULES, STRUCT, NativeModel, Parameter, range_rule,
-                         with_refusals, write)
+from .model_code import (BUILTINS, PLANT_RULES, STRUCT, NativeModel, Parameter, Rule, Rules,
+                         probe_rules, range_rule, time_rule, with_refusals, write)
 from .translate import DOUBLE, PARAMS, Source, TranslationError, Tuple, c_double, translate
 
 PREFIX = "furuta_"
@@ -212,7 +220,69 @@ def plant_model(model: str) -> NativeModel:
         table.model_identifier, fm.__name__,
         [(name, parameter_info(params_class, name)["unit"]) for name in names], parameters,
         [f"    p->{name} = values[{i}];" for i, name in enumerate(names)],
-        states, inputs, fmi, rules, definitions, functions)
+        states, inputs, fmi, rules, definitions, functions,
+        plant_rules(table, fm, params_class, plant, model, states, inputs))
+
+
+def plant_rules(table, fm, params_class, plant, model, states, inputs) -> Rules:
+    """The plant's refusals, their messages asked of its Python (``model.py``'s hooks and
+    ``read_setup``) at values that break them."""
+    nan = math.nan
+    state_names = [s for s, _, _ in states]
+    input_names = [n for n, _, _ in inputs]
+    starts = table.start_values()
+    c_inputs = {n: f"u[{i}]" for i, n in enumerate(input_names)}
+    at_rest = {n: 0.0 for n in input_names}
+    hooks = getattr(plant, importlib.import_module(f"furuta_fmus.{model}").BUILD["model"])
+
+    def setup(values):
+        try:
+            plant.read_setup(lambda name: values.get(name, starts[name]))
+        except fm.ParameterError as exc:
+            return str(exc)
+        return ""
+
+    initial_of = table.initial_values     # state -> its initial-value parameter
+    initial = probe_rules(
+        setup, {}, [Rule(f"!isfinite(initial[{i}])", {initial_of[s]: nan})
+                    for i, s in enumerate(state_names)],
+        {initial_of[s]: f"initial[{i}]" for i, s in enumerate(state_names)},
+        f"{table.model_identifier}'s initial values")
+
+    def step(v):
+        slave = SimpleNamespace(own_time=v["own_time"], **{n: v[n] for n in input_names})
+        return hooks.step_problem(slave, v["current_time"], v["step_size"])
+
+    step_rules = probe_rules(
+        step, {"current_time": 0.0, "step_size": fm.MAX_SUBSTEP, "own_time": 0.0, **at_rest},
+        [Rule("!(step > 0.0 && isfinite(step))", {"step_size": nan}),
+         Rule("step > (double)MODEL_MAX_SUBSTEPS_PER_STEP * MODEL_MAX_SUBSTEP",
+              {"step_size": 1e300}),
+         time_rule(),
+         *(Rule(f"!isfinite({c_inputs[n]})", {n: nan}) for n in input_names)],
+        {"current_time": "current_time", "step_size": "step", "own_time": "own_time",
+         **c_inputs}, f"{table.model_identifier}'s doStep")
+
+    def derivatives(v):
+        slave = SimpleNamespace(_params=params_class(), **v)
+        return hooks.derivative_problem(slave, False)[0]
+
+    derivative_rules = probe_rules(
+        derivatives, at_rest, [Rule(f"!isfinite({c_inputs[n]})", {n: nan}) for n in input_names],
+        c_inputs, f"{table.model_identifier}'s derivatives")
+
+    def discard(v):
+        slave = SimpleNamespace(_params=params_class(),
+                                **{n: v[n] for n in (*state_names, *input_names)})
+        return hooks.advance_model(slave, v["current_time"], fm.MAX_SUBSTEP)
+
+    finite = " && ".join(f"isfinite(x[{i}])" for i in range(len(state_names)))
+    discard_rules = probe_rules(
+        discard, {"current_time": 0.0, **dict.fromkeys(state_names, 0.0), **at_rest},
+        [Rule(f"!({finite})", {state_names[0]: nan, "current_time": 1.25,
+                              **{n: 0.375 + i for i, n in enumerate(input_names)}})],
+        {"current_time": "current_time", **c_inputs}, f"{table.model_identifier}'s step")
+    return Rules(initial, step_rules, derivative_rules, discard_rules)
 
 
 #: The native generators by the name a model folder's ``native_source`` gives.
