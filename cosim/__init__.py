@@ -26,7 +26,7 @@ import importlib
 #: Public name -> the module that defines it.
 _API = {"make_scenario": "cosim.config", "Scenario": "cosim.config",
         "ScenarioError": "cosim.config", "simulate": "cosim.api", "sweep": "cosim.api",
-        "FmuNotBuiltError": "cosim.plant", "RunResult": "cosim.master",
+        "FmuNotBuiltError": "cosim.plant", "RunResult": "cosim.run_rules",
         "compute_metrics": "cosim.studies.metrics", "identify": "cosim.identification"}
 
 __all__ = sorted(_API)

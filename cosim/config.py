@@ -31,10 +31,9 @@ import math
 from dataclasses import dataclass, field, fields, replace
 
 from controllers import ControllerError, gain_names
-from furuta_model import PendulumParameters, PendulumState, check_state, paper
+from furuta_model import PendulumParameters, PendulumState, check_state, paper, whole_steps
 
 from . import registry
-from .master import whole_steps
 from .sensor import SensorError, SensorParameters
 from .variables import INITIAL_STATE_NAMES
 

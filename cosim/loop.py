@@ -4,7 +4,7 @@ Gauss-Seidel exchange at t_k = t0 + k h (computed, never accumulated): read
 the plant's outputs at t_k, compute the controller's u_k from them, set
 ``tau`` = u_k and ``doStep(t_k, h)``; ``tau`` is held over [t_k, t_k + h).
 One row is logged per communication point k = 0..N, and a run ends by the
-rules of :mod:`cosim.master` (divergence, a controller without a torque, a
+rules of :mod:`cosim.run_rules` (divergence, a controller without a torque, a
 discarded step); a controller that handles the full circle
 (:func:`controllers.handles_full_circle`) is not stopped at |theta2| > pi/2.
 
@@ -22,7 +22,7 @@ from controllers import ControlDivergence
 
 from . import interrupts
 from .config import Scenario
-from .master import (THETA2_LIMIT, RunLog, RunResult, discard_reason,
+from .run_rules import (THETA2_LIMIT, RunLog, RunResult, discard_reason,
                      divergence_reason, run_columns)
 from .registry import build_controller, columns, full_circle, value_reader
 from .sensor import MEASURED_COLUMNS, Sensor

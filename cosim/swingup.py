@@ -52,7 +52,7 @@ import math
 from controllers import (ControllerGains, SlidingModeController, SwingUpController,
                          SwingUpParameters, wrap_angle)
 from controllers.swingup import BALANCE
-from furuta_model import PendulumParameters, paper
+from furuta_model import TIME_TOLERANCE, PendulumParameters, paper
 
 from .lqr import LqrController, LqrWeights, design_gain
 
@@ -63,9 +63,6 @@ from .lqr import LqrController, LqrWeights, design_gain
 SUCCESS_ANGLE = 0.02
 #: The pendulum must stay balanced over the last this many seconds of a run [s].
 SUCCESS_HOLD = 2.0
-# The hold window's start on the grid: logged times are k h in floating point,
-# a few ulp off the grid; far below one step [s].
-_TIME_SLACK = 1e-9
 
 #: The preset ``swingup`` (:data:`cosim.config.PRESETS`), the module docstring's facts.
 SWINGUP_PRESET = {
@@ -128,7 +125,8 @@ def success(columns, hold: float = SUCCESS_HOLD, angle: float = SUCCESS_ANGLE) -
 
     t = np.asarray(columns["time"], dtype=float)
     theta2 = np.asarray(columns["theta2"], dtype=float)
-    last = t >= t[-1] - hold - _TIME_SLACK
+    # logged times are k h in floating point, a few ulp off the grid
+    last = t >= t[-1] - hold - TIME_TOLERANCE
     wrapped = np.array([wrap_angle(v) for v in theta2[last]])
     return bool(np.all(np.abs(wrapped) < angle))
 

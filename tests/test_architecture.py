@@ -10,7 +10,8 @@ dependency all the same).  The rules:
   other embedded modules and ``controllers`` (which the controller FMU
   packages alongside);
 * the FMI framework ``furuta_fmi`` is generic: it imports no model (neither
-  ``furuta_model`` nor ``furuta_fmus`` nor ``controllers``);
+  ``furuta_model`` nor ``furuta_fmus`` nor ``controllers``), only the grid's time
+  rule ``furuta_model.grid`` (which every FMU embeds);
 * the variable tables (``furuta_fmus``) are read by the slaves, the build steps
   (``fmu_src.packaging``) and, in the master, by ``cosim.variables`` alone;
   ``furuta_model`` and ``controllers`` (the tables' sources) never read them;
@@ -121,6 +122,8 @@ def _is_under(module: str, package: str) -> bool:
     return module == package or module.startswith(package + ".")
 
 
+#: The one time rule, which the FMI framework reads too (every FMU embeds furuta_model).
+TIME_RULE = "furuta_model.grid"
 #: The packages that export Python classes as FMUs (FMI 2.0 and FMI 3.0).
 FMU_EXPORTERS = ("pythonfmu", "pythonfmu3")
 
@@ -152,7 +155,8 @@ def rule_violations(names: dict[str, Path], imports: list[Import]) -> list[str]:
         if top == "scipy" and not any(_is_under(imp.module, m) for m in SCIPY_IMPORTERS):
             problems.append(f"{where}: only {', '.join(SCIPY_IMPORTERS)} import scipy")
         if _is_under(imp.module, "furuta_fmi") and top in ("furuta_model", "furuta_fmus",
-                                                             "controllers"):
+                                                             "controllers") \
+                and imp.target != TIME_RULE:
             problems.append(f"{where}: the FMI framework imports no model")
         if top == "furuta_fmus" and not _may_read_tables(imp.module, embedded):
             problems.append(f"{where}: the variable tables are read by the slaves, the "
@@ -329,8 +333,9 @@ BROKEN = {
     "fmu_src/packaging/build.py": "import pythonfmu\nimport fmpy\nimport furuta_model\n",
     "fmu_src/framework/__init__.py": "",
     "fmu_src/framework/fmi2.py": "import pythonfmu\nfrom furuta_model import dynamics\n",
+    "fmu_src/framework/lifecycle.py": "from furuta_model.grid import same_time\n",
     "fmu_src/models/__init__.py": "from furuta_fmi import AUTHOR\n",
-    "cosim/master.py": "from furuta_fmus.FurutaPendulum import TABLE\n",
+    "cosim/run_rules.py": "from furuta_fmus.FurutaPendulum import TABLE\n",
 }
 
 
@@ -348,7 +353,7 @@ def test_checker_reports_every_broken_rule(tmp_path):
         "slave (line 1) imports numpy: embedded code",
         "furuta_model (line 1) imports fmu_src.packaging.build: embedded code",
         "furuta_fmi.fmi2 (line 2) imports furuta_model: the FMI framework",
-        "cosim.master (line 1) imports furuta_fmus.FurutaPendulum: the variable tables",
+        "cosim.run_rules (line 1) imports furuta_fmus.FurutaPendulum: the variable tables",
     ]
     for start in expected:
         assert sum(p.startswith(start) for p in problems) == 1, (start, problems)

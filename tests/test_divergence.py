@@ -27,7 +27,7 @@ from cosim import plant as plant_module
 from cosim.config import make_scenario
 from contract import SMC_COLUMNS as COLUMNS
 from cosim.loop import run_closed_loop
-from cosim.master import divergence_reason
+from cosim.run_rules import divergence_reason
 from cosim.plant import PythonPlant
 from furuta_model import PendulumParameters
 

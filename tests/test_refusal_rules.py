@@ -17,13 +17,14 @@ import math
 
 import pytest
 
-from furuta_fmi.lifecycle import NOT_INITIALIZED, TIME_RELATIVE_TOLERANCE, time_problem
+from furuta_fmi.lifecycle import NOT_INITIALIZED, time_problem
 from furuta_fmus.FurutaPendulum.model import MAX_SUBSTEPS_PER_STEP, read_setup, step_problem
-from furuta_model import ParameterError, PendulumParameters, PendulumState, parameter_names
+from furuta_model import (TIME_TOLERANCE, ParameterError, PendulumParameters, PendulumState,
+                          parameter_names)
 
 
 def test_the_documented_constants():
-    assert TIME_RELATIVE_TOLERANCE == 1e-9
+    assert TIME_TOLERANCE == 1e-9
     assert MAX_SUBSTEPS_PER_STEP == 1_000_000
     assert NOT_INITIALIZED == "not initialized"
 
@@ -41,7 +42,7 @@ def test_a_communication_point_within_the_tolerance_is_the_fmus_time(own):
 
 
 def test_a_point_exactly_at_the_tolerance_is_accepted():
-    # 1e-9 s off at 0 s is exactly TIME_RELATIVE_TOLERANCE * 1 s: "within" includes it.
+    # 1e-9 s off at 0 s is exactly TIME_TOLERANCE * 1 s: "within" includes it.
     assert time_problem(1e-9, 0.0) == ""
     assert time_problem(-1e-9, 0.0) == ""
     assert time_problem(math.nextafter(1e-9, 1.0), 0.0) != ""

@@ -19,7 +19,7 @@ from numpy.testing import assert_array_equal
 import cosim
 from cosim import cli
 from cosim.config import ScenarioError, make_scenario
-from cosim.master import run_columns
+from cosim.run_rules import run_columns
 from cosim.sensor import MEASURED_COLUMNS, Sensor, SensorParameters
 
 RECORDER = f"{__name__}:Recorder"

@@ -177,7 +177,7 @@ def fmu_variables_markdown(model: str, fmi_version: int) -> str:
 def csv_headers() -> dict[str, tuple[str, ...]]:
     """The columns of the CSV of each built-in controller (exact angles), by name."""
     _use_checkout()
-    from cosim.master import run_columns
+    from cosim.run_rules import run_columns
     from cosim.registry import BUILTIN_NAMES, columns
 
     return {name: run_columns(columns(name)) for name in BUILTIN_NAMES}
@@ -188,7 +188,7 @@ def csv_columns_markdown() -> str:
     _use_checkout()
     from controllers import logged_columns
 
-    from cosim.master import TIME, run_columns
+    from cosim.run_rules import TIME, run_columns
     from cosim.registry import BUILTIN_NAMES, controller_class
     from cosim.sensor import MEASURED
     from cosim.variables import PLANT, PLANT_OUTPUTS, TORQUE

@@ -4,7 +4,7 @@ What is mutated (:data:`TARGETS`): the model package ``furuta_model``, the
 FMI framework of the slaves (``furuta_fmi``: lifecycle, refusals, access
 checks), the model folders (``furuta_fmus``: the tables and what each FMU's
 calls do), ``controllers/``, the master core and the Gauss-Seidel master
-(``cosim/master.py``, ``cosim/loop.py``), the system master
+(``cosim/run_rules.py``, ``cosim/loop.py``), the system master
 (``cosim/system/simulation.py``), the metrics (``cosim/studies/metrics.py``)
 and the FMU and plant drivers (``cosim/fmu/``, ``cosim/plant/``).
 
@@ -70,11 +70,11 @@ LAYOUT = {
 
 #: Files mutated (in the staging tree's src/) and the mutant-name patterns run.
 ONLY_MUTATE = ["src/furuta_model/*.py", "src/furuta_fmi/*.py", "src/furuta_fmus/*/*.py",
-               "src/controllers/*.py", "src/cosim/loop.py", "src/cosim/master.py",
+               "src/controllers/*.py", "src/cosim/loop.py", "src/cosim/run_rules.py",
                "src/cosim/system/simulation.py", "src/cosim/studies/metrics.py",
                "src/cosim/fmu/*.py", "src/cosim/plant/*.py"]
 TARGETS = ["furuta_model.*", "furuta_fmi.*", "furuta_fmus.*", "controllers.*", "cosim.loop.*",
-           "cosim.master.*", "cosim.system.simulation.*", "cosim.studies.metrics.*",
+           "cosim.run_rules.*", "cosim.system.simulation.*", "cosim.studies.metrics.*",
            "cosim.fmu.*", "cosim.plant.*"]
 
 #: The tests run against the mutants: those that run the working tree's code here.

@@ -18,8 +18,8 @@ Coupling
 
 In both, the logged ``tau`` is the torque the plant applies over [t_k, t_k + h).
 Each row holds, per t_k, the plant's outputs and the controller's outputs
-read at t_k, in the columns of :func:`cosim.master.run_columns`; the rules of
-:mod:`cosim.master` end a run.
+read at t_k, in the columns of :func:`cosim.run_rules.run_columns`; the rules of
+:mod:`cosim.run_rules` end a run.
 """
 
 from __future__ import annotations
@@ -28,10 +28,12 @@ import math
 import tempfile
 from pathlib import Path
 
+from furuta_model import whole_steps
+
 from cosim import interrupts
 from cosim.fmu import open_instance, stderr_log
-from cosim.master import (PLANT_OUTPUTS, THETA2_LIMIT, TORQUE, RunLog, RunResult,
-                          discard_reason, divergence_reason, run_columns, whole_steps)
+from cosim.run_rules import (PLANT_OUTPUTS, THETA2_LIMIT, TORQUE, RunLog, RunResult,
+                             discard_reason, divergence_reason, run_columns)
 
 from .description import SystemDescription, SystemFileError
 from .ssd import read_ssp

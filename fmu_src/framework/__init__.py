@@ -1,8 +1,9 @@
 """The FMI framework of the project's FMUs: variable tables, the slave lifecycle, the adapters.
 
-May import the standard library; :mod:`furuta_fmi.fmi2` also pythonfmu and
-:mod:`furuta_fmi.fmi3` pythonfmu3, each imported only by the slaves of its FMI
-version.  Embedded in every FMU (installed as the package ``furuta_fmi``).
+May import the standard library and the grid's time rule :mod:`furuta_model.grid`
+(every FMU embeds ``furuta_model``), no other model code; :mod:`furuta_fmi.fmi2`
+also pythonfmu and :mod:`furuta_fmi.fmi3` pythonfmu3, each imported only by the
+slaves of its FMI version.  Embedded in every FMU (installed as the package ``furuta_fmi``).
 
 =========================  ====================================================
 module                     what it holds

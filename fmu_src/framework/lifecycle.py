@@ -15,17 +15,15 @@ state                    FMI 2.0 / 3.0 state it stands for
 ``TERMINATED``           terminated: outputs may be read, no step is taken
 =======================  ===================================================
 
-Standard library only (embedded in the FMUs).
+Standard library and the grid's time rule (:mod:`furuta_model.grid`, which every
+FMU embeds) only.
 """
 
 from __future__ import annotations
 
 from enum import Enum
 
-# currentCommunicationPoint must equal the FMU's own time; masters that compute
-# t_k = t0 + k h differ from t_{k-1} + h by a few ulp, far below this relative
-# tolerance, while a skipped or repeated step is off by a whole step.
-TIME_RELATIVE_TOLERANCE = 1e-9
+from furuta_model.grid import same_time
 
 
 class Lifecycle(Enum):
@@ -50,10 +48,12 @@ TERMINATED = "terminated"
 
 def time_problem(current_time: float, own_time: float) -> str:
     """Why ``currentCommunicationPoint`` is refused ("" if it equals the FMU's time)."""
-    if abs(current_time - own_time) <= TIME_RELATIVE_TOLERANCE * max(1.0, abs(own_time)):
+    # Equal as the grid's time rule has it (furuta_model.grid): masters that compute
+    # t_k = t0 + k h differ from t_{k-1} + h by a few ulp, a skipped step by a whole step.
+    if same_time(current_time, own_time):
         return ""
     return (f"currentCommunicationPoint {current_time!r} s is not the FMU's time "
             f"{own_time!r} s (steps must be contiguous)")
 
 
-__all__ = ["Lifecycle", "NOT_INITIALIZED", "TERMINATED", "TIME_RELATIVE_TOLERANCE", "time_problem"]
+__all__ = ["Lifecycle", "NOT_INITIALIZED", "TERMINATED", "time_problem"]

@@ -18,7 +18,7 @@ from numpy.testing import assert_allclose
 
 from cosim.config import make_scenario
 from contract import SMC_COLUMNS as COLUMNS
-from cosim.master import RunResult
+from cosim.run_rules import RunResult
 from cosim.api import simulate
 from cosim.studies.compare import actual_disturbance
 from cosim.studies.metrics import (THETA1_BAND, THETA2_BAND, compute_metrics,

@@ -99,7 +99,7 @@ def test_the_docs_study_figures_are_the_studys(plant_fmu):
 
 def test_a_full_circle_run_is_stabilised_on_theta2_wrapped():
     """Balanced two turns from upright: stabilised only when theta2 is wrapped."""
-    from cosim.master import RunResult
+    from cosim.run_rules import RunResult
     from cosim.studies.sweep.execute import stabilized
 
     rows = [(k * 0.01, 0.0, 4 * math.pi + 0.001, 0.0, 0.0, 0.0) for k in range(301)]

@@ -14,10 +14,10 @@ The public names are re-exported here: ``from cosim.studies.animate import anima
 
 from .render import (DEFAULT_FPS, PANEL_SIZE, WRITERS, AnimationSummary, PalettePillowWriter,
                      animate, command, make_writer, parse_size)
-from .runs import MAX_FRAMES, TIME_TOLERANCE, AnimationError, Track, frame_times, read_track
+from .runs import MAX_FRAMES, AnimationError, Track, frame_times, read_track
 from .scene import DPI, Panel, arm_and_pendulum, build_figure, draw_frame, stamp_decimals
 
-__all__ = ["DEFAULT_FPS", "DPI", "MAX_FRAMES", "PANEL_SIZE", "TIME_TOLERANCE", "WRITERS",
+__all__ = ["DEFAULT_FPS", "DPI", "MAX_FRAMES", "PANEL_SIZE", "WRITERS",
            "AnimationError", "AnimationSummary", "PalettePillowWriter", "Panel", "Track",
            "animate", "arm_and_pendulum", "build_figure", "command", "draw_frame",
            "frame_times", "make_writer", "parse_size", "read_track", "stamp_decimals"]

@@ -1,6 +1,6 @@
 """Run CSVs as what an animation draws, and the frame times.
 
-A run CSV of the master (:mod:`cosim.results`, columns of :func:`cosim.master.run_columns`)
+A run CSV of the master (:mod:`cosim.results`, columns of :func:`cosim.run_rules.run_columns`)
 becomes a :class:`Track`: times and angles, the label, where it diverged.
 Frames are the logged rows, not interpolated: frame n shows simulation time
 t_n = t_0 + n speed / fps, n = 0..N with N = floor(duration fps / speed)
@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from furuta_model import PendulumState
+from furuta_model import TIME_TOLERANCE, PendulumState
 
-from cosim.master import TIME, TORQUE, run_columns
+from cosim.run_rules import TIME, TORQUE, run_columns
 
 #: The angles the animation draws: the state vector's first two, theta1 and theta2.
 ANGLES = PendulumState._fields[:2]
@@ -28,8 +28,8 @@ ANGLES = PendulumState._fields[:2]
 MAX_FRAMES = 10_000
 
 # Frame times n speed / fps and logged times t0 + k h are computed apart; a
-# row at a frame's time may differ from it by a few ulp, never by 1e-9 s.
-TIME_TOLERANCE = 1e-9
+# row at a frame's time may differ from it by a few ulp, never by the grid's
+# tolerance (furuta_model.TIME_TOLERANCE, taken in seconds).
 
 
 class AnimationError(ValueError):

@@ -25,9 +25,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from matplotlib.figure import Figure
 
-from furuta_model import PendulumParameters
+from furuta_model import TIME_TOLERANCE, PendulumParameters
 
-from .runs import TIME_TOLERANCE, Track
+from .runs import Track
 
 #: Figure resolution [dots per inch]: sizes in pixels are figure inches x DPI.
 DPI = 100

@@ -20,11 +20,12 @@ import math
 import os
 
 import numpy as np
+from furuta_model import TIME_TOLERANCE
 
 from cosim import interrupts, registry
 from cosim.config import Scenario
 from cosim.loop import run_closed_loop
-from cosim.master import RunResult
+from cosim.run_rules import RunResult
 from cosim.plant import PlantError
 from cosim.registry import ControllerFailure, ControllerSpecError
 
@@ -36,8 +37,8 @@ from .spec import SweepError, SweepSpecError
 #: Final window over which |theta2| must stay below the band for ``stabilized`` [s].
 STABILIZED_WINDOW = 1.0
 #: The window starts at t_end - STABILIZED_WINDOW; logged times are k h computed
-#: in floating point, a few ulp off the grid, so the window edge gets this slack [s].
-_TIME_SLACK = 1e-9
+#: in floating point, a few ulp off the grid, so the window edge gets the grid's
+#: tolerance (furuta_model.TIME_TOLERANCE, taken in seconds) as slack.
 
 # Runs are grouped into tasks of about this much work [s]: Dask costs the
 # master process ~5 ms of CPU per task (scheduler and client), which on 2
@@ -79,7 +80,7 @@ def stabilized(result: RunResult, window: float = STABILIZED_WINDOW,
     theta2 = columns["theta2"]
     if wrap:
         theta2 = np.mod(theta2 + np.pi, 2.0 * np.pi) - np.pi
-    last = t >= t[-1] - window - _TIME_SLACK
+    last = t >= t[-1] - window - TIME_TOLERANCE
     return bool(np.all(np.abs(theta2[last]) < band))
 
 

@@ -9,6 +9,7 @@ Its name is unique on purpose: a pythonfmu FMU runs in its host's
 from .dynamics import (accelerations, applied_torque, dynamics, energy, equations_of_motion,
                        generalized_forces, mass_matrix, solve_mass)
 from . import paper
+from .grid import TIME_TOLERANCE, same_step, same_time, whole_steps
 from .integrator import MAX_SUBSTEP, advance, rk4_step, substep_count
 from .parameters import (INPUT_INFO, RANGES, STATE_INFO, UNCERTAIN_PARAMETERS, ParameterError,
                          PendulumParameters, PendulumState, Range, check_state,
@@ -17,7 +18,8 @@ from .parameters import (INPUT_INFO, RANGES, STATE_INFO, UNCERTAIN_PARAMETERS, P
 __all__ = [
     "accelerations", "applied_torque", "dynamics", "energy", "equations_of_motion",
     "generalized_forces", "mass_matrix",
-    "solve_mass", "MAX_SUBSTEP", "advance", "rk4_step", "substep_count",
+    "solve_mass", "TIME_TOLERANCE", "same_step", "same_time", "whole_steps",
+    "MAX_SUBSTEP", "advance", "rk4_step", "substep_count",
     "INPUT_INFO", "RANGES", "STATE_INFO", "UNCERTAIN_PARAMETERS", "ParameterError",
     "PendulumParameters", "PendulumState", "Range", "check_state", "paper", "parameter_info",
     "parameter_names",

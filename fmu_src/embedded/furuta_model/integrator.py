@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 from .dynamics import dynamics
+from .grid import TIME_TOLERANCE
 from .paper import PLANT_STEP
 from .parameters import PendulumParameters
 
@@ -18,9 +19,8 @@ from .parameters import PendulumParameters
 MAX_SUBSTEP = PLANT_STEP
 
 # A step of 0.035 s is 7.000000000000001 substeps of 0.005 s in binary floating
-# point; ceil() of that must still be 7, so ratios within this relative slack
-# of an integer are rounded to it.
-_SUBSTEP_SLACK = 1e-9
+# point; ceil() of that must still be 7, so ratios within the grid's tolerance
+# (furuta_model.grid) of an integer are rounded to it.
 
 
 def substep_count(step: float, max_substep: float = MAX_SUBSTEP) -> int:
@@ -28,7 +28,7 @@ def substep_count(step: float, max_substep: float = MAX_SUBSTEP) -> int:
     if not (step > 0.0 and math.isfinite(step)):
         raise ValueError(f"step size must be finite and > 0, got {step!r}")
     ratio = step / max_substep
-    return max(1, math.ceil(ratio - _SUBSTEP_SLACK * max(1.0, ratio)))
+    return max(1, math.ceil(ratio - TIME_TOLERANCE * max(1.0, ratio)))
 
 
 def rk4_step(deriv, x, h: float, *args):

@@ -24,13 +24,10 @@ import math
 from controllers import (ControlOutput, ControllerError, ControllerGains, SingularControlError,
                          SlidingModeController, Variant, gain_names, law)
 from furuta_fmi.lifecycle import time_problem
-from furuta_model import ParameterError, PendulumParameters, PendulumState
+from furuta_model import ParameterError, PendulumParameters, PendulumState, same_step
 
 from .variables import MODEL_PARAMETERS, MODEL_ZEROS, TABLE
 
-#: Step sizes within this relative tolerance of sample_period are accepted:
-#: masters that keep time in integer nanoseconds hand over steps a few ulp off.
-STEP_RELATIVE_TOLERANCE = 1e-9
 #: doStep's refusal of another step than the sampling period.
 STEP_MESSAGE = ("communication step {step!r} s is not the controller's sampling period "
                 "sample_period = {period!r} s")
@@ -95,7 +92,8 @@ class ControllerModel:
 
     def step_problem(self, current_time, step_size) -> str:
         period = getattr(self, PERIOD_PARAMETER)
-        if not abs(step_size - period) <= STEP_RELATIVE_TOLERANCE * period:
+        # masters that keep time in integer nanoseconds hand over steps a few ulp off
+        if not same_step(step_size, period):
             return STEP_MESSAGE.format(step=step_size, period=period)
         problem = time_problem(current_time, self.own_time)
         if problem:

@@ -14,8 +14,9 @@ from pathlib import Path
 import numpy as np
 
 from furuta_fmus.FurutaPendulum import TABLE
+from furuta_model import same_time
 
-from .reference import _GRID_TOLERANCE, BundleError
+from .reference import BundleError
 from .simulate import RUN_LABELS, _read_opt, simulate_bundle
 
 #: Default FMI version and type of a bundle (the FMI 2.0 plant); the FMI 3.0
@@ -169,12 +170,11 @@ def _deviation(result, reference, jumps=(), feedthrough=()) -> tuple[dict, dict]
     Exchange): those rows are left out for those outputs.
     """
     t_res, t_ref = result["time"], reference["time"]
-    if len(t_res) != len(t_ref) or np.any(
-            np.abs(t_res - t_ref) > _GRID_TOLERANCE * np.maximum(1.0, np.abs(t_ref))):
+    if len(t_res) != len(t_ref) or not all(map(same_time, t_res.tolist(), t_ref.tolist())):
         return {}, {}
     at_jump = np.zeros(len(t_ref), dtype=bool)
     for t in jumps:
-        at_jump |= np.abs(t_ref - t) <= _GRID_TOLERANCE * max(1.0, abs(t))
+        at_jump |= np.array([same_time(r, t) for r in t_ref.tolist()], dtype=bool)
     absolute, relative = {}, {}
     for name in reference.dtype.names[1:]:
         keep = ~at_jump if name in feedthrough else np.ones(len(t_ref), dtype=bool)
@@ -274,7 +274,7 @@ def check_bundle(model_dir: Path) -> Verdict:
     reference = read_csv(str(model_dir / f"{model}_ref.csv"), variable_names=list(outputs))
     t_ref = reference["time"]
     for key, t in (("StartTime", t_ref[0]), ("StopTime", t_ref[-1])):
-        if abs(t - opts[key]) > _GRID_TOLERANCE * max(1.0, abs(opts[key])):
+        if not same_time(t, opts[key]):
             problems.append(f"{model}_ref.csv runs from {t_ref[0]!r} to {t_ref[-1]!r} s, "
                             f"_ref.opt says {key} {opts[key]!r} s")
             return verdict

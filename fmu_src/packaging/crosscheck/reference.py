@@ -30,7 +30,7 @@ import pandas as pd
 
 from furuta_fmus.FurutaPendulum import TABLE
 from furuta_model import (ParameterError, PendulumParameters, PendulumState, applied_torque,
-                          dynamics, parameter_names)
+                          dynamics, parameter_names, same_time)
 
 #: Experiment of the bundle [s]: the FMU's default experiment (the paper's run at
 #: the master's 100 Hz).
@@ -54,9 +54,6 @@ REFERENCE_ATOL = 1e-12
 # significant digits, the binary noise of k * h (about 1e-16 s) disappears
 # and a microsecond stays resolved up to 1e6 s.
 _TIME_DIGITS = 12
-# A time that should be on the grid: k h computed in floating point is a few
-# ulp off an integer multiple, a real mismatch a whole fraction of a step.
-_GRID_TOLERANCE = 1e-9
 
 #: The FMU's states, its outputs (the states and the applied torque) and its
 #: inputs, from its variable table.
@@ -81,7 +78,8 @@ def step_count(start: float = START_TIME, stop: float = STOP_TIME,
         raise BundleError(f"need StepSize > 0 and StopTime > StartTime, got "
                           f"{start!r}, {stop!r}, {step!r}")
     n = round((stop - start) / step)
-    if abs(n * step - (stop - start)) > _GRID_TOLERANCE * max(1.0, abs(stop - start)):
+    # k h computed in floating point is a few ulp off, a real mismatch a fraction of a step
+    if not same_time(n * step, stop - start):
         raise BundleError(f"StopTime - StartTime = {stop - start!r} s is not a whole "
                           f"number of steps of {step!r} s")
     return n
@@ -90,7 +88,7 @@ def step_count(start: float = START_TIME, stop: float = STOP_TIME,
 def grid_index(t: float, start: float = START_TIME, step: float = STEP_SIZE) -> int:
     """The k with t = start + k step [s], or BundleError if ``t`` is off the grid."""
     k = round((t - start) / step)
-    if abs(start + k * step - t) > _GRID_TOLERANCE * max(1.0, abs(t)):
+    if not same_time(start + k * step, t):
         raise BundleError(f"torque jump at t = {t!r} s is not a communication point "
                           f"(multiple of {step!r} s from {start!r} s)")
     return k

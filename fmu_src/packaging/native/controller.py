@@ -33,7 +33,6 @@ def controller_model(model: str = "SmcAnnController") -> NativeModel:
     law = importlib.import_module("controllers.law")
     rbf = importlib.import_module("controllers.rbf")
     fm = importlib.import_module("furuta_model")
-    lifecycle = importlib.import_module("furuta_fmi.lifecycle")
     table = package.TABLE
     hats = package.MODEL_PARAMETERS              # plant name -> FMU parameter
     plant_names = [f.name for f in fields(fm.PendulumParameters)]
@@ -139,14 +138,14 @@ def controller_model(model: str = "SmcAnnController") -> NativeModel:
     rules = {"MODEL_N_OUTPUTS": str(n_out), "MODEL_MODEL_EXCHANGE": "0", "MODEL_STEP_SUBSTEPS": "0",
              "MODEL_STEP_FINITE_INPUTS": "0",
              "MODEL_STEP_PERIOD_PARAMETER": str(index[hooks.PERIOD_PARAMETER]),
-             "MODEL_STEP_PERIOD_TOLERANCE": c_double(hooks.STEP_RELATIVE_TOLERANCE),
+             "MODEL_STEP_PERIOD_TOLERANCE": c_double(fm.TIME_TOLERANCE),
              "MODEL_STEP_PERIOD_MESSAGE": c_string(step_format),
              "MODEL_STEP_NEEDS_OUTPUTS": "1",
              "MODEL_NO_OUTPUT_REFUSAL": c_string(hooks.NO_OUTPUT_MESSAGE),
              "MODEL_STEP_DISCARDS": "0", "MODEL_OUTPUTS_BEFORE_START": "0",
              "MODEL_OUTPUTS_SAMPLED": "1", "MODEL_HAS_INTEGERS": "1",
              "MODEL_MAX_SUBSTEP": "1.0", "MODEL_MAX_SUBSTEPS_PER_STEP": "1LL",
-             "MODEL_TIME_RELATIVE_TOLERANCE": c_double(lifecycle.TIME_RELATIVE_TOLERANCE)}
+             "MODEL_TIME_RELATIVE_TOLERANCE": c_double(fm.TIME_TOLERANCE)}
 
     cases = []
     for code, template in sorted(law.PROBLEMS.items()):

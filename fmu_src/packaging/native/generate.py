@@ -162,7 +162,7 @@ def plant_model(model: str = "FurutaPendulum") -> NativeModel:
     rules = {**PLANT_RULES, "MODEL_N_OUTPUTS": str(len(table.computed_outputs)),
              "MODEL_MAX_SUBSTEP": c_double(fm.MAX_SUBSTEP),
              "MODEL_MAX_SUBSTEPS_PER_STEP": f"{int(plant.MAX_SUBSTEPS_PER_STEP)}LL",
-             "MODEL_TIME_RELATIVE_TOLERANCE": c_double(lifecycle.TIME_RELATIVE_TOLERANCE)}
+             "MODEL_TIME_RELATIVE_TOLERANCE": c_double(fm.TIME_TOLERANCE)}
     functions = [
         "void model_derivatives(const double x[MODEL_N_STATES], const double u[MODEL_N_INPUTS],",
         f"                       const struct {STRUCT} *p, double dx[MODEL_N_STATES])",

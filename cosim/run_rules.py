@@ -1,4 +1,4 @@
-"""The master's rules, shared by the single-FMU loop and the system master.
+"""The rules of a run: its columns, when it ends, its rows and its :class:`RunResult`.
 
 One row per communication point t_k = t0 + k h (computed, never
 accumulated), in the columns of :func:`run_columns`: the time, the plant's
@@ -16,9 +16,10 @@ A run *diverges* at the first t_k where
   controller FMU); the same row;
 * the plant discards the step that should reach t_k: a row of t_k only.
 
-and the run stops there.  :class:`RunLog` writes those rows; both masters
-(:mod:`cosim.loop`, :mod:`cosim.system.simulation`) use it, so that their
-CSVs agree.
+and the run stops there.  The master's one loop (:func:`cosim.loop.run_steps`)
+applies these rules and writes the rows with :class:`RunLog`, for the
+single-FMU loop and the system master (:mod:`cosim.system.simulation`) alike,
+so that their CSVs agree.
 """
 
 from __future__ import annotations
@@ -34,23 +35,12 @@ TIME = "time"
 #: |theta2| beyond which a run counts as diverged [rad]: below the horizontal.
 THETA2_LIMIT = math.pi / 2
 
-# A duration must be a whole number of steps; duration / step computed in
-# floating point differs from an integer by a few ulp, a real mismatch by far more.
-GRID_TOLERANCE = 1e-9
-
 _NAN = float("nan")
 
 
 def run_columns(controller_columns=()) -> tuple[str, ...]:
     """The CSV columns of a run whose controller logs ``controller_columns`` besides tau."""
     return (TIME, *PLANT_OUTPUTS, TORQUE, *controller_columns)
-
-
-def whole_steps(duration: float, step: float) -> int | None:
-    """The number of steps ``step`` [s] in ``duration`` [s]; None if it is not whole."""
-    ratio = duration / step
-    n = round(ratio)
-    return n if abs(ratio - n) <= GRID_TOLERANCE * max(1.0, ratio) else None
 
 
 def divergence_reason(y) -> str:
@@ -157,4 +147,4 @@ class RunLog:
 
 
 __all__ = ["PLANT_OUTPUTS", "RunLog", "RunResult", "THETA2_LIMIT", "TIME", "TORQUE",
-           "discard_reason", "divergence_reason", "run_columns", "whole_steps"]
+           "discard_reason", "divergence_reason", "run_columns"]
