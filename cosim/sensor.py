@@ -18,9 +18,13 @@ state (the paper's case).  Any one of them on makes it a sensor model, whose
 rates are always estimated from the angles: a rig has no rate sensor, and a
 rate filter asked for alone filters the difference of exact angles.
 
-The master (:mod:`cosim.loop`) applies it to what the controller sees, never
-to the logged true state; with a sensor model the run's CSV gains the
-columns ``theta1_meas`` and ``theta2_meas`` (:data:`MEASURED`).
+The master (:mod:`cosim.loop`) puts it in front of the controller
+(:meth:`Sensor.feed`): it applies it to what the controller sees, never to the
+logged true state.  As a controller logs its ``columns``, the sensor logs its
+own (:attr:`Sensor.columns`): a sensor model the measured angles
+``theta1_meas`` and ``theta2_meas`` (:data:`MEASURED`), the identity sensor
+nothing, and it is not called at all: the controller's step is fed the
+outputs themselves.
 
 Choices
 -------
@@ -90,7 +94,7 @@ class SensorParameters:
     ------
     SensorError
         If ``encoder_counts`` is not a whole number >= 0 (0: no quantisation),
-        ``noise_std`` or ``rate_filter`` not finite and >= 0, or ``seed`` not
+        ``noise_std`` or ``rate_filter`` not finite and >= 0, or ``noise_seed`` not
         a whole number.  The message names the setting.
     """
 
@@ -99,10 +103,10 @@ class SensorParameters:
     noise_std: float = _setting(0.0, "rad", "standard deviation of the angle noise")
     rate_filter: float = _setting(0.0, "s", "time constant of the rate estimate's first-order "
                                             "filter (0: the raw difference)")
-    seed: int = _setting(0, "1", "seed of the noise (random.Random)")
+    noise_seed: int = _setting(0, "1", "seed of the noise (random.Random)")
 
     def __post_init__(self) -> None:
-        for name in ("encoder_counts", "seed"):
+        for name in ("encoder_counts", "noise_seed"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int):
                 raise SensorError(f"sensor setting {name} must be a whole number, got {value!r}")
@@ -166,11 +170,34 @@ class Sensor:
         self.step = float(step)
         self._a = filter_coefficient(params.rate_filter, self.step)
         self._q = params.count_step
+        #: The columns the sensor logs after the controller's (:class:`controllers.Column`):
+        #: the measured angles, none for the identity.
+        self.columns = () if params.is_exact else MEASURED
         self.reset()
+
+    def feed(self, step, read):
+        """The controller's ``step(y)`` fed with this sensor's measurement of ``y``, and
+        ``read(out)`` of its torque and logged columns followed by the sensor's
+        :attr:`columns`: the pair ``(step, read)`` the master calls at each point.
+
+        The identity sensor measures and logs nothing: ``step`` and ``read`` themselves.
+        """
+        if not self.columns:
+            return step, read
+        measure = self.measure
+
+        def measured_step(y):
+            return step(measure(y))
+
+        def measured_read(out):
+            m = self._last
+            return (*read(out), m[0], m[1])
+        return measured_step, measured_read
 
     def reset(self) -> None:
         """Start again as at t = 0: the noise from its seed, the rate estimate at rest."""
-        self._rng = random.Random(self.params.seed)
+        self._rng = random.Random(self.params.noise_seed)
+        self._last = None
         self._previous = None
         self._rates = (0.0, 0.0)
 
@@ -202,4 +229,5 @@ class Sensor:
             self._rates = (a * r1 + (1.0 - a) * (m1 - p1) / h,
                            a * r2 + (1.0 - a) * (m2 - p2) / h)
         self._previous = (m1, m2)
-        return (m1, m2, *self._rates)
+        self._last = (m1, m2, *self._rates)
+        return self._last

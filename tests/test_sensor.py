@@ -44,6 +44,35 @@ def test_without_any_setting_the_controller_sees_the_exact_state():
         assert sensor.measure(x) == x
 
 
+def test_the_identity_sensor_hands_the_controller_on_as_it_is():
+    """The master feeds the controller through the sensor: the identity is no call at all."""
+    sensor = Sensor(SensorParameters(), H)
+
+    def step(y):
+        return y
+
+    assert sensor.columns == ()
+    assert sensor.feed(step, tuple) == (step, tuple)
+
+
+def test_a_sensor_model_feeds_its_measurement_and_logs_its_angles_after_the_controller():
+    sensor = Sensor(SensorParameters(encoder_counts=COUNTS), H)
+    seen = []
+
+    def step(y):
+        seen.append(y)
+        return (0.5, 7.0)          # a controller's torque and one logged column
+
+    assert [c.name for c in sensor.columns] == ["theta1_meas", "theta2_meas"]
+    fed, read = sensor.feed(step, tuple)
+    x = (0.3 + Q / 3, -0.2 - Q / 3, 1.0, 2.0)
+    row = read(fed(x))
+    # the controller saw the measurement of x, its angles on the count grid
+    assert seen == [Sensor(SensorParameters(encoder_counts=COUNTS), H).measure(x)]
+    assert seen[0][:2] == (quantise(x[0], Q), quantise(x[1], Q)) != x[:2]
+    assert row == (0.5, 7.0, *seen[0][:2])
+
+
 def test_a_rate_filter_alone_estimates_the_rates_from_exact_angles():
     """The rig has no rate sensor: a filter asked for alone filters the difference."""
     params = SensorParameters(rate_filter=0.05)
@@ -129,7 +158,7 @@ def test_the_filter_coefficient_is_the_exact_pole():
 def test_the_noise_has_the_stated_moments_and_is_independent_per_angle():
     """Mean 0, std noise_std, uncorrelated between the angles (no quantisation)."""
     std, n = 0.002, 20_000
-    sensor = Sensor(SensorParameters(noise_std=std, seed=11), H)
+    sensor = Sensor(SensorParameters(noise_std=std, noise_seed=11), H)
     m = np.array([sensor.measure((1.0, -2.0, 0.0, 0.0)) for _ in range(n)])
     e1, e2 = m[:, 0] - 1.0, m[:, 1] + 2.0
     # standard errors: mean std/sqrt(n) = 1.4e-5, std std/sqrt(2n) = 0.5 % -> 4 sigma
@@ -143,7 +172,7 @@ def test_the_noise_is_a_pure_function_of_the_seed():
     """The Box-Muller transform on random(): the same seed gives the same samples
     (written out here from random.Random), another seed others, reset starts again."""
     std = 0.01
-    sensor = Sensor(SensorParameters(noise_std=std, seed=5), H)
+    sensor = Sensor(SensorParameters(noise_std=std, noise_seed=5), H)
     first = [sensor.measure((0.0, 0.0, 0.0, 0.0))[:2] for _ in range(50)]
     rng = random.Random(5)
     want = []
@@ -154,13 +183,13 @@ def test_the_noise_is_a_pure_function_of_the_seed():
     assert first == want
     sensor.reset()
     assert [sensor.measure((0.0, 0.0, 0.0, 0.0))[:2] for _ in range(50)] == first
-    other = Sensor(SensorParameters(noise_std=std, seed=6), H)
+    other = Sensor(SensorParameters(noise_std=std, noise_seed=6), H)
     assert [other.measure((0.0, 0.0, 0.0, 0.0))[:2] for _ in range(50)] != first
 
 
 def test_noise_is_counted_by_the_encoder():
     """With counts the noisy angle is quantised: every reading stays on the grid."""
-    sensor = Sensor(SensorParameters(encoder_counts=COUNTS, noise_std=3 * Q, seed=2), H)
+    sensor = Sensor(SensorParameters(encoder_counts=COUNTS, noise_std=3 * Q, noise_seed=2), H)
     m = np.array([sensor.measure((0.1, 3.0, 0.0, 0.0)) for _ in range(200)])
     assert_array_equal(Q * np.round(m[:, :2] / Q), m[:, :2])
     assert len(np.unique(m[:, 0])) > 3   # the noise of 3 counts shows
@@ -182,7 +211,7 @@ def test_the_rate_estimate_starts_at_rest_and_reset_forgets_the_past():
     ({"noise_std": math.nan}, "noise_std must be finite"),
     ({"rate_filter": math.inf}, "rate_filter must be finite and >= 0 [s]"),
     ({"rate_filter": "0.01"}, "rate_filter must be finite"),
-    ({"seed": 1.5}, "seed must be a whole number"),
+    ({"noise_seed": 1.5}, "noise_seed must be a whole number"),
 ])
 def test_bad_settings_are_refused_by_name(settings, needle):
     with pytest.raises(SensorError) as info:

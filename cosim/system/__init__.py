@@ -1,6 +1,6 @@
 """The closed loop as a system of FMUs: its description, its SSP and OSP files, a master to run it.
 
-May import :mod:`cosim` (its config, FMU drivers, master rules and
+May import :mod:`cosim` (its config, FMU drivers, the master's loop and rules, and
 variables), the standard library and fmpy through :mod:`cosim.fmu`.
 
 Split the way fmpy splits its SSP support (``ssp/ssd.py``, the files, from

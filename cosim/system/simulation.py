@@ -18,8 +18,9 @@ Coupling
 
 In both, the logged ``tau`` is the torque the plant applies over [t_k, t_k + h).
 Each row holds, per t_k, the plant's outputs and the controller's outputs
-read at t_k, in the columns of :func:`cosim.run_rules.run_columns`; the rules of
-:mod:`cosim.run_rules` end a run.
+read at t_k, in the columns of :func:`cosim.run_rules.run_columns`.  The
+exchange is handed to the master's one loop (:func:`cosim.loop.run_steps`),
+which applies the rules of :mod:`cosim.run_rules` and ends a run.
 """
 
 from __future__ import annotations
@@ -28,12 +29,13 @@ import math
 import tempfile
 from pathlib import Path
 
+from controllers import ControlDivergence
 from furuta_model import whole_steps
 
 from cosim import interrupts
 from cosim.fmu import open_instance, stderr_log
-from cosim.run_rules import (PLANT_OUTPUTS, THETA2_LIMIT, TORQUE, RunLog, RunResult,
-                             discard_reason, divergence_reason, run_columns)
+from cosim.loop import run_steps
+from cosim.run_rules import PLANT_OUTPUTS, TORQUE, RunLog, RunResult, run_columns
 
 from .description import SystemDescription, SystemFileError
 from .ssd import read_ssp
@@ -154,49 +156,50 @@ class _SystemRun:
         return copy, self.instances[c], "copy"
 
     def run(self, start: float, h: float, n: int) -> RunResult:
-        log = RunLog(self.names)
-        append = log.append
+        """The exchange as the four calls of the master's one loop (:func:`cosim.loop.run_steps`)."""
         arrays = {c: port.values for c, port in self.out_ports.items()}
         (states, s0, s1), *controls = [(arrays[c], i, j) for c, i, j in self._segments]
-        # The controller's columns: one run of its output array (the closed loop's
-        # case), else a list of runs joined at each step.
-        (values, c0, c1), = controls if len(controls) == 1 else [(None, 0, 0)]
         steps = [self.instances[c].raw_do_step(h) for c in self.order]
         refusing = [inst for inst in self.instances.values() if inst.refuses_by_log]
         first, later = self._calls(0), self._calls(1)
+        exchange, after = first, first[1]
         isfinite = math.isfinite
-        interrupted = interrupts.pending
-        limit = THETA2_LIMIT
-        # The common path of one step is written for speed: every name is local,
-        # the checks are inline, one row is one tuple.
-        for k in range(n + 1):
-            t = start + k * h
-            if interrupted[0] is not None:  # Ctrl-C or SIGTERM (cosim.interrupts)
-                interrupts.check(t)
-            before, after = first if k == 0 else later
+        discarded_by = [""]
+
+        def outputs():
+            nonlocal exchange, after
+            before, after = exchange
+            exchange = later
             for call, inst, what in before:
                 status = call()
                 if status > 1:
                     inst.check(what, status)
             for inst in refusing:           # a refusal logged at error, status OK
                 inst.check("the exchange", 0)
-            y0, y1, y2, y3 = y = states[s0:s1]
-            if not (isfinite(y0) and isfinite(y1) and isfinite(y2) and isfinite(y3)
-                    and -limit <= y1 <= limit):
-                return log.diverge(t, y, divergence_reason(y))
-            if values is not None:
-                u = values[c0:c1]
-            else:
+            return states[s0:s1]
+
+        # The controller's columns: one run of its output array (the closed loop's
+        # case), else a list of runs joined at each step.
+        if len(controls) == 1:
+            (values, c0, c1), = controls
+
+            def control(y):
+                return values[c0:c1]
+        else:
+            def control(y):
                 u = []
                 for part, i, j in controls:
                     u += part[i:j]
+                return u
+
+        def read(u):
             # A finite sum has finite terms; a sum that overflowed is looked at term by term.
             if not isfinite(sum(u)) and not all(isfinite(v) for v in u):
                 # The controller has no torque for this state (M_s = 0, see its log).
-                return log.diverge(t, y, "the controller's outputs are not finite")
-            append((t, y0, y1, y2, y3, *u))
-            if k == n:
-                break
+                raise ControlDivergence("the controller's outputs are not finite")
+            return u
+
+        def advance(t, h, tau):
             for call, inst, what in after:
                 status = call()
                 if status > 1:
@@ -206,8 +209,13 @@ class _SystemRun:
                 inst.last_status = ""
                 status = do_step()
                 if status and not inst.step_done(status):
-                    return log.discard(t + h, discard_reason(inst.name, t))
-        return log.result()
+                    discarded_by[0] = inst.name
+                    return False
+            return True
+
+        # No controller FMU handles the full circle: the system is the balancing loop.
+        return run_steps(RunLog(self.names), start, h, n, False, outputs, control, read,
+                         advance, lambda: discarded_by[0])
 
 
 def run_system(desc: SystemDescription, fmu_dir: Path, coupling: str = "gauss-seidel",
