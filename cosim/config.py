@@ -177,10 +177,9 @@ def _parameters_class_name(cls) -> str:
 SCENARIO_KEYS = ("controller", *INITIAL_STATE_KEYS, "theta1_ref", "param_error", *gain_names(),
                  "t_end", "step")
 
-#: The sensor's settings as :func:`make_scenario` takes them, to the fields of
-#: :class:`cosim.sensor.SensorParameters` (``noise_seed`` is its ``seed``).
-SENSOR_KEYS = {"encoder_counts": "encoder_counts", "noise_std": "noise_std",
-               "rate_filter": "rate_filter", "noise_seed": "seed"}
+#: The sensor's settings as :func:`make_scenario` takes them: the fields of
+#: :class:`cosim.sensor.SensorParameters`.
+SENSOR_KEYS = tuple(f.name for f in fields(SensorParameters))
 
 #: Overrides of the Scenario defaults (which are the paper's run) per preset; a
 #: preset's ``plant`` entry is its true plant (default: the paper's).
@@ -220,7 +219,7 @@ def _register_swingup_preset() -> None:
 def _sensor(values: dict) -> SensorParameters:
     """The sensor of ``values``' sensor settings (:data:`SENSOR_KEYS`)."""
     settings = {}
-    for key, name in SENSOR_KEYS.items():
+    for key in SENSOR_KEYS:
         if key not in values:
             continue
         try:
@@ -228,16 +227,15 @@ def _sensor(values: dict) -> SensorParameters:
         except (TypeError, ValueError):
             raise ScenarioError(f"{key}: {values[key]!r} is not a number") from None
         value = number
-        if name in ("encoder_counts", "seed"):
+        if key in ("encoder_counts", "noise_seed"):
             if not number.is_integer():
                 raise ScenarioError(f"{key} must be a whole number, got {values[key]!r}")
             value = int(number)
-        settings[name] = value
+        settings[key] = value
     try:
         return SensorParameters(**settings)
     except SensorError as exc:
-        raise ScenarioError(str(exc).replace("sensor setting seed", "sensor setting noise_seed")) \
-            from None
+        raise ScenarioError(str(exc)) from None
 
 
 def make_scenario(preset: str = "demo", plant: dict | None = None,

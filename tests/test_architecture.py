@@ -397,3 +397,191 @@ def test_list_checker_reports_each_way_of_listing_the_variables(tmp_path):
         "cosim.ports (line 4) makes FMU variable names: f'{n}_0'",
         "cosim.ports (line 6) registers an FMU variable (register_variable)",
     ]), problems
+
+
+# -- one loop: only the master's core steps a plant over time ----------------------
+
+#: The master's core: the one loop of the communication points (cosim.loop).
+MASTER_CORE = "cosim.loop.run_steps"
+#: Functions that step a plant over time and are not a master, each with the reason.
+NOT_MASTERS = {
+    "cosim.identification.simulate.Simulator.angles":
+        "replays a recording open loop, at the recording's own sample times (not a grid)",
+}
+#: The names of a plant's step (the drivers' do_step, an instance's bound raw_do_step).
+_STEP_CALLS = frozenset({"do_step", "raw_do_step"})
+
+
+def _own_nodes(node):
+    """The nodes of ``node``'s body, not those of the functions defined in it."""
+    for child in ast.iter_child_nodes(node):
+        if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda,
+                              ast.ClassDef)):
+            continue
+        yield child
+        yield from _own_nodes(child)
+
+
+def _names_a_step(node, aliases: set) -> bool:
+    """True if the expression ``node`` mentions a plant's step or a name bound to one."""
+    return any((isinstance(n, ast.Attribute) and n.attr in _STEP_CALLS)
+               or (isinstance(n, ast.Name) and n.id in aliases) for n in ast.walk(node))
+
+
+def _is_time_loop(node) -> bool:
+    """A loop over the steps of a run: ``while``, or ``for`` over ``range(...)``."""
+    if isinstance(node, ast.While):
+        return True
+    return isinstance(node, ast.For) and isinstance(node.iter, ast.Call) \
+        and isinstance(node.iter.func, ast.Name) and node.iter.func.id == "range"
+
+
+def _functions(tree, prefix: str):
+    """``(qualified name, def node, names bound in its enclosing functions)`` of every function."""
+    def visit(node, qualname, outer):
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, ast.ClassDef):
+                yield from visit(child, f"{qualname}.{child.name}", outer)
+            elif isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                name = f"{qualname}.{child.name}"
+                yield name, child, outer
+                yield from visit(child, name, outer | _step_aliases(child, outer))
+    yield from visit(tree, prefix, frozenset())
+
+
+def _step_aliases(fn, outer) -> frozenset:
+    """The names ``fn`` binds to a plant's step: ``step = plant.do_step``, a loop target
+    over what holds steps (``for do_step, start, inst in steps``), and ``do_step`` itself."""
+    aliases = {"do_step", *outer}
+    changed = True
+    while changed:
+        changed = False
+        for node in _own_nodes(fn):
+            targets, value = [], None
+            if isinstance(node, ast.Assign):
+                targets, value = node.targets, node.value
+            elif isinstance(node, (ast.For, ast.comprehension)):
+                targets, value = [node.target], node.iter
+            if value is None or not _names_a_step(value, aliases):
+                continue
+            for target in targets:
+                for n in ast.walk(target):
+                    if isinstance(n, ast.Name) and n.id not in aliases:
+                        aliases.add(n.id)
+                        changed = True
+    return frozenset(aliases)
+
+
+def stepping_loops(names: dict[str, Path]) -> list[str]:
+    """``module.function (line N)`` of every function that calls a plant's step inside a
+    loop over time (:func:`_is_time_loop`), nested loops included."""
+    found = []
+    for module, path in names.items():
+        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+        for qualname, fn, outer in _functions(tree, module):
+            aliases = _step_aliases(fn, outer)
+            for loop in (n for n in _own_nodes(fn) if _is_time_loop(n)):
+                calls = [n for n in _own_nodes(loop) if isinstance(n, ast.Call)
+                         and _names_a_step(n.func, aliases)]
+                if calls:
+                    found.append(f"{qualname} (line {calls[0].lineno})")
+                    break
+    return found
+
+
+def test_only_the_masters_core_steps_a_plant_in_a_loop(project):
+    found = {entry.split(" (line")[0] for entry in stepping_loops(project[0])}
+    allowed = {MASTER_CORE, *NOT_MASTERS}
+    assert found - allowed == set(), sorted(found - allowed)
+    # the checker sees a real loop of the project (the replay), so it is not blind
+    assert set(NOT_MASTERS) <= found
+    assert MASTER_CORE.rpartition(".")[0] in project[0]
+
+
+def test_loop_checker_finds_each_way_of_stepping_a_plant(tmp_path):
+    files = {
+        "cosim/__init__.py": "",
+        # the loops of before: a driver's method, its alias, the system's bound calls
+        "cosim/loop.py": ("def run(plant, n):\n"
+                          "    for k in range(n + 1):\n"
+                          "        plant.do_step(k, 1.0, 0.0)\n"
+                          "def with_sensor(plant, n):\n"
+                          "    step = plant.do_step\n"
+                          "    k = 0\n"
+                          "    while k < n:\n"
+                          "        if not step(k, 1.0, 0.0):\n"
+                          "            return\n"
+                          "        k += 1\n"),
+        "cosim/system.py": ("class Run:\n"
+                            "    def run(self, n):\n"
+                            "        steps = [i.raw_do_step(0.1) for i in self.instances]\n"
+                            "        for k in range(n):\n"
+                            "            for do_step, start, inst in steps:\n"
+                            "                do_step()\n"),
+        "cosim/cli.py": ("def run_command(plant, n):\n"
+                         "    def inner():\n"
+                         "        pass\n"
+                         "    for k in range(n):\n"
+                         "        ok = plant.do_step(k, 0.1, 0.0)\n"),
+        # not loops over time: one step, and a loop over the components of one step
+        "cosim/fine.py": ("def one(plant):\n"
+                          "    return plant.do_step(0.0, 0.1, 0.0)\n"
+                          "def each(steps):\n"
+                          "    for do_step, start, inst in steps:\n"
+                          "        do_step()\n"
+                          "def no_step(plant, n):\n"
+                          "    for k in range(n):\n"
+                          "        plant.outputs()\n"),
+    }
+    names, _ = read_imports(_tree(tmp_path, files))
+    assert sorted(stepping_loops(names)) == [
+        "cosim.cli.run_command (line 5)", "cosim.loop.run (line 3)",
+        "cosim.loop.with_sensor (line 8)", "cosim.system.Run.run (line 6)"]
+
+
+# -- one time rule: the grid's tolerance is written in furuta_model only ------------------
+
+#: The value of the grid's time tolerance (furuta_model.grid.TIME_TOLERANCE).
+GRID_TOLERANCE_VALUE = 1e-9
+
+
+def tolerance_constants(names: dict[str, Path], owner: str = "furuta_model") -> list[str]:
+    """``module (line N) NAME`` of every module-level constant of 1e-9 outside ``owner``."""
+    found = []
+    for module, path in names.items():
+        if owner and _is_under(module, owner):
+            continue
+        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+        for node in tree.body:
+            if isinstance(node, ast.Assign):
+                targets, value = node.targets, node.value
+            elif isinstance(node, ast.AnnAssign) and node.value is not None:
+                targets, value = [node.target], node.value
+            else:
+                continue
+            if isinstance(value, ast.Constant) and type(value.value) is float \
+                    and value.value == GRID_TOLERANCE_VALUE:
+                found += [f"{module} (line {node.lineno}) {ast.unparse(t)}" for t in targets]
+    return found
+
+
+def test_no_module_but_furuta_model_writes_the_time_tolerance(project):
+    assert tolerance_constants(project[0]) == []
+    # without the exemption the scan finds the one place where it is written
+    assert [e.split(" (")[0] for e in tolerance_constants(project[0], owner="")] == \
+        ["furuta_model.grid"]
+
+
+def test_tolerance_checker_finds_a_constant_of_its_own(tmp_path):
+    files = {
+        "cosim/__init__.py": "",
+        "cosim/master.py": "GRID_TOLERANCE = 1e-9\nOTHER = 1e-6\n",
+        "cosim/studies/__init__.py": "",
+        "cosim/studies/runs.py": ("TIME_TOLERANCE: float = 1e-9\n"
+                                  "def f(t):\n    slack = 1e-9\n    return t + slack\n"),
+        "fmu_src/embedded/furuta_model/__init__.py": "",
+        "fmu_src/embedded/furuta_model/grid.py": "TIME_TOLERANCE = 1e-9\n",
+    }
+    names, _ = read_imports(_tree(tmp_path, files))
+    assert sorted(tolerance_constants(names)) == [
+        "cosim.master (line 1) GRID_TOLERANCE", "cosim.studies.runs (line 1) TIME_TOLERANCE"]

@@ -206,7 +206,8 @@ _SCENARIO_FLAG_VALUES = {
     "--theta1-ref": "0.1", "--param-error": "0.1", "--alpha-a": "0.2", "--alpha-u": "2",
     "--lambda-a": "0.2", "--lambda-u": "2", "--phi": "0.3", "--psi": "0.3", "--zeta": "0.2",
     "--delta": "0.6", "--eta": "100", "--t-end": "1", "--step": "0.02", "--plant": "m2=0.5",
-    "--encoder-counts": "2048", "--noise-std": "0.001", "--rate-filter": "0.01", "--seed": "1",
+    "--encoder-counts": "2048", "--noise-std": "0.001", "--rate-filter": "0.01",
+    "--noise-seed": "1",
     "--fmu": "build/FurutaPendulum.fmu", "--backend": "python", "--catch": "smc-sat",
     "--interface": "model-exchange", "--rtol": "1e-8", "--plant-file": "FIT.json",
 }
@@ -229,6 +230,17 @@ def test_run_system_refuses_every_flag_it_does_not_apply(tmp_path, capsys):
         assert err == [f"error: --system takes its scenario from the system file; "
                        f"{flag} does not apply"], flag
     assert sorted(p.name for p in tmp_path.iterdir()) == ["system.ssp"]
+
+
+def test_system_without_its_file_is_one_line_and_writes_nothing(tmp_path, capsys):
+    from cosim.cli import main
+
+    missing = tmp_path / "missing.ssp"
+    for argv in (["system", str(missing)], ["run", "--system", str(missing)]):
+        assert main([*argv, "--out", str(tmp_path / "x.csv")]) == 2, argv
+        assert capsys.readouterr().err.strip().splitlines() == [
+            f"error: system file not found: {missing}"], argv
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_the_preset_default_is_demo_without_system(tmp_path):

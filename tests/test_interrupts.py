@@ -233,7 +233,7 @@ def test_ctrl_c_stops_compare_run_system_and_report_with_130(fmu, tmp_path, dela
     ssp, _ = build_system_files(make_scenario("demo", t_end=7200.0), fmu.parent, tmp_path)
     commands = {
         "compare": ["compare", "--t-end", T_END, "--fmu", str(fmu), "--out-dir", "out"],
-        "system": ["run", "--system", str(ssp), "--out", "system.csv"],
+        "system": ["system", str(ssp), "--out", "system.csv"],
         "report": ["report", "--basin", "5", "--mc-samples", "4", "--t-end", "10",
                    "--workers", "0", "--no-progress", "--fmu", str(fmu), "--out-dir", "out"],
     }

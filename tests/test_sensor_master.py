@@ -100,7 +100,7 @@ def test_make_scenario_refuses_a_bad_sensor_setting_by_name(setting, needle):
     (["--encoder-counts", "x"], "--encoder-counts: 'x' is not a whole number"),
     (["--rate-filter", "-1"], "--rate-filter: must be finite and >= 0 [s]"),
     (["--noise-std", "nan"], "--noise-std: must be finite and >= 0 [rad]"),
-    (["--seed", "-3"], "--seed: must be >= 0"),
+    (["--noise-seed", "-3"], "--noise-seed: must be >= 0"),
 ])
 def test_a_bad_sensor_flag_is_one_line_and_exit_status_2(flags, needle, tmp_path, capsys):
     out = tmp_path / "run.csv"
@@ -113,7 +113,7 @@ def test_a_bad_sensor_flag_is_one_line_and_exit_status_2(flags, needle, tmp_path
 def test_run_with_sensor_flags_writes_the_measured_columns(tmp_path, plant_fmu):
     out = tmp_path / "run.csv"
     status = cli.main(["run", "--t-end", "0.2", "--encoder-counts", "2048", "--rate-filter",
-                       "0.007", "--noise-std", "0.001", "--seed", "3", "--out", str(out)])
+                       "0.007", "--noise-std", "0.001", "--noise-seed", "3", "--out", str(out)])
     assert status == cli.EXIT_OK
     header = out.read_text().splitlines()[0]
     assert header == ",".join(f'"{c}"' for c in (*run_columns(("s", "d_hat", "kappa")),

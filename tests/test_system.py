@@ -276,15 +276,26 @@ def test_run_system_rejects_an_unknown_coupling(built, tmp_path):
 
 def test_cli_runs_the_system(built, tmp_path):
     out = tmp_path / "sys.csv"
-    p = subprocess.run([sys.executable, "-m", "cosim", "run", "--system", str(SSP),
+    p = subprocess.run([sys.executable, "-m", "cosim", "system", str(SSP),
                         "--coupling", "jacobi", "--out", str(out)],
                        capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     assert out.read_text().splitlines()[0] == ",".join(f'"{c}"' for c in COLUMNS)
+    # run --system is its alias: the same bytes, and no scenario flag
+    alias = tmp_path / "alias.csv"
+    p = subprocess.run([sys.executable, "-m", "cosim", "run", "--system", str(SSP),
+                        "--coupling", "jacobi", "--out", str(alias)],
+                       capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert alias.read_bytes() == out.read_bytes()
     p = subprocess.run([sys.executable, "-m", "cosim", "run", "--system", str(SSP),
                         "--lambda-u", "2"], capture_output=True, text=True, timeout=300,
                        cwd=tmp_path)
     assert p.returncode == 2 and "--lambda-u does not apply" in p.stderr
+    # the subcommand has no scenario flag to refuse: argparse does not know it
+    p = subprocess.run([sys.executable, "-m", "cosim", "system", str(SSP), "--lambda-u", "2"],
+                       capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert p.returncode == 2 and "unrecognized arguments: --lambda-u 2" in p.stderr
 
 
 def _corrupt_copy(tmp_path, old: str, new: str, after: str = "") -> Path:
@@ -311,7 +322,7 @@ def _corrupt_copy(tmp_path, old: str, new: str, after: str = "") -> Path:
 ])
 def test_corrupt_ssp_is_a_one_line_error(built, tmp_path, old, new, after, expected):
     bad = _corrupt_copy(tmp_path, old, new, after)
-    p = subprocess.run([sys.executable, "-m", "cosim", "run", "--system", str(bad),
+    p = subprocess.run([sys.executable, "-m", "cosim", "system", str(bad),
                         "--out", str(tmp_path / "x.csv")], capture_output=True, text=True,
                        timeout=300, cwd=tmp_path)
     assert p.returncode == 2, p.stderr

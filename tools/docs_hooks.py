@@ -218,7 +218,7 @@ def csv_columns_markdown() -> str:
     return ("\n".join(rows) + "\n\n"
             f"A controller's own columns follow `{TORQUE}` in the order it declares them; a "
             f"run with a sensor model (any of `--encoder-counts`, `--noise-std`, "
-            f"`--rate-filter`, `--seed`) ends with "
+            f"`--rate-filter`) ends with "
             f"{' and '.join(f'`{c.name}`' for c in MEASURED)}. A plug-in controller's CSV "
             f"is `{base}` and then its own `columns`.\n\n"
             + "\n".join(headers) + "\n")

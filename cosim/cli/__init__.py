@@ -1,4 +1,4 @@
-"""Command line of the master: ``python -m cosim {run,compare,sweep,report,animate,identify} ...``.
+"""Command line of the master: ``python -m cosim {run,system,compare,sweep,report,animate,identify} ...``.
 
 May import :mod:`cosim` and its studies (each command imports its own modules
 when it runs, so that ``run`` starts fast).  The parser is
@@ -13,7 +13,8 @@ Exit status
    failed or the cluster was lost (the finished rows are kept); a module of an
    extra that is not installed: one line naming the extra, nothing written
 2  usage or invalid input: one line on stderr, nothing written
-3  ``run`` only: the closed loop diverged; the CSV up to the divergence row is kept
+3  ``run`` and ``system`` only: the closed loop diverged; the CSV up to the divergence
+   row is kept
 130  interrupted (Ctrl-C) at a step boundary, never inside an FMU: one line
    ``interrupted at t = ... s``, no file half-written; ``sweep`` keeps every
    finished row
@@ -34,8 +35,9 @@ from .parser import DEFAULT_PRESET, HELP, SCENARIO_FLAGS, UsageError, build_pars
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: ``python -m cosim --help``'s description (plain text: argparse prints it as it is).
 DESCRIPTION = ("The co-simulation master of the Furuta pendulum FMUs: closed-loop runs, "
-               "comparisons, sweeps, the reproduction report and animations.")
-#: The flags of ``run`` that ``run --system`` applies; it refuses every other one.
+               "systems of FMUs, comparisons, sweeps, the reproduction report and animations.")
+#: The flags of ``run`` that its alias ``run --system SSP`` (``system SSP``) takes; it
+#: refuses every other one.
 SYSTEM_FLAGS = ("system", "coupling", "out")
 
 __all__ = ["EXIT_DIVERGED", "EXIT_FAILURE", "EXIT_INTERRUPTED", "EXIT_OK", "EXIT_USAGE",
@@ -184,10 +186,23 @@ def _parameter_help(args: argparse.Namespace) -> int:
 
 
 def _system_command(args: argparse.Namespace) -> int:
-    """``run --system SSP``: the system's own scenario, the project's master."""
+    """``system SSP``: the system's own scenario, the project's master."""
     from cosim.results import check_writable, write_rows
     from cosim.system import SystemFileError, run_ssp
 
+    if not args.ssp.is_file():
+        raise UsageError(f"system file not found: {args.ssp}")
+    out = check_writable(args.out or Path("results") / f"{args.ssp.stem}.csv")
+    try:
+        result = run_ssp(args.ssp, args.coupling)
+    except SystemFileError as exc:
+        raise UsageError(str(exc)) from exc
+    write_rows(result.rows, result.names, out)
+    return _finished(result)
+
+
+def _system_alias(args: argparse.Namespace) -> int:
+    """``run --system SSP``: ``system SSP``, refusing the flags of run that do not apply."""
     # Every flag of run but SYSTEM_FLAGS sets the scenario or the plant, which
     # the system file holds: one given (not at its default) is refused.
     run_parser = subcommands(build_parser("run"))["run"]
@@ -197,15 +212,8 @@ def _system_command(args: argparse.Namespace) -> int:
     if given:
         raise UsageError(f"--system takes its scenario from the system file; "
                          f"{given[0]} does not apply")
-    if not args.system.is_file():
-        raise UsageError(f"system file not found: {args.system}")
-    out = check_writable(args.out or Path("results") / f"{args.system.stem}.csv")
-    try:
-        result = run_ssp(args.system, args.coupling)
-    except SystemFileError as exc:
-        raise UsageError(str(exc)) from exc
-    write_rows(result.rows, result.names, out)
-    return _finished(result)
+    return _system_command(argparse.Namespace(ssp=args.system, coupling=args.coupling,
+                                              out=args.out))
 
 
 def _finished(result) -> int:
@@ -216,16 +224,16 @@ def _finished(result) -> int:
 
 
 def _run_command(args: argparse.Namespace) -> int:
-    from cosim.loop import run_closed_loop
-    from cosim.plant import open_plant
+    from cosim.api import simulate
     from cosim.registry import label
     from cosim.results import check_writable, write_rows
 
+    if args.system is not None:
+        return _system_alias(args)
     scenario = scenario_from_args(args)
     fmu = _plant_fmu(args) if args.backend == "fmu" else None
     out = check_writable(args.out or Path("results") / f"{label(scenario.controller_name)}.csv")
-    with open_plant(args.backend, fmu, interface=args.interface, rtol=args.rtol) as plant:
-        result = run_closed_loop(scenario, plant)
+    result = simulate(scenario, fmu, args.backend, interface=args.interface, rtol=args.rtol)
     write_rows(result.rows, result.names, out)
     return _finished(result)
 
@@ -295,7 +303,8 @@ def _animate_command(args: argparse.Namespace) -> int:
     return command(args)
 
 
-_COMMANDS = {"sweep": _sweep_command, "report": _report_command,
+_COMMANDS = {"run": _run_command, "system": _system_command,
+             "sweep": _sweep_command, "report": _report_command,
              "animate": _animate_command, "compare": _compare_command,
              "identify": _identify_command}
 #: What each command imports from an extra, checked before it starts (any other
@@ -326,8 +335,6 @@ def main(argv: list[str] | None = None) -> int:
         if args.command in _NEEDS and not getattr(args, "no_figure", False):
             what, modules = _NEEDS[args.command]
             require(what, *modules)
-        if args.command == "run":
-            return _system_command(args) if args.system is not None else _run_command(args)
         return _COMMANDS[args.command](args)
     except (UsageError, ScenarioError, ResultFileError, ControllerSpecError,
             PlantSettingError) as exc:

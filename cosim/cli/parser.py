@@ -1,4 +1,4 @@
-"""The command line's parser: ``python -m cosim {run,compare,sweep,report,animate,identify} ...``.
+"""The command line's parser: ``python -m cosim {run,system,compare,sweep,report,animate,identify} ...``.
 
 :func:`build_parser` is the one definition of every flag; the documentation's
 CLI reference is generated from it.
@@ -106,7 +106,7 @@ def _add_sensor_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rate-filter", type=nonnegative("s"), default=None, metavar="TAU",
                    help="time constant of the rates' filtered difference [s] (default 0: "
                         "the raw difference); any sensor flag makes the rates estimated")
-    p.add_argument("--seed", dest="noise_seed", type=count, default=None, metavar="S",
+    p.add_argument("--noise-seed", type=count, default=None, metavar="S",
                    help="seed of the angle noise (default 0)")
 
 
@@ -127,10 +127,10 @@ def _add_run_parser(sub) -> None:
                      help="with --controller swingup (or --preset swingup): the balancing "
                           "controller it hands over to (default lqr)")
     run.add_argument("--system", type=Path, default=None, metavar="SSP",
-                     help="run this SSP system of FMUs (plant + controller FMU) instead; "
-                          "its scenario comes from the file")
+                     help="the same as 'system SSP' (an alias: with --coupling and --out "
+                          "only, no scenario flag)")
     run.add_argument("--coupling", choices=COUPLINGS, default="gauss-seidel",
-                     help="with --system: exchange order (jacobi reproduces libcosim)")
+                     help="with --system: as 'system --coupling'")
     run.add_argument("--out", type=Path, default=None,
                      help="CSV path (default results/<controller>.csv)")
     run.add_argument("--interface", choices=INTERFACES, default="co-simulation",
@@ -140,6 +140,16 @@ def _add_run_parser(sub) -> None:
     run.add_argument("--rtol", type=float, default=None, metavar="R",
                      help="with --interface model-exchange: CVode's relative tolerance "
                           "(default 1e-10)")
+
+
+def _add_system_parser(sub) -> None:
+    p = sub.add_parser("system", help="one run of an SSP system of FMUs (plant + controller "
+                                      "FMU) to CSV; its scenario comes from the file")
+    p.add_argument("ssp", type=Path, metavar="SSP", help="the system file (.ssp)")
+    p.add_argument("--coupling", choices=COUPLINGS, default="gauss-seidel",
+                   help="exchange order (default gauss-seidel; jacobi reproduces libcosim)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="CSV path (default results/<SSP file stem>.csv)")
 
 
 def _add_compare_parser(sub) -> None:
@@ -291,6 +301,7 @@ def build_parser(command: str | None = None, description: str = "") -> argparse.
     parser.add_argument("--version", action="version", version=f"{DISTRIBUTION} {version()}")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser, required=True)
     _add_run_parser(sub)
+    _add_system_parser(sub)
     _add_compare_parser(sub)
     _add_sweep_parser(sub, flags=command in (None, "sweep"))
     _add_report_parser(sub, flags=command in (None, "report"))

@@ -69,8 +69,8 @@ def scenario_values(scenario: Scenario, gains: ControllerGains) -> dict:
             values[key] = getattr(gains, key)
         else:
             values[key] = getattr(scenario, key)
-    for key, name in SENSOR_KEYS.items():
-        values[key] = getattr(scenario.sensor, name)
+    for key in SENSOR_KEYS:
+        values[key] = getattr(scenario.sensor, key)
     for name in parameter_names():
         values[PLANT_PREFIX + name] = getattr(scenario.plant, name)
     for name in UNCERTAIN_PARAMETERS:
