@@ -2,7 +2,8 @@
 
 One row per communication point t_k = t0 + k h (computed, never
 accumulated), in the columns of :func:`run_columns`: the time, the plant's
-outputs read at t_k, then the controller's torque and the columns it logs.
+outputs read at t_k, then the controller's torque and the columns it logs
+(and, with a sensor model, those the sensor logs: :mod:`cosim.sensor`).
 
 A run *diverges* at the first t_k where
 
@@ -14,7 +15,8 @@ A run *diverges* at the first t_k where
 * the controller has no torque there (the SMC's input gain M_s vanishes:
   :class:`controllers.ControlDivergence` in Python, non-finite outputs of the
   controller FMU); the same row;
-* the plant discards the step that should reach t_k: a row of t_k only.
+* the plant (in a system: any FMU) discards the step that should reach t_k:
+  a row of t_k only.
 
 and the run stops there.  The master's one loop (:func:`cosim.loop.run_steps`)
 applies these rules and writes the rows with :class:`RunLog`, for the

@@ -178,26 +178,29 @@ class _SystemRun:
                 inst.check("the exchange", 0)
             return states[s0:s1]
 
-        # The controller's columns: one run of its output array (the closed loop's
-        # case), else a list of runs joined at each step.
-        if len(controls) == 1:
-            (values, c0, c1), = controls
-
-            def control(y):
-                return values[c0:c1]
-        else:
-            def control(y):
-                u = []
-                for part, i, j in controls:
-                    u += part[i:j]
-                return u
-
-        def read(u):
+        def finite(u):
             # A finite sum has finite terms; a sum that overflowed is looked at term by term.
             if not isfinite(sum(u)) and not all(isfinite(v) for v in u):
                 # The controller has no torque for this state (M_s = 0, see its log).
                 raise ControlDivergence("the controller's outputs are not finite")
             return u
+
+        # The controller's columns: one run of its output array (the closed loop's
+        # case), else a list of runs joined at each step; the values read as a tuple.
+        if len(controls) == 1:
+            (values, c0, c1), = controls
+
+            def control(y):
+                u = values[c0:c1]
+                if not isfinite(sum(u)):
+                    finite(u)
+                return u
+        else:
+            def control(y):
+                u = []
+                for part, i, j in controls:
+                    u += part[i:j]
+                return finite(u)
 
         def advance(t, h, tau):
             for call, inst, what in after:
@@ -214,7 +217,7 @@ class _SystemRun:
             return True
 
         # No controller FMU handles the full circle: the system is the balancing loop.
-        return run_steps(RunLog(self.names), start, h, n, False, outputs, control, read,
+        return run_steps(RunLog(self.names), start, h, n, False, outputs, control, tuple,
                          advance, lambda: discarded_by[0])
 
 
