@@ -177,7 +177,7 @@ def fmu_variables_markdown(model: str, fmi_version: int) -> str:
 def csv_headers() -> dict[str, tuple[str, ...]]:
     """The columns of the CSV of each built-in controller (exact angles), by name."""
     _use_checkout()
-    from cosim.master import run_columns
+    from cosim.run_rules import run_columns
     from cosim.registry import BUILTIN_NAMES, columns
 
     return {name: run_columns(columns(name)) for name in BUILTIN_NAMES}
@@ -188,7 +188,7 @@ def csv_columns_markdown() -> str:
     _use_checkout()
     from controllers import logged_columns
 
-    from cosim.master import TIME, run_columns
+    from cosim.run_rules import TIME, run_columns
     from cosim.registry import BUILTIN_NAMES, controller_class
     from cosim.sensor import MEASURED
     from cosim.variables import PLANT, PLANT_OUTPUTS, TORQUE
@@ -218,7 +218,7 @@ def csv_columns_markdown() -> str:
     return ("\n".join(rows) + "\n\n"
             f"A controller's own columns follow `{TORQUE}` in the order it declares them; a "
             f"run with a sensor model (any of `--encoder-counts`, `--noise-std`, "
-            f"`--rate-filter`, `--seed`) ends with "
+            f"`--rate-filter`) ends with "
             f"{' and '.join(f'`{c.name}`' for c in MEASURED)}. A plug-in controller's CSV "
             f"is `{base}` and then its own `columns`.\n\n"
             + "\n".join(headers) + "\n")

@@ -77,6 +77,9 @@ OTHER_PACKAGES = {"controllers": Path("controllers")}
 #: The framework's modules that every FMU embeds; the adapter is added by FMI version.
 FRAMEWORK_CORE = ("__init__.py", "lifecycle.py", "slave.py", "units.py", "variables.py")
 ADAPTERS = {2: "fmi2.py", 3: "fmi3.py"}
+#: What the framework itself imports (the time rule, furuta_model.grid): every
+#: pythonfmu FMU embeds it, whatever its model folder declares.
+FRAMEWORK_PACKAGES = ("furuta_model",)
 
 
 def packages(root: Path = ROOT) -> dict[str, Path]:
@@ -188,7 +191,7 @@ def use_tree(folder: Path) -> None:
 def stage_sources(edition: Edition, tree: Path, folder: Path) -> list[Path]:
     """Copy what ``edition`` embeds from the staged ``tree`` into ``folder``; the paths to embed."""
     staged = []
-    for name in edition.packages:
+    for name in dict.fromkeys((*FRAMEWORK_PACKAGES, *edition.packages)):
         shutil.copytree(tree / name, folder / name)
         staged.append(folder / name)
     _copy_py(tree / "furuta_fmi", folder / "furuta_fmi",

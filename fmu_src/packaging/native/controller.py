@@ -34,7 +34,6 @@ def controller_model(model: str) -> NativeModel:
     law = importlib.import_module("controllers.law")
     rbf = importlib.import_module("controllers.rbf")
     fm = importlib.import_module("furuta_model")
-    lifecycle = importlib.import_module("furuta_fmi.lifecycle")
     table = package.TABLE
     hats = package.MODEL_PARAMETERS              # plant name -> FMU parameter
     plant_names = [f.name for f in fields(fm.PendulumParameters)]
@@ -144,7 +143,7 @@ def controller_model(model: str) -> NativeModel:
     step_rules = probe_rules(
         step, {"current_time": 0.0, "step_size": starts[hooks.PERIOD_PARAMETER], "own_time": 0.0,
                "period": starts[hooks.PERIOD_PARAMETER]},
-        [Rule(f"!(fabs(step - values[{period}]) <= {c_double(hooks.STEP_RELATIVE_TOLERANCE)} "
+        [Rule(f"!(fabs(step - values[{period}]) <= {c_double(fm.TIME_TOLERANCE)} "
               f"* values[{period}])", {"step_size": 0.0125, "period": 0.0375}),
          time_rule()],
         {"current_time": "current_time", "step_size": "step", "own_time": "own_time",
@@ -154,7 +153,7 @@ def controller_model(model: str) -> NativeModel:
              "MODEL_NO_OUTPUT_REFUSAL": c_string(hooks.NO_OUTPUT_MESSAGE),
              "MODEL_OUTPUTS_BEFORE_START": "0",
              "MODEL_OUTPUTS_SAMPLED": "1", "MODEL_HAS_INTEGERS": "1",
-             "MODEL_TIME_RELATIVE_TOLERANCE": c_double(lifecycle.TIME_RELATIVE_TOLERANCE)}
+             "MODEL_TIME_RELATIVE_TOLERANCE": c_double(fm.TIME_TOLERANCE)}
 
     cases = []
     for code, template in sorted(law.PROBLEMS.items()):

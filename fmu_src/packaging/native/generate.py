@@ -25,7 +25,7 @@ the physics: ``model_derivatives``,    :func:`furuta_model.dynamics`,
                                        translated by :mod:`.translate`
 ``MODEL_MAX_SUBSTEP``,                 :data:`furuta_model.MAX_SUBSTEP`,
 ``MODEL_MAX_SUBSTEPS_PER_STEP``,       ``furuta_fmus.FurutaPendulum.model``,
-``MODEL_TIME_RELATIVE_TOLERANCE``      :mod:`furuta_fmi.lifecycle`
+``MODEL_TIME_RELATIVE_TOLERANCE``      :mod:`furuta_model.grid`
 the refusals: ``model_setup_problem``  the Python's rules, asked at values that break
 (the ranges, the initial state),       each one (:func:`plant_rules`, with
 ``model_step_problem``,                :func:`.model_code.probe_rules`):
@@ -80,9 +80,9 @@ def _model_parts(model: str):
     table = importlib.import_module(f"furuta_fmus.{model}").TABLE
     plant = importlib.import_module(f"furuta_fmus.{model}.model")
     physics = importlib.import_module(source["package"])
-    lifecycle = importlib.import_module("furuta_fmi.lifecycle")
+    grid = importlib.import_module("furuta_model.grid")   # the one time rule
     return (table, physics, getattr(physics, source["parameters"]), tuple(source["modules"]),
-            plant, lifecycle)
+            plant, grid)
 
 
 def parameter_info(params_class, name: str) -> dict:
@@ -154,7 +154,7 @@ def plant_model(model: str) -> NativeModel:
     with ``dynamics``, ``advance``, ``substep_count``, ``MAX_SUBSTEP``, ``RANGES`` and
     ``ParameterError``; the modules translated; the parameters dataclass) and its
     variable table."""
-    table, fm, params_class, modules, plant, lifecycle = _model_parts(model)
+    table, fm, params_class, modules, plant, grid = _model_parts(model)
     names = [f.name for f in fields(params_class)]
     states, inputs = quantities(table)
     n = len(states)
@@ -195,7 +195,7 @@ def plant_model(model: str) -> NativeModel:
     rules = {**PLANT_RULES, "MODEL_N_OUTPUTS": str(len(table.computed_outputs)),
              "MODEL_MAX_SUBSTEP": c_double(fm.MAX_SUBSTEP),
              "MODEL_MAX_SUBSTEPS_PER_STEP": f"{int(plant.MAX_SUBSTEPS_PER_STEP)}LL",
-             "MODEL_TIME_RELATIVE_TOLERANCE": c_double(lifecycle.TIME_RELATIVE_TOLERANCE)}
+             "MODEL_TIME_RELATIVE_TOLERANCE": c_double(grid.TIME_TOLERANCE)}
     functions = [
         "void model_derivatives(const double x[MODEL_N_STATES], const double u[MODEL_N_INPUTS],",
         f"                       const struct {STRUCT} *p, double dx[MODEL_N_STATES])",
