@@ -34,7 +34,7 @@ from pathlib import Path
 
 from cosim.api import simulate as api_simulate
 from cosim.config import make_scenario
-from cosim.loop import make_controller
+from cosim.registry import build_controller
 from cosim.results import atomic_open, write_csv, write_rows
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -92,7 +92,7 @@ def measure(t_end: float, repeat: int, fmu: Path, folder: Path, fmu3: Path | Non
         t_fmu3 = best_of(repeat, lambda: simulate(scenario, "fmu", fmu3))
         extra = {"fmi3_us_per_step": t_fmu3 / n * 1e6, "ratio_fmi3_fmi2": t_fmu3 / t_fmu}
     x = tuple(frame.iloc[n // 2][["theta1", "theta2", "omega1", "omega2"]])
-    controller = make_controller(scenario)
+    controller = build_controller(scenario)
     t_ctrl = best_of(repeat, lambda: [controller.compute(x) for _ in range(n)])
     t_csv = best_of(repeat, lambda: write_csv(frame, folder / "fast.csv"))
     t_ref = best_of(repeat, lambda: pandas_csv(frame, folder / "pandas.csv"))

@@ -82,11 +82,11 @@ def loop_run(fmu: Path, t_end: float, repeat: int, folder: Path) -> dict:
 def loop_parts(fmu: Path, repeat: int, n: int) -> dict:
     """The single-FMU loop's parts: the Python controller alone, the plant's calls alone."""
     from cosim.config import make_scenario
-    from cosim.loop import make_controller
+    from cosim.registry import build_controller
     from cosim.plant import FmuPlant
 
     scenario = make_scenario("demo")
-    controller = make_controller(scenario)
+    controller = build_controller(scenario)
     x = (0.01, 0.05, -0.1, 0.2)
     t_ctrl = best_of_both(repeat, lambda: [controller.step(x) for _ in range(n)])[1]
     with FmuPlant(fmu, log=lambda *a: None) as plant:

@@ -46,7 +46,7 @@ A controller is a class.  The master (:mod:`cosim.loop`) uses it so:
    (:func:`handles_full_circle`).
 
 The built-in variants (:class:`~controllers.smc.SlidingModeController` for
-``smc-sgn``, ``smc-sat``, ``smc-ann``; ``lqr`` in :mod:`cosim.lqr`) are such
+``smc-sgn``, ``smc-sat``, ``smc-ann``; ``lqr`` in :mod:`controllers.lqr`) are such
 classes.  Standard library only: this module goes into the controller FMU.
 """
 

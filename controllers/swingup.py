@@ -3,7 +3,7 @@
 Åström and Furuta, "Swinging up a pendulum by energy control", Automatica 36
 (2000): pump the pendulum's energy E towards its value E_up at upright rest
 with the largest torque of the right sign; hand over to a balancing controller
-(``catch``: the LQR of :mod:`cosim.lqr` by default, or the SMC variants
+(``catch``: the LQR of :mod:`controllers.lqr` by default, or the SMC variants
 ``smc-ann``, ``smc-sat``) once the pendulum arrives near upright with the
 right energy; swing again when it loses the pendulum.  While swinging::
 
@@ -110,8 +110,21 @@ torque is the applied one.
 It declares ``full_circle = True`` (:mod:`controllers.protocol`): the master
 does not end its run at |theta2| > pi/2, and theta2 reaches it unwrapped.
 
+The catch controllers' designs
+------------------------------
+:func:`build_catch` makes them (:meth:`SwingUpController.from_scenario`):
+
+* the catch LQR: Q = diag(0.003, 1, 0.001, 0.025), R = 40
+  (:data:`CATCH_WEIGHTS`), a gentle design whose saturated basin is widest
+  on the approach of the swing-up (tuned with the controller's settings,
+  the defaults of :class:`SwingUpParameters`, on the swing-up preset of
+  :data:`cosim.config.PRESETS`);
+* the catch SMC variants take the demo preset's gains (:data:`CATCH_GAINS`:
+  stable sliding dynamics).
+
 May import only :mod:`furuta_model` and the standard library: the
-controller FMU packages it.
+controller FMU packages it (the LQR's design imports scipy inside its
+function, :mod:`controllers.lqr`).
 """
 
 from __future__ import annotations
@@ -120,17 +133,26 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import NamedTuple
 
-from furuta_model import PendulumParameters, applied_torque, energy, mass_matrix
+from furuta_model import PendulumParameters, applied_torque, energy, mass_matrix, paper
 
+from .gains import ControllerGains
+from .lqr import LQR, LqrController, LqrWeights, design_gain
 from .protocol import Column
+from .smc import SlidingModeController, Variant
 
 _NAN = float("nan")
 
 #: Controller modes, as logged.
 SWING, BALANCE = 0, 1
 
-#: The balancing controllers it may hand over to (``catch``); the master builds them.
-CATCH_NAMES = ("lqr", "smc-ann", "smc-sat")
+#: The swing-up's name (``--controller swingup``).
+SWINGUP = "swingup"
+#: The balancing controllers it may hand over to (``catch``): :func:`build_catch` makes them.
+CATCH_NAMES = (LQR, Variant.SMC_ANN.value, Variant.SMC_SAT.value)
+#: Weights of the catch LQR (module docstring).
+CATCH_WEIGHTS = LqrWeights(q_theta1=0.003, q_theta2=1.0, q_omega1=0.001, q_omega2=0.025, r=40.0)
+#: Gains of the catch SMC variants: the demo preset's (stable sliding dynamics).
+CATCH_GAINS = ControllerGains(**paper.DEMO_GAINS)
 
 # Bounds of the learnt kinetic scale rho [1] and of one update's factor: 15 %
 # errors of m2 l1 l2 I1 I2 move the model's kinetic energy by up to ~30 %; an
@@ -158,9 +180,9 @@ def _setting(default: float, unit: str, description: str, rule: str = "positive"
 class SwingUpParameters:
     """Settings of :class:`SwingUpController`; the defaults are the swing-up preset's.
 
-    Tuned in closed loop on the preset of :mod:`cosim.swingup` (torque limit
-    0.3 N.m, 2048-count encoders, 15 % model error); its study
-    (``python -m cosim.studies.swingup``) shows what they achieve.
+    Tuned in closed loop on the swing-up preset (:data:`cosim.config.PRESETS`:
+    torque limit 0.3 N.m, 2048-count encoders, 15 % model error); its study
+    (``python -m cosim.studies.swingup_study``) shows what they achieve.
 
     Raises
     ------
@@ -184,7 +206,7 @@ class SwingUpParameters:
     energy_tolerance: float = _setting(0.02, "J", "... if |E - E_up| is below this")
     catch_rate: float = _setting(4.0, "rad/s", "... and |omega1| below this")
     release_angle: float = _setting(0.5, "rad", "swing again beyond this |wrap(theta2)|")
-    catch: str = field(default="lqr", metadata={
+    catch: str = field(default=LQR, metadata={
         "unit": "", "rule": "name",
         "description": f"balancing controller it hands over to: {', '.join(CATCH_NAMES)}"})
 
@@ -283,22 +305,18 @@ class SwingUpController:
 
     @classmethod
     def from_scenario(cls, scenario, params: SwingUpParameters | None = None, catch=None):
-        """The controller of ``scenario``'s model and base set-point, caught by ``catch``.
+        """The controller of ``scenario``'s model, step and base set-point (``--controller swingup``).
 
-        ``catch`` is the balancing controller; the master builds it (the LQR
-        of :mod:`cosim.lqr`, whose design needs scipy, which this package may
-        not import): see :class:`cosim.swingup.SwingUp`.
-
-        Raises
-        ------
-        SwingUpError
-            Without a catch controller.
+        ``catch``: the balancing controller; by default the one ``params.catch``
+        names, built by :func:`build_catch` for the scenario's controller model
+        and step.  The catch sees theta1 relative to where it caught, so its
+        set-point is 0.
         """
+        params = SwingUpParameters() if params is None else params
+        model = scenario.controller_model()
         if catch is None:
-            raise SwingUpError("the swing-up needs a balancing controller to hand over to "
-                               "(catch=...; the master builds the LQR)")
-        return cls(scenario.controller_model(), catch,
-                   SwingUpParameters() if params is None else params, scenario.theta1_ref)
+            catch = build_catch(params.catch, model, scenario.step)
+        return cls(model, catch, params, scenario.theta1_ref)
 
     def reset(self) -> None:
         """Back to the start of a run: swinging, nothing learnt."""
@@ -377,3 +395,20 @@ class SwingUpController:
                - p.base_stiffness * (theta1 - self.theta1_ref))
         return SwingUpOutput(self._clip(tau), energy_error=error, mode=SWING,
                              kinetic_scale=self.kinetic_scale)
+
+
+def build_catch(name: str, model: PendulumParameters, step: float):
+    """The balancing controller ``name`` (one of :data:`CATCH_NAMES`) of ``model``.
+
+    Parameters
+    ----------
+    name : str
+        ``lqr`` (:data:`CATCH_WEIGHTS`) or an SMC variant (:data:`CATCH_GAINS`).
+    model : PendulumParameters
+        The controller's model.
+    step : float
+        Sampling period [s].
+    """
+    if name == LQR:
+        return LqrController(design_gain(model, step, CATCH_WEIGHTS))
+    return SlidingModeController(model, CATCH_GAINS, name, dt=step)

@@ -1,8 +1,8 @@
 """Co-simulation master of the Furuta pendulum FMU and its controllers, the CLI and the Python API.
 
 May import fmpy (the masters through :mod:`cosim.fmu`), controllers, furuta_model, numpy, pandas,
-and scipy (only inside the LQR design of :mod:`cosim.lqr` and the fit of
-:mod:`cosim.identification.fit`).
+the FMI framework's names (:mod:`furuta_fmi.variables`) and scipy (only inside the fit of
+:mod:`cosim.identification.fit`; the LQR's design, :mod:`controllers.lqr`, imports it too).
 
 The studies run with the master (metrics, comparison, sweeps, report) are the
 subpackage :mod:`cosim.studies`; besides ``fmu_src.packaging``, only this

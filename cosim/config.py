@@ -16,7 +16,7 @@ demo
     The same with theta2(0) = 0.2 rad and lambda_u = 3, where the sliding
     dynamics are stable and the comparison of the paper can be made.
 swingup
-    Beyond the paper: a rig's swing-up from hanging (:mod:`cosim.swingup`
+    Beyond the paper: a rig's swing-up from hanging (:data:`SWINGUP_PRESET`
     holds its facts and their justification): the ``swingup`` controller,
     theta2(0) = pi at rest, tau_max = 0.3 N.m, Coulomb friction, 2048-count
     encoders, +15 % model error, 15 s.
@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields, replace
 
-from controllers import ControllerError, gain_names
+from controllers import SWINGUP, ControllerError, gain_names
 from furuta_model import PendulumParameters, PendulumState, check_state, paper
 
 from . import registry
@@ -45,9 +45,6 @@ DEFAULT_STEP = paper.STEP
 #: row per step) and takes ~40 us per step.
 MAX_STEPS = 10_000_000
 
-
-#: The scenario settings of the initial state: the plant FMU's names (``theta1_0`` ...).
-INITIAL_STATE_KEYS = INITIAL_STATE_NAMES
 
 
 class ScenarioError(ValueError):
@@ -137,11 +134,6 @@ class Scenario:
             raise ScenarioError(str(exc)) from exc
 
     @property
-    def controller_name(self) -> str:
-        """The controller's name: ``smc-ann``, ``lqr``, ``/abs/path.py:Class``, ..."""
-        return self.controller
-
-    @property
     def n_steps(self) -> int:
         """Number N of communication steps; rows k = 0..N are logged."""
         return whole_steps(self.t_end, self.step)
@@ -175,7 +167,7 @@ def _parameters_class_name(cls) -> str:
 
 #: Flat override names accepted by :func:`make_scenario` (besides ``plant`` and
 #: ``controller_params``); the gains are the SMC variants' parameters.
-SCENARIO_KEYS = ("controller", *INITIAL_STATE_KEYS, "theta1_ref", "param_error", *gain_names(),
+SCENARIO_KEYS = ("controller", *INITIAL_STATE_NAMES, "theta1_ref", "param_error", *gain_names(),
                  "t_end", "step")
 
 #: The sensor's settings as :func:`make_scenario` takes them, to the fields of
@@ -183,11 +175,51 @@ SCENARIO_KEYS = ("controller", *INITIAL_STATE_KEYS, "theta1_ref", "param_error",
 SENSOR_KEYS = {"encoder_counts": "encoder_counts", "noise_std": "noise_std",
                "rate_filter": "rate_filter", "noise_seed": "seed"}
 
+#: The preset ``swingup``: a rig's swing-up from hanging.  Plant: the paper's with
+#:
+#: * ``tau_max = 0.3 N.m``: a 20-30 W brushed DC motor (continuous torque ~40 mN.m)
+#:   through a 10:1 planetary gearhead of ~80 % efficiency gives ~0.3 N.m continuous
+#:   at the arm; its amplifier's current limit is set there.  With the torque at its
+#:   limit all the time, the pendulum would reach upright from hanging without a
+#:   reversal of its swing only from ~1.5 N.m up, and after one reversal from ~1 N.m;
+#:   at 0.3 N.m it takes 6 reversals (3 swings) and ~4 s: a swing-up, not a push.  The
+#:   limit also bounds the catch: the unstable mode z = theta2 + omega2 / lambda
+#:   (lambda ~ 8 1/s) can be held only while |z| < |(M^-1)_21| tau_max / lambda^2 ~
+#:   0.39 rad.
+#: * ``fc1 = 0.005 N.m``: the Coulomb friction of the gearhead and motor seen at the
+#:   arm (a motor's ~0.5 mN.m no-load friction times the ratio over the efficiency,
+#:   10 x 0.5 / 0.8 ~ 6 mN.m) and the arm's bearing.  ``fc2 = 0.0002 N.m``: the
+#:   pendulum's two deep-groove ball bearings with contact seals under its 4.8 N
+#:   weight (~1e-4 N.m each).  Both with the default smoothing omega_c = 0.01 rad/s.
+#: * A model error of +15 % on m2 l1 l2 I1 I2 (the paper's), damping and friction
+#:   unmodelled.
+#: * Sensor (:mod:`cosim.sensor`): 2048-count encoders on both joints (q = 3.07 mrad),
+#:   no noise beyond the counts, rates filtered with a time constant of 7 ms: the count
+#:   step over h = 10 ms is a rate resolution of 0.31 rad/s; the filter (a = exp(-h /
+#:   7 ms) = 0.24) smooths it by a factor sqrt((1 - a) / (1 + a)) = 0.78 at a lag of
+#:   ~8 ms; a longer one lags more than the saturated catch tolerates.
+#: * theta2(0) = pi, hanging at rest; 15 s.  The study scores a run a success if
+#:   |wrap(theta2)| < 0.02 rad over its last 2 s
+#:   (:func:`cosim.studies.swingup_study.success`).
+#:
+#: The controller :class:`controllers.SwingUpController` catches with the LQR of
+#: :data:`controllers.CATCH_WEIGHTS` (its module docstring says why).
+SWINGUP_PRESET = {
+    "controller": SWINGUP,
+    "theta2_0": math.pi,
+    "param_error": paper.MODEL_ERROR,
+    "t_end": 15.0,
+    "encoder_counts": 2048,
+    "rate_filter": 0.007,
+    "plant": PendulumParameters(tau_max=0.3, fc1=0.005, fc2=0.0002),
+}
+
 #: Overrides of the Scenario defaults (which are the paper's run) per preset; a
 #: preset's ``plant`` entry is its true plant (default: the paper's).
 PRESETS: dict[str, dict] = {
     "paper": {},
-    "demo": {**dict(zip(INITIAL_STATE_KEYS, paper.DEMO_INITIAL_STATE)), **paper.DEMO_GAINS},
+    "demo": {**dict(zip(INITIAL_STATE_NAMES, paper.DEMO_INITIAL_STATE)), **paper.DEMO_GAINS},
+    "swingup": SWINGUP_PRESET,
 }
 
 
@@ -209,13 +241,6 @@ def controller_parameters(controller: str, values: dict, base=None):
         return registry.check_parameters(name, values)
     except registry.ControllerSpecError as exc:
         raise ScenarioError(str(exc)) from None
-
-
-def _register_swingup_preset() -> None:
-    # The preset's facts live with their justification in cosim.swingup.
-    from .swingup import SWINGUP_PRESET
-
-    PRESETS["swingup"] = SWINGUP_PRESET
 
 
 def _sensor(values: dict) -> SensorParameters:
@@ -289,7 +314,7 @@ def make_scenario(preset: str = "demo", plant: dict | None = None,
         params = controller_parameters(controller, {**preset_params, **flat, **params})
         plant_params = preset_plant.with_values(**(plant or {}))
         x0 = PendulumState(*(float(values.get(k, d))
-                             for k, d in zip(INITIAL_STATE_KEYS, Scenario.initial_state)))
+                             for k, d in zip(INITIAL_STATE_NAMES, Scenario.initial_state)))
         kwargs = {k: float(values[k]) for k in ("theta1_ref", "param_error", "t_end", "step")
                   if k in values}
         return Scenario(controller=controller, params=params, initial_state=x0,
@@ -316,5 +341,3 @@ def with_controller(scenario: Scenario, controller: str, params: dict | None = N
     return replace(scenario, controller=name,
                    params=controller_parameters(name, dict(params or {}), base))
 
-
-_register_swingup_preset()

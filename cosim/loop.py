@@ -28,26 +28,21 @@ from .registry import build_controller, columns, full_circle, value_reader
 from .sensor import MEASURED_COLUMNS, Sensor
 
 
-def make_controller(scenario: Scenario):
-    """The controller of ``scenario`` (:mod:`controllers.protocol`), with its own plant model."""
-    return build_controller(scenario)
-
-
 def run_closed_loop(scenario: Scenario, plant, start_time: float = 0.0) -> RunResult:
     """Run ``scenario`` with ``plant`` (a :mod:`cosim.plant` driver, not yet initialized).
 
     Raises
     ------
-    cosim.plant.PlantError
+    cosim.fmu.FmuError
         If the plant reports an FMI error (not a discard).
     """
     if not scenario.sensor.is_exact:
         return _run_with_sensor(scenario, plant, start_time)
-    controller = make_controller(scenario)
-    logged = columns(scenario.controller_name)
+    controller = build_controller(scenario)
+    logged = columns(scenario.controller)
     log = RunLog(run_columns(logged))
     # The torque and the logged columns of what step returns, as one tuple.
-    values = value_reader(scenario.controller_name)
+    values = value_reader(scenario.controller)
     interrupted = interrupts.pending
     interrupts.check(start_time)
     plant.initialize(scenario.plant, scenario.initial_state, start_time)
@@ -58,7 +53,7 @@ def run_closed_loop(scenario: Scenario, plant, start_time: float = 0.0) -> RunRe
     step = controller.step
     do_step = plant.do_step
     isfinite = math.isfinite
-    limit = math.inf if full_circle(scenario.controller_name) else THETA2_LIMIT
+    limit = math.inf if full_circle(scenario.controller) else THETA2_LIMIT
     # The common path of one step is written for speed: every name is local,
     # the checks are inline, one row is one tuple.
     for k in range(n + 1):
@@ -83,14 +78,14 @@ def run_closed_loop(scenario: Scenario, plant, start_time: float = 0.0) -> RunRe
 
 def _run_with_sensor(scenario: Scenario, plant, start_time: float) -> RunResult:
     """:func:`run_closed_loop` with the controller seeing the sensor's measurement."""
-    controller = make_controller(scenario)
-    log = RunLog((*run_columns(columns(scenario.controller_name)), *MEASURED_COLUMNS))
-    values = value_reader(scenario.controller_name)
+    controller = build_controller(scenario)
+    log = RunLog((*run_columns(columns(scenario.controller)), *MEASURED_COLUMNS))
+    values = value_reader(scenario.controller)
     sensor = Sensor(scenario.sensor, scenario.step)
     interrupts.check(start_time)
     plant.initialize(scenario.plant, scenario.initial_state, start_time)
     h, n = scenario.step, scenario.n_steps
-    limit = math.inf if full_circle(scenario.controller_name) else THETA2_LIMIT
+    limit = math.inf if full_circle(scenario.controller) else THETA2_LIMIT
     for k in range(n + 1):
         t = start_time + k * h
         interrupts.check(t)
@@ -110,4 +105,4 @@ def _run_with_sensor(scenario: Scenario, plant, start_time: float) -> RunResult:
     return log.result()
 
 
-__all__ = ["make_controller", "run_closed_loop"]
+__all__ = ["run_closed_loop"]

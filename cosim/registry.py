@@ -2,10 +2,10 @@
 
 A controller is named by
 
-* a built-in name: ``smc-sgn``, ``smc-sat``, ``smc-ann``
+* a built-in name of :data:`BUILTINS`: ``smc-sgn``, ``smc-sat``, ``smc-ann``
   (:class:`controllers.SlidingModeController`), ``lqr``
-  (:class:`cosim.lqr.LqrController`) or ``swingup`` (the swing-up from
-  hanging, :class:`cosim.swingup.SwingUp`);
+  (:class:`controllers.LqrController`) or ``swingup`` (the swing-up from
+  hanging, :class:`controllers.SwingUpController`);
 * ``PATH.py:ClassName``: the class ``ClassName`` defined in the Python file
   ``PATH.py`` (a relative path is taken from the current directory and stored
   absolute, so that sweep workers find the same file);
@@ -29,17 +29,32 @@ import operator
 import sys
 from pathlib import Path
 
-from controllers import (ControlDivergence, SlidingModeController, Variant,
-                         handles_full_circle, logged_columns, make_parameters, parameter_table)
+from typing import NamedTuple
 
-#: Built-in controller names, in the order of the tables and plots.
+from controllers import (LQR, SWINGUP, ControlDivergence, LqrController, SlidingModeController,
+                         SwingUpController, Variant, handles_full_circle, logged_columns,
+                         make_parameters, parameter_table)
+
+
+class Builtin(NamedTuple):
+    """A built-in controller: its class and its title in tables and plots."""
+
+    cls: type
+    title: str
+
+
+#: The built-in controllers by name, in the order of the tables and plots.
+BUILTINS = {
+    Variant.SMC_SGN.value: Builtin(SlidingModeController, "SMC (sgn)"),
+    Variant.SMC_SAT.value: Builtin(SlidingModeController, "SMC (sat)"),
+    Variant.SMC_ANN.value: Builtin(SlidingModeController, "SMC+ANN"),
+    LQR: Builtin(LqrController, "LQR"),
+    SWINGUP: Builtin(SwingUpController, "swing-up"),
+}
+#: The sliding mode variants' names (their parameters are the gains).
 SMC_NAMES = tuple(v.value for v in Variant)
-LQR = "lqr"
-SWINGUP = "swingup"
-BUILTIN_NAMES = (*SMC_NAMES, LQR, SWINGUP)
 
 _NAN = float("nan")
-
 
 
 class ControllerSpecError(ValueError):
@@ -67,13 +82,13 @@ def canonical_name(name: str) -> str:
         On an unknown built-in name or a malformed ``...:Class``.
     """
     name = str(getattr(name, "value", name)).strip()  # a Variant gives its value
-    if name in BUILTIN_NAMES:
+    if name in BUILTINS:
         return name
     target, sep, cls = name.rpartition(":")
     if not sep or not target or not cls.isidentifier():
         raise ControllerSpecError(
             f"unknown controller {name!r}; a controller (--controller) is one of "
-            f"{', '.join(BUILTIN_NAMES)}, or PATH.py:ClassName, or package.module:ClassName")
+            f"{', '.join(BUILTINS)}, or PATH.py:ClassName, or package.module:ClassName")
     if target.endswith(".py"):
         return f"{Path(target).expanduser().resolve()}:{cls}"
     return name
@@ -81,7 +96,13 @@ def canonical_name(name: str) -> str:
 
 def label(name: str) -> str:
     """A short name of the controller: the built-in name, or the class name of a plug-in."""
-    return name if name in BUILTIN_NAMES else name.rpartition(":")[2]
+    return name if name in BUILTINS else name.rpartition(":")[2]
+
+
+def title(name: str) -> str:
+    """The controller's title in tables and plots: a built-in's own (``SMC+ANN``), else its label."""
+    builtin = BUILTINS.get(name)
+    return label(name) if builtin is None else builtin.title
 
 
 @functools.lru_cache(maxsize=None)
@@ -94,16 +115,8 @@ def controller_class(name: str) -> type:
         If the file or module cannot be loaded, does not define the class, or
         the class does not follow the protocol.
     """
-    if is_smc(name):
-        return SlidingModeController
-    if name == LQR:
-        from .lqr import LqrController
-
-        return LqrController
-    if name == SWINGUP:
-        from .swingup import SwingUp
-
-        return SwingUp
+    if name in BUILTINS:
+        return BUILTINS[name].cls
     target, _, cls_name = canonical_name(name).rpartition(":")
     if target.endswith(".py"):
         module = _load_file(Path(target))
@@ -202,7 +215,7 @@ def value_reader(name: str):
     and returns that tuple already (:class:`_CheckedPlugin`).
     """
     logged = columns(name)
-    if name not in BUILTIN_NAMES:
+    if name not in BUILTINS:
         return tuple
     if not logged:
         return lambda u: (u.tau,)
@@ -217,14 +230,14 @@ def build_controller(scenario):
     ControllerSpecError
         If the controller refuses its settings (a ``ValueError`` at construction).
     """
-    name = scenario.controller_name
+    name = scenario.controller
     cls = controller_class(name)
     factory = getattr(cls, "from_scenario", None) or cls
     try:
         controller = factory(scenario, scenario.params)
     except ValueError as exc:
         raise ControllerSpecError(f"controller {label(name)}: {exc}") from None
-    if name in BUILTIN_NAMES:
+    if name in BUILTINS:
         return controller
     return _CheckedPlugin(controller, label(name), columns(name))
 

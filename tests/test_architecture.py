@@ -22,8 +22,10 @@ dependency all the same).  The rules:
 * only ``fmu_src/`` imports pythonfmu and pythonfmu3;
 * fmpy is imported only by ``cosim/`` (not its studies) and by ``fmu_src/packaging``;
 * ``controllers/`` imports only the model package ``furuta_model`` and the
-  standard library;
-* scipy is imported only by the LQR design (``cosim.lqr``), the fit of ``identify``
+  standard library, but for numpy and scipy inside the design functions of the LQR
+  (``controllers.lqr``), never at a module's top (:func:`design_import_violations`):
+  the controller FMU packages ``controllers``, and its build never loads them;
+* scipy is imported only by the LQR design (``controllers.lqr``), the fit of ``identify``
   (``cosim.identification.fit``, inside its solver) and the cross-check's reference
   (``fmu_src.packaging.crosscheck``): nothing else in ``python -m cosim run``'s path pays for it;
 * no import cycle between the project's modules.
@@ -46,7 +48,9 @@ ROOT = Path(__file__).resolve().parents[1]
 STDLIB = frozenset(sys.stdlib_module_names)
 #: Source folders and the import name of their root (None: its modules install top-level).
 #: The modules that may import scipy (see the module docstring).
-SCIPY_IMPORTERS = ("cosim.lqr", "cosim.identification.fit", "fmu_src.packaging.crosscheck")
+SCIPY_IMPORTERS = ("controllers.lqr", "cosim.identification.fit", "fmu_src.packaging.crosscheck")
+#: The controllers whose design may import these inside its functions (module docstring).
+DESIGN_IMPORTERS, DESIGN_PACKAGES = ("controllers.lqr",), ("numpy", "scipy")
 SOURCE_ROOTS = (("cosim", "cosim"), ("controllers", "controllers"), ("fmu_src", "fmu_src"),
                 ("fmu_src/embedded", None), ("fmu_src/framework", "furuta_fmi"),
                 ("fmu_src/models", "furuta_fmus"))
@@ -146,7 +150,8 @@ def rule_violations(names: dict[str, Path], imports: list[Import]) -> list[str]:
         if top == "fmpy" and _is_under(imp.module, "cosim.studies"):
             problems.append(f"{where}: the studies reach the FMU through cosim.plant")
         if _is_under(imp.module, "controllers") and top not in STDLIB | {"furuta_model",
-                                                                           "controllers"}:
+                                                                           "controllers"} \
+                and not (imp.module in DESIGN_IMPORTERS and top in DESIGN_PACKAGES):
             problems.append(f"{where}: controllers/ imports only furuta_model and the "
                             f"standard library")
         if top == "scipy" and not any(_is_under(imp.module, m) for m in SCIPY_IMPORTERS):
@@ -344,7 +349,7 @@ def test_checker_reports_every_broken_rule(tmp_path):
         "cosim.studies.sweep.plugin (line 2) imports fmpy.util: the studies",
         "cosim.tool (line 1) imports pythonfmu: only fmu_src/",
         "cosim.tool (line 2) imports pythonfmu3: only fmu_src/",
-        "cosim.loop (line 2) imports scipy.linalg: only cosim.lqr",
+        "cosim.loop (line 2) imports scipy.linalg: only controllers.lqr",
         "slave (line 1) imports numpy: embedded code",
         "furuta_model (line 1) imports fmu_src.packaging.build: embedded code",
         "furuta_fmi.fmi2 (line 2) imports furuta_model: the FMI framework",
@@ -392,3 +397,78 @@ def test_list_checker_reports_each_way_of_listing_the_variables(tmp_path):
         "cosim.ports (line 4) makes FMU variable names: f'{n}_0'",
         "cosim.ports (line 6) registers an FMU variable (register_variable)",
     ]), problems
+
+
+# -- a controller's design imports numpy and scipy inside its functions only ------
+
+def _outside_functions(tree: ast.AST):
+    """Every node of ``tree`` that is not inside a function (module level, class bodies,
+    if/try blocks at the top)."""
+    stack = [tree]
+    while stack:
+        node = stack.pop()
+        yield node
+        stack += [c for c in ast.iter_child_nodes(node)
+                  if not isinstance(c, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda))]
+
+
+def design_import_violations(names: dict[str, Path]) -> list[str]:
+    """One line per import of numpy or scipy by ``controllers/`` outside a function.
+
+    The controller FMU packages ``controllers``: a design that needs them imports
+    them in its design function, so that importing the package (the FMU's build and
+    the FMU itself) loads neither.
+    """
+    problems = []
+    for module, path in names.items():
+        if not _is_under(module, "controllers"):
+            continue
+        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+        for node in _outside_functions(tree):
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and not node.level:
+                targets = [node.module or ""]
+            else:
+                continue
+            problems += [f"{module} (line {node.lineno}) imports {t} outside a function: "
+                         f"a controller's design imports it in its design function"
+                         for t in targets if _top(t) in DESIGN_PACKAGES]
+    return sorted(problems)
+
+
+def test_controllers_import_numpy_and_scipy_inside_functions_only(project):
+    names, imports = project
+    assert design_import_violations(names) == []
+    # not vacuous: the LQR's design does import them, inside its functions
+    importers = {(i.module, _top(i.target)) for i in imports}
+    assert {("controllers.lqr", "numpy"), ("controllers.lqr", "scipy")} <= importers
+
+
+def test_design_checker_reports_each_import_outside_a_function(tmp_path):
+    files = {
+        "controllers/__init__.py": "",
+        "controllers/lqr.py": ("import numpy\nif True:\n    from scipy import linalg\n"
+                               "def design():\n    import scipy.linalg\n"
+                               "class C:\n    import numpy as np\n"
+                               "    def f(self):\n        from numpy import zeros\n"),
+        "controllers/smc.py": "def f():\n    import scipy\n",
+        "cosim/__init__.py": "import numpy\n",
+    }
+    names, imports = read_imports(_tree(tmp_path, files))
+    assert design_import_violations(names) == [
+        "controllers.lqr (line 1) imports numpy outside a function: a controller's design "
+        "imports it in its design function",
+        "controllers.lqr (line 3) imports scipy outside a function: a controller's design "
+        "imports it in its design function",
+        "controllers.lqr (line 7) imports numpy outside a function: a controller's design "
+        "imports it in its design function",
+    ]
+    # inside a function, only the LQR's design may: another controller module may not at all
+    problems = rule_violations(names, imports)
+    assert [p for p in problems if p.startswith("controllers.smc")] == [
+        "controllers.smc (line 2) imports scipy: controllers/ imports only furuta_model and "
+        "the standard library",
+        "controllers.smc (line 2) imports scipy: only controllers.lqr, "
+        "cosim.identification.fit, fmu_src.packaging.crosscheck import scipy"]
+    assert not [p for p in problems if p.startswith("controllers.lqr")]

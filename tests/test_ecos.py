@@ -33,7 +33,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from contract import SMC_COLUMNS as COLUMNS
-from cosim.plant import OUTPUT_NAMES, FmuPlant
+from cosim.plant import FmuPlant
+from cosim.variables import PLANT_OUTPUTS
 from cosim.system import run_ssp
 from furuta_model import PendulumParameters, PendulumState, parameter_names
 
@@ -51,7 +52,7 @@ SAME_CODE_RTOL = 1e-12
 # A run is an interpreter start-up plus at most 1000 steps of two FMUs: seconds.
 TIMEOUT = 300
 SEED = 20261215
-STATES = tuple(OUTPUT_NAMES)                  # theta1 theta2 omega1 omega2
+STATES = tuple(PLANT_OUTPUTS)                  # theta1 theta2 omega1 omega2
 CONTROLLER_OUTPUTS = ("tau", "s", "d_hat", "kappa")
 
 

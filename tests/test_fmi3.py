@@ -36,7 +36,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from cosim.fmu import FmuError, Fmu3Instance
-from cosim.plant import FmuPlant, PlantError
+from cosim.plant import FmuPlant
 from furuta_fmi.units import UNIT_DEFINITIONS
 from furuta_model import (MAX_SUBSTEP, PendulumParameters, PendulumState,
                           advance, parameter_names)
@@ -521,7 +521,7 @@ def test_fmu_plant_reads_the_fmi_version(fmu3, plant_fmu):
             plant.initialize(PendulumParameters(), PendulumState(0, 0.2, 0, 0))
             assert plant.do_step(0.0, 0.01, 0.1)
         assert three.outputs() == two.outputs()
-    with pytest.raises(PlantError, match="cannot read"):
+    with pytest.raises(FmuError, match="cannot read"):
         FmuPlant(Path(__file__))
 
 

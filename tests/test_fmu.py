@@ -16,7 +16,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from cosim.config import make_scenario
-from cosim.plant import FmuPlant, PlantError, PythonPlant
+from cosim.fmu import FmuError
+from cosim.plant import FmuPlant, PythonPlant
 from cosim.api import simulate
 from furuta_model import PendulumParameters, PendulumState, advance, parameter_names
 
@@ -137,7 +138,7 @@ def test_invalid_parameter_refused_at_initialization(plant_fmu, name, value):
         # Bypass PendulumParameters' own check to hit the FMU's.
         params = PendulumParameters()
         object.__setattr__(params, name, value)
-        with pytest.raises(PlantError, match=name):
+        with pytest.raises(FmuError, match=name):
             plant.initialize(params, PendulumState(0, 0.1, 0, 0))
     assert any(status == "error" and name in msg for status, msg in messages), messages
 
@@ -147,9 +148,9 @@ def test_step_after_refused_initialization_is_refused(plant_fmu):
     with FmuPlant(plant_fmu, log=log) as plant:
         params = PendulumParameters()
         object.__setattr__(params, "m2", -1.0)
-        with pytest.raises(PlantError):
+        with pytest.raises(FmuError):
             plant.initialize(params, PendulumState(0, 0.1, 0, 0))
-        with pytest.raises(PlantError, match="m2"):
+        with pytest.raises(FmuError, match="m2"):
             plant.do_step(0.0, 0.01, 0.0)
 
 
@@ -172,7 +173,7 @@ def _started(plant_fmu, log):
 def test_bad_step_refused_with_message(plant_fmu, t, h, tau, expected):
     messages, log = _collecting_log()
     with _started(plant_fmu, log) as plant:
-        with pytest.raises(PlantError, match=expected):
+        with pytest.raises(FmuError, match=expected):
             plant.do_step(t, h, tau)
     assert any(status == "error" and expected in msg for status, msg in messages), messages
 
@@ -201,7 +202,8 @@ def test_host_survives_many_refusals(plant_fmu, tmp_path):
     script = tmp_path / "refusals.py"
     script.write_text(f"""
 import gc, math
-from cosim.plant import FmuPlant, PlantError
+from cosim.fmu import FmuError
+from cosim.plant import FmuPlant
 from furuta_model import PendulumParameters, PendulumState
 quiet = lambda *args: None
 for _ in range(100):
@@ -210,7 +212,7 @@ for _ in range(100):
         for t, h, tau in ((0.0, 0.0, 0.0), (1.0, 0.01, 0.0), (0.0, 0.01, math.nan)):
             try:
                 plant.do_step(t, h, tau)
-            except PlantError:
+            except FmuError:
                 pass
     gc.collect()
 print("survived")
@@ -235,7 +237,7 @@ def test_python_backend_refuses_like_the_fmu(plant_fmu, t, h, tau):
         messages, log = _collecting_log()
         with plant_class(log) as plant:
             plant.initialize(PendulumParameters(), PendulumState(0, 0.1, 0, 0))
-            with pytest.raises(PlantError) as info:
+            with pytest.raises(FmuError) as info:
                 plant.do_step(t, h, tau)
         assert messages and messages[-1][0] == "error", messages
         seen[name] = (str(info.value), messages[-1][1])
@@ -247,11 +249,11 @@ def test_python_backend_refuses_like_the_fmu(plant_fmu, t, h, tau):
 
 
 def test_missing_or_invalid_fmu_file(tmp_path):
-    with pytest.raises(PlantError, match="not found"):
+    with pytest.raises(FmuError, match="not found"):
         FmuPlant(tmp_path / "nothing.fmu")
     bad = tmp_path / "bad.fmu"
     bad.write_bytes(b"not a zip file")
-    with pytest.raises(PlantError, match="cannot read"):
+    with pytest.raises(FmuError, match="cannot read"):
         FmuPlant(bad)
 
 

@@ -18,7 +18,8 @@ from pathlib import Path
 
 import pytest
 
-from cosim.plant import FmuPlant, PlantError
+from cosim.fmu import FmuError
+from cosim.plant import FmuPlant
 from furuta_model import PendulumParameters, PendulumState, advance
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,10 +52,10 @@ def _bad(name, value):
 def test_a_refused_initialization_is_an_error_naming_it(fmu, name, value):
     messages, log = collect()
     with FmuPlant(fmu, log=log) as plant:
-        with pytest.raises(PlantError, match=name):
+        with pytest.raises(FmuError, match=name):
             plant.initialize(_bad(name, value), X0)
         assert any(m[1] == "error" and name in m[3] for m in messages), messages
-        with pytest.raises(PlantError, match="refused"):
+        with pytest.raises(FmuError, match="refused"):
             plant.do_step(0.0, 0.01, 0.0)
         # reset clears the refusal: a valid initialization runs as a fresh instance.
         plant.reset()
@@ -77,7 +78,7 @@ def test_a_refused_step_is_an_error_naming_it(fmu, t, h, tau, needle):
         plant.initialize(PendulumParameters(), X0)
         assert plant.do_step(0.0, 0.01, 0.0)
         assert plant.outputs() == tuple(advance(X0, 0.0, PendulumParameters(), 0.01))
-        with pytest.raises(PlantError, match=needle) as info:
+        with pytest.raises(FmuError, match=needle) as info:
             plant.do_step(t, h, tau)
         assert "plant" in str(info.value)
         assert messages[-1][1] == "error" and needle in messages[-1][3]
@@ -138,14 +139,14 @@ def test_fmi3_a_set_refused_with_status_ok_is_an_error_and_is_not_remembered():
 
 
 def test_a_missing_or_unreadable_fmu_or_one_without_the_variables_is_an_error(fmu, tmp_path):
-    with pytest.raises(PlantError, match="FMU not found"):
+    with pytest.raises(FmuError, match="FMU not found"):
         FmuPlant(tmp_path / "none.fmu")
     bad = tmp_path / "bad.fmu"
     bad.write_bytes(b"PK\x03\x04 not really a zip")
-    with pytest.raises(PlantError, match="cannot read"):
+    with pytest.raises(FmuError, match="cannot read"):
         FmuPlant(bad)
     controller = ROOT / "build" / "SmcAnnController.fmu"
-    with pytest.raises(PlantError, match="lacks the variables"):
+    with pytest.raises(FmuError, match="lacks the variables"):
         FmuPlant(controller)
 
 
@@ -234,8 +235,8 @@ def _drive(plant, messages):
     def call(f, *args):
         try:
             result = f(*args)
-        except PlantError as exc:
-            result = ("PlantError", exc)
+        except FmuError as exc:
+            result = ("FmuError", exc)
         seen.append((result, list(messages)))
         messages.clear()
         return result
@@ -251,7 +252,7 @@ def _drive(plant, messages):
 def test_the_python_backend_logs_and_refuses_like_the_fmu(plant_fmu):
     """PythonPlant (the slave class in this process) forwards each message as the FMU
     backend does: default instance name ``plant``, status, category and text; a message
-    at status error is a PlantError naming the problem."""
+    at status error is a FmuError naming the problem."""
     from cosim.plant import PythonPlant
 
     runs = {}
@@ -268,9 +269,9 @@ def test_the_python_backend_logs_and_refuses_like_the_fmu(plant_fmu):
     instance, status, category, text = init_message[0]
     assert (instance, status, category) == ("plant", "error", "logStatusError")
     assert text.startswith("initialization refused:") and "m2" in text
-    assert python_error[0] == "PlantError" and str(python_error[1]) == text
+    assert python_error[0] == "FmuError" and str(python_error[1]) == text
     assert fmu_calls[3][1][0][1:3] == ("discard", "logStatusDiscard")
-    assert python_calls[4][0][0] == "PlantError"
+    assert python_calls[4][0][0] == "FmuError"
     assert "currentCommunicationPoint" in str(python_calls[4][0][1])
 
 

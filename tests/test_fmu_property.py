@@ -4,7 +4,7 @@ For random parameters, initial states, torques, step sizes and call orders,
 valid and invalid:
 
 * the host process never crashes (it runs this test);
-* every refusal is a :class:`cosim.plant.PlantError` whose text, logged by
+* every refusal is a :class:`cosim.plant.FmuError` whose text, logged by
   the FMU at status ``error``, names the problem;
 * every accepted step equals the in-process model (furuta_model.advance),
   the oracle, to the last bit;
@@ -20,7 +20,8 @@ from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from cosim.plant import FmuPlant, PlantError
+from cosim.fmu import FmuError
+from cosim.plant import FmuPlant
 from furuta_model import (ParameterError, PendulumParameters, PendulumState, advance,
                           parameter_info, parameter_names)
 
@@ -73,10 +74,10 @@ def test_fmu_boundary(plant_fmu, values, x0, calls):
     refusal = _expected_refusal(values, x0)
     with FmuPlant(plant_fmu, log=log) as plant:
         if refusal is not None:
-            with pytest.raises(PlantError, match=refusal):
+            with pytest.raises(FmuError, match=refusal):
                 plant.initialize(params, PendulumState(*x0))
             assert any(s == "error" and refusal in m for s, m in messages), messages
-            with pytest.raises(PlantError, match="initialization refused"):
+            with pytest.raises(FmuError, match="initialization refused"):
                 plant.do_step(0.0, 0.01, 0.0)
             return
         plant.initialize(params, PendulumState(*x0))
@@ -94,7 +95,7 @@ def test_fmu_boundary(plant_fmu, values, x0, calls):
             else:
                 expected = None
             if expected is not None:
-                with pytest.raises(PlantError, match=expected):
+                with pytest.raises(FmuError, match=expected):
                     plant.do_step(t_call, h, tau)
                 assert any(s == "error" and expected in m for s, m in messages), messages
                 assert plant.outputs() == x
@@ -114,5 +115,5 @@ def test_fmu_boundary(plant_fmu, values, x0, calls):
 def test_step_before_initialization_is_refused(plant_fmu):
     """Call order: doStep right after instantiation, without initialization."""
     with FmuPlant(plant_fmu, log=lambda *a: None) as plant:
-        with pytest.raises(PlantError, match="not initialized"):
+        with pytest.raises(FmuError, match="not initialized"):
             plant.do_step(0.0, 0.01, 0.0)

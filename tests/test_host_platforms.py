@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.lqr import design_gain
+from controllers.lqr import design_gain
 from furuta_model import PendulumParameters
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -20,7 +20,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from cosim.plant import OUTPUT_NAMES, FmuPlant
+from cosim.plant import FmuPlant
+from cosim.variables import PLANT_OUTPUTS
 from furuta_fmi.units import UNIT_DEFINITIONS
 from furuta_model import PendulumParameters, PendulumState, advance
 
@@ -99,9 +100,9 @@ def test_default_experiment_capabilities_and_structure(plant_fmu):
     names = [v.get("name") for v in root.iter("ScalarVariable")]
     outputs = root.find("ModelStructure/Outputs")
     deps = {names[int(u.get("index")) - 1]: u.get("dependencies") for u in outputs}
-    assert sorted(deps) == sorted((*OUTPUT_NAMES, "tau_applied"))
+    assert sorted(deps) == sorted((*PLANT_OUTPUTS, "tau_applied"))
     # The states have no direct feedthrough from tau; the applied torque is tau, limited.
-    assert all(deps[n] == "" for n in OUTPUT_NAMES)
+    assert all(deps[n] == "" for n in PLANT_OUTPUTS)
     assert deps["tau_applied"] == str(names.index("tau") + 1)
 
 
@@ -125,11 +126,11 @@ def test_fmpy_simulate_fmu_with_input_and_start_values(plant_fmu):
     start = {"theta2_0": 0.25, "omega1_0": -0.3, "m2": 0.4, "c2": 0.002}
     result = simulate_fmu(str(plant_fmu), start_time=0.0, stop_time=n * STEP,
                           output_interval=STEP, input=signal, start_values=start,
-                          output=list(OUTPUT_NAMES))
+                          output=list(PLANT_OUTPUTS))
     params = PendulumParameters().with_values(m2=0.4, c2=0.002)
     x0 = PendulumState(0.0, 0.25, -0.3, 0.0)
     expected = _reference(x0, params, torques[:n])
-    got = np.array([[row[name] for name in OUTPUT_NAMES] for row in result])
+    got = np.array([[row[name] for name in PLANT_OUTPUTS] for row in result])
     assert_allclose(result["time"], np.arange(n + 1) * STEP, rtol=0, atol=1e-12)
     assert_allclose(got[0], x0, rtol=0, atol=0)
     assert_allclose(got[1:], expected, rtol=SAME_CODE_RTOL, atol=0)
@@ -170,7 +171,7 @@ def test_libcosim_gives_the_states_of_fmpy(plant_fmu):
     execution.add_observer(observer)
     override = CosimManipulator.create_override()
     execution.add_manipulator(override)
-    out_vr = [vr[name] for name in OUTPUT_NAMES]
+    out_vr = [vr[name] for name in PLANT_OUTPUTS]
     got = []
     for tau in torques:
         override.slave_real_values(index, [vr["tau"]], [tau])
@@ -237,7 +238,7 @@ def test_rollback_and_replay_from_a_serialized_state_are_bit_for_bit(plant_fmu):
 
 def test_restored_state_keeps_the_time_check(plant_fmu):
     """The internal time is part of the state: after a rollback, t must match it."""
-    from cosim.plant import PlantError
+    from cosim.fmu import FmuError
 
     with FmuPlant(plant_fmu, log=lambda *a: None) as plant:
         plant.initialize(PendulumParameters(), PendulumState(0, 0.1, 0, 0))
@@ -246,6 +247,6 @@ def test_restored_state_keeps_the_time_check(plant_fmu):
         _steps(plant, 0, [0.0] * 5)
         fmu.setFMUstate(state)
         fmu.freeFMUstate(state)
-        with pytest.raises(PlantError, match="currentCommunicationPoint"):
+        with pytest.raises(FmuError, match="currentCommunicationPoint"):
             plant.do_step(5 * STEP, STEP, 0.0)
         assert plant.do_step(0.0, STEP, 0.0)

@@ -21,7 +21,7 @@ from numpy.testing import assert_allclose
 from contract import TORQUE_COLUMNS
 from cosim.api import simulate
 from cosim.config import make_scenario
-from cosim.lqr import LqrWeights, design_gain, linearise_upright
+from controllers.lqr import LqrWeights, design_gain, linearise_upright
 from cosim.studies.sweep import stabilized
 
 H = 0.01

@@ -22,7 +22,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from cosim.plant import OUTPUT_NAMES, FmuPlant
+from cosim.plant import FmuPlant
+from cosim.variables import PLANT_OUTPUTS
 from furuta_model import PendulumParameters, PendulumState, parameter_names
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -157,8 +158,8 @@ def test_native_host_equals_fmpy(host, fmu_dir, plant_fmu, tmp_path):
                   _clean_env())
     _assert_clean_exit(result)
     header, rows = _host_csv(result.stdout)
-    assert header == ["time", *OUTPUT_NAMES]
-    assert rows.shape == (len(taus) + 1, 1 + len(OUTPUT_NAMES))
+    assert header == ["time", *PLANT_OUTPUTS]
+    assert rows.shape == (len(taus) + 1, 1 + len(PLANT_OUTPUTS))
     # t_k = k h, printed round-trip exact.
     assert_allclose(rows[:, 0], np.arange(len(taus) + 1) * step, rtol=0, atol=0)
     expected = _fmpy_outputs(plant_fmu, params, x0, step, taus)

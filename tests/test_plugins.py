@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 
 from cosim.config import ScenarioError, make_scenario
-from cosim.lqr import design_gain
+from controllers.lqr import design_gain
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "state_feedback.py"
@@ -111,7 +111,7 @@ def test_relative_path_and_default_output_name(plant_fmu, plugin, tmp_path):
 
 def test_module_form_names_the_same_class(plant_fmu, tmp_path):
     a, b = tmp_path / "a.csv", tmp_path / "b.csv"
-    for name, out in (("lqr", a), ("cosim.lqr:LqrController", b)):
+    for name, out in (("lqr", a), ("controllers.lqr:LqrController", b)):
         p = cosim("run", "--controller", name, "--t-end", "1", "--fmu", plant_fmu,
                   "--out", out, cwd=tmp_path)
         assert p.returncode == 0, p.stderr

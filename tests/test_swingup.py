@@ -20,7 +20,7 @@ import furuta_model as fm
 from controllers import (Control, SlidingModeController, SwingUpController, SwingUpError,
                          SwingUpParameters, handles_full_circle, logged_columns, wrap_angle)
 from controllers.swingup import BALANCE, SWING
-from cosim.swingup import SWINGUP_PRESET
+from cosim.config import SWINGUP_PRESET
 
 #: Seed of the random states of the energy-rate test.
 SEED_RATE = 17
@@ -232,8 +232,25 @@ def test_gains_that_may_be_off_take_zero():
 def test_construction_needs_a_catch_controller():
     with pytest.raises(SwingUpError, match="step"):
         SwingUpController(PLANT, object())
-    with pytest.raises(SwingUpError, match="balancing controller"):
-        SwingUpController.from_scenario(None)
+
+
+def test_from_scenario_builds_the_catch_its_settings_name():
+    """Without a catch given, the one of ``catch``: the LQR of the weights its docstring
+    states (Q = diag(0.003, 1, 0.001, 0.025), R = 40), or an SMC variant of the demo gains."""
+    from controllers import (LqrController, LqrWeights, SlidingModeController, design_gain)
+    from cosim.config import make_scenario
+    from furuta_model import paper
+
+    scenario = make_scenario("swingup")
+    model = scenario.controller_model()
+    lqr = SwingUpController.from_scenario(scenario).catch
+    weights = LqrWeights(q_theta1=0.003, q_theta2=1.0, q_omega1=0.001, q_omega2=0.025, r=40.0)
+    assert isinstance(lqr, LqrController) and lqr.theta1_ref == 0.0
+    assert lqr.gain == design_gain(model, scenario.step, weights)
+    smc = SwingUpController.from_scenario(scenario, SwingUpParameters(catch="smc-sat")).catch
+    assert isinstance(smc, SlidingModeController) and smc.variant.value == "smc-sat"
+    assert smc.dt == scenario.step
+    assert {n: getattr(smc.gains, n) for n in paper.DEMO_GAINS} == paper.DEMO_GAINS
 
 
 def test_from_scenario_takes_the_scenarios_model_and_set_point():

@@ -17,7 +17,8 @@ import pytest
 import cosim
 from cosim import cli
 from cosim.config import make_scenario
-from cosim.swingup import SUCCESS_ANGLE, SUCCESS_HOLD, SwingUp, catch_time, success
+from controllers import SwingUpController
+from cosim.studies.swingup_study import SUCCESS_ANGLE, SUCCESS_HOLD, catch_time, success
 
 #: The issue's criterion: within 0.02 rad of upright over the last 2 s of 15 s.
 ANGLE, HOLD, T_END = 0.02, 2.0, 15.0
@@ -130,7 +131,7 @@ def test_catch_on_another_controller_is_one_line_and_exit_status_2(tmp_path, cap
 PUSH_START, PUSH_STEPS = 800, 30
 
 
-class PushedSwingUp(SwingUp):
+class PushedSwingUp(SwingUpController):
     """The preset's swing-up, overridden by +tau_max for 0.3 s from t = 8 s: a push
     that the balancing controller cannot hold."""
 

@@ -178,9 +178,9 @@ def csv_headers() -> dict[str, tuple[str, ...]]:
     """The columns of the CSV of each built-in controller (exact angles), by name."""
     _use_checkout()
     from cosim.master import run_columns
-    from cosim.registry import BUILTIN_NAMES, columns
+    from cosim.registry import BUILTINS, columns
 
-    return {name: run_columns(columns(name)) for name in BUILTIN_NAMES}
+    return {name: run_columns(columns(name)) for name in BUILTINS}
 
 
 def csv_columns_markdown() -> str:
@@ -189,7 +189,7 @@ def csv_columns_markdown() -> str:
     from controllers import logged_columns
 
     from cosim.master import TIME, run_columns
-    from cosim.registry import BUILTIN_NAMES, controller_class
+    from cosim.registry import BUILTINS, controller_class
     from cosim.sensor import MEASURED
     from cosim.variables import PLANT, PLANT_OUTPUTS, TORQUE
 
@@ -202,7 +202,7 @@ def csv_columns_markdown() -> str:
     rows.append(f"| `{TORQUE}` | {PLANT[TORQUE].unit} | {_cell(PLANT[TORQUE].description)}: "
                 f"the controller's u_k at t_k | {every} |")
     owners: dict = {}
-    for name in BUILTIN_NAMES:
+    for name in BUILTINS:
         for column in logged_columns(controller_class(name)):
             owners.setdefault(column, []).append(name)
     for column, names in owners.items():

@@ -173,9 +173,9 @@ def _parameter_help(args: argparse.Namespace) -> int:
         names = tuple(args.controllers or SMC_NAMES)
     else:
         base = scenario_from_args(args)
-        names = (base.controller_name,) if args.command == "run" else tuple(args.controllers)
+        names = (base.controller,) if args.command == "run" else tuple(args.controllers)
     params = {} if args.command == "run" else _controller_params(args)
-    scenarios = ({base.controller_name: base} if args.command == "run"
+    scenarios = ({base.controller: base} if args.command == "run"
                  else controller_scenarios(base, names, params))
     preset = args.preset or DEFAULT_PRESET
     print("\n\n".join(parameter_help(name, scen.params, f"preset {preset}")
@@ -223,7 +223,7 @@ def _run_command(args: argparse.Namespace) -> int:
 
     scenario = scenario_from_args(args)
     fmu = _plant_fmu(args) if args.backend == "fmu" else None
-    out = check_writable(args.out or Path("results") / f"{label(scenario.controller_name)}.csv")
+    out = check_writable(args.out or Path("results") / f"{label(scenario.controller)}.csv")
     with open_plant(args.backend, fmu, interface=args.interface, rtol=args.rtol) as plant:
         result = run_closed_loop(scenario, plant)
     write_rows(result.rows, result.names, out)
@@ -311,7 +311,8 @@ _NEEDS = {"compare": ("compare's figure (--no-figure: the CSVs without it)", ("m
 def main(argv: list[str] | None = None) -> int:
     # Only what every command needs is imported here; each command imports its
     # own modules and turns their errors into exit statuses.
-    from cosim.plant import PlantError, PlantSettingError
+    from cosim.fmu import FmuError
+    from cosim.plant import PlantSettingError
     from cosim.registry import ControllerFailure, ControllerSpecError
     from cosim.results import ResultFileError
 
@@ -333,7 +334,7 @@ def main(argv: list[str] | None = None) -> int:
             PlantSettingError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except (PlantError, ControllerFailure, MissingExtraError) as exc:
+    except (FmuError, ControllerFailure, MissingExtraError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_FAILURE
     except KeyboardInterrupt as exc:

@@ -16,14 +16,14 @@ from furuta_model import paper, parameter_names
 from cosim.config import PRESETS
 from cosim.distribution import DISTRIBUTION, version
 from cosim.plant import BACKENDS, DEFAULT_PLANT, INTERFACES
-from cosim.registry import BUILTIN_NAMES, SMC_NAMES
+from cosim.registry import BUILTINS, SMC_NAMES
 from cosim.system import COUPLINGS
 from cosim.variables import initial_state_units
 
 from .arguments import (HELP, controller_list, controller_param, count, float_list, from_spec,
                         name_list, nonnegative, plant_assignment, positive_count, starts)
 
-_CONTROLLER_FORMS = f"{', '.join(BUILTIN_NAMES)}, PATH.py:ClassName or package.module:ClassName"
+_CONTROLLER_FORMS = f"{', '.join(BUILTINS)}, PATH.py:ClassName or package.module:ClassName"
 _FMU_HELP = (f"plant FMU (default: the native edition {DEFAULT_PLANT.as_posix()}, in a clone's "
              f"build/, else the one the package carries)")
 

@@ -1,7 +1,8 @@
 """One FMI 2.0 or 3.0 instance through fmpy, for the project's masters.
 
-May import fmpy (inside functions: ``import cosim.fmu`` does not load it) and
-the standard library; :mod:`.common` holds what both versions share,
+May import fmpy (inside functions: ``import cosim.fmu`` does not load it), the
+FMI framework's interface names (:mod:`furuta_fmi.variables`) and the standard
+library; :mod:`.common` holds what both versions share,
 :mod:`.fmi2` and :mod:`.fmi3` the instance of each.
 
 :class:`FmuInstance` extracts an FMU, instantiates it with a logger that

@@ -12,9 +12,11 @@ import sys
 import threading
 from pathlib import Path
 
+from furuta_fmi.variables import CO_SIMULATION, MODEL_EXCHANGE
+
 _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 #: The FMI interfaces by the master's name, as the standard spells them.
-INTERFACE_NAMES = {"co-simulation": "Co-Simulation", "model-exchange": "Model Exchange"}
+INTERFACE_NAMES = {CO_SIMULATION: "Co-Simulation", MODEL_EXCHANGE: "Model Exchange"}
 
 # The model descriptions of the FMUs this process has parsed, by the SHA-256
 # of the FMU file.
@@ -150,7 +152,7 @@ class _Instance:
             raise ValueError(f"unknown interface {interface!r}")
         self.interface = interface
         fmu_path, md = self._open(fmu_path, instance_name, log)
-        part = md.coSimulation if interface == "co-simulation" else md.modelExchange
+        part = md.coSimulation if interface == CO_SIMULATION else md.modelExchange
         if part is None:
             raise FmuError(f"{fmu_path} has no {INTERFACE_NAMES[interface]} interface")
         self._check_required(fmu_path, required)

@@ -6,6 +6,8 @@ import ctypes
 import itertools
 import weakref
 
+from furuta_fmi.variables import CO_SIMULATION
+
 from .common import _STATUS, FmuError, RealPort, _Instance, _text, stderr_log
 
 # fmpy formats an FMI 2.0 message (its printf-style arguments) in a native
@@ -47,20 +49,20 @@ class FmuInstance(_Instance):
     _PORT = RealPort
 
     def __init__(self, fmu_path, instance_name: str, log=stderr_log, required=(),
-                 interface: str = "co-simulation"):
+                 interface: str = CO_SIMULATION):
         from fmpy.fmi2 import FMU2Model, FMU2Slave
 
         fmu_path, md, part = self._open_interface(fmu_path, instance_name, log, interface,
                                                   required)
         self._callbacks = self._make_callbacks()
-        cls = FMU2Slave if interface == "co-simulation" else FMU2Model
+        cls = FMU2Slave if interface == CO_SIMULATION else FMU2Model
         self._instantiate(
             fmu_path,
             lambda folder: cls(guid=md.guid, unzipDirectory=folder,
                                modelIdentifier=part.modelIdentifier,
                                instanceName=instance_name),
             lambda slave: slave.instantiate(callbacks=self._callbacks, loggingOn=True))
-        if interface == "co-simulation":
+        if interface == CO_SIMULATION:
             self._do_step = self.dll.fmi2DoStep
             self._step_args = (1,)  # noSetFMUStatePriorToCurrentPoint: no rollback
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import ctypes
 
+from furuta_fmi.variables import CO_SIMULATION
+
 from .common import _STATUS, FmuError, RealPort, _Instance, stderr_log
 
 class Float64Port(RealPort):
@@ -45,19 +47,19 @@ class Fmu3Instance(_Instance):
     refuses_by_log = True
 
     def __init__(self, fmu_path, instance_name: str, log=stderr_log, required=(),
-                 interface: str = "co-simulation"):
+                 interface: str = CO_SIMULATION):
         from fmpy.fmi3 import FMU3Model, FMU3Slave
 
         fmu_path, md, part = self._open_interface(fmu_path, instance_name, log, interface,
                                                   required)
-        cls = FMU3Slave if interface == "co-simulation" else FMU3Model
+        cls = FMU3Slave if interface == CO_SIMULATION else FMU3Model
         self._logger = self._make_logger()
         self._instantiate(
             fmu_path,
             lambda folder: cls(guid=md.guid, unzipDirectory=folder,
                                modelIdentifier=part.modelIdentifier, instanceName=instance_name),
             lambda slave: slave.instantiate(loggingOn=True, logMessage=self._logger))
-        if interface == "co-simulation":
+        if interface == CO_SIMULATION:
             from fmpy.fmi3 import fmi3Boolean, fmi3Float64
 
             self._step_flags = [fmi3Boolean() for _ in range(3)]

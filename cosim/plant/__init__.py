@@ -1,6 +1,7 @@
 """Plant drivers of the master: the FMU through fmpy, or the same slave in-process.
 
-May import :mod:`cosim.fmu`, :mod:`cosim.variables`, :mod:`cosim.data`, furuta_model, the slave
+May import :mod:`cosim.fmu`, :mod:`cosim.variables`, :mod:`cosim.data`, furuta_model, the
+interface names of :mod:`furuta_fmi.variables`, the slave
 ``furuta_pendulum_slave`` (the in-process backend) and fmpy (its CVode, in
 :mod:`.model_exchange`).
 
@@ -37,12 +38,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from furuta_fmi.variables import CO_SIMULATION, MODEL_EXCHANGE
+
 from cosim import data
 from cosim.variables import PLANT
 
 from .cosimulation import FmuPlant, PythonPlant
-from .driver import (BACKENDS, INITIAL_STATE_NAMES, INTERFACES, OUTPUT_NAMES, REQUIRED_NAMES,
-                     FmuNotBuiltError, PlantDriver, PlantError, PlantSettingError)
+from .driver import (BACKENDS, INITIAL_STATE_NAMES, INTERFACES, FmuNotBuiltError, PlantDriver,
+                     PlantSettingError)
 
 #: The default plant FMU, under a build folder (:mod:`cosim.data`): the native FMI 2.0
 #: edition, which needs no Python inside and whose runs are bit-identical to those of the
@@ -68,7 +71,7 @@ def plant_fmu(fmu: str | Path | None = None) -> Path:
 
 
 def open_plant(backend: str = "fmu", fmu: str | Path | None = None,
-               instance_name: str = "plant", interface: str = "co-simulation",
+               instance_name: str = "plant", interface: str = CO_SIMULATION,
                rtol: float | None = None) -> PlantDriver:
     """A plant driver: ``"fmu"`` (the FMU at ``fmu``, default :func:`plant_fmu`) or ``"python"``.
 
@@ -89,14 +92,14 @@ def open_plant(backend: str = "fmu", fmu: str | Path | None = None,
     if interface not in INTERFACES:
         raise PlantSettingError(f"unknown interface {interface!r}; known: "
                                 f"{', '.join(INTERFACES)}")
-    if interface == "co-simulation" and rtol is not None:
+    if interface == CO_SIMULATION and rtol is not None:
         raise PlantSettingError("rtol applies to the model-exchange interface only")
     if backend == "python":
-        if interface != "co-simulation":
+        if interface != CO_SIMULATION:
             raise PlantSettingError("the model-exchange interface needs the fmu backend")
         return PythonPlant(instance_name=instance_name)
     path = plant_fmu(fmu)
-    if interface == "model-exchange":
+    if interface == MODEL_EXCHANGE:
         from .model_exchange import ModelExchangePlant  # imports fmpy's CVode: on use
 
         return ModelExchangePlant(path, instance_name=instance_name, relative_tolerance=rtol)
@@ -104,5 +107,5 @@ def open_plant(backend: str = "fmu", fmu: str | Path | None = None,
 
 
 __all__ = ["BACKENDS", "FmuNotBuiltError", "FmuPlant", "INITIAL_STATE_NAMES", "INTERFACES",
-           "DEFAULT_PLANT", "OUTPUT_NAMES", "PlantDriver", "PlantError", "PlantSettingError",
-           "PythonPlant", "REQUIRED_NAMES", "open_plant", "plant_fmu"]
+           "DEFAULT_PLANT", "PlantDriver", "PlantSettingError", "PythonPlant", "open_plant",
+           "plant_fmu"]

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from furuta_model import PendulumParameters, PendulumState
 
-from cosim.fmu import open_instance, stderr_log
+from cosim.fmu import FmuError, open_instance, stderr_log
+from cosim.variables import PLANT_OUTPUTS, REQUIRED_PLANT_NAMES, TORQUE
 
-from .driver import OUTPUT_NAMES, REQUIRED_NAMES, TORQUE, PlantDriver, PlantError
+from .driver import PlantDriver
 
 
 class FmuPlant(PlantDriver):
@@ -22,7 +23,7 @@ class FmuPlant(PlantDriver):
     """
 
     def __init__(self, fmu_path, instance_name: str = "plant", log=stderr_log):
-        self.attach(open_instance(fmu_path, instance_name, log, required=REQUIRED_NAMES))
+        self.attach(open_instance(fmu_path, instance_name, log, required=REQUIRED_PLANT_NAMES))
         self.do_step = self._bound_step()
 
     def _bound_step(self):
@@ -77,7 +78,7 @@ class PythonPlant(PlantDriver):
         self._name = instance_name
         self.reset()
         self.vr = {v.name: vr for vr, v in self._slave.vars.items()}
-        self._out_vr = [self.vr[n] for n in OUTPUT_NAMES]
+        self._out_vr = [self.vr[n] for n in PLANT_OUTPUTS]
         self._tau_vr = [self.vr[TORQUE]]
 
     @property
@@ -105,7 +106,7 @@ class PythonPlant(PlantDriver):
         s.exit_initialization_mode()
         error = self._flush_log()
         if error:
-            raise PlantError(error)
+            raise FmuError(error)
 
     def outputs(self) -> tuple[float, float, float, float]:
         return tuple(self._slave.get_real(self._out_vr))
@@ -117,7 +118,7 @@ class PythonPlant(PlantDriver):
         if s.log_queue:
             error = self._flush_log()
             if error:
-                raise PlantError(error)
+                raise FmuError(error)
         return bool(ok)
 
     def reset(self) -> None:

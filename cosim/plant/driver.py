@@ -2,26 +2,16 @@
 
 from __future__ import annotations
 
+from furuta_fmi.variables import INTERFACES
 from furuta_model import PendulumParameters, PendulumState
 
 from cosim import data
-from cosim.fmu import FmuError
-from cosim.variables import (INITIAL_STATE_NAMES, PLANT_OUTPUTS, REQUIRED_PLANT_NAMES, TORQUE,
-                             plant_start_values)
-
-#: Output variables of the plant FMU that a run logs, in state-vector order.
-OUTPUT_NAMES = PLANT_OUTPUTS
-#: Variables a plant FMU must have, whatever its FMI version and interface.
-REQUIRED_NAMES = REQUIRED_PLANT_NAMES
-
-#: The plant failed or refused a call; see :class:`cosim.fmu.FmuError`.
-PlantError = FmuError
+from cosim.variables import INITIAL_STATE_NAMES, PLANT_OUTPUTS, TORQUE, plant_start_values
 
 #: The folder ``make fmu`` builds into: beside this package, whatever the working directory.
 PROJECT_BUILD = data.PROJECT_BUILD
 
 BACKENDS = ("fmu", "python")
-INTERFACES = ("co-simulation", "model-exchange")
 
 
 class FmuNotBuiltError(FileNotFoundError):
@@ -45,7 +35,7 @@ class PlantDriver:
         self._fmu = fmu
         self.vr = fmu.vr
         # The port's own get as the instance's outputs(): one Python frame at a step.
-        self.outputs = self._outputs = fmu.port(OUTPUT_NAMES).get
+        self.outputs = self._outputs = fmu.port(PLANT_OUTPUTS).get
         self._set_tau = fmu.port([TORQUE]).set
 
     @property
@@ -72,6 +62,5 @@ class PlantDriver:
 
 
 
-__all__ = ["BACKENDS", "FmuNotBuiltError", "INITIAL_STATE_NAMES", "INTERFACES", "OUTPUT_NAMES",
-           "PROJECT_BUILD", "PlantDriver", "PlantError", "PlantSettingError", "REQUIRED_NAMES",
-           "TORQUE"]
+__all__ = ["BACKENDS", "FmuNotBuiltError", "INITIAL_STATE_NAMES", "INTERFACES", "PROJECT_BUILD",
+           "PlantDriver", "PlantSettingError", "TORQUE"]

@@ -16,12 +16,14 @@ from __future__ import annotations
 
 import math
 
+from furuta_fmi.variables import MODEL_EXCHANGE
 from furuta_model import PendulumParameters, PendulumState
 
 from cosim.fmu import (FmuError, FmuInstance, Fmu3Instance, fmi_version, model_description,
                        stderr_log)
+from cosim.variables import PLANT_OUTPUTS, REQUIRED_PLANT_NAMES
 
-from .driver import OUTPUT_NAMES, REQUIRED_NAMES, PlantDriver, PlantSettingError
+from .driver import PlantDriver, PlantSettingError
 
 #: Default relative tolerance of CVode: far below the RK4's truncation error.
 DEFAULT_RTOL = 1e-10
@@ -77,8 +79,8 @@ class ModelExchangePlant(PlantDriver):
         self.fmi3 = fmi_version(fmu_path).startswith("3.")
         self.relative_tolerance = relative_tolerance
         instance = Fmu3Instance if self.fmi3 else FmuInstance
-        self.attach(instance(fmu_path, instance_name, log, interface="model-exchange",
-                             required=REQUIRED_NAMES))
+        self.attach(instance(fmu_path, instance_name, log, interface=MODEL_EXCHANGE,
+                             required=REQUIRED_PLANT_NAMES))
         self._solver = None
         self._derivatives_call = ("fmi3GetContinuousStateDerivatives" if self.fmi3
                                   else "fmi2GetDerivatives")
@@ -98,7 +100,7 @@ class ModelExchangePlant(PlantDriver):
             m.newDiscreteStates()
         m.enterContinuousTimeMode()
         self._solver = CVodeSolver(
-            nx=len(OUTPUT_NAMES), nz=0, get_x=m.getContinuousStates,
+            nx=len(PLANT_OUTPUTS), nz=0, get_x=m.getContinuousStates,
             set_x=m.setContinuousStates,
             get_dx=m.getContinuousStateDerivatives if self.fmi3 else m.getDerivatives,
             get_z=m.getEventIndicators, get_nominals=m.getNominalsOfContinuousStates,

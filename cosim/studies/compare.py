@@ -26,10 +26,11 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers import LQR, Variant
+
 from cosim import registry
 from cosim.api import simulate
 from cosim.config import Scenario, ScenarioError, with_controller
-from cosim.loop import make_controller
 from cosim.results import check_writable, save_figure, write_csv
 from cosim.variables import PLANT_OUTPUTS, TORQUE
 
@@ -40,7 +41,7 @@ PLOT_NAME = "compare.png"
 
 def actual_disturbance(scenario: Scenario, frame) -> np.ndarray:
     """The disturbance d of s at each logged row [rad/s] (NaN where no torque)."""
-    controller = make_controller(scenario)
+    controller = registry.build_controller(scenario)
     values = frame[[*PLANT_OUTPUTS, TORQUE]].to_numpy()
     out = np.full(len(values), np.nan)
     for i, (*x, tau) in enumerate(values):
@@ -74,18 +75,16 @@ def format_table(metrics: dict) -> str:
     return "\n".join(lines)
 
 
-_STYLES = {"smc-sgn": ("tab:gray", "SMC (sgn)"),
-           "smc-sat": ("tab:blue", "SMC (sat)"),
-           "smc-ann": ("tab:red", "SMC+ANN"),
-           registry.LQR: ("tab:green", "LQR")}
+_COLORS = {Variant.SMC_SGN.value: "tab:gray", Variant.SMC_SAT.value: "tab:blue",
+           Variant.SMC_ANN.value: "tab:red", LQR: "tab:green"}
 _OTHER_COLORS = ("tab:purple", "tab:orange", "tab:brown", "tab:olive", "tab:cyan")
 
 
 def _styles(names) -> dict:
-    """Colour and label of each controller: the built-ins' own, then the plug-ins'."""
+    """Colour and title of each controller: the built-ins' colours, then the others'."""
     out, others = {}, iter(_OTHER_COLORS * len(names))
     for name in names:
-        out[name] = _STYLES.get(name) or (next(others), registry.label(name))
+        out[name] = (_COLORS.get(name) or next(others), registry.title(name))
     return out
 
 

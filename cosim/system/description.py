@@ -99,13 +99,13 @@ def closed_loop_system(scenario: Scenario) -> SystemDescription:
         If the scenario's controller is not an SMC variant: the controller FMU
         implements those only.
     """
-    if not is_smc(scenario.controller_name):
+    if not is_smc(scenario.controller):
         raise SystemFileError(f"the controller FMU implements the SMC variants only, not "
-                              f"{scenario.controller_name}")
+                              f"{scenario.controller}")
     plant = Component("plant", PLANT_FMU, _finite_values(
         plant_start_values(scenario.plant, scenario.initial_state)))
     controller = Component("controller", CONTROLLER_FMU, _finite_values(
-        controller_parameter_values(scenario.controller_name, scenario.params,
+        controller_parameter_values(scenario.controller, scenario.params,
                                     scenario.theta1_ref, scenario.step,
                                     scenario.controller_model()), CONTROLLER))
     inputs = set(CONTROLLER.inputs)

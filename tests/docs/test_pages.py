@@ -187,14 +187,14 @@ def _csv_header(path: Path) -> list[str]:
 
 
 def test_the_csv_table_is_the_header_of_a_run_of_each_built_in_controller(plant_fmu, tmp_path):
-    from cosim.registry import BUILTIN_NAMES
+    from cosim.registry import BUILTINS
 
     headers = _header_table()
     columns = _column_table()
-    assert sorted(headers) == sorted(BUILTIN_NAMES)
+    assert sorted(headers) == sorted(BUILTINS)
     measured = [c for c, (_, owners) in columns.items() if "sensor" in owners]
     assert measured == ["theta1_meas", "theta2_meas"]
-    for name in BUILTIN_NAMES:
+    for name in BUILTINS:
         out = tmp_path / f"{name}.csv"
         # 0.05 s: five steps, enough for a header and rows; exact angles (no sensor flag)
         p = cosim("run", "--controller", name, "--t-end", "0.05", "--fmu", plant_fmu,

@@ -5,7 +5,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from controllers import LQR
 from furuta_model import paper
+
+from cosim import registry
 
 from ..sweep import SweepSpecError
 
@@ -23,10 +26,11 @@ DEMO_LAMBDA_U = f"lambda_u = {paper.DEMO_GAINS['lambda_u']:g}"
 MODEL_ERROR = f"{paper.MODEL_ERROR * 100:+.0f} %"
 #: The two gain sets of the report: preset name -> label.
 GAIN_SETS = {"paper": f"published gains ({PAPER_LAMBDA_U})", "demo": f"demo gains ({DEMO_LAMBDA_U})"}
-#: Controllers in the order of the tables, with their labels.
-LABELS = {"smc-sgn": "SMC (sgn)", "smc-sat": "SMC (sat)", "smc-ann": "SMC+ANN"}
-#: The LQR baseline: its name and label; its basin is run beside the SMC variants'.
-LQR, LQR_LABEL = "lqr", "LQR"
+#: The SMC variants in the order of the tables, with their titles (:data:`cosim.registry.BUILTINS`).
+LABELS = {name: registry.title(name) for name in registry.SMC_NAMES}
+#: The LQR baseline's title (its name is :data:`controllers.LQR`); its basin is run beside
+#: the SMC variants'.
+LQR_LABEL = registry.title(LQR)
 #: Preset of the LQR basin sweep: the LQR does not use the sliding-surface gains, so
 #: the two gain sets give it the same runs; it is run once, with the demo preset.
 LQR_PRESET = "demo"

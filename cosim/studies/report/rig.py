@@ -27,16 +27,21 @@ import math
 
 import numpy as np
 
+from furuta_model import paper
+
+from cosim.config import SWINGUP_PRESET
+
 from ..sweep import ERROR_BOUND, GridAxis, SweepSpec
 from .config import LABELS, LQR, LQR_LABEL, ReportConfig
 
-#: The rig's settings, the swing-up preset's (:mod:`cosim.swingup`).
-RIG_TAU_MAX, RIG_COUNTS, RIG_RATE_FILTER = 0.3, 2048, 0.007
-RIG_FC1, RIG_FC2 = 0.005, 0.0002
+#: The rig's settings, read from the swing-up preset (:data:`cosim.config.SWINGUP_PRESET`).
+_RIG_PLANT = SWINGUP_PRESET["plant"]
+RIG_TAU_MAX, RIG_FC1, RIG_FC2 = _RIG_PLANT.tau_max, _RIG_PLANT.fc1, _RIG_PLANT.fc2
+RIG_COUNTS, RIG_RATE_FILTER = SWINGUP_PRESET["encoder_counts"], SWINGUP_PRESET["rate_filter"]
 #: Encoder counts of the quantisation sweep (0: exact angles).
 COUNT_LEVELS = (0, 8192, 2048, 512)
 #: The paper's error as the Monte Carlo bound of rig_mc [1].
-RIG_BOUND = 0.15
+RIG_BOUND = paper.MODEL_ERROR
 #: A quarter of the report's Monte Carlo samples: four conditions instead of six bounds.
 _SAMPLE_SHARE = 4
 

@@ -25,7 +25,7 @@ from cosim import interrupts, registry
 from cosim.config import Scenario
 from cosim.loop import run_closed_loop
 from cosim.master import RunResult
-from cosim.plant import PlantError
+from cosim.fmu import FmuError
 from cosim.registry import ControllerFailure, ControllerSpecError
 
 from ..metrics import THETA2_BAND, compute_metrics
@@ -83,26 +83,34 @@ def stabilized(result: RunResult, window: float = STABILIZED_WINDOW,
     return bool(np.all(np.abs(theta2[last]) < band))
 
 
-def run_outcome(scenario: Scenario, plant) -> dict:
-    """Run ``scenario`` on a (reused) plant driver and return its outcome columns.
-
-    The plant is reset first (``fmi2Reset``), so any driver that has served
-    earlier runs, or none, gives the result of a fresh instance.
-    """
-    plant.reset()
-    result = run_closed_loop(scenario, plant)
-    wrap = registry.full_circle(scenario.controller_name)
+def sweep_outcome(scenario: Scenario, result: RunResult) -> dict:
+    """The sweep's outcome columns (:data:`~cosim.studies.sweep.spec.OUTCOME_COLUMNS`) of a run."""
+    wrap = registry.full_circle(scenario.controller)
     metrics = compute_metrics(result.columns(), scenario.theta1_ref, result.diverged, wrap)
     return {"stabilized": stabilized(result, wrap=wrap), "diverged_at": result.diverged_at, **metrics}
 
 
-def run_batch(batch: list, fmu: bytes, digest: str) -> list:
+def run_outcome(scenario: Scenario, plant, score=sweep_outcome) -> dict:
+    """Run ``scenario`` on a (reused) plant driver and return ``score(scenario, result)``.
+
+    The plant is reset first (``fmi2Reset``), so any driver that has served
+    earlier runs, or none, gives the result of a fresh instance.  ``score``:
+    the sweep's outcome columns by default, or a study's own (a module-level
+    function, so that it travels to Dask workers by name).
+    """
+    plant.reset()
+    return score(scenario, run_closed_loop(scenario, plant))
+
+
+def run_batch(batch: list, fmu: bytes, digest: str, score=sweep_outcome) -> list:
     """Run ``[(index, scenario), ...]`` on this thread's FMU instance (the Dask task).
+
+    ``score`` makes each run's outcome (:func:`run_outcome`).
 
     Returns
     -------
     list of (index, outcome dict or None, error message)
-        A run the plant failed (:class:`cosim.plant.PlantError`) has no outcome
+        A run the plant failed (:class:`cosim.fmu.FmuError`) has no outcome
         and a message; the instance is then replaced for the next run.  So has
         a run whose controller refused its settings or failed (a plug-in's
         exception).
@@ -111,8 +119,8 @@ def run_batch(batch: list, fmu: bytes, digest: str) -> list:
     for index, scenario in batch:
         try:
             with plant_in_use(digest, fmu) as plant:
-                out.append((index, run_outcome(scenario, plant), ""))
-        except PlantError as exc:
+                out.append((index, run_outcome(scenario, plant, score), ""))
+        except FmuError as exc:
             _drop_plant(digest)
             out.append((index, None, str(exc)))
         except (ControllerFailure, ControllerSpecError) as exc:
@@ -141,8 +149,8 @@ def _ctrl_c_held():
 
     The FMU's slave runs in this interpreter: a KeyboardInterrupt raised while
     its Python code runs is an exception inside the slave, which pythonfmu 0.7
-    answers with fmi2Fatal and a crash of this process (README, "Why no
-    fmi2Error"; seen: exit by SIGSEGV instead of 130).  Only the main thread
+    answers with fmi2Fatal and a crash of this process (``docs/dev/pythonfmu.md``,
+    defect 1; seen: exit by SIGSEGV instead of 130).  Only the main thread
     receives signals, so elsewhere nothing is held.
     """
     return interrupts.deferred()
@@ -158,13 +166,13 @@ class InlineExecutor:
     workers = 0
     description = "in this process"
 
-    def run(self, batches: list, fmu_bytes: bytes):
-        """Yield ``(batch, results, "")`` per batch, in order."""
+    def run(self, batches: list, fmu_bytes: bytes, score=sweep_outcome):
+        """Yield ``(batch, results, "")`` per batch, in order (``score``: :func:`run_batch`)."""
         digest = fmu_digest(fmu_bytes)
         try:
             for batch in batches:
                 with _ctrl_c_held() as interrupted:
-                    results = run_batch(batch, fmu_bytes, digest)
+                    results = run_batch(batch, fmu_bytes, digest, score)
                 yield batch, results, ""
                 if interrupted:
                     interrupts.raise_signal(interrupted[-1])
@@ -241,8 +249,8 @@ class DaskExecutor:
                             else "on a Dask LocalCluster") \
             + f", {len(info)} workers, {self.workers} threads"
 
-    def run(self, batches: list, fmu_bytes: bytes):
-        """Yield ``(batch, results, error)`` per batch as they complete.
+    def run(self, batches: list, fmu_bytes: bytes, score=sweep_outcome):
+        """Yield ``(batch, results, error)`` per batch as they complete (``score``: :func:`run_batch`).
 
         A batch whose workers were lost too often (Dask's KilledWorker) has
         ``results`` None and a message.  Unfinished tasks are cancelled when
@@ -258,7 +266,7 @@ class DaskExecutor:
         # them once, and if every copy is lost with its workers the scheduler
         # recomputes them from the task itself.
         fmu = client.submit(_fmu_payload, fmu_bytes, pure=False)
-        futures = client.map(run_batch, batches, fmu=fmu, digest=digest, pure=False)
+        futures = client.map(run_batch, batches, fmu=fmu, digest=digest, score=score, pure=False)
         batch_of = {f.key: b for f, b in zip(futures, batches)}
         # This process runs no FMU (the workers do): Ctrl-C stops it at once.
         try:
@@ -306,7 +314,8 @@ def open_executor(workers: int | None = None, scheduler: str | None = None):
     return DaskExecutor(workers=workers, scheduler=scheduler)
 
 
-def _batches(runs: list[PlannedRun], workers: int) -> list[list]:
+def batches(runs: list[PlannedRun], workers: int) -> list[list]:
+    """The runs as tasks of ``[(index, scenario), ...]``, about 0.25 s of work each."""
     if not runs:
         return []
     n_steps = max(r.scenario.n_steps for r in runs)

@@ -11,10 +11,10 @@ from controllers import ControllerGains, gain_names
 from furuta_model import UNCERTAIN_PARAMETERS, parameter_names
 
 from cosim import registry
-from cosim.config import (INITIAL_STATE_KEYS, SENSOR_KEYS, Scenario, ScenarioError,
-                          make_scenario, with_controller)
+from cosim.config import SENSOR_KEYS, Scenario, ScenarioError, make_scenario, with_controller
+from cosim.variables import INITIAL_STATE_NAMES
 
-from .spec import (_SCENARIO_SETTINGS, _STATE_SETTINGS, ERROR_BOUND, MODEL_ERROR_PREFIX,
+from .spec import (_SCENARIO_SETTINGS, ERROR_BOUND, MODEL_ERROR_PREFIX,
                    PLANT_PREFIX, SweepSpec, SweepSpecError)
 
 
@@ -32,13 +32,14 @@ def monte_carlo_draws(spec: SweepSpec) -> np.ndarray:
 
     Column order :data:`furuta_model.UNCERTAIN_PARAMETERS`.  Drawn at once
     from ``default_rng(seed)`` in run order: uniform in [-1, 1) scaled by the
-    point's bound E, i.e. uniform in [-E, E).  Empty without Monte Carlo.
+    point's bound E, i.e. uniform in [-E, E).  With ``spec.common_draws`` the
+    first point's unit draws serve every point.  Empty without Monte Carlo.
     """
     if not spec.monte_carlo:
         return np.zeros((spec.n_points, 0, len(UNCERTAIN_PARAMETERS)))
     rng = np.random.default_rng(spec.seed)
-    unit = rng.uniform(-1.0, 1.0, size=(spec.n_points, spec.monte_carlo,
-                                        len(UNCERTAIN_PARAMETERS)))
+    points = 1 if spec.common_draws else spec.n_points
+    unit = rng.uniform(-1.0, 1.0, size=(points, spec.monte_carlo, len(UNCERTAIN_PARAMETERS)))
     return unit * _bounds(spec)[:, None, None]
 
 
@@ -59,11 +60,11 @@ def scenario_values(scenario: Scenario, gains: ControllerGains) -> dict:
     gains at this grid point (a controller without them does not use them);
     a controller other than the SMC variants adds its parameters, resolved.
     """
-    values = {"controller": scenario.controller_name}
+    values = {"controller": scenario.controller}
     errors = dict(scenario.model_errors)
-    initial = dict(zip(INITIAL_STATE_KEYS, scenario.initial_state))
+    initial = dict(zip(INITIAL_STATE_NAMES, scenario.initial_state))
     for key in _SCENARIO_SETTINGS:
-        if key in _STATE_SETTINGS:
+        if key in INITIAL_STATE_NAMES:
             values[key] = initial[key]
         elif key in gain_names():
             values[key] = getattr(gains, key)
@@ -75,8 +76,8 @@ def scenario_values(scenario: Scenario, gains: ControllerGains) -> dict:
         values[PLANT_PREFIX + name] = getattr(scenario.plant, name)
     for name in UNCERTAIN_PARAMETERS:
         values[MODEL_ERROR_PREFIX + name] = float(errors.get(name, scenario.param_error))
-    if not registry.is_smc(scenario.controller_name):
-        for info in registry.parameters(scenario.controller_name):
+    if not registry.is_smc(scenario.controller):
+        for info in registry.parameters(scenario.controller):
             values[info.name] = getattr(scenario.params, info.name)
     return values
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from cosim.results import check_writable
 
-from .execute import _batches
+from .execute import batches
 from .plan import plan_runs
 from .progress import Progress
 from .spec import SweepSpec, SweepSpecError
@@ -102,7 +102,7 @@ def run_sweep(spec: SweepSpec, out: Path, fmu: Path, executor, *, resume: bool =
     fmu_bytes = fmu.read_bytes()
     by_index = {r.index: r for r in todo}
     t0 = time.perf_counter()
-    results = executor.run(_batches(todo, executor.workers), fmu_bytes) if todo else iter(())
+    results = executor.run(batches(todo, executor.workers), fmu_bytes) if todo else iter(())
     bar = Progress(len(todo), label, enabled=progress)
     try:
         with open(out, "a", newline="", encoding="utf-8") as f:

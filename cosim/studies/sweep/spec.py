@@ -38,7 +38,9 @@ adds N *samples* per grid point: sample k draws, independently, a relative
 error in [-E, E] for each of m2 l1 l2 I1 I2 of the controller's model
 (:attr:`cosim.config.Scenario.model_errors`; they replace ``param_error``).
 All draws are made up front from ``numpy.random.default_rng(seed)``, in run
-order, so they do not depend on how the runs are distributed.
+order, so they do not depend on how the runs are distributed.  With
+``common_draws`` every grid point takes the first one's draws (scaled by its
+own E): the points are compared on the same models, as the controllers are.
 
 Run order
 ---------
@@ -59,7 +61,8 @@ from controllers import Variant
 from furuta_model import UNCERTAIN_PARAMETERS, paper, parameter_names
 
 from cosim import registry
-from cosim.config import INITIAL_STATE_KEYS, PRESETS, SCENARIO_KEYS, SENSOR_KEYS
+from cosim.config import PRESETS, SCENARIO_KEYS, SENSOR_KEYS
+from cosim.variables import INITIAL_STATE_NAMES
 
 
 class SweepSpecError(ValueError):
@@ -81,7 +84,6 @@ OUTCOME_COLUMNS = ("stabilized", "diverged_at", "settling_theta1", "settling_the
                    "iae_theta1", "iae_theta2", "int_tau2", "tv_tau", "final_theta1")
 
 _SCENARIO_SETTINGS = tuple(k for k in SCENARIO_KEYS if k != "controller")
-_STATE_SETTINGS = INITIAL_STATE_KEYS
 _SENSOR_SETTINGS = tuple(SENSOR_KEYS)
 _PLANT_AXES = tuple(PLANT_PREFIX + n for n in parameter_names())
 _MODEL_ERROR_AXES = tuple(MODEL_ERROR_PREFIX + n for n in UNCERTAIN_PARAMETERS)
@@ -211,6 +213,8 @@ class SweepSpec:
         ``param_error_max`` is an axis.
     seed : int
         Seed of ``numpy.random.default_rng`` for the draws.
+    common_draws : bool
+        Every grid point takes the first point's draws (module docstring).
     t_end : float or None
         Final time of every run [s] (None: the preset's).
 
@@ -227,6 +231,7 @@ class SweepSpec:
     param_error_max: float = DEFAULT_ERROR_BOUND
     seed: int = 0
     t_end: float | None = None
+    common_draws: bool = False
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
@@ -239,6 +244,8 @@ class SweepSpec:
                                  f"got {self.monte_carlo!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise SweepSpecError(f"--seed must be a whole number >= 0, got {self.seed!r}")
+        if self.common_draws and not self.monte_carlo:
+            raise SweepSpecError("common draws need Monte Carlo (monte_carlo > 0)")
         names = [a.name for a in self.axes]
         for name in names:
             if names.count(name) > 1:
@@ -339,7 +346,7 @@ def _own_parameters(controller: str) -> tuple[str, ...]:
 
 def build_spec(grid=(), controllers=None, controller_params=None, *, preset: str = "demo",
                monte_carlo: int = 0, param_error_max: float | None = None, seed: int = 0,
-               t_end: float | None = None) -> SweepSpec:
+               t_end: float | None = None, common_draws: bool = False) -> SweepSpec:
     """The :class:`SweepSpec` of ``python -m cosim sweep``'s flags (and of :func:`cosim.sweep`).
 
     Parameters
@@ -352,8 +359,9 @@ def build_spec(grid=(), controllers=None, controller_params=None, *, preset: str
     controller_params : dict, optional
         Controller parameters fixed for the whole sweep (``--controller-param``):
         one-value axes.
-    preset, monte_carlo, param_error_max, seed, t_end
-        As the flags of the same names (``param_error_max`` needs Monte Carlo).
+    preset, monte_carlo, param_error_max, seed, t_end, common_draws
+        As the flags of the same names (``param_error_max`` needs Monte Carlo) and
+        :class:`SweepSpec`'s ``common_draws``.
 
     Raises
     ------
@@ -389,4 +397,4 @@ def build_spec(grid=(), controllers=None, controller_params=None, *, preset: str
                      monte_carlo=monte_carlo,
                      param_error_max=(DEFAULT_ERROR_BOUND if param_error_max is None
                                       else param_error_max),
-                     seed=seed, t_end=t_end)
+                     seed=seed, t_end=t_end, common_draws=common_draws)

@@ -16,11 +16,12 @@ sum_k (x_k - x_ref)^T Q (x_k - x_ref) + R u_k^2 for the linear model
 * K = (R + B_d^T P B_d)^-1 B_d^T P A_d with P from
   ``scipy.linalg.solve_discrete_are``.
 
-It lives in the master, not in :mod:`controllers`: the design needs numpy and
-scipy, and ``controllers`` goes into the controller FMU, which may carry only
-the standard library.  numpy and scipy are imported inside the design, so
-importing this module (and ``python -m cosim run`` of another controller)
-does not load them.  The control law itself is plain Python.
+The design needs numpy and scipy, which :mod:`controllers` (packaged into the
+controller FMU, standard library only) may not import at its top: they are
+imported inside the design functions (:func:`discretise_zoh`,
+:func:`design_gain`), so importing this module (the FMU build, ``python -m
+cosim run`` of another controller) does not load them.  The control law
+itself is plain Python.
 """
 
 from __future__ import annotations
@@ -28,8 +29,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields, replace
 
-from controllers import Control
 from furuta_model import PendulumParameters, dynamics
+
+from .protocol import Control
+
+#: The LQR's name (``--controller lqr``, a swing-up's ``catch``).
+LQR = "lqr"
 
 #: Relative step of the central differences of the linearisation [1]: its
 #: truncation error ~1e-12 and its rounding ~1e-10 relative.
