@@ -33,7 +33,7 @@ import math
 from enum import Enum
 from typing import NamedTuple
 
-from furuta_model import PendulumParameters, accelerations
+from furuta_model import PendulumParameters, accelerations, paper
 
 from . import law, rbf
 from .gains import ControllerError, ControllerGains, gain_info, gain_names
@@ -92,7 +92,7 @@ class SlidingModeController:
     variant : Variant or str
         ``"smc-sgn"``, ``"smc-sat"`` or ``"smc-ann"``.
     dt : float
-        Sampling period [s]; the RBF adaptation is integrated with it.
+        Sampling period [s] (default the paper's step); the RBF adaptation is integrated with it.
     theta1_ref : float
         Constant base set-point [rad].
 
@@ -108,7 +108,7 @@ class SlidingModeController:
                Column("kappa", "rad/s", "switching gain kappa = zeta + delta + |d_hat|"))
 
     def __init__(self, model: PendulumParameters, gains: ControllerGains = ControllerGains(),
-                 variant: Variant | str = Variant.SMC_ANN, dt: float = 0.01,
+                 variant: Variant | str = Variant.SMC_ANN, dt: float = paper.STEP,
                  theta1_ref: float = 0.0):
         try:
             self.variant = Variant(variant)

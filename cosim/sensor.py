@@ -65,6 +65,7 @@ import random
 from dataclasses import dataclass, field, fields
 
 from controllers.protocol import Column
+from furuta_model import paper
 
 
 #: The CSV columns of a run with a sensor model, after the controller's: the measured angles.
@@ -158,7 +159,7 @@ class Sensor:
         If ``step`` is not finite and > 0.
     """
 
-    def __init__(self, params: SensorParameters = SensorParameters(), step: float = 0.01):
+    def __init__(self, params: SensorParameters = SensorParameters(), step: float = paper.STEP):
         if isinstance(step, bool) or not isinstance(step, (int, float)) \
                 or not (math.isfinite(step) and step > 0.0):
             raise SensorError(f"sensor step must be finite and > 0 [s], got {step!r}")

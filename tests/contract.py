@@ -1,4 +1,5 @@
-"""The result files' columns as the README documents them: the tests' own copy of the contract.
+"""The result files' columns as the docs document them (``docs/usage/results.md``): the tests'
+own copy of the contract.
 
 Written out here, not imported from the project, so that a change of the
 project's columns fails the tests that read a CSV.

@@ -441,3 +441,28 @@ def test_the_gain_field_helper_files_each_argument_under_its_key():
     assert dict(f.metadata) == {"description": "a weight", "unit": "1/s", "rule": "positive"}
     assert all(set(f.metadata) == {"description", "unit", "rule"}
                for f in fields(ControllerGains))
+
+
+def test_the_controller_fmu_and_the_master_build_one_controller_model():
+    """The controller's model rule is written once (furuta_model.controller_model): the
+    controller FMU's model, from the ``*_hat`` parameters the master gives it, is the
+    master's own (model_estimate), torque limit and friction scale included.  Oracle:
+    the rule stated here (m2 l1 l2 I1 I2 scaled, g, tau_max, omega_c kept, the damping
+    and the Coulomb friction zero) on a plant where each of them differs from its default."""
+    from types import SimpleNamespace
+
+    from furuta_fmus.SmcAnnController import TABLE, parameter_values
+    from furuta_fmus.SmcAnnController.model import ControllerModel
+
+    plant = PendulumParameters(c1=0.01, c2=0.002, g=9.8, tau_max=0.3, fc1=0.005, fc2=0.0002,
+                               omega_c=0.02)
+    model = plant.model_estimate(0.15)
+    expected = {"m2": plant.m2 * 1.15, "l1": plant.l1 * 1.15, "l2": plant.l2 * 1.15,
+                "I1": plant.I1 * 1.15, "I2": plant.I2 * 1.15, "g": 9.8, "tau_max": 0.3,
+                "omega_c": 0.02, "c1": 0.0, "c2": 0.0, "fc1": 0.0, "fc2": 0.0}
+    assert {n: getattr(model, n) for n in expected} == expected
+    values = parameter_values(Variant.SMC_ANN, ControllerGains(), 0.0, 0.01, model)
+    assert set(values) == set(TABLE.parameters)
+    fmu = SimpleNamespace(**values)
+    assert ControllerModel.build_model(fmu) == ""
+    assert fmu._controller.model == model

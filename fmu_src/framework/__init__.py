@@ -19,7 +19,7 @@ module                     what it holds
 
 The model folders hold what differs between models (the table, what a step
 does); the adapters apply the rules that do not, once for every model.  The C
-framework of the native edition (``c/``) follows the same tables.
+framework of the native edition (``native/``) follows the same tables.
 """
 
 #: The generating project, as every FMU names it (``author``, ``license``).

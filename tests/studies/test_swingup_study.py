@@ -107,3 +107,45 @@ def test_a_full_circle_run_is_stabilised_on_theta2_wrapped():
     assert stabilized(result, wrap=True) and not stabilized(result, wrap=False)
     off = RunResult([(t, a, b + 0.1, c, d, u) for t, a, b, c, d, u in rows])
     assert not stabilized(off, wrap=True)
+
+
+def test_the_study_is_a_sweep_with_the_same_draws_from_every_angle():
+    """The study's spec: the angles as the grid, the draws common to every grid point
+    (the first point's, recomputed here from default_rng), run order angle x draw."""
+    spec = swingup_study.study_spec(DRAWS, SEED)
+    assert spec.common_draws and spec.preset == "swingup" and spec.controllers == ("swingup",)
+    runs = plan_runs(spec)
+    draws = np.random.default_rng(SEED).uniform(-1.0, 1.0, size=(1, DRAWS, 5))[0] * 0.15
+    assert [r.scenario.initial_state.theta2 for r in runs] == \
+        [a for a in swingup_study.INITIAL_ANGLES for _ in range(DRAWS)]
+    for k, run in enumerate(runs):
+        assert_allclose([v for _, v in run.scenario.model_errors], draws[k % DRAWS], rtol=0, atol=0)
+    # without common draws each grid point draws its own
+    own = plan_runs(replace(spec, common_draws=False))
+    assert own[DRAWS].scenario.model_errors != runs[DRAWS].scenario.model_errors
+
+
+def test_common_draws_need_monte_carlo():
+    from cosim.studies.sweep import SweepSpecError
+
+    with pytest.raises(SweepSpecError, match="common draws need Monte Carlo"):
+        build_spec(["theta2_0=0.1,0.2"], ["smc-ann"], common_draws=True)
+
+
+def test_a_failed_run_is_exit_status_1_and_no_file(plant_fmu, tmp_path, capsys):
+    """The controller FMU given as the plant: every run fails (the plant lacks the
+    variables), the study says which in one line and writes nothing."""
+    out = tmp_path / "s.csv"
+    controller_fmu = plant_fmu.parent / "SmcAnnController.fmu"
+    assert swingup_study.main(["--draws", "1", "--fmu", str(controller_fmu),
+                               "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("error: run 0 failed:") and "lacks" in err
+    assert not out.exists()
+
+
+@pytest.mark.slow
+def test_on_dask_the_study_gives_the_same_rows(plant_fmu):
+    # assert_equal: a run that never caught has a NaN catch time in both
+    np.testing.assert_equal(swingup_study.study(1, SEED, plant_fmu, workers=2),
+                            swingup_study.study(1, SEED, plant_fmu, workers=0))

@@ -10,15 +10,16 @@ from .dynamics import (accelerations, applied_torque, dynamics, energy, equation
                        generalized_forces, mass_matrix, solve_mass)
 from . import paper
 from .integrator import MAX_SUBSTEP, advance, rk4_step, substep_count
-from .parameters import (INPUT_INFO, RANGES, STATE_INFO, UNCERTAIN_PARAMETERS, ParameterError,
-                         PendulumParameters, PendulumState, Range, check_state,
+from .parameters import (INPUT_INFO, RANGES, STATE_INFO, UNCERTAIN_PARAMETERS,
+                         UNMODELLED_PARAMETERS, ParameterError, PendulumParameters, PendulumState,
+                         Range, check_state, controller_model, model_parameter_names,
                          parameter_info, parameter_names)
 
 __all__ = [
     "accelerations", "applied_torque", "dynamics", "energy", "equations_of_motion",
     "generalized_forces", "mass_matrix",
     "solve_mass", "MAX_SUBSTEP", "advance", "rk4_step", "substep_count",
-    "INPUT_INFO", "RANGES", "STATE_INFO", "UNCERTAIN_PARAMETERS", "ParameterError",
-    "PendulumParameters", "PendulumState", "Range", "check_state", "paper", "parameter_info",
-    "parameter_names",
+    "INPUT_INFO", "RANGES", "STATE_INFO", "UNCERTAIN_PARAMETERS", "UNMODELLED_PARAMETERS",
+    "ParameterError", "PendulumParameters", "PendulumState", "Range", "check_state",
+    "controller_model", "model_parameter_names", "paper", "parameter_info", "parameter_names",
 ]

@@ -143,12 +143,12 @@ class PendulumParameters:
         """The controller's model of this plant (paper: "15 % error in all parameters").
 
         Each of m2, l1, l2, I1 and I2 is multiplied by ``1 + relative_error``,
-        or by ``1 + errors[name]`` where a per-parameter error is given; g is
-        known exactly; the damping c1, c2 is set to zero because it is the
-        unmodelled dynamics that the neural compensator has to learn, and so
-        is the Coulomb friction fc1, fc2 (unmodelled in the same way).  The
-        torque limit tau_max and the friction's rate scale omega_c are kept:
-        the controller knows its actuator.
+        or by ``1 + errors[name]`` where a per-parameter error is given; the
+        other parameters of the model (:func:`model_parameter_names`: g, known
+        exactly, and the torque limit tau_max and the friction's rate scale
+        omega_c: the controller knows its actuator) are kept; the rest is
+        :func:`controller_model`'s rule (the damping and the Coulomb friction
+        are zero).
         """
         unknown = sorted(set(errors) - set(UNCERTAIN_PARAMETERS))
         if unknown:
@@ -163,11 +163,41 @@ class PendulumParameters:
                 raise ParameterError(
                     f"model error of {name} must be finite and > -1, got {e!r}")
             factors[name] = getattr(self, name) * (1.0 + e)
-        return replace(self, c1=0.0, c2=0.0, fc1=0.0, fc2=0.0, **factors)
+        return controller_model(**{n: factors.get(n, getattr(self, n))
+                                   for n in model_parameter_names()})
 
 
 #: Parameters the controller's model scales by (1 + param_error).
 UNCERTAIN_PARAMETERS = ("m2", "l1", "l2", "I1", "I2")
+#: The plant parameters the controller's model leaves out, zero in it: the damping c1,
+#: c2 and the Coulomb friction fc1, fc2, the unmodelled dynamics that the neural
+#: compensator has to learn.
+UNMODELLED_PARAMETERS = ("c1", "c2", "fc1", "fc2")
+
+
+def model_parameter_names() -> tuple[str, ...]:
+    """The parameters of the controller's model, in field order: all but the unmodelled."""
+    return tuple(n for n in parameter_names() if n not in UNMODELLED_PARAMETERS)
+
+
+def controller_model(**values: float) -> "PendulumParameters":
+    """The controller's model with ``values`` of its parameters (:func:`model_parameter_names`).
+
+    The one rule of the controller's model, which :meth:`PendulumParameters.model_estimate`
+    (the Python master) and the controller FMU (its ``*_hat`` parameters) both follow: the
+    parameters of :data:`UNMODELLED_PARAMETERS` are zero; a parameter not given keeps
+    its default.
+
+    Raises
+    ------
+    ParameterError
+        On a name that is not one of the model's parameters, or an invalid value.
+    """
+    unknown = sorted(set(values) - set(model_parameter_names()))
+    if unknown:
+        raise ParameterError(f"{unknown[0]!r} is not a parameter of the controller's model; "
+                             f"its parameters: {', '.join(model_parameter_names())}")
+    return PendulumParameters(**values, **dict.fromkeys(UNMODELLED_PARAMETERS, 0.0))
 
 
 def parameter_names() -> tuple[str, ...]:

@@ -3,6 +3,6 @@
 May import the standard library, :mod:`furuta_fmi`, :mod:`furuta_model` and :mod:`controllers`.
 """
 
-from .variables import MODEL_PARAMETERS, MODEL_ZEROS, TABLE, parameter_values
+from .variables import MODEL_PARAMETERS, TABLE, parameter_values
 
-__all__ = ["MODEL_PARAMETERS", "MODEL_ZEROS", "TABLE", "parameter_values"]
+__all__ = ["MODEL_PARAMETERS", "TABLE", "parameter_values"]

@@ -24,9 +24,9 @@ import math
 from controllers import (ControlOutput, ControllerError, ControllerGains, SingularControlError,
                          SlidingModeController, Variant, gain_names, law)
 from furuta_fmi.lifecycle import time_problem
-from furuta_model import ParameterError, PendulumParameters, PendulumState
+from furuta_model import ParameterError, PendulumState, controller_model
 
-from .variables import MODEL_PARAMETERS, MODEL_ZEROS, TABLE
+from .variables import MODEL_PARAMETERS, TABLE
 
 #: Step sizes within this relative tolerance of sample_period are accepted:
 #: masters that keep time in integer nanoseconds hand over steps a few ulp off.
@@ -78,9 +78,7 @@ class ControllerModel:
     def build_model(self) -> str:
         """Make the controller from the parameters; return why not ("" on success)."""
         try:
-            model = PendulumParameters().with_values(
-                **dict.fromkeys(MODEL_ZEROS, 0.0),
-                **{n: getattr(self, v) for n, v in MODEL_PARAMETERS.items()})
+            model = controller_model(**{n: getattr(self, v) for n, v in MODEL_PARAMETERS.items()})
             gains = ControllerGains(**{n: getattr(self, n) for n in gain_names()})
             self._controller = SlidingModeController(
                 model, gains, Variant.from_code(self.variant), dt=self.sample_period,

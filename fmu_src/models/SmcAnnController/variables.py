@@ -23,18 +23,13 @@ from __future__ import annotations
 
 from controllers import ControllerGains, SlidingModeController, Variant, gain_info, gain_names
 from furuta_fmi.variables import INTEGER, Variable, VariableTable
-from furuta_model import (STATE_INFO, UNCERTAIN_PARAMETERS, PendulumParameters, paper,
+from furuta_model import (STATE_INFO, PendulumParameters, model_parameter_names, paper,
                           parameter_info)
 
-#: The controller's model parameter of each plant parameter it is built from, by plant
-#: parameter name: the uncertain ones, g (known exactly), and the torque limit and the
-#: friction's rate scale, which the controller knows (PendulumParameters.model_estimate
-#: keeps them).  The damping and the friction of its model are zero (:data:`MODEL_ZEROS`).
-MODEL_PARAMETERS = {name: f"{name}_hat" for name in (*UNCERTAIN_PARAMETERS, "g", "tau_max",
-                                                      "omega_c")}
-#: The plant parameters the controller's model leaves out (the unmodelled dynamics the
-#: network learns): zero, as :meth:`furuta_model.PendulumParameters.model_estimate` sets them.
-MODEL_ZEROS = ("c1", "c2", "fc1", "fc2")
+#: The FMU parameter of each parameter of the controller's model, by plant parameter name
+#: (:func:`furuta_model.model_parameter_names`; :func:`furuta_model.controller_model`
+#: builds the model from them, the unmodelled parameters zero).
+MODEL_PARAMETERS = {name: f"{name}_hat" for name in model_parameter_names()}
 
 _INPUTS = tuple(STATE_INFO)
 
@@ -88,4 +83,4 @@ def parameter_values(variant: Variant, gains: ControllerGains, theta1_ref: float
             **{v: getattr(model, n) for n, v in MODEL_PARAMETERS.items()}}
 
 
-__all__ = ["MODEL_PARAMETERS", "MODEL_ZEROS", "TABLE", "parameter_values"]
+__all__ = ["MODEL_PARAMETERS", "TABLE", "parameter_values"]

@@ -2,8 +2,6 @@
 
 May import what the build steps may: fmpy (the importer), scipy, furuta_model, cosim.results.
 
-Nothing imports it but its forwarder ``cosim.crosscheck`` (the old spelling).
-
 Writes the exporter's part of the FMI cross-check for ``FurutaPendulum.fmu``
 and checks it the way the cross-check does (FMI Cross-Check Rules 4.1 and
 fmpy's cross-check code).  One module per job, imported one way:
@@ -15,8 +13,6 @@ fmpy's cross-check code).  One module per job, imported one way:
 ``bundle``     the bundle written, checked aside and moved into place
 ``cli``        the command line and its exit status
 =============  ====================================================================
-
-``python -m cosim.crosscheck`` is the old spelling of the command and still works.
 """
 
 from .bundle import build_bundle, opt_text, readme_text, write_bundle_files

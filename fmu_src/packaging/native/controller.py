@@ -77,7 +77,7 @@ def controller_model(model: str = "SmcAnnController") -> NativeModel:
     for n in plant_names:
         if n in hats:
             assign.append(f"    p->{n} = values[{index[hats[n]]}];  /* {hats[n]} */")
-        elif n in package.MODEL_ZEROS:
+        elif n in fm.UNMODELLED_PARAMETERS:
             assign.append(f"    p->{n} = 0.0;  /* not in the controller's model */")
         else:
             assign.append(f"    p->{n} = {c_double(fm.parameter_info(n)['default'])};")
