@@ -38,9 +38,6 @@ from .master import whole_steps
 from .sensor import SensorError, SensorParameters
 from .variables import INITIAL_STATE_NAMES
 
-#: Communication step of the master [s]: the controller runs at 100 Hz (paper).
-DEFAULT_STEP = paper.STEP
-
 #: Most communication steps one run may have: a run is logged in memory (one
 #: row per step) and takes ~40 us per step.
 MAX_STEPS = 10_000_000
@@ -78,7 +75,7 @@ class Scenario:
     t_end : float
         Final time [s]; a whole number of steps.
     step : float
-        Communication step and controller sampling period [s].
+        Communication step and controller sampling period [s] (the paper's: 100 Hz).
     sensor : SensorParameters
         What the controller measures (:mod:`cosim.sensor`); the default is
         the exact state, the paper's case.
@@ -92,7 +89,7 @@ class Scenario:
     plant: PendulumParameters = field(default_factory=PendulumParameters)
     model_errors: tuple = ()
     t_end: float = paper.STOP_TIME
-    step: float = DEFAULT_STEP
+    step: float = paper.STEP
     sensor: SensorParameters = SensorParameters()
 
     def __post_init__(self) -> None:

@@ -28,7 +28,6 @@ import importlib.util
 import operator
 import sys
 from pathlib import Path
-
 from typing import NamedTuple
 
 from controllers import (LQR, SWINGUP, ControlDivergence, LqrController, SlidingModeController,

@@ -57,9 +57,6 @@ SCALE_COSINE = 0.99
 #: determines them, but mostly as a combination (their errors move together).
 STRONG_CORRELATION = 0.99
 
-#: The initial state's names, as the plant FMU's parameters (theta1_0 ...).
-STATE_NAMES = INITIAL_STATE_NAMES
-
 
 def terms(p: PendulumParameters) -> dict:
     """The terms a ... e of the equations of motion (module docstring) [kg.m2, N.m]."""
@@ -94,7 +91,7 @@ def analyse(problem: Problem, z: np.ndarray) -> dict:
         ``strongly_correlated`` (fitted names with a correlation beyond
         :data:`STRONG_CORRELATION` with another).
     """
-    names = (*problem.names, *STATE_NAMES)
+    names = (*problem.names, *INITIAL_STATE_NAMES)
     r = problem.residuals(z)
     jac = jacobian(problem, z)
     norms = np.linalg.norm(jac, axis=0)

@@ -9,8 +9,9 @@ import time as _time
 from pathlib import Path
 
 from cosim.plant import FmuNotBuiltError, plant_fmu
+from cosim.variables import INITIAL_STATE_NAMES
 
-from .analysis import STATE_NAMES, analyse, terms
+from .analysis import analyse, terms
 from .fit import FitOptions, FitSettingError, Problem, fit_candidates
 from .output import FORMAT, identifiability_warning, write_figure, write_fit
 from .recording import ColumnMap, Recording, read_recording
@@ -41,7 +42,7 @@ def _workers(workers) -> int:
 
 def check_samples(recording: Recording, options: FitOptions) -> None:
     """FitSettingError unless the recording has more samples than the fit has unknowns."""
-    unknowns = len(options.fit) + len(STATE_NAMES)
+    unknowns = len(options.fit) + len(INITIAL_STATE_NAMES)
     if len(recording) <= unknowns:
         raise FitSettingError(
             f"{recording.source}: {len(recording)} samples, not more than the {unknowns} "
@@ -154,8 +155,8 @@ def identify(data, fit=None, fix=None, *, start=None, columns=None, signs=None,
         "fitted": list(options.fit),
         "standard_errors": {n: ident["standard_errors"][n] for n in options.fit},
         "correlations": ident["correlations"],
-        "initial_state": {n: float(v) for n, v in zip(STATE_NAMES, x0)},
-        "initial_state_standard_errors": {n: ident["standard_errors"][n] for n in STATE_NAMES},
+        "initial_state": {n: float(v) for n, v in zip(INITIAL_STATE_NAMES, x0)},
+        "initial_state_standard_errors": {n: ident["standard_errors"][n] for n in INITIAL_STATE_NAMES},
         "rms": dict(best.rms),
         "converged": best.converged,
         "cost": best.cost,

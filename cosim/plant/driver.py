@@ -5,11 +5,7 @@ from __future__ import annotations
 from furuta_fmi.variables import INTERFACES
 from furuta_model import PendulumParameters, PendulumState
 
-from cosim import data
 from cosim.variables import INITIAL_STATE_NAMES, PLANT_OUTPUTS, TORQUE, plant_start_values
-
-#: The folder ``make fmu`` builds into: beside this package, whatever the working directory.
-PROJECT_BUILD = data.PROJECT_BUILD
 
 BACKENDS = ("fmu", "python")
 
@@ -62,5 +58,5 @@ class PlantDriver:
 
 
 
-__all__ = ["BACKENDS", "FmuNotBuiltError", "INITIAL_STATE_NAMES", "INTERFACES", "PROJECT_BUILD",
+__all__ = ["BACKENDS", "FmuNotBuiltError", "INITIAL_STATE_NAMES", "INTERFACES",
            "PlantDriver", "PlantSettingError", "TORQUE"]
