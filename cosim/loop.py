@@ -35,21 +35,16 @@ from .run_rules import (THETA2_LIMIT, RunLog, RunResult, discard_reason, diverge
 from .sensor import Sensor
 
 
-def make_controller(scenario: Scenario):
-    """The controller of ``scenario`` (:mod:`controllers.protocol`), with its own plant model."""
-    return build_controller(scenario)
-
-
 def run_closed_loop(scenario: Scenario, plant, start_time: float = 0.0) -> RunResult:
     """Run ``scenario`` with ``plant`` (a :mod:`cosim.plant` driver, not yet initialized).
 
     Raises
     ------
-    cosim.plant.PlantError
+    cosim.fmu.FmuError
         If the plant reports an FMI error (not a discard).
     """
-    name = scenario.controller_name
-    controller = make_controller(scenario)
+    name = scenario.controller
+    controller = build_controller(scenario)
     sensor = Sensor(scenario.sensor, scenario.step)
     # The torque and the logged columns of what step returns, as one tuple.
     step, read = sensor.feed(controller.step, value_reader(name))
@@ -112,4 +107,4 @@ def run_steps(log: RunLog, start: float, h: float, n: int, full_circle: bool,
     return log.result()
 
 
-__all__ = ["make_controller", "run_closed_loop", "run_steps"]
+__all__ = ["run_closed_loop", "run_steps"]

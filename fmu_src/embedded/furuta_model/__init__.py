@@ -11,8 +11,9 @@ from .dynamics import (accelerations, applied_torque, dynamics, energy, equation
 from . import paper
 from .grid import TIME_TOLERANCE, same_step, same_time, whole_steps
 from .integrator import MAX_SUBSTEP, advance, rk4_step, substep_count
-from .parameters import (INPUT_INFO, RANGES, STATE_INFO, UNCERTAIN_PARAMETERS, ParameterError,
-                         PendulumParameters, PendulumState, Range, check_state,
+from .parameters import (INPUT_INFO, RANGES, STATE_INFO, UNCERTAIN_PARAMETERS,
+                         UNMODELLED_PARAMETERS, ParameterError, PendulumParameters, PendulumState,
+                         Range, check_state, controller_model, model_parameter_names,
                          parameter_info, parameter_names)
 
 __all__ = [
@@ -20,7 +21,7 @@ __all__ = [
     "generalized_forces", "mass_matrix",
     "solve_mass", "TIME_TOLERANCE", "same_step", "same_time", "whole_steps",
     "MAX_SUBSTEP", "advance", "rk4_step", "substep_count",
-    "INPUT_INFO", "RANGES", "STATE_INFO", "UNCERTAIN_PARAMETERS", "ParameterError",
-    "PendulumParameters", "PendulumState", "Range", "check_state", "paper", "parameter_info",
-    "parameter_names",
+    "INPUT_INFO", "RANGES", "STATE_INFO", "UNCERTAIN_PARAMETERS", "UNMODELLED_PARAMETERS",
+    "ParameterError", "PendulumParameters", "PendulumState", "Range", "check_state",
+    "controller_model", "model_parameter_names", "paper", "parameter_info", "parameter_names",
 ]

@@ -3,7 +3,7 @@
 May import the standard library, :mod:`furuta_fmi`, :mod:`furuta_model` and :mod:`controllers`.
 """
 
-from .variables import MODEL_PARAMETERS, MODEL_ZEROS, TABLE, parameter_values
+from .variables import MODEL_PARAMETERS, TABLE, parameter_values
 
 #: What the build makes of this folder (fmu_src.packaging.models, read as a literal):
 #: the slave is ControllerModel (model.py) with the FMI 2.0 adapter and embeds the
@@ -17,4 +17,4 @@ BUILD = {
     "native_source": {"generator": "controller"},
 }
 
-__all__ = ["MODEL_PARAMETERS", "MODEL_ZEROS", "TABLE", "parameter_values"]
+__all__ = ["MODEL_PARAMETERS", "TABLE", "parameter_values"]

@@ -24,9 +24,9 @@ import math
 from controllers import (ControlOutput, ControllerError, ControllerGains, SingularControlError,
                          SlidingModeController, Variant, gain_names, law)
 from furuta_fmi.lifecycle import time_problem
-from furuta_model import ParameterError, PendulumParameters, PendulumState, same_step
+from furuta_model import ParameterError, PendulumState, controller_model, same_step
 
-from .variables import MODEL_PARAMETERS, MODEL_ZEROS, TABLE
+from .variables import MODEL_PARAMETERS, TABLE
 
 #: doStep's refusal of another step than the sampling period.
 STEP_MESSAGE = ("communication step {step!r} s is not the controller's sampling period "
@@ -75,9 +75,7 @@ class ControllerModel:
     def build_model(self) -> str:
         """Make the controller from the parameters; return why not ("" on success)."""
         try:
-            model = PendulumParameters().with_values(
-                **dict.fromkeys(MODEL_ZEROS, 0.0),
-                **{n: getattr(self, v) for n, v in MODEL_PARAMETERS.items()})
+            model = controller_model(**{n: getattr(self, v) for n, v in MODEL_PARAMETERS.items()})
             gains = ControllerGains(**{n: getattr(self, n) for n in gain_names()})
             self._controller = SlidingModeController(
                 model, gains, Variant.from_code(self.variant), dt=self.sample_period,
