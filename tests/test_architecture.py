@@ -338,13 +338,7 @@ BROKEN = {
     "fmu_src/embedded/furuta_fmi/__init__.py": "",
     "fmu_src/embedded/furuta_fmi/fmi2.py": "import pythonfmu\nfrom furuta_model import dynamics\n",
     "fmu_src/embedded/furuta_fmus/__init__.py": "from furuta_fmi import AUTHOR\n",
-    "cosim/master.py": "from furuta_fmus.FurutaPendulum import TABLE\n",
-
-
-    "fmu_src/framework/__init__.py": "",
-    "fmu_src/framework/fmi2.py": "import pythonfmu\nfrom furuta_model import dynamics\n",
-    "fmu_src/framework/lifecycle.py": "from furuta_model.grid import same_time\n",
-    "fmu_src/models/__init__.py": "from furuta_fmi import AUTHOR\n",
+    "fmu_src/embedded/furuta_fmi/lifecycle.py": "from furuta_model.grid import same_time\n",
     "cosim/run_rules.py": "from furuta_fmus.FurutaPendulum import TABLE\n",
 }
 
