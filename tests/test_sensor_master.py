@@ -101,6 +101,8 @@ def test_make_scenario_refuses_a_bad_sensor_setting_by_name(setting, needle):
     (["--rate-filter", "-1"], "--rate-filter: must be finite and >= 0 [s]"),
     (["--noise-std", "nan"], "--noise-std: must be finite and >= 0 [rad]"),
     (["--noise-seed", "-3"], "--noise-seed: must be >= 0"),
+    # the noise's seed is --noise-seed; --seed is the Monte Carlo draw's, of sweep and report
+    (["--seed", "3"], "unrecognized arguments: --seed 3"),
 ])
 def test_a_bad_sensor_flag_is_one_line_and_exit_status_2(flags, needle, tmp_path, capsys):
     out = tmp_path / "run.csv"
