@@ -13,6 +13,9 @@ model ``p`` read by attribute); see that module for what it accepts.
 after the instant's adaptation.  Where M_s is zero or not finite
 (:func:`singular`) there is no torque: tau, d_hat and kappa are NaN and the
 weights are returned unchanged; the caller says why with :data:`PROBLEMS`.
+Where a measured state is finite but so large that the law's arithmetic
+overflows, the outputs are not finite (:func:`finite_outputs`): no control
+output either.  :func:`problem` applies these rules in this order.
 """
 
 from __future__ import annotations
@@ -28,11 +31,14 @@ from .rbf import activations, adapt, evaluate, rbf_centres, rbf_widths
 SGN, SAT, ANN = 0, 1, 2
 #: Names of the first values of :func:`control`'s result (the RBF weights follow).
 OUTPUTS = ("tau", "s", "d_hat", "kappa", "m_s")
-#: Why there is no control output ({x}: the measured state, {m_s}: M_s), by the
-#: code :func:`problem` returns.
-NOT_FINITE, SINGULAR = 1, 2
+#: Why there is no control output ({x}: the measured state, {m_s}, {tau}, ...: the
+#: values of :data:`OUTPUTS`), by the code :func:`problem` returns.
+NOT_FINITE, SINGULAR, OUTPUT_NOT_FINITE = 1, 2, 3
 PROBLEMS = {NOT_FINITE: "measured state {x} is not finite",
-            SINGULAR: "sliding-surface input gain M_s = {m_s!r} at state {x}"}
+            SINGULAR: "sliding-surface input gain M_s = {m_s!r} at state {x}",
+            OUTPUT_NOT_FINITE: ("control law's output is not finite at the measured state {x}: "
+                                "tau = {tau!r}, s = {s!r}, d_hat = {d_hat!r}, "
+                                "kappa = {kappa!r}")}
 
 
 def sat(z: float) -> float:
@@ -68,13 +74,26 @@ def singular(m_s: float) -> bool:
     return m_s == 0.0 or not isfinite(m_s)
 
 
-def problem(x, g: ControllerGains, p: PendulumParameters) -> int:
-    """0 if there is a control output at ``x``, else the code of :data:`PROBLEMS`."""
+def finite_outputs(out) -> bool:
+    """True where tau, s, d_hat and kappa of :func:`control`'s result ``out`` are finite.
+
+    The new weights then are too: a weight that is not finite makes its term
+    of d_hat, w * Psi with Psi >= 0, not finite (inf * 0.0 is NaN).
+    """
+    return isfinite(out[0]) and isfinite(out[1]) and isfinite(out[2]) and isfinite(out[3])
+
+
+def problem(x, weights, variant: int, theta1_ref: float, dt: float, g: ControllerGains,
+            p: PendulumParameters) -> int:
+    """0 if there is a control output at ``x`` (the arguments of :func:`control`), else
+    the code of :data:`PROBLEMS`."""
     if not (isfinite(x[0]) and isfinite(x[1]) and isfinite(x[2]) and isfinite(x[3])):
         return NOT_FINITE
     m_s, _ = sliding_model(x, g, p)
     if singular(m_s):
         return SINGULAR
+    if not finite_outputs(control(x, weights, variant, theta1_ref, dt, g, p)):
+        return OUTPUT_NOT_FINITE
     return 0
 
 
@@ -105,5 +124,6 @@ def control(x, weights, variant: int, theta1_ref: float, dt: float, g: Controlle
     return (tau, s, d_hat, kappa, m_s) + new
 
 
-__all__ = ["ANN", "NOT_FINITE", "OUTPUTS", "PROBLEMS", "SAT", "SGN", "SINGULAR", "control",
-           "problem", "sat", "sgn", "singular", "sliding_model", "sliding_variable"]
+__all__ = ["ANN", "NOT_FINITE", "OUTPUTS", "OUTPUT_NOT_FINITE", "PROBLEMS", "SAT", "SGN",
+           "SINGULAR", "control", "finite_outputs", "problem", "sat", "sgn", "singular",
+           "sliding_model", "sliding_variable"]

@@ -31,9 +31,19 @@ def rbf_widths(psi: float) -> tuple[float, ...]:
     return tuple([psi * f for f in WIDTH_FRACTIONS])
 
 
+#: |z| beyond which the Gaussian exp(-z^2/2) is 0.0: it underflows from |z| ~ 38.6 on, and
+#: from about 1.3e154 on Python's ``z ** 2`` raises OverflowError (C's pow gives inf).
+GAUSSIAN_ZERO = 1e150
+
+
+def gaussian(z: float) -> float:
+    """exp(-z^2/2) of the distance ``z`` in widths; 0.0 (its value) beyond :data:`GAUSSIAN_ZERO`."""
+    return 0.0 if abs(z) > GAUSSIAN_ZERO else exp(-0.5 * z ** 2)
+
+
 def activations(s: float, centres, widths) -> tuple[float, ...]:
     """Activation vector Psi(s) of Eq. (9)."""
-    return tuple([exp(-0.5 * ((s - c) / w) ** 2) for c, w in zip(centres, widths)])
+    return tuple([gaussian((s - c) / w) for c, w in zip(centres, widths)])
 
 
 def adapt(weights, s: float, psi_s, eta: float, dt: float) -> tuple[float, ...]:

@@ -161,12 +161,18 @@ class SlidingModeController:
         ------
         SingularControlError
             If M_s is zero or not finite at ``x``.
+        ControlDivergence
+            If an output is not finite at a finite ``x`` (values so large that
+            the law's arithmetic overflows; :func:`controllers.law.finite_outputs`).
         """
         out = law.control(x, self.weights, self.variant.code, self.theta1_ref, self.dt,
                           self.gains, self.model)
         m_s = out[_M_S]
         if law.singular(m_s):
             raise SingularControlError(law.PROBLEMS[law.SINGULAR].format(m_s=m_s, x=tuple(x)))
+        if not law.finite_outputs(out):
+            raise ControlDivergence(law.PROBLEMS[law.OUTPUT_NOT_FINITE].format(
+                x=tuple(x), **dict(zip(law.OUTPUTS, out))))
         # The tuple's own constructor: ControlOutput's __new__ is a Python frame more.
         return _new_tuple(ControlOutput, (out[0], out[1], out[2], out[3], out[_N_OUTPUTS:]))
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 
-from controllers import (ControlOutput, ControllerError, ControllerGains, SingularControlError,
+from controllers import (ControlDivergence, ControlOutput, ControllerError, ControllerGains,
                          SlidingModeController, Variant, gain_names, law)
 from furuta_fmi.lifecycle import time_problem
 from furuta_model import ParameterError, PendulumState, controller_model, same_step
@@ -114,7 +114,8 @@ class ControllerModel:
         if self._controller is None:
             return None
         x = (self.theta1, self.theta2, self.omega1, self.omega2)
-        # No torque for this state: the outputs are NaN, the master's rule ends the run
+        # No torque for this state (not finite, M_s = 0, or so large that the law's
+        # outputs overflow): the outputs are NaN, the master's rule ends the run
         # there (a divergence).  A warning, not an error: the call is answered, not
         # refused (the FMU's loader returns fmi2Error for a message at status error).
         if not all(math.isfinite(v) for v in x):
@@ -122,7 +123,7 @@ class ControllerModel:
             return None
         try:
             self._pending = self._controller.compute(x)
-        except SingularControlError as exc:
+        except ControlDivergence as exc:  # SingularControlError or an output not finite
             self.log_warning(str(exc))
             return None
         return self._pending
