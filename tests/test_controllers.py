@@ -466,3 +466,55 @@ def test_the_controller_fmu_and_the_master_build_one_controller_model():
     fmu = SimpleNamespace(**values)
     assert ControllerModel.build_model(fmu) == ""
     assert fmu._controller.model == model
+
+
+# -- a finite state where the law overflows -------------------------------------------------
+
+
+@pytest.mark.parametrize("z", [0.0, 0.3, -1.0, 7.5, 38.5, -38.6, 40.0, 1e10, 1e150, -1e150])
+def test_the_gaussian_is_its_formula_up_to_its_zero(z):
+    """Where the guard does not cut in, the Gaussian is exp(-z^2/2) to the bit: the
+    arithmetic of every ordinary run is unchanged."""
+    assert rbf.gaussian(z) == math.exp(-0.5 * z ** 2)
+
+
+@pytest.mark.parametrize("z", [math.nextafter(1e150, math.inf), -1e154, 1e200, math.inf])
+def test_the_gaussian_beyond_its_zero_is_the_ieee_value_without_overflow(z):
+    """Beyond |z| > 1e150 the Gaussian is 0.0, the value IEEE arithmetic gives (numpy's
+    power overflows to inf, exp(-inf) = 0.0: the native edition's C), where Python's
+    ``z ** 2`` raises OverflowError from |z| ~ 1.3e154 on."""
+    with np.errstate(over="ignore"):
+        ieee = float(np.exp(-0.5 * np.float64(z) ** 2))
+    assert rbf.gaussian(z) == ieee == 0.0
+    if math.isfinite(z) and abs(z) > 1.35e154:
+        with pytest.raises(OverflowError):
+            _ = z ** 2
+    assert rbf.activations(z, rbf.rbf_centres(0.4), rbf.rbf_widths(0.4)) == (0.0,) * 7
+
+
+@pytest.mark.parametrize("variant", list(Variant))
+def test_a_finite_state_where_the_outputs_overflow_is_a_divergence_with_the_weights_kept(variant):
+    """omega1 = 1e200: finite, M_s finite and nonzero, but f_s (omega1^2 terms) is not, and
+    s / w squared exceeds the largest double.  compute and step raise ControlDivergence
+    (not OverflowError) naming the state and the outputs; the weights stay as they were;
+    controllers.law.problem, which the native edition runs, gives the same code."""
+    from controllers import ControlDivergence, SingularControlError, law
+
+    model = PendulumParameters().model_estimate(0.15)
+    ctl = SlidingModeController(model, ControllerGains(), variant)
+    ctl.step((0.01, 0.02, -0.01, 0.03))
+    weights = ctl.weights
+    assert (variant is Variant.SMC_ANN) == any(w != 0.0 for w in weights)
+    huge = (0.0, 0.2, 1e200, 0.0)
+    for call in (ctl.compute, ctl.step):
+        with pytest.raises(ControlDivergence) as refused:
+            call(huge)
+        assert not isinstance(refused.value, SingularControlError)
+        assert str(refused.value).startswith(
+            "control law's output is not finite at the measured state (0.0, 0.2, 1e+200, 0.0): "
+            "tau = nan, s = ")
+        assert ctl.weights == weights
+    args = (ctl.weights, variant.code, 0.0, ctl.dt, ctl.gains, model)
+    assert law.problem(huge, *args) == law.OUTPUT_NOT_FINITE
+    assert law.problem((0.01, 0.02, -0.01, 0.03), *args) == 0
+    assert law.problem((0.0, math.nan, 0.0, 0.0), *args) == law.NOT_FINITE

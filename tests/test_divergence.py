@@ -82,6 +82,24 @@ def test_zero_input_gain_diverges_at_that_row(backend, plant_fmu, tmp_path, monk
     assert row[CONTROLLER_COLUMNS].isna().all()
 
 
+@pytest.mark.parametrize("backend", ["python", "fmu"])
+def test_a_state_where_the_law_overflows_diverges_at_that_row(backend, plant_fmu, tmp_path,
+                                                              monkeypatch, capsys):
+    """omega1(0) = 1e200 is finite, but the law's f_s overflows (tau = nan) and so would the
+    RBF's ((s - c) / w) ** 2: a divergence with the law's reason, not a traceback."""
+    out = tmp_path / "huge.csv"
+    status, err = run_cli(["--backend", backend, "--fmu", plant_fmu, "--omega1-0", "1e200",
+                           "--out", out], tmp_path, monkeypatch, capsys)
+    assert status == 3, err
+    assert ("diverged at t = 0 s (control law's output is not finite at the measured state "
+            "(0.0, 0.2, 1e+200, 0.0): tau = nan") in err
+    assert "Traceback" not in err
+    frame = pd.read_csv(out)
+    assert len(frame) == 1
+    assert frame.iloc[0][STATE_COLUMNS].tolist() == [0.0, 0.2, 1e200, 0.0]
+    assert frame.iloc[0][CONTROLLER_COLUMNS].isna().all()
+
+
 # s(0) = alpha_a omega1 + alpha_u omega2 = 0.1 * 0.5 - 0.05 = 0.0 exactly
 # (0.1 * 0.5 is the double of 0.05): sgn(0) = 0 keeps the first torque small;
 # from t_1 on, s != 0 and tau = -kappa sgn(s) / M_s ~ 1e298 N m, which makes

@@ -32,7 +32,7 @@ from xml.etree import ElementTree as ET
 
 import pytest
 
-from controllers import ControllerGains, SlidingModeController, Variant
+from controllers import ControlDivergence, ControllerGains, SlidingModeController, Variant
 from cosim.fmu import Fmu3Instance, FmuInstance, fmi_version
 from furuta_fmus.SmcAnnController import MODEL_PARAMETERS, parameter_values
 from furuta_model import PendulumParameters
@@ -48,6 +48,8 @@ SEED = 27_2026
 #: Random cases per FMI version (all three variants in turn) and sampling instants per case.
 N_CASES, N_STEPS = 30, 40
 TIMEOUT = 900  # safety net of a build or a host run [s]
+#: FMI 2.0 and 3.0 status codes (the same numbers; the log names them).
+WARNING, ERROR = 1, 3
 
 
 def _need(*paths: Path) -> None:
@@ -301,6 +303,13 @@ REFUSAL_CASES = {
     "no torque moves s": [("enter",), ("set", "alpha_u", 0.0), ("set", "alpha_a", 5e-324),
                           ("set", "I1_hat", 1000.0), ("exit",), ("set", "theta2", 0.3),
                           ("get", "tau"), ("step", 0.0, 0.01)],
+    # finite, but the law's outputs overflow (the pythonfmu edition's z ** 2 raised OverflowError)
+    "outputs not finite": [("enter",), ("exit",), ("step", 0.0, 0.01), ("set", "theta1", 1e200),
+                           ("set", "theta2", 1e200), ("set", "omega1", 1e200),
+                           ("set", "omega2", 1e200), ("get", "tau"), ("get", "s"),
+                           ("step", 0.01, 0.01), ("set", "theta1", 0.0), ("set", "theta2", 0.0),
+                           ("set", "omega1", 0.0), ("set", "omega2", 0.0),
+                           ("step", 0.01, 0.01), ("get", "tau")],
     "unknown value reference": [("get", 999_999), ("set", 999_999, 1.0)],
     "exit twice": [("enter",), ("exit",), ("exit",), ("step", 0.0, 0.01)],
     "terminated": [("enter",), ("exit",), ("step", 0.0, 0.01), ("terminate",),
@@ -349,6 +358,57 @@ def test_the_fmi3_native_controller_refuses_with_the_same_messages(case):
                 for op, result, messages in lines]
     ops = REFUSAL_CASES[case]
     assert words(_transcript(NATIVE[3], ops)) == words(_transcript(NATIVE[2], ops))
+
+
+#: A finite measured state where the law overflows: f_s (omega1^2 terms) and s are not finite
+#: or huge, and (s - c) / w squared exceeds the largest double.
+HUGE = (0.0, 0.2, 1e200, 0.0)
+
+
+@pytest.mark.parametrize("edition", ["pythonfmu", "native-fmi2", "native-fmi3"])
+def test_a_state_where_the_law_overflows_is_refused_with_the_weights_kept(edition):
+    """Each edition, the built FMU through fmpy: at a finite state so large that the law's
+    outputs are not finite, the outputs read NaN with the warning of
+    ``controllers.law.PROBLEMS`` (the in-process controller's ControlDivergence, the same
+    words), doStep is refused at status error (fmi2Error, fmi3Error: the project's
+    refusal of a step without control output), nothing is committed (the next instant's
+    outputs are the in-process controller's that never saw the state), and the instance
+    steps on."""
+    fmu = {"pythonfmu": PYTHONFMU, "native-fmi2": NATIVE[2], "native-fmi3": NATIVE[3]}[edition]
+    _need(fmu)
+    model, gains = PendulumParameters().model_estimate(0.15), ControllerGains()
+    ctl = SlidingModeController(model, gains, Variant.SMC_ANN, dt=0.01)
+    x1, x2 = (0.01, 0.02, -0.01, 0.03), (0.005, -0.01, 0.02, 0.0)
+    ctl.step(x1)
+    with pytest.raises(ControlDivergence) as refused:
+        ctl.compute(HUGE)
+    message = str(refused.value)
+    assert message.startswith("control law's output is not finite at the measured state "
+                              "(0.0, 0.2, 1e+200, 0.0): tau = nan")
+    expected = ctl.compute(x2)[:4]
+    assert all(w != 0.0 for w in ctl.weights)      # the weights the refusal must keep
+    raw = _Raw(fmu)
+    try:
+        assert raw.enter() == 0
+        for name, value in parameter_values(Variant.SMC_ANN, gains, 0.0, 0.01, model).items():
+            assert raw.set(name, value) == 0, name
+        assert raw.exit() == 0 and raw.set_reals(INPUTS, x1) == 0 and raw.step(0.0, 0.01) == 0
+        assert raw.set_reals(INPUTS, HUGE) == 0
+        del raw.messages[:]
+        status, out = raw.get(OUTPUTS)
+        assert status == WARNING and all(math.isnan(v) for v in out)
+        assert {m for _, m in raw.messages} == {message}
+        del raw.messages[:]
+        assert raw.step(0.01, 0.01) == ERROR
+        assert raw.messages == [("warning", message), ("error", "doStep refused: no control "
+                                                       "output at the current inputs (see the "
+                                                       "previous message)")]
+        assert all(math.isnan(v) for v in raw.get(OUTPUTS)[1])   # the outputs as they were
+        assert raw.set_reals(INPUTS, x2) == 0
+        assert raw.get(OUTPUTS) == (0, expected)
+        assert raw.step(0.01, 0.01) == 0, raw.messages
+    finally:
+        raw.close()
 
 
 # -- the misuse host under valgrind -----------------------------------------------------------
