@@ -13,7 +13,9 @@ time, largest rate).  Example::
         bench_closed_loop.py --t-end 300 --repeat 1
 
 Both trees run the same FMU (``--fmu`` of the benchmark, default this
-checkout's build).
+checkout's build).  A tree whose packages live in other folders than this
+one's (an older layout) runs with its own virtual environment's interpreter
+(``--before-python``), whose editable install maps them.
 """
 
 from __future__ import annotations
@@ -30,11 +32,11 @@ HERE = Path(__file__).resolve().parent
 LARGER_IS_BETTER = ("real_time", "speedup", "runs_per_s", "scaling")
 
 
-def run_once(tree: Path, script: str, args: list[str]) -> dict:
+def run_once(tree: Path, script: str, args: list[str], python: str = sys.executable) -> dict:
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(
         [str(tree), str(tree / "fmu_src" / "embedded"), str(HERE)])
-    p = subprocess.run([sys.executable, str(HERE / script), "--json", *args], env=env,
+    p = subprocess.run([python, str(HERE / script), "--json", *args], env=env,
                        capture_output=True, text=True)
     if p.returncode != 0:
         raise RuntimeError(f"{script} on {tree} failed with status {p.returncode}:\n"
@@ -50,6 +52,10 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--before", type=Path, required=True, help="source tree of the old version")
     parser.add_argument("--after", type=Path, required=True, help="source tree of the new version")
+    parser.add_argument("--before-python", default=sys.executable,
+                        help="the interpreter of the old version (default: this one)")
+    parser.add_argument("--after-python", default=sys.executable,
+                        help="the interpreter of the new version (default: this one)")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--raw", type=Path, default=None,
                         help="also write every round's figures to this JSON file")
@@ -60,7 +66,8 @@ def main(argv=None) -> int:
     runs = {"before": [], "after": []}
     for r in range(args.rounds):
         for label in (("before", "after") if r % 2 == 0 else ("after", "before")):
-            runs[label].append(run_once(trees[label], args.script, args.args))
+            python = args.before_python if label == "before" else args.after_python
+            runs[label].append(run_once(trees[label], args.script, args.args, python))
     names = [k for k, v in runs["after"][0].items() if isinstance(v, float)]
     print(f"{args.script} {' '.join(args.args)}: {args.rounds} rounds, alternating; "
           f"best of the rounds")

@@ -40,6 +40,8 @@ from .gains import ControllerError, ControllerGains, gain_info, gain_names
 from .law import sat, sgn
 from .protocol import Column, ControlDivergence
 
+_isfinite = math.isfinite
+
 
 class SingularControlError(ControlDivergence):
     """The input gain M_s of the sliding surface is zero: no torque moves s."""
@@ -170,7 +172,8 @@ class SlidingModeController:
         m_s = out[_M_S]
         if law.singular(m_s):
             raise SingularControlError(law.PROBLEMS[law.SINGULAR].format(m_s=m_s, x=tuple(x)))
-        if not law.finite_outputs(out):
+        # law.finite_outputs(out), in one call: x * 0.0 is 0.0 for a finite x, else NaN
+        if not _isfinite(out[0] * 0.0 + out[1] * 0.0 + out[2] * 0.0 + out[3] * 0.0):
             raise ControlDivergence(law.PROBLEMS[law.OUTPUT_NOT_FINITE].format(
                 x=tuple(x), **dict(zip(law.OUTPUTS, out))))
         # The tuple's own constructor: ControlOutput's __new__ is a Python frame more.
