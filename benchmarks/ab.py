@@ -34,13 +34,14 @@ LARGER_IS_BETTER = ("real_time", "speedup", "runs_per_s", "scaling")
 
 def run_once(tree: Path, script: str, args: list[str], python: str = sys.executable) -> dict:
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(
-        [str(tree), str(tree / "fmu_src" / "embedded"), str(HERE)])
-    p = subprocess.run([python, str(HERE / script), "--json", *args], env=env,
-                       capture_output=True, text=True)
+    env["PYTHONPATH"] = os.pathsep.join([str(tree), str(tree / "fmu_src" / "embedded"), str(HERE)])
+    p = subprocess.run(
+        [python, str(HERE / script), "--json", *args], env=env, capture_output=True, text=True
+    )
     if p.returncode != 0:
-        raise RuntimeError(f"{script} on {tree} failed with status {p.returncode}:\n"
-                           f"{p.stderr[-3000:]}")
+        raise RuntimeError(
+            f"{script} on {tree} failed with status {p.returncode}:\n{p.stderr[-3000:]}"
+        )
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
@@ -52,25 +53,34 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--before", type=Path, required=True, help="source tree of the old version")
     parser.add_argument("--after", type=Path, required=True, help="source tree of the new version")
-    parser.add_argument("--before-python", default=sys.executable,
-                        help="the interpreter of the old version (default: this one)")
-    parser.add_argument("--after-python", default=sys.executable,
-                        help="the interpreter of the new version (default: this one)")
+    parser.add_argument(
+        "--before-python",
+        default=sys.executable,
+        help="the interpreter of the old version (default: this one)",
+    )
+    parser.add_argument(
+        "--after-python",
+        default=sys.executable,
+        help="the interpreter of the new version (default: this one)",
+    )
     parser.add_argument("--rounds", type=int, default=3)
-    parser.add_argument("--raw", type=Path, default=None,
-                        help="also write every round's figures to this JSON file")
+    parser.add_argument(
+        "--raw", type=Path, default=None, help="also write every round's figures to this JSON file"
+    )
     parser.add_argument("script", help="benchmark script of this folder")
     parser.add_argument("args", nargs=argparse.REMAINDER, help="its arguments")
     args = parser.parse_args(argv)
     trees = {"before": args.before.resolve(), "after": args.after.resolve()}
     runs = {"before": [], "after": []}
     for r in range(args.rounds):
-        for label in (("before", "after") if r % 2 == 0 else ("after", "before")):
+        for label in ("before", "after") if r % 2 == 0 else ("after", "before"):
             python = args.before_python if label == "before" else args.after_python
             runs[label].append(run_once(trees[label], args.script, args.args, python))
     names = [k for k, v in runs["after"][0].items() if isinstance(v, float)]
-    print(f"{args.script} {' '.join(args.args)}: {args.rounds} rounds, alternating; "
-          f"best of the rounds")
+    print(
+        f"{args.script} {' '.join(args.args)}: {args.rounds} rounds, alternating; "
+        f"best of the rounds"
+    )
     print(f"  {'figure':28s} {'before':>12s} {'after':>12s}   after/before")
     for name in names:
         b = best(name, [m[name] for m in runs["before"] if name in m])

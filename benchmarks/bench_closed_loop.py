@@ -99,32 +99,48 @@ def measure(t_end: float, repeat: int, fmu: Path, folder: Path, fmu3: Path | Non
     if (folder / "fast.csv").read_bytes() != (folder / "pandas.csv").read_bytes():
         raise RuntimeError("write_csv and pandas' to_csv gave different bytes")
     rows = len(frame)
-    return {"t_end": t_end, "steps": n, "repeat": repeat,
-            "all_in_us_per_step": t_all / n * 1e6, "all_in_real_time": t_end / t_all,
-            "fmu_us_per_step": t_fmu / n * 1e6, "python_us_per_step": t_py / n * 1e6,
-            "ratio_fmu_python": t_fmu / t_py, "controller_us_per_step": t_ctrl / n * 1e6,
-            "csv_us_per_row": t_csv / rows * 1e6, "pandas_csv_us_per_row": t_ref / rows * 1e6,
-            "csv_speedup": t_ref / t_csv, **extra}
+    return {
+        "t_end": t_end,
+        "steps": n,
+        "repeat": repeat,
+        "all_in_us_per_step": t_all / n * 1e6,
+        "all_in_real_time": t_end / t_all,
+        "fmu_us_per_step": t_fmu / n * 1e6,
+        "python_us_per_step": t_py / n * 1e6,
+        "ratio_fmu_python": t_fmu / t_py,
+        "controller_us_per_step": t_ctrl / n * 1e6,
+        "csv_us_per_row": t_csv / rows * 1e6,
+        "pandas_csv_us_per_row": t_ref / rows * 1e6,
+        "csv_speedup": t_ref / t_csv,
+        **extra,
+    }
 
 
 def report(m: dict) -> str:
-    return "\n".join([
-        f"closed loop, demo scenario, {m['t_end']:g} s simulated = {m['steps']} steps of "
-        f"10 ms (best of {m['repeat']})",
-        f"  FMU run incl. CSV       {m['all_in_us_per_step']:8.1f} us/step   real-time factor "
-        f"{m['all_in_real_time']:6.0f}x   (goal <= 33 us, >= 300x)",
-        f"  FMU backend (fmpy)      {m['fmu_us_per_step']:8.1f} us/step",
-        *([f"  FMU backend, FMI 3.0 CS {m['fmi3_us_per_step']:8.1f} us/step   "
-           f"(ratio FMI 3.0 / FMI 2.0 {m['ratio_fmi3_fmi2']:.2f})"]
-          if "fmi3_us_per_step" in m else []),
-        f"  python backend          {m['python_us_per_step']:8.1f} us/step",
-        f"  ratio FMU / python      {m['ratio_fmu_python']:8.2f}            (goal <= 1.5)",
-        f"  controller alone        {m['controller_us_per_step']:8.1f} us/step",
-        f"CSV writer, {m['steps'] + 1} rows of 9 numbers",
-        f"  write_csv               {m['csv_us_per_row']:8.2f} us/row",
-        f"  pandas to_csv           {m['pandas_csv_us_per_row']:8.2f} us/row",
-        f"  speed-up                {m['csv_speedup']:8.2f}x            (goal >= 3x), same bytes",
-    ])
+    return "\n".join(
+        [
+            f"closed loop, demo scenario, {m['t_end']:g} s simulated = {m['steps']} steps of "
+            f"10 ms (best of {m['repeat']})",
+            f"  FMU run incl. CSV       {m['all_in_us_per_step']:8.1f} us/step   real-time factor "
+            f"{m['all_in_real_time']:6.0f}x   (goal <= 33 us, >= 300x)",
+            f"  FMU backend (fmpy)      {m['fmu_us_per_step']:8.1f} us/step",
+            *(
+                [
+                    f"  FMU backend, FMI 3.0 CS {m['fmi3_us_per_step']:8.1f} us/step   "
+                    f"(ratio FMI 3.0 / FMI 2.0 {m['ratio_fmi3_fmi2']:.2f})"
+                ]
+                if "fmi3_us_per_step" in m
+                else []
+            ),
+            f"  python backend          {m['python_us_per_step']:8.1f} us/step",
+            f"  ratio FMU / python      {m['ratio_fmu_python']:8.2f}            (goal <= 1.5)",
+            f"  controller alone        {m['controller_us_per_step']:8.1f} us/step",
+            f"CSV writer, {m['steps'] + 1} rows of 9 numbers",
+            f"  write_csv               {m['csv_us_per_row']:8.2f} us/row",
+            f"  pandas to_csv           {m['pandas_csv_us_per_row']:8.2f} us/row",
+            f"  speed-up                {m['csv_speedup']:8.2f}x            (goal >= 3x), same bytes",
+        ]
+    )
 
 
 def main(argv=None) -> int:
@@ -132,9 +148,12 @@ def main(argv=None) -> int:
     parser.add_argument("--t-end", type=float, default=300.0, help="simulated time [s]")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--fmu", type=Path, default=ROOT / "build" / "FurutaPendulum.fmu")
-    parser.add_argument("--fmu3", type=Path,
-                        default=ROOT / "build" / "fmi3" / "FurutaPendulum.fmu",
-                        help="the FMI 3.0 plant (skipped when missing)")
+    parser.add_argument(
+        "--fmu3",
+        type=Path,
+        default=ROOT / "build" / "fmi3" / "FurutaPendulum.fmu",
+        help="the FMI 3.0 plant (skipped when missing)",
+    )
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="bench-loop-") as tmp:

@@ -31,9 +31,22 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "examples" / "data" / "lund-furuta" / "free_swing.csv"
 #: The command of docs/identify.md (and of tests/cosim/test_identify_lund.py).
-FLAGS = ["--fix", "m2=0.035", "--start", "l1=0.245", "--start", "l2=0.21",
-         "--start", "I1=0.0033", "--start", "I2=0.0023", "--start", "fc1=0.012",
-         "--start", "fc2=0.002"]
+FLAGS = [
+    "--fix",
+    "m2=0.035",
+    "--start",
+    "l1=0.245",
+    "--start",
+    "l2=0.21",
+    "--start",
+    "I1=0.0033",
+    "--start",
+    "I2=0.0023",
+    "--start",
+    "fc1=0.012",
+    "--start",
+    "fc2=0.002",
+]
 
 
 def simulation_cost(repeat: int) -> float:
@@ -45,8 +58,9 @@ def simulation_cost(repeat: int) -> float:
     from cosim.plant import plant_fmu
 
     rec = read_recording(DATA)
-    params = PendulumParameters(m2=0.035, l1=0.245, l2=0.21, I1=0.0033, I2=0.0023,
-                                fc1=0.012, fc2=0.002)
+    params = PendulumParameters(
+        m2=0.035, l1=0.245, l2=0.21, I1=0.0033, I2=0.0023, fc1=0.012, fc2=0.002
+    )
     x0 = PendulumState(0.0, float(rec.theta2[0]), 0.0, 0.0)
     best = float("inf")
     with Simulator(plant_fmu()) as sim:
@@ -70,15 +84,35 @@ def fit_cost(repeat: int, workers: int | None) -> dict:
         with tempfile.TemporaryDirectory(prefix="bench-identify-") as tmp:
             out = Path(tmp) / "FIT.json"
             cpu0, t0 = _children_cpu(), time.perf_counter()
-            proc = subprocess.run([sys.executable, "-m", "cosim", "identify", "--data",
-                                   str(DATA), *FLAGS, *extra, "--out", str(out)],
-                                  capture_output=True, text=True, check=True)
+            proc = subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "cosim",
+                    "identify",
+                    "--data",
+                    str(DATA),
+                    *FLAGS,
+                    *extra,
+                    "--out",
+                    str(out),
+                ],
+                capture_output=True,
+                text=True,
+                check=True,
+            )
             wall, cpu = time.perf_counter() - t0, _children_cpu() - cpu0
             fit = json.loads(out.read_text())
         m = re.search(r"fit in ([0-9.]+) s \((\d+) simulations\)", proc.stdout)
-        row = {"process_s": wall, "cpu_s": cpu, "fit_s": float(m.group(1)),
-               "simulations": int(m.group(2)), "rms_theta1": fit["rms"]["theta1"],
-               "rms_theta2": fit["rms"]["theta2"], "arm_sign": fit["arm_sign"]["chosen"]}
+        row = {
+            "process_s": wall,
+            "cpu_s": cpu,
+            "fit_s": float(m.group(1)),
+            "simulations": int(m.group(2)),
+            "rms_theta1": fit["rms"]["theta1"],
+            "rms_theta2": fit["rms"]["theta2"],
+            "arm_sign": fit["arm_sign"]["chosen"],
+        }
         if best is None or row["process_s"] < best["process_s"]:
             best = row
     return best
@@ -89,23 +123,29 @@ def main(argv=None) -> int:
     parser.add_argument("--repeat", type=int, default=2)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
-    figures = {"cores": os.cpu_count(), "load_average": os.getloadavg()[0],
-               "simulation_s": simulation_cost(5 * args.repeat),
-               "two_processes": fit_cost(args.repeat, None),
-               "one_process": fit_cost(args.repeat, 1)}
+    figures = {
+        "cores": os.cpu_count(),
+        "load_average": os.getloadavg()[0],
+        "simulation_s": simulation_cost(5 * args.repeat),
+        "two_processes": fit_cost(args.repeat, None),
+        "one_process": fit_cost(args.repeat, 1),
+    }
     if args.json:
         print(json.dumps(figures))
         return 0
-    print(f"identify, Lund free swing (801 samples, 40 s), {figures['cores']} cores, "
-          f"load average {figures['load_average']:.1f}")
+    print(
+        f"identify, Lund free swing (801 samples, 40 s), {figures['cores']} cores, "
+        f"load average {figures['load_average']:.1f}"
+    )
     print(f"  one simulation through the native FMU: {figures['simulation_s'] * 1e3:.1f} ms")
-    for key, label in (("two_processes", "arm signs in parallel"),
-                       ("one_process", "--workers 1")):
+    for key, label in (("two_processes", "arm signs in parallel"), ("one_process", "--workers 1")):
         f = figures[key]
-        print(f"  the whole fit, {label}: {f['process_s']:.1f} s as a process "
-              f"({f['cpu_s']:.1f} s CPU), of it the fit {f['fit_s']:.1f} s "
-              f"({f['simulations']} simulations); RMS theta1 {f['rms_theta1']:.4f} rad, "
-              f"theta2 {f['rms_theta2']:.4f} rad, arm sign {f['arm_sign']:+d}")
+        print(
+            f"  the whole fit, {label}: {f['process_s']:.1f} s as a process "
+            f"({f['cpu_s']:.1f} s CPU), of it the fit {f['fit_s']:.1f} s "
+            f"({f['simulations']} simulations); RMS theta1 {f['rms_theta1']:.4f} rad, "
+            f"theta2 {f['rms_theta2']:.4f} rad, arm sign {f['arm_sign']:+d}"
+        )
     return 0
 
 

@@ -26,14 +26,16 @@ import tempfile
 import time
 from pathlib import Path
 
-from cosim.fmu import FmuInstance, Fmu3Instance, fmi_version
+from cosim.fmu import Fmu3Instance, FmuInstance, fmi_version
 
 ROOT = Path(__file__).resolve().parents[1]
 BUILD = ROOT / "build"
-FMUS = {"pythonfmu FMI 2.0": BUILD / "FurutaPendulum.fmu",
-        "native FMI 2.0": BUILD / "native" / "FurutaPendulum.fmu",
-        "pythonfmu FMI 3.0": BUILD / "fmi3" / "FurutaPendulum.fmu",
-        "native FMI 3.0": BUILD / "native" / "fmi3" / "FurutaPendulum.fmu"}
+FMUS = {
+    "pythonfmu FMI 2.0": BUILD / "FurutaPendulum.fmu",
+    "native FMI 2.0": BUILD / "native" / "FurutaPendulum.fmu",
+    "pythonfmu FMI 3.0": BUILD / "fmi3" / "FurutaPendulum.fmu",
+    "native FMI 3.0": BUILD / "native" / "fmi3" / "FurutaPendulum.fmu",
+}
 OUTPUTS = ("theta1", "theta2", "omega1", "omega2")
 STEP = 0.01
 
@@ -67,8 +69,20 @@ def step_cost(fmu: Path, n: int, repeat: int) -> dict:
 
 def run_cost(fmu: Path, t_end: float, repeat: int, folder: Path) -> float:
     """Best wall time [s] of a whole ``python -m cosim run`` process of ``t_end`` seconds."""
-    command = [sys.executable, "-m", "cosim", "run", "--preset", "demo", "--t-end", str(t_end),
-               "--fmu", str(fmu), "--out", str(folder / "run.csv")]
+    command = [
+        sys.executable,
+        "-m",
+        "cosim",
+        "run",
+        "--preset",
+        "demo",
+        "--t-end",
+        str(t_end),
+        "--fmu",
+        str(fmu),
+        "--out",
+        str(folder / "run.csv"),
+    ]
     best = float("inf")
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -86,8 +100,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     built = {name: path for name, path in FMUS.items() if path.is_file()}
     missing = sorted(set(FMUS) - set(built))
-    figures = {"steps": args.steps, "t_end": args.t_end, "missing": missing, "step": {},
-               "run": {}}
+    figures = {"steps": args.steps, "t_end": args.t_end, "missing": missing, "step": {}, "run": {}}
     with tempfile.TemporaryDirectory() as tmp:
         for name, fmu in built.items():
             figures["step"][name] = step_cost(fmu, args.steps, args.repeat)
@@ -95,21 +108,26 @@ def main(argv=None) -> int:
     if args.json:
         print(json.dumps(figures))
         return 0
-    print(f"plant doStep through fmpy, best of {args.repeat} x {args.steps} steps of "
-          f"{STEP * 1000:g} ms:")
+    print(
+        f"plant doStep through fmpy, best of {args.repeat} x {args.steps} steps of "
+        f"{STEP * 1000:g} ms:"
+    )
     for name, f in figures["step"].items():
-        print(f"  {name:18s}  doStep {f['do_step'] * 1e6:8.2f} us   with set/get "
-              f"{f['step_with_io'] * 1e6:8.2f} us")
-    print(f"'cosim run' of {args.t_end:g} s (demo, smc-ann), whole process, best of "
-          f"{args.repeat}:")
+        print(
+            f"  {name:18s}  doStep {f['do_step'] * 1e6:8.2f} us   with set/get "
+            f"{f['step_with_io'] * 1e6:8.2f} us"
+        )
+    print(f"'cosim run' of {args.t_end:g} s (demo, smc-ann), whole process, best of {args.repeat}:")
     for name, wall in figures["run"].items():
         print(f"  {name:18s}  {wall:7.2f} s   real-time factor {args.t_end / wall:7.0f}")
     for version in ("2.0", "3.0"):
         py, nat = f"pythonfmu FMI {version}", f"native FMI {version}"
         if py in figures["step"] and nat in figures["step"]:
             s, r = figures["step"], figures["run"]
-            print(f"  FMI {version}: doStep native {s[py]['do_step'] / s[nat]['do_step']:.1f}x "
-                  f"faster; the whole run {r[py] / r[nat]:.2f}x faster")
+            print(
+                f"  FMI {version}: doStep native {s[py]['do_step'] / s[nat]['do_step']:.1f}x "
+                f"faster; the whole run {r[py] / r[nat]:.2f}x faster"
+            )
     for name in missing:
         print(f"  {name}: not built ({FMUS[name]}); run 'make fmu'")
     return 0

@@ -24,15 +24,28 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def measure(repeat: int, fmu: Path, folder: Path) -> dict:
     """{best, median} wall time [s] of ``repeat`` processes of a 0.01 s ``run``."""
-    command = [sys.executable, "-m", "cosim", "run", "--t-end", "0.01", "--fmu", str(fmu),
-               "--out", str(folder / "startup.csv")]
+    command = [
+        sys.executable,
+        "-m",
+        "cosim",
+        "run",
+        "--t-end",
+        "0.01",
+        "--fmu",
+        str(fmu),
+        "--out",
+        str(folder / "startup.csv"),
+    ]
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
         subprocess.run(command, check=True, cwd=folder)
         times.append(time.perf_counter() - t0)
-    return {"repeat": repeat, "startup_best_s": min(times),
-            "startup_median_s": statistics.median(times)}
+    return {
+        "repeat": repeat,
+        "startup_best_s": min(times),
+        "startup_median_s": statistics.median(times),
+    }
 
 
 def main(argv=None) -> int:
@@ -46,10 +59,14 @@ def main(argv=None) -> int:
     if args.json:
         print(json.dumps(m))
     else:
-        print(f"start-up: python -m cosim run of a 0.01 s scenario, whole process "
-              f"({m['repeat']} processes)")
-        print(f"  best {m['startup_best_s']:6.3f} s   median {m['startup_median_s']:6.3f} s   "
-              f"(goal <= 0.35 s)")
+        print(
+            f"start-up: python -m cosim run of a 0.01 s scenario, whole process "
+            f"({m['repeat']} processes)"
+        )
+        print(
+            f"  best {m['startup_best_s']:6.3f} s   median {m['startup_median_s']:6.3f} s   "
+            f"(goal <= 0.35 s)"
+        )
     return 0
 
 

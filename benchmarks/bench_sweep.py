@@ -37,21 +37,32 @@ import time
 from pathlib import Path
 
 from bench_closed_loop import best_of  # the benchmarks folder is on sys.path
-from cosim.config import make_scenario
+
 from cosim.api import simulate
-from cosim.studies.sweep import (GridAxis, SweepSpec, cached_plant, fmu_digest, open_executor,
-                                 release_plants, run_outcome, run_sweep)
+from cosim.config import make_scenario
+from cosim.studies.sweep import (
+    GridAxis,
+    SweepSpec,
+    cached_plant,
+    fmu_digest,
+    open_executor,
+    release_plants,
+    run_outcome,
+    run_sweep,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 THETA2_RANGE = (-0.2, 0.2)  # [rad]: inside every controller's basin with the demo gains
-T_END = 10.0                # [s]
+T_END = 10.0  # [s]
 
 
 def spec_of(n_runs: int) -> SweepSpec:
     """A sweep of at least ``n_runs`` ten-second runs (a theta2(0) axis x 3 controllers)."""
     n_points = max(1, -(-n_runs // 3))  # at least n_runs
-    values = tuple((THETA2_RANGE[0] + (THETA2_RANGE[1] - THETA2_RANGE[0]) * i
-                    / max(1, n_points - 1)) for i in range(n_points))
+    values = tuple(
+        (THETA2_RANGE[0] + (THETA2_RANGE[1] - THETA2_RANGE[0]) * i / max(1, n_points - 1))
+        for i in range(n_points)
+    )
     return SweepSpec("demo", axes=(GridAxis("theta2_0", values),), t_end=T_END)
 
 
@@ -76,11 +87,18 @@ def sweep_once(workers: int, spec: SweepSpec, fmu: Path, folder: Path):
     """(SweepSummary, cores used by other processes meanwhile) of ``spec`` on a new LocalCluster."""
     with open_executor(workers) as executor:
         # Warm-up: the workers import the project and instantiate the FMU once.
-        run_sweep(SweepSpec("demo", controllers=("smc-sat",), t_end=0.1), folder / "warm.csv",
-                  fmu, executor, overwrite=True, progress=False)
+        run_sweep(
+            SweepSpec("demo", controllers=("smc-sat",), t_end=0.1),
+            folder / "warm.csv",
+            fmu,
+            executor,
+            overwrite=True,
+            progress=False,
+        )
         machine0, ours0 = _cpu_seconds()
-        summary = run_sweep(spec, folder / f"w{workers}.csv", fmu, executor, overwrite=True,
-                            progress=False)
+        summary = run_sweep(
+            spec, folder / f"w{workers}.csv", fmu, executor, overwrite=True, progress=False
+        )
         machine1, ours1 = _cpu_seconds()
     other = max(0.0, (machine1 - machine0) - (ours1 - ours0)) / summary.wall_time
     return summary, other
@@ -102,8 +120,13 @@ def sweep_rates(spec: SweepSpec, fmu: Path, folder: Path, repeat: int) -> tuple[
             if workers not in best or summary.wall_time < best[workers][0].wall_time:
                 best[workers] = (summary, other)
         scalings.append(walls[1] / walls[2])
-    return ({w: (s.done / s.wall_time, s.wall_time, s.stabilized, other)
-             for w, (s, other) in best.items()}, scalings)
+    return (
+        {
+            w: (s.done / s.wall_time, s.wall_time, s.stabilized, other)
+            for w, (s, other) in best.items()
+        },
+        scalings,
+    )
 
 
 def main(argv=None) -> int:
@@ -120,12 +143,16 @@ def main(argv=None) -> int:
     plant = cached_plant(fmu_digest(fmu_bytes), fmu_bytes)
     try:
         n_single = 10
-        t_reused = best_of(args.repeat, lambda: [run_outcome(scenario, plant)
-                                                 for _ in range(n_single)]) / n_single
+        t_reused = (
+            best_of(args.repeat, lambda: [run_outcome(scenario, plant) for _ in range(n_single)])
+            / n_single
+        )
     finally:
         release_plants()
-    t_fresh = best_of(args.repeat, lambda: [simulate(scenario, args.fmu)
-                                            for _ in range(n_single)]) / n_single
+    t_fresh = (
+        best_of(args.repeat, lambda: [simulate(scenario, args.fmu) for _ in range(n_single)])
+        / n_single
+    )
 
     spec = spec_of(args.runs)
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
@@ -134,38 +161,60 @@ def main(argv=None) -> int:
         big = spec_of(args.big)
         t0 = time.perf_counter()
         with open_executor(2) as executor:
-            summary = run_sweep(big, folder / "big.csv", args.fmu, executor, overwrite=True,
-                                progress=False)
+            summary = run_sweep(
+                big, folder / "big.csv", args.fmu, executor, overwrite=True, progress=False
+            )
         t_big = time.perf_counter() - t0
 
     per_run = {w: w * wall / spec.n_runs for w, (_, wall, _, _) in rates.items()}
     if args.json:
-        print(json.dumps({
-            "runs_per_s_1_worker": rates[1][0], "runs_per_s_2_workers": rates[2][0],
-            "scaling_median": statistics.median(scalings), "scaling_min": min(scalings),
-            "scaling_max": max(scalings), "reused_loop_ms": t_reused * 1e3,
-            "simulate_ms": t_fresh * 1e3, "big_runs": float(big.n_runs), "big_wall_s": t_big,
-            "other_cores_1": rates[1][3], "other_cores_2": rates[2][3]}))
+        print(
+            json.dumps(
+                {
+                    "runs_per_s_1_worker": rates[1][0],
+                    "runs_per_s_2_workers": rates[2][0],
+                    "scaling_median": statistics.median(scalings),
+                    "scaling_min": min(scalings),
+                    "scaling_max": max(scalings),
+                    "reused_loop_ms": t_reused * 1e3,
+                    "simulate_ms": t_fresh * 1e3,
+                    "big_runs": float(big.n_runs),
+                    "big_wall_s": t_big,
+                    "other_cores_1": rates[1][3],
+                    "other_cores_2": rates[2][3],
+                }
+            )
+        )
         return 0
-    print(f"sweep of {spec.n_runs} closed-loop runs of {T_END:g} s (demo scenario, theta2(0) in "
-          f"{list(THETA2_RANGE)} rad, 3 controllers), FMU, Dask LocalCluster, best of "
-          f"{args.repeat}")
+    print(
+        f"sweep of {spec.n_runs} closed-loop runs of {T_END:g} s (demo scenario, theta2(0) in "
+        f"{list(THETA2_RANGE)} rad, 3 controllers), FMU, Dask LocalCluster, best of "
+        f"{args.repeat}"
+    )
     for w, (rate, wall, stable, other) in rates.items():
-        print(f"  {w} worker{'s' if w > 1 else ' '}               {rate:8.1f} runs/s   "
-              f"{wall:7.2f} s   {w * wall / spec.n_runs * 1e3:6.1f} ms/run/worker   "
-              f"(stabilised {stable}/{spec.n_runs}; other processes used {other:.2f} cores)")
-    print(f"  scaling 2 / 1 workers   {statistics.median(scalings):8.2f}x median of "
-          f"{len(scalings)} rounds ({min(scalings):.2f}x to {max(scalings):.2f}x; goal >= 1.7x)")
+        print(
+            f"  {w} worker{'s' if w > 1 else ' '}               {rate:8.1f} runs/s   "
+            f"{wall:7.2f} s   {w * wall / spec.n_runs * 1e3:6.1f} ms/run/worker   "
+            f"(stabilised {stable}/{spec.n_runs}; other processes used {other:.2f} cores)"
+        )
+    print(
+        f"  scaling 2 / 1 workers   {statistics.median(scalings):8.2f}x median of "
+        f"{len(scalings)} rounds ({min(scalings):.2f}x to {max(scalings):.2f}x; goal >= 1.7x)"
+    )
     print(f"cost of one {T_END:g} s run")
     print(f"  single-run loop, reused FMU instance, no Dask   {t_reused * 1e3:6.1f} ms")
     print(f"  simulate(), fresh FMU instance per run          {t_fresh * 1e3:6.1f} ms")
     for w in (1, 2):
-        print(f"  in the sweep, {w} worker{'s' if w > 1 else ' '} (wall x workers / runs)    "
-              f"{per_run[w] * 1e3:6.1f} ms   ({per_run[w] / t_reused:4.2f}x the reused loop, "
-              f"{per_run[w] / t_fresh:4.2f}x simulate())")
-    print(f"{big.n_runs} runs of {T_END:g} s on 2 workers, cluster start-up included: "
-          f"{t_big:6.1f} s ({summary.done / summary.wall_time:.1f} runs/s in the sweep; "
-          f"goal <= 20 s for 1000)")
+        print(
+            f"  in the sweep, {w} worker{'s' if w > 1 else ' '} (wall x workers / runs)    "
+            f"{per_run[w] * 1e3:6.1f} ms   ({per_run[w] / t_reused:4.2f}x the reused loop, "
+            f"{per_run[w] / t_fresh:4.2f}x simulate())"
+        )
+    print(
+        f"{big.n_runs} runs of {T_END:g} s on 2 workers, cluster start-up included: "
+        f"{t_big:6.1f} s ({summary.done / summary.wall_time:.1f} runs/s in the sweep; "
+        f"goal <= 20 s for 1000)"
+    )
     return 0
 
 

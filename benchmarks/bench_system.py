@@ -69,21 +69,27 @@ def loop_run(fmu: Path, t_end: float, repeat: int, folder: Path) -> dict:
     def run():
         result = simulate(scenario, fmu, "fmu")
         write_rows(result.rows, result.names, folder / "run.csv")
+
     c0, t0 = time.process_time(), time.perf_counter()
     run()
     first, first_cpu = time.perf_counter() - t0, time.process_time() - c0
     wall, cpu = best_of_both(repeat, run)
     n = scenario.n_steps
-    return {"loop_first_run_s": first, "loop_first_run_cpu_s": first_cpu,
-            "loop_us_per_step": wall / n * 1e6, "loop_real_time": t_end / wall,
-            "loop_cpu_us_per_step": cpu / n * 1e6, "loop_real_time_cpu": t_end / cpu}
+    return {
+        "loop_first_run_s": first,
+        "loop_first_run_cpu_s": first_cpu,
+        "loop_us_per_step": wall / n * 1e6,
+        "loop_real_time": t_end / wall,
+        "loop_cpu_us_per_step": cpu / n * 1e6,
+        "loop_real_time_cpu": t_end / cpu,
+    }
 
 
 def loop_parts(fmu: Path, repeat: int, n: int) -> dict:
     """The single-FMU loop's parts: the Python controller alone, the plant's calls alone."""
     from cosim.config import make_scenario
-    from cosim.registry import build_controller
     from cosim.plant import FmuPlant
+    from cosim.registry import build_controller
 
     scenario = make_scenario("demo")
     controller = build_controller(scenario)
@@ -99,6 +105,7 @@ def loop_parts(fmu: Path, repeat: int, n: int) -> dict:
                 outputs()
                 do_step(k[0] * 0.01, 0.01, 0.0)
                 k[0] += 1
+
         t_plant = best_of_both(repeat, steps)[1]
     return {"loop_controller_us": t_ctrl / n * 1e6, "loop_plant_calls_us": t_plant / n * 1e6}
 
@@ -118,15 +125,20 @@ def system_run(ssp: Path, t_end: float, repeat: int, folder: Path) -> dict:
     result = run_system(long, fmus)
     if result.diverged:
         raise RuntimeError(f"the system diverged: {result.reason}")
-    csv, csv_cpu = best_of_both(repeat, lambda: write_rows(result.rows, result.names,
-                                                           folder / "system.csv"))
+    csv, csv_cpu = best_of_both(
+        repeat, lambda: write_rows(result.rows, result.names, folder / "system.csv")
+    )
     run, run_cpu = whole - start, whole_cpu - start_cpu
-    figures = {"system_startup_s": start, "system_us_per_step": run / n * 1e6,
-               "system_csv_us_per_row": csv / len(result.rows) * 1e6,
-               "system_real_time": t_end / run, "system_real_time_with_csv": t_end / (run + csv),
-               "system_cpu_us_per_step": run_cpu / n * 1e6,
-               "system_real_time_cpu": t_end / run_cpu,
-               "system_real_time_with_csv_cpu": t_end / (run_cpu + csv_cpu)}
+    figures = {
+        "system_startup_s": start,
+        "system_us_per_step": run / n * 1e6,
+        "system_csv_us_per_row": csv / len(result.rows) * 1e6,
+        "system_real_time": t_end / run,
+        "system_real_time_with_csv": t_end / (run + csv),
+        "system_cpu_us_per_step": run_cpu / n * 1e6,
+        "system_real_time_cpu": t_end / run_cpu,
+        "system_real_time_with_csv_cpu": t_end / (run_cpu + csv_cpu),
+    }
     figures.update(system_calls(desc, fmus, repeat, n))
     figures["system_python_us"] = figures["system_cpu_us_per_step"] - figures["system_calls_us"]
     return figures
@@ -137,8 +149,9 @@ def system_calls(desc, fmus: Path, repeat: int, n: int) -> dict:
     from cosim.fmu import open_instance
     from cosim.system.simulation import _SystemRun
 
-    instances = {c.name: open_instance(fmus / c.fmu, c.name, lambda *a: None)
-                 for c in desc.components}
+    instances = {
+        c.name: open_instance(fmus / c.fmu, c.name, lambda *a: None) for c in desc.components
+    }
     try:
         system = _SystemRun(desc, instances, "gauss-seidel")
         for c in desc.components:
@@ -147,7 +160,8 @@ def system_calls(desc, fmus: Path, repeat: int, n: int) -> dict:
         out = {}
         for call, inst, what in before:
             out[f"call {inst.name} {what}"] = best_of_both(
-                repeat, lambda: [call() for _ in range(n)])[1]
+                repeat, lambda: [call() for _ in range(n)]
+            )[1]
         for c in system.order:
             do_step, step_start, inst = instances[c].raw_do_step(desc.step)
 
@@ -155,6 +169,7 @@ def system_calls(desc, fmus: Path, repeat: int, n: int) -> dict:
                 for k in range(n):
                     step_start.value = k * desc.step
                     do_step()
+
             # each repeat continues the run where the last ended: the times follow on
             out[f"call {c} doStep"] = best_of_both(1, steps)[1]
     finally:
@@ -166,8 +181,10 @@ def system_calls(desc, fmus: Path, repeat: int, n: int) -> dict:
 
 
 def report(m: dict) -> str:
-    lines = [f"closed loop, demo experiment, {m['t_end']:g} s = {m['steps']} steps of 10 ms "
-             f"(best of {m['repeat']})"]
+    lines = [
+        f"closed loop, demo experiment, {m['t_end']:g} s = {m['steps']} steps of 10 ms "
+        f"(best of {m['repeat']})"
+    ]
     if "loop_real_time" in m:
         lines += [
             f"  cosim run, native plant + Python SMC+ANN, CSV: {m['loop_us_per_step']:6.2f} us/step"
@@ -179,7 +196,8 @@ def report(m: dict) -> str:
             f"    CPU: the plant's outputs + doStep alone {m['loop_plant_calls_us']:6.2f} us/step",
             f"    CPU: the rest, the loop and the CSV     "
             f"{m['loop_cpu_us_per_step'] - m['loop_controller_us'] - m['loop_plant_calls_us']:6.2f}"
-            f" us/step"]
+            f" us/step",
+        ]
     if "system_real_time" in m:
         lines += [
             f"  native system through the master:         {m['system_us_per_step']:6.2f} us/step"
@@ -189,10 +207,14 @@ def report(m: dict) -> str:
             f"    from CPU time:                          {m['system_cpu_us_per_step']:6.2f} us/step"
             f"   real-time factor {m['system_real_time_cpu']:6.0f}x, with its CSV "
             f"{m['system_real_time_with_csv_cpu']:.0f}x",
-            *(f"    CPU: {name[5:-3]:33s}  {value:6.2f} us" for name, value in m.items()
-              if name.startswith("call ")),
+            *(
+                f"    CPU: {name[5:-3]:33s}  {value:6.2f} us"
+                for name, value in m.items()
+                if name.startswith("call ")
+            ),
             f"    CPU: the C calls together               {m['system_calls_us']:6.2f} us",
-            f"    CPU: the master's Python (row, checks)  {m['system_python_us']:6.2f} us"]
+            f"    CPU: the master's Python (row, checks)  {m['system_python_us']:6.2f} us",
+        ]
     lines += [f"  {what}: not built ({path}); run 'make fmu'" for what, path in m["missing"]]
     return "\n".join(lines)
 
@@ -201,10 +223,18 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--t-end", type=float, default=T_END, help="simulated time [s]")
     parser.add_argument("--repeat", type=int, default=3, help="best of this many")
-    parser.add_argument("--fmu", type=Path, default=NATIVE / "FurutaPendulum.fmu",
-                        help="the plant FMU of the single-FMU loop")
-    parser.add_argument("--ssp", type=Path, default=NATIVE / "FurutaClosedLoop.ssp",
-                        help="the system of native FMUs")
+    parser.add_argument(
+        "--fmu",
+        type=Path,
+        default=NATIVE / "FurutaPendulum.fmu",
+        help="the plant FMU of the single-FMU loop",
+    )
+    parser.add_argument(
+        "--ssp",
+        type=Path,
+        default=NATIVE / "FurutaClosedLoop.ssp",
+        help="the system of native FMUs",
+    )
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
     args = parser.parse_args(argv)
     n = round(args.t_end / 0.01)

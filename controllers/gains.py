@@ -19,8 +19,9 @@ class ControllerError(ValueError):
 
 def _gain(name: str, description: str, unit: str, rule: str) -> float:
     """The gain field ``name``: the paper's published value is its default."""
-    return field(default=paper.GAINS[name],
-                 metadata={"description": description, "unit": unit, "rule": rule})
+    return field(
+        default=paper.GAINS[name], metadata={"description": description, "unit": unit, "rule": rule}
+    )
 
 
 @dataclass(frozen=True)
@@ -46,8 +47,11 @@ class ControllerGains:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not math.isfinite(value):
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not math.isfinite(value)
+            ):
                 raise ControllerError(f"gain {f.name} must be a finite number, got {value!r}")
             rule = f.metadata["rule"]
             if rule == "positive" and value <= 0.0:

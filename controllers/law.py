@@ -34,11 +34,15 @@ OUTPUTS = ("tau", "s", "d_hat", "kappa", "m_s")
 #: Why there is no control output ({x}: the measured state, {m_s}, {tau}, ...: the
 #: values of :data:`OUTPUTS`), by the code :func:`problem` returns.
 NOT_FINITE, SINGULAR, OUTPUT_NOT_FINITE = 1, 2, 3
-PROBLEMS = {NOT_FINITE: "measured state {x} is not finite",
-            SINGULAR: "sliding-surface input gain M_s = {m_s!r} at state {x}",
-            OUTPUT_NOT_FINITE: ("control law's output is not finite at the measured state {x}: "
-                                "tau = {tau!r}, s = {s!r}, d_hat = {d_hat!r}, "
-                                "kappa = {kappa!r}")}
+PROBLEMS = {
+    NOT_FINITE: "measured state {x} is not finite",
+    SINGULAR: "sliding-surface input gain M_s = {m_s!r} at state {x}",
+    OUTPUT_NOT_FINITE: (
+        "control law's output is not finite at the measured state {x}: "
+        "tau = {tau!r}, s = {s!r}, d_hat = {d_hat!r}, "
+        "kappa = {kappa!r}"
+    ),
+}
 
 
 def sat(z: float) -> float:
@@ -83,8 +87,15 @@ def finite_outputs(out) -> bool:
     return isfinite(out[0]) and isfinite(out[1]) and isfinite(out[2]) and isfinite(out[3])
 
 
-def problem(x, weights, variant: int, theta1_ref: float, dt: float, g: ControllerGains,
-            p: PendulumParameters) -> int:
+def problem(
+    x,
+    weights,
+    variant: int,
+    theta1_ref: float,
+    dt: float,
+    g: ControllerGains,
+    p: PendulumParameters,
+) -> int:
     """0 if there is a control output at ``x`` (the arguments of :func:`control`), else
     the code of :data:`PROBLEMS`."""
     if not (isfinite(x[0]) and isfinite(x[1]) and isfinite(x[2]) and isfinite(x[3])):
@@ -97,8 +108,15 @@ def problem(x, weights, variant: int, theta1_ref: float, dt: float, g: Controlle
     return 0
 
 
-def control(x, weights, variant: int, theta1_ref: float, dt: float, g: ControllerGains,
-            p: PendulumParameters):
+def control(
+    x,
+    weights,
+    variant: int,
+    theta1_ref: float,
+    dt: float,
+    g: ControllerGains,
+    p: PendulumParameters,
+):
     """(tau, s, d_hat, kappa, M_s, *weights) of Eq. (8) at the measured state ``x``.
 
     ``weights`` are the RBF weights before the instant; smc-ann adapts them
@@ -124,6 +142,21 @@ def control(x, weights, variant: int, theta1_ref: float, dt: float, g: Controlle
     return (tau, s, d_hat, kappa, m_s) + new
 
 
-__all__ = ["ANN", "NOT_FINITE", "OUTPUTS", "OUTPUT_NOT_FINITE", "PROBLEMS", "SAT", "SGN",
-           "SINGULAR", "control", "finite_outputs", "problem", "sat", "sgn", "singular",
-           "sliding_model", "sliding_variable"]
+__all__ = [
+    "ANN",
+    "NOT_FINITE",
+    "OUTPUTS",
+    "OUTPUT_NOT_FINITE",
+    "PROBLEMS",
+    "SAT",
+    "SGN",
+    "SINGULAR",
+    "control",
+    "finite_outputs",
+    "problem",
+    "sat",
+    "sgn",
+    "singular",
+    "sliding_model",
+    "sliding_variable",
+]

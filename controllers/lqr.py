@@ -64,8 +64,11 @@ class LqrWeights:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not math.isfinite(value):
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not math.isfinite(value)
+            ):
                 raise ValueError(f"{f.name} must be a finite number, got {value!r}")
             if f.name == "r" and value <= 0.0:
                 raise ValueError(f"r must be > 0, got {value!r}")
@@ -117,8 +120,9 @@ def discretise_zoh(a, b, h: float):
     return phi[:n, :n], phi[:n, n:]
 
 
-def design_gain(model: PendulumParameters, h: float,
-                weights: LqrWeights = LqrWeights()) -> tuple[float, float, float, float]:
+def design_gain(
+    model: PendulumParameters, h: float, weights: LqrWeights = LqrWeights()
+) -> tuple[float, float, float, float]:
     """The LQR gain K [N.m/rad, N.m/rad, N.m.s/rad, N.m.s/rad] for ``model`` at step ``h`` [s].
 
     Raises
@@ -158,10 +162,11 @@ class LqrController:
         self.theta1_ref = float(theta1_ref)
 
     @classmethod
-    def from_scenario(cls, scenario, params: LqrWeights | None = None) -> "LqrController":
+    def from_scenario(cls, scenario, params: LqrWeights | None = None) -> LqrController:
         """K designed on the scenario's controller model at its communication step."""
-        gain = design_gain(scenario.controller_model(), scenario.step,
-                           LqrWeights() if params is None else params)
+        gain = design_gain(
+            scenario.controller_model(), scenario.step, LqrWeights() if params is None else params
+        )
         return cls(gain, scenario.theta1_ref)
 
     def step(self, y) -> Control:

@@ -56,6 +56,7 @@ import dataclasses
 import math
 from typing import NamedTuple
 
+
 class ControlDivergence(ArithmeticError):
     """The controller cannot compute a torque at this state: the run diverges here."""
 
@@ -63,7 +64,7 @@ class ControlDivergence(ArithmeticError):
 class Control(NamedTuple):
     """What a controller that logs nothing else returns at one communication point."""
 
-    tau: float             #: torque on the base [N.m]
+    tau: float  #: torque on the base [N.m]
 
 
 class Column(NamedTuple):
@@ -127,8 +128,14 @@ def parameter_table(cls) -> tuple[ParameterInfo, ...]:
     for f in dataclasses.fields(params):
         if f.default is dataclasses.MISSING:
             raise TypeError(f"{cls.__name__}.Parameters.{f.name} has no default")
-        out.append(ParameterInfo(f.name, f.default, str(f.metadata.get("unit", "")),
-                                 str(f.metadata.get("description", ""))))
+        out.append(
+            ParameterInfo(
+                f.name,
+                f.default,
+                str(f.metadata.get("unit", "")),
+                str(f.metadata.get("description", "")),
+            )
+        )
     return tuple(out)
 
 

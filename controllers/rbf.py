@@ -38,7 +38,7 @@ GAUSSIAN_ZERO = 1e150
 
 def gaussian(z: float) -> float:
     """exp(-z^2/2) of the distance ``z`` in widths; 0.0 (its value) beyond :data:`GAUSSIAN_ZERO`."""
-    return 0.0 if abs(z) > GAUSSIAN_ZERO else exp(-0.5 * z ** 2)
+    return 0.0 if abs(z) > GAUSSIAN_ZERO else exp(-0.5 * z**2)
 
 
 def activations(s: float, centres, widths) -> tuple[float, ...]:

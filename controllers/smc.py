@@ -62,24 +62,26 @@ class Variant(str, Enum):
         return _CODES[self]
 
     @classmethod
-    def from_code(cls, code: int) -> "Variant":
+    def from_code(cls, code: int) -> Variant:
         """The variant of an integer code; ControllerError for an unknown one."""
         variants = list(cls)
         if isinstance(code, bool) or not isinstance(code, int) or not 0 <= code < len(variants):
             raise ControllerError(
-                "variant must be " + ", ".join(f"{i} ({v.value})" for i, v in enumerate(variants))
-                + f", got {code!r}")
+                "variant must be "
+                + ", ".join(f"{i} ({v.value})" for i, v in enumerate(variants))
+                + f", got {code!r}"
+            )
         return variants[code]
 
 
 class ControlOutput(NamedTuple):
     """What the controller computes at one sampling instant."""
 
-    tau: float       #: torque on the base [N.m]
-    s: float         #: sliding variable [rad]
-    d_hat: float     #: compensation term of Eq. (8) [rad/s]
-    kappa: float     #: switching gain [rad/s]
-    weights: tuple   #: RBF weights after this instant's adaptation
+    tau: float  #: torque on the base [N.m]
+    s: float  #: sliding variable [rad]
+    d_hat: float  #: compensation term of Eq. (8) [rad/s]
+    kappa: float  #: switching gain [rad/s]
+    weights: tuple  #: RBF weights after this instant's adaptation
 
 
 class SlidingModeController:
@@ -105,19 +107,26 @@ class SlidingModeController:
     """
 
     Parameters = ControllerGains
-    columns = (Column("s", "rad", "sliding variable s, Eq. (3)"),
-               Column("d_hat", "rad/s", "RBF compensation term d_hat, Eq. (9)"),
-               Column("kappa", "rad/s", "switching gain kappa = zeta + delta + |d_hat|"))
+    columns = (
+        Column("s", "rad", "sliding variable s, Eq. (3)"),
+        Column("d_hat", "rad/s", "RBF compensation term d_hat, Eq. (9)"),
+        Column("kappa", "rad/s", "switching gain kappa = zeta + delta + |d_hat|"),
+    )
 
-    def __init__(self, model: PendulumParameters, gains: ControllerGains = ControllerGains(),
-                 variant: Variant | str = Variant.SMC_ANN, dt: float = paper.STEP,
-                 theta1_ref: float = 0.0):
+    def __init__(
+        self,
+        model: PendulumParameters,
+        gains: ControllerGains = ControllerGains(),
+        variant: Variant | str = Variant.SMC_ANN,
+        dt: float = paper.STEP,
+        theta1_ref: float = 0.0,
+    ):
         try:
             self.variant = Variant(variant)
         except ValueError:
             raise ControllerError(
-                f"unknown controller {variant!r}; known: "
-                f"{', '.join(v.value for v in Variant)}") from None
+                f"unknown controller {variant!r}; known: {', '.join(v.value for v in Variant)}"
+            ) from None
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ControllerError(f"sampling period dt must be finite and > 0, got {dt!r}")
         if not math.isfinite(theta1_ref):
@@ -136,8 +145,13 @@ class SlidingModeController:
 
         ``params`` replaces the scenario's parameter set (its gains) when given.
         """
-        return cls(scenario.controller_model(), scenario.params if params is None else params,
-                   scenario.controller, dt=scenario.step, theta1_ref=scenario.theta1_ref)
+        return cls(
+            scenario.controller_model(),
+            scenario.params if params is None else params,
+            scenario.controller,
+            dt=scenario.step,
+            theta1_ref=scenario.theta1_ref,
+        )
 
     def reset(self) -> None:
         """Set the RBF weights back to zero, as at the start of a run."""
@@ -167,15 +181,19 @@ class SlidingModeController:
             If an output is not finite at a finite ``x`` (values so large that
             the law's arithmetic overflows; :func:`controllers.law.finite_outputs`).
         """
-        out = law.control(x, self.weights, self.variant.code, self.theta1_ref, self.dt,
-                          self.gains, self.model)
+        out = law.control(
+            x, self.weights, self.variant.code, self.theta1_ref, self.dt, self.gains, self.model
+        )
         m_s = out[_M_S]
         if law.singular(m_s):
             raise SingularControlError(law.PROBLEMS[law.SINGULAR].format(m_s=m_s, x=tuple(x)))
         # law.finite_outputs(out), in one call: x * 0.0 is 0.0 for a finite x, else NaN
         if not _isfinite(out[0] * 0.0 + out[1] * 0.0 + out[2] * 0.0 + out[3] * 0.0):
-            raise ControlDivergence(law.PROBLEMS[law.OUTPUT_NOT_FINITE].format(
-                x=tuple(x), **dict(zip(law.OUTPUTS, out))))
+            raise ControlDivergence(
+                law.PROBLEMS[law.OUTPUT_NOT_FINITE].format(
+                    x=tuple(x), **dict(zip(law.OUTPUTS, out))
+                )
+            )
         # The tuple's own constructor: ControlOutput's __new__ is a Python frame more.
         return _new_tuple(ControlOutput, (out[0], out[1], out[2], out[3], out[_N_OUTPUTS:]))
 
@@ -212,5 +230,15 @@ _N_OUTPUTS = len(law.OUTPUTS)
 assert law.OUTPUTS[:4] == ControlOutput._fields[:4]
 _new_tuple = tuple.__new__
 
-__all__ = ["ControlOutput", "ControllerError", "ControllerGains", "SingularControlError",
-           "SlidingModeController", "Variant", "gain_info", "gain_names", "sat", "sgn"]
+__all__ = [
+    "ControlOutput",
+    "ControllerError",
+    "ControllerGains",
+    "SingularControlError",
+    "SlidingModeController",
+    "Variant",
+    "gain_info",
+    "gain_names",
+    "sat",
+    "sgn",
+]

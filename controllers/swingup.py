@@ -172,8 +172,7 @@ def wrap_angle(angle: float) -> float:
 
 
 def _setting(default: float, unit: str, description: str, rule: str = "positive") -> float:
-    return field(default=default,
-                 metadata={"unit": unit, "description": description, "rule": rule})
+    return field(default=default, metadata={"unit": unit, "description": description, "rule": rule})
 
 
 @dataclass(frozen=True)
@@ -194,55 +193,76 @@ class SwingUpParameters:
     """
 
     k: float = _setting(10.0, "N.m/J", "energy gain (> 0 pumps energy in this model)")
-    momentum_gain: float = _setting(2.5, "1/s", "gain k_p of the arm's angular momentum p1 "
-                                                "(keeps the base from running away)",
-                                    "nonnegative")
-    base_stiffness: float = _setting(0.007, "N.m/rad", "gain k_theta pulling the arm back "
-                                                       "towards theta1_ref while swinging",
-                                     "nonnegative")
-    gamma: float = _setting(1.4, "1", "learning gain of the kinetic scale rho (0: rho = 1)",
-                            "nonnegative")
+    momentum_gain: float = _setting(
+        2.5,
+        "1/s",
+        "gain k_p of the arm's angular momentum p1 (keeps the base from running away)",
+        "nonnegative",
+    )
+    base_stiffness: float = _setting(
+        0.007,
+        "N.m/rad",
+        "gain k_theta pulling the arm back towards theta1_ref while swinging",
+        "nonnegative",
+    )
+    gamma: float = _setting(
+        1.4, "1", "learning gain of the kinetic scale rho (0: rho = 1)", "nonnegative"
+    )
     catch_angle: float = _setting(0.17, "rad", "hand over on entering this |wrap(theta2)|")
     energy_tolerance: float = _setting(0.02, "J", "... if |E - E_up| is below this")
     catch_rate: float = _setting(4.0, "rad/s", "... and |omega1| below this")
     release_angle: float = _setting(0.5, "rad", "swing again beyond this |wrap(theta2)|")
-    catch: str = field(default=LQR, metadata={
-        "unit": "", "rule": "name",
-        "description": f"balancing controller it hands over to: {', '.join(CATCH_NAMES)}"})
+    catch: str = field(
+        default=LQR,
+        metadata={
+            "unit": "",
+            "rule": "name",
+            "description": f"balancing controller it hands over to: {', '.join(CATCH_NAMES)}",
+        },
+    )
 
     def __post_init__(self) -> None:
         if self.catch not in CATCH_NAMES:
-            raise SwingUpError(f"swing-up setting catch must be one of {', '.join(CATCH_NAMES)}, "
-                               f"got {self.catch!r}")
+            raise SwingUpError(
+                f"swing-up setting catch must be one of {', '.join(CATCH_NAMES)}, "
+                f"got {self.catch!r}"
+            )
         for f in fields(self):
             if f.metadata["rule"] == "name":
                 continue
             value = getattr(self, f.name)
             unit = f.metadata["unit"]
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not math.isfinite(value):
-                raise SwingUpError(f"swing-up setting {f.name} must be a finite number "
-                                   f"[{unit}], got {value!r}")
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not math.isfinite(value)
+            ):
+                raise SwingUpError(
+                    f"swing-up setting {f.name} must be a finite number [{unit}], got {value!r}"
+                )
             if f.metadata["rule"] == "nonnegative" and value < 0.0:
-                raise SwingUpError(f"swing-up setting {f.name} must be >= 0 [{unit}], "
-                                   f"got {value!r}")
+                raise SwingUpError(
+                    f"swing-up setting {f.name} must be >= 0 [{unit}], got {value!r}"
+                )
             if f.metadata["rule"] == "positive" and value <= 0.0:
-                raise SwingUpError(f"swing-up setting {f.name} must be > 0 [{unit}], "
-                                   f"got {value!r}")
+                raise SwingUpError(f"swing-up setting {f.name} must be > 0 [{unit}], got {value!r}")
         if self.release_angle > math.pi:
-            raise SwingUpError(f"swing-up setting release_angle must be <= pi [rad], "
-                               f"got {self.release_angle!r}")
+            raise SwingUpError(
+                f"swing-up setting release_angle must be <= pi [rad], got {self.release_angle!r}"
+            )
         if not self.catch_angle < self.release_angle:
-            raise SwingUpError(f"swing-up setting catch_angle ({self.catch_angle!r} rad) must "
-                               f"be below release_angle ({self.release_angle!r} rad)")
+            raise SwingUpError(
+                f"swing-up setting catch_angle ({self.catch_angle!r} rad) must "
+                f"be below release_angle ({self.release_angle!r} rad)"
+            )
 
 
 class SwingUpOutput(NamedTuple):
     """What :class:`SwingUpController` returns: the torque and the columns it logs."""
 
-    tau: float                   #: torque on the base [N.m], within +-tau_max
-    energy_error: float = _NAN   #: E - E_up [J] (with rho = 1)
-    mode: float = _NAN           #: SWING (0) or BALANCE (1)
+    tau: float  #: torque on the base [N.m], within +-tau_max
+    energy_error: float = _NAN  #: E - E_up [J] (with rho = 1)
+    mode: float = _NAN  #: SWING (0) or BALANCE (1)
     kinetic_scale: float = _NAN  #: the learnt kinetic scale rho [1]
 
 
@@ -282,17 +302,28 @@ class SwingUpController:
 
     Parameters = SwingUpParameters
     full_circle = True
-    columns = (Column("energy_error", "J", "E - E_up of the swing-up's energy"),
-               Column("mode", "1", "0 swinging, 1 balancing"),
-               Column("kinetic_scale", "1", "scale rho of the model's kinetic energy, learnt "
-                                            "from the apexes"))
+    columns = (
+        Column("energy_error", "J", "E - E_up of the swing-up's energy"),
+        Column("mode", "1", "0 swinging, 1 balancing"),
+        Column(
+            "kinetic_scale", "1", "scale rho of the model's kinetic energy, learnt from the apexes"
+        ),
+    )
 
-    def __init__(self, model: PendulumParameters, catch,
-                 params: SwingUpParameters = SwingUpParameters(), theta1_ref: float = 0.0):
+    def __init__(
+        self,
+        model: PendulumParameters,
+        catch,
+        params: SwingUpParameters = SwingUpParameters(),
+        theta1_ref: float = 0.0,
+    ):
         if not callable(getattr(catch, "step", None)):
             raise SwingUpError(f"the catch controller must have a step(y) method, got {catch!r}")
-        if isinstance(theta1_ref, bool) or not isinstance(theta1_ref, (int, float)) \
-                or not math.isfinite(theta1_ref):
+        if (
+            isinstance(theta1_ref, bool)
+            or not isinstance(theta1_ref, (int, float))
+            or not math.isfinite(theta1_ref)
+        ):
             raise SwingUpError(f"theta1_ref must be a finite number [rad], got {theta1_ref!r}")
         self.model = model
         self.catch = catch
@@ -324,7 +355,7 @@ class SwingUpController:
         self.kinetic_scale = 1.0
         self.theta1_catch = 0.0
         self._braked = False
-        self._previous = None      # (wrapped theta2, omega2) of the last swing step
+        self._previous = None  # (wrapped theta2, omega2) of the last swing step
 
     def swing_energy(self, y) -> tuple[float, float]:
         """(kinetic [J], potential [J]) parts of E = energy(y) - p1^2 / (2 M11) at ``y``.
@@ -349,12 +380,12 @@ class SwingUpController:
         upper = abs(wrapped) < 0.5 * math.pi and abs(previous_angle) < 0.5 * math.pi
         # Relative to 2 m2 g l2, the kinetic energy at the bottom of the orbit through upright.
         gain = self.params.gamma / (2.0 * self._weight)
-        if previous_rate * w2 < 0.0:                      # an apex
+        if previous_rate * w2 < 0.0:  # an apex
             if upper and self._braked:
                 shortfall = self._weight * (1.0 - math.cos(theta2))
                 self.kinetic_scale *= max(_SCALE_STEP_MIN, 1.0 - gain * shortfall)
             self._braked = False
-        elif upper and previous_angle * wrapped < 0.0:   # over the top
+        elif upper and previous_angle * wrapped < 0.0:  # over the top
             excess = self.kinetic_scale * kinetic
             self.kinetic_scale *= min(_SCALE_STEP_MAX, 1.0 + gain * excess)
         self.kinetic_scale = min(_SCALE_MAX, max(_SCALE_MIN, self.kinetic_scale))
@@ -368,8 +399,12 @@ class SwingUpController:
         error = kinetic + potential - self.energy_up
         if self.mode == SWING:
             entering = self._previous is None or abs(self._previous[0]) >= p.catch_angle
-            if entering and abs(wrapped) < p.catch_angle and abs(error) < p.energy_tolerance \
-                    and abs(w1) < p.catch_rate:
+            if (
+                entering
+                and abs(wrapped) < p.catch_angle
+                and abs(error) < p.energy_tolerance
+                and abs(w1) < p.catch_rate
+            ):
                 self.mode = BALANCE
                 self.theta1_catch = theta1
                 reset = getattr(self.catch, "reset", None)
@@ -391,10 +426,14 @@ class SwingUpController:
         direction = 1.0 if w2 * math.cos(theta2) >= 0.0 else -1.0
         m11, m12, _ = mass_matrix(theta2, self.model)
         p1 = m11 * w1 + m12 * w2
-        tau = (self._clip(p.k * pumping * direction) - p.momentum_gain * p1
-               - p.base_stiffness * (theta1 - self.theta1_ref))
-        return SwingUpOutput(self._clip(tau), energy_error=error, mode=SWING,
-                             kinetic_scale=self.kinetic_scale)
+        tau = (
+            self._clip(p.k * pumping * direction)
+            - p.momentum_gain * p1
+            - p.base_stiffness * (theta1 - self.theta1_ref)
+        )
+        return SwingUpOutput(
+            self._clip(tau), energy_error=error, mode=SWING, kinetic_scale=self.kinetic_scale
+        )
 
 
 def build_catch(name: str, model: PendulumParameters, step: float):

@@ -24,10 +24,17 @@ from __future__ import annotations
 import importlib
 
 #: Public name -> the module that defines it.
-_API = {"make_scenario": "cosim.config", "Scenario": "cosim.config",
-        "ScenarioError": "cosim.config", "simulate": "cosim.api", "sweep": "cosim.api",
-        "FmuNotBuiltError": "cosim.plant", "RunResult": "cosim.run_rules",
-        "compute_metrics": "cosim.studies.metrics", "identify": "cosim.identification"}
+_API = {
+    "make_scenario": "cosim.config",
+    "Scenario": "cosim.config",
+    "ScenarioError": "cosim.config",
+    "simulate": "cosim.api",
+    "sweep": "cosim.api",
+    "FmuNotBuiltError": "cosim.plant",
+    "RunResult": "cosim.run_rules",
+    "compute_metrics": "cosim.studies.metrics",
+    "identify": "cosim.identification",
+}
 
 __all__ = sorted(_API)
 

@@ -18,8 +18,14 @@ from . import interrupts
 from .plant import plant_fmu
 
 
-def simulate(scenario, fmu: str | Path | None = None, backend: str = "fmu", *,
-             interface: str = "co-simulation", rtol: float | None = None):
+def simulate(
+    scenario,
+    fmu: str | Path | None = None,
+    backend: str = "fmu",
+    *,
+    interface: str = "co-simulation",
+    rtol: float | None = None,
+):
     """Run ``scenario`` once on a new plant instance and return its :class:`cosim.RunResult`.
 
     Parameters
@@ -58,21 +64,35 @@ def simulate(scenario, fmu: str | Path | None = None, backend: str = "fmu", *,
     from .plant import open_plant
 
     if not isinstance(scenario, Scenario):
-        raise TypeError(f"scenario must be a cosim Scenario (cosim.make_scenario), "
-                        f"got {type(scenario).__name__}")
+        raise TypeError(
+            f"scenario must be a cosim Scenario (cosim.make_scenario), "
+            f"got {type(scenario).__name__}"
+        )
     # Ctrl-C raises KeyboardInterrupt at a step boundary, never inside the FMU;
     # the with block frees the instance.
     with interrupts.held(), open_plant(backend, fmu, interface=interface, rtol=rtol) as plant:
         return run_closed_loop(scenario, plant)
 
 
-def sweep(grid=(), controllers=None, controller_params: dict | None = None, *,
-          preset: str = "demo", monte_carlo: int = 0, param_error_max: float | None = None,
-          seed: int = 0, t_end: float | None = None, workers: int | None = 0,
-          scheduler: str | None = None, progress: bool = False,
-          fmu: str | Path | None = None, out: str | Path | None = None,
-          resume: bool = False, overwrite: bool = False,
-          plant_file: str | Path | None = None):
+def sweep(
+    grid=(),
+    controllers=None,
+    controller_params: dict | None = None,
+    *,
+    preset: str = "demo",
+    monte_carlo: int = 0,
+    param_error_max: float | None = None,
+    seed: int = 0,
+    t_end: float | None = None,
+    workers: int | None = 0,
+    scheduler: str | None = None,
+    progress: bool = False,
+    fmu: str | Path | None = None,
+    out: str | Path | None = None,
+    resume: bool = False,
+    overwrite: bool = False,
+    plant_file: str | Path | None = None,
+):
     """Run a sweep, the specification of ``python -m cosim sweep``; its rows as a DataFrame.
 
     Parameters
@@ -125,18 +145,28 @@ def sweep(grid=(), controllers=None, controller_params: dict | None = None, *,
 
         axes = list(grid.items()) if isinstance(grid, dict) else list(grid)
         grid = [*plant_axes(read_fit(plant_file), axes), *axes]
-    spec = build_spec(grid, controllers, controller_params, preset=preset,
-                      monte_carlo=monte_carlo, param_error_max=param_error_max, seed=seed,
-                      t_end=t_end)
+    spec = build_spec(
+        grid,
+        controllers,
+        controller_params,
+        preset=preset,
+        monte_carlo=monte_carlo,
+        param_error_max=param_error_max,
+        seed=seed,
+        t_end=t_end,
+    )
     plan_runs(spec)  # a bad grid point fails before a cluster starts
     path = plant_fmu(fmu)
     with tempfile.TemporaryDirectory(prefix="cosim-sweep-") as tmp:
         target = Path(out) if out is not None else Path(tmp) / "sweep.csv"
         with open_executor(workers, scheduler) as executor:
-            summary = run_sweep(spec, target, path, executor, resume=resume,
-                                overwrite=overwrite, progress=progress)
+            summary = run_sweep(
+                spec, target, path, executor, resume=resume, overwrite=overwrite, progress=progress
+            )
         if summary.failed:
             index, message = summary.failed[0]
-            raise SweepError(f"{len(summary.failed)} of {summary.total} runs failed (first: "
-                             f"run {index}: {message})")
+            raise SweepError(
+                f"{len(summary.failed)} of {summary.total} runs failed (first: "
+                f"run {index}: {message})"
+            )
         return pd.read_csv(target)

@@ -30,8 +30,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields, replace
 
-from controllers import SWINGUP, ControllerError, gain_names
 from furuta_model import PendulumParameters, PendulumState, check_state, paper, whole_steps
+
+from controllers import SWINGUP, ControllerError, gain_names
 
 from . import registry
 from .sensor import SensorError, SensorParameters
@@ -40,7 +41,6 @@ from .variables import INITIAL_STATE_NAMES
 #: Most communication steps one run may have: a run is logged in memory (one
 #: row per step) and takes ~40 us per step.
 MAX_STEPS = 10_000_000
-
 
 
 class ScenarioError(ValueError):
@@ -99,8 +99,10 @@ class Scenario:
             if params is None:
                 params = registry.check_parameters(name, {})
             elif not isinstance(params, getattr(cls, "Parameters", ())):
-                raise ScenarioError(f"the parameters of controller {registry.label(name)} are "
-                                    f"a {_parameters_class_name(cls)}, got {type(params).__name__}")
+                raise ScenarioError(
+                    f"the parameters of controller {registry.label(name)} are "
+                    f"a {_parameters_class_name(cls)}, got {type(params).__name__}"
+                )
         except registry.ControllerSpecError as exc:
             raise ScenarioError(str(exc)) from None
         object.__setattr__(self, "controller", name)
@@ -111,18 +113,22 @@ class Scenario:
                 raise ScenarioError(f"{name} must be finite and > 0, got {value!r}")
         if whole_steps(self.t_end, self.step) is None:
             raise ScenarioError(
-                f"t_end = {self.t_end!r} s is not a whole number of steps of {self.step!r} s")
+                f"t_end = {self.t_end!r} s is not a whole number of steps of {self.step!r} s"
+            )
         ratio = self.t_end / self.step
         if ratio > MAX_STEPS:
-            raise ScenarioError(f"t_end / step = {ratio:.4g} steps; at most {MAX_STEPS} "
-                                f"(about {MAX_STEPS * 40e-6 / 60:.0f} min of computation)")
+            raise ScenarioError(
+                f"t_end / step = {ratio:.4g} steps; at most {MAX_STEPS} "
+                f"(about {MAX_STEPS * 40e-6 / 60:.0f} min of computation)"
+            )
         if not math.isfinite(self.theta1_ref):
             raise ScenarioError(f"theta1_ref must be finite, got {self.theta1_ref!r}")
         if not math.isfinite(self.param_error) or self.param_error <= -1.0:
             raise ScenarioError(f"param_error must be finite and > -1, got {self.param_error!r}")
         if not isinstance(self.sensor, SensorParameters):
-            raise ScenarioError(f"sensor must be a cosim.sensor.SensorParameters, "
-                                f"got {type(self.sensor).__name__}")
+            raise ScenarioError(
+                f"sensor must be a cosim.sensor.SensorParameters, got {type(self.sensor).__name__}"
+            )
         check_state(self.initial_state)
         try:
             self.controller_model()
@@ -144,8 +150,11 @@ class Scenario:
         # travels with its parameters as plain values, and the parameter set is
         # made again where it arrives (the registry loads the file there).
         values = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "params"}
-        params = None if self.params is None else \
-            {f.name: getattr(self.params, f.name) for f in fields(self.params)}
+        params = (
+            None
+            if self.params is None
+            else {f.name: getattr(self.params, f.name) for f in fields(self.params)}
+        )
         return _scenario_from_values, (values, params)
 
 
@@ -163,8 +172,15 @@ def _parameters_class_name(cls) -> str:
 
 #: Flat override names accepted by :func:`make_scenario` (besides ``plant`` and
 #: ``controller_params``); the gains are the SMC variants' parameters.
-SCENARIO_KEYS = ("controller", *INITIAL_STATE_NAMES, "theta1_ref", "param_error", *gain_names(),
-                 "t_end", "step")
+SCENARIO_KEYS = (
+    "controller",
+    *INITIAL_STATE_NAMES,
+    "theta1_ref",
+    "param_error",
+    *gain_names(),
+    "t_end",
+    "step",
+)
 
 #: The sensor's settings as :func:`make_scenario` takes them: the fields of
 #: :class:`cosim.sensor.SensorParameters`.
@@ -260,8 +276,12 @@ def _sensor(values: dict) -> SensorParameters:
         raise ScenarioError(str(exc)) from None
 
 
-def make_scenario(preset: str = "demo", plant: dict | None = None,
-                  controller_params: dict | None = None, **overrides) -> Scenario:
+def make_scenario(
+    preset: str = "demo",
+    plant: dict | None = None,
+    controller_params: dict | None = None,
+    **overrides,
+) -> Scenario:
     """Scenario of ``preset`` with flat ``overrides`` and plant parameter values.
 
     Parameters
@@ -300,19 +320,31 @@ def make_scenario(preset: str = "demo", plant: dict | None = None,
         flat = {k: v for k, v in given.items() if k in gain_names()}
         for name in flat:
             if name not in known:
-                raise ScenarioError(f"controller {registry.label(controller)} has no parameter "
-                                    f"{name}; its parameters: {', '.join(sorted(known)) or 'none'}")
+                raise ScenarioError(
+                    f"controller {registry.label(controller)} has no parameter "
+                    f"{name}; its parameters: {', '.join(sorted(known)) or 'none'}"
+                )
             if name in params:
                 raise ScenarioError(f"parameter {name} is set twice")
         preset_params = {k: v for k, v in PRESETS[preset].items() if k in known}
         params = controller_parameters(controller, {**preset_params, **flat, **params})
         plant_params = preset_plant.with_values(**(plant or {}))
-        x0 = PendulumState(*(float(values.get(k, d))
-                             for k, d in zip(INITIAL_STATE_NAMES, Scenario.initial_state)))
-        kwargs = {k: float(values[k]) for k in ("theta1_ref", "param_error", "t_end", "step")
-                  if k in values}
-        return Scenario(controller=controller, params=params, initial_state=x0,
-                        plant=plant_params, sensor=_sensor(values), **kwargs)
+        x0 = PendulumState(
+            *(float(values.get(k, d)) for k, d in zip(INITIAL_STATE_NAMES, Scenario.initial_state))
+        )
+        kwargs = {
+            k: float(values[k])
+            for k in ("theta1_ref", "param_error", "t_end", "step")
+            if k in values
+        }
+        return Scenario(
+            controller=controller,
+            params=params,
+            initial_state=x0,
+            plant=plant_params,
+            sensor=_sensor(values),
+            **kwargs,
+        )
     except registry.ControllerSpecError as exc:
         raise ScenarioError(str(exc)) from None
     except (ControllerError, ValueError) as exc:
@@ -330,8 +362,7 @@ def with_controller(scenario: Scenario, controller: str, params: dict | None = N
     """
     name = registry.canonical_name(controller)
     cls = registry.controller_class(name)
-    base = scenario.params if isinstance(scenario.params, getattr(cls, "Parameters", ())) \
-        else None
-    return replace(scenario, controller=name,
-                   params=controller_parameters(name, dict(params or {}), base))
-
+    base = scenario.params if isinstance(scenario.params, getattr(cls, "Parameters", ())) else None
+    return replace(
+        scenario, controller=name, params=controller_parameters(name, dict(params or {}), base)
+    )

@@ -53,7 +53,7 @@ def reference_body(rows, n_columns: int):
     """The body of ``rows`` (tuples of Python floats or ints), in pieces: the definition."""
     line = ",".join(("%r",) * n_columns).__mod__
     for start in range(0, len(rows), CHUNK_ROWS):
-        text = "\n".join(map(line, rows[start:start + CHUNK_ROWS])) + "\n"
+        text = "\n".join(map(line, rows[start : start + CHUNK_ROWS])) + "\n"
         # "nan" occurs in no other repr of a float or int ("inf" has no "a").
         yield text.replace("nan", "") if "nan" in text else text
 
@@ -73,8 +73,8 @@ def _exponent_minus_5(match: re.Match) -> bytes:
 # as e-0\1 in a Python call at every match.
 _TO_REPR = (
     # A positive exponent is >= 16 (below, orjson writes digits): two digits or more.
-    (re.compile(rb"e(?=[1-9][0-9])"), b"e+"),        # e16 -> e+16, e300 -> e+300
-    (re.compile(rb"e-(?=[0-9][],])"), b"e-0"),       # e-7 -> e-07
+    (re.compile(rb"e(?=[1-9][0-9])"), b"e+"),  # e16 -> e+16, e300 -> e+300
+    (re.compile(rb"e-(?=[0-9][],])"), b"e-0"),  # e-7 -> e-07
     (re.compile(rb"0\.0000([1-9][0-9]*)"), _exponent_minus_5),
 )
 
@@ -90,7 +90,7 @@ def fast_body(rows, n_columns: int):
     import orjson  # here: a command that writes no CSV does not import it (~5 ms)
 
     for start in range(0, len(rows), CHUNK_ROWS):
-        chunk = rows[start:start + CHUNK_ROWS]
+        chunk = rows[start : start + CHUNK_ROWS]
         text = orjson.dumps(chunk)
         if b"null" in text:
             # null is NaN or an infinity; the empty field is NaN's only.

@@ -22,8 +22,10 @@ from importlib import metadata
 DISTRIBUTION = "furuta-smc-ann"
 #: Import names that are not their distribution's name.
 _DISTRIBUTION_OF = {"PIL": "pillow", "distributed": "dask", "yaml": "pyyaml"}
-_REQUIREMENT = re.compile(r"^\s*([A-Za-z0-9][A-Za-z0-9._-]*)\s*(\[[^\]]*\])?[^;]*"
-                          r"(?:;\s*extra\s*==\s*[\"']([A-Za-z0-9_-]+)[\"'])?")
+_REQUIREMENT = re.compile(
+    r"^\s*([A-Za-z0-9][A-Za-z0-9._-]*)\s*(\[[^\]]*\])?[^;]*"
+    r"(?:;\s*extra\s*==\s*[\"']([A-Za-z0-9_-]+)[\"'])?"
+)
 
 
 class MissingExtraError(ImportError):
@@ -39,7 +41,7 @@ def _canonical(name: str) -> str:
     return re.sub(r"[-_.]+", "-", name).lower()
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _extra_of_distribution() -> dict[str, str]:
     """``{canonical distribution name: extra}`` of every requirement of an extra."""
     try:
@@ -72,8 +74,10 @@ def missing_extra_message(exc: ModuleNotFoundError) -> str | None:
     extra = extra_of(name)
     if extra is None:
         return None
-    return (f"this needs the [{extra}] extra ({name.partition('.')[0]} is not installed): "
-            f"{install_hint(extra)}")
+    return (
+        f"this needs the [{extra}] extra ({name.partition('.')[0]} is not installed): "
+        f"{install_hint(extra)}"
+    )
 
 
 def require(what: str, *modules: str) -> None:
@@ -85,12 +89,15 @@ def require(what: str, *modules: str) -> None:
     for module in modules:
         if importlib.util.find_spec(module) is None:
             extra = extra_of(module) or "?"
-            raise MissingExtraError(f"{what} needs the [{extra}] extra ({module} is not "
-                                    f"installed): {install_hint(extra)}")
+            raise MissingExtraError(
+                f"{what} needs the [{extra}] extra ({module} is not "
+                f"installed): {install_hint(extra)}"
+            )
 
 
 def one_line_for_missing_extras(main):
     """``main`` with a missing module of an extra printed as one line, exit status 1."""
+
     @functools.wraps(main)
     def wrapped(*args, **kwargs):
         try:
@@ -101,8 +108,17 @@ def one_line_for_missing_extras(main):
                 raise
             print(f"error: {message}", file=sys.stderr)
             return 1
+
     return wrapped
 
 
-__all__ = ["DISTRIBUTION", "MissingExtraError", "extra_of", "install_hint",
-           "missing_extra_message", "one_line_for_missing_extras", "require", "version"]
+__all__ = [
+    "DISTRIBUTION",
+    "MissingExtraError",
+    "extra_of",
+    "install_hint",
+    "missing_extra_message",
+    "one_line_for_missing_extras",
+    "require",
+    "version",
+]

@@ -97,6 +97,7 @@ def immediate():
 
     def raise_now(signum, frame):
         raise_signal(signum)
+
     previous = (signal.signal(signal.SIGINT, raise_now), signal.signal(signal.SIGTERM, raise_now))
     try:
         yield
@@ -155,5 +156,17 @@ def sigint_ignored():
         signal.signal(signal.SIGINT, previous)
 
 
-__all__ = ["EXIT_SIGINT", "EXIT_SIGTERM", "Terminated", "check", "deferred", "exit_status",
-           "held", "immediate", "install", "pending", "raise_signal", "sigint_ignored"]
+__all__ = [
+    "EXIT_SIGINT",
+    "EXIT_SIGTERM",
+    "Terminated",
+    "check",
+    "deferred",
+    "exit_status",
+    "held",
+    "immediate",
+    "install",
+    "pending",
+    "raise_signal",
+    "sigint_ignored",
+]

@@ -30,8 +30,14 @@ from controllers import ControlDivergence
 from . import interrupts
 from .config import Scenario
 from .registry import build_controller, columns, full_circle, value_reader
-from .run_rules import (THETA2_LIMIT, RunLog, RunResult, discard_reason, divergence_reason,
-                        run_columns)
+from .run_rules import (
+    THETA2_LIMIT,
+    RunLog,
+    RunResult,
+    discard_reason,
+    divergence_reason,
+    run_columns,
+)
 from .sensor import Sensor
 
 
@@ -51,16 +57,36 @@ def run_closed_loop(scenario: Scenario, plant, start_time: float = 0.0) -> RunRe
     log = RunLog(run_columns((*columns(name), *(c.name for c in sensor.columns))))
     interrupts.check(start_time)
     plant.initialize(scenario.plant, scenario.initial_state, start_time)
-    return run_steps(log, start_time, scenario.step, scenario.n_steps, full_circle(name),
-                     plant.outputs, step, read, plant.do_step, _the_plant)
+    return run_steps(
+        log,
+        start_time,
+        scenario.step,
+        scenario.n_steps,
+        full_circle(name),
+        plant.outputs,
+        step,
+        read,
+        plant.do_step,
+        _the_plant,
+    )
 
 
 def _the_plant() -> str:
     return "the plant"
 
 
-def run_steps(log: RunLog, start: float, h: float, n: int, full_circle: bool,
-              outputs, step, read, advance, discarded_by) -> RunResult:
+def run_steps(
+    log: RunLog,
+    start: float,
+    h: float,
+    n: int,
+    full_circle: bool,
+    outputs,
+    step,
+    read,
+    advance,
+    discarded_by,
+) -> RunResult:
     """The master's core: the communication points t_k = ``start`` + k ``h``, k = 0..``n``.
 
     At each t_k: ``outputs()`` gives the plant's outputs y_k (theta1, theta2,
@@ -92,8 +118,13 @@ def run_steps(log: RunLog, start: float, h: float, n: int, full_circle: bool,
         if interrupted[0] is not None:  # Ctrl-C or SIGTERM (cosim.interrupts)
             interrupts.check(t)
         y0, y1, y2, y3 = y = outputs()
-        if not (isfinite(y0) and isfinite(y1) and isfinite(y2) and isfinite(y3)
-                and -limit <= y1 <= limit):
+        if not (
+            isfinite(y0)
+            and isfinite(y1)
+            and isfinite(y2)
+            and isfinite(y3)
+            and -limit <= y1 <= limit
+        ):
             return log.diverge(t, y, divergence_reason(y))
         try:
             u = read(step(y))

@@ -30,9 +30,19 @@ import sys
 from pathlib import Path
 from typing import NamedTuple
 
-from controllers import (LQR, SWINGUP, ControlDivergence, LqrController, SlidingModeController,
-                         SwingUpController, Variant, handles_full_circle, logged_columns,
-                         make_parameters, parameter_table)
+from controllers import (
+    LQR,
+    SWINGUP,
+    ControlDivergence,
+    LqrController,
+    SlidingModeController,
+    SwingUpController,
+    Variant,
+    handles_full_circle,
+    logged_columns,
+    make_parameters,
+    parameter_table,
+)
 
 
 class Builtin(NamedTuple):
@@ -87,7 +97,8 @@ def canonical_name(name: str) -> str:
     if not sep or not target or not cls.isidentifier():
         raise ControllerSpecError(
             f"unknown controller {name!r}; a controller (--controller) is one of "
-            f"{', '.join(BUILTINS)}, or PATH.py:ClassName, or package.module:ClassName")
+            f"{', '.join(BUILTINS)}, or PATH.py:ClassName, or package.module:ClassName"
+        )
     if target.endswith(".py"):
         return f"{Path(target).expanduser().resolve()}:{cls}"
     return name
@@ -104,7 +115,7 @@ def title(name: str) -> str:
     return label(name) if builtin is None else builtin.title
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def controller_class(name: str) -> type:
     """The class of the controller ``name`` (:func:`canonical_name` form); loaded once.
 
@@ -123,16 +134,18 @@ def controller_class(name: str) -> type:
         try:
             module = importlib.import_module(target)
         except ImportError as exc:
-            raise ControllerSpecError(f"cannot import controller module {target!r}: "
-                                      f"{exc}") from None
+            raise ControllerSpecError(
+                f"cannot import controller module {target!r}: {exc}"
+            ) from None
     cls = getattr(module, cls_name, None)
     if cls is None:
         raise ControllerSpecError(f"{target} does not define {cls_name!r}")
     if not isinstance(cls, type):
         raise ControllerSpecError(f"{target}:{cls_name} is not a class")
     if not callable(getattr(cls, "step", None)):
-        raise ControllerSpecError(f"{target}:{cls_name} has no step(y) method "
-                                  f"(see controllers.protocol)")
+        raise ControllerSpecError(
+            f"{target}:{cls_name} has no step(y) method (see controllers.protocol)"
+        )
     try:
         parameter_table(cls)
         logged_columns(cls)
@@ -156,8 +169,9 @@ def _load_file(path: Path):
     # A user's file can fail in any way while it runs; report it as one line.
     except Exception as exc:  # noqa: BLE001
         del sys.modules[module_name]
-        raise ControllerSpecError(f"cannot load controller file {path}: "
-                                  f"{type(exc).__name__}: {exc}") from None
+        raise ControllerSpecError(
+            f"cannot load controller file {path}: {type(exc).__name__}: {exc}"
+        ) from None
     return module
 
 
@@ -196,14 +210,18 @@ def parameter_help(name: str, values=None, source: str = "") -> str:
     if not rows:
         return f"controller {label(name)} has no parameters"
     width = max(len(r.name) for r in rows)
-    where = "" if values is None else \
-        f", with the values of this command line{f' ({source})' if source else ''}"
+    where = (
+        ""
+        if values is None
+        else f", with the values of this command line{f' ({source})' if source else ''}"
+    )
     lines = [f"parameters of controller {label(name)} (--controller-param NAME=VALUE){where}:"]
     for r in rows:
         unit = f"[{r.unit}]" if r.unit else ""
         value = f"value {getattr(values, r.name)!r:<8} " if values is not None else ""
-        lines.append(f"  {r.name:<{width}}  {value}default {r.default!r:<8} {unit:<12} "
-                     f"{r.description}")
+        lines.append(
+            f"  {r.name:<{width}}  {value}default {r.default!r:<8} {unit:<12} {r.description}"
+        )
     return "\n".join(lines)
 
 
@@ -257,13 +275,16 @@ class _CheckedPlugin:
             raise
         # Whatever a plug-in raises besides divergence is its failure, named as such.
         except Exception as exc:  # noqa: BLE001
-            raise ControllerFailure(f"controller {self._name} failed at state {tuple(y)}: "
-                                    f"{type(exc).__name__}: {exc}") from exc
+            raise ControllerFailure(
+                f"controller {self._name} failed at state {tuple(y)}: {type(exc).__name__}: {exc}"
+            ) from exc
         try:
             if isinstance(u, (int, float)):
                 return (float(u), *self._empty)
             # A logged column the output does not have is logged empty.
             return (float(u.tau), *(float(getattr(u, c, _NAN)) for c in self._columns))
         except (AttributeError, TypeError, ValueError):
-            raise ControllerFailure(f"controller {self._name} returned {u!r}: expected a "
-                                    f"torque [N.m] or an object with tau") from None
+            raise ControllerFailure(
+                f"controller {self._name} returned {u!r}: expected a "
+                f"torque [N.m] or an object with tau"
+            ) from None

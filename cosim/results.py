@@ -43,8 +43,9 @@ def check_writable(path: Path) -> Path:
         os.close(fd)
         os.unlink(probe)
     except OSError as exc:
-        raise ResultFileError(f"cannot write into the folder of {path}: "
-                              f"{exc.strerror or exc}") from exc
+        raise ResultFileError(
+            f"cannot write into the folder of {path}: {exc.strerror or exc}"
+        ) from exc
     return path
 
 
@@ -125,6 +126,7 @@ def write_rows(rows, columns, path) -> Path:
     columns=columns)``, without building the DataFrame (nor importing pandas
     when every value is a float).
     """
+
     def body():
         pieces = format_rows(rows, len(columns))
         if pieces is None:
@@ -132,6 +134,7 @@ def write_rows(rows, columns, path) -> Path:
 
             pieces = _frame_body(pd.DataFrame(rows, columns=list(columns)))
         return pieces
+
     return _write_text(path, header_line(columns), body)
 
 

@@ -112,8 +112,7 @@ class RunResult:
             import numpy as np
 
             table = np.array(self.rows, dtype=float).reshape(-1, len(self.names))
-            self._columns = {c: np.ascontiguousarray(table[:, i])
-                             for i, c in enumerate(self.names)}
+            self._columns = {c: np.ascontiguousarray(table[:, i]) for i, c in enumerate(self.names)}
         return self._columns
 
 
@@ -148,5 +147,14 @@ class RunLog:
         return RunResult(self.rows, diverged_at, reason, self.names)
 
 
-__all__ = ["PLANT_OUTPUTS", "RunLog", "RunResult", "THETA2_LIMIT", "TIME", "TORQUE",
-           "discard_reason", "divergence_reason", "run_columns"]
+__all__ = [
+    "PLANT_OUTPUTS",
+    "RunLog",
+    "RunResult",
+    "THETA2_LIMIT",
+    "TIME",
+    "TORQUE",
+    "discard_reason",
+    "divergence_reason",
+    "run_columns",
+]

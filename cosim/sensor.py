@@ -68,13 +68,15 @@ import math
 import random
 from dataclasses import dataclass, field, fields
 
-from controllers.protocol import Column
 from furuta_model import paper
 
+from controllers.protocol import Column
 
 #: The CSV columns of a run with a sensor model, after the controller's: the measured angles.
-MEASURED = (Column("theta1_meas", "rad", "theta1_m: the base angle as the controller sees it"),
-            Column("theta2_meas", "rad", "theta2_m: the pendulum angle as the controller sees it"))
+MEASURED = (
+    Column("theta1_meas", "rad", "theta1_m: the base angle as the controller sees it"),
+    Column("theta2_meas", "rad", "theta2_m: the pendulum angle as the controller sees it"),
+)
 #: Their names.
 MEASURED_COLUMNS = tuple(c.name for c in MEASURED)
 
@@ -99,11 +101,13 @@ class SensorParameters:
         a whole number.  The message names the setting.
     """
 
-    encoder_counts: int = _setting(0, "1", "encoder counts per revolution of each joint "
-                                          "(0: the angle is not quantised)")
+    encoder_counts: int = _setting(
+        0, "1", "encoder counts per revolution of each joint (0: the angle is not quantised)"
+    )
     noise_std: float = _setting(0.0, "rad", "standard deviation of the angle noise")
-    rate_filter: float = _setting(0.0, "s", "time constant of the rate estimate's first-order "
-                                            "filter (0: the raw difference)")
+    rate_filter: float = _setting(
+        0.0, "s", "time constant of the rate estimate's first-order filter (0: the raw difference)"
+    )
     noise_seed: int = _setting(0, "1", "seed of the noise (random.Random)")
 
     def __post_init__(self) -> None:
@@ -112,14 +116,21 @@ class SensorParameters:
             if isinstance(value, bool) or not isinstance(value, int):
                 raise SensorError(f"sensor setting {name} must be a whole number, got {value!r}")
         if self.encoder_counts < 0:
-            raise SensorError(f"sensor setting encoder_counts must be >= 0 (0: no quantisation), "
-                              f"got {self.encoder_counts!r}")
+            raise SensorError(
+                f"sensor setting encoder_counts must be >= 0 (0: no quantisation), "
+                f"got {self.encoder_counts!r}"
+            )
         for name in ("noise_std", "rate_filter"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not math.isfinite(value) or value < 0.0:
-                raise SensorError(f"sensor setting {name} must be finite and >= 0 "
-                                  f"[{_unit(name)}], got {value!r}")
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not math.isfinite(value)
+                or value < 0.0
+            ):
+                raise SensorError(
+                    f"sensor setting {name} must be finite and >= 0 [{_unit(name)}], got {value!r}"
+                )
 
     @property
     def is_exact(self) -> bool:
@@ -164,8 +175,11 @@ class Sensor:
     """
 
     def __init__(self, params: SensorParameters = SensorParameters(), step: float = paper.STEP):
-        if isinstance(step, bool) or not isinstance(step, (int, float)) \
-                or not (math.isfinite(step) and step > 0.0):
+        if (
+            isinstance(step, bool)
+            or not isinstance(step, (int, float))
+            or not (math.isfinite(step) and step > 0.0)
+        ):
             raise SensorError(f"sensor step must be finite and > 0 [s], got {step!r}")
         self.params = params
         self.step = float(step)
@@ -193,6 +207,7 @@ class Sensor:
         def measured_read(out):
             m = self._last
             return (*read(out), m[0], m[1])
+
         return measured_step, measured_read
 
     def reset(self) -> None:
@@ -227,8 +242,7 @@ class Sensor:
             a, h = self._a, self.step
             p1, p2 = self._previous
             r1, r2 = self._rates
-            self._rates = (a * r1 + (1.0 - a) * (m1 - p1) / h,
-                           a * r2 + (1.0 - a) * (m2 - p2) / h)
+            self._rates = (a * r1 + (1.0 - a) * (m1 - p1) / h, a * r2 + (1.0 - a) * (m2 - p2) / h)
         self._previous = (m1, m2)
         self._last = (m1, m2, *self._rates)
         return self._last

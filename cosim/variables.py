@@ -29,5 +29,14 @@ def initial_state_units() -> dict[str, str]:
     return {name: PLANT[name].unit for name in INITIAL_STATE_NAMES}
 
 
-__all__ = ["CONTROLLER", "INITIAL_STATE_NAMES", "PLANT", "PLANT_OUTPUTS", "REQUIRED_PLANT_NAMES",
-           "TORQUE", "controller_parameter_values", "initial_state_units", "plant_start_values"]
+__all__ = [
+    "CONTROLLER",
+    "INITIAL_STATE_NAMES",
+    "PLANT",
+    "PLANT_OUTPUTS",
+    "REQUIRED_PLANT_NAMES",
+    "TORQUE",
+    "controller_parameter_values",
+    "initial_state_units",
+    "plant_start_values",
+]

@@ -32,9 +32,11 @@ def main(argv=None) -> None:
         if result.diverged_at is not None:
             print(f"{controller}: diverged at {result.diverged_at} s ({result.reason})")
         metrics = cosim.compute_metrics(result.frame)
-        print(f"{controller}: settling theta2 {metrics['settling_theta2']} s, "
-              f"theta1 {metrics['settling_theta1']} s, "
-              f"integral of tau^2 {metrics['int_tau2']:.4g} N2.m2.s")
+        print(
+            f"{controller}: settling theta2 {metrics['settling_theta2']} s, "
+            f"theta1 {metrics['settling_theta1']} s, "
+            f"integral of tau^2 {metrics['int_tau2']:.4g} N2.m2.s"
+        )
         frame = result.frame
         top.plot(frame["time"], frame["theta2"], label=controller)
         bottom.plot(frame["time"], frame["tau"], label=controller)

@@ -64,8 +64,9 @@ def _static_system_python() -> bool:
 
 def _unshare() -> bool:
     exe = shutil.which("unshare")
-    return exe is not None and subprocess.run([exe, "-m", "true"],
-                                              capture_output=True).returncode == 0
+    return (
+        exe is not None and subprocess.run([exe, "-m", "true"], capture_output=True).returncode == 0
+    )
 
 
 def _distribution_file(distribution: str, name: str, executable: bool = False) -> bool:
@@ -87,53 +88,92 @@ def _importable(module: str) -> bool:
 
 
 def _wine() -> bool:
-    return any(shutil.which(n) for n in ("wine64", "wine")) or \
-        Path("/usr/lib/wine/wine64").is_file()
+    return (
+        any(shutil.which(n) for n in ("wine64", "wine")) or Path("/usr/lib/wine/wine64").is_file()
+    )
 
 
 def _qemu_aarch64() -> bool:
-    return shutil.which("qemu-aarch64-static") is not None and \
-        Path("/usr/aarch64-linux-gnu/lib/ld-linux-aarch64.so.1").exists()
+    return (
+        shutil.which("qemu-aarch64-static") is not None
+        and Path("/usr/aarch64-linux-gnu/lib/ld-linux-aarch64.so.1").exists()
+    )
 
 
 def _cmake() -> bool:
-    return shutil.which("cmake", path=os.path.dirname(sys.executable)) is not None or \
-        shutil.which("cmake") is not None
+    return (
+        shutil.which("cmake", path=os.path.dirname(sys.executable)) is not None
+        or shutil.which("cmake") is not None
+    )
 
 
 #: (what, check, how to get it)
 CHECKS = [
-    ("gcc", lambda: shutil.which(os.environ.get("CC", "gcc")) is not None,
-     "apt-get install gcc"),
+    ("gcc", lambda: shutil.which(os.environ.get("CC", "gcc")) is not None, "apt-get install gcc"),
     ("nm", lambda: shutil.which("nm") is not None, "apt-get install binutils"),
     ("file", lambda: shutil.which("file") is not None, "apt-get install file"),
-    ("llvm-objdump (Mach-O)", lambda: shutil.which("llvm-objdump") is not None,
-     "apt-get install llvm"),
+    (
+        "llvm-objdump (Mach-O)",
+        lambda: shutil.which("llvm-objdump") is not None,
+        "apt-get install llvm",
+    ),
     ("unshare -m", _unshare, "apt-get install util-linux (and root, or user namespaces)"),
-    ("shared libpython of this interpreter", _shared_libpython,
-     "a CPython built with --enable-shared (pyenv: PYTHON_CONFIGURE_OPTS=--enable-shared)"),
-    ("another shared CPython 3.10+ under ~/.pyenv", _other_shared_python,
-     "pyenv install 3.12 (with --enable-shared)"),
-    ("a shared CPython 3.9 under ~/.pyenv", lambda: bool(_pyenv_libs([9])),
-     "pyenv install 3.9 (with --enable-shared)"),
-    ("statically linked /usr/bin/python3", _static_system_python,
-     "Debian's python3 package (its interpreter is linked statically)"),
+    (
+        "shared libpython of this interpreter",
+        _shared_libpython,
+        "a CPython built with --enable-shared (pyenv: PYTHON_CONFIGURE_OPTS=--enable-shared)",
+    ),
+    (
+        "another shared CPython 3.10+ under ~/.pyenv",
+        _other_shared_python,
+        "pyenv install 3.12 (with --enable-shared)",
+    ),
+    (
+        "a shared CPython 3.9 under ~/.pyenv",
+        lambda: bool(_pyenv_libs([9])),
+        "pyenv install 3.9 (with --enable-shared)",
+    ),
+    (
+        "statically linked /usr/bin/python3",
+        _static_system_python,
+        "Debian's python3 package (its interpreter is linked statically)",
+    ),
     ("libcosimpy", lambda: _importable("libcosimpy"), "pip install -e '.[test]'"),
-    ("fmutool", lambda: shutil.which("fmutool", path=os.path.dirname(sys.executable))
-     is not None or shutil.which("fmutool") is not None, "pip install -e '.[test]'"),
-    ("ecos (ecospy) with its run bit", lambda: _distribution_file("ecospy", "ecos", True),
-     "pip install -e '.[test]' then python tools/ecos_run_bits.py"),
-    ("libtbb.so.12 (tbb)", lambda: _distribution_file("tbb", "libtbb.so.12"),
-     "pip install -e '.[test]'"),
+    (
+        "fmutool",
+        lambda: (
+            shutil.which("fmutool", path=os.path.dirname(sys.executable)) is not None
+            or shutil.which("fmutool") is not None
+        ),
+        "pip install -e '.[test]'",
+    ),
+    (
+        "ecos (ecospy) with its run bit",
+        lambda: _distribution_file("ecospy", "ecos", True),
+        "pip install -e '.[test]' then python tools/ecos_run_bits.py",
+    ),
+    (
+        "libtbb.so.12 (tbb)",
+        lambda: _distribution_file("tbb", "libtbb.so.12"),
+        "pip install -e '.[test]'",
+    ),
     ("wine (Windows binaries)", _wine, "apt-get install wine64"),
-    ("qemu-aarch64-static and an arm64 C library (aarch64 binaries)", _qemu_aarch64,
-     "apt-get install qemu-user-static libc6-arm64-cross"),
+    (
+        "qemu-aarch64-static and an arm64 C library (aarch64 binaries)",
+        _qemu_aarch64,
+        "apt-get install qemu-user-static libc6-arm64-cross",
+    ),
     ("cmake (fmpy compile)", _cmake, "pip install -e '.[test]'"),
-    ("chromium (the documentation seen in a browser)",
-     lambda: any(shutil.which(n) for n in ("chromium", "chromium-browser")),
-     "apt-get install chromium"),
-    ("mkdocs and websocket-client (the documentation's tests)",
-     lambda: _importable("mkdocs") and _importable("websocket"), "pip install -e '.[test]'"),
+    (
+        "chromium (the documentation seen in a browser)",
+        lambda: any(shutil.which(n) for n in ("chromium", "chromium-browser")),
+        "apt-get install chromium",
+    ),
+    (
+        "mkdocs and websocket-client (the documentation's tests)",
+        lambda: _importable("mkdocs") and _importable("websocket"),
+        "pip install -e '.[test]'",
+    ),
 ]
 
 
@@ -146,9 +186,11 @@ def main() -> int:
             missing.append(what)
     in_ci = os.environ.get("CI", "").strip().lower() in ("true", "1", "yes")
     if missing:
-        print(f"test prerequisites missing: {', '.join(missing)}; their tests "
-              + ("fail under CI=true" if in_ci else "will skip with the reason"),
-              file=sys.stderr)
+        print(
+            f"test prerequisites missing: {', '.join(missing)}; their tests "
+            + ("fail under CI=true" if in_ci else "will skip with the reason"),
+            file=sys.stderr,
+        )
         return 1 if in_ci else 0
     print("test prerequisites: all present")
     return 0

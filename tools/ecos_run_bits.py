@@ -14,7 +14,7 @@ import stat
 import sys
 from importlib import metadata
 
-EXECUTABLES = ("ecos", "proxyfmu")   # the Linux builds; the .exe files are Windows'
+EXECUTABLES = ("ecos", "proxyfmu")  # the Linux builds; the .exe files are Windows'
 
 
 def main() -> int:

@@ -69,13 +69,30 @@ LAYOUT = {
 }
 
 #: Files mutated (in the staging tree's src/) and the mutant-name patterns run.
-ONLY_MUTATE = ["src/furuta_model/*.py", "src/furuta_fmi/*.py", "src/furuta_fmus/*/*.py",
-               "src/controllers/*.py", "src/cosim/loop.py", "src/cosim/run_rules.py",
-               "src/cosim/system/simulation.py", "src/cosim/studies/metrics.py",
-               "src/cosim/fmu/*.py", "src/cosim/plant/*.py"]
-TARGETS = ["furuta_model.*", "furuta_fmi.*", "furuta_fmus.*", "controllers.*", "cosim.loop.*",
-           "cosim.run_rules.*", "cosim.system.simulation.*", "cosim.studies.metrics.*",
-           "cosim.fmu.*", "cosim.plant.*"]
+ONLY_MUTATE = [
+    "src/furuta_model/*.py",
+    "src/furuta_fmi/*.py",
+    "src/furuta_fmus/*/*.py",
+    "src/controllers/*.py",
+    "src/cosim/loop.py",
+    "src/cosim/run_rules.py",
+    "src/cosim/system/simulation.py",
+    "src/cosim/studies/metrics.py",
+    "src/cosim/fmu/*.py",
+    "src/cosim/plant/*.py",
+]
+TARGETS = [
+    "furuta_model.*",
+    "furuta_fmi.*",
+    "furuta_fmus.*",
+    "controllers.*",
+    "cosim.loop.*",
+    "cosim.run_rules.*",
+    "cosim.system.simulation.*",
+    "cosim.studies.metrics.*",
+    "cosim.fmu.*",
+    "cosim.plant.*",
+]
 
 #: The tests run against the mutants: those that run the working tree's code here.
 #: Left out for time, as the functions they run are covered by these: the command
@@ -111,21 +128,41 @@ TESTS = [
     "tests/test_slaves_in_process.py::test_plant_refuses_or_discards_steps_like_the_fmu[0.0-5000.0-0.0]",
     # These start a subprocess (the command line, a checker), which imports the
     # unmutated tree: they cannot see a mutant.
-    "--deselect", "tests/test_fmu.py::test_host_survives_many_refusals",
-    "--deselect", "tests/test_system.py::test_controller_fmu_passes_both_checkers",
-    "--deselect", "tests/test_system.py::test_cli_runs_the_system",
-    "--deselect", "tests/test_system.py::test_corrupt_ssp_is_a_one_line_error",
-    "--deselect", "tests/test_reference_counts.py::test_instances_leave_the_slave_module_its_references",
-    "--deselect", "tests/test_fmu_access.py::test_wrong_value_references_are_refused_not_fatal",
+    "--deselect",
+    "tests/test_fmu.py::test_host_survives_many_refusals",
+    "--deselect",
+    "tests/test_system.py::test_controller_fmu_passes_both_checkers",
+    "--deselect",
+    "tests/test_system.py::test_cli_runs_the_system",
+    "--deselect",
+    "tests/test_system.py::test_corrupt_ssp_is_a_one_line_error",
+    "--deselect",
+    "tests/test_reference_counts.py::test_instances_leave_the_slave_module_its_references",
+    "--deselect",
+    "tests/test_fmu_access.py::test_wrong_value_references_are_refused_not_fatal",
 ]
 
 #: mutmut's exit codes of a mutant's test run (mutmut.stats.status_by_exit_code); a
 #: test process that crashed (SIGSEGV, SIGKILL: mutmut's "segfault") failed its tests,
 #: so that mutant counts as killed.
-STATUS = {0: "survived", 1: "killed", 3: "killed", 2: "interrupted", 5: "no tests",
-          33: "no tests", 34: "skipped", 35: "suspicious", 36: "timeout", -24: "timeout",
-          24: "timeout", 152: "timeout", 255: "timeout", -11: "killed", -9: "killed",
-          37: "caught by type check"}
+STATUS = {
+    0: "survived",
+    1: "killed",
+    3: "killed",
+    2: "interrupted",
+    5: "no tests",
+    33: "no tests",
+    34: "skipped",
+    35: "suspicious",
+    36: "timeout",
+    -24: "timeout",
+    24: "timeout",
+    152: "timeout",
+    255: "timeout",
+    -11: "killed",
+    -9: "killed",
+    37: "caught by type check",
+}
 
 
 def _toml_list(values) -> str:
@@ -135,7 +172,7 @@ def _toml_list(values) -> str:
 def stage() -> None:
     """A copy of the tree in build/mutation/ with every top-level module under src/."""
     if STAGE.exists():
-        shutil.rmtree(STAGE)   # verdicts.json and the logs of earlier runs go too
+        shutil.rmtree(STAGE)  # verdicts.json and the logs of earlier runs go too
     (STAGE / "src").mkdir(parents=True)
     ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "embedded")
     for module in (ROOT / "fmu_src" / "embedded").glob("*.py"):
@@ -143,8 +180,11 @@ def stage() -> None:
     for name, where in LAYOUT.items():
         source, target = ROOT / where, STAGE / "src" / name
         if source.is_dir():
-            shutil.copytree(source, target, ignore=ignore if name == "fmu_src" else
-                            shutil.ignore_patterns("__pycache__"))
+            shutil.copytree(
+                source,
+                target,
+                ignore=ignore if name == "fmu_src" else shutil.ignore_patterns("__pycache__"),
+            )
         else:
             shutil.copy2(source, target)
     shutil.copytree(ROOT / "tests", STAGE / "tests", ignore=shutil.ignore_patterns("__pycache__"))
@@ -156,16 +196,18 @@ def stage() -> None:
         (shutil.copytree if item.is_dir() else shutil.copy2)(item, build / item.name)
     shutil.copy2(ROOT / "README.md", STAGE / "README.md")
     # the tests run the example plug-ins (tests/test_plugins.py)
-    shutil.copytree(ROOT / "examples", STAGE / "examples",
-                    ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(
+        ROOT / "examples", STAGE / "examples", ignore=shutil.ignore_patterns("__pycache__")
+    )
     write_config()
 
 
 def refresh_tests() -> None:
     """The working tree's tests (and test selection) into an existing stage, results kept."""
     for target in (STAGE / "tests", STAGE / "mutants" / "tests"):
-        shutil.copytree(ROOT / "tests", target, dirs_exist_ok=True,
-                        ignore=shutil.ignore_patterns("__pycache__"))
+        shutil.copytree(
+            ROOT / "tests", target, dirs_exist_ok=True, ignore=shutil.ignore_patterns("__pycache__")
+        )
     write_config()
 
 
@@ -189,7 +231,7 @@ def _existing(args: list[str]) -> list[str]:
     while i < len(args):
         if args[i] == "--deselect":
             if (ROOT / args[i + 1].split("::")[0]).is_file():
-                out += args[i:i + 2]
+                out += args[i : i + 2]
             i += 2
             continue
         if (ROOT / args[i]).is_file():
@@ -208,10 +250,17 @@ def module_of(name: str) -> str:
 
 
 #: mutmut's status marks in its "Mutant results" listing (mutmut.stats.emoji_by_status).
-EMOJI = {"\U0001f389": "killed", "\U0001f4a5": "killed", "\U0001f641": "survived",
-         "\u23f0": "timeout", "\U0001fae5": "no tests", "\U0001f914": "suspicious",
-         "\U0001f507": "skipped", "\U0001f9d9": "caught by type check",
-         "\U0001f6d1": "interrupted"}
+EMOJI = {
+    "\U0001f389": "killed",
+    "\U0001f4a5": "killed",
+    "\U0001f641": "survived",
+    "\u23f0": "timeout",
+    "\U0001fae5": "no tests",
+    "\U0001f914": "suspicious",
+    "\U0001f507": "skipped",
+    "\U0001f9d9": "caught by type check",
+    "\U0001f6d1": "interrupted",
+}
 
 
 def results() -> dict[str, str]:
@@ -225,7 +274,7 @@ def results() -> dict[str, str]:
     import fnmatch
 
     out: dict[str, str] = {}
-    if VERDICTS.is_file():   # the merged verdicts of the runs before the last rerun
+    if VERDICTS.is_file():  # the merged verdicts of the runs before the last rerun
         out.update(json.loads(VERDICTS.read_text()))
     log = STAGE / "mutmut.log"
     if log.is_file():
@@ -265,19 +314,26 @@ def equivalents() -> dict[str, str]:
 
 
 def show(name: str) -> str:
-    p = subprocess.run([sys.executable, "-m", "mutmut", "show", name], cwd=STAGE,
-                       capture_output=True, text=True)
+    p = subprocess.run(
+        [sys.executable, "-m", "mutmut", "show", name], cwd=STAGE, capture_output=True, text=True
+    )
     return p.stdout.strip() or p.stderr.strip()
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--max-children", type=int, default=os.cpu_count() or 2)
-    parser.add_argument("--report-only", action="store_true",
-                        help="summarise the last run in build/mutation/ without running")
-    parser.add_argument("--rerun-survivors", action="store_true",
-                        help="keep the last run, take the working tree's tests and run the "
-                             "mutants it did not kill again")
+    parser.add_argument(
+        "--report-only",
+        action="store_true",
+        help="summarise the last run in build/mutation/ without running",
+    )
+    parser.add_argument(
+        "--rerun-survivors",
+        action="store_true",
+        help="keep the last run, take the working tree's tests and run the "
+        "mutants it did not kill again",
+    )
     parser.add_argument("patterns", nargs="*", help="mutant-name patterns (default: all targets)")
     args = parser.parse_args(argv)
     start = time.monotonic()
@@ -295,8 +351,15 @@ def main(argv=None) -> int:
     if not args.report_only:
         env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
         env.pop("CI", None)
-        cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(args.max_children),
-               *(args.patterns or TARGETS)]
+        cmd = [
+            sys.executable,
+            "-m",
+            "mutmut",
+            "run",
+            "--max-children",
+            str(args.max_children),
+            *(args.patterns or TARGETS),
+        ]
         with open(STAGE / "mutmut.log", "w") as log:
             # mutmut's own exit status is not its verdict (and pythonfmu can
             # abort the process at exit after the results are written): the
@@ -304,15 +367,18 @@ def main(argv=None) -> int:
             subprocess.run(cmd, cwd=STAGE, env=env, stdout=log, stderr=subprocess.STDOUT)
     status = results()
     if not status:
-        print(f"no mutant results in {STAGE / 'mutants'}: see {STAGE / 'mutmut.log'}",
-              file=sys.stderr)
+        print(
+            f"no mutant results in {STAGE / 'mutants'}: see {STAGE / 'mutmut.log'}", file=sys.stderr
+        )
         return 1
     known = equivalents()
     per_module = defaultdict(lambda: defaultdict(int))
     for name, st in status.items():
         per_module[module_of(name)][st] += 1
     columns = ["killed", "survived", "timeout", "no tests", "not run"]
-    print(f"{'module':<28}" + "".join(f"{c:>10}" for c in columns) + f"{'other':>8}{'killed %':>10}")
+    print(
+        f"{'module':<28}" + "".join(f"{c:>10}" for c in columns) + f"{'other':>8}{'killed %':>10}"
+    )
     total = defaultdict(int)
     for module in sorted(per_module):
         counts = per_module[module]
@@ -320,23 +386,31 @@ def main(argv=None) -> int:
         n = sum(counts.values())
         for k, v in counts.items():
             total[k] += v
-        print(f"{module:<28}" + "".join(f"{counts.get(c, 0):>10}" for c in columns)
-              + f"{other:>8}{100.0 * counts.get('killed', 0) / n:>9.1f}%")
+        print(
+            f"{module:<28}"
+            + "".join(f"{counts.get(c, 0):>10}" for c in columns)
+            + f"{other:>8}{100.0 * counts.get('killed', 0) / n:>9.1f}%"
+        )
     n = sum(total.values())
     killed = total.get("killed", 0)
     survivors = sorted(k for k, v in status.items() if v not in ("killed", "timeout"))
     explained = [s for s in survivors if s in known]
     gaps = [s for s in survivors if s not in known]
-    print(f"{'all':<28}" + "".join(f"{total.get(c, 0):>10}" for c in columns)
-          + f"{sum(v for k, v in total.items() if k not in columns):>8}"
-          + f"{100.0 * killed / n:>9.1f}%")
+    print(
+        f"{'all':<28}"
+        + "".join(f"{total.get(c, 0):>10}" for c in columns)
+        + f"{sum(v for k, v in total.items() if k not in columns):>8}"
+        + f"{100.0 * killed / n:>9.1f}%"
+    )
     detected = killed + total.get("timeout", 0)
-    print(f"{n} mutants: {killed} killed ({100.0 * killed / n:.1f} %), "
-          f"{total.get('timeout', 0)} timeouts (a mutant that makes the tests hang is "
-          f"detected: {100.0 * detected / n:.1f} % detected), {len(survivors)} not "
-          f"detected, of which {len(explained)} listed as equivalent in "
-          f"{EQUIVALENTS.relative_to(ROOT)} and {len(gaps)} unexplained; "
-          f"detected or equivalent: {100.0 * (detected + len(explained)) / n:.1f} %")
+    print(
+        f"{n} mutants: {killed} killed ({100.0 * killed / n:.1f} %), "
+        f"{total.get('timeout', 0)} timeouts (a mutant that makes the tests hang is "
+        f"detected: {100.0 * detected / n:.1f} % detected), {len(survivors)} not "
+        f"detected, of which {len(explained)} listed as equivalent in "
+        f"{EQUIVALENTS.relative_to(ROOT)} and {len(gaps)} unexplained; "
+        f"detected or equivalent: {100.0 * (detected + len(explained)) / n:.1f} %"
+    )
     report = STAGE / "survivors.txt"
     with open(report, "w") as f:
         for name in survivors:

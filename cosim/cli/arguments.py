@@ -19,7 +19,8 @@ def plant_assignment(text: str) -> tuple[str, float]:
         raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
     if name not in parameter_names():
         raise argparse.ArgumentTypeError(
-            f"unknown plant parameter {name!r}; known: {', '.join(parameter_names())}")
+            f"unknown plant parameter {name!r}; known: {', '.join(parameter_names())}"
+        )
     try:
         return name, float(value)
     except ValueError:
@@ -37,6 +38,7 @@ def controller_param(text: str) -> tuple[str, str]:
 
 def from_spec(parse):
     """An argparse ``type`` that reports a SweepSpecError's message as is."""
+
     def convert(text):
         from cosim.studies.sweep import SweepSpecError
 
@@ -44,6 +46,7 @@ def from_spec(parse):
             return parse(text)
         except SweepSpecError as exc:
             raise argparse.ArgumentTypeError(str(exc)) from None
+
     return convert
 
 
@@ -69,13 +72,15 @@ def count(text: str) -> int:
 def positive_count(text: str) -> int:
     value = count(text)
     if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value} (leave the flag out for "
-                                         f"exact angles)")
+        raise argparse.ArgumentTypeError(
+            f"must be >= 1, got {value} (leave the flag out for exact angles)"
+        )
     return value
 
 
 def nonnegative(unit: str):
     """An argparse ``type``: a finite number >= 0 in ``unit``."""
+
     def convert(text: str) -> float:
         try:
             value = float(text)
@@ -84,6 +89,7 @@ def nonnegative(unit: str):
         if not (math.isfinite(value) and value >= 0.0):
             raise argparse.ArgumentTypeError(f"must be finite and >= 0 [{unit}], got {text}")
         return value
+
     return convert
 
 

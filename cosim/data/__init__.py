@@ -22,8 +22,9 @@ _ABOVE = Path(__file__).resolve().parents[2]
 PROJECT_BUILD = _ABOVE / "build"
 #: Where built files are looked for, in order: a clone's build/ (a clone has its
 #: pyproject.toml above the packages; an installation has not), then this package.
-ROOTS = (((PROJECT_BUILD,) if (_ABOVE / "pyproject.toml").is_file() else ())
-         + (Path(str(resources.files(__name__))),))
+ROOTS = ((PROJECT_BUILD,) if (_ABOVE / "pyproject.toml").is_file() else ()) + (
+    Path(str(resources.files(__name__))),
+)
 
 
 def find(relative: str | Path) -> Path | None:

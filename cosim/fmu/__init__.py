@@ -29,8 +29,14 @@ class from the ``fmiVersion`` the FMU declares.
 
 from __future__ import annotations
 
-from .common import (FmuError, RealPort, fmi_version, model_description, release_extracted,
-                     stderr_log)
+from .common import (
+    FmuError,
+    RealPort,
+    fmi_version,
+    model_description,
+    release_extracted,
+    stderr_log,
+)
 from .fmi2 import FmuInstance
 from .fmi3 import Float64Port, Fmu3Instance
 
@@ -49,5 +55,15 @@ def open_instance(fmu_path, instance_name: str, log=stderr_log, required=()):
     raise FmuError(f"{fmu_path}: FMI version {version} is not supported (2.0 or 3.0)")
 
 
-__all__ = ["Float64Port", "Fmu3Instance", "FmuError", "FmuInstance", "RealPort", "fmi_version",
-           "model_description", "open_instance", "release_extracted", "stderr_log"]
+__all__ = [
+    "Float64Port",
+    "Fmu3Instance",
+    "FmuError",
+    "FmuInstance",
+    "RealPort",
+    "fmi_version",
+    "model_description",
+    "open_instance",
+    "release_extracted",
+    "stderr_log",
+]

@@ -26,7 +26,6 @@ _EXTRACTED: dict = {}
 _EXTRACTED_LOCK = threading.Lock()
 
 
-
 class FmuError(RuntimeError):
     """An FMU failed or refused a call (missing or invalid FMU, bad input)."""
 
@@ -86,8 +85,9 @@ class RealPort:
         """A ctypes array of ``n`` doubles that is ``values[start:start + n]`` (shared memory)."""
         if not 0 <= start <= start + n <= self._n:
             raise ValueError(f"values {start}..{start + n} of {self._n}")
-        return (ctypes.c_double * n).from_buffer(self._values, start * ctypes.sizeof(
-            ctypes.c_double))
+        return (ctypes.c_double * n).from_buffer(
+            self._values, start * ctypes.sizeof(ctypes.c_double)
+        )
 
     def raw_get(self):
         """``(call, instance, what)``: ``call()`` is the FMU's get function into
@@ -295,7 +295,6 @@ class _Instance:
         self.close()
 
 
-
 def fmi_version(fmu_path) -> str:
     """The ``fmiVersion`` of the FMU at ``fmu_path`` ("2.0", "3.0", ...).
 
@@ -305,8 +304,6 @@ def fmi_version(fmu_path) -> str:
         If the file is missing or is no FMU.
     """
     return model_description(fmu_path).fmiVersion
-
-
 
 
 def _text(c_string) -> str:

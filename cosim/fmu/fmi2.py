@@ -15,17 +15,16 @@ from .common import _STATUS, FmuError, RealPort, _Instance, _text, stderr_log
 # Python logger per instance, every message went to the newest instance.  So
 # every FMI 2.0 instance registers the same dispatcher and gives its FMU its own
 # componentEnvironment, by which the dispatcher finds the instance's logger.
-_FMI2_LOGGERS: dict = {}            # componentEnvironment -> WeakMethod of _record
+_FMI2_LOGGERS: dict = {}  # componentEnvironment -> WeakMethod of _record
 _FMI2_ENVIRONMENTS = itertools.count(1)
-_FMI2_DISPATCHER = None             # the ctypes callback, made at the first instance
+_FMI2_DISPATCHER = None  # the ctypes callback, made at the first instance
 
 
 def _fmi2_dispatch(env, instance, status, category, message) -> None:
     record = _FMI2_LOGGERS.get(env)
     target = record() if record is not None else None
-    if target is not None:          # else a message of an instance already closed
+    if target is not None:  # else a message of an instance already closed
         target(_text(instance), status, category, message)
-
 
 
 class FmuInstance(_Instance):
@@ -48,20 +47,29 @@ class FmuInstance(_Instance):
     _FMI = "fmi2"
     _PORT = RealPort
 
-    def __init__(self, fmu_path, instance_name: str, log=stderr_log, required=(),
-                 interface: str = CO_SIMULATION):
+    def __init__(
+        self,
+        fmu_path,
+        instance_name: str,
+        log=stderr_log,
+        required=(),
+        interface: str = CO_SIMULATION,
+    ):
         from fmpy.fmi2 import FMU2Model, FMU2Slave
 
-        fmu_path, md, part = self._open_interface(fmu_path, instance_name, log, interface,
-                                                  required)
+        fmu_path, md, part = self._open_interface(fmu_path, instance_name, log, interface, required)
         self._callbacks = self._make_callbacks()
         cls = FMU2Slave if interface == CO_SIMULATION else FMU2Model
         self._instantiate(
             fmu_path,
-            lambda folder: cls(guid=md.guid, unzipDirectory=folder,
-                               modelIdentifier=part.modelIdentifier,
-                               instanceName=instance_name),
-            lambda slave: slave.instantiate(callbacks=self._callbacks, loggingOn=True))
+            lambda folder: cls(
+                guid=md.guid,
+                unzipDirectory=folder,
+                modelIdentifier=part.modelIdentifier,
+                instanceName=instance_name,
+            ),
+            lambda slave: slave.instantiate(callbacks=self._callbacks, loggingOn=True),
+        )
         if interface == CO_SIMULATION:
             self._do_step = self.dll.fmi2DoStep
             self._step_args = (1,)  # noSetFMUStatePriorToCurrentPoint: no rollback
@@ -70,8 +78,12 @@ class FmuInstance(_Instance):
         """The FMU's callbacks: its messages reach this instance's logger (see _fmi2_dispatch)."""
         global _FMI2_DISPATCHER
         from fmpy import calloc, free
-        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+        from fmpy.fmi2 import (
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+        )
         from fmpy.logging import addLoggerProxy
 
         if _FMI2_DISPATCHER is None:

@@ -8,6 +8,7 @@ from furuta_fmi.variables import CO_SIMULATION
 
 from .common import _STATUS, FmuError, RealPort, _Instance, stderr_log
 
+
 class Float64Port(RealPort):
     """Fast access to a fixed list of Float64 variables of one FMI 3.0 instance.
 
@@ -46,31 +47,45 @@ class Fmu3Instance(_Instance):
     _PORT = Float64Port
     refuses_by_log = True
 
-    def __init__(self, fmu_path, instance_name: str, log=stderr_log, required=(),
-                 interface: str = CO_SIMULATION):
+    def __init__(
+        self,
+        fmu_path,
+        instance_name: str,
+        log=stderr_log,
+        required=(),
+        interface: str = CO_SIMULATION,
+    ):
         from fmpy.fmi3 import FMU3Model, FMU3Slave
 
-        fmu_path, md, part = self._open_interface(fmu_path, instance_name, log, interface,
-                                                  required)
+        fmu_path, md, part = self._open_interface(fmu_path, instance_name, log, interface, required)
         cls = FMU3Slave if interface == CO_SIMULATION else FMU3Model
         self._logger = self._make_logger()
         self._instantiate(
             fmu_path,
-            lambda folder: cls(guid=md.guid, unzipDirectory=folder,
-                               modelIdentifier=part.modelIdentifier, instanceName=instance_name),
-            lambda slave: slave.instantiate(loggingOn=True, logMessage=self._logger))
+            lambda folder: cls(
+                guid=md.guid,
+                unzipDirectory=folder,
+                modelIdentifier=part.modelIdentifier,
+                instanceName=instance_name,
+            ),
+            lambda slave: slave.instantiate(loggingOn=True, logMessage=self._logger),
+        )
         if interface == CO_SIMULATION:
             from fmpy.fmi3 import fmi3Boolean, fmi3Float64
 
             self._step_flags = [fmi3Boolean() for _ in range(3)]
             self._step_end = fmi3Float64()
-            self._step_args = (fmi3Boolean(True), *map(ctypes.byref, self._step_flags),
-                               ctypes.byref(self._step_end))
+            self._step_args = (
+                fmi3Boolean(True),
+                *map(ctypes.byref, self._step_flags),
+                ctypes.byref(self._step_end),
+            )
             self._do_step = self.dll.fmi3DoStep
 
     def _make_logger(self):
         def logger(_env, status, category, message):
             self._record(self.name, status, category, message)
+
         return logger
 
     def check(self, what: str, status: int) -> None:

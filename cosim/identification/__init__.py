@@ -23,6 +23,20 @@ from .fit import DEFAULT_FIT, FITTABLE, FitOptions, FitSettingError
 from .output import FitFileError, around, plant_axes, read_fit, summary
 from .recording import ColumnMap, Recording, RecordingError, read_recording
 
-__all__ = ["ColumnMap", "DEFAULT_FIT", "FITTABLE", "FitFileError", "FitOptions",
-           "FitSettingError", "IdentifiabilityWarning", "Recording", "RecordingError", "around",
-           "identify", "plant_axes", "read_fit", "read_recording", "summary"]
+__all__ = [
+    "ColumnMap",
+    "DEFAULT_FIT",
+    "FITTABLE",
+    "FitFileError",
+    "FitOptions",
+    "FitSettingError",
+    "IdentifiabilityWarning",
+    "Recording",
+    "RecordingError",
+    "around",
+    "identify",
+    "plant_axes",
+    "read_fit",
+    "read_recording",
+    "summary",
+]

@@ -60,8 +60,13 @@ STRONG_CORRELATION = 0.99
 
 def terms(p: PendulumParameters) -> dict:
     """The terms a ... e of the equations of motion (module docstring) [kg.m2, N.m]."""
-    return {"a": p.I1 + p.m2 * p.l1 ** 2, "b": p.I2 + p.m2 * p.l2 ** 2,
-            "c": p.m2 * p.l1 * p.l2, "d": p.m2 * p.g * p.l2, "e": p.m2 * p.l2 ** 2}
+    return {
+        "a": p.I1 + p.m2 * p.l1**2,
+        "b": p.I2 + p.m2 * p.l2**2,
+        "c": p.m2 * p.l1 * p.l2,
+        "d": p.m2 * p.g * p.l2,
+        "e": p.m2 * p.l2**2,
+    }
 
 
 def jacobian(problem: Problem, z: np.ndarray) -> np.ndarray:
@@ -131,20 +136,33 @@ def analyse(problem: Problem, z: np.ndarray) -> dict:
                 correlations[n][m] = None
             else:
                 correlations[n][m] = float(cov_z[i, j] / (sd[i] * sd[j]))
-    strongly = sorted({n for n in fitted for m in fitted if m != n
-                       and correlations[n][m] is not None
-                       and abs(correlations[n][m]) > STRONG_CORRELATION}, key=names.index)
-    return {"singular_values": [float(s) for s in sv],
-            "strongly_correlated": strongly,
-            "collinearity_index": float(1.0 / sv[-1]) if sv[-1] > 0 else math.inf,
-            "undetermined": list(undetermined),
-            "determined": [n for n in names if n not in undetermined],
-            "only_ratios": bool(only_ratios),
-            "structural_scale": scale_structurally_free(problem),
-            "directions": [{names[j]: float(v[j]) for j in range(len(v))
-                            if abs(v[j]) > NULL_COMPONENT} for v in null],
-            "standard_errors": errors, "correlations": correlations,
-            "residual_std": math.sqrt(s2)}
+    strongly = sorted(
+        {
+            n
+            for n in fitted
+            for m in fitted
+            if m != n
+            and correlations[n][m] is not None
+            and abs(correlations[n][m]) > STRONG_CORRELATION
+        },
+        key=names.index,
+    )
+    return {
+        "singular_values": [float(s) for s in sv],
+        "strongly_correlated": strongly,
+        "collinearity_index": float(1.0 / sv[-1]) if sv[-1] > 0 else math.inf,
+        "undetermined": list(undetermined),
+        "determined": [n for n in names if n not in undetermined],
+        "only_ratios": bool(only_ratios),
+        "structural_scale": scale_structurally_free(problem),
+        "directions": [
+            {names[j]: float(v[j]) for j in range(len(v)) if abs(v[j]) > NULL_COMPONENT}
+            for v in null
+        ],
+        "standard_errors": errors,
+        "correlations": correlations,
+        "residual_std": math.sqrt(s2),
+    }
 
 
 __all__ = ["SCALE_SET", "analyse", "jacobian", "scale_structurally_free", "terms"]

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import os
 import sys
-import warnings
 import time as _time
+import warnings
 from pathlib import Path
 
 from cosim.plant import FmuNotBuiltError, plant_fmu
@@ -46,7 +46,8 @@ def check_samples(recording: Recording, options: FitOptions) -> None:
     if len(recording) <= unknowns:
         raise FitSettingError(
             f"{recording.source}: {len(recording)} samples, not more than the {unknowns} "
-            f"unknowns ({len(options.fit)} parameters and the 4 initial states)")
+            f"unknowns ({len(options.fit)} parameters and the 4 initial states)"
+        )
 
 
 def plant_fmu_of(fmu) -> Path:
@@ -58,10 +59,25 @@ def plant_fmu_of(fmu) -> Path:
         raise FitSettingError(str(e)) from None
 
 
-def identify(data, fit=None, fix=None, *, start=None, columns=None, signs=None,
-             offsets=None, fmu=None, out=None, figure=None, horizons=None, starts: int = 1,
-             arm_sign: str = "both", seed: int = 0, workers: int | None = None,
-             progress: bool = False) -> dict:
+def identify(
+    data,
+    fit=None,
+    fix=None,
+    *,
+    start=None,
+    columns=None,
+    signs=None,
+    offsets=None,
+    fmu=None,
+    out=None,
+    figure=None,
+    horizons=None,
+    starts: int = 1,
+    arm_sign: str = "both",
+    seed: int = 0,
+    workers: int | None = None,
+    progress: bool = False,
+) -> dict:
     """Fit the plant's parameters and initial state to a recording (``python -m cosim identify``).
 
     Parameters
@@ -110,8 +126,13 @@ def identify(data, fit=None, fix=None, *, start=None, columns=None, signs=None,
 
     mapping = ColumnMap(dict(columns or {}), dict(signs or {}), dict(offsets or {}))
     recording = data if isinstance(data, Recording) else read_recording(data, mapping)
-    kwargs = {"fix": dict(fix or {}), "start": dict(start or {}), "starts": starts,
-              "arm_sign": arm_sign, "seed": seed}
+    kwargs = {
+        "fix": dict(fix or {}),
+        "start": dict(start or {}),
+        "starts": starts,
+        "arm_sign": arm_sign,
+        "seed": seed,
+    }
     if fit is not None:
         kwargs["fit"] = tuple(fit)
     if horizons is not None:
@@ -127,9 +148,14 @@ def identify(data, fit=None, fix=None, *, start=None, columns=None, signs=None,
     began = _time.perf_counter()
     report = None
     if progress:
+
         def report(c):
-            print(f"  arm sign {c.arm_sign:+d}, start {c.start_index}: RMS theta1 "
-                  f"{c.rms['theta1']:.4f} theta2 {c.rms['theta2']:.4f} rad", file=sys.stderr)
+            print(
+                f"  arm sign {c.arm_sign:+d}, start {c.start_index}: RMS theta1 "
+                f"{c.rms['theta1']:.4f} theta2 {c.rms['theta2']:.4f} rad",
+                file=sys.stderr,
+            )
+
     candidates = fit_candidates(path, recording, options, n_workers, report)
     best = candidates[0]
     with Simulator(path) as sim:
@@ -156,32 +182,52 @@ def identify(data, fit=None, fix=None, *, start=None, columns=None, signs=None,
         "standard_errors": {n: ident["standard_errors"][n] for n in options.fit},
         "correlations": ident["correlations"],
         "initial_state": {n: float(v) for n, v in zip(INITIAL_STATE_NAMES, x0)},
-        "initial_state_standard_errors": {n: ident["standard_errors"][n] for n in INITIAL_STATE_NAMES},
+        "initial_state_standard_errors": {
+            n: ident["standard_errors"][n] for n in INITIAL_STATE_NAMES
+        },
         "rms": dict(best.rms),
         "converged": best.converged,
         "cost": best.cost,
-        "arm_sign": {"chosen": best.arm_sign,
-                     "rms": {k: {"theta1": v["theta1"], "theta2": v["theta2"]}
-                             for k, v in by_sign.items()},
-                     "cost": {k: v["cost"] for k, v in by_sign.items()}},
+        "arm_sign": {
+            "chosen": best.arm_sign,
+            "rms": {k: {"theta1": v["theta1"], "theta2": v["theta2"]} for k, v in by_sign.items()},
+            "cost": {k: v["cost"] for k, v in by_sign.items()},
+        },
         "identifiability": {
-            **{k: ident[k] for k in ("determined", "undetermined", "only_ratios",
-                                     "structural_scale", "strongly_correlated",
-                                     "collinearity_index", "singular_values", "directions",
-                                     "residual_std")},
+            **{
+                k: ident[k]
+                for k in (
+                    "determined",
+                    "undetermined",
+                    "only_ratios",
+                    "structural_scale",
+                    "strongly_correlated",
+                    "collinearity_index",
+                    "singular_values",
+                    "directions",
+                    "residual_std",
+                )
+            },
             # the member of the scaled set held at its start value while fitting, or None
-            "held": problem.held},
+            "held": problem.held,
+        },
         "terms": terms(params),
         "ratios": _ratios(params, ident),
         # The last sample, simulated and recorded, in the recording's signs (as read).
-        "final": {"time": float(recording.time[-1]),
-                  "simulated": {"theta1": float(best.arm_sign * th1[-1]),
-                                "theta2": float(th2[-1])},
-                  "recorded": {"theta1": float(recording.theta1[-1]),
-                               "theta2": float(recording.theta2[-1])}},
+        "final": {
+            "time": float(recording.time[-1]),
+            "simulated": {"theta1": float(best.arm_sign * th1[-1]), "theta2": float(th2[-1])},
+            "recorded": {
+                "theta1": float(recording.theta1[-1]),
+                "theta2": float(recording.theta2[-1]),
+            },
+        },
         "simulations": runs,
-        "options": {**options.as_dict(), "fmu": path.name if fmu is None else str(fmu),
-                    "recording": mapping.as_dict()},
+        "options": {
+            **options.as_dict(),
+            "fmu": path.name if fmu is None else str(fmu),
+            "recording": mapping.as_dict(),
+        },
     }
     result["fit_seconds"] = elapsed
     if ident["undetermined"]:

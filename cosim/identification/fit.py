@@ -38,8 +38,9 @@ FITTABLE = tuple(n for n in parameter_names() if n != "tau_max")
 #: The default fitted set: the lengths, inertias and both frictions (l1 l2 I1 I2 c1
 #: c2 fc1 fc2, by their units); m2, g and omega_c fixed (with m2 fixed, the scale
 #: of the inertia terms is fixed even without torque).
-DEFAULT_FIT = tuple(n for n in FITTABLE
-                    if parameter_info(n)["unit"] in ("m", "kg.m2", "N.m.s/rad", "N.m"))
+DEFAULT_FIT = tuple(
+    n for n in FITTABLE if parameter_info(n)["unit"] in ("m", "kg.m2", "N.m.s/rad", "N.m")
+)
 #: The default growing horizons, as fractions of the recording's duration.
 DEFAULT_HORIZONS = (0.1, 0.3, 1.0)
 #: Residual of an angle past the point where the plant discarded a step [rad]:
@@ -110,14 +111,14 @@ class FitOptions:
             raise FitSettingError("no parameter to fit: --fit needs at least one name")
         for name in (*fit, *self.fix, *self.start):
             if name not in parameter_names():
-                raise FitSettingError(f"unknown plant parameter {name!r}; known: "
-                                      f"{', '.join(parameter_names())}")
+                raise FitSettingError(
+                    f"unknown plant parameter {name!r}; known: {', '.join(parameter_names())}"
+                )
         if len(set(fit)) != len(fit):
             raise FitSettingError(f"a parameter is fitted twice in {','.join(fit)}")
         for name in fit:
             if name not in FITTABLE:
-                raise FitSettingError(f"{name} cannot be fitted (fittable: "
-                                      f"{', '.join(FITTABLE)})")
+                raise FitSettingError(f"{name} cannot be fitted (fittable: {', '.join(FITTABLE)})")
         both = sorted(set(fit) & set(self.fix))
         if both:
             raise FitSettingError(f"{both[0]} is both fitted and fixed")
@@ -126,15 +127,22 @@ class FitOptions:
             raise FitSettingError(f"a start value is given for {stray[0]}, which is not fitted")
         horizons = tuple(float(h) for h in self.horizons)
         object.__setattr__(self, "horizons", horizons)
-        if not horizons or any(not (0.0 < h <= 1.0) for h in horizons) \
-                or list(horizons) != sorted(horizons) or horizons[-1] != 1.0:
-            raise FitSettingError(f"horizons must increase within (0, 1] and end at 1, got "
-                                  f"{','.join(f'{h:g}' for h in horizons)}")
+        if (
+            not horizons
+            or any(not (0.0 < h <= 1.0) for h in horizons)
+            or list(horizons) != sorted(horizons)
+            or horizons[-1] != 1.0
+        ):
+            raise FitSettingError(
+                f"horizons must increase within (0, 1] and end at 1, got "
+                f"{','.join(f'{h:g}' for h in horizons)}"
+            )
         if isinstance(self.starts, bool) or not isinstance(self.starts, int) or self.starts < 1:
             raise FitSettingError(f"starts must be a whole number >= 1, got {self.starts!r}")
         if self.arm_sign not in ARM_SIGNS:
-            raise FitSettingError(f"arm sign must be one of {', '.join(ARM_SIGNS)}, got "
-                                  f"{self.arm_sign!r}")
+            raise FitSettingError(
+                f"arm sign must be one of {', '.join(ARM_SIGNS)}, got {self.arm_sign!r}"
+            )
         # The fixed and start values must make a valid plant (the name in the message).
         PendulumParameters().with_values(**self.fix, **self.start)
 
@@ -144,9 +152,15 @@ class FitOptions:
         return PendulumParameters().with_values(**self.fix)
 
     def as_dict(self) -> dict:
-        return {"fit": list(self.fit), "fix": dict(self.fix), "start": dict(self.start),
-                "horizons": list(self.horizons), "starts": self.starts,
-                "arm_sign": self.arm_sign, "seed": self.seed}
+        return {
+            "fit": list(self.fit),
+            "fix": dict(self.fix),
+            "start": dict(self.start),
+            "horizons": list(self.horizons),
+            "starts": self.starts,
+            "arm_sign": self.arm_sign,
+            "seed": self.seed,
+        }
 
 
 @dataclass
@@ -155,11 +169,11 @@ class Candidate:
 
     arm_sign: int
     start_index: int
-    z: np.ndarray            #: scaled unknowns at the optimum
-    cost: float              #: half the sum of squared residuals [rad^2]
-    rms: dict                #: per angle [rad]
-    nfev: int                #: simulations of the fit (Jacobian columns included)
-    converged: bool = True   #: the last horizon's solver met a tolerance (not its limit)
+    z: np.ndarray  #: scaled unknowns at the optimum
+    cost: float  #: half the sum of squared residuals [rad^2]
+    rms: dict  #: per angle [rad]
+    nfev: int  #: simulations of the fit (Jacobian columns included)
+    converged: bool = True  #: the last horizon's solver met a tolerance (not its limit)
 
 
 class Problem:
@@ -179,11 +193,12 @@ class Problem:
         self.names = options.fit
         start = self.base.with_values(**options.start)
         p0 = np.array([getattr(start, n) for n in self.names], dtype=float)
-        self.scale = np.array([abs(v) if v != 0.0 else ZERO_START_SCALE for v in p0]
-                              + [1.0] * 4)
+        self.scale = np.array([abs(v) if v != 0.0 else ZERO_START_SCALE for v in p0] + [1.0] * 4)
         self.z0 = np.concatenate([p0, initial_state_guess(recording, arm_sign)]) / self.scale
-        lower = [0.0 if RANGES[parameter_info(n)["range"]].inclusive else 1e-9 * s
-                 for n, s in zip(self.names, self.scale)]
+        lower = [
+            0.0 if RANGES[parameter_info(n)["range"]].inclusive else 1e-9 * s
+            for n, s in zip(self.names, self.scale)
+        ]
         self.lower = np.array(lower + [-np.inf] * 4) / self.scale
         self.upper = np.full(len(self.z0), np.inf)
         # Where the equations leave the scale free (a free swing, the whole scaled
@@ -222,8 +237,10 @@ class Problem:
 
     def rms(self, z) -> dict:
         r = self.residuals(z).reshape(2, -1)
-        return {"theta1": float(np.sqrt(np.mean(r[0] ** 2))),
-                "theta2": float(np.sqrt(np.mean(r[1] ** 2)))}
+        return {
+            "theta1": float(np.sqrt(np.mean(r[0] ** 2))),
+            "theta2": float(np.sqrt(np.mean(r[1] ** 2))),
+        }
 
     def horizon_samples(self, fraction: float) -> int:
         t = self.rec.time
@@ -244,10 +261,18 @@ class Problem:
             full[free] = y
             return self.residuals(full, n)
 
-        result = least_squares(residuals, z[free], bounds=(self.lower[free], self.upper[free]),
-                               diff_step=DIFF_STEP, x_scale=1.0, ftol=TOLERANCE,
-                               xtol=TOLERANCE, gtol=TOLERANCE, max_nfev=max_nfev,
-                               method="trf")
+        result = least_squares(
+            residuals,
+            z[free],
+            bounds=(self.lower[free], self.upper[free]),
+            diff_step=DIFF_STEP,
+            x_scale=1.0,
+            ftol=TOLERANCE,
+            xtol=TOLERANCE,
+            gtol=TOLERANCE,
+            max_nfev=max_nfev,
+            method="trf",
+        )
         z[free] = result.x
         self.converged = bool(result.status > 0)  # 0: the evaluation limit was reached
         return z
@@ -288,8 +313,9 @@ def starting_points(problem: Problem, starts: int, seed: int) -> list[np.ndarray
     return points
 
 
-def fit_candidate(simulator, recording: Recording, options: FitOptions, sign: int,
-                  start_index: int) -> Candidate:
+def fit_candidate(
+    simulator, recording: Recording, options: FitOptions, sign: int, start_index: int
+) -> Candidate:
     """One (arm sign, start) fit through the growing horizons."""
     problem = Problem(simulator, recording, options, sign)
     z = starting_points(problem, options.starts, options.seed)[start_index]
@@ -297,12 +323,14 @@ def fit_candidate(simulator, recording: Recording, options: FitOptions, sign: in
     for fraction in options.horizons:
         z = problem.solve(z, problem.horizon_samples(fraction))
     cost = 0.5 * float(np.sum(problem.residuals(z) ** 2))
-    return Candidate(sign, start_index, z, cost, problem.rms(z), simulator.runs - runs,
-                     problem.converged)
+    return Candidate(
+        sign, start_index, z, cost, problem.rms(z), simulator.runs - runs, problem.converged
+    )
 
 
-def _fit_in_worker(fmu, recording: Recording, options: FitOptions, sign: int,
-                   start_index: int) -> Candidate:
+def _fit_in_worker(
+    fmu, recording: Recording, options: FitOptions, sign: int, start_index: int
+) -> Candidate:
     """:func:`fit_candidate` in a worker process, on an FMU instance of its own."""
     from .simulate import Simulator
 
@@ -310,8 +338,9 @@ def _fit_in_worker(fmu, recording: Recording, options: FitOptions, sign: int,
         return fit_candidate(sim, recording, options, sign, start_index)
 
 
-def fit_candidates(fmu, recording: Recording, options: FitOptions, workers: int = 1,
-                   progress=None) -> list[Candidate]:
+def fit_candidates(
+    fmu, recording: Recording, options: FitOptions, workers: int = 1, progress=None
+) -> list[Candidate]:
     """Every (arm sign, start) fit, lowest cost first.
 
     With ``workers`` > 1 the fits run in that many processes (each with its own
@@ -326,10 +355,10 @@ def fit_candidates(fmu, recording: Recording, options: FitOptions, workers: int 
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         # spawn: a worker starts clean, without the FMU library the parent may hold
-        with ProcessPoolExecutor(min(workers, len(jobs)),
-                                 mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = [pool.submit(_fit_in_worker, fmu, recording, options, *job)
-                       for job in jobs]
+        with ProcessPoolExecutor(
+            min(workers, len(jobs)), mp_context=multiprocessing.get_context("spawn")
+        ) as pool:
+            futures = [pool.submit(_fit_in_worker, fmu, recording, options, *job) for job in jobs]
             for future in as_completed(futures):
                 candidates.append(future.result())
                 if progress is not None:
@@ -345,7 +374,19 @@ def fit_candidates(fmu, recording: Recording, options: FitOptions, workers: int 
     return candidates
 
 
-__all__ = ["ARM_SIGNS", "Candidate", "DEFAULT_FIT", "DEFAULT_HORIZONS", "FITTABLE",
-           "FitOptions", "FitSettingError", "Problem", "SCALE_SET", "fit_candidate",
-           "fit_candidates",
-           "initial_state_guess", "scale_structurally_free", "starting_points"]
+__all__ = [
+    "ARM_SIGNS",
+    "Candidate",
+    "DEFAULT_FIT",
+    "DEFAULT_HORIZONS",
+    "FITTABLE",
+    "FitOptions",
+    "FitSettingError",
+    "Problem",
+    "SCALE_SET",
+    "fit_candidate",
+    "fit_candidates",
+    "initial_state_guess",
+    "scale_structurally_free",
+    "starting_points",
+]

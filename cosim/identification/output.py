@@ -53,10 +53,15 @@ def read_fit(path: str | Path) -> dict:
         raise FitFileError(f"fit file not found: {path}") from None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise FitFileError(f"{path}: not a JSON file ({exc})") from None
-    if not isinstance(data, dict) or data.get("format") != FORMAT \
-            or not isinstance(data.get("parameters"), dict):
-        raise FitFileError(f"{path}: not a fit of 'python -m cosim identify' "
-                           f"(no format {FORMAT!r} with parameters)")
+    if (
+        not isinstance(data, dict)
+        or data.get("format") != FORMAT
+        or not isinstance(data.get("parameters"), dict)
+    ):
+        raise FitFileError(
+            f"{path}: not a fit of 'python -m cosim identify' "
+            f"(no format {FORMAT!r} with parameters)"
+        )
     values = {}
     for name, value in data["parameters"].items():
         if name not in parameter_names():
@@ -76,10 +81,17 @@ def read_fit(path: str | Path) -> dict:
 def plant_axes(values: dict, grid=()) -> list[str]:
     """One-value sweep axes ``plant.NAME=VALUE`` of a fit's parameters, except those that
     ``grid`` (axes as ``--grid`` takes them) sweeps itself; a sweep of the fitted plant."""
-    swept = {axis.partition("=")[0].strip() if isinstance(axis, str)
-             else getattr(axis, "name", None) or axis[0] for axis in grid}
-    return [f"plant.{name}={value!r}" for name, value in values.items()
-            if f"plant.{name}" not in swept and math.isfinite(value)]
+    swept = {
+        axis.partition("=")[0].strip()
+        if isinstance(axis, str)
+        else getattr(axis, "name", None) or axis[0]
+        for axis in grid
+    }
+    return [
+        f"plant.{name}={value!r}"
+        for name, value in values.items()
+        if f"plant.{name}" not in swept and math.isfinite(value)
+    ]
 
 
 def around(path: str | Path, names, k: float = 2.0, count: int = 5) -> list[str]:
@@ -97,8 +109,10 @@ def around(path: str | Path, names, k: float = 2.0, count: int = 5) -> list[str]
     for name in names:
         se = errors.get(name)
         if not isinstance(se, (int, float)) or isinstance(se, bool):
-            raise FitFileError(f"{path}: {name} has no standard error (it is not fitted, or "
-                               f"the recording does not determine it)")
+            raise FitFileError(
+                f"{path}: {name} has no standard error (it is not fitted, or "
+                f"the recording does not determine it)"
+            )
         v = values[name]
         axes.append(f"plant.{name}={max(v - k * se, 0.0)!r}:{v + k * se!r}:{count}")
     return axes
@@ -108,39 +122,54 @@ def summary(fit: dict) -> str:
     """A one-screen text of the fit."""
     ident = fit["identifiability"]
     se = fit["standard_errors"]
-    lines = [f"fit of {fit['data']} ({fit['samples']} samples, "
-             f"{fit['time_span'][0]:g} to {fit['time_span'][1]:g} s) through "
-             f"{fit['options']['fmu']}"]
+    lines = [
+        f"fit of {fit['data']} ({fit['samples']} samples, "
+        f"{fit['time_span'][0]:g} to {fit['time_span'][1]:g} s) through "
+        f"{fit['options']['fmu']}"
+    ]
     signs = fit["arm_sign"]
-    per_sign = ", ".join(f"{s}: theta1 {r['theta1']:.4f} theta2 {r['theta2']:.4f} rad"
-                         for s, r in signs["rms"].items())
+    per_sign = ", ".join(
+        f"{s}: theta1 {r['theta1']:.4f} theta2 {r['theta2']:.4f} rad"
+        for s, r in signs["rms"].items()
+    )
     lines.append(f"arm sign {signs['chosen']:+d} (RMS by sign: {per_sign})")
-    lines.append(f"RMS theta1 {fit['rms']['theta1']:.4f} rad, theta2 "
-                 f"{fit['rms']['theta2']:.4f} rad")
+    lines.append(
+        f"RMS theta1 {fit['rms']['theta1']:.4f} rad, theta2 {fit['rms']['theta2']:.4f} rad"
+    )
     lines.append(f"{'parameter':<10} {'value':>13} {'std. error':>12}")
     for name in fit["options"]["fit"]:
         e = se[name]
-        lines.append(f"{name:<10} {fit['parameters'][name]:>13.6g} "
-                     f"{'undetermined' if e is None else f'{e:.3g}':>12}")
+        lines.append(
+            f"{name:<10} {fit['parameters'][name]:>13.6g} "
+            f"{'undetermined' if e is None else f'{e:.3g}':>12}"
+        )
     fixed = ", ".join(f"{k}={v:g}" for k, v in fit["options"]["fix"].items())
     lines.append(f"fixed: {fixed or 'none (the others at their defaults)'}")
     x0 = ", ".join(f"{k}={v:.4f}" for k, v in fit["initial_state"].items())
     lines.append(f"initial state: {x0}")
     end = fit["final"]
-    lines.append(f"at t = {end['time']:g} s, in the recording's signs: simulated theta1 "
-                 f"{end['simulated']['theta1']:.4f} theta2 {end['simulated']['theta2']:.4f}; "
-                 f"recorded theta1 "
-                 f"{end['recorded']['theta1']:.4f} theta2 {end['recorded']['theta2']:.4f} rad")
+    lines.append(
+        f"at t = {end['time']:g} s, in the recording's signs: simulated theta1 "
+        f"{end['simulated']['theta1']:.4f} theta2 {end['simulated']['theta2']:.4f}; "
+        f"recorded theta1 "
+        f"{end['recorded']['theta1']:.4f} theta2 {end['recorded']['theta2']:.4f} rad"
+    )
     lines.append(f"collinearity index {ident['collinearity_index']:.3g}")
     if ident["strongly_correlated"]:
-        lines.append(f"correlated beyond 0.99 (determined mostly together): "
-                     f"{', '.join(ident['strongly_correlated'])}")
+        lines.append(
+            f"correlated beyond 0.99 (determined mostly together): "
+            f"{', '.join(ident['strongly_correlated'])}"
+        )
     if not fit.get("converged", True):
-        lines.append("warning: the fit stopped at the solver's evaluation limit, not at a "
-                     "tolerance: try --starts or other --start values")
+        lines.append(
+            "warning: the fit stopped at the solver's evaluation limit, not at a "
+            "tolerance: try --starts or other --start values"
+        )
     if ident.get("held"):
-        lines.append(f"{ident['held']} was held at its start value while fitting (the data "
-                     f"cannot set it); the others of its set follow as ratios to it")
+        lines.append(
+            f"{ident['held']} was held at its start value while fitting (the data "
+            f"cannot set it); the others of its set follow as ratios to it"
+        )
     if ident["undetermined"]:
         lines.append("warning: " + identifiability_warning(ident))
     return "\n".join(lines)
@@ -150,8 +179,10 @@ def identifiability_warning(ident: dict) -> str:
     """One line naming what the data does not determine, and what to fix."""
     names = ", ".join(ident["undetermined"])
     if ident["only_ratios"]:
-        return (f"the recording determines only the ratios of {names} (no torque fixes their "
-                f"scale): fix one, for example --fix m2=VALUE")
+        return (
+            f"the recording determines only the ratios of {names} (no torque fixes their "
+            f"scale): fix one, for example --fix m2=VALUE"
+        )
     return f"the recording does not determine {names}: fix one of them with --fix NAME=VALUE"
 
 
@@ -167,14 +198,20 @@ def write_figure(recording, simulated, path: str | Path, arm_sign: int) -> Path:
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
     try:
         meas1 = arm_sign * recording.theta1
-        for ax, meas, sim, label in ((axes[0], meas1, th1, "theta1"),
-                                     (axes[1], recording.theta2, th2, "theta2")):
+        for ax, meas, sim, label in (
+            (axes[0], meas1, th1, "theta1"),
+            (axes[1], recording.theta2, th2, "theta2"),
+        ):
             ax.plot(t, meas, ".", ms=2.5, color="0.35", label="recorded")
             ax.plot(t, sim, "-", lw=1.2, color="C0", label="fitted model")
             ax.set_ylabel(f"{label} [rad]")
             ax.legend(loc="upper right", fontsize=8)
-        axes[0].set_title("arm angle (model sign)" if arm_sign == 1 else
-                          "arm angle (recording's sign reversed to the model's)", fontsize=9)
+        axes[0].set_title(
+            "arm angle (model sign)"
+            if arm_sign == 1
+            else "arm angle (recording's sign reversed to the model's)",
+            fontsize=9,
+        )
         axes[2].plot(t, th1 - meas1, lw=0.8, label="theta1")
         axes[2].plot(t, th2 - recording.theta2, lw=0.8, label="theta2")
         axes[2].set_ylabel("residual [rad]")
@@ -188,5 +225,14 @@ def write_figure(recording, simulated, path: str | Path, arm_sign: int) -> Path:
     return Path(path)
 
 
-__all__ = ["FORMAT", "FitFileError", "around", "identifiability_warning", "plant_axes",
-           "read_fit", "summary", "write_figure", "write_fit"]
+__all__ = [
+    "FORMAT",
+    "FitFileError",
+    "around",
+    "identifiability_warning",
+    "plant_axes",
+    "read_fit",
+    "summary",
+    "write_figure",
+    "write_fit",
+]

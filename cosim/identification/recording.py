@@ -53,12 +53,17 @@ class ColumnMap:
     offsets: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        for what, values in (("column", self.columns), ("sign", self.signs),
-                             ("offset", self.offsets)):
+        for what, values in (
+            ("column", self.columns),
+            ("sign", self.signs),
+            ("offset", self.offsets),
+        ):
             unknown = sorted(set(values) - set(SIGNALS))
             if unknown:
-                raise RecordingError(f"unknown signal {unknown[0]!r} in a {what} mapping; "
-                                     f"known: {', '.join(SIGNALS)}")
+                raise RecordingError(
+                    f"unknown signal {unknown[0]!r} in a {what} mapping; "
+                    f"known: {', '.join(SIGNALS)}"
+                )
         for name, sign in self.signs.items():
             if sign not in (1, -1, 1.0, -1.0):
                 raise RecordingError(f"sign of {name} must be +1 or -1, got {sign!r}")
@@ -72,9 +77,11 @@ class ColumnMap:
         return self.columns.get(signal, signal)
 
     def as_dict(self) -> dict:
-        return {"columns": {s: self.column(s) for s in SIGNALS},
-                "signs": {s: float(self.signs.get(s, 1)) for s in SIGNALS if s != "time"},
-                "offsets": {s: float(self.offsets.get(s, 0.0)) for s in SIGNALS}}
+        return {
+            "columns": {s: self.column(s) for s in SIGNALS},
+            "signs": {s: float(self.signs.get(s, 1)) for s in SIGNALS if s != "time"},
+            "offsets": {s: float(self.offsets.get(s, 0.0)) for s in SIGNALS},
+        }
 
 
 @dataclass(frozen=True)
@@ -110,22 +117,30 @@ class Recording:
         """Some torque acts: the recording can fix the scale of the inertia terms."""
         return bool(np.any(self.tau != 0.0))
 
-    def window(self, t_end: float) -> "Recording":
+    def window(self, t_end: float) -> Recording:
         """The samples up to ``t_end`` [s] (at least two)."""
         n = max(2, int(np.searchsorted(self.time, t_end * (1 + 1e-12), side="right")))
-        return Recording(self.time[:n], self.theta1[:n], self.theta2[:n], self.tau[:n],
-                         self.has_torque, self.source)
+        return Recording(
+            self.time[:n],
+            self.theta1[:n],
+            self.theta2[:n],
+            self.tau[:n],
+            self.has_torque,
+            self.source,
+        )
 
 
 def signal_assignment(kind: str):
     """An argparse ``type`` of ``--column``, ``--sign`` and ``--offset``: ``SIGNAL=VALUE``,
     the value a column name (``kind="column"``) or a number."""
+
     def convert(text: str):
         name, sep, value = text.partition("=")
         name = name.strip()
         if not sep or name not in SIGNALS:
-            raise argparse.ArgumentTypeError(f"expected SIGNAL=VALUE with SIGNAL one of "
-                                             f"{', '.join(SIGNALS)}, got {text!r}")
+            raise argparse.ArgumentTypeError(
+                f"expected SIGNAL=VALUE with SIGNAL one of {', '.join(SIGNALS)}, got {text!r}"
+            )
         if kind == "column":
             if not value.strip():
                 raise argparse.ArgumentTypeError(f"empty column name in {text!r}")
@@ -134,6 +149,7 @@ def signal_assignment(kind: str):
             return name, float(value)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name}: {value!r} is not a number") from None
+
     return convert
 
 
@@ -141,8 +157,7 @@ def _float(text: str, row: int, column: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise RecordingError(f"row {row}, column {column!r}: {text!r} is not a number") \
-            from None
+        raise RecordingError(f"row {row}, column {column!r}: {text!r} is not a number") from None
     if not math.isfinite(value):
         raise RecordingError(f"row {row}, column {column!r}: {text.strip()} is not finite")
     return value
@@ -177,15 +192,17 @@ def read_recording(path: str | Path, mapping: ColumnMap | None = None) -> Record
                 if name in header:
                     index[signal] = header.index(name)
                 elif signal in REQUIRED or signal in mapping.columns:
-                    raise RecordingError(f"{path}: missing column {name!r} ({signal}); "
-                                         f"columns: {', '.join(header)}")
+                    raise RecordingError(
+                        f"{path}: missing column {name!r} ({signal}); columns: {', '.join(header)}"
+                    )
             values = {s: [] for s in index}
             for row, cells in enumerate(reader, start=2):
                 if not cells or all(not c.strip() for c in cells):
                     continue
                 if len(cells) != len(header):
-                    raise RecordingError(f"row {row}: {len(cells)} fields, the header has "
-                                         f"{len(header)}")
+                    raise RecordingError(
+                        f"row {row}: {len(cells)} fields, the header has {len(header)}"
+                    )
                 for signal, i in index.items():
                     values[signal].append(_float(cells[i], row, header[i]))
     except UnicodeDecodeError:
@@ -197,8 +214,10 @@ def read_recording(path: str | Path, mapping: ColumnMap | None = None) -> Record
     bad = np.flatnonzero(~(steps > 0.0))
     if bad.size:
         k = int(bad[0]) + 1
-        raise RecordingError(f"row {k + 2}, column {mapping.column('time')!r}: time "
-                             f"{time[k]!r} s does not increase (previous {time[k - 1]!r} s)")
+        raise RecordingError(
+            f"row {k + 2}, column {mapping.column('time')!r}: time "
+            f"{time[k]!r} s does not increase (previous {time[k - 1]!r} s)"
+        )
 
     def signal(name: str) -> np.ndarray:
         if name not in values:
@@ -206,9 +225,23 @@ def read_recording(path: str | Path, mapping: ColumnMap | None = None) -> Record
         raw = np.asarray(values[name], dtype=float)
         return mapping.signs.get(name, 1) * (raw + mapping.offsets.get(name, 0.0))
 
-    return Recording(time + mapping.offsets.get("time", 0.0), signal("theta1"),
-                     signal("theta2"), signal("tau"), "tau" in values, str(path))
+    return Recording(
+        time + mapping.offsets.get("time", 0.0),
+        signal("theta1"),
+        signal("theta2"),
+        signal("tau"),
+        "tau" in values,
+        str(path),
+    )
 
 
-__all__ = ["ColumnMap", "REQUIRED", "Recording", "RecordingError", "SIGNALS", "UNITS",
-           "read_recording", "signal_assignment"]
+__all__ = [
+    "ColumnMap",
+    "REQUIRED",
+    "Recording",
+    "RecordingError",
+    "SIGNALS",
+    "UNITS",
+    "read_recording",
+    "signal_assignment",
+]

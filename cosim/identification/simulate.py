@@ -35,8 +35,9 @@ class Simulator:
         self._fresh = True
         self.runs = 0
 
-    def angles(self, params: PendulumParameters, x0: PendulumState, time: np.ndarray,
-               tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    def angles(
+        self, params: PendulumParameters, x0: PendulumState, time: np.ndarray, tau: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, int]:
         """Simulated (theta1, theta2) [rad] at ``time`` [s] from ``x0`` at ``time[0]``.
 
         ``tau[k]`` [N.m] acts from ``time[k]`` to ``time[k + 1]``.

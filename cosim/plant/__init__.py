@@ -44,8 +44,14 @@ from cosim import data
 from cosim.variables import PLANT
 
 from .cosimulation import FmuPlant, PythonPlant
-from .driver import (BACKENDS, INITIAL_STATE_NAMES, INTERFACES, FmuNotBuiltError, PlantDriver,
-                     PlantSettingError)
+from .driver import (
+    BACKENDS,
+    INITIAL_STATE_NAMES,
+    INTERFACES,
+    FmuNotBuiltError,
+    PlantDriver,
+    PlantSettingError,
+)
 
 #: The default plant FMU, under a build folder (:mod:`cosim.data`): the native FMI 2.0
 #: edition, which needs no Python inside and whose runs are bit-identical to those of the
@@ -59,20 +65,27 @@ def plant_fmu(fmu: str | Path | None = None) -> Path:
     if fmu is not None:
         path = Path(fmu)
         if not path.is_file():
-            raise FmuNotBuiltError(f"plant FMU not found: {path} "
-                                   f"(pass the path of a built FurutaPendulum.fmu)")
+            raise FmuNotBuiltError(
+                f"plant FMU not found: {path} (pass the path of a built FurutaPendulum.fmu)"
+            )
         return path
     path = data.find(DEFAULT_PLANT)
     if path is None:
-        raise FmuNotBuiltError(f"plant FMU not found: {DEFAULT_PLANT} in "
-                               f"{' or '.join(map(str, data.ROOTS))} "
-                               f"(run 'make fmu' in the project folder)")
+        raise FmuNotBuiltError(
+            f"plant FMU not found: {DEFAULT_PLANT} in "
+            f"{' or '.join(map(str, data.ROOTS))} "
+            f"(run 'make fmu' in the project folder)"
+        )
     return path
 
 
-def open_plant(backend: str = "fmu", fmu: str | Path | None = None,
-               instance_name: str = "plant", interface: str = CO_SIMULATION,
-               rtol: float | None = None) -> PlantDriver:
+def open_plant(
+    backend: str = "fmu",
+    fmu: str | Path | None = None,
+    instance_name: str = "plant",
+    interface: str = CO_SIMULATION,
+    rtol: float | None = None,
+) -> PlantDriver:
     """A plant driver: ``"fmu"`` (the FMU at ``fmu``, default :func:`plant_fmu`) or ``"python"``.
 
     ``interface="model-exchange"`` integrates the FMU's Model Exchange
@@ -90,8 +103,7 @@ def open_plant(backend: str = "fmu", fmu: str | Path | None = None,
     if backend not in BACKENDS:
         raise PlantSettingError(f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
     if interface not in INTERFACES:
-        raise PlantSettingError(f"unknown interface {interface!r}; known: "
-                                f"{', '.join(INTERFACES)}")
+        raise PlantSettingError(f"unknown interface {interface!r}; known: {', '.join(INTERFACES)}")
     if interface == CO_SIMULATION and rtol is not None:
         raise PlantSettingError("rtol applies to the model-exchange interface only")
     if backend == "python":
@@ -106,6 +118,16 @@ def open_plant(backend: str = "fmu", fmu: str | Path | None = None,
     return FmuPlant(path, instance_name=instance_name)
 
 
-__all__ = ["BACKENDS", "FmuNotBuiltError", "FmuPlant", "INITIAL_STATE_NAMES", "INTERFACES",
-           "DEFAULT_PLANT", "PlantDriver", "PlantSettingError", "PythonPlant", "open_plant",
-           "plant_fmu"]
+__all__ = [
+    "BACKENDS",
+    "FmuNotBuiltError",
+    "FmuPlant",
+    "INITIAL_STATE_NAMES",
+    "INTERFACES",
+    "DEFAULT_PLANT",
+    "PlantDriver",
+    "PlantSettingError",
+    "PythonPlant",
+    "open_plant",
+    "plant_fmu",
+]

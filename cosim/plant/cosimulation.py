@@ -51,10 +51,12 @@ class FmuPlant(PlantDriver):
             fmu.last_status = ""
             status = step()
             return status == 0 or step_done(status)
+
         return do_step
 
-    def initialize(self, params: PendulumParameters, x0: PendulumState,
-                   start_time: float = 0.0) -> None:
+    def initialize(
+        self, params: PendulumParameters, x0: PendulumState, start_time: float = 0.0
+    ) -> None:
         """Set parameters and initial state and leave initialization mode."""
         self._fmu.initialize(self.start_values(params, x0), start_time)
 
@@ -96,8 +98,9 @@ class PythonPlant(PlantDriver):
         self._slave.log_queue.clear()
         return error
 
-    def initialize(self, params: PendulumParameters, x0: PendulumState,
-                   start_time: float = 0.0) -> None:
+    def initialize(
+        self, params: PendulumParameters, x0: PendulumState, start_time: float = 0.0
+    ) -> None:
         s = self._slave
         values = self.start_values(params, x0)
         s.setup_experiment(start_time, None, None)
@@ -125,8 +128,9 @@ class PythonPlant(PlantDriver):
         """Like pythonfmu's fmi2Reset: a new instance of the slave class."""
         from fmu_src.packaging.models import load_slave
 
-        self._slave = load_slave(PLANT.model_identifier, 2)(instance_name=self._name,
-                                                            resources=None)
+        self._slave = load_slave(PLANT.model_identifier, 2)(
+            instance_name=self._name, resources=None
+        )
         self._slave.log_queue.clear()
 
     def close(self) -> None:

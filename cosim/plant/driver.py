@@ -57,6 +57,12 @@ class PlantDriver:
         self.close()
 
 
-
-__all__ = ["BACKENDS", "FmuNotBuiltError", "INITIAL_STATE_NAMES", "INTERFACES",
-           "PlantDriver", "PlantSettingError", "TORQUE"]
+__all__ = [
+    "BACKENDS",
+    "FmuNotBuiltError",
+    "INITIAL_STATE_NAMES",
+    "INTERFACES",
+    "PlantDriver",
+    "PlantSettingError",
+    "TORQUE",
+]

@@ -19,8 +19,14 @@ import math
 from furuta_fmi.variables import MODEL_EXCHANGE
 from furuta_model import PendulumParameters, PendulumState
 
-from cosim.fmu import (FmuError, FmuInstance, Fmu3Instance, fmi_version, model_description,
-                       stderr_log)
+from cosim.fmu import (
+    Fmu3Instance,
+    FmuError,
+    FmuInstance,
+    fmi_version,
+    model_description,
+    stderr_log,
+)
 from cosim.variables import PLANT_OUTPUTS, REQUIRED_PLANT_NAMES
 
 from .driver import PlantDriver, PlantSettingError
@@ -64,29 +70,45 @@ class ModelExchangePlant(PlantDriver):
         If the FMU has no Model Exchange interface.
     """
 
-    def __init__(self, fmu_path, instance_name: str = "plant", log=stderr_log,
-                 relative_tolerance: float | None = None):
+    def __init__(
+        self,
+        fmu_path,
+        instance_name: str = "plant",
+        log=stderr_log,
+        relative_tolerance: float | None = None,
+    ):
         if relative_tolerance is None:
             relative_tolerance = DEFAULT_RTOL
         if not (math.isfinite(relative_tolerance) and 0.0 < relative_tolerance < 1.0):
-            raise PlantSettingError(f"relative tolerance must be in (0, 1), got "
-                                    f"{relative_tolerance!r}")
+            raise PlantSettingError(
+                f"relative tolerance must be in (0, 1), got {relative_tolerance!r}"
+            )
         if model_description(fmu_path).modelExchange is None:
             raise PlantSettingError(
                 f"{fmu_path} has no Model Exchange interface; these FMUs have one: "
                 f"build/fmi3/FurutaPendulum.fmu, build/native/FurutaPendulum.fmu, "
-                f"build/native/fmi3/FurutaPendulum.fmu")
+                f"build/native/fmi3/FurutaPendulum.fmu"
+            )
         self.fmi3 = fmi_version(fmu_path).startswith("3.")
         self.relative_tolerance = relative_tolerance
         instance = Fmu3Instance if self.fmi3 else FmuInstance
-        self.attach(instance(fmu_path, instance_name, log, interface=MODEL_EXCHANGE,
-                             required=REQUIRED_PLANT_NAMES))
+        self.attach(
+            instance(
+                fmu_path,
+                instance_name,
+                log,
+                interface=MODEL_EXCHANGE,
+                required=REQUIRED_PLANT_NAMES,
+            )
+        )
         self._solver = None
-        self._derivatives_call = ("fmi3GetContinuousStateDerivatives" if self.fmi3
-                                  else "fmi2GetDerivatives")
+        self._derivatives_call = (
+            "fmi3GetContinuousStateDerivatives" if self.fmi3 else "fmi2GetDerivatives"
+        )
 
-    def initialize(self, params: PendulumParameters, x0: PendulumState,
-                   start_time: float = 0.0) -> None:
+    def initialize(
+        self, params: PendulumParameters, x0: PendulumState, start_time: float = 0.0
+    ) -> None:
         """Set parameters and initial state, initialize, enter continuous-time mode."""
         from fmpy.sundials import CVodeSolver
 
@@ -100,12 +122,19 @@ class ModelExchangePlant(PlantDriver):
             m.newDiscreteStates()
         m.enterContinuousTimeMode()
         self._solver = CVodeSolver(
-            nx=len(PLANT_OUTPUTS), nz=0, get_x=m.getContinuousStates,
+            nx=len(PLANT_OUTPUTS),
+            nz=0,
+            get_x=m.getContinuousStates,
             set_x=m.setContinuousStates,
             get_dx=m.getContinuousStateDerivatives if self.fmi3 else m.getDerivatives,
-            get_z=m.getEventIndicators, get_nominals=m.getNominalsOfContinuousStates,
-            set_time=m.setTime, input=_NoInput(), startTime=start_time,
-            relativeTolerance=self.relative_tolerance, maxNumSteps=_MAX_STEPS_PER_INTERVAL)
+            get_z=m.getEventIndicators,
+            get_nominals=m.getNominalsOfContinuousStates,
+            set_time=m.setTime,
+            input=_NoInput(),
+            startTime=start_time,
+            relativeTolerance=self.relative_tolerance,
+            maxNumSteps=_MAX_STEPS_PER_INTERVAL,
+        )
         self._fmu.check("initialization", 0)
 
     def do_step(self, t: float, h: float, tau: float) -> bool:

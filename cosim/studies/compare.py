@@ -27,7 +27,6 @@ from pathlib import Path
 import numpy as np
 
 from controllers import LQR, Variant
-
 from cosim import registry
 from cosim.api import simulate
 from cosim.config import Scenario, ScenarioError, with_controller
@@ -56,10 +55,12 @@ def format_table(metrics: dict) -> str:
     The columns are the metrics of :mod:`cosim.studies.metrics`, each named by
     its angle (th1: the base theta1, th2: the pendulum theta2).
     """
-    header = (f"{'controller':<10} {'diverged at [s]':>15} {'settling th1 [s]':>16} "
-              f"{'settling th2 [s]':>16} "
-              f"{'IAE th1 [rad s]':>15} {'IAE th2 [rad s]':>15} {'int tau^2 [N2m2s]':>17} "
-              f"{'TV tau [N m]':>12} {'final |th1| [rad]':>17}")
+    header = (
+        f"{'controller':<10} {'diverged at [s]':>15} {'settling th1 [s]':>16} "
+        f"{'settling th2 [s]':>16} "
+        f"{'IAE th1 [rad s]':>15} {'IAE th2 [rad s]':>15} {'int tau^2 [N2m2s]':>17} "
+        f"{'TV tau [N m]':>12} {'final |th1| [rad]':>17}"
+    )
     lines = [header, "-" * len(header)]
 
     def num(v, fmt):
@@ -71,12 +72,17 @@ def format_table(metrics: dict) -> str:
             f"{name:<10} {num(m['diverged_at'], '15.3f')} {num(m['settling_theta1'], '16.3f')} "
             f"{num(m['settling_theta2'], '16.3f')} "
             f"{m['iae_theta1']:15.4g} {m['iae_theta2']:15.4g} {m['int_tau2']:17.4g} "
-            f"{m['tv_tau']:12.4g} {abs(m['final_theta1'] - m['theta1_ref']):17.4g}")
+            f"{m['tv_tau']:12.4g} {abs(m['final_theta1'] - m['theta1_ref']):17.4g}"
+        )
     return "\n".join(lines)
 
 
-_COLORS = {Variant.SMC_SGN.value: "tab:gray", Variant.SMC_SAT.value: "tab:blue",
-           Variant.SMC_ANN.value: "tab:red", LQR: "tab:green"}
+_COLORS = {
+    Variant.SMC_SGN.value: "tab:gray",
+    Variant.SMC_SAT.value: "tab:blue",
+    Variant.SMC_ANN.value: "tab:red",
+    LQR: "tab:green",
+}
 _OTHER_COLORS = ("tab:purple", "tab:orange", "tab:brown", "tab:olive", "tab:cyan")
 
 
@@ -118,21 +124,35 @@ def plot(runs: dict, scenario: Scenario, path: Path) -> None:
     if "smc-ann" in runs:
         ann = runs["smc-ann"]
         scen_ann = with_controller(scenario, "smc-ann")
-        ax[2, 1].plot(ann.frame["time"], actual_disturbance(scen_ann, ann.frame), color="k",
-                      lw=1, label="actual d")
-        ax[2, 1].plot(ann.frame["time"], ann.frame["d_hat"], color="tab:red", lw=1,
-                      ls="--", label="d_hat (RBF)")
+        ax[2, 1].plot(
+            ann.frame["time"],
+            actual_disturbance(scen_ann, ann.frame),
+            color="k",
+            lw=1,
+            label="actual d",
+        )
+        ax[2, 1].plot(
+            ann.frame["time"],
+            ann.frame["d_hat"],
+            color="tab:red",
+            lw=1,
+            ls="--",
+            label="d_hat (RBF)",
+        )
     ax[0, 0].set(title="(a) base angle", xlabel="t [s]", ylabel="theta1 [rad]")
     ax[0, 1].set(title="(b) pendulum angle", xlabel="t [s]", ylabel="theta2 [rad]")
     ax[2, 0].set(title="(e) control torque", xlabel="t [s]", ylabel="tau [N m]")
-    ax[2, 1].set(title="(f) disturbance of s and its estimate, SMC+ANN", xlabel="t [s]",
-                 ylabel="[rad/s]")
+    ax[2, 1].set(
+        title="(f) disturbance of s and its estimate, SMC+ANN", xlabel="t [s]", ylabel="[rad/s]"
+    )
     for a in (ax[0, 0], ax[0, 1], ax[2, 0], ax[2, 1]):
         a.legend(loc="best")
         a.grid(alpha=0.3)
     x0 = scenario.initial_state
-    fig.suptitle(f"Furuta pendulum, theta2(0) = {x0.theta2:g} rad, lambda_u = "
-                 f"{scenario.params.lambda_u:g}, model error {scenario.param_error:+.0%}")
+    fig.suptitle(
+        f"Furuta pendulum, theta2(0) = {x0.theta2:g} rad, lambda_u = "
+        f"{scenario.params.lambda_u:g}, model error {scenario.param_error:+.0%}"
+    )
     save_figure(fig, path)
 
 
@@ -160,8 +180,10 @@ def controller_scenarios(scenario: Scenario, controllers, params: dict | None = 
         out[name] = with_controller(scenario, name, mine)
     unused = [k for k in params if k not in used]
     if unused:
-        raise ScenarioError(f"--controller-param {unused[0]}: no controller of "
-                            f"{', '.join(map(registry.label, out))} has it")
+        raise ScenarioError(
+            f"--controller-param {unused[0]}: no controller of "
+            f"{', '.join(map(registry.label, out))} has it"
+        )
     if len(out) != len(tuple(controllers)):
         raise ScenarioError("a controller is given twice")
     return out
@@ -171,16 +193,22 @@ def controller_scenarios(scenario: Scenario, controllers, params: dict | None = 
 class Comparison:
     """What :func:`compare` did: the runs, their metrics and the files, by controller name."""
 
-    runs: dict        #: {name: RunResult}
-    metrics: dict     #: {label: metrics of cosim.studies.metrics, diverged_at, theta1_ref}
-    labels: dict      #: {name: label} (the CSV's name stem)
-    csvs: dict        #: {name: Path}
+    runs: dict  #: {name: RunResult}
+    metrics: dict  #: {label: metrics of cosim.studies.metrics, diverged_at, theta1_ref}
+    labels: dict  #: {name: label} (the CSV's name stem)
+    csvs: dict  #: {name: Path}
     plot: Path | None  #: compare.png, None when not drawn (``figure=False``)
 
 
-def compare(scenario: Scenario, out_dir: Path, backend: str = "fmu",
-            fmu: Path | None = None, controllers=registry.SMC_NAMES,
-            controller_params: dict | None = None, figure: bool = True) -> Comparison:
+def compare(
+    scenario: Scenario,
+    out_dir: Path,
+    backend: str = "fmu",
+    fmu: Path | None = None,
+    controllers=registry.SMC_NAMES,
+    controller_params: dict | None = None,
+    figure: bool = True,
+) -> Comparison:
     """Run the controllers on ``scenario``; write their CSVs and (``figure``, which needs
     matplotlib: the ``studies`` extra) the plot into ``out_dir``."""
     out_dir = Path(out_dir)
@@ -195,9 +223,12 @@ def compare(scenario: Scenario, out_dir: Path, backend: str = "fmu",
         result = simulate(scen, fmu, backend)
         runs[variant] = result
         metrics[labels[variant]] = {
-            **compute_metrics(result.frame, scenario.theta1_ref, result.diverged,
-                              registry.full_circle(variant)),
-            "diverged_at": result.diverged_at, "theta1_ref": scenario.theta1_ref}
+            **compute_metrics(
+                result.frame, scenario.theta1_ref, result.diverged, registry.full_circle(variant)
+            ),
+            "diverged_at": result.diverged_at,
+            "theta1_ref": scenario.theta1_ref,
+        }
     if figure_path is not None:
         plot(runs, scenario, figure_path)  # first: a failing plot leaves no CSV
     for variant, result in runs.items():

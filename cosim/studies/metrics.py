@@ -74,8 +74,9 @@ def settling_theta1(frame, theta1_ref: float = 0.0, band: float = THETA1_BAND) -
     return _settling(_column(frame, "time"), _column(frame, "theta1") - theta1_ref, band)
 
 
-def compute_metrics(frame, theta1_ref: float = 0.0, diverged: bool = False,
-                    wrap: bool = False) -> dict:
+def compute_metrics(
+    frame, theta1_ref: float = 0.0, diverged: bool = False, wrap: bool = False
+) -> dict:
     """The metrics of the module table for one run's rows.
 
     ``wrap``: upright is any whole turn of theta2 for ``settling_theta2`` (a

@@ -30,16 +30,23 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from furuta_model import TIME_TOLERANCE, UNCERTAIN_PARAMETERS
 
 from controllers import SWINGUP, wrap_angle
 from controllers.swingup import BALANCE
-from furuta_model import TIME_TOLERANCE, UNCERTAIN_PARAMETERS
 
 from ..distribution import one_line_for_missing_extras
 from ..plant import FmuNotBuiltError, plant_fmu
 from ..results import write_rows
-from .sweep import (MODEL_ERROR_PREFIX, SweepError, SweepSpecError, batches, build_spec,
-                    open_executor, plan_runs)
+from .sweep import (
+    MODEL_ERROR_PREFIX,
+    SweepError,
+    SweepSpecError,
+    batches,
+    build_spec,
+    open_executor,
+    plan_runs,
+)
 
 #: theta2(0) of the study [rad]: hanging, and up to 0.1 rad either side, at rest.
 INITIAL_ANGLES = tuple(math.pi + d for d in (-0.1, -0.05, 0.0, 0.05, 0.1))
@@ -52,8 +59,13 @@ SUCCESS_HOLD = 2.0
 #: The outcome of a run (:func:`study_outcome`), after its draw.
 OUTCOME = ("success", "catch_time", "peak_tau", "diverged")
 #: The study CSV's columns.
-COLUMNS = ("run", "draw", "theta2_0", *(f"{MODEL_ERROR_PREFIX}{n}" for n in UNCERTAIN_PARAMETERS),
-           *OUTCOME)
+COLUMNS = (
+    "run",
+    "draw",
+    "theta2_0",
+    *(f"{MODEL_ERROR_PREFIX}{n}" for n in UNCERTAIN_PARAMETERS),
+    *OUTCOME,
+)
 
 
 class StudyError(RuntimeError):
@@ -86,20 +98,29 @@ def catch_time(columns) -> float:
 def study_outcome(scenario, result) -> dict:
     """The study's score of one run (:data:`OUTCOME`): the sweep executor's ``score``."""
     columns = result.columns()
-    return {"success": float(success(columns) and not result.diverged),
-            "catch_time": catch_time(columns),
-            "peak_tau": float(np.nanmax(np.abs(columns["tau"]))),
-            "diverged": float(result.diverged)}
+    return {
+        "success": float(success(columns) and not result.diverged),
+        "catch_time": catch_time(columns),
+        "peak_tau": float(np.nanmax(np.abs(columns["tau"]))),
+        "diverged": float(result.diverged),
+    }
 
 
 def study_spec(draws: int = DEFAULT_DRAWS, seed: int = DEFAULT_SEED):
     """The study as a sweep: the angles x ``draws`` common model-error draws of ``seed``."""
-    return build_spec({"theta2_0": INITIAL_ANGLES}, [SWINGUP], preset="swingup",
-                      monte_carlo=draws, seed=seed, common_draws=True)
+    return build_spec(
+        {"theta2_0": INITIAL_ANGLES},
+        [SWINGUP],
+        preset="swingup",
+        monte_carlo=draws,
+        seed=seed,
+        common_draws=True,
+    )
 
 
-def study(draws: int = DEFAULT_DRAWS, seed: int = DEFAULT_SEED, fmu=None,
-          workers: int = 0) -> list[tuple]:
+def study(
+    draws: int = DEFAULT_DRAWS, seed: int = DEFAULT_SEED, fmu=None, workers: int = 0
+) -> list[tuple]:
     """The rows (:data:`COLUMNS`) of the study, in run order (every draw from every angle).
 
     ``workers``: 0 runs it in this process, N > 0 on a Dask LocalCluster of N
@@ -118,24 +139,34 @@ def study(draws: int = DEFAULT_DRAWS, seed: int = DEFAULT_SEED, fmu=None,
     fmu_bytes = Path(plant_fmu(fmu)).read_bytes()
     outcomes = {}
     with open_executor(workers) as executor:
-        for batch, results, error in executor.run(batches(runs, executor.workers), fmu_bytes,
-                                                  study_outcome):
+        for batch, results, error in executor.run(
+            batches(runs, executor.workers), fmu_bytes, study_outcome
+        ):
             for index, outcome, message in results or [(i, None, error) for i, _ in batch]:
                 if outcome is None:
                     raise StudyError(f"run {index} failed: {message}")
                 outcomes[index] = outcome
-    return [(r.index, r.settings[sample], r.scenario.initial_state.theta2,
-             *(r.settings[i] for i in errors), *(outcomes[r.index][c] for c in OUTCOME))
-            for r in runs]
+    return [
+        (
+            r.index,
+            r.settings[sample],
+            r.scenario.initial_state.theta2,
+            *(r.settings[i] for i in errors),
+            *(outcomes[r.index][c] for c in OUTCOME),
+        )
+        for r in runs
+    ]
 
 
 def summary(rows: list[tuple], draws: int, seed: int) -> str:
     """One line: the success rate and the catch times of the successful runs."""
     ok = [r for r in rows if r[COLUMNS.index("success")] == 1.0]
     times = [r[COLUMNS.index("catch_time")] for r in ok]
-    text = (f"swing-up study: {len(ok)} of {len(rows)} runs succeed "
-            f"({100.0 * len(ok) / len(rows):.0f} %; {draws} model-error draws, seed {seed}, "
-            f"x {len(INITIAL_ANGLES)} initial angles)")
+    text = (
+        f"swing-up study: {len(ok)} of {len(rows)} runs succeed "
+        f"({100.0 * len(ok) / len(rows):.0f} %; {draws} model-error draws, seed {seed}, "
+        f"x {len(INITIAL_ANGLES)} initial angles)"
+    )
     if times:
         text += f"; first catch median {np.median(times):.2f} s, max {max(times):.2f} s"
     return text
@@ -143,14 +174,21 @@ def summary(rows: list[tuple], draws: int, seed: int) -> str:
 
 @one_line_for_missing_extras
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m cosim.studies.swingup_study",
-                                     description=__doc__.splitlines()[0])
-    parser.add_argument("--draws", type=int, default=DEFAULT_DRAWS,
-                        help=f"model-error draws (default {DEFAULT_DRAWS})")
-    parser.add_argument("--seed", type=int, default=DEFAULT_SEED,
-                        help=f"seed of the draws (default {DEFAULT_SEED})")
-    parser.add_argument("--workers", type=int, default=0,
-                        help="Dask workers (default 0: in this process)")
+    parser = argparse.ArgumentParser(
+        prog="python -m cosim.studies.swingup_study", description=__doc__.splitlines()[0]
+    )
+    parser.add_argument(
+        "--draws",
+        type=int,
+        default=DEFAULT_DRAWS,
+        help=f"model-error draws (default {DEFAULT_DRAWS})",
+    )
+    parser.add_argument(
+        "--seed", type=int, default=DEFAULT_SEED, help=f"seed of the draws (default {DEFAULT_SEED})"
+    )
+    parser.add_argument(
+        "--workers", type=int, default=0, help="Dask workers (default 0: in this process)"
+    )
     parser.add_argument("--fmu", type=Path, default=None, help="plant FMU (default the project's)")
     parser.add_argument("--out", type=Path, default=Path("results") / "swingup_study.csv")
     args = parser.parse_args(argv)

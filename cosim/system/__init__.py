@@ -25,15 +25,24 @@ from pathlib import Path
 
 from cosim.fmu import FmuError
 
-from .description import (CONTROLLER_FMU, PLANT_FMU, SYSTEM_NAME, Component, Connection,
-                          SystemDescription, SystemFileError, closed_loop_system)
+from .description import (
+    CONTROLLER_FMU,
+    PLANT_FMU,
+    SYSTEM_NAME,
+    Component,
+    Connection,
+    SystemDescription,
+    SystemFileError,
+    closed_loop_system,
+)
 from .osp import write_osp
 from .simulation import COUPLINGS, run_ssp, run_system
 from .ssd import DEFAULT_PARAMETER_SET, read_ssp, write_ssp
 
 
-def build_system_files(scenario, fmu_dir: Path, dest: Path,
-                       parameter_set: str = DEFAULT_PARAMETER_SET) -> tuple[Path, Path]:
+def build_system_files(
+    scenario, fmu_dir: Path, dest: Path, parameter_set: str = DEFAULT_PARAMETER_SET
+) -> tuple[Path, Path]:
     """Write ``dest/FurutaClosedLoop.ssp`` and ``dest/FurutaClosedLoop/OspSystemStructure.xml``.
 
     ``parameter_set`` names the SSP file's parameter set (the scenario's name).
@@ -44,7 +53,22 @@ def build_system_files(scenario, fmu_dir: Path, dest: Path,
     return ssp, osp
 
 
-__all__ = ["COUPLINGS", "CONTROLLER_FMU", "Component", "Connection", "DEFAULT_PARAMETER_SET",
-           "FmuError", "PLANT_FMU", "SYSTEM_NAME", "SystemDescription", "SystemFileError",
-           "build_system_files", "closed_loop_system", "read_ssp", "run_ssp", "run_system",
-           "write_osp", "write_ssp"]
+__all__ = [
+    "COUPLINGS",
+    "CONTROLLER_FMU",
+    "Component",
+    "Connection",
+    "DEFAULT_PARAMETER_SET",
+    "FmuError",
+    "PLANT_FMU",
+    "SYSTEM_NAME",
+    "SystemDescription",
+    "SystemFileError",
+    "build_system_files",
+    "closed_loop_system",
+    "read_ssp",
+    "run_ssp",
+    "run_system",
+    "write_osp",
+    "write_ssp",
+]

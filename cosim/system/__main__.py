@@ -26,18 +26,34 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m cosim.system",
         description="Write the SSP and OSP system files of a preset beside the plant and "
-                    "controller FMUs.")
-    parser.add_argument("--dest", type=Path, default=Path("build"),
-                        help="folder with the two FMUs; the system files go there too, "
-                             f"and into DEST/{NATIVE} when it holds the native FMUs")
-    parser.add_argument("--preset", default="demo",
-                        help="scenario of the parameter values; also the name of the SSP "
-                             "file's parameter set")
-    parser.add_argument("--plant-file", type=Path, default=None, metavar="FIT.json",
-                        help="the plant's parameters from a fit; the parameter set is then "
-                             "named after the file (its stem)")
-    parser.add_argument("--out-dir", type=Path, default=None,
-                        help="folder of the system files (default: --dest; the native ones in OUT/native)")
+        "controller FMUs.",
+    )
+    parser.add_argument(
+        "--dest",
+        type=Path,
+        default=Path("build"),
+        help="folder with the two FMUs; the system files go there too, "
+        f"and into DEST/{NATIVE} when it holds the native FMUs",
+    )
+    parser.add_argument(
+        "--preset",
+        default="demo",
+        help="scenario of the parameter values; also the name of the SSP file's parameter set",
+    )
+    parser.add_argument(
+        "--plant-file",
+        type=Path,
+        default=None,
+        metavar="FIT.json",
+        help="the plant's parameters from a fit; the parameter set is then "
+        "named after the file (its stem)",
+    )
+    parser.add_argument(
+        "--out-dir",
+        type=Path,
+        default=None,
+        help="folder of the system files (default: --dest; the native ones in OUT/native)",
+    )
     args = parser.parse_args(argv)
     native = args.dest / NATIVE
     folders = [args.dest]

@@ -17,8 +17,14 @@ from pathlib import Path
 from cosim.config import Scenario
 from cosim.fmu import model_description
 from cosim.registry import is_smc
-from cosim.variables import (CONTROLLER, PLANT, PLANT_OUTPUTS, TORQUE,
-                             controller_parameter_values, plant_start_values)
+from cosim.variables import (
+    CONTROLLER,
+    PLANT,
+    PLANT_OUTPUTS,
+    TORQUE,
+    controller_parameter_values,
+    plant_start_values,
+)
 
 SYSTEM_NAME = "FurutaClosedLoop"
 PLANT_FMU = f"{PLANT.model_identifier}.fmu"
@@ -34,8 +40,8 @@ class Component:
     """One FMU instance of the system."""
 
     name: str
-    fmu: str            #: file name of the FMU
-    parameters: dict    #: start values of parameters, by variable name
+    fmu: str  #: file name of the FMU
+    parameters: dict  #: start values of parameters, by variable name
 
 
 @dataclass(frozen=True)
@@ -85,8 +91,10 @@ def _finite_values(values: dict, table=PLANT) -> dict:
         if math.isfinite(value):
             out[name] = value
         elif starts.get(name) != value:
-            raise SystemFileError(f"a system file cannot set {name} = {value!r}: only its "
-                                  f"start value may be non-finite")
+            raise SystemFileError(
+                f"a system file cannot set {name} = {value!r}: only its "
+                f"start value may be non-finite"
+            )
     return out
 
 
@@ -100,26 +108,41 @@ def closed_loop_system(scenario: Scenario) -> SystemDescription:
         implements those only.
     """
     if not is_smc(scenario.controller):
-        raise SystemFileError(f"the controller FMU implements the SMC variants only, not "
-                              f"{scenario.controller}")
-    plant = Component("plant", PLANT_FMU, _finite_values(
-        plant_start_values(scenario.plant, scenario.initial_state)))
-    controller = Component("controller", CONTROLLER_FMU, _finite_values(
-        controller_parameter_values(scenario.controller, scenario.params,
-                                    scenario.theta1_ref, scenario.step,
-                                    scenario.controller_model()), CONTROLLER))
+        raise SystemFileError(
+            f"the controller FMU implements the SMC variants only, not {scenario.controller}"
+        )
+    plant = Component(
+        "plant",
+        PLANT_FMU,
+        _finite_values(plant_start_values(scenario.plant, scenario.initial_state)),
+    )
+    controller = Component(
+        "controller",
+        CONTROLLER_FMU,
+        _finite_values(
+            controller_parameter_values(
+                scenario.controller,
+                scenario.params,
+                scenario.theta1_ref,
+                scenario.step,
+                scenario.controller_model(),
+            ),
+            CONTROLLER,
+        ),
+    )
     inputs = set(CONTROLLER.inputs)
-    connections = (*(Connection(("plant", n), ("controller", n)) for n in PLANT_OUTPUTS
-                     if n in inputs),
-                   Connection(("controller", TORQUE), ("plant", TORQUE)))
-    return SystemDescription(SYSTEM_NAME, (plant, controller), connections,
-                             0.0, scenario.t_end, scenario.step)
+    connections = (
+        *(Connection(("plant", n), ("controller", n)) for n in PLANT_OUTPUTS if n in inputs),
+        Connection(("controller", TORQUE), ("plant", TORQUE)),
+    )
+    return SystemDescription(
+        SYSTEM_NAME, (plant, controller), connections, 0.0, scenario.t_end, scenario.step
+    )
 
 
 def fmu_variables(fmu: Path) -> dict:
     """name -> (causality, type, unit) of every variable of an FMU, from its modelDescription."""
-    return {v.name: (v.causality, v.type, v.unit)
-            for v in model_description(fmu).modelVariables}
+    return {v.name: (v.causality, v.type, v.unit) for v in model_description(fmu).modelVariables}
 
 
 def unit_definitions(fmu: Path) -> dict:
@@ -127,12 +150,23 @@ def unit_definitions(fmu: Path) -> dict:
     units = {}
     for unit in model_description(fmu).unitDefinitions:
         base = unit.baseUnit
-        units[unit.name] = {k: str(getattr(base, k)) for k in
-                            ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
-                            if base is not None and getattr(base, k)}
+        units[unit.name] = {
+            k: str(getattr(base, k))
+            for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+            if base is not None and getattr(base, k)
+        }
     return units
 
 
-__all__ = ["CONTROLLER_FMU", "Component", "Connection", "PLANT_FMU", "SYSTEM_NAME",
-           "SystemDescription", "SystemFileError", "closed_loop_system", "fmu_variables",
-           "unit_definitions"]
+__all__ = [
+    "CONTROLLER_FMU",
+    "Component",
+    "Connection",
+    "PLANT_FMU",
+    "SYSTEM_NAME",
+    "SystemDescription",
+    "SystemFileError",
+    "closed_loop_system",
+    "fmu_variables",
+    "unit_definitions",
+]

@@ -23,8 +23,9 @@ def write_osp(desc: SystemDescription, fmu_dir: Path, folder: Path) -> Path:
     simulators = ET.SubElement(root, "Simulators")
     for c in desc.components:
         variables = fmu_variables(Path(fmu_dir) / c.fmu)
-        sim = ET.SubElement(simulators, "Simulator", name=c.name, source=c.fmu,
-                            stepSize=repr(desc.step))
+        sim = ET.SubElement(
+            simulators, "Simulator", name=c.name, source=c.fmu, stepSize=repr(desc.step)
+        )
         initial = ET.SubElement(sim, "InitialValues")
         for name, value in c.parameters.items():
             typ = variables[name][1]

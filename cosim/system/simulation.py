@@ -29,9 +29,9 @@ import math
 import tempfile
 from pathlib import Path
 
-from controllers import ControlDivergence
 from furuta_model import whole_steps
 
+from controllers import ControlDivergence
 from cosim import interrupts
 from cosim.fmu import open_instance, stderr_log
 from cosim.loop import run_steps
@@ -68,12 +68,16 @@ class _SystemRun:
         # The logged columns: the plant's states, the torque and the other outputs of
         # the component that gives the torque (the controller), each read where it is.
         controller = self._owner(TORQUE)
-        extra = [v.name for v in instances[controller].model_description.modelVariables
-                 if v.causality == "output" and v.name != TORQUE]
+        extra = [
+            v.name
+            for v in instances[controller].model_description.modelVariables
+            if v.causality == "output" and v.name != TORQUE
+        ]
         self.names = run_columns(extra)
         owners = [self._owner(column) for column in self.names[1:]]
-        outputs_of = {c: [col for col, o in zip(self.names[1:], owners) if o == c]
-                      for c in self.order}
+        outputs_of = {
+            c: [col for col, o in zip(self.names[1:], owners) if o == c] for c in self.order
+        }
         for c in self.order:
             outputs_of[c] += [v for v in dict.fromkeys(connected[c]) if v not in outputs_of[c]]
         self.outputs_of = outputs_of
@@ -86,14 +90,16 @@ class _SystemRun:
             sources = [src for _, src in pairs]
             first = sources[0]
             at = position[first]
-            consecutive = all(src[0] == first[0] and position[src] == at + i
-                              for i, src in enumerate(sources))
-            shared = self.out_ports[first[0]].values_at(at, len(sources)) if consecutive \
-                else None
+            consecutive = all(
+                src[0] == first[0] and position[src] == at + i for i, src in enumerate(sources)
+            )
+            shared = self.out_ports[first[0]].values_at(at, len(sources)) if consecutive else None
             self.in_ports[c] = instances[c].port([v for v, _ in pairs], values=shared)
             if shared is None:
-                self._copies[c] = [(i, self.out_ports[src[0]].values, position[src])
-                                   for i, src in enumerate(sources)]
+                self._copies[c] = [
+                    (i, self.out_ports[src[0]].values, position[src])
+                    for i, src in enumerate(sources)
+                ]
         # The rows: the time, the plant's states (one run of its output array), then the
         # other columns as runs of consecutive outputs of one array.
         self._segments = []
@@ -107,8 +113,10 @@ class _SystemRun:
 
     def _owner(self, name: str) -> str:
         for c in self.order:
-            if any(v.name == name and v.causality == "output"
-                   for v in self.instances[c].model_description.modelVariables):
+            if any(
+                v.name == name and v.causality == "output"
+                for v in self.instances[c].model_description.modelVariables
+            ):
                 return c
         raise SystemFileError(f"no component has an output {name!r} to log")
 
@@ -123,6 +131,7 @@ class _SystemRun:
         input set after it.  Jacobi starts from consistent initial values, as
         libcosim's initialization propagates them: the exchange at t_0 is Gauss-Seidel.
         """
+
         def read(c):
             return [self.out_ports[c].raw_get()] if c in self.out_ports else []
 
@@ -133,8 +142,10 @@ class _SystemRun:
             return calls + [self.in_ports[c].raw_set()]
 
         if self.jacobi and k > 0:
-            return ([x for c in self.order for x in read(c)],
-                    [x for c in self.order for x in write(c)])
+            return (
+                [x for c in self.order for x in read(c)],
+                [x for c in self.order for x in write(c)],
+            )
         calls, done, written = [], set(), set()
         for c in self.order:
             if all(src[0] in done for _, src in self.inputs_of[c]):
@@ -153,6 +164,7 @@ class _SystemRun:
             for i, source, j in copies:
                 target[i] = source[j]
             return 0
+
         return copy, self.instances[c], "copy"
 
     def run(self, start: float, h: float, n: int) -> RunResult:
@@ -174,7 +186,7 @@ class _SystemRun:
                 status = call()
                 if status > 1:
                     inst.check(what, status)
-            for inst in refusing:           # a refusal logged at error, status OK
+            for inst in refusing:  # a refusal logged at error, status OK
                 inst.check("the exchange", 0)
             return states[s0:s1]
 
@@ -188,7 +200,7 @@ class _SystemRun:
         # The controller's columns: one run of its output array (the closed loop's
         # case), else a list of runs joined at each step; the values read as a tuple.
         if len(controls) == 1:
-            (values, c0, c1), = controls
+            ((values, c0, c1),) = controls
 
             def control(y):
                 u = values[c0:c1]
@@ -196,6 +208,7 @@ class _SystemRun:
                     finite(u)
                 return u
         else:
+
             def control(y):
                 u = []
                 for part, i, j in controls:
@@ -217,12 +230,23 @@ class _SystemRun:
             return True
 
         # No controller FMU handles the full circle: the system is the balancing loop.
-        return run_steps(RunLog(self.names), start, h, n, False, outputs, control, tuple,
-                         advance, lambda: discarded_by[0])
+        return run_steps(
+            RunLog(self.names),
+            start,
+            h,
+            n,
+            False,
+            outputs,
+            control,
+            tuple,
+            advance,
+            lambda: discarded_by[0],
+        )
 
 
-def run_system(desc: SystemDescription, fmu_dir: Path, coupling: str = "gauss-seidel",
-               log=stderr_log) -> RunResult:
+def run_system(
+    desc: SystemDescription, fmu_dir: Path, coupling: str = "gauss-seidel", log=stderr_log
+) -> RunResult:
     """Run ``desc`` with FMUs from ``fmu_dir`` at its step.
 
     Raises
@@ -237,8 +261,9 @@ def run_system(desc: SystemDescription, fmu_dir: Path, coupling: str = "gauss-se
     h = desc.step
     n = whole_steps(desc.stop_time - desc.start_time, h)
     if n is None:
-        raise SystemFileError(f"stop time {desc.stop_time!r} s is not a whole number of "
-                              f"steps of {h!r} s")
+        raise SystemFileError(
+            f"stop time {desc.stop_time!r} s is not a whole number of steps of {h!r} s"
+        )
     instances = {}
     try:
         with interrupts.held():

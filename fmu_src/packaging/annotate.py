@@ -28,12 +28,21 @@ import uuid
 from xml.etree import ElementTree as ET
 
 from .archive import MODEL_DESCRIPTION
+
 # Fixed namespace of this project's content GUIDs (uuid5 needs one).
 _GUID_NAMESPACE = uuid.UUID("0f4c1e2a-8d3b-5a7e-9c61-2b7f0e5d4a10")
 # Element order of fmiModelDescription in the FMI 2.0 schema.
-_ORDER = ("ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefinitions",
-          "LogCategories", "DefaultExperiment", "VendorAnnotations", "ModelVariables",
-          "ModelStructure")
+_ORDER = (
+    "ModelExchange",
+    "CoSimulation",
+    "UnitDefinitions",
+    "TypeDefinitions",
+    "LogCategories",
+    "DefaultExperiment",
+    "VendorAnnotations",
+    "ModelVariables",
+    "ModelStructure",
+)
 
 
 class AnnotationError(ValueError):
@@ -48,12 +57,14 @@ def _initial_of_output(var: ET.Element) -> str:
     return var.get("initial", default)
 
 
-def annotate_model_description(xml: bytes, units: dict[str, str],
-                               unit_definitions: dict[str, dict[str, int]],
-                               direct_dependencies: dict[str, list[str]],
-                               guid: str | None = None,
-                               initial_dependencies: dict[str, list[str]] | None = None
-                               ) -> bytes:
+def annotate_model_description(
+    xml: bytes,
+    units: dict[str, str],
+    unit_definitions: dict[str, dict[str, int]],
+    direct_dependencies: dict[str, list[str]],
+    guid: str | None = None,
+    initial_dependencies: dict[str, list[str]] | None = None,
+) -> bytes:
     """Return ``xml`` with unit definitions, units, output dependencies and ``guid``.
 
     Parameters
@@ -102,7 +113,7 @@ def annotate_model_description(xml: bytes, units: dict[str, str],
 
     outputs = root.find("ModelStructure/Outputs")
     names_by_index = {i: n for n, i in index.items()}
-    for unknown in (outputs if outputs is not None else []):
+    for unknown in outputs if outputs is not None else []:
         name = names_by_index[int(unknown.get("index"))]
         if name not in direct_dependencies:
             raise AnnotationError(f"no direct dependencies given for the output {name!r}")
@@ -117,9 +128,11 @@ def annotate_model_description(xml: bytes, units: dict[str, str],
     structure = root.find("ModelStructure")
     for old in structure.findall("InitialUnknowns"):
         structure.remove(old)
-    calculated = [var for var in variables.findall("ScalarVariable")
-                  if var.get("causality") == "output"
-                  and _initial_of_output(var) in ("approx", "calculated")]
+    calculated = [
+        var
+        for var in variables.findall("ScalarVariable")
+        if var.get("causality") == "output" and _initial_of_output(var) in ("approx", "calculated")
+    ]
     if calculated:
         initial = ET.Element("InitialUnknowns")
         for var in calculated:
@@ -168,9 +181,11 @@ def exact_start_values(xml: bytes, starts: dict[str, float | int]) -> bytes:
         holder = next(iter(var), None) if fmi2 else var
         has_start = holder is not None and "start" in holder.attrib
         if has_start != (name in starts):
-            raise AnnotationError(f"variable {name!r}: the modelDescription "
-                                  f"{'has' if has_start else 'has no'} start value, the "
-                                  f"table {'has none' if has_start else 'has one'}")
+            raise AnnotationError(
+                f"variable {name!r}: the modelDescription "
+                f"{'has' if has_start else 'has no'} start value, the "
+                f"table {'has none' if has_start else 'has one'}"
+            )
         if has_start:
             holder.set("start", start_text(starts[name]))
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
@@ -210,5 +225,9 @@ def set_root_attribute(xml: bytes, name: str, value: str) -> bytes:
 
 def stamp_guid(members: dict[str, bytes]) -> dict[str, bytes]:
     """The FMI 2.0 archive with its GUID set to :func:`content_guid` (the build's last step)."""
-    return {**members, MODEL_DESCRIPTION: set_root_attribute(
-        members[MODEL_DESCRIPTION], "guid", content_guid(members))}
+    return {
+        **members,
+        MODEL_DESCRIPTION: set_root_attribute(
+            members[MODEL_DESCRIPTION], "guid", content_guid(members)
+        ),
+    }

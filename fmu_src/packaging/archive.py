@@ -72,5 +72,12 @@ def write_fmu(members: dict[str, bytes], path: Path) -> Path:
     return path
 
 
-__all__ = ["FIXED_DATE_TIME", "MODEL_DESCRIPTION", "member_order", "read_members",
-           "umask_mode", "write_fmu", "zip_bytes"]
+__all__ = [
+    "FIXED_DATE_TIME",
+    "MODEL_DESCRIPTION",
+    "member_order",
+    "read_members",
+    "umask_mode",
+    "write_fmu",
+    "zip_bytes",
+]

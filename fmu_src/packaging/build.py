@@ -63,8 +63,7 @@ from .complete_fmi3 import complete_fmi3_model_description, stamp_content_token
 from .documentation import documentation_members
 from .generation_date import date_and_time, set_generation_date, source_epoch
 from .isolate import isolate_modules
-from .models import (MODELS, SUBFOLDERS, ModelFolderError, model_folders, slave_module,
-                     write_slaves)
+from .models import MODELS, SUBFOLDERS, ModelFolderError, model_folders, slave_module, write_slaves
 from .native import native_members
 from .native_loader import install_loader
 
@@ -84,8 +83,11 @@ FRAMEWORK_PACKAGES = ("furuta_model",)
 
 def packages(root: Path = ROOT) -> dict[str, Path]:
     """Embedded packages of the source tree ``root`` by import name: their folder."""
-    found = {p.name: EMBEDDED / p.name for p in sorted((root / EMBEDDED).iterdir())
-             if (p / "__init__.py").is_file()}
+    found = {
+        p.name: EMBEDDED / p.name
+        for p in sorted((root / EMBEDDED).iterdir())
+        if (p / "__init__.py").is_file()
+    }
     return {**found, **OTHER_PACKAGES}
 
 
@@ -93,12 +95,12 @@ def packages(root: Path = ROOT) -> dict[str, Path]:
 class Edition:
     """One FMU the pipeline builds."""
 
-    model: str          #: model identifier = its folder in furuta_fmus and the FMU's name
-    fmi_version: int    #: 2 or 3
-    slave: str          #: slave module (generated into the staged tree); "" if native
-    packages: tuple     #: embedded packages the model needs besides furuta_fmi and furuta_fmus
-    subfolder: str      #: where in the build folder the FMU goes ("" for the top)
-    interfaces: tuple   #: the FMI interfaces the FMU offers
+    model: str  #: model identifier = its folder in furuta_fmus and the FMU's name
+    fmi_version: int  #: 2 or 3
+    slave: str  #: slave module (generated into the staged tree); "" if native
+    packages: tuple  #: embedded packages the model needs besides furuta_fmi and furuta_fmus
+    subfolder: str  #: where in the build folder the FMU goes ("" for the top)
+    interfaces: tuple  #: the FMI interfaces the FMU offers
     native: bool = False  #: C generated from the model (no slave, no Python at run time)
 
     @property
@@ -121,12 +123,28 @@ def editions(root: Path = ROOT) -> tuple[Edition, ...]:
     found = []
     for folder in model_folders(root):
         for version, interfaces in folder.pythonfmu.items():
-            found.append(Edition(folder.identifier, version,
-                                 slave_module(folder.identifier, version), folder.embeds,
-                                 SUBFOLDERS["pythonfmu", version], interfaces))
+            found.append(
+                Edition(
+                    folder.identifier,
+                    version,
+                    slave_module(folder.identifier, version),
+                    folder.embeds,
+                    SUBFOLDERS["pythonfmu", version],
+                    interfaces,
+                )
+            )
         for version, interfaces in folder.native.items():
-            found.append(Edition(folder.identifier, version, "", (),
-                                 SUBFOLDERS["native", version], interfaces, native=True))
+            found.append(
+                Edition(
+                    folder.identifier,
+                    version,
+                    "",
+                    (),
+                    SUBFOLDERS["native", version],
+                    interfaces,
+                    native=True,
+                )
+            )
     return tuple(found)
 
 
@@ -138,8 +156,12 @@ EDITIONS = editions()
 #: otherwise writes the value of its last common option into them.
 EXPORTER_OPTIONS = {
     2: dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True),
-    3: dict(canGetAndSetFMUState=True, canSerializeFMUState=True,
-            needsCompletedIntegratorStep=False, canHandleVariableCommunicationStepSize=True),
+    3: dict(
+        canGetAndSetFMUState=True,
+        canSerializeFMUState=True,
+        needsCompletedIntegratorStep=False,
+        canHandleVariableCommunicationStepSize=True,
+    ),
 }
 
 
@@ -148,6 +170,7 @@ class BuildError(RuntimeError):
 
 
 # -- the sources ----------------------------------------------------------------
+
 
 def _copy_py(src: Path, dst: Path, names=None) -> None:
     dst.mkdir(parents=True, exist_ok=True)
@@ -179,8 +202,10 @@ def use_tree(folder: Path) -> None:
     BuildError
         If one of them was imported already (from elsewhere).
     """
-    names = (*(p.name for p in folder.iterdir() if (p / "__init__.py").is_file()),
-             *(p.stem for p in folder.glob("*.py")))
+    names = (
+        *(p.name for p in folder.iterdir() if (p / "__init__.py").is_file()),
+        *(p.stem for p in folder.glob("*.py")),
+    )
     loaded = sorted(n for n in names if n in sys.modules)
     if loaded:
         raise BuildError(f"{', '.join(loaded)} imported before the build staged its sources")
@@ -194,8 +219,9 @@ def stage_sources(edition: Edition, tree: Path, folder: Path) -> list[Path]:
     for name in dict.fromkeys((*FRAMEWORK_PACKAGES, *edition.packages)):
         shutil.copytree(tree / name, folder / name)
         staged.append(folder / name)
-    _copy_py(tree / "furuta_fmi", folder / "furuta_fmi",
-             (*FRAMEWORK_CORE, ADAPTERS[edition.fmi_version]))
+    _copy_py(
+        tree / "furuta_fmi", folder / "furuta_fmi", (*FRAMEWORK_CORE, ADAPTERS[edition.fmi_version])
+    )
     models = folder / "furuta_fmus"
     _copy_py(tree / "furuta_fmus", models, ("__init__.py",))
     shutil.copytree(tree / "furuta_fmus" / edition.model, models / edition.model)
@@ -205,22 +231,28 @@ def stage_sources(edition: Edition, tree: Path, folder: Path) -> list[Path]:
 
 # -- the stages -------------------------------------------------------------------
 
+
 def export(edition: Edition, tree: Path, folder: Path) -> dict[str, bytes]:
     """The exporter's archive of ``edition`` (built in ``folder``), as members."""
     if edition.fmi_version == 2:
         from pythonfmu import FmuBuilder
     else:
         from pythonfmu3 import FmuBuilder
-    from furuta_fmi.slave import HookError   # the staged tree's (use_tree)
+    from furuta_fmi.slave import HookError  # the staged tree's (use_tree)
 
     staged = stage_sources(edition, tree, folder / "stage")
     try:
-        importlib.import_module(edition.slave)   # makes the slave class: checks its hooks
+        importlib.import_module(edition.slave)  # makes the slave class: checks its hooks
     except HookError as exc:
         raise BuildError(f"{edition.name}: {exc}") from None
-    built = Path(FmuBuilder.build_FMU(tree / f"{edition.slave}.py", dest=folder / "out",
-                                      project_files=staged,
-                                      **EXPORTER_OPTIONS[edition.fmi_version]))
+    built = Path(
+        FmuBuilder.build_FMU(
+            tree / f"{edition.slave}.py",
+            dest=folder / "out",
+            project_files=staged,
+            **EXPORTER_OPTIONS[edition.fmi_version],
+        )
+    )
     if built.name != f"{edition.model}.fmu":
         raise BuildError(f"the exporter built {built.name}, expected {edition.model}.fmu")
     return read_members(built)
@@ -236,12 +268,16 @@ def complete_description(edition: Edition, members: dict[str, bytes]) -> dict[st
     initial = table.initial_dependencies()
     if edition.fmi_version == 2:
         units = {v.name: v.unit for v in table.edition(2, edition.interfaces) if v.unit}
-        xml = annotate_model_description(xml, units, UNIT_DEFINITIONS, direct,
-                                         initial_dependencies=initial)
+        xml = annotate_model_description(
+            xml, units, UNIT_DEFINITIONS, direct, initial_dependencies=initial
+        )
     else:
         xml = complete_fmi3_model_description(xml, direct, initial)
-    starts = {v.name: v.start for v in table.edition(edition.fmi_version, edition.interfaces)
-              if v.start is not None}
+    starts = {
+        v.name: v.start
+        for v in table.edition(edition.fmi_version, edition.interfaces)
+        if v.start is not None
+    }
     xml = exact_start_values(xml, starts)
     return {**members, MODEL_DESCRIPTION: xml}
 
@@ -252,14 +288,15 @@ def date_description(members: dict[str, bytes], root: Path) -> dict[str, bytes]:
     return {**members, MODEL_DESCRIPTION: set_generation_date(members[MODEL_DESCRIPTION], when)}
 
 
-def add_documentation(edition: Edition, root: Path,
-                      members: dict[str, bytes]) -> dict[str, bytes]:
+def add_documentation(edition: Edition, root: Path, members: dict[str, bytes]) -> dict[str, bytes]:
     """Step: the model's readme, its HTML page with the edition's variables, and the icon
     (:mod:`~fmu_src.packaging.documentation`: where FMI 2.0 and 3.0 put them)."""
     model_dir = root / MODELS / edition.model
     variables = edition.table.edition(edition.fmi_version, edition.interfaces)
-    return {**members, **documentation_members(model_dir, variables, edition.fmi_version,
-                                               edition.model)}
+    return {
+        **members,
+        **documentation_members(model_dir, variables, edition.fmi_version, edition.model),
+    }
 
 
 def build(edition: Edition, dest: Path, tree: Path, root: Path = ROOT) -> Path:
@@ -272,8 +309,7 @@ def build(edition: Edition, dest: Path, tree: Path, root: Path = ROOT) -> Path:
     target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=target.parent, prefix=".build-") as tmp:
         if edition.native:
-            members = native_members(edition.table, edition.fmi_version, root,
-                                     edition.interfaces)
+            members = native_members(edition.table, edition.fmi_version, root, edition.interfaces)
             members = date_description(members, root)
         else:
             members = export(edition, tree, Path(tmp))
@@ -292,8 +328,9 @@ def build_editions(dest: Path, names=None, root: Path = ROOT) -> list[Path]:
     known = editions(root)
     unknown = sorted(set(names or ()) - {e.name for e in known})
     if unknown:
-        raise BuildError(f"no edition {unknown[0]!r} in {root}; known: "
-                         f"{', '.join(e.name for e in known)}")
+        raise BuildError(
+            f"no edition {unknown[0]!r} in {root}; known: {', '.join(e.name for e in known)}"
+        )
     with tempfile.TemporaryDirectory(prefix="fmu-sources-") as tmp:
         tree = stage_tree(root, Path(tmp))
         use_tree(tree)
@@ -303,22 +340,32 @@ def build_editions(dest: Path, names=None, root: Path = ROOT) -> list[Path]:
 @one_line_for_missing_extras
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--dest", type=Path, default=Path("build"),
-                        help="output folder (default: build)")
-    parser.add_argument("--only", action="append", metavar="NAME",
-                        help="build only this FMU, by its path under the output folder "
-                             f"(repeatable; default: all; this checkout's: "
-                             f"{', '.join(e.name for e in EDITIONS)})")
-    parser.add_argument("--root", type=Path, default=ROOT,
-                        help="the source tree to build from (default: this checkout)")
+    parser.add_argument(
+        "--dest", type=Path, default=Path("build"), help="output folder (default: build)"
+    )
+    parser.add_argument(
+        "--only",
+        action="append",
+        metavar="NAME",
+        help="build only this FMU, by its path under the output folder "
+        f"(repeatable; default: all; this checkout's: "
+        f"{', '.join(e.name for e in EDITIONS)})",
+    )
+    parser.add_argument(
+        "--root",
+        type=Path,
+        default=ROOT,
+        help="the source tree to build from (default: this checkout)",
+    )
     args = parser.parse_args(argv)
     root = args.root.resolve()
     try:
         known = editions(root)
         unknown = sorted(set(args.only or ()) - {e.name for e in known})
         if unknown:
-            parser.error(f"--only: no edition {unknown[0]!r}; known: "
-                         f"{', '.join(e.name for e in known)}")
+            parser.error(
+                f"--only: no edition {unknown[0]!r}; known: {', '.join(e.name for e in known)}"
+            )
         built = build_editions(args.dest, args.only, root)
     except (BuildError, ModelFolderError) as exc:
         parser.exit(1, f"{parser.prog}: error: {exc}\n")

@@ -29,9 +29,12 @@ _TOKEN_NAMESPACE = uuid.UUID("7c2d9e41-3b6a-5f08-a1d4-6e9b0c3f2a57")
 _VOLATILE = ("instantiationToken", "generationDateAndTime")
 
 
-def complete_fmi3_model_description(xml: bytes, dependencies: dict[str, list[str]],
-                                    initial_dependencies: dict[str, list[str]],
-                                    token: str | None = None) -> bytes:
+def complete_fmi3_model_description(
+    xml: bytes,
+    dependencies: dict[str, list[str]],
+    initial_dependencies: dict[str, list[str]],
+    token: str | None = None,
+) -> bytes:
     """Return ``xml`` with ModelStructure dependencies and ``token``.
 
     Parameters
@@ -55,8 +58,9 @@ def complete_fmi3_model_description(xml: bytes, dependencies: dict[str, list[str
     """
     root = ET.fromstring(xml)
     if root.get("fmiVersion") != "3.0":
-        raise AnnotationError(f"not an FMI 3.0 modelDescription: fmiVersion "
-                              f"{root.get('fmiVersion')!r}")
+        raise AnnotationError(
+            f"not an FMI 3.0 modelDescription: fmiVersion {root.get('fmiVersion')!r}"
+        )
     if token is not None:
         root.set("instantiationToken", token)
     defined = {u.get("name") for u in root.iterfind("UnitDefinitions/Unit")}
@@ -101,5 +105,9 @@ def stamp_content_token(members: dict[str, bytes]) -> dict[str, bytes]:
     The build's last change of the archive, so that the token covers the
     final content.
     """
-    return {**members, MODEL_DESCRIPTION: set_root_attribute(
-        members[MODEL_DESCRIPTION], "instantiationToken", content_token(members))}
+    return {
+        **members,
+        MODEL_DESCRIPTION: set_root_attribute(
+            members[MODEL_DESCRIPTION], "instantiationToken", content_token(members)
+        ),
+    }

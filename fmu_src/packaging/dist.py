@@ -102,6 +102,7 @@ def release_name(edition: Edition) -> str:
 
 # -- the wheel and the sdist ---------------------------------------------------------
 
+
 def stage_project(root: Path, build: Path, folder: Path) -> Path:
     """Copy the project's sources of ``root`` and the built files of ``build`` into ``folder``."""
     folder.mkdir(parents=True, exist_ok=True)
@@ -123,10 +124,12 @@ def _pin_times(folder: Path, epoch: int) -> None:
 
 #: setuptools' PEP 517 hooks in the staged tree (its log goes to stdout: the names to a
 #: file; the hooks rewrite sys.argv, so it is read first).
-_HOOKS = ("import pathlib, sys\nfrom setuptools import build_meta as b\n"
-          "out, names = sys.argv[1:3]\n"
-          "made = [b.build_wheel(out), b.build_sdist(out)]\n"
-          "pathlib.Path(names).write_text('\\n'.join(made))\n")
+_HOOKS = (
+    "import pathlib, sys\nfrom setuptools import build_meta as b\n"
+    "out, names = sys.argv[1:3]\n"
+    "made = [b.build_wheel(out), b.build_sdist(out)]\n"
+    "pathlib.Path(names).write_text('\\n'.join(made))\n"
+)
 
 
 def build_distributions(root: Path, build: Path, dest: Path) -> list[Path]:
@@ -139,8 +142,13 @@ def build_distributions(root: Path, build: Path, dest: Path) -> list[Path]:
         _pin_times(stage, epoch)
         out = Path(tmp) / "out"
         names = Path(tmp) / "names.txt"
-        p = subprocess.run([sys.executable, "-c", _HOOKS, str(out), str(names)], cwd=stage,
-                           env=env, capture_output=True, text=True)
+        p = subprocess.run(
+            [sys.executable, "-c", _HOOKS, str(out), str(names)],
+            cwd=stage,
+            env=env,
+            capture_output=True,
+            text=True,
+        )
         if p.returncode != 0:
             tail = (p.stderr.strip().splitlines() or ["no message"])[-1]
             raise DistError(f"setuptools could not build the wheel: {tail}")
@@ -158,15 +166,17 @@ def pin_sdist_times(path: Path, epoch: int) -> None:
     it writes (PKG-INFO, setup.cfg, the folders) and gzip its header with the time of
     the build."""
     with tarfile.open(path) as src:
-        members = [(m, src.extractfile(m).read() if m.isfile() else None)
-                   for m in src.getmembers()]
+        members = [(m, src.extractfile(m).read() if m.isfile() else None) for m in src.getmembers()]
     buf = io.BytesIO()
-    with gzip.GzipFile(filename="", mode="wb", fileobj=buf, mtime=epoch) as gz, \
-            tarfile.open(fileobj=gz, mode="w", format=tarfile.PAX_FORMAT) as dst:
+    with (
+        gzip.GzipFile(filename="", mode="wb", fileobj=buf, mtime=epoch) as gz,
+        tarfile.open(fileobj=gz, mode="w", format=tarfile.PAX_FORMAT) as dst,
+    ):
         for member, data in members:
             member.mtime = epoch
-            member.pax_headers = {k: v for k, v in member.pax_headers.items()
-                                  if k not in ("mtime", "atime", "ctime")}
+            member.pax_headers = {
+                k: v for k, v in member.pax_headers.items() if k not in ("mtime", "atime", "ctime")
+            }
             dst.addfile(member, None if data is None else io.BytesIO(data))
     Path(path).write_bytes(buf.getvalue())
 
@@ -211,8 +221,11 @@ def platforms(fmu: Path) -> list[str]:
 def interfaces(fmu: Path) -> list[str]:
     with zipfile.ZipFile(fmu) as z:
         xml = z.read(MODEL_DESCRIPTION).decode()
-    return [short for tag, short in (("CoSimulation", "CS"), ("ModelExchange", "ME"))
-            if re.search(rf"<{tag}\b", xml)]
+    return [
+        short
+        for tag, short in (("CoSimulation", "CS"), ("ModelExchange", "ME"))
+        if re.search(rf"<{tag}\b", xml)
+    ]
 
 
 #: What an edition needs on the machine that runs it.
@@ -264,8 +277,10 @@ Verify the files: `sha256sum -c SHA256SUMS`.
 def readme(version: str, rows: list[tuple[str, Edition, Path]]) -> str:
     lines = []
     for name, edition, fmu in rows:
-        lines.append(f"| `{name}` | {edition.fmi_version}.0 | {', '.join(interfaces(fmu))} "
-                     f"| {', '.join(platforms(fmu))} | {NEEDS[edition.native]} |")
+        lines.append(
+            f"| `{name}` | {edition.fmi_version}.0 | {', '.join(interfaces(fmu))} "
+            f"| {', '.join(platforms(fmu))} | {NEEDS[edition.native]} |"
+        )
     return _README.format(version=version, rows="\n".join(lines), system=system_name())
 
 
@@ -286,8 +301,9 @@ def release_members(build: Path, version: str) -> dict[str, bytes]:
             raise DistError(f"two files would be {name} in the release")
         members[name] = (build / relative).read_bytes()
     members["README.md"] = readme(version, rows).encode()
-    members["SHA256SUMS"] = "".join(f"{hashlib.sha256(members[n]).hexdigest()}  {n}\n"
-                                    for n in sorted(members)).encode()
+    members["SHA256SUMS"] = "".join(
+        f"{hashlib.sha256(members[n]).hexdigest()}  {n}\n" for n in sorted(members)
+    ).encode()
     return members
 
 
@@ -298,12 +314,21 @@ def write_release(build: Path, dest: Path, version: str) -> Path:
 
 @one_line_for_missing_extras
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m fmu_src.packaging.dist",
-                                     description=__doc__.splitlines()[0].strip("`"))
-    parser.add_argument("--build", type=Path, default=ROOT / "build",
-                        help="the build folder of make fmu (default: the project's build/)")
-    parser.add_argument("--dest", type=Path, default=ROOT / "dist",
-                        help="output folder (default: the project's dist/)")
+    parser = argparse.ArgumentParser(
+        prog="python -m fmu_src.packaging.dist", description=__doc__.splitlines()[0].strip("`")
+    )
+    parser.add_argument(
+        "--build",
+        type=Path,
+        default=ROOT / "build",
+        help="the build folder of make fmu (default: the project's build/)",
+    )
+    parser.add_argument(
+        "--dest",
+        type=Path,
+        default=ROOT / "dist",
+        help="output folder (default: the project's dist/)",
+    )
     args = parser.parse_args(argv)
     try:
         built_files(args.build)

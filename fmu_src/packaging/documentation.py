@@ -54,11 +54,19 @@ def _start(value) -> str:
 
 def variables_markdown(variables) -> str:
     """A Markdown table of ``variables`` (:class:`furuta_fmi.variables.Variable`), in order."""
-    lines = ["| name | causality | variability | unit | start | description |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        "| name | causality | variability | unit | start | description |",
+        "|---|---|---|---|---|---|",
+    ]
     for v in variables:
-        cells = (f"`{v.name}`", v.causality, v.variability, v.unit, _start(v.start),
-                 v.description.replace("|", "\\|"))
+        cells = (
+            f"`{v.name}`",
+            v.causality,
+            v.variability,
+            v.unit,
+            _start(v.start),
+            v.description.replace("|", "\\|"),
+        )
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -73,27 +81,39 @@ def page_html(markdown_text: str, title: str, icon_src: str) -> str:
     """A self-contained HTML page of ``markdown_text``, headed by the icon at ``icon_src``."""
     import markdown
 
-    body = markdown.markdown(markdown_text, extensions=["tables", "fenced_code"],
-                             output_format="html")
+    body = markdown.markdown(
+        markdown_text, extensions=["tables", "fenced_code"], output_format="html"
+    )
     title = html.escape(title)
-    return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-            f"<title>{title}</title>\n<style>\n{_STYLE}\n</style>\n</head>\n<body>\n"
-            f"<header><img src=\"{html.escape(icon_src)}\" alt=\"icon of {title}\">"
-            f"<span>FMU documentation</span></header>\n{body}\n</body>\n</html>\n")
+    return (
+        '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
+        f"<title>{title}</title>\n<style>\n{_STYLE}\n</style>\n</head>\n<body>\n"
+        f'<header><img src="{html.escape(icon_src)}" alt="icon of {title}">'
+        f"<span>FMU documentation</span></header>\n{body}\n</body>\n</html>\n"
+    )
 
 
-def documentation_members(model_dir: Path, variables, fmi_version: int,
-                          title: str) -> dict[str, bytes]:
+def documentation_members(
+    model_dir: Path, variables, fmi_version: int, title: str
+) -> dict[str, bytes]:
     """The archive members of an FMU's documentation: the readme, the page and the icon."""
     model_dir = Path(model_dir)
     page, icon = MAIN_PAGE[fmi_version], ICON[fmi_version]
     # The page sits in documentation/; the icon's path is relative to it.
     icon_src = "../" + icon
     text = model_markdown(model_dir, variables)
-    return {f"documentation/{README}": (model_dir / README).read_bytes(),
-            page: page_html(text, title, icon_src).encode("utf-8"),
-            icon: (model_dir / ICON_FILE).read_bytes()}
+    return {
+        f"documentation/{README}": (model_dir / README).read_bytes(),
+        page: page_html(text, title, icon_src).encode("utf-8"),
+        icon: (model_dir / ICON_FILE).read_bytes(),
+    }
 
 
-__all__ = ["ICON", "MAIN_PAGE", "documentation_members", "model_markdown", "page_html",
-           "variables_markdown"]
+__all__ = [
+    "ICON",
+    "MAIN_PAGE",
+    "documentation_members",
+    "model_markdown",
+    "page_html",
+    "variables_markdown",
+]

@@ -36,9 +36,13 @@ def source_epoch(root: Path, environ=None) -> int | None:
     if pinned:
         return int(pinned)
     try:
-        out = subprocess.run(["git", "-C", str(root), "log", "-1", "--format=%ct", "--",
-                              *SOURCE_FOLDERS], capture_output=True, text=True, timeout=30,
-                             check=True).stdout.strip()
+        out = subprocess.run(
+            ["git", "-C", str(root), "log", "-1", "--format=%ct", "--", *SOURCE_FOLDERS],
+            capture_output=True,
+            text=True,
+            timeout=30,
+            check=True,
+        ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return None
     return int(out) if out else None

@@ -40,7 +40,7 @@ def embedded_top_level(names: list[str]) -> set[str]:
     for name in names:
         if not name.startswith(RESOURCES):
             continue
-        parts = PurePosixPath(name[len(RESOURCES):]).parts
+        parts = PurePosixPath(name[len(RESOURCES) :]).parts
         if len(parts) == 1 and parts[0].endswith(".py"):
             found.add(parts[0][:-3])
         elif len(parts) == 2 and parts[1] == "__init__.py":
@@ -73,8 +73,9 @@ def rewrite_imports(source: bytes, renames: dict[str, str], filename: str) -> by
         if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
             root, _, rest = node.module.partition(".")
             if root in renames:
-                new = ast.ImportFrom(module=renames[root] + ("." + rest if rest else ""),
-                                     names=node.names, level=0)
+                new = ast.ImportFrom(
+                    module=renames[root] + ("." + rest if rest else ""), names=node.names, level=0
+                )
                 edits.append((node, new))
         elif isinstance(node, ast.Import):
             aliases, changed = [], False
@@ -84,7 +85,8 @@ def rewrite_imports(source: bytes, renames: dict[str, str], filename: str) -> by
                     if dot:
                         raise IsolationError(
                             f"{filename}:{node.lineno}: 'import {alias.name}' binds the "
-                            f"top-level name {root!r}; use 'from {root}... import ...'")
+                            f"top-level name {root!r}; use 'from {root}... import ...'"
+                        )
                     aliases.append(ast.alias(name=renames[root], asname=alias.asname or root))
                     changed = True
                 else:
@@ -117,7 +119,7 @@ def renamed_member(name: str, renames: dict[str, str]) -> str:
     """Archive member ``name`` after the renames of the top-level modules."""
     if not name.startswith(RESOURCES) or name == SLAVE_MODULE_FILE:
         return name
-    parts = list(PurePosixPath(name[len(RESOURCES):]).parts)
+    parts = list(PurePosixPath(name[len(RESOURCES) :]).parts)
     top = parts[0][:-3] if len(parts) == 1 and parts[0].endswith(".py") else parts[0]
     if top in renames:
         parts[0] = renames[top] + (".py" if len(parts) == 1 else "")

@@ -40,8 +40,12 @@ MODELS = Path("fmu_src", "embedded", "furuta_fmus")
 #: The name of the declaration in a model folder's ``__init__.py``.
 DECLARATION = "BUILD"
 #: Where in the build folder each kind of edition goes, by FMI version.
-SUBFOLDERS = {("pythonfmu", 2): "", ("pythonfmu", 3): "fmi3",
-              ("native", 2): "native", ("native", 3): "native/fmi3"}
+SUBFOLDERS = {
+    ("pythonfmu", 2): "",
+    ("pythonfmu", 3): "fmi3",
+    ("native", 2): "native",
+    ("native", 3): "native/fmi3",
+}
 _KEYS = {"model", "embeds", "pythonfmu", "native", "native_source"}
 _INTERFACES = ("co-simulation", "model-exchange")
 
@@ -54,36 +58,41 @@ class ModelFolderError(ValueError):
 class ModelFolder:
     """One model folder and what it declares (:data:`DECLARATION`)."""
 
-    identifier: str     #: the folder's name = the model identifier = the FMU's name
-    path: Path          #: the folder
-    model_class: str    #: the class of ``model.py`` the slaves are made of
-    embeds: tuple       #: packages the pythonfmu editions embed besides the framework
-    pythonfmu: dict     #: FMI version -> interfaces
-    native: dict        #: FMI version -> interfaces
+    identifier: str  #: the folder's name = the model identifier = the FMU's name
+    path: Path  #: the folder
+    model_class: str  #: the class of ``model.py`` the slaves are made of
+    embeds: tuple  #: packages the pythonfmu editions embed besides the framework
+    pythonfmu: dict  #: FMI version -> interfaces
+    native: dict  #: FMI version -> interfaces
     native_source: dict  #: what the native generator reads (:mod:`.native.generate`)
 
 
 def _literal(path: Path, name: str):
     tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
     for node in tree.body:
-        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == name
-                                                for t in node.targets):
+        if isinstance(node, ast.Assign) and any(
+            isinstance(t, ast.Name) and t.id == name for t in node.targets
+        ):
             try:
                 return ast.literal_eval(node.value)
             except ValueError:
-                raise ModelFolderError(f"{path}: {name} must be a literal (it is read "
-                                       f"without importing the folder)") from None
+                raise ModelFolderError(
+                    f"{path}: {name} must be a literal (it is read without importing the folder)"
+                ) from None
     raise ModelFolderError(f"{path}: no {name} declares what the build makes of the model")
 
 
 def _editions(path, kind, value) -> dict:
     if not isinstance(value, dict) or not all(v in (2, 3) for v in value):
-        raise ModelFolderError(f"{path}: {DECLARATION}[{kind!r}] must map FMI versions "
-                               f"(2, 3) to interfaces")
+        raise ModelFolderError(
+            f"{path}: {DECLARATION}[{kind!r}] must map FMI versions (2, 3) to interfaces"
+        )
     for version, interfaces in value.items():
         if not interfaces or not set(interfaces) <= set(_INTERFACES):
-            raise ModelFolderError(f"{path}: {DECLARATION}[{kind!r}][{version}] must name "
-                                   f"interfaces of {', '.join(_INTERFACES)}, got {interfaces!r}")
+            raise ModelFolderError(
+                f"{path}: {DECLARATION}[{kind!r}][{version}] must name "
+                f"interfaces of {', '.join(_INTERFACES)}, got {interfaces!r}"
+            )
     return {v: tuple(value[v]) for v in sorted(value)}
 
 
@@ -97,14 +106,24 @@ def read_folder(path: Path) -> ModelFolder:
     """
     init = path / "__init__.py"
     spec = _literal(init, DECLARATION)
-    if not isinstance(spec, dict) or not {"model", "pythonfmu", "native"} <= set(spec) \
-            or not set(spec) <= _KEYS:
-        raise ModelFolderError(f"{init}: {DECLARATION} must be a dict with the keys model, "
-                               f"pythonfmu, native (and optionally embeds, native_source)")
-    folder = ModelFolder(path.name, path, spec["model"], tuple(spec.get("embeds", ())),
-                         _editions(init, "pythonfmu", spec["pythonfmu"]),
-                         _editions(init, "native", spec["native"]),
-                         dict(spec.get("native_source", {})))
+    if (
+        not isinstance(spec, dict)
+        or not {"model", "pythonfmu", "native"} <= set(spec)
+        or not set(spec) <= _KEYS
+    ):
+        raise ModelFolderError(
+            f"{init}: {DECLARATION} must be a dict with the keys model, "
+            f"pythonfmu, native (and optionally embeds, native_source)"
+        )
+    folder = ModelFolder(
+        path.name,
+        path,
+        spec["model"],
+        tuple(spec.get("embeds", ())),
+        _editions(init, "pythonfmu", spec["pythonfmu"]),
+        _editions(init, "native", spec["native"]),
+        dict(spec.get("native_source", {})),
+    )
     if folder.native and not folder.native_source:
         raise ModelFolderError(f"{init}: native editions need {DECLARATION}['native_source']")
     return folder
@@ -114,11 +133,15 @@ def model_folders(root: Path) -> list[ModelFolder]:
     """Every model folder of the source tree ``root`` (a package folder of the models
     package), by name."""
     base = Path(root) / MODELS
-    return [read_folder(p) for p in sorted(base.iterdir())
-            if p.is_dir() and (p / "__init__.py").is_file()]
+    return [
+        read_folder(p)
+        for p in sorted(base.iterdir())
+        if p.is_dir() and (p / "__init__.py").is_file()
+    ]
 
 
 # -- the generated slaves ------------------------------------------------------------
+
 
 def slave_module(model: str, fmi_version: int) -> str:
     """The slave module's name: project-unique, because pythonfmu loads it into its
@@ -178,8 +201,11 @@ __all__ = ["{model}"]
 
 def slave_source(folder: ModelFolder, fmi_version: int) -> str:
     """The text of the slave module of ``folder``'s pythonfmu edition of ``fmi_version``."""
-    return _SLAVE[fmi_version].format(model=folder.identifier, cls=folder.model_class,
-                                      description=f"{folder.identifier}, FMI {fmi_version}.0")
+    return _SLAVE[fmi_version].format(
+        model=folder.identifier,
+        cls=folder.model_class,
+        description=f"{folder.identifier}, FMI {fmi_version}.0",
+    )
 
 
 def write_slaves(root: Path, folder: Path) -> list[Path]:
@@ -219,6 +245,16 @@ def load_slave(model: str, fmi_version: int = 2, root: Path | None = None):
     return getattr(module, model)
 
 
-__all__ = ["DECLARATION", "MODELS", "ModelFolder", "ModelFolderError", "SUBFOLDERS",
-           "load_slave", "model_folders", "read_folder", "slave_module", "slave_source",
-           "write_slaves"]
+__all__ = [
+    "DECLARATION",
+    "MODELS",
+    "ModelFolder",
+    "ModelFolderError",
+    "SUBFOLDERS",
+    "load_slave",
+    "model_folders",
+    "read_folder",
+    "slave_module",
+    "slave_source",
+    "write_slaves",
+]

@@ -36,15 +36,32 @@ def build_host(host: str, target: str, out_dir: Path, timeout: float = 300) -> P
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     exe = out_dir / f"{host}{'.exe' if windows else ''}"
-    command = [sys.executable, "-m", "ziglang", "cc", "-target", target, "-std=c99", "-O2",
-               "-Wall", "-Wextra", "-Werror", "-ffp-contract=off", "-I", str(fmi_headers()),
-               str(HERE / f"{host}.c"), "-o", str(exe)]
+    command = [
+        sys.executable,
+        "-m",
+        "ziglang",
+        "cc",
+        "-target",
+        target,
+        "-std=c99",
+        "-O2",
+        "-Wall",
+        "-Wextra",
+        "-Werror",
+        "-ffp-contract=off",
+        "-I",
+        str(fmi_headers()),
+        str(HERE / f"{host}.c"),
+        "-o",
+        str(exe),
+    ]
     if not windows and "macos" not in target:
         command.append("-ldl")
     result = subprocess.run(command, capture_output=True, text=True, timeout=timeout)
     if result.returncode != 0:
-        raise subprocess.CalledProcessError(result.returncode, command, result.stdout,
-                                            result.stderr)
+        raise subprocess.CalledProcessError(
+            result.returncode, command, result.stdout, result.stderr
+        )
     for junk in (exe.with_suffix(".pdb"), exe.with_suffix(".lib")):  # zig's Windows extras
         junk.unlink(missing_ok=True)
     return exe

@@ -12,12 +12,39 @@ matplotlib and Pillow.
 The public names are re-exported here: ``from cosim.studies.animate import animate``.
 """
 
-from .render import (DEFAULT_FPS, PANEL_SIZE, WRITERS, AnimationSummary, PalettePillowWriter,
-                     animate, command, make_writer, parse_size)
+from .render import (
+    DEFAULT_FPS,
+    PANEL_SIZE,
+    WRITERS,
+    AnimationSummary,
+    PalettePillowWriter,
+    animate,
+    command,
+    make_writer,
+    parse_size,
+)
 from .runs import MAX_FRAMES, AnimationError, Track, frame_times, read_track
 from .scene import DPI, Panel, arm_and_pendulum, build_figure, draw_frame, stamp_decimals
 
-__all__ = ["DEFAULT_FPS", "DPI", "MAX_FRAMES", "PANEL_SIZE", "WRITERS",
-           "AnimationError", "AnimationSummary", "PalettePillowWriter", "Panel", "Track",
-           "animate", "arm_and_pendulum", "build_figure", "command", "draw_frame",
-           "frame_times", "make_writer", "parse_size", "read_track", "stamp_decimals"]
+__all__ = [
+    "DEFAULT_FPS",
+    "DPI",
+    "MAX_FRAMES",
+    "PANEL_SIZE",
+    "WRITERS",
+    "AnimationError",
+    "AnimationSummary",
+    "PalettePillowWriter",
+    "Panel",
+    "Track",
+    "animate",
+    "arm_and_pendulum",
+    "build_figure",
+    "command",
+    "draw_frame",
+    "frame_times",
+    "make_writer",
+    "parse_size",
+    "read_track",
+    "stamp_decimals",
+]

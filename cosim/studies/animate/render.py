@@ -12,11 +12,11 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from furuta_model import PendulumParameters
 from matplotlib import animation
 from PIL import Image
 
 from cosim.results import ResultFileError, atomic_path, check_writable
-from furuta_model import PendulumParameters
 
 from .runs import AnimationError, frame_times, read_track
 from .scene import DPI, build_figure, draw_frame, stamp_decimals
@@ -36,8 +36,7 @@ def parse_size(text: str) -> tuple[int, int]:
     except ValueError:
         size = None
     if not sep or size is None or min(size) < 16 or max(size) > 8192:
-        raise AnimationError(f"--size {text!r}: expected WIDTHxHEIGHT in pixels, each "
-                             f"16 to 8192")
+        raise AnimationError(f"--size {text!r}: expected WIDTHxHEIGHT in pixels, each 16 to 8192")
     return size
 
 
@@ -77,12 +76,15 @@ def ffmpeg_path() -> str | None:
 def make_writer(suffix: str, fps: int):
     """The matplotlib movie writer of an output extension (``.gif``, ``.mp4``)."""
     if suffix not in WRITERS:
-        raise AnimationError(f"--out: unknown extension {suffix or '(none)'!r}; known: "
-                             f"{', '.join(WRITERS)}")
+        raise AnimationError(
+            f"--out: unknown extension {suffix or '(none)'!r}; known: {', '.join(WRITERS)}"
+        )
     if suffix == ".mp4":
         if ffmpeg_path() is None:
-            raise AnimationError("--out .mp4 needs ffmpeg, which is not installed (not on "
-                                 "PATH, no imageio-ffmpeg); write a .gif instead")
+            raise AnimationError(
+                "--out .mp4 needs ffmpeg, which is not installed (not on "
+                "PATH, no imageio-ffmpeg); write a .gif instead"
+            )
         return animation.FFMpegWriter(fps=fps)
     return PalettePillowWriter(fps=fps)
 
@@ -97,8 +99,15 @@ class AnimationSummary:
     seconds: float
 
 
-def animate(paths, out, labels=None, fps: int = DEFAULT_FPS, speed: float = 1.0,
-            size: tuple[int, int] | None = None, plant: dict | None = None) -> AnimationSummary:
+def animate(
+    paths,
+    out,
+    labels=None,
+    fps: int = DEFAULT_FPS,
+    speed: float = 1.0,
+    size: tuple[int, int] | None = None,
+    plant: dict | None = None,
+) -> AnimationSummary:
     """Render the run CSVs ``paths`` side by side into ``out`` (``.gif``, or ``.mp4`` with ffmpeg).
 
     Everything is checked before the first frame; the file is written to a
@@ -116,8 +125,9 @@ def animate(paths, out, labels=None, fps: int = DEFAULT_FPS, speed: float = 1.0,
     if not paths:
         raise AnimationError("no run CSV given")
     if labels and len(labels) != len(paths):
-        raise AnimationError(f"{len(labels)} --label for {len(paths)} run CSVs; give one per "
-                             f"CSV, in order")
+        raise AnimationError(
+            f"{len(labels)} --label for {len(paths)} run CSVs; give one per CSV, in order"
+        )
     if not (isinstance(fps, int) and 1 <= fps <= 100):
         raise AnimationError(f"--fps must be a whole number from 1 to 100, got {fps!r}")
     if not (math.isfinite(speed) and speed > 0):
@@ -149,13 +159,21 @@ def animate(paths, out, labels=None, fps: int = DEFAULT_FPS, speed: float = 1.0,
 def command(args) -> int:
     """The ``animate`` command of :mod:`cosim.cli` (parsed arguments); exit status 0 or 2."""
     try:
-        summary = animate(args.runs, args.out, labels=args.label, fps=args.fps,
-                          speed=args.speed, size=parse_size(args.size) if args.size else None,
-                          plant=dict(args.plant))
+        summary = animate(
+            args.runs,
+            args.out,
+            labels=args.label,
+            fps=args.fps,
+            speed=args.speed,
+            size=parse_size(args.size) if args.size else None,
+            plant=dict(args.plant),
+        )
     except (AnimationError, ResultFileError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     width, height = summary.size
-    print(f"wrote {summary.path} ({summary.frames} frames, {width}x{height} px, "
-          f"{args.fps} fps, {args.speed:g} x real time) in {summary.seconds:.1f} s")
+    print(
+        f"wrote {summary.path} ({summary.frames} frames, {width}x{height} px, "
+        f"{args.fps} fps, {args.speed:g} x real time) in {summary.seconds:.1f} s"
+    )
     return 0

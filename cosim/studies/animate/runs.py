@@ -16,7 +16,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-
 from furuta_model import TIME_TOLERANCE, PendulumState
 
 from cosim.run_rules import TIME, TORQUE, run_columns
@@ -77,8 +76,9 @@ def _parse_number(text: str, path: Path, row: int, column: str) -> float:
     try:
         return float(text)
     except ValueError:
-        raise AnimationError(f"{path}: row {row}, column {column}: {text!r} is not a "
-                             f"number") from None
+        raise AnimationError(
+            f"{path}: row {row}, column {column}: {text!r} is not a number"
+        ) from None
 
 
 def read_track(path, label: str | None = None) -> Track:
@@ -98,18 +98,21 @@ def read_track(path, label: str | None = None) -> Track:
         raise AnimationError(f"run CSV not found: {path}")
     try:
         table = pd.read_csv(path, dtype=str, keep_default_na=False)
-    except (OSError, UnicodeDecodeError, pd.errors.ParserError,
-            pd.errors.EmptyDataError) as exc:
+    except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise AnimationError(f"{path}: not a run CSV: {reason}") from None
     missing = [c for c in run_columns() if c not in table.columns]
     if missing:
-        raise AnimationError(f"{path}: not a run CSV of the master: no column {missing[0]!r} "
-                             f"(expected {' '.join(run_columns())} and the controller's)")
+        raise AnimationError(
+            f"{path}: not a run CSV of the master: no column {missing[0]!r} "
+            f"(expected {' '.join(run_columns())} and the controller's)"
+        )
     if table.empty:
         raise AnimationError(f"{path}: the run CSV has no rows")
-    values = {c: np.array([_parse_number(v, path, i + 1, c) for i, v in enumerate(table[c])])
-              for c in (TIME, *ANGLES, TORQUE)}
+    values = {
+        c: np.array([_parse_number(v, path, i + 1, c) for i, v in enumerate(table[c])])
+        for c in (TIME, *ANGLES, TORQUE)
+    }
     t = values[TIME]
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
@@ -121,20 +124,24 @@ def read_track(path, label: str | None = None) -> Track:
     for column in (*ANGLES, TORQUE):
         bad = np.flatnonzero(~np.isfinite(values[column][:-1]))
         if bad.size:
-            raise AnimationError(f"{path}: row {bad[0] + 1}: {column} is not a finite number "
-                                 f"(only the last row, a divergence, may lack it)")
+            raise AnimationError(
+                f"{path}: row {bad[0] + 1}: {column} is not a finite number "
+                f"(only the last row, a divergence, may lack it)"
+            )
     diverged = not math.isfinite(values["tau"][-1])
-    if not diverged and not (math.isfinite(values["theta1"][-1])
-                             and math.isfinite(values["theta2"][-1])):
-        raise AnimationError(f"{path}: last row: an angle is not a finite number but the "
-                             f"torque is logged (a divergence row has no torque)")
+    if not diverged and not (
+        math.isfinite(values["theta1"][-1]) and math.isfinite(values["theta2"][-1])
+    ):
+        raise AnimationError(
+            f"{path}: last row: an angle is not a finite number but the "
+            f"torque is logged (a divergence row has no torque)"
+        )
     if not (math.isfinite(values["theta1"][0]) and math.isfinite(values["theta2"][0])):
         raise AnimationError(f"{path}: row 1: no finite angle to draw")
     if label is None:
         names = set(table["controller"]) - {""} if "controller" in table.columns else set()
         label = names.pop() if len(names) == 1 else path.stem
-    return Track(label, t, values["theta1"], values["theta2"],
-                 float(t[-1]) if diverged else None)
+    return Track(label, t, values["theta1"], values["theta2"], float(t[-1]) if diverged else None)
 
 
 def frame_times(start: float, end: float, fps: int, speed: float) -> np.ndarray:
@@ -145,6 +152,8 @@ def frame_times(start: float, end: float, fps: int, speed: float) -> np.ndarray:
     """
     count = math.floor((end - start) * fps / speed + TIME_TOLERANCE) + 1
     if count > MAX_FRAMES:
-        raise AnimationError(f"{count} frames at --fps {fps} and --speed {speed:g}; at most "
-                             f"{MAX_FRAMES} (raise --speed or lower --fps)")
+        raise AnimationError(
+            f"{count} frames at --fps {fps} and --speed {speed:g}; at most "
+            f"{MAX_FRAMES} (raise --speed or lower --fps)"
+        )
     return start + np.arange(count) * (speed / fps)

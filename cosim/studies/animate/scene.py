@@ -23,9 +23,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from matplotlib.figure import Figure
-
 from furuta_model import TIME_TOLERANCE, PendulumParameters
+from matplotlib.figure import Figure
 
 from .runs import Track
 
@@ -79,8 +78,7 @@ def _scenery(ax, p: PendulumParameters, reach: float, floor: float) -> None:
     ax.plot(xs, ys, np.full(len(xs), floor), color="0.85", lw=0.6)
     ax.plot([0, 0], [0, 0], [floor, 0], color="0.3", lw=4)
     circle = np.linspace(0, 2 * np.pi, 73)
-    ax.plot(p.l1 * np.cos(circle), p.l1 * np.sin(circle), 0 * circle, color="0.6", lw=0.8,
-            ls=":")
+    ax.plot(p.l1 * np.cos(circle), p.l1 * np.sin(circle), 0 * circle, color="0.6", lw=0.8, ls=":")
     ax.plot([0, edge], [0, 0], [0, 0], color="0.6", lw=0.8, ls="--")
 
 
@@ -99,15 +97,24 @@ def build_figure(tracks: list[Track], p: PendulumParameters, size: tuple[int, in
         ax.set_box_aspect((2, 2, 1.4))  # the limits' ratio: lengths are not distorted
         ax.view_init(elev=20, azim=-60)
         _scenery(ax, p, reach, floor)
-        arm, = ax.plot([], [], [], color="tab:blue", lw=3)
-        pendulum, = ax.plot([], [], [], color="tab:red", lw=2)
-        bob, = ax.plot([], [], [], "o", color="tab:red", ms=5)
-        ax.text2D(0.5, 1.0, track.label, transform=ax.transAxes, fontsize=10, ha="center",
-                  va="top")
-        readout = ax.text2D(0.02, 0.02, "", transform=ax.transAxes, fontsize=7, va="bottom",
-                            family="monospace")
-        status = ax.text2D(0.5, 0.9, "", transform=ax.transAxes, fontsize=8, ha="center",
-                           va="top", color="tab:red", fontweight="bold")
+        (arm,) = ax.plot([], [], [], color="tab:blue", lw=3)
+        (pendulum,) = ax.plot([], [], [], color="tab:red", lw=2)
+        (bob,) = ax.plot([], [], [], "o", color="tab:red", ms=5)
+        ax.text2D(0.5, 1.0, track.label, transform=ax.transAxes, fontsize=10, ha="center", va="top")
+        readout = ax.text2D(
+            0.02, 0.02, "", transform=ax.transAxes, fontsize=7, va="bottom", family="monospace"
+        )
+        status = ax.text2D(
+            0.5,
+            0.9,
+            "",
+            transform=ax.transAxes,
+            fontsize=8,
+            ha="center",
+            va="top",
+            color="tab:red",
+            fontweight="bold",
+        )
         panels.append(Panel(track, arm, pendulum, bob, readout, status))
     stamp = fig.text(0.5, 0.99, "", ha="center", va="top", fontsize=10)
     fig.subplots_adjust(left=0.0, right=1.0, bottom=0.0, top=0.92, wspace=0.0)
@@ -119,8 +126,15 @@ def stamp_decimals(fps: int, speed: float) -> int:
     return max(2, math.ceil(-math.log10(speed / fps) - 1e-9))
 
 
-def draw_frame(panels: list[Panel], stamp, p: PendulumParameters, n: int, t: float,
-               speed: float, decimals: int = 2) -> None:
+def draw_frame(
+    panels: list[Panel],
+    stamp,
+    p: PendulumParameters,
+    n: int,
+    t: float,
+    speed: float,
+    decimals: int = 2,
+) -> None:
     """Move every panel's artists to the rows of frame ``n`` at simulation time ``t`` [s].
 
     ``decimals``: of the time stamp (:func:`stamp_decimals`).
@@ -134,7 +148,9 @@ def draw_frame(panels: list[Panel], stamp, p: PendulumParameters, n: int, t: flo
         panel.arm.set_data_3d([0, arm[0]], [0, arm[1]], [0, arm[2]])
         panel.pendulum.set_data_3d([arm[0], bob[0]], [arm[1], bob[1]], [arm[2], bob[2]])
         panel.bob.set_data_3d([bob[0]], [bob[1]], [bob[2]])
-        panel.readout.set_text(f"theta1 {math.degrees(track.theta1[k]):8.2f} deg\n"
-                               f"theta2 {math.degrees(track.theta2[k]):8.2f} deg")
+        panel.readout.set_text(
+            f"theta1 {math.degrees(track.theta1[k]):8.2f} deg\n"
+            f"theta2 {math.degrees(track.theta2[k]):8.2f} deg"
+        )
         diverged = track.diverged_at is not None and t >= track.diverged_at - TIME_TOLERANCE
         panel.status.set_text(f"diverged at t = {track.diverged_at:g} s" if diverged else "")

@@ -12,10 +12,9 @@ import math
 from dataclasses import replace
 
 import numpy as np
-
-from controllers import ControllerGains, SlidingModeController
 from furuta_model import UNCERTAIN_PARAMETERS, PendulumParameters, dynamics
 
+from controllers import ControllerGains, SlidingModeController
 from cosim.config import make_scenario
 
 from ..sweep import ERROR_BOUND, SweepError
@@ -30,6 +29,7 @@ EIG_ZERO_TOL = 1e-6
 
 
 # -- computations that are not simulations ------------------------------------------
+
 
 def sliding_eigenvalues(plant: PendulumParameters, gains: ControllerGains) -> np.ndarray:
     """Eigenvalues [1/s] of the sliding dynamics of ``plant`` at the upright equilibrium.
@@ -79,6 +79,7 @@ def stability(ev: np.ndarray) -> str:
 
 def format_eigenvalues(ev: np.ndarray) -> str:
     """'-1.124, -1.700 +- 5.278j' (a complex pair once, 3 decimals, explicit + sign)."""
+
     def real(x):
         return "0" if abs(x) <= EIG_ZERO_TOL else f"{x:+.3f}"
 
@@ -109,10 +110,12 @@ def eigenvalue_table(config: ReportConfig) -> list[dict]:
         cases = {
             "true plant without damping": sliding_eigenvalues(conservative, gains),
             "true plant with damping (the FMU's)": sliding_eigenvalues(nominal, gains),
-            f"controller's model ({scenario.param_error:+.0%}, no damping)":
-                sliding_eigenvalues(scenario.controller_model(), gains),
-            "paper's theta1 direction, no damping":
-                sliding_eigenvalues(conservative, paper_convention(gains)),
+            f"controller's model ({scenario.param_error:+.0%}, no damping)": sliding_eigenvalues(
+                scenario.controller_model(), gains
+            ),
+            "paper's theta1 direction, no damping": sliding_eigenvalues(
+                conservative, paper_convention(gains)
+            ),
         }
         rows.append({"preset": preset, "gains": gains, "cases": cases})
     return rows
@@ -136,9 +139,15 @@ def errata_numbers() -> dict:
     m2, l1, l2, i1, i2, g = p.m2, p.l1, p.l2, p.I1, p.I2, p.g
     th = 0.0
     # Eq. (11)'s mass matrix typed in as printed.
-    printed = np.array([[-i1 - l1**2 * m2 - l2**2 * m2 / 2 + 0.5 * l2**2 * m2 * math.cos(2 * th),
-                         l1 * l2 * m2 * math.cos(th)],
-                        [l1 * l2 * m2 * math.cos(th), -i2 - l2**2 * m2]])
+    printed = np.array(
+        [
+            [
+                -i1 - l1**2 * m2 - l2**2 * m2 / 2 + 0.5 * l2**2 * m2 * math.cos(2 * th),
+                l1 * l2 * m2 * math.cos(th),
+            ],
+            [l1 * l2 * m2 * math.cos(th), -i2 - l2**2 * m2],
+        ]
+    )
     gravity = m2 * g * l2  # d(rhs_2)/d(theta2) at theta2 = 0 [N.m/rad]
     printed_inv = np.linalg.inv(printed)
     corrected_inv = np.linalg.inv(-printed)
@@ -157,11 +166,15 @@ def errata_numbers() -> dict:
 
 # -- reading the sweeps --------------------------------------------------------------
 
+
 def _rows(frame, **where):
     mask = np.ones(len(frame), dtype=bool)
     for column, value in where.items():
-        mask &= np.isclose(frame[column].to_numpy(), value, rtol=0, atol=1e-12) \
-            if isinstance(value, float) else (frame[column] == value).to_numpy()
+        mask &= (
+            np.isclose(frame[column].to_numpy(), value, rtol=0, atol=1e-12)
+            if isinstance(value, float)
+            else (frame[column] == value).to_numpy()
+        )
     return frame[mask]
 
 
@@ -169,16 +182,21 @@ def point_row(frame, controller: str, theta2_0: float) -> dict:
     """The row of a point sweep as a dict (None for empty fields)."""
     rows = _rows(frame, controller=controller, theta2_0=theta2_0)
     if len(rows) != 1:
-        raise SweepError(f"expected one run of {controller} from theta2(0) = {theta2_0}, "
-                         f"found {len(rows)}")
-    return {k: (None if isinstance(v, float) and math.isnan(v) else v)
-            for k, v in rows.iloc[0].to_dict().items()}
+        raise SweepError(
+            f"expected one run of {controller} from theta2(0) = {theta2_0}, found {len(rows)}"
+        )
+    return {
+        k: (None if isinstance(v, float) and math.isnan(v) else v)
+        for k, v in rows.iloc[0].to_dict().items()
+    }
 
 
 def basin_counts(frame) -> dict[str, tuple[int, int]]:
     """(stabilised runs, grid points) per controller of a basin sweep."""
-    return {c: (int(_rows(frame, controller=c)["stabilized"].sum()),
-                len(_rows(frame, controller=c))) for c in LABELS}
+    return {
+        c: (int(_rows(frame, controller=c)["stabilized"].sum()), len(_rows(frame, controller=c)))
+        for c in LABELS
+    }
 
 
 def mc_success(frame) -> dict[tuple[str, float], tuple[int, int]]:

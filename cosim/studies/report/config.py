@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from controllers import LQR
 from furuta_model import paper
 
+from controllers import LQR
 from cosim import registry
 
 from ..sweep import SweepSpecError
@@ -25,7 +25,10 @@ DEMO_LAMBDA_U = f"lambda_u = {paper.DEMO_GAINS['lambda_u']:g}"
 #: The paper's model error as the report writes it ("+15 %").
 MODEL_ERROR = f"{paper.MODEL_ERROR * 100:+.0f} %"
 #: The two gain sets of the report: preset name -> label.
-GAIN_SETS = {"paper": f"published gains ({PAPER_LAMBDA_U})", "demo": f"demo gains ({DEMO_LAMBDA_U})"}
+GAIN_SETS = {
+    "paper": f"published gains ({PAPER_LAMBDA_U})",
+    "demo": f"demo gains ({DEMO_LAMBDA_U})",
+}
 #: The SMC variants in the order of the tables, with their titles (:data:`cosim.registry.BUILTINS`).
 LABELS = {name: registry.title(name) for name in registry.SMC_NAMES}
 #: The LQR baseline's title (its name is :data:`controllers.LQR`); its basin is run beside

@@ -9,14 +9,32 @@ from furuta_model import UNCERTAIN_PARAMETERS
 
 from ...plant import DEFAULT_PLANT
 from ..metrics import THETA1_BAND, THETA2_BAND
-from .claims import (basin_counts, error_sensitivity, format_eigenvalues, mc_success,
-                     paired_fraction, paired_success, point_row, sign_test_significant,
-                     stability)
-from .config import (BASIN_FIGURE, COMPARE_FIGURE, DEMO_LAMBDA_U, GAIN_SETS, LABELS, LQR,
-                     LQR_BASIN_FIGURE, MC_FIGURE, MODEL_ERROR, POINT_ANGLES, SWEEP_FOLDER,
-                     ReportConfig)
+from .claims import (
+    basin_counts,
+    error_sensitivity,
+    format_eigenvalues,
+    mc_success,
+    paired_fraction,
+    paired_success,
+    point_row,
+    sign_test_significant,
+    stability,
+)
+from .config import (
+    BASIN_FIGURE,
+    COMPARE_FIGURE,
+    DEMO_LAMBDA_U,
+    GAIN_SETS,
+    LABELS,
+    LQR,
+    LQR_BASIN_FIGURE,
+    MC_FIGURE,
+    MODEL_ERROR,
+    POINT_ANGLES,
+    SWEEP_FOLDER,
+    ReportConfig,
+)
 from .text import fraction, lower, number, seconds, verdict
-
 
 THETA1_DEG, THETA2_DEG = math.degrees(THETA1_BAND), math.degrees(THETA2_BAND)
 
@@ -25,15 +43,31 @@ def metrics_block(rows: dict) -> str:
     """The demo comparison's metrics table, as :func:`cosim.studies.compare.format_table` prints it."""
     from ..compare import format_table
 
-    metrics = {c: {**{k: rows[c][k] for k in ("settling_theta1", "settling_theta2", "iae_theta1",
-                                              "iae_theta2", "int_tau2", "tv_tau", "final_theta1")},
-                   "diverged_at": rows[c]["diverged_at"], "theta1_ref": rows[c]["theta1_ref"]}
-               for c in LABELS}
+    metrics = {
+        c: {
+            **{
+                k: rows[c][k]
+                for k in (
+                    "settling_theta1",
+                    "settling_theta2",
+                    "iae_theta1",
+                    "iae_theta2",
+                    "int_tau2",
+                    "tv_tau",
+                    "final_theta1",
+                )
+            },
+            "diverged_at": rows[c]["diverged_at"],
+            "theta1_ref": rows[c]["theta1_ref"],
+        }
+        for c in LABELS
+    }
     return format_table(metrics)
 
 
-def _claims(points: dict, mc: dict, estimate: dict, basins: dict, success: dict,
-            config: ReportConfig) -> list[str]:
+def _claims(
+    points: dict, mc: dict, estimate: dict, basins: dict, success: dict, config: ReportConfig
+) -> list[str]:
     demo = {c: point_row(points["demo"], c, POINT_ANGLES[0]) for c in LABELS}
     paper_04 = {c: point_row(points["paper"], c, POINT_ANGLES[1]) for c in LABELS}
     paper_02 = {c: point_row(points["paper"], c, POINT_ANGLES[0]) for c in LABELS}
@@ -43,52 +77,64 @@ def _claims(points: dict, mc: dict, estimate: dict, basins: dict, success: dict,
 
     def paired(metric, baseline, what=""):
         k, n = paired_fraction(mc_demo, metric, "smc-ann", baseline)
-        return (f"SMC+ANN has the lower {what or metric} than {LABELS[baseline]} in "
-                f"{fraction(k, n)} of the Monte Carlo samples (demo gains, E up to {e_max:.0%}) "
-                f"where both stabilise")
+        return (
+            f"SMC+ANN has the lower {what or metric} than {LABELS[baseline]} in "
+            f"{fraction(k, n)} of the Monte Carlo samples (demo gains, E up to {e_max:.0%}) "
+            f"where both stabilise"
+        )
 
     lines = ["| claim of the paper | what the runs show | verdict |", "|---|---|---|"]
     # 1. chattering
-    smoothing = (f"SMC (sat) alone has less ({number(sat['tv_tau'])} N m): the smoothing comes from "
-                 f"the boundary layer sat(s/phi), not from the network"
-                 if sat["tv_tau"] <= ann["tv_tau"] else
-                 f"SMC+ANN has less than SMC (sat) too ({number(sat['tv_tau'])} N m)")
+    smoothing = (
+        f"SMC (sat) alone has less ({number(sat['tv_tau'])} N m): the smoothing comes from "
+        f"the boundary layer sat(s/phi), not from the network"
+        if sat["tv_tau"] <= ann["tv_tau"]
+        else f"SMC+ANN has less than SMC (sat) too ({number(sat['tv_tau'])} N m)"
+    )
     lines.append(
-        f"| \"total elimination of the chattering effect\" | total variation of tau, demo "
+        f'| "total elimination of the chattering effect" | total variation of tau, demo '
         f"scenario: SMC (sgn) {number(sgn['tv_tau'])} N m, SMC (sat) {number(sat['tv_tau'])} N m, "
         f"SMC+ANN {number(ann['tv_tau'])} N m. {paired('tv_tau', 'smc-sgn', 'total variation')}. "
         f"{smoothing}. | {verdict(ann['tv_tau'] < sgn['tv_tau'])} against SMC (sgn), "
-        f"{verdict(ann['tv_tau'] < sat['tv_tau'])} against SMC (sat) |")
+        f"{verdict(ann['tv_tau'] < sat['tv_tau'])} against SMC (sat) |"
+    )
     # 2. control effort
     lines.append(
-        f"| \"reduction in control effort\" | integral of tau^2, demo scenario: SMC (sgn) "
+        f'| "reduction in control effort" | integral of tau^2, demo scenario: SMC (sgn) '
         f"{number(sgn['int_tau2'])}, SMC (sat) {number(sat['int_tau2'])}, SMC+ANN {number(ann['int_tau2'])}"
         f" N^2 m^2 s. {paired('int_tau2', 'smc-sat', 'integral of tau^2')}. | "
         f"{verdict(ann['int_tau2'] < sgn['int_tau2'])} against SMC (sgn), "
-        f"{verdict(ann['int_tau2'] < sat['int_tau2'])} against SMC (sat) |")
+        f"{verdict(ann['int_tau2'] < sat['int_tau2'])} against SMC (sat) |"
+    )
+
     # 3. settling, of each angle ("\\|": a bar inside a table cell)
     def settling(metric):
-        return ", ".join(f"{LABELS[c]} {seconds(row[metric])}"
-                         for c, row in (("smc-sgn", sgn), ("smc-sat", sat), ("smc-ann", ann)))
+        return ", ".join(
+            f"{LABELS[c]} {seconds(row[metric])}"
+            for c, row in (("smc-sgn", sgn), ("smc-sat", sat), ("smc-ann", ann))
+        )
 
     def settling_verdict(metric):
-        return (f"{verdict(lower(ann[metric], sgn[metric]))} against SMC (sgn), "
-                f"{verdict(lower(ann[metric], sat[metric]))} against SMC (sat)")
+        return (
+            f"{verdict(lower(ann[metric], sgn[metric]))} against SMC (sgn), "
+            f"{verdict(lower(ann[metric], sat[metric]))} against SMC (sat)"
+        )
 
     lines.append(
-        f"| \"better stabilization time\" | settling times of the demo scenario: of the "
+        f'| "better stabilization time" | settling times of the demo scenario: of the '
         f"base, \\|theta1 - theta1_ref\\| < {THETA1_DEG:g} deg for good: "
         f"{settling('settling_theta1')}; of the pendulum, \\|theta2\\| < {THETA2_DEG:g} deg "
         f"for good: {settling('settling_theta2')}. "
         f"{paired('settling_theta1', 'smc-sat', 'settling time of theta1')}; "
         f"{paired('settling_theta2', 'smc-sat', 'settling time of theta2')}. | "
         f"base: {settling_verdict('settling_theta1')}; "
-        f"pendulum: {settling_verdict('settling_theta2')} |")
+        f"pendulum: {settling_verdict('settling_theta2')} |"
+    )
     # 4. oscillation
     ref = ann["theta1_ref"]
     final_error = "final \\|theta1\\|"
     lines.append(
-        f"| \"decrease in oscillations to an equilibrium point\" | IAE of theta2, demo "
+        f'| "decrease in oscillations to an equilibrium point" | IAE of theta2, demo '
         f"scenario: SMC (sgn) {number(sgn['iae_theta2'])}, SMC (sat) {number(sat['iae_theta2'])}, "
         f"SMC+ANN {number(ann['iae_theta2'])} rad s; final \\|theta1 - ref\\|: "
         f"{number(abs(sgn['final_theta1'] - ref))}, {number(abs(sat['final_theta1'] - ref))}, "
@@ -97,22 +143,30 @@ def _claims(points: dict, mc: dict, estimate: dict, basins: dict, success: dict,
         f"pendulum: {verdict(ann['iae_theta2'] < min(sgn['iae_theta2'], sat['iae_theta2']))};"
         f" base: SMC+ANN "
         f"{'removes' if abs(ann['final_theta1'] - ref) < abs(sat['final_theta1'] - ref) else 'does not remove'}"
-        f" the steady-state error of SMC (sat) |")
+        f" the steady-state error of SMC (sat) |"
+    )
     # 5. error estimate
     lines.append(
         f"| \"the network estimates the system's error, not precisely but enough to "
-        f"stabilise\" (Fig. 3(f)) | demo SMC+ANN run: RMS of the actual disturbance d of s "
+        f'stabilise" (Fig. 3(f)) | demo SMC+ANN run: RMS of the actual disturbance d of s '
         f"{number(estimate['rms_d'])} rad/s, RMS of d_hat - d {number(estimate['rms_error'])} "
         f"rad/s (ratio {number(estimate['ratio'])}), correlation of d_hat and d "
         f"{number(estimate['corr'], 2)}; the run "
         f"{'stabilises' if ann['stabilized'] else 'does not stabilise'}. | "
         f"{'holds' if ann['stabilized'] and estimate['corr'] > 0 else 'does not hold'}"
-        f" with the demo gains |")
+        f" with the demo gains |"
+    )
     # 6. Fig. 3 with the published numbers
-    div = ", ".join(f"{LABELS[c]} at {number(paper_04[c]['diverged_at'])} s" if paper_04[c]['diverged_at']
-                    is not None else f"{LABELS[c]} does not" for c in LABELS)
-    stab02 = ", ".join(f"{LABELS[c]} {'stabilises' if paper_02[c]['stabilized'] else 'does not stabilise'}"
-                       for c in LABELS)
+    div = ", ".join(
+        f"{LABELS[c]} at {number(paper_04[c]['diverged_at'])} s"
+        if paper_04[c]["diverged_at"] is not None
+        else f"{LABELS[c]} does not"
+        for c in LABELS
+    )
+    stab02 = ", ".join(
+        f"{LABELS[c]} {'stabilises' if paper_02[c]['stabilized'] else 'does not stabilise'}"
+        for c in LABELS
+    )
     all_div = all(paper_04[c]["diverged_at"] is not None for c in LABELS)
     basin_paper = basin_counts(basins["paper"])
     lines.append(
@@ -121,28 +175,34 @@ def _claims(points: dict, mc: dict, estimate: dict, basins: dict, success: dict,
         f"{div}. From {POINT_ANGLES[0]:g} rad: {stab02}. Basin with the published gains: "
         + ", ".join(f"{LABELS[c]} {fraction(*basin_paper[c])}" for c in LABELS)
         + f" of the grid. | {'does not hold' if all_div else 'partly holds'}: "
-        f"Fig. 3 cannot be reproduced with the paper's own numbers |")
+        f"Fig. 3 cannot be reproduced with the paper's own numbers |"
+    )
     # 7. robustness to the 15 % error
     s_demo = success["demo"]
     only_ann, only_sat = paired_success(mc_demo, "smc-ann", "smc-sat")
     if sign_test_significant(only_ann, only_sat):
-        robust = ("SMC+ANN more robust than SMC (sat)" if only_ann > only_sat
-                  else "SMC+ANN less robust than SMC (sat)")
+        robust = (
+            "SMC+ANN more robust than SMC (sat)"
+            if only_ann > only_sat
+            else "SMC+ANN less robust than SMC (sat)"
+        )
     else:
         robust = "no significant difference between SMC+ANN and SMC (sat)"
     lines.append(
-        f"| robustness to parameter errors (\"15 % error in all parameters\") | Monte Carlo "
+        f'| robustness to parameter errors ("15 % error in all parameters") | Monte Carlo '
         f"with independent errors per parameter, demo gains: stabilised at E = "
         f"{e_max:.0%}: "
         + ", ".join(f"{LABELS[c]} {fraction(*s_demo[(c, e_max)])}" for c in LABELS)
         + f". Over all bounds SMC+ANN stabilises {only_ann} samples that SMC (sat) does not, "
-          f"and SMC (sat) {only_sat} that SMC+ANN does not (sign test at 2 standard "
-          f"deviations). | {robust} |")
+        f"and SMC (sat) {only_sat} that SMC+ANN does not (sign test at 2 standard "
+        f"deviations). | {robust} |"
+    )
     return lines
 
 
-def _summary(points: dict, basins: dict, success: dict, eig: list, mc: dict,
-             config: ReportConfig) -> list[str]:
+def _summary(
+    points: dict, basins: dict, success: dict, eig: list, mc: dict, config: ReportConfig
+) -> list[str]:
     """The findings in a few sentences, each number from the sweeps."""
     paper_04 = {c: point_row(points["paper"], c, POINT_ANGLES[1]) for c in LABELS}
     demo = {c: point_row(points["demo"], c, POINT_ANGLES[0]) for c in LABELS}
@@ -154,38 +214,48 @@ def _summary(points: dict, basins: dict, success: dict, eig: list, mc: dict,
         fate = f"every variant diverges by t = {number(max(diverged))} s"
     else:
         fate = "not every variant diverges"
-    out.append(f"- **Published gains**: the linearised sliding dynamics are "
-               f"{format_eigenvalues(ev['paper'])} 1/s ({stability(ev['paper'])}); from the "
-               f"paper's theta2(0) = {POINT_ANGLES[1]:g} rad {fate}. Stabilised part of the "
-               f"basin grid: " + ", ".join(f"{LABELS[c]} {fraction(*counts['paper'][c])}"
-                                           for c in LABELS) + ".")
+    out.append(
+        f"- **Published gains**: the linearised sliding dynamics are "
+        f"{format_eigenvalues(ev['paper'])} 1/s ({stability(ev['paper'])}); from the "
+        f"paper's theta2(0) = {POINT_ANGLES[1]:g} rad {fate}. Stabilised part of the "
+        f"basin grid: "
+        + ", ".join(f"{LABELS[c]} {fraction(*counts['paper'][c])}" for c in LABELS)
+        + "."
+    )
     ann, sat = demo["smc-ann"], demo["smc-sat"]
     ref = ann["theta1_ref"]
-    out.append(f"- **Demo gains** ({DEMO_LAMBDA_U}): {format_eigenvalues(ev['demo'])} 1/s "
-               f"({stability(ev['demo'])}). From {POINT_ANGLES[0]:g} rad SMC+ANN ends with "
-               f"|theta1| = {number(abs(ann['final_theta1'] - ref))} rad where SMC (sat) keeps "
-               f"{number(abs(sat['final_theta1'] - ref))} rad, with "
-               f"{number(ann['int_tau2'] / sat['int_tau2'])} times its integral of tau^2, and "
-               f"settling times of theta1 {seconds(ann['settling_theta1'])} against "
-               f"{seconds(sat['settling_theta1'])} and of theta2 "
-               f"{seconds(ann['settling_theta2'])} against {seconds(sat['settling_theta2'])}.")
+    out.append(
+        f"- **Demo gains** ({DEMO_LAMBDA_U}): {format_eigenvalues(ev['demo'])} 1/s "
+        f"({stability(ev['demo'])}). From {POINT_ANGLES[0]:g} rad SMC+ANN ends with "
+        f"|theta1| = {number(abs(ann['final_theta1'] - ref))} rad where SMC (sat) keeps "
+        f"{number(abs(sat['final_theta1'] - ref))} rad, with "
+        f"{number(ann['int_tau2'] / sat['int_tau2'])} times its integral of tau^2, and "
+        f"settling times of theta1 {seconds(ann['settling_theta1'])} against "
+        f"{seconds(sat['settling_theta1'])} and of theta2 "
+        f"{seconds(ann['settling_theta2'])} against {seconds(sat['settling_theta2'])}."
+    )
     nonzero = [e for e in config.mc_bounds if e > 0]
     if nonzero:
         e1 = min(nonzero)
         s_demo = success["demo"]
-        gap = max(abs(s_demo[("smc-ann", e)][0] - s_demo[("smc-sat", e)][0])
-                  for e in config.mc_bounds)
+        gap = max(
+            abs(s_demo[("smc-ann", e)][0] - s_demo[("smc-sat", e)][0]) for e in config.mc_bounds
+        )
         sens = error_sensitivity(mc["demo"], "smc-ann")
         known = {k: v for k, v in sens.items() if v is not None}
         worst = max(known, key=lambda k: abs(known[k])) if known else None
-        line = (f"- **Independent model errors** (demo gains, from {config.mc_theta2_0:g} rad): "
-                f"at E = {e1:.0%}, the smallest non-zero bound, " + ", ".join(
-                    f"{LABELS[c]} {fraction(*s_demo[(c, e1)])}" for c in LABELS)
-                + f" stabilise; SMC+ANN and SMC (sat) differ by at most {gap} of "
-                  f"{config.mc_samples} samples at any bound.")
+        line = (
+            f"- **Independent model errors** (demo gains, from {config.mc_theta2_0:g} rad): "
+            f"at E = {e1:.0%}, the smallest non-zero bound, "
+            + ", ".join(f"{LABELS[c]} {fraction(*s_demo[(c, e1)])}" for c in LABELS)
+            + f" stabilise; SMC+ANN and SMC (sat) differ by at most {gap} of "
+            f"{config.mc_samples} samples at any bound."
+        )
         if worst is not None:
-            line += (f" The error that matters most is that of {worst} (correlation of "
-                     f"e/E with success {known[worst]:+.2f} for SMC+ANN).")
+            line += (
+                f" The error that matters most is that of {worst} (correlation of "
+                f"e/E with success {known[worst]:+.2f} for SMC+ANN)."
+            )
         out.append(line)
     return out
 
@@ -199,32 +269,49 @@ def _lqr_summary(lqr_basin, basins: dict) -> str:
     """The summary's line on the LQR baseline's basin against the SMC variants'."""
     k, n = _lqr_count(lqr_basin)
     best = max(((basin_counts(f)[c][0], c, p) for p, f in basins.items() for c in LABELS))
-    return (f"- **LQR baseline** (u = -K x, designed on the same {MODEL_ERROR} model, default "
-            f"weights): stabilises {fraction(k, n)} of the basin grid; the largest basin of an "
-            f"SMC variant is {LABELS[best[1]]} with the {GAIN_SETS[best[2]]}, "
-            f"{fraction(best[0], n)}.")
+    return (
+        f"- **LQR baseline** (u = -K x, designed on the same {MODEL_ERROR} model, default "
+        f"weights): stabilises {fraction(k, n)} of the basin grid; the largest basin of an "
+        f"SMC variant is {LABELS[best[1]]} with the {GAIN_SETS[best[2]]}, "
+        f"{fraction(best[0], n)}."
+    )
 
 
 def _lqr_basin_section(lqr_basin, basins: dict) -> list[str]:
     """Section 4's paragraph on the LQR baseline's basin."""
     k, n = _lqr_count(lqr_basin)
     diverged = int(lqr_basin.loc[lqr_basin["controller"] == LQR, "diverged_at"].notna().sum())
-    ratios = ", ".join(f"{LABELS[c]} {basin_counts(f)[c][0]}" for p, f in basins.items()
-                       for c in LABELS if p == "demo")
-    return [f"The LQR baseline (`--controller lqr`: u = -K (x - x_ref), K from the discrete "
-            f"Riccati equation of the zero-order-hold model at 0.01 s, linearised at upright "
-            f"from the same {MODEL_ERROR} model, Q = diag(1, 10, 0.1, 0.1), R = 1) on the same grid "
-            f"(sweep `basin_lqr`; it does not use the sliding-surface gains, so one map): "
-            f"stabilised {fraction(k, n)}, diverged {fraction(diverged, n)}; the SMC variants with "
-            f"the demo gains: {ratios} of {n}. The same model, sampling and plant with a "
-            f"linear design: where the LQR's basin is larger, the SMC variants' smaller "
-            f"basin comes from their sliding surface, not from the plant (the LQR's basin is "
-            f"itself only a lower bound on what the plant allows).\n",
-            f"![LQR basin]({LQR_BASIN_FIGURE})\n"]
+    ratios = ", ".join(
+        f"{LABELS[c]} {basin_counts(f)[c][0]}"
+        for p, f in basins.items()
+        for c in LABELS
+        if p == "demo"
+    )
+    return [
+        f"The LQR baseline (`--controller lqr`: u = -K (x - x_ref), K from the discrete "
+        f"Riccati equation of the zero-order-hold model at 0.01 s, linearised at upright "
+        f"from the same {MODEL_ERROR} model, Q = diag(1, 10, 0.1, 0.1), R = 1) on the same grid "
+        f"(sweep `basin_lqr`; it does not use the sliding-surface gains, so one map): "
+        f"stabilised {fraction(k, n)}, diverged {fraction(diverged, n)}; the SMC variants with "
+        f"the demo gains: {ratios} of {n}. The same model, sampling and plant with a "
+        f"linear design: where the LQR's basin is larger, the SMC variants' smaller "
+        f"basin comes from their sliding surface, not from the plant (the LQR's basin is "
+        f"itself only a lower bound on what the plant allows).\n",
+        f"![LQR basin]({LQR_BASIN_FIGURE})\n",
+    ]
 
 
-def render(config: ReportConfig, points: dict, basins: dict, mc: dict, eig: list,
-           errata: dict, estimate: dict, summaries: dict, lqr_basin=None) -> str:
+def render(
+    config: ReportConfig,
+    points: dict,
+    basins: dict,
+    mc: dict,
+    eig: list,
+    errata: dict,
+    estimate: dict,
+    summaries: dict,
+    lqr_basin=None,
+) -> str:
     """The Markdown text of the report from the sweeps' frames and the computations.
 
     ``lqr_basin``: the LQR baseline's basin sweep, if run (its lines are added).
@@ -236,12 +323,14 @@ def render(config: ReportConfig, points: dict, basins: dict, mc: dict, eig: list
     out = []
     w = out.append
     w("# Reproduction report: Furuta pendulum, SMC and SMC+ANN\n")
-    w(f"Generated by `python -m cosim report` from {total_runs} closed-loop co-simulations "
-      f"through the plant FMU (by default the native FMI 2.0 edition "
-      f"`{DEFAULT_PLANT.as_posix()}`; fmpy, 100 Hz), each {config.t_end:g} s "
-      f"unless it diverged, plus the computations below; every number here comes from "
-      f"them. The runs are in `{SWEEP_FOLDER}/*.csv` (one row per run, "
-      f"`python -m cosim sweep` format); section 8 lists the sweeps.\n")
+    w(
+        f"Generated by `python -m cosim report` from {total_runs} closed-loop co-simulations "
+        f"through the plant FMU (by default the native FMI 2.0 edition "
+        f"`{DEFAULT_PLANT.as_posix()}`; fmpy, 100 Hz), each {config.t_end:g} s "
+        f"unless it diverged, plus the computations below; every number here comes from "
+        f"them. The runs are in `{SWEEP_FOLDER}/*.csv` (one row per run, "
+        f"`python -m cosim sweep` format); section 8 lists the sweeps.\n"
+    )
 
     w("In short:\n")
     summary = _summary(points, basins, success, eig, mc, config)
@@ -250,74 +339,90 @@ def render(config: ReportConfig, points: dict, basins: dict, mc: dict, eig: list
     w("\n".join(summary) + "\n")
 
     w("## 1. The paper's claims against this project\n")
-    w("The paper (Applied Example and the discussion of Fig. 3) compares SMC+ANN with "
-      "\"the traditional SMC\" and does not say whether that one switches with sgn or sat, "
-      "so both are compared. *Demo scenario*: theta2(0) = "
-      f"{POINT_ANGLES[0]:g} rad, {DEMO_LAMBDA_U}, other gains and the {MODEL_ERROR} model error as "
-      "published (`--preset demo`). *Published gains*: `--preset paper`.\n")
+    w(
+        "The paper (Applied Example and the discussion of Fig. 3) compares SMC+ANN with "
+        '"the traditional SMC" and does not say whether that one switches with sgn or sat, '
+        "so both are compared. *Demo scenario*: theta2(0) = "
+        f"{POINT_ANGLES[0]:g} rad, {DEMO_LAMBDA_U}, other gains and the {MODEL_ERROR} model error as "
+        "published (`--preset demo`). *Published gains*: `--preset paper`.\n"
+    )
     w("\n".join(_claims(points, mc, estimate, basins, success, config)) + "\n")
 
     w("## 2. Errata of the paper and how each was verified\n")
     pe = errata["printed_mass_eigs"]
-    w(f"1. **Signs of Eq. (11).** The printed mass matrix is negative definite: at "
-      f"theta2 = 0 its eigenvalues are {pe[0]:.4g} and {pe[1]:.4g} kg m^2 (computed here from "
-      f"the printed entries and the paper's values). With its right-hand side the "
-      f"linearisation at theta2 = 0 is an oscillation, +-{errata['printed_rate']:.4g}j 1/s: "
-      f"a *hanging* pendulum; the corrected (positive-definite) model has the real pair "
-      f"+-{errata['upright_rate']:.4g} 1/s of an inverted one. The paper's own M_s and f_s are "
-      f"those of the positive-definite model. Verified by "
-      f"`tests/test_dynamics.py::test_printed_mass_matrix_is_negative_definite`, "
-      f"`tests/test_dynamics.py::test_printed_eq11_is_project_model_hanging_and_corrected_is_l1_flipped`, "
-      f"`tests/test_dynamics.py::test_linearised_printed_eq11_oscillates_while_project_model_is_unstable` "
-      f"and the symbolic Lagrangian derivation "
-      f"`tests/test_dynamics.py::test_accelerations_match_lagrangian`.")
-    w(f"2. **The missing m2 in f_s.** The bracket `2 I1 + 2 l1^2 + ...` adds a length^2 to "
-      f"an inertia; it must read `2 I1 + 2 l1^2 m2`: {errata['fs_bracket']:.4g} kg m^2 "
-      f"against the printed {errata['fs_bracket_misprint']:.4g} for the paper's values "
-      f"({100 * (errata['fs_bracket_misprint'] / errata['fs_bracket'] - 1):+.0f} %). Verified "
-      f"by `tests/test_controllers.py::TestClosedForms::test_ms_fs_equal_mirrored_corrected_closed_forms` "
-      f"(the corrected closed forms equal the project's numerical M_s, f_s to 1e-12) and "
-      f"`tests/test_controllers.py::TestClosedForms::test_misprinted_two_l1_squared_does_not_match`.")
-    w(f"3. **Eq. (12)'s inverse.** It prints `u = -M_s [...]`; Eqs. (6) and (8) have "
-      f"`-M_s^-1 [...]`. At upright the controller's M_s is {errata['m_s_upright']:.4g} "
-      f"rad/(N m s), so the printed law would apply {errata['m_s_upright'] ** 2:.4g} times "
-      f"the torque that makes s' = -kappa sat(s/phi). Verified by "
-      f"`tests/test_controllers.py::test_control_law_imposes_sliding_dynamics_on_its_model` "
-      f"(with the inverse, s' = -(d_hat + kappa sw(s)) holds to 1e-11 on the model).")
+    w(
+        f"1. **Signs of Eq. (11).** The printed mass matrix is negative definite: at "
+        f"theta2 = 0 its eigenvalues are {pe[0]:.4g} and {pe[1]:.4g} kg m^2 (computed here from "
+        f"the printed entries and the paper's values). With its right-hand side the "
+        f"linearisation at theta2 = 0 is an oscillation, +-{errata['printed_rate']:.4g}j 1/s: "
+        f"a *hanging* pendulum; the corrected (positive-definite) model has the real pair "
+        f"+-{errata['upright_rate']:.4g} 1/s of an inverted one. The paper's own M_s and f_s are "
+        f"those of the positive-definite model. Verified by "
+        f"`tests/test_dynamics.py::test_printed_mass_matrix_is_negative_definite`, "
+        f"`tests/test_dynamics.py::test_printed_eq11_is_project_model_hanging_and_corrected_is_l1_flipped`, "
+        f"`tests/test_dynamics.py::test_linearised_printed_eq11_oscillates_while_project_model_is_unstable` "
+        f"and the symbolic Lagrangian derivation "
+        f"`tests/test_dynamics.py::test_accelerations_match_lagrangian`."
+    )
+    w(
+        f"2. **The missing m2 in f_s.** The bracket `2 I1 + 2 l1^2 + ...` adds a length^2 to "
+        f"an inertia; it must read `2 I1 + 2 l1^2 m2`: {errata['fs_bracket']:.4g} kg m^2 "
+        f"against the printed {errata['fs_bracket_misprint']:.4g} for the paper's values "
+        f"({100 * (errata['fs_bracket_misprint'] / errata['fs_bracket'] - 1):+.0f} %). Verified "
+        f"by `tests/test_controllers.py::TestClosedForms::test_ms_fs_equal_mirrored_corrected_closed_forms` "
+        f"(the corrected closed forms equal the project's numerical M_s, f_s to 1e-12) and "
+        f"`tests/test_controllers.py::TestClosedForms::test_misprinted_two_l1_squared_does_not_match`."
+    )
+    w(
+        f"3. **Eq. (12)'s inverse.** It prints `u = -M_s [...]`; Eqs. (6) and (8) have "
+        f"`-M_s^-1 [...]`. At upright the controller's M_s is {errata['m_s_upright']:.4g} "
+        f"rad/(N m s), so the printed law would apply {errata['m_s_upright'] ** 2:.4g} times "
+        f"the torque that makes s' = -kappa sat(s/phi). Verified by "
+        f"`tests/test_controllers.py::test_control_law_imposes_sliding_dynamics_on_its_model` "
+        f"(with the inverse, s' = -(d_hat + kappa sw(s)) holds to 1e-11 on the model)."
+    )
     paper_case = "paper's theta1 direction, no damping"
     ev_paper = eig[0]["cases"][paper_case]
-    w(f"4. **Direction of theta1.** The closed forms have the coupling `-m2 l1 l2 cos(theta2)`: "
-      f"the paper's positive theta1 (and tau) is this project's negative one (mapping "
-      f"theta1 -> -theta1, tau -> -tau, or l1 -> -l1). In the paper's direction the "
-      f"published gains give the sliding dynamics {format_eigenvalues(ev_paper)} 1/s "
-      f"({stability(ev_paper)}, section 3): the published gains cannot work there, they do "
-      f"in this project's direction. Verified by "
-      f"`tests/test_controllers.py::TestClosedForms::test_ms_fs_equal_mirrored_corrected_closed_forms`, "
-      f"`tests/test_controllers.py::TestClosedForms::test_unmirrored_closed_forms_do_not_match` "
-      f"and `tests/test_dynamics.py::test_printed_mass_matrix_is_minus_project_mass_with_l1_flipped`.\n")
+    w(
+        f"4. **Direction of theta1.** The closed forms have the coupling `-m2 l1 l2 cos(theta2)`: "
+        f"the paper's positive theta1 (and tau) is this project's negative one (mapping "
+        f"theta1 -> -theta1, tau -> -tau, or l1 -> -l1). In the paper's direction the "
+        f"published gains give the sliding dynamics {format_eigenvalues(ev_paper)} 1/s "
+        f"({stability(ev_paper)}, section 3): the published gains cannot work there, they do "
+        f"in this project's direction. Verified by "
+        f"`tests/test_controllers.py::TestClosedForms::test_ms_fs_equal_mirrored_corrected_closed_forms`, "
+        f"`tests/test_controllers.py::TestClosedForms::test_unmirrored_closed_forms_do_not_match` "
+        f"and `tests/test_dynamics.py::test_printed_mass_matrix_is_minus_project_mass_with_l1_flipped`.\n"
+    )
 
     w("## 3. Linearised sliding dynamics at upright\n")
-    w("Eigenvalues [1/s] of the closed loop under the equivalent control "
-      "u_eq = -(f_s + sdot_r) / M_s (s' = 0) of the plant itself, linearised at x = 0 by "
-      "central differences and restricted to the plane s = 0 (computed by "
-      "`cosim.studies.report.sliding_eigenvalues`). The paper's direction is the surface with "
-      "alpha_a, lambda_a negated.\n")
+    w(
+        "Eigenvalues [1/s] of the closed loop under the equivalent control "
+        "u_eq = -(f_s + sdot_r) / M_s (s' = 0) of the plant itself, linearised at x = 0 by "
+        "central differences and restricted to the plane s = 0 (computed by "
+        "`cosim.studies.report.sliding_eigenvalues`). The paper's direction is the surface with "
+        "alpha_a, lambda_a negated.\n"
+    )
     cases = list(eig[0]["cases"])
     w("| gains | " + " | ".join(cases) + " |")
     w("|---|" + "---|" * len(cases))
     for row in eig:
         g = row["gains"]
         cells = [f"{format_eigenvalues(ev)} ({stability(ev)})" for ev in row["cases"].values()]
-        w(f"| {row['preset']}: alpha_a {g.alpha_a:g}, alpha_u {g.alpha_u:g}, lambda_a "
-          f"{g.lambda_a:g}, lambda_u {g.lambda_u:g} | " + " | ".join(cells) + " |")
+        w(
+            f"| {row['preset']}: alpha_a {g.alpha_a:g}, alpha_u {g.alpha_u:g}, lambda_a "
+            f"{g.lambda_a:g}, lambda_u {g.lambda_u:g} | " + " | ".join(cells) + " |"
+        )
     w("")
 
     w("## 4. Basins of attraction\n")
     n = config.basin_points
-    w(f"Runs from theta2(0) in [{config.basin_theta2[0]:g}, {config.basin_theta2[1]:g}] rad x "
-      f"omega2(0) in [{config.basin_omega2[0]:g}, {config.basin_omega2[1]:g}] rad/s "
-      f"({n} x {n} points, theta1(0) = omega1(0) = 0), {MODEL_ERROR} model error, {config.t_end:g} s. "
-      f"*Stabilised*: not diverged and |theta2| < 1 deg during the last second.\n")
+    w(
+        f"Runs from theta2(0) in [{config.basin_theta2[0]:g}, {config.basin_theta2[1]:g}] rad x "
+        f"omega2(0) in [{config.basin_omega2[0]:g}, {config.basin_omega2[1]:g}] rad/s "
+        f"({n} x {n} points, theta1(0) = omega1(0) = 0), {MODEL_ERROR} model error, {config.t_end:g} s. "
+        f"*Stabilised*: not diverged and |theta2| < 1 deg during the last second.\n"
+    )
     w(f"![basins]({BASIN_FIGURE})\n")
     w("| gains | " + " | ".join(LABELS.values()) + " |")
     w("|---|" + "---|" * len(LABELS))
@@ -330,33 +435,48 @@ def render(config: ReportConfig, points: dict, basins: dict, mc: dict, eig: list
             w(line)
 
     w("## 5. Robustness: success rate against the model-error bound\n")
-    w(f"Monte Carlo from theta2(0) = {config.mc_theta2_0:g} rad: each of m2 l1 l2 I1 I2 of "
-      f"the controller's model gets its own relative error, uniform in [-E, E] "
-      f"({config.mc_samples} samples per bound, seed {config.seed}; the same draws for every "
-      f"controller and both gain sets). Stabilised runs / samples:\n")
+    w(
+        f"Monte Carlo from theta2(0) = {config.mc_theta2_0:g} rad: each of m2 l1 l2 I1 I2 of "
+        f"the controller's model gets its own relative error, uniform in [-E, E] "
+        f"({config.mc_samples} samples per bound, seed {config.seed}; the same draws for every "
+        f"controller and both gain sets). Stabilised runs / samples:\n"
+    )
     w(f"![monte carlo]({MC_FIGURE})\n")
     header = [f"{LABELS[c]}, {p}" for p in success for c in LABELS]
     w("| E | " + " | ".join(header) + " |")
     w("|---|" + "---|" * len(header))
     for e in config.mc_bounds:
-        w(f"| {e:.0%} | " + " | ".join(fraction(*success[p][(c, e)]) for p in success
-                                        for c in LABELS) + " |")
+        w(
+            f"| {e:.0%} | "
+            + " | ".join(fraction(*success[p][(c, e)]) for p in success for c in LABELS)
+            + " |"
+        )
     w("")
-    w("Which errors break it: the correlation of each parameter's normalised error e/E with "
-      "success (runs with E > 0 pooled; negative: overestimating that parameter makes "
-      "failure more likely; - where success does not vary):\n")
+    w(
+        "Which errors break it: the correlation of each parameter's normalised error e/E with "
+        "success (runs with E > 0 pooled; negative: overestimating that parameter makes "
+        "failure more likely; - where success does not vary):\n"
+    )
     w("| parameter | " + " | ".join(header) + " |")
     w("|---|" + "---|" * len(header))
     sens = {(p, c): error_sensitivity(mc[p], c) for p in success for c in LABELS}
     for name in UNCERTAIN_PARAMETERS:
-        w(f"| {name} | " + " | ".join("-" if sens[(p, c)][name] is None
-                                      else f"{sens[(p, c)][name]:+.2f}"
-                                      for p in success for c in LABELS) + " |")
+        w(
+            f"| {name} | "
+            + " | ".join(
+                "-" if sens[(p, c)][name] is None else f"{sens[(p, c)][name]:+.2f}"
+                for p in success
+                for c in LABELS
+            )
+            + " |"
+        )
     w("")
 
     w("## 6. The demo comparison\n")
-    w(f"`--preset demo` (theta2(0) = {POINT_ANGLES[0]:g} rad, {DEMO_LAMBDA_U}, {MODEL_ERROR} model "
-      f"error, {config.t_end:g} s), the table of `python -m cosim compare`:\n")
+    w(
+        f"`--preset demo` (theta2(0) = {POINT_ANGLES[0]:g} rad, {DEMO_LAMBDA_U}, {MODEL_ERROR} model "
+        f"error, {config.t_end:g} s), the table of `python -m cosim compare`:\n"
+    )
     w("```\n" + metrics_block(demo_rows) + "\n```\n")
     w(f"![demo comparison]({COMPARE_FIGURE})\n")
 
@@ -368,16 +488,20 @@ def render(config: ReportConfig, points: dict, basins: dict, mc: dict, eig: list
             cells = []
             for c in LABELS:
                 r = point_row(points[preset], c, angle)
-                cells.append(f"diverged at {number(r['diverged_at'])} s" if r["diverged_at"]
-                             is not None else ("stabilised" if r["stabilized"]
-                                               else "not stabilised"))
+                cells.append(
+                    f"diverged at {number(r['diverged_at'])} s"
+                    if r["diverged_at"] is not None
+                    else ("stabilised" if r["stabilized"] else "not stabilised")
+                )
             w(f"| {GAIN_SETS[preset]} | {angle:g} | " + " | ".join(cells) + " |")
     w("")
 
     w("## 8. How this report was made\n")
-    w(f"`python -m cosim report --basin {config.basin_points} --mc-samples {config.mc_samples} "
-      f"--mc-bounds {','.join(f'{e:g}' for e in config.mc_bounds)} --seed {config.seed} "
-      f"--t-end {config.t_end:g}`; {total_runs} runs in {wall:.0f} s of sweeps.\n")
+    w(
+        f"`python -m cosim report --basin {config.basin_points} --mc-samples {config.mc_samples} "
+        f"--mc-bounds {','.join(f'{e:g}' for e in config.mc_bounds)} --seed {config.seed} "
+        f"--t-end {config.t_end:g}`; {total_runs} runs in {wall:.0f} s of sweeps.\n"
+    )
     w("| sweep | runs | file |")
     w("|---|---|---|")
     for name, s in summaries.items():

@@ -26,7 +26,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from furuta_model import paper
 
 from cosim.config import SWINGUP_PRESET
@@ -51,19 +50,32 @@ def rig_sweeps(config: ReportConfig, basin_axes: tuple[GridAxis, GridAxis]) -> d
     samples = max(1, config.mc_samples // _SAMPLE_SHARE)
     half = tuple(GridAxis(a.name, a.values[::2]) for a in basin_axes)
     return {
-        "rig_mc": SweepSpec("demo", axes=(
-            GridAxis("theta2_0", (config.mc_theta2_0,)), GridAxis(ERROR_BOUND, (RIG_BOUND,)),
-            GridAxis("plant.tau_max", (math.inf, RIG_TAU_MAX)),
-            GridAxis("encoder_counts", (0.0, float(RIG_COUNTS))),
-            GridAxis("rate_filter", (RIG_RATE_FILTER,))),
-            controllers=("smc-sat", "smc-ann"), monte_carlo=samples, seed=config.seed,
-            t_end=config.t_end),
-        "rig_counts": SweepSpec("demo", axes=(
-            GridAxis("encoder_counts", tuple(float(c) for c in COUNT_LEVELS)),),
-            controllers=tuple(LABELS), t_end=config.t_end),
-        "rig_basin": SweepSpec("demo", axes=(
-            *half, GridAxis("plant.fc1", (RIG_FC1,)), GridAxis("plant.fc2", (RIG_FC2,))),
-            controllers=("smc-ann", LQR), t_end=config.t_end),
+        "rig_mc": SweepSpec(
+            "demo",
+            axes=(
+                GridAxis("theta2_0", (config.mc_theta2_0,)),
+                GridAxis(ERROR_BOUND, (RIG_BOUND,)),
+                GridAxis("plant.tau_max", (math.inf, RIG_TAU_MAX)),
+                GridAxis("encoder_counts", (0.0, float(RIG_COUNTS))),
+                GridAxis("rate_filter", (RIG_RATE_FILTER,)),
+            ),
+            controllers=("smc-sat", "smc-ann"),
+            monte_carlo=samples,
+            seed=config.seed,
+            t_end=config.t_end,
+        ),
+        "rig_counts": SweepSpec(
+            "demo",
+            axes=(GridAxis("encoder_counts", tuple(float(c) for c in COUNT_LEVELS)),),
+            controllers=tuple(LABELS),
+            t_end=config.t_end,
+        ),
+        "rig_basin": SweepSpec(
+            "demo",
+            axes=(*half, GridAxis("plant.fc1", (RIG_FC1,)), GridAxis("plant.fc2", (RIG_FC2,))),
+            controllers=("smc-ann", LQR),
+            t_end=config.t_end,
+        ),
     }
 
 
@@ -79,8 +91,10 @@ def _median(values) -> str:
 
 
 def _mc_lines(frame) -> list[str]:
-    lines = ["| condition | controller | stabilised | median iae_theta2 [rad.s] | "
-             "median tv_tau [N.m] |", "|---|---|---|---|---|"]
+    lines = [
+        "| condition | controller | stabilised | median iae_theta2 [rad.s] | median tv_tau [N.m] |",
+        "|---|---|---|---|---|",
+    ]
     for tau_max in sorted(frame["plant.tau_max"].unique(), reverse=True):
         for counts in sorted(frame["encoder_counts"].unique()):
             rows = frame[(frame["plant.tau_max"] == tau_max) & (frame["encoder_counts"] == counts)]
@@ -89,9 +103,11 @@ def _mc_lines(frame) -> list[str]:
                 mine = rows[rows["controller"] == c]
                 ok = int(mine["stabilized"].sum())
                 common = mine[both[mine.index]]
-                lines.append(f"| {_condition(tau_max, counts)} | {LABELS[c]} | {ok}/{len(mine)} "
-                             f"| {_median(common['iae_theta2'])} | "
-                             f"{_median(common['tv_tau'])} |")
+                lines.append(
+                    f"| {_condition(tau_max, counts)} | {LABELS[c]} | {ok}/{len(mine)} "
+                    f"| {_median(common['iae_theta2'])} | "
+                    f"{_median(common['tv_tau'])} |"
+                )
     return lines
 
 
@@ -116,14 +132,18 @@ def _counts_answer(frame) -> str:
 
 
 def _counts_lines(frame) -> list[str]:
-    lines = ["| encoder counts | " + " | ".join(f"{LABELS[c]} tv_tau [N.m]" for c in LABELS)
-             + " |", "|---" * (len(LABELS) + 1) + "|"]
+    lines = [
+        "| encoder counts | " + " | ".join(f"{LABELS[c]} tv_tau [N.m]" for c in LABELS) + " |",
+        "|---" * (len(LABELS) + 1) + "|",
+    ]
     for counts in COUNT_LEVELS:
         rows = frame[frame["encoder_counts"] == counts]
         cells = []
         for c in LABELS:
             row = rows[rows["controller"] == c].iloc[0]
-            cells.append(f"{row['tv_tau']:.4g}" + ("" if row["stabilized"] else " (not stabilised)"))
+            cells.append(
+                f"{row['tv_tau']:.4g}" + ("" if row["stabilized"] else " (not stabilised)")
+            )
         lines.append(f"| {'exact' if counts == 0 else counts} | " + " | ".join(cells) + " |")
     return lines
 
@@ -140,8 +160,10 @@ def _basin_lines(rig_basin, basin_demo, basin_lqr, half_axes) -> list[str]:
     for c, label, free in (("smc-ann", LABELS["smc-ann"], basin_demo), (LQR, LQR_LABEL, basin_lqr)):
         before = _on_points(free[free["controller"] == c], half_axes)
         after = rig_basin[rig_basin["controller"] == c]
-        lines.append(f"| {label} | {int(before['stabilized'].sum())}/{len(before)} | "
-                     f"{int(after['stabilized'].sum())}/{len(after)} |")
+        lines.append(
+            f"| {label} | {int(before['stabilized'].sum())}/{len(before)} | "
+            f"{int(after['stabilized'].sum())}/{len(after)} |"
+        )
     return lines
 
 
@@ -149,25 +171,31 @@ def rig_section(number: int, config: ReportConfig, frames: dict, basin_axes) -> 
     """The section's Markdown, numbered ``number``, from the sweeps' ``frames`` by name."""
     half = tuple(GridAxis(a.name, a.values[::2]) for a in basin_axes)
     samples = max(1, config.mc_samples // _SAMPLE_SHARE)
-    out = [f"## {number}. A rig: torque limit, encoder and friction\n",
-           f"The demo gains on a plant with the swing-up preset's limits (`python -m cosim "
-           f"run --preset swingup`): tau_max = {RIG_TAU_MAX:g} N.m, {RIG_COUNTS}-count "
-           f"encoders with rates filtered at {RIG_RATE_FILTER * 1000:g} ms, Coulomb friction "
-           f"fc1 = {RIG_FC1:g} N.m, fc2 = {RIG_FC2:g} N.m; {config.t_end:g} s runs.\n",
-           f"**Does SMC+ANN's advantage over SMC (sat) survive a torque limit and a "
-           f"{RIG_COUNTS}-count encoder?** Monte Carlo, {samples} draws per condition "
-           f"(bound {RIG_BOUND:g}, seed {config.seed}), theta2(0) = {config.mc_theta2_0:g} "
-           f"rad; the medians are over the draws both controllers stabilise "
-           f"(`sweeps/rig_mc.csv`):\n", *_mc_lines(frames["rig_mc"]), "",
-           _mc_answer(frames["rig_mc"]) + "\n",
-           "**Does the chattering of SMC (sgn) grow with quantisation?** The torque's total "
-           "variation from the demo state, rates by the raw difference of the counted angles "
-           "(`sweeps/rig_counts.csv`):\n", *_counts_lines(frames["rig_counts"]), "",
-           _counts_answer(frames["rig_counts"]) + "\n",
-           f"**How do the basins of SMC+ANN and LQR compare with friction on?** Stabilised "
-           f"points of the {len(half[0].values)} x {len(half[1].values)} grid (every other "
-           f"point of section 4's; `sweeps/rig_basin.csv`, and the same points of "
-           f"`sweeps/basin_demo.csv`, `sweeps/basin_lqr.csv`):\n",
-           *_basin_lines(frames["rig_basin"], frames["basin_demo"], frames["basin_lqr"], half),
-           ""]
+    out = [
+        f"## {number}. A rig: torque limit, encoder and friction\n",
+        f"The demo gains on a plant with the swing-up preset's limits (`python -m cosim "
+        f"run --preset swingup`): tau_max = {RIG_TAU_MAX:g} N.m, {RIG_COUNTS}-count "
+        f"encoders with rates filtered at {RIG_RATE_FILTER * 1000:g} ms, Coulomb friction "
+        f"fc1 = {RIG_FC1:g} N.m, fc2 = {RIG_FC2:g} N.m; {config.t_end:g} s runs.\n",
+        f"**Does SMC+ANN's advantage over SMC (sat) survive a torque limit and a "
+        f"{RIG_COUNTS}-count encoder?** Monte Carlo, {samples} draws per condition "
+        f"(bound {RIG_BOUND:g}, seed {config.seed}), theta2(0) = {config.mc_theta2_0:g} "
+        f"rad; the medians are over the draws both controllers stabilise "
+        f"(`sweeps/rig_mc.csv`):\n",
+        *_mc_lines(frames["rig_mc"]),
+        "",
+        _mc_answer(frames["rig_mc"]) + "\n",
+        "**Does the chattering of SMC (sgn) grow with quantisation?** The torque's total "
+        "variation from the demo state, rates by the raw difference of the counted angles "
+        "(`sweeps/rig_counts.csv`):\n",
+        *_counts_lines(frames["rig_counts"]),
+        "",
+        _counts_answer(frames["rig_counts"]) + "\n",
+        f"**How do the basins of SMC+ANN and LQR compare with friction on?** Stabilised "
+        f"points of the {len(half[0].values)} x {len(half[1].values)} grid (every other "
+        f"point of section 4's; `sweeps/rig_basin.csv`, and the same points of "
+        f"`sweeps/basin_demo.csv`, `sweeps/basin_lqr.csv`):\n",
+        *_basin_lines(frames["rig_basin"], frames["basin_demo"], frames["basin_lqr"], half),
+        "",
+    ]
     return "\n".join(out) + "\n"

@@ -32,16 +32,32 @@ from pathlib import Path
 import numpy as np
 
 from controllers import Variant
-
 from cosim.config import make_scenario
 from cosim.results import atomic_open
 
-from ..sweep import (ERROR_BOUND, GridAxis, SweepError, SweepSpec, open_executor, plan_runs,
-                     run_sweep)
+from ..sweep import (
+    ERROR_BOUND,
+    GridAxis,
+    SweepError,
+    SweepSpec,
+    open_executor,
+    plan_runs,
+    run_sweep,
+)
 from .claims import eigenvalue_table, errata_numbers, estimate_quality, mc_success
-from .config import (BASIN_FIGURE, COMPARE_FIGURE, GAIN_SETS, LQR, LQR_BASIN_FIGURE,
-                     LQR_PRESET, MC_FIGURE, POINT_ANGLES, REPORT_NAME, SWEEP_FOLDER,
-                     ReportConfig)
+from .config import (
+    BASIN_FIGURE,
+    COMPARE_FIGURE,
+    GAIN_SETS,
+    LQR,
+    LQR_BASIN_FIGURE,
+    LQR_PRESET,
+    MC_FIGURE,
+    POINT_ANGLES,
+    REPORT_NAME,
+    SWEEP_FOLDER,
+    ReportConfig,
+)
 from .plots import plot_basins, plot_lqr_basin, plot_mc
 from .render import render
 from .rig import rig_section, rig_sweeps
@@ -53,8 +69,10 @@ RIG_SECTION = 9
 def basin_grid(config: ReportConfig) -> tuple[GridAxis, GridAxis]:
     """The axes theta2(0) x omega2(0) of the basin maps."""
     n = config.basin_points
-    return (GridAxis("theta2_0", tuple(np.linspace(*config.basin_theta2, n).tolist())),
-            GridAxis("omega2_0", tuple(np.linspace(*config.basin_omega2, n).tolist())))
+    return (
+        GridAxis("theta2_0", tuple(np.linspace(*config.basin_theta2, n).tolist())),
+        GridAxis("omega2_0", tuple(np.linspace(*config.basin_omega2, n).tolist())),
+    )
 
 
 def report_sweeps(config: ReportConfig) -> dict[str, SweepSpec]:
@@ -63,16 +81,24 @@ def report_sweeps(config: ReportConfig) -> dict[str, SweepSpec]:
     specs = {}
     for preset in GAIN_SETS:
         specs[f"points_{preset}"] = SweepSpec(
-            preset, axes=(GridAxis("theta2_0", POINT_ANGLES),), t_end=config.t_end)
+            preset, axes=(GridAxis("theta2_0", POINT_ANGLES),), t_end=config.t_end
+        )
     for preset in GAIN_SETS:
         specs[f"basin_{preset}"] = SweepSpec(preset, axes=basin_axes, t_end=config.t_end)
     for preset in GAIN_SETS:
         specs[f"mc_{preset}"] = SweepSpec(
-            preset, axes=(GridAxis("theta2_0", (config.mc_theta2_0,)),
-                          GridAxis(ERROR_BOUND, config.mc_bounds)),
-            monte_carlo=config.mc_samples, seed=config.seed, t_end=config.t_end)
-    specs["basin_lqr"] = SweepSpec(LQR_PRESET, axes=basin_axes, controllers=(LQR,),
-                                   t_end=config.t_end)
+            preset,
+            axes=(
+                GridAxis("theta2_0", (config.mc_theta2_0,)),
+                GridAxis(ERROR_BOUND, config.mc_bounds),
+            ),
+            monte_carlo=config.mc_samples,
+            seed=config.seed,
+            t_end=config.t_end,
+        )
+    specs["basin_lqr"] = SweepSpec(
+        LQR_PRESET, axes=basin_axes, controllers=(LQR,), t_end=config.t_end
+    )
     specs.update(rig_sweeps(config, basin_axes))
     return specs
 
@@ -96,9 +122,15 @@ def _write_text(path: Path, text: str) -> None:
         f.write(text)
 
 
-def build_report(config: ReportConfig, out_dir: Path, fmu: Path, workers: int | None = None,
-                 scheduler: str | None = None, resume: bool = False,
-                 progress: bool = True) -> Path:
+def build_report(
+    config: ReportConfig,
+    out_dir: Path,
+    fmu: Path,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    resume: bool = False,
+    progress: bool = True,
+) -> Path:
     """Run the report's sweeps and write ``out_dir/report.md`` with its figures.
 
     Parameters
@@ -129,9 +161,9 @@ def build_report(config: ReportConfig, out_dir: Path, fmu: Path, workers: int | 
     """
     import pandas as pd
 
-    from cosim.results import check_writable
     from cosim.api import simulate
     from cosim.config import with_controller
+    from cosim.results import check_writable
 
     from ..compare import plot as plot_compare
 
@@ -143,12 +175,22 @@ def build_report(config: ReportConfig, out_dir: Path, fmu: Path, workers: int | 
     summaries = {}
     with open_executor(workers, scheduler) as executor:
         for name, spec in specs.items():
-            summary = run_sweep(spec, sweep_dir / f"{name}.csv", fmu, executor, resume=resume,
-                                overwrite=not resume, progress=progress, label=name)
+            summary = run_sweep(
+                spec,
+                sweep_dir / f"{name}.csv",
+                fmu,
+                executor,
+                resume=resume,
+                overwrite=not resume,
+                progress=progress,
+                label=name,
+            )
             if summary.failed:
                 index, message = summary.failed[0]
-                raise SweepError(f"{len(summary.failed)} runs of sweep {name} failed (first: "
-                                 f"run {index}: {message})")
+                raise SweepError(
+                    f"{len(summary.failed)} runs of sweep {name} failed (first: "
+                    f"run {index}: {message})"
+                )
             summaries[name] = summary
     frames = {name: pd.read_csv(s.path) for name, s in summaries.items()}
     points = {p: frames[f"points_{p}"] for p in GAIN_SETS}
@@ -158,14 +200,24 @@ def build_report(config: ReportConfig, out_dir: Path, fmu: Path, workers: int | 
     # The demo comparison's time series (Fig. 3 panels and d_hat), run directly.
     demo = make_scenario("demo", t_end=config.t_end)
     runs = {v.value: simulate(with_controller(demo, v.value), fmu) for v in Variant}
-    estimate = estimate_quality(with_controller(demo, Variant.SMC_ANN.value),
-                                runs[Variant.SMC_ANN.value].frame)
+    estimate = estimate_quality(
+        with_controller(demo, Variant.SMC_ANN.value), runs[Variant.SMC_ANN.value].frame
+    )
     plot_compare(runs, demo, out_dir / COMPARE_FIGURE)
     plot_basins(basins, config, out_dir / BASIN_FIGURE)
     plot_lqr_basin(frames["basin_lqr"], config, out_dir / LQR_BASIN_FIGURE)
     plot_mc({p: mc_success(f) for p, f in mc.items()}, config, out_dir / MC_FIGURE)
-    text = render(config, points, basins, mc, eigenvalue_table(config), errata_numbers(),
-                  estimate, summaries, lqr_basin=frames["basin_lqr"])
+    text = render(
+        config,
+        points,
+        basins,
+        mc,
+        eigenvalue_table(config),
+        errata_numbers(),
+        estimate,
+        summaries,
+        lqr_basin=frames["basin_lqr"],
+    )
     text += "\n" + rig_section(RIG_SECTION, config, frames, basin_grid(config))
     _write_text(report, text)
     return report

@@ -22,22 +22,74 @@ The public names are re-exported here: ``from cosim.studies.sweep import SweepSp
 """
 
 from .cache import cached_plant, fmu_digest, release_plants
-from .execute import (STABILIZED_WINDOW, DaskExecutor, InlineExecutor, batches, default_workers,
-                      open_executor, run_batch, run_outcome, stabilized, sweep_outcome)
+from .execute import (
+    STABILIZED_WINDOW,
+    DaskExecutor,
+    InlineExecutor,
+    batches,
+    default_workers,
+    open_executor,
+    run_batch,
+    run_outcome,
+    stabilized,
+    sweep_outcome,
+)
 from .plan import PlannedRun, monte_carlo_draws, plan_runs, scenario_values
 from .progress import Progress
 from .run import FSYNC_INTERVAL, SweepSummary, run_sweep
-from .spec import (ALL_CONTROLLERS, DEFAULT_ERROR_BOUND, ERROR_BOUND, MODEL_ERROR_PREFIX,
-                   OUTCOME_COLUMNS, PLANT_PREFIX, GridAxis, SweepError, SweepSpec,
-                   SweepSpecError, axis_names, build_spec, parse_controllers, parse_grid)
+from .spec import (
+    ALL_CONTROLLERS,
+    DEFAULT_ERROR_BOUND,
+    ERROR_BOUND,
+    MODEL_ERROR_PREFIX,
+    OUTCOME_COLUMNS,
+    PLANT_PREFIX,
+    GridAxis,
+    SweepError,
+    SweepSpec,
+    SweepSpecError,
+    axis_names,
+    build_spec,
+    parse_controllers,
+    parse_grid,
+)
 from .store import read_finished
 
-__all__ = ["ALL_CONTROLLERS", "DEFAULT_ERROR_BOUND", "ERROR_BOUND", "FSYNC_INTERVAL",
-           "MODEL_ERROR_PREFIX", "OUTCOME_COLUMNS", "PLANT_PREFIX", "STABILIZED_WINDOW",
-           "DaskExecutor", "GridAxis", "InlineExecutor", "PlannedRun", "Progress",
-           "SweepError", "SweepSpec", "SweepSpecError", "SweepSummary", "axis_names", "batches",
-           "build_spec",
-           "cached_plant", "default_workers", "fmu_digest", "monte_carlo_draws",
-           "open_executor", "parse_controllers", "parse_grid", "plan_runs", "read_finished",
-           "release_plants", "run_batch", "run_outcome", "run_sweep", "scenario_values",
-           "stabilized", "sweep_outcome"]
+__all__ = [
+    "ALL_CONTROLLERS",
+    "DEFAULT_ERROR_BOUND",
+    "ERROR_BOUND",
+    "FSYNC_INTERVAL",
+    "MODEL_ERROR_PREFIX",
+    "OUTCOME_COLUMNS",
+    "PLANT_PREFIX",
+    "STABILIZED_WINDOW",
+    "DaskExecutor",
+    "GridAxis",
+    "InlineExecutor",
+    "PlannedRun",
+    "Progress",
+    "SweepError",
+    "SweepSpec",
+    "SweepSpecError",
+    "SweepSummary",
+    "axis_names",
+    "batches",
+    "build_spec",
+    "cached_plant",
+    "default_workers",
+    "fmu_digest",
+    "monte_carlo_draws",
+    "open_executor",
+    "parse_controllers",
+    "parse_grid",
+    "plan_runs",
+    "read_finished",
+    "release_plants",
+    "run_batch",
+    "run_outcome",
+    "run_sweep",
+    "scenario_values",
+    "stabilized",
+    "sweep_outcome",
+]

@@ -17,21 +17,20 @@ unaligned fastbin chunk detected`` at a Ctrl-C).
 from __future__ import annotations
 
 import atexit
-from contextlib import contextmanager
 import hashlib
 import os
 import shutil
 import sys
 import tempfile
 import threading
+from contextlib import contextmanager
 from pathlib import Path
 
 from cosim.fmu import release_extracted
 from cosim.plant import FmuPlant
 
-
 _PLANTS: dict[tuple[str, int], FmuPlant] = {}
-_IN_USE: dict[tuple[str, int], threading.Lock] = {}   # held while a run uses the instance
+_IN_USE: dict[tuple[str, int], threading.Lock] = {}  # held while a run uses the instance
 _PLANTS_LOCK = threading.Lock()
 #: How long :func:`release_plants` waits for a run to end before it leaves that
 #: instance to the process's exit [s]: a run of a sweep takes well under a second.

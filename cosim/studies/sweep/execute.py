@@ -24,10 +24,10 @@ from furuta_model import TIME_TOLERANCE
 
 from cosim import interrupts, registry
 from cosim.config import Scenario
-from cosim.loop import run_closed_loop
 from cosim.fmu import FmuError
-from cosim.run_rules import RunResult
+from cosim.loop import run_closed_loop
 from cosim.registry import ControllerFailure, ControllerSpecError
+from cosim.run_rules import RunResult
 
 from ..metrics import THETA2_BAND, compute_metrics
 from .cache import _drop_plant, fmu_digest, plant_in_use, release_plants
@@ -59,15 +59,21 @@ _MAX_BATCH = 32
 # (tick, every 20 ms by default in every server) costs most; work stealing is
 # not needed (batches of equal runs, queued on the scheduler); the nannies'
 # memory monitor and the system monitor need not sample 10 and 2 times a second.
-_LOCAL_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False,
-                         "distributed.admin.system-monitor.interval": "10s",
-                         "distributed.admin.tick.interval": "1s",
-                         "distributed.worker.memory.monitor-interval": "1s",
-                         "distributed.scheduler.work-stealing": False}
+_LOCAL_CLUSTER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.system-monitor.interval": "10s",
+    "distributed.admin.tick.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.scheduler.work-stealing": False,
+}
 
 
-def stabilized(result: RunResult, window: float = STABILIZED_WINDOW,
-               band: float = THETA2_BAND, wrap: bool = False) -> bool:
+def stabilized(
+    result: RunResult,
+    window: float = STABILIZED_WINDOW,
+    band: float = THETA2_BAND,
+    wrap: bool = False,
+) -> bool:
     """True when the run did not diverge and |theta2| < ``band`` [rad] in the final ``window`` [s].
 
     ``wrap``: theta2 wrapped to [-pi, pi) first (a full-circle controller,
@@ -88,7 +94,11 @@ def sweep_outcome(scenario: Scenario, result: RunResult) -> dict:
     """The sweep's outcome columns (:data:`~cosim.studies.sweep.spec.OUTCOME_COLUMNS`) of a run."""
     wrap = registry.full_circle(scenario.controller)
     metrics = compute_metrics(result.columns(), scenario.theta1_ref, result.diverged, wrap)
-    return {"stabilized": stabilized(result, wrap=wrap), "diverged_at": result.diverged_at, **metrics}
+    return {
+        "stabilized": stabilized(result, wrap=wrap),
+        "diverged_at": result.diverged_at,
+        **metrics,
+    }
 
 
 def run_outcome(scenario: Scenario, plant, score=sweep_outcome) -> dict:
@@ -130,6 +140,7 @@ def run_batch(batch: list, fmu: bytes, digest: str, score=sweep_outcome) -> list
 
 
 # -- executors ----------------------------------------------------------------------
+
 
 def _fmu_payload(fmu_bytes: bytes) -> bytes:
     """The FMU archive, as the result of a Dask task (see :meth:`DaskExecutor.run`)."""
@@ -235,9 +246,13 @@ class DaskExecutor:
                 # processes, started with SIGINT ignored, keep ignoring it (their
                 # FMUs would take it inside the slave); the master stops them.
                 with dask.config.set(_LOCAL_CLUSTER_CONFIG), interrupts.sigint_ignored():
-                    self._cluster = LocalCluster(n_workers=n, threads_per_worker=1,
-                                                 processes=True, dashboard_address=":0",
-                                                 silence_logs=logging.ERROR)
+                    self._cluster = LocalCluster(
+                        n_workers=n,
+                        threads_per_worker=1,
+                        processes=True,
+                        dashboard_address=":0",
+                        silence_logs=logging.ERROR,
+                    )
                 self.client = Client(self._cluster)
             self.client.register_plugin(FmuCachePlugin(), name=FmuCachePlugin.name)
         except (OSError, ValueError) as exc:  # TimeoutError is an OSError
@@ -246,9 +261,9 @@ class DaskExecutor:
             raise SweepError(f"cannot use {where}: {exc}") from exc
         info = self.client.scheduler_info()["workers"]
         self.workers = sum(w.get("nthreads", 1) for w in info.values())
-        self.description = (f"on the Dask cluster at {scheduler}" if scheduler
-                            else "on a Dask LocalCluster") \
-            + f", {len(info)} workers, {self.workers} threads"
+        self.description = (
+            f"on the Dask cluster at {scheduler}" if scheduler else "on a Dask LocalCluster"
+        ) + f", {len(info)} workers, {self.workers} threads"
 
     def run(self, batches: list, fmu_bytes: bytes, score=sweep_outcome):
         """Yield ``(batch, results, error)`` per batch as they complete (``score``: :func:`run_batch`).
@@ -323,5 +338,4 @@ def batches(runs: list[PlannedRun], workers: int) -> list[list]:
     size = max(1, min(_MAX_BATCH, int(_TARGET_TASK_SECONDS / (n_steps * _STEP_COST_ESTIMATE))))
     # At least a few tasks per worker, so that the load balances.
     size = max(1, min(size, math.ceil(len(runs) / (4 * max(1, workers)))))
-    return [[(r.index, r.scenario) for r in runs[i:i + size]]
-            for i in range(0, len(runs), size)]
+    return [[(r.index, r.scenario) for r in runs[i : i + size]] for i in range(0, len(runs), size)]

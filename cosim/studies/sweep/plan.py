@@ -6,16 +6,21 @@ import itertools
 from dataclasses import dataclass, replace
 
 import numpy as np
-
-from controllers import ControllerGains, gain_names
 from furuta_model import UNCERTAIN_PARAMETERS, parameter_names
 
+from controllers import ControllerGains, gain_names
 from cosim import registry
 from cosim.config import SENSOR_KEYS, Scenario, ScenarioError, make_scenario, with_controller
 from cosim.variables import INITIAL_STATE_NAMES
 
-from .spec import (_SCENARIO_SETTINGS, ERROR_BOUND, MODEL_ERROR_PREFIX,
-                   PLANT_PREFIX, SweepSpec, SweepSpecError)
+from .spec import (
+    _SCENARIO_SETTINGS,
+    ERROR_BOUND,
+    MODEL_ERROR_PREFIX,
+    PLANT_PREFIX,
+    SweepSpec,
+    SweepSpecError,
+)
 
 
 @dataclass(frozen=True)
@@ -104,9 +109,9 @@ def plan_runs(spec: SweepSpec) -> list[PlannedRun]:
             if name in param_names and name not in _SCENARIO_SETTINGS:
                 params[name] = value
             elif name.startswith(PLANT_PREFIX):
-                plant[name[len(PLANT_PREFIX):]] = value
+                plant[name[len(PLANT_PREFIX) :]] = value
             elif name.startswith(MODEL_ERROR_PREFIX):
-                model_errors[name[len(MODEL_ERROR_PREFIX):]] = value
+                model_errors[name[len(MODEL_ERROR_PREFIX) :]] = value
             elif name != ERROR_BOUND:
                 overrides[name] = value
         if spec.t_end is not None:
@@ -115,8 +120,9 @@ def plan_runs(spec: SweepSpec) -> list[PlannedRun]:
             # The point's settings on the default controller, an SMC variant: its
             # parameters are the point's gain settings.
             # (A preset's own controller, the swing-up's, is replaced by the default.)
-            base = make_scenario(spec.preset, plant=plant, controller=Scenario.controller,
-                                 **overrides)
+            base = make_scenario(
+                spec.preset, plant=plant, controller=Scenario.controller, **overrides
+            )
             if model_errors:
                 base = replace(base, model_errors=tuple(model_errors.items()))
         except ScenarioError as exc:
@@ -135,6 +141,5 @@ def plan_runs(spec: SweepSpec) -> list[PlannedRun]:
                 except ScenarioError as exc:
                     raise SweepSpecError(f"grid point {_describe(point)}: {exc}") from None
                 values = {**scenario_values(scenario, base.params), **extra}
-                runs.append(PlannedRun(len(runs), scenario,
-                                       tuple(values.get(c) for c in columns)))
+                runs.append(PlannedRun(len(runs), scenario, tuple(values.get(c) for c in columns)))
     return runs

@@ -38,10 +38,17 @@ class Progress:
             from tqdm import tqdm
 
             tty = sys.stderr.isatty()
-            self._bar = tqdm(total=total, desc=label, unit="run", file=sys.stderr,
-                             mininterval=TTY_INTERVAL if tty else PIPE_INTERVAL,
-                             maxinterval=PIPE_INTERVAL, ascii=not tty, dynamic_ncols=tty,
-                             smoothing=0.1)
+            self._bar = tqdm(
+                total=total,
+                desc=label,
+                unit="run",
+                file=sys.stderr,
+                mininterval=TTY_INTERVAL if tty else PIPE_INTERVAL,
+                maxinterval=PIPE_INTERVAL,
+                ascii=not tty,
+                dynamic_ncols=tty,
+                smoothing=0.1,
+            )
 
     def update(self, n: int = 1, stabilized: int = 0) -> None:
         """Count ``n`` more finished runs, ``stabilized`` of which stabilised."""

@@ -55,9 +55,17 @@ class SweepSummary:
         return self.skipped + self.done == self.total
 
 
-def run_sweep(spec: SweepSpec, out: Path, fmu: Path, executor, *, resume: bool = False,
-              overwrite: bool = False, progress: bool = True,
-              label: str = "sweep") -> SweepSummary:
+def run_sweep(
+    spec: SweepSpec,
+    out: Path,
+    fmu: Path,
+    executor,
+    *,
+    resume: bool = False,
+    overwrite: bool = False,
+    progress: bool = True,
+    label: str = "sweep",
+) -> SweepSummary:
     """Run ``spec`` with ``executor`` (:func:`open_executor`) and write the CSV ``out``.
 
     Parameters
@@ -92,8 +100,9 @@ def run_sweep(spec: SweepSpec, out: Path, fmu: Path, executor, *, resume: bool =
     runs = plan_runs(spec)
     exists = out.is_file() and out.stat().st_size > 0
     if exists and not (resume or overwrite):
-        raise SweepSpecError(f"{out} exists: pass --resume to continue it or --overwrite "
-                             f"to replace it")
+        raise SweepSpecError(
+            f"{out} exists: pass --resume to continue it or --overwrite to replace it"
+        )
     finished = read_finished(out, spec, runs) if exists and resume else {}
     header = spec.columns()
     _write_atomically(out, header, [finished[i] for i in sorted(finished)])

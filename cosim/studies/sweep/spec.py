@@ -56,13 +56,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
-from controllers import Variant
 from furuta_model import UNCERTAIN_PARAMETERS, paper, parameter_names
 
+from controllers import Variant
 from cosim import registry
 from cosim.config import PRESETS, SCENARIO_KEYS, SENSOR_KEYS
-from cosim.variables import INITIAL_STATE_NAMES
 
 
 class SweepSpecError(ValueError):
@@ -80,8 +78,17 @@ ERROR_BOUND = "param_error_max"
 #: Default Monte Carlo bound E: the paper's 15 % error.
 DEFAULT_ERROR_BOUND = paper.MODEL_ERROR
 #: Outcome columns, after the scenario columns.
-OUTCOME_COLUMNS = ("stabilized", "diverged_at", "settling_theta1", "settling_theta2",
-                   "iae_theta1", "iae_theta2", "int_tau2", "tv_tau", "final_theta1")
+OUTCOME_COLUMNS = (
+    "stabilized",
+    "diverged_at",
+    "settling_theta1",
+    "settling_theta2",
+    "iae_theta1",
+    "iae_theta2",
+    "int_tau2",
+    "tv_tau",
+    "final_theta1",
+)
 
 _SCENARIO_SETTINGS = tuple(k for k in SCENARIO_KEYS if k != "controller")
 _SENSOR_SETTINGS = tuple(SENSOR_KEYS)
@@ -116,8 +123,14 @@ def _number(name: str, text: str) -> float:
 
 
 def _check_axis_name(name: str, extra: tuple[str, ...] = ()) -> None:
-    known = (*_SCENARIO_SETTINGS, *_SENSOR_SETTINGS, *_PLANT_AXES, *_MODEL_ERROR_AXES,
-             ERROR_BOUND, *extra)
+    known = (
+        *_SCENARIO_SETTINGS,
+        *_SENSOR_SETTINGS,
+        *_PLANT_AXES,
+        *_MODEL_ERROR_AXES,
+        ERROR_BOUND,
+        *extra,
+    )
     if name in known:
         return
     if name == "controller":
@@ -157,7 +170,8 @@ def parse_grid(text: str, extra_names: tuple[str, ...] = ()) -> GridAxis:
             count = int(parts[2])
         except ValueError:
             raise SweepSpecError(
-                f"{name}: COUNT {parts[2].strip()!r} is not a whole number") from None
+                f"{name}: COUNT {parts[2].strip()!r} is not a whole number"
+            ) from None
         if count < 1:
             raise SweepSpecError(f"{name}: COUNT must be >= 1, got {count}")
         if count == 1 and start != stop:
@@ -238,10 +252,14 @@ class SweepSpec:
             raise SweepSpecError(f"unknown preset {self.preset!r}; known: {', '.join(PRESETS)}")
         object.__setattr__(self, "axes", tuple(self.axes))
         object.__setattr__(self, "controllers", parse_controllers(",".join(self.controllers)))
-        if isinstance(self.monte_carlo, bool) or not isinstance(self.monte_carlo, int) \
-                or self.monte_carlo < 0:
-            raise SweepSpecError(f"--monte-carlo must be a whole number >= 0, "
-                                 f"got {self.monte_carlo!r}")
+        if (
+            isinstance(self.monte_carlo, bool)
+            or not isinstance(self.monte_carlo, int)
+            or self.monte_carlo < 0
+        ):
+            raise SweepSpecError(
+                f"--monte-carlo must be a whole number >= 0, got {self.monte_carlo!r}"
+            )
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise SweepSpecError(f"--seed must be a whole number >= 0, got {self.seed!r}")
         if self.common_draws and not self.monte_carlo:
@@ -252,31 +270,45 @@ class SweepSpec:
                 raise SweepSpecError(f"{name}: the axis is given twice")
         allowed = axis_names(self.monte_carlo > 0)
         params = self.controller_param_names()
-        base = (*_SCENARIO_SETTINGS, *_SENSOR_SETTINGS, *_PLANT_AXES, *_MODEL_ERROR_AXES,
-                ERROR_BOUND, "run",
-                "sample", "controller", *OUTCOME_COLUMNS)
+        base = (
+            *_SCENARIO_SETTINGS,
+            *_SENSOR_SETTINGS,
+            *_PLANT_AXES,
+            *_MODEL_ERROR_AXES,
+            ERROR_BOUND,
+            "run",
+            "sample",
+            "controller",
+            *OUTCOME_COLUMNS,
+        )
         for name in params:
             if name in base:
-                raise SweepSpecError(f"a controller parameter is called {name!r}, as a column "
-                                     f"of the sweep: rename it to sweep this controller")
+                raise SweepSpecError(
+                    f"a controller parameter is called {name!r}, as a column "
+                    f"of the sweep: rename it to sweep this controller"
+                )
         for name in names:
             _check_axis_name(name, params)
             if name in params and name not in allowed:
-                lacking = [c for c in self.controllers
-                           if name not in _own_parameters(c)]
+                lacking = [c for c in self.controllers if name not in _own_parameters(c)]
                 if lacking:
                     raise SweepSpecError(
                         f"{name} is not a parameter of {registry.label(lacking[0])}: a "
                         f"controller parameter axis needs every controller of the sweep to "
-                        f"have it (sweep them separately)")
+                        f"have it (sweep them separately)"
+                    )
                 continue
             if name not in allowed:
-                why = ("Monte Carlo draws the model errors" if self.monte_carlo
-                       else "it is the Monte Carlo bound: add --monte-carlo N")
+                why = (
+                    "Monte Carlo draws the model errors"
+                    if self.monte_carlo
+                    else "it is the Monte Carlo bound: add --monte-carlo N"
+                )
                 raise SweepSpecError(f"{name} cannot be swept here: {why}")
         if self.monte_carlo and "param_error" in names:
-            raise SweepSpecError("param_error cannot be swept with Monte Carlo: "
-                                 "the draws replace it")
+            raise SweepSpecError(
+                "param_error cannot be swept with Monte Carlo: the draws replace it"
+            )
         self._check_bound(self.param_error_max)
         for axis in self.axes:
             if axis.name == ERROR_BOUND:
@@ -324,15 +356,23 @@ class SweepSpec:
         Without, the CSV's columns are those of the sweeps before the sensor
         existed (the paper's runs, whose files stay the same).
         """
-        return any(a.name in _SENSOR_SETTINGS for a in self.axes) \
-            or any(k in _SENSOR_SETTINGS for k in PRESETS[self.preset])
+        return any(a.name in _SENSOR_SETTINGS for a in self.axes) or any(
+            k in _SENSOR_SETTINGS for k in PRESETS[self.preset]
+        )
 
     def scenario_columns(self) -> tuple[str, ...]:
         """The CSV's scenario columns, after ``run``."""
         mc = ("sample", ERROR_BOUND) if self.monte_carlo else ()
         sensor = _SENSOR_SETTINGS if self.uses_sensor else ()
-        return ("controller", *mc, *_SCENARIO_SETTINGS, *sensor, *_PLANT_AXES,
-                *_MODEL_ERROR_AXES, *self.controller_param_names())
+        return (
+            "controller",
+            *mc,
+            *_SCENARIO_SETTINGS,
+            *sensor,
+            *_PLANT_AXES,
+            *_MODEL_ERROR_AXES,
+            *self.controller_param_names(),
+        )
 
     def columns(self) -> tuple[str, ...]:
         """All CSV columns, in order."""
@@ -344,9 +384,18 @@ def _own_parameters(controller: str) -> tuple[str, ...]:
     return tuple(p.name for p in registry.parameters(controller))
 
 
-def build_spec(grid=(), controllers=None, controller_params=None, *, preset: str = "demo",
-               monte_carlo: int = 0, param_error_max: float | None = None, seed: int = 0,
-               t_end: float | None = None, common_draws: bool = False) -> SweepSpec:
+def build_spec(
+    grid=(),
+    controllers=None,
+    controller_params=None,
+    *,
+    preset: str = "demo",
+    monte_carlo: int = 0,
+    param_error_max: float | None = None,
+    seed: int = 0,
+    t_end: float | None = None,
+    common_draws: bool = False,
+) -> SweepSpec:
     """The :class:`SweepSpec` of ``python -m cosim sweep``'s flags (and of :func:`cosim.sweep`).
 
     Parameters
@@ -393,8 +442,13 @@ def build_spec(grid=(), controllers=None, controller_params=None, *, preset: str
             raise SweepSpecError(f"{name} is both --controller-param and a grid axis")
         axes.append(GridAxis(name, (_number(name, str(value)),)))
         _check_axis_name(name, extra)
-    return SweepSpec(preset=preset, axes=tuple(axes), controllers=names,
-                     monte_carlo=monte_carlo,
-                     param_error_max=(DEFAULT_ERROR_BOUND if param_error_max is None
-                                      else param_error_max),
-                     seed=seed, t_end=t_end, common_draws=common_draws)
+    return SweepSpec(
+        preset=preset,
+        axes=tuple(axes),
+        controllers=names,
+        monte_carlo=monte_carlo,
+        param_error_max=(DEFAULT_ERROR_BOUND if param_error_max is None else param_error_max),
+        seed=seed,
+        t_end=t_end,
+        common_draws=common_draws,
+    )

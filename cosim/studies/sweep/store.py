@@ -53,8 +53,11 @@ def _format(value) -> str:
 
 
 def _row(run: PlannedRun, outcome: dict) -> list[str]:
-    return [str(run.index), *map(_format, run.settings),
-            *(_format(outcome[c]) for c in OUTCOME_COLUMNS)]
+    return [
+        str(run.index),
+        *map(_format, run.settings),
+        *(_format(outcome[c]) for c in OUTCOME_COLUMNS),
+    ]
 
 
 def _write_atomically(path: Path, header, rows) -> None:
@@ -112,30 +115,37 @@ def read_finished(path: Path, spec: SweepSpec, runs: list[PlannedRun]) -> dict[i
     if header != columns:
         extra = sorted(set(header) - set(columns))
         missing = sorted(set(columns) - set(header))
-        detail = (f"extra {', '.join(extra)}" if extra else "") + \
-            ("; " if extra and missing else "") + \
-            (f"missing {', '.join(missing)}" if missing else "") or "their order"
+        detail = (f"extra {', '.join(extra)}" if extra else "") + (
+            "; " if extra and missing else ""
+        ) + (f"missing {', '.join(missing)}" if missing else "") or "their order"
         raise SweepSpecError(f"cannot resume {path}: its columns differ ({detail}); {fix}")
     n_settings = len(spec.scenario_columns())
     rows: dict[int, list[str]] = {}
     for lineno, fields in enumerate(reader, start=2):
         if len(fields) != len(columns):
-            raise SweepSpecError(f"cannot resume {path}: line {lineno} has {len(fields)} "
-                                 f"fields, expected {len(columns)}")
+            raise SweepSpecError(
+                f"cannot resume {path}: line {lineno} has {len(fields)} "
+                f"fields, expected {len(columns)}"
+            )
         try:
             index = int(fields[0])
         except ValueError:
-            raise SweepSpecError(f"cannot resume {path}: line {lineno}: run "
-                                 f"{fields[0]!r} is not a run index") from None
+            raise SweepSpecError(
+                f"cannot resume {path}: line {lineno}: run {fields[0]!r} is not a run index"
+            ) from None
         if not 0 <= index < len(runs):
-            raise SweepSpecError(f"cannot resume {path}: it has run {index}, this sweep has "
-                                 f"runs 0..{len(runs) - 1}; {fix}")
+            raise SweepSpecError(
+                f"cannot resume {path}: it has run {index}, this sweep has "
+                f"runs 0..{len(runs) - 1}; {fix}"
+            )
         planned = runs[index].settings
-        for name, value, text in zip(columns[1:], planned, fields[1:1 + n_settings]):
+        for name, value, text in zip(columns[1:], planned, fields[1 : 1 + n_settings]):
             if not _same_value(value, text):
-                raise SweepSpecError(f"cannot resume {path}: run {index} has {name} = {text}, "
-                                     f"this sweep gives {_format(value)}; {fix}")
-        if not _check_outcome(fields[1 + n_settings:]):
+                raise SweepSpecError(
+                    f"cannot resume {path}: run {index} has {name} = {text}, "
+                    f"this sweep gives {_format(value)}; {fix}"
+                )
+        if not _check_outcome(fields[1 + n_settings :]):
             raise SweepSpecError(f"cannot resume {path}: line {lineno} has a malformed outcome")
         if index in rows and rows[index] != fields:
             raise SweepSpecError(f"cannot resume {path}: run {index} appears twice, differently")

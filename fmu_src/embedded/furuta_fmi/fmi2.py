@@ -21,8 +21,17 @@ from __future__ import annotations
 import ctypes
 import math
 
-from pythonfmu import (Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave,
-                       Fmi2Variability, Integer, Real, String)
+from pythonfmu import (
+    Boolean,
+    DefaultExperiment,
+    Fmi2Causality,
+    Fmi2Initial,
+    Fmi2Slave,
+    Fmi2Variability,
+    Integer,
+    Real,
+    String,
+)
 from pythonfmu.enums import Fmi2Status
 
 from . import AUTHOR, LICENSE
@@ -31,8 +40,11 @@ from .slave import CoSimulationHooks, SlaveCore
 from .variables import CO_SIMULATION, INTEGER
 
 _TYPES = {"Real": Real, INTEGER: Integer}
-_INITIAL = {"exact": Fmi2Initial.exact, "approx": Fmi2Initial.approx,
-            "calculated": Fmi2Initial.calculated}
+_INITIAL = {
+    "exact": Fmi2Initial.exact,
+    "approx": Fmi2Initial.approx,
+    "calculated": Fmi2Initial.calculated,
+}
 
 
 def offset_find_class_decref(module_globals: dict) -> None:
@@ -74,13 +86,12 @@ class RefusingAccess:
 
     def _access_problem(self, vrs, kind) -> str:
         unknown = [vr for vr in vrs if vr not in self.vars]
-        if unknown:   # as the FMI 3.0 adapter says it
+        if unknown:  # as the FMI 3.0 adapter says it
             return f"unknown value references {unknown}"
         for vr in vrs:
             var = self.vars[vr]
             if not isinstance(var, kind):
-                return (f"valueReference {vr} is {var.name}, not a {kind.__name__} "
-                        f"variable")
+                return f"valueReference {vr} is {var.name}, not a {kind.__name__} variable"
         return ""
 
     def _refuse(self, call: str, problem: str) -> None:
@@ -99,8 +110,9 @@ class RefusingAccess:
         take it, the model would keep the old value in force), as every edition refuses."""
         for vr in vrs:
             var = self.vars[vr]
-            problem = set_problem(var.name, var.causality.name,
-                                  self.lifecycle.before_initialization)
+            problem = set_problem(
+                var.name, var.causality.name, self.lifecycle.before_initialization
+            )
             if problem:
                 return problem
         return ""
@@ -155,8 +167,9 @@ class TableSlave(SlaveCore, RefusingAccess, Fmi2Slave):
         self.default_experiment = default_experiment(self.TABLE)
         for var in self.TABLE.edition(2, (CO_SIMULATION,)):
             setattr(self, var.name, self.start_value(var.name))
-            kwargs = dict(causality=Fmi2Causality[var.causality],
-                          variability=Fmi2Variability[var.variability])
+            kwargs = dict(
+                causality=Fmi2Causality[var.causality], variability=Fmi2Variability[var.variability]
+            )
             if var.initial is not None:
                 kwargs["initial"] = _INITIAL[var.initial]
             setter = self.variable_setter(var.name)
@@ -167,8 +180,9 @@ class TableSlave(SlaveCore, RefusingAccess, Fmi2Slave):
             getter = self.variable_getter(var.name)
             if getter is not None:
                 kwargs["getter"] = getter
-            self.register_variable(_TYPES[var.type](
-                var.name, description=var.documented_description, **kwargs))
+            self.register_variable(
+                _TYPES[var.type](var.name, description=var.documented_description, **kwargs)
+            )
         self.lifecycle = Lifecycle.INSTANTIATED
         self._time = 0.0
 

@@ -26,8 +26,17 @@ layer always have the requested length: it reads them with
 
 from __future__ import annotations
 
-from pythonfmu3 import (DefaultExperiment, Float64, Fmi3Causality, Fmi3Initial, Fmi3Slave,
-                        Fmi3Status, Fmi3Variability, ModelExchange, Unit)
+from pythonfmu3 import (
+    DefaultExperiment,
+    Float64,
+    Fmi3Causality,
+    Fmi3Initial,
+    Fmi3Slave,
+    Fmi3Status,
+    Fmi3Variability,
+    ModelExchange,
+    Unit,
+)
 
 from . import AUTHOR, LICENSE
 from .lifecycle import NOTHING_SET, Lifecycle, set_problem
@@ -36,8 +45,11 @@ from .units import UNIT_DEFINITIONS
 from .variables import INTERFACES, REAL, TableError
 
 _NAN = float("nan")
-_INITIAL = {"exact": Fmi3Initial.exact, "approx": Fmi3Initial.approx,
-            "calculated": Fmi3Initial.calculated}
+_INITIAL = {
+    "exact": Fmi3Initial.exact,
+    "approx": Fmi3Initial.approx,
+    "calculated": Fmi3Initial.calculated,
+}
 
 
 class TableSlave3(SlaveCore, Fmi3Slave, ModelExchange):
@@ -52,19 +64,22 @@ class TableSlave3(SlaveCore, Fmi3Slave, ModelExchange):
         self.license = LICENSE
         self.description = table.description_for(INTERFACES)
         start, stop, step = table.default_experiment
-        self.default_experiment = DefaultExperiment(start_time=start, stop_time=stop,
-                                                    step_size=step)
+        self.default_experiment = DefaultExperiment(
+            start_time=start, stop_time=stop, step_size=step
+        )
         vr_of = {}
         self._derivative_vr = set()
         for var in table.edition(3, INTERFACES):
             if var.type != REAL:
                 raise TableError(f"{var.name}: the FMI 3.0 adapter has Float64 variables only")
-            kwargs = dict(causality=Fmi3Causality[var.causality],
-                          variability=Fmi3Variability[var.variability])
+            kwargs = dict(
+                causality=Fmi3Causality[var.causality], variability=Fmi3Variability[var.variability]
+            )
             if var.derivative_of is not None:
                 i = len(self._derivative_vr)
-                kwargs.update(derivative=vr_of[var.derivative_of],
-                              getter=lambda i=i: self._derivatives()[i])
+                kwargs.update(
+                    derivative=vr_of[var.derivative_of], getter=lambda i=i: self._derivatives()[i]
+                )
             else:
                 setattr(self, var.name, self.start_value(var.name))
                 if var.causality in ("parameter", "input"):
@@ -79,22 +94,29 @@ class TableSlave3(SlaveCore, Fmi3Slave, ModelExchange):
                 setter = self.initial_value_setter(var.name, var.initializes, setter)
             if setter is not None:
                 kwargs["setter"] = setter
-            self.register_variable(Float64(var.name, unit=var.unit,
-                                           description=var.documented_description, **kwargs))
+            self.register_variable(
+                Float64(var.name, unit=var.unit, description=var.documented_description, **kwargs)
+            )
             vr_of[var.name] = len(self.vars) - 1
             if var.derivative_of is not None:
                 self._derivative_vr.add(vr_of[var.name])
         self._states = tuple(table.derivatives)
-        self.register_units([Unit(u, **UNIT_DEFINITIONS[u])
-                             for u in sorted({v.unit for v in table.edition(3, INTERFACES)})])
+        self.register_units(
+            [
+                Unit(u, **UNIT_DEFINITIONS[u])
+                for u in sorted({v.unit for v in table.edition(3, INTERFACES)})
+            ]
+        )
         # Value reference -> getter or setter, for the fast paths of get/set
         # (every step sets the inputs and reads the outputs).
         self._getters = {vr: v.getter for vr, v in self.vars.items()}
         settable = (Fmi3Causality.parameter, Fmi3Causality.input)
-        self._setters_before_init = {vr: v.setter for vr, v in self.vars.items()
-                                     if v.causality in settable}
-        self._setters_after_init = {vr: v.setter for vr, v in self.vars.items()
-                                    if v.causality is Fmi3Causality.input}
+        self._setters_before_init = {
+            vr: v.setter for vr, v in self.vars.items() if v.causality in settable
+        }
+        self._setters_after_init = {
+            vr: v.setter for vr, v in self.vars.items() if v.causality is Fmi3Causality.input
+        }
         self.lifecycle = Lifecycle.INSTANTIATED
         # pythonfmu3 0.3.4 does not pass fmi3EnterInitializationMode's startTime
         # on: the first doStep after initialization sets the time.
@@ -136,8 +158,11 @@ class TableSlave3(SlaveCore, Fmi3Slave, ModelExchange):
 
     def set_continuous_states(self, values):
         if len(values) != len(self._states):
-            self.log(f"fmi3SetContinuousStates refused: {len(self._states)} states, got "
-                     f"{len(values)} values", Fmi3Status.error)
+            self.log(
+                f"fmi3SetContinuousStates refused: {len(self._states)} states, got "
+                f"{len(values)} values",
+                Fmi3Status.error,
+            )
             return
         for name, value in zip(self._states, values):
             setattr(self, name, value)
@@ -171,8 +196,11 @@ class TableSlave3(SlaveCore, Fmi3Slave, ModelExchange):
         return [_NAN] * len(vrs)
 
     def set_float64(self, vrs, values):
-        setters = (self._setters_before_init if self.lifecycle.before_initialization
-                   else self._setters_after_init)
+        setters = (
+            self._setters_before_init
+            if self.lifecycle.before_initialization
+            else self._setters_after_init
+        )
         if len(vrs) == len(values) and all(vr in setters for vr in vrs):
             for vr, value in zip(vrs, values):
                 setters[vr](value)
@@ -189,8 +217,9 @@ class TableSlave3(SlaveCore, Fmi3Slave, ModelExchange):
             return f"{len(vrs)} value references but {len(values)} values"
         for vr in vrs:
             var = self.vars[vr]
-            problem = set_problem(var.name, var.causality.name,
-                                  self.lifecycle.before_initialization)
+            problem = set_problem(
+                var.name, var.causality.name, self.lifecycle.before_initialization
+            )
             if problem:
                 return problem
         return ""
@@ -235,8 +264,9 @@ class TableSlave3(SlaveCore, Fmi3Slave, ModelExchange):
     # -- FMU state: every variable that holds a value, the lifecycle and flags
 
     def _get_fmu_state(self):
-        state = {v.name: v.getter() for vr, v in self.vars.items()
-                 if vr not in self._derivative_vr}  # derivatives are computed, not state
+        state = {
+            v.name: v.getter() for vr, v in self.vars.items() if vr not in self._derivative_vr
+        }  # derivatives are computed, not state
         return {**state, "_started": self._started, **self.core_state()}
 
     def _set_fmu_state(self, state):

@@ -70,9 +70,19 @@ def time_problem(current_time: float, own_time: float) -> str:
     # t_k = t0 + k h differ from t_{k-1} + h by a few ulp, a skipped step by a whole step.
     if same_time(current_time, own_time):
         return ""
-    return (f"currentCommunicationPoint {current_time!r} s is not the FMU's time "
-            f"{own_time!r} s (steps must be contiguous)")
+    return (
+        f"currentCommunicationPoint {current_time!r} s is not the FMU's time "
+        f"{own_time!r} s (steps must be contiguous)"
+    )
 
 
-__all__ = ["FIXED_PARAMETER", "Lifecycle", "NOTHING_SET", "NOT_INITIALIZED", "SETTABLE", "TERMINATED",
-           "set_problem", "time_problem"]
+__all__ = [
+    "FIXED_PARAMETER",
+    "Lifecycle",
+    "NOTHING_SET",
+    "NOT_INITIALIZED",
+    "SETTABLE",
+    "TERMINATED",
+    "set_problem",
+    "time_problem",
+]

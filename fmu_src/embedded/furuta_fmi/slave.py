@@ -77,15 +77,17 @@ def contract_hooks(contract) -> tuple[str, ...]:
     names = []
     for klass in reversed(contract.__mro__):
         if CoSimulationHooks in klass.__mro__:
-            names += [n for n, v in vars(klass).items()
-                      if callable(v) and not n.startswith("_") and n not in names]
+            names += [
+                n
+                for n, v in vars(klass).items()
+                if callable(v) and not n.startswith("_") and n not in names
+            ]
     return tuple(names)
 
 
 def missing_hooks(cls, contract) -> list[str]:
     """The hooks of ``contract`` that the class ``cls`` does not give."""
-    return [name for name in contract_hooks(contract)
-            if not callable(getattr(cls, name, None))]
+    return [name for name in contract_hooks(contract) if not callable(getattr(cls, name, None))]
 
 
 class SlaveCore:
@@ -105,13 +107,15 @@ class SlaveCore:
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
-        if "HOOKS" in vars(cls):   # an adapter: the classes made from it are checked
+        if "HOOKS" in vars(cls):  # an adapter: the classes made from it are checked
             return
         missing = missing_hooks(cls, cls.HOOKS)
         if missing:
-            raise HookError(f"{cls.__name__}: the model lacks the hook"
-                            f"{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
-                            f"(furuta_fmi.slave.{cls.HOOKS.__name__})")
+            raise HookError(
+                f"{cls.__name__}: the model lacks the hook"
+                f"{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
+                f"(furuta_fmi.slave.{cls.HOOKS.__name__})"
+            )
 
     # -- hooks of the model with a default --------------------------------------
 
@@ -145,6 +149,7 @@ class SlaveCore:
         """Setter of the initial-value parameter ``name`` that, before initialization
         ends, also sets the output ``state`` (then its initial value).  Later (a set of a
         fixed parameter then is refused by the adapters) it changes neither."""
+
         def set_initial_value(value):
             if setter is None:
                 setattr(self, name, value)
@@ -152,6 +157,7 @@ class SlaveCore:
                 setter(value)
             if self.lifecycle.before_initialization:
                 setattr(self, state, value)
+
         return set_initial_value
 
     def _build(self, refused: str) -> bool:
@@ -167,8 +173,10 @@ class SlaveCore:
     def exit_initialization_mode(self):
         if self.lifecycle is not Lifecycle.INSTANTIATED:
             # FMI: only in initialization mode (a second call, after a refusal, ...).
-            self.log_error(f"exitInitializationMode refused: the FMU is "
-                           f"{self.lifecycle.value}, not in initialization mode")
+            self.log_error(
+                f"exitInitializationMode refused: the FMU is "
+                f"{self.lifecycle.value}, not in initialization mode"
+            )
             return
         if self._build("initialization refused"):
             self.lifecycle = Lifecycle.STEPPING
@@ -203,8 +211,7 @@ class SlaveCore:
 
     def core_state(self) -> dict:
         """The lifecycle's part of an FMU state (JSON values)."""
-        return {_LIFECYCLE: self.lifecycle.name, _REFUSAL: self.refusal,
-                _MODEL: self.model_state()}
+        return {_LIFECYCLE: self.lifecycle.name, _REFUSAL: self.refusal, _MODEL: self.model_state()}
 
     def restore_core_state(self, state: dict) -> dict:
         """Take the lifecycle's part out of ``state`` (a copy); return the rest."""
@@ -216,11 +223,18 @@ class SlaveCore:
 
     def finish_restore(self) -> None:
         """After the variables are restored: build the model again if it steps."""
-        if self.lifecycle is Lifecycle.STEPPING \
-                and not self._build("restored state has invalid parameters"):
+        if self.lifecycle is Lifecycle.STEPPING and not self._build(
+            "restored state has invalid parameters"
+        ):
             return
         self.restore_model_state(self._restored_model)
 
 
-__all__ = ["CoSimulationHooks", "HookError", "ModelExchangeHooks", "SlaveCore",
-           "contract_hooks", "missing_hooks"]
+__all__ = [
+    "CoSimulationHooks",
+    "HookError",
+    "ModelExchangeHooks",
+    "SlaveCore",
+    "contract_hooks",
+    "missing_hooks",
+]

@@ -94,13 +94,17 @@ class Variable:
     interfaces: tuple[str, ...] = INTERFACES
 
     def __post_init__(self) -> None:
-        for what, value, allowed in (("causality", self.causality, CAUSALITIES),
-                                     ("variability", self.variability, VARIABILITIES),
-                                     ("initial", self.initial, INITIALS),
-                                     ("type", self.type, (REAL, INTEGER))):
+        for what, value, allowed in (
+            ("causality", self.causality, CAUSALITIES),
+            ("variability", self.variability, VARIABILITIES),
+            ("initial", self.initial, INITIALS),
+            ("type", self.type, (REAL, INTEGER)),
+        ):
             if value not in allowed:
-                raise TableError(f"variable {self.name!r}: {what} {value!r} is not one of "
-                                 f"{', '.join(map(repr, allowed))}")
+                raise TableError(
+                    f"variable {self.name!r}: {what} {value!r} is not one of "
+                    f"{', '.join(map(repr, allowed))}"
+                )
         if not set(self.interfaces) <= set(INTERFACES) or not self.interfaces:
             raise TableError(f"variable {self.name!r}: interfaces {self.interfaces!r}")
 
@@ -150,19 +154,26 @@ class VariableTable:
         for v in self.variables:
             for ref in (*(v.depends_on or ()), v.initializes, v.derivative_of):
                 if ref is not None and ref not in known:
-                    raise TableError(f"{self.model_identifier}: {v.name!r} names the unknown "
-                                     f"variable {ref!r}")
+                    raise TableError(
+                        f"{self.model_identifier}: {v.name!r} names the unknown variable {ref!r}"
+                    )
             if v.interfaces != INTERFACES:
                 restricted = True
             elif restricted:
-                raise TableError(f"{self.model_identifier}: {v.name!r} follows a variable of "
-                                 f"fewer interfaces; those come last (module docstring)")
+                raise TableError(
+                    f"{self.model_identifier}: {v.name!r} follows a variable of "
+                    f"fewer interfaces; those come last (module docstring)"
+                )
         # Made once (the table is frozen): a slave looks them up for every variable.
         object.__setattr__(self, "_by_name", {v.name: v for v in self.variables})
-        object.__setattr__(self, "_initial_values", {
-            v.initializes: v.name for v in self.variables if v.initializes is not None})
-        object.__setattr__(self, "_start_values", {
-            v.name: v.start for v in self.variables if v.start is not None})
+        object.__setattr__(
+            self,
+            "_initial_values",
+            {v.initializes: v.name for v in self.variables if v.initializes is not None},
+        )
+        object.__setattr__(
+            self, "_start_values", {v.name: v.start for v in self.variables if v.start is not None}
+        )
 
     def __getitem__(self, name: str) -> Variable:
         try:
@@ -186,8 +197,11 @@ class VariableTable:
 
     def edition(self, fmi_version: int, interfaces=INTERFACES) -> tuple[Variable, ...]:
         """The variables of an FMU of ``fmi_version`` that offers ``interfaces``."""
-        return tuple(v for v in self.variables
-                     if fmi_version in v.fmi_versions and set(v.interfaces) & set(interfaces))
+        return tuple(
+            v
+            for v in self.variables
+            if fmi_version in v.fmi_versions and set(v.interfaces) & set(interfaces)
+        )
 
     def value_references(self, fmi_version: int) -> dict[str, int]:
         """Value reference of every variable of ``fmi_version``, by name."""
@@ -195,11 +209,15 @@ class VariableTable:
 
     # -- views ---------------------------------------------------------------
 
-    def names(self, causality: str | None = None, fmi_version: int = 2,
-              interfaces=(CO_SIMULATION,)) -> tuple[str, ...]:
+    def names(
+        self, causality: str | None = None, fmi_version: int = 2, interfaces=(CO_SIMULATION,)
+    ) -> tuple[str, ...]:
         """Names of the variables of an edition (default FMI 2.0 Co-Simulation), by causality."""
-        return tuple(v.name for v in self.edition(fmi_version, interfaces)
-                     if causality is None or v.causality == causality)
+        return tuple(
+            v.name
+            for v in self.edition(fmi_version, interfaces)
+            if causality is None or v.causality == causality
+        )
 
     @property
     def parameters(self) -> tuple[str, ...]:
@@ -256,17 +274,31 @@ class VariableTable:
             if v.causality == "output" or v.derivative_of is not None:
                 deps = v.depends_on
                 if deps is None:
-                    raise TableError(f"{self.model_identifier}: {v.name!r} declares no "
-                                     f"dependencies")
+                    raise TableError(
+                        f"{self.model_identifier}: {v.name!r} declares no dependencies"
+                    )
                 out[v.name] = [d for d in deps if states_too or d in inputs]
         return out
 
     def initial_dependencies(self) -> dict[str, list[str]]:
         """For each output set by an initial-value parameter: that parameter."""
-        return {state: [param] for state, param in self.initial_values.items()
-                if self[state].causality == "output"}
+        return {
+            state: [param]
+            for state, param in self.initial_values.items()
+            if self[state].causality == "output"
+        }
 
 
-__all__ = ["CAUSALITIES", "CO_SIMULATION", "INITIALS", "INTEGER", "INTERFACES",
-           "MODEL_EXCHANGE", "REAL", "TableError", "VARIABILITIES", "Variable",
-           "VariableTable"]
+__all__ = [
+    "CAUSALITIES",
+    "CO_SIMULATION",
+    "INITIALS",
+    "INTEGER",
+    "INTERFACES",
+    "MODEL_EXCHANGE",
+    "REAL",
+    "TableError",
+    "VARIABILITIES",
+    "Variable",
+    "VariableTable",
+]

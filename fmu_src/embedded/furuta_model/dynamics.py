@@ -76,8 +76,9 @@ from math import cos, sin, tanh
 from .parameters import PendulumParameters
 
 
-def equations_of_motion(theta2: float, w1: float, w2: float,
-                        p: PendulumParameters) -> tuple[float, float, float, float, float]:
+def equations_of_motion(
+    theta2: float, w1: float, w2: float, p: PendulumParameters
+) -> tuple[float, float, float, float, float]:
     """Mass matrix and generalized forces of Eq. (2) at one state: *the* equations.
 
     Parameters
@@ -108,10 +109,13 @@ def equations_of_motion(theta2: float, w1: float, w2: float,
         f1 = f1 - p.fc1 * tanh(w1 / p.omega_c)
     if p.fc2:
         f2 = f2 - p.fc2 * tanh(w2 / p.omega_c)
-    return (p.I1 + p.m2 * p.l1 * p.l1 + m2l2 * p.l2 * s2 * s2,
-            m2l2 * p.l1 * c2,
-            p.I2 + m2l2 * p.l2,
-            f1, f2)
+    return (
+        p.I1 + p.m2 * p.l1 * p.l1 + m2l2 * p.l2 * s2 * s2,
+        m2l2 * p.l1 * c2,
+        p.I2 + m2l2 * p.l2,
+        f1,
+        f2,
+    )
 
 
 def mass_matrix(theta2: float, p: PendulumParameters) -> tuple[float, float, float]:

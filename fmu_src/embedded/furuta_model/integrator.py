@@ -44,14 +44,15 @@ def rk4_step(deriv, x, h: float, *args):
     c0, c1, c2, c3 = deriv((x0 + hh * b0, x1 + hh * b1, x2 + hh * b2, x3 + hh * b3), *args)
     d0, d1, d2, d3 = deriv((x0 + h * c0, x1 + h * c1, x2 + h * c2, x3 + h * c3), *args)
     h6 = h / 6.0
-    return (x0 + h6 * (a0 + 2.0 * b0 + 2.0 * c0 + d0),
-            x1 + h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1),
-            x2 + h6 * (a2 + 2.0 * b2 + 2.0 * c2 + d2),
-            x3 + h6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3))
+    return (
+        x0 + h6 * (a0 + 2.0 * b0 + 2.0 * c0 + d0),
+        x1 + h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1),
+        x2 + h6 * (a2 + 2.0 * b2 + 2.0 * c2 + d2),
+        x3 + h6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3),
+    )
 
 
-def advance(x, tau: float, p: PendulumParameters, step: float,
-            max_substep: float = MAX_SUBSTEP):
+def advance(x, tau: float, p: PendulumParameters, step: float, max_substep: float = MAX_SUBSTEP):
     """State after one communication step ``step`` [s] with ``tau`` [N.m] held.
 
     Returns

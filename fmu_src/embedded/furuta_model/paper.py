@@ -36,8 +36,17 @@ INITIAL_STATE = PendulumState(theta1=0.0, theta2=0.4, omega1=0.0, omega2=0.0)
 
 #: The published gains of the sliding mode controller (units in
 #: :class:`controllers.ControllerGains`).
-GAINS = {"alpha_a": 0.1, "alpha_u": 1.0, "lambda_a": 0.1, "lambda_u": 1.0,
-         "phi": 0.4, "psi": 0.4, "zeta": 0.1, "delta": 0.5, "eta": 200.0}
+GAINS = {
+    "alpha_a": 0.1,
+    "alpha_u": 1.0,
+    "lambda_a": 0.1,
+    "lambda_u": 1.0,
+    "phi": 0.4,
+    "psi": 0.4,
+    "zeta": 0.1,
+    "delta": 0.5,
+    "eta": 200.0,
+}
 
 #: Relative error of the controller's model parameters m2 l1 l2 I1 I2 [1].
 MODEL_ERROR = 0.15
@@ -58,5 +67,15 @@ PLANT_STEP = 0.005
 DEMO_INITIAL_STATE = INITIAL_STATE._replace(theta2=0.2)
 DEMO_GAINS = {**GAINS, "lambda_u": 3.0}
 
-__all__ = ["DEMO_GAINS", "DEMO_INITIAL_STATE", "GAINS", "INITIAL_STATE", "MODEL_ERROR", "PLANT_STEP", "START_TIME",
-           "STEP", "STOP_TIME", "THETA1_REF"]
+__all__ = [
+    "DEMO_GAINS",
+    "DEMO_INITIAL_STATE",
+    "GAINS",
+    "INITIAL_STATE",
+    "MODEL_ERROR",
+    "PLANT_STEP",
+    "START_TIME",
+    "STEP",
+    "STOP_TIME",
+    "THETA1_REF",
+]

@@ -34,10 +34,10 @@ class Range(NamedTuple):
     A C code generator reads these to emit the same test and the same refusal.
     """
 
-    minimum: float        #: lower bound [unit of the parameter]
-    inclusive: bool       #: the bound itself is valid (``>=``) or not (``>``)
-    allow_inf: bool       #: +inf is valid (an absent limit)
-    text: str             #: the rule as the refusal message states it
+    minimum: float  #: lower bound [unit of the parameter]
+    inclusive: bool  #: the bound itself is valid (``>=``) or not (``>``)
+    allow_inf: bool  #: +inf is valid (an absent limit)
+    text: str  #: the rule as the refusal message states it
 
     def admits(self, value: float) -> bool:
         """True if ``value`` is in the range (NaN never is)."""
@@ -54,16 +54,19 @@ RANGES = {
 }
 
 
-def _param(default: float, unit: str, symbol: str, description: str,
-           valid: str = "positive") -> float:
+def _param(
+    default: float, unit: str, symbol: str, description: str, valid: str = "positive"
+) -> float:
     """Dataclass field carrying the unit, symbol, meaning and valid range of a parameter.
 
     ``valid`` is a key of :data:`RANGES`, stored as the metadata's ``range``.
     """
     if valid not in RANGES:
         raise ValueError(f"unknown parameter range {valid!r}; known: {', '.join(RANGES)}")
-    return field(default=default, metadata={
-        "unit": unit, "symbol": symbol, "description": description, "range": valid})
+    return field(
+        default=default,
+        metadata={"unit": unit, "symbol": symbol, "description": description, "range": valid},
+    )
 
 
 @dataclass(frozen=True)
@@ -90,30 +93,40 @@ class PendulumParameters:
     l1: float = _param(0.05, "m", "l_1", "radius of the rotating base (pivot distance)")
     l2: float = _param(0.2, "m", "l_2", "pendulum centre-of-mass distance from its pivot")
     I1: float = _param(0.0027, "kg.m2", "I_1", "moment of inertia of the base about its axis Z1")
-    I2: float = _param(0.0016, "kg.m2", "I_2", "moment of inertia of the pendulum about its axis Y2")
-    c1: float = _param(0.003, "N.m.s/rad", "c_1", "viscous damping of the base joint",
-                       valid="nonnegative")
-    c2: float = _param(0.001, "N.m.s/rad", "c_2", "viscous damping of the pendulum joint",
-                       valid="nonnegative")
+    I2: float = _param(
+        0.0016, "kg.m2", "I_2", "moment of inertia of the pendulum about its axis Y2"
+    )
+    c1: float = _param(
+        0.003, "N.m.s/rad", "c_1", "viscous damping of the base joint", valid="nonnegative"
+    )
+    c2: float = _param(
+        0.001, "N.m.s/rad", "c_2", "viscous damping of the pendulum joint", valid="nonnegative"
+    )
     g: float = _param(9.81, "m/s2", "g", "gravitational acceleration")
     # Beyond the paper, whose plant has neither (no symbol there): each default
     # switches its effect off, so that the paper's plant is the default one.
-    tau_max: float = _param(math.inf, "N.m", "tau_max",
-                            "actuator torque limit, the applied torque is tau clipped to "
-                            "+-tau_max", valid="positive_or_inf")
-    fc1: float = _param(0.0, "N.m", "f_c1", "Coulomb friction torque of the base joint",
-                        valid="nonnegative")
-    fc2: float = _param(0.0, "N.m", "f_c2", "Coulomb friction torque of the pendulum joint",
-                        valid="nonnegative")
-    omega_c: float = _param(0.01, "rad/s", "omega_c",
-                            "rate scale of the smoothed friction fc tanh(omega / omega_c)")
+    tau_max: float = _param(
+        math.inf,
+        "N.m",
+        "tau_max",
+        "actuator torque limit, the applied torque is tau clipped to +-tau_max",
+        valid="positive_or_inf",
+    )
+    fc1: float = _param(
+        0.0, "N.m", "f_c1", "Coulomb friction torque of the base joint", valid="nonnegative"
+    )
+    fc2: float = _param(
+        0.0, "N.m", "f_c2", "Coulomb friction torque of the pendulum joint", valid="nonnegative"
+    )
+    omega_c: float = _param(
+        0.01, "rad/s", "omega_c", "rate scale of the smoothed friction fc tanh(omega / omega_c)"
+    )
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ParameterError(
-                    f"parameter {f.name} must be a real number, got {value!r}")
+                raise ParameterError(f"parameter {f.name} must be a real number, got {value!r}")
             valid = RANGES[f.metadata["range"]]
             # The finiteness message comes first where inf is no valid value (the
             # messages of the paper's fields, which tests and users know).
@@ -122,24 +135,24 @@ class PendulumParameters:
             if not valid.admits(value):
                 raise ParameterError(
                     f"parameter {f.name} ({f.metadata['description']}) must be {valid.text} "
-                    f"[{f.metadata['unit']}], got {value!r}")
+                    f"[{f.metadata['unit']}], got {value!r}"
+                )
 
     @property
     def pendulum_inertia_about_pivot(self) -> float:
         """I2 + m2 l2^2 [kg.m2], the constant entry M22 of the mass matrix."""
-        return self.I2 + self.m2 * self.l2 ** 2
+        return self.I2 + self.m2 * self.l2**2
 
-    def with_values(self, **values: float) -> "PendulumParameters":
+    def with_values(self, **values: float) -> PendulumParameters:
         """Copy with some fields replaced; unknown names raise ParameterError."""
         unknown = sorted(set(values) - set(parameter_names()))
         if unknown:
             raise ParameterError(
-                f"unknown plant parameter {unknown[0]!r}; "
-                f"known: {', '.join(parameter_names())}")
+                f"unknown plant parameter {unknown[0]!r}; known: {', '.join(parameter_names())}"
+            )
         return replace(self, **values)
 
-    def model_estimate(self, relative_error: float = 0.0,
-                       **errors: float) -> "PendulumParameters":
+    def model_estimate(self, relative_error: float = 0.0, **errors: float) -> PendulumParameters:
         """The controller's model of this plant (paper: "15 % error in all parameters").
 
         Each of m2, l1, l2, I1 and I2 is multiplied by ``1 + relative_error``,
@@ -154,17 +167,22 @@ class PendulumParameters:
         if unknown:
             raise ParameterError(
                 f"no model error for {unknown[0]!r}; uncertain parameters: "
-                f"{', '.join(UNCERTAIN_PARAMETERS)}")
+                f"{', '.join(UNCERTAIN_PARAMETERS)}"
+            )
         factors = {}
         for name in UNCERTAIN_PARAMETERS:
             e = errors.get(name, relative_error)
-            if isinstance(e, bool) or not isinstance(e, (int, float)) \
-                    or not math.isfinite(e) or e <= -1.0:
-                raise ParameterError(
-                    f"model error of {name} must be finite and > -1, got {e!r}")
+            if (
+                isinstance(e, bool)
+                or not isinstance(e, (int, float))
+                or not math.isfinite(e)
+                or e <= -1.0
+            ):
+                raise ParameterError(f"model error of {name} must be finite and > -1, got {e!r}")
             factors[name] = getattr(self, name) * (1.0 + e)
-        return controller_model(**{n: factors.get(n, getattr(self, n))
-                                   for n in model_parameter_names()})
+        return controller_model(
+            **{n: factors.get(n, getattr(self, n)) for n in model_parameter_names()}
+        )
 
 
 #: Parameters the controller's model scales by (1 + param_error).
@@ -180,7 +198,7 @@ def model_parameter_names() -> tuple[str, ...]:
     return tuple(n for n in parameter_names() if n not in UNMODELLED_PARAMETERS)
 
 
-def controller_model(**values: float) -> "PendulumParameters":
+def controller_model(**values: float) -> PendulumParameters:
     """The controller's model with ``values`` of its parameters (:func:`model_parameter_names`).
 
     The one rule of the controller's model, which :meth:`PendulumParameters.model_estimate`
@@ -195,8 +213,10 @@ def controller_model(**values: float) -> "PendulumParameters":
     """
     unknown = sorted(set(values) - set(model_parameter_names()))
     if unknown:
-        raise ParameterError(f"{unknown[0]!r} is not a parameter of the controller's model; "
-                             f"its parameters: {', '.join(model_parameter_names())}")
+        raise ParameterError(
+            f"{unknown[0]!r} is not a parameter of the controller's model; "
+            f"its parameters: {', '.join(model_parameter_names())}"
+        )
     return PendulumParameters(**values, **dict.fromkeys(UNMODELLED_PARAMETERS, 0.0))
 
 
@@ -236,12 +256,16 @@ INPUT_INFO = {
     "tau": ("N.m", "actuator torque tau on the base, held over each step"),
 }
 
+
 def check_state(state: PendulumState, what: str = "initial state") -> PendulumState:
     """Return ``state`` as a PendulumState of floats or raise ParameterError naming the field."""
     values = []
     for name, value in zip(PendulumState._fields, state):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                or not math.isfinite(value):
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+        ):
             raise ParameterError(f"{what} {name} must be a finite number, got {value!r}")
         values.append(float(value))
     return PendulumState(*values)

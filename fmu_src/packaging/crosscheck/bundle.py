@@ -27,21 +27,43 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from furuta_model import (STATE_INFO, PendulumParameters, PendulumState, parameter_info,
-                          parameter_names)
+from furuta_model import (
+    STATE_INFO,
+    PendulumParameters,
+    PendulumState,
+    parameter_info,
+    parameter_names,
+)
 
 from cosim.results import write_csv
 
 from .check import FMI_TYPE, FMI_TYPES, Verdict, bundle_path, check_bundle, generation_tool
-from .reference import (OUTPUT_NAMES, STATE_NAMES, TABLE, REFERENCE_ATOL, REFERENCE_RTOL, START_TIME, STEP_SIZE,
-                        STOP_TIME, TORQUE_STEPS, BundleError, held_torques, input_table,
-                        plant_from_start_values, reference_solution)
+from .reference import (
+    OUTPUT_NAMES,
+    REFERENCE_ATOL,
+    REFERENCE_RTOL,
+    START_TIME,
+    STATE_NAMES,
+    STEP_SIZE,
+    STOP_TIME,
+    TABLE,
+    TORQUE_STEPS,
+    BundleError,
+    held_torques,
+    input_table,
+    plant_from_start_values,
+    reference_solution,
+)
 
 _OPT_KEYS = ("StartTime", "StopTime", "StepSize", "RelTol")
 
 
-def opt_text(start: float = START_TIME, stop: float = STOP_TIME, step: float = STEP_SIZE,
-             rel_tol: float = REFERENCE_RTOL) -> str:
+def opt_text(
+    start: float = START_TIME,
+    stop: float = STOP_TIME,
+    step: float = STEP_SIZE,
+    rel_tol: float = REFERENCE_RTOL,
+) -> str:
     """Content of ``_ref.opt``: the four required elements of rules 9.1.4."""
     values = dict(zip(_OPT_KEYS, (start, stop, step, rel_tol)))
     return "".join(f"{key}, {float(value)!r}\n" for key, value in values.items())
@@ -50,29 +72,44 @@ def opt_text(start: float = START_TIME, stop: float = STOP_TIME, step: float = S
 _TYPE_NAMES = {"cs": "Co-Simulation", "me": "Model Exchange"}
 _INTEGRATION = {
     "cs": "integrated inside the FMU with classic RK4 at 200 Hz. The torque is held over each\n"
-          "communication step (`canInterpolateInputs=\"false\"`).",
+    'communication step (`canInterpolateInputs="false"`).',
     "me": "integrated by the importer's solver (Model Exchange: continuous states `theta1\n"
-          "theta2 omega1 omega2`, no event indicators). The torque is piecewise constant\n"
-          "between the jumps of the input file.",
+    "theta2 omega1 omega2`, no event indicators). The torque is piecewise constant\n"
+    "between the jumps of the input file.",
 }
 
 
-def readme_text(md, tool: str, version: str, platform: str, params: PendulumParameters,
-                x0: PendulumState, fmi_type: str = FMI_TYPE) -> str:
+def readme_text(
+    md,
+    tool: str,
+    version: str,
+    platform: str,
+    params: PendulumParameters,
+    x0: PendulumState,
+    fmi_type: str = FMI_TYPE,
+) -> str:
     """The bundle's README.md."""
     model = md.modelName
     fmu_kind = "pythonfmu3" if md.fmiVersion.startswith("3.") else "pythonfmu"
-    if tool.startswith("furuta-smc-ann"):   # the native edition: C, no interpreter
-        kind = ("The FMU is the project's native edition: C generated from the model's Python,\n"
-                "compiled for every platform (its sources are in the FMU); it needs no Python.")
+    if tool.startswith("furuta-smc-ann"):  # the native edition: C, no interpreter
+        kind = (
+            "The FMU is the project's native edition: C generated from the model's Python,\n"
+            "compiled for every platform (its sources are in the FMU); it needs no Python."
+        )
     else:
-        kind = (f"The FMU is a {fmu_kind} FMU: its binary runs the model in a Python 3 "
-                "interpreter of\nthe host process (see the project's README for the set-up "
-                "in non-Python tools).")
-    solver = ("the FMU itself has a fixed step and ignores it" if fmi_type == "cs"
-              else "the importer's solver should use it")
-    plant = ", ".join(f"{n} = {getattr(params, n):g} {parameter_info(n)['unit']}"
-                      for n in parameter_names())
+        kind = (
+            f"The FMU is a {fmu_kind} FMU: its binary runs the model in a Python 3 "
+            "interpreter of\nthe host process (see the project's README for the set-up "
+            "in non-Python tools)."
+        )
+    solver = (
+        "the FMU itself has a fixed step and ignores it"
+        if fmi_type == "cs"
+        else "the importer's solver should use it"
+    )
+    plant = ", ".join(
+        f"{n} = {getattr(params, n):g} {parameter_info(n)['unit']}" for n in parameter_names()
+    )
     state = ", ".join(f"{n}(0) = {v:g} {STATE_INFO[n][0]}" for n, v in zip(STATE_NAMES, x0))
     steps = "; ".join(f"{tau:g} N.m from {t:g} s" for t, tau in TORQUE_STEPS)
     outputs = ", ".join(f"`{n}` [{TABLE[n].unit}]" for n in OUTPUT_NAMES)
@@ -125,8 +162,9 @@ def _write_text(path: Path, text: str) -> None:
     path.write_text(text, encoding="utf-8", newline="\n")
 
 
-def write_bundle_files(model_dir: Path, fmu: Path, md, platform: str, tool: str,
-                       version: str, fmi_type: str = FMI_TYPE) -> None:
+def write_bundle_files(
+    model_dir: Path, fmu: Path, md, platform: str, tool: str, version: str, fmi_type: str = FMI_TYPE
+) -> None:
     """Write the five files of the bundle into ``model_dir`` (which must exist)."""
     model = md.modelName
     params, x0 = plant_from_start_values(md)
@@ -135,11 +173,13 @@ def write_bundle_files(model_dir: Path, fmu: Path, md, platform: str, tool: str,
     write_csv(input_table(), model_dir / f"{model}_in.csv")
     write_csv(reference_solution(params, x0, taus), model_dir / f"{model}_ref.csv")
     _write_text(model_dir / f"{model}_ref.opt", opt_text())
-    _write_text(model_dir / "README.md",
-                readme_text(md, tool, version, platform, params, x0, fmi_type))
+    _write_text(
+        model_dir / "README.md", readme_text(md, tool, version, platform, params, x0, fmi_type)
+    )
 
 
 # -- writing the bundle ----------------------------------------------------------
+
 
 def build_bundle(fmu: Path, out: Path, fmi_type: str = FMI_TYPE) -> Verdict:
     """Write the bundle of ``fmu`` (FMI 2.0 or 3.0) for the interface ``fmi_type`` under ``out``
@@ -175,16 +215,16 @@ def build_bundle(fmu: Path, out: Path, fmi_type: str = FMI_TYPE) -> Verdict:
     if host_platform not in platforms:
         raise BundleError(f"{fmu} has no binary for this platform ({host_platform})")
     tool, version = generation_tool(md)
-    final = bundle_path(out, host_platform, tool, version, md.modelName, md.fmiVersion,
-                        fmi_type)
+    final = bundle_path(out, host_platform, tool, version, md.modelName, md.fmiVersion, fmi_type)
     try:
         final.parent.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(dir=out, prefix=".staging-"))
     except OSError as exc:
         raise BundleError(f"cannot write under {out}: {exc.strerror}") from exc
     try:
-        staged = bundle_path(staging, host_platform, tool, version, md.modelName,
-                             md.fmiVersion, fmi_type)
+        staged = bundle_path(
+            staging, host_platform, tool, version, md.modelName, md.fmiVersion, fmi_type
+        )
         try:
             staged.mkdir(parents=True)
             write_bundle_files(staged, fmu, md, host_platform, tool, version, fmi_type)

@@ -12,7 +12,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-
 from furuta_fmus.FurutaPendulum import TABLE
 from furuta_model import same_time
 
@@ -53,8 +52,15 @@ def generation_tool(model_description) -> tuple[str, str]:
     return tool.replace(" ", "_"), version
 
 
-def bundle_path(out: Path, platform: str, tool: str, version: str, model: str,
-                fmi_version: str = FMI_VERSION, fmi_type: str = FMI_TYPE) -> Path:
+def bundle_path(
+    out: Path,
+    platform: str,
+    tool: str,
+    version: str,
+    model: str,
+    fmi_version: str = FMI_VERSION,
+    fmi_type: str = FMI_TYPE,
+) -> Path:
     """``out/fmus/<fmiVersion>/<cs|me>/<platform>/<tool>/<version>/<model>`` (rules 9.1.5)."""
     return Path(out) / "fmus" / fmi_version / fmi_type / platform / tool / version / model
 
@@ -101,18 +107,24 @@ class Verdict:
         """Lines for the terminal: the runs' numbers, then PASSED or the problems."""
         lines = []
         for run in self.runs:
-            dev = ", ".join(f"{n} {d:.2e} {TABLE[n].unit} ({self.relative(run, n):.1e})"
-                            for n, d in run.max_deviation.items())
-            lines.append(f"{run.label}: validate_result outliers "
-                         f"{100 * run.outlier_fraction:.1f} %"
-                         + (f"; max |FMU - ref| (/ range): {dev}" if dev else ""))
+            dev = ", ".join(
+                f"{n} {d:.2e} {TABLE[n].unit} ({self.relative(run, n):.1e})"
+                for n, d in run.max_deviation.items()
+            )
+            lines.append(
+                f"{run.label}: validate_result outliers "
+                f"{100 * run.outlier_fraction:.1f} %"
+                + (f"; max |FMU - ref| (/ range): {dev}" if dev else "")
+            )
         if self.passed:
             lines.append(f"cross-check bundle PASSED: {self.model_dir}")
         else:
             lines += [f"FAIL: {p}" for p in self.problems]
-            lines.append(f"cross-check bundle FAILED ({len(self.problems)} problem"
-                         f"{'s' if len(self.problems) > 1 else ''}): {self.model_dir}"
-                         + ("" if self.installed else " (not written)"))
+            lines.append(
+                f"cross-check bundle FAILED ({len(self.problems)} problem"
+                f"{'s' if len(self.problems) > 1 else ''}): {self.model_dir}"
+                + ("" if self.installed else " (not written)")
+            )
         return "\n".join(lines)
 
     @staticmethod
@@ -145,8 +157,7 @@ def check_csv_conventions(path: Path, columns: tuple[str, ...]) -> list[str]:
     for i, line in enumerate(lines[1:], start=2):
         cells = line.split(",")
         if len(cells) != len(columns) + 1 or not all(_NUMBER.fullmatch(c) for c in cells):
-            problems.append(f"{path.name} line {i}: not {len(columns) + 1} plain numbers: "
-                            f"{line!r}")
+            problems.append(f"{path.name} line {i}: not {len(columns) + 1} plain numbers: {line!r}")
             break
         times.append(float(cells[0]))
     if any(b < a for a, b in zip(times, times[1:])):
@@ -157,8 +168,11 @@ def check_csv_conventions(path: Path, columns: tuple[str, ...]) -> list[str]:
 def feedthrough_outputs(model_description) -> set[str]:
     """The outputs that depend directly on an input (their dependencies name one)."""
     inputs = {v.name for v in model_description.modelVariables if v.causality == "input"}
-    return {u.variable.name for u in model_description.outputs
-            if any(d.name in inputs for d in (u.dependencies or ()))}
+    return {
+        u.variable.name
+        for u in model_description.outputs
+        if any(d.name in inputs for d in (u.dependencies or ()))
+    }
 
 
 def _deviation(result, reference, jumps=(), feedthrough=()) -> tuple[dict, dict]:
@@ -216,8 +230,8 @@ def check_bundle(model_dir: Path) -> Verdict:
     -------
     Verdict
     """
-    from fmpy import read_model_description, supported_platforms
     from fmpy import platform as host_platform
+    from fmpy import read_model_description, supported_platforms
     from fmpy.cross_check.validate_vendor_repo import validate_test_fmu
     from fmpy.util import read_csv, validate_result
 
@@ -239,8 +253,9 @@ def check_bundle(model_dir: Path) -> Verdict:
     segments = model_dir.resolve().parts
     fmi_type = FMI_TYPE
     if len(segments) < 7 or segments[-7] != "fmus":
-        problems.append("the folder is not fmus/<fmiVersion>/<type>/<platform>/<tool>/"
-                        "<version>/<model>")
+        problems.append(
+            "the folder is not fmus/<fmiVersion>/<type>/<platform>/<tool>/<version>/<model>"
+        )
     elif segments[-5] not in FMI_TYPES:
         problems.append(f"type folder {segments[-5]!r} is not one of {', '.join(FMI_TYPES)}")
     else:
@@ -251,13 +266,16 @@ def check_bundle(model_dir: Path) -> Verdict:
             problems.append(str(exc))
         else:
             if tuple(segments[-3:-1]) != tool_version:
-                problems.append(f"path says tool {'/'.join(segments[-3:-1])}, the FMU's "
-                                f"generationTool says {'/'.join(tool_version)}")
+                problems.append(
+                    f"path says tool {'/'.join(segments[-3:-1])}, the FMU's "
+                    f"generationTool says {'/'.join(tool_version)}"
+                )
         if segments[-4] not in supported_platforms(str(fmu)):
             problems.append(f"the FMU has no binary for platform {segments[-4]}")
         elif segments[-4] != host_platform:
-            problems.append(f"platform {segments[-4]} cannot be simulated on this "
-                            f"{host_platform} host")
+            problems.append(
+                f"platform {segments[-4]} cannot be simulated on this {host_platform} host"
+            )
     problems += validate_test_fmu(str(model_dir))
     if model != md.modelName:
         problems.append(f"folder {model} is not the FMU's modelName {md.modelName}")
@@ -275,8 +293,10 @@ def check_bundle(model_dir: Path) -> Verdict:
     t_ref = reference["time"]
     for key, t in (("StartTime", t_ref[0]), ("StopTime", t_ref[-1])):
         if not same_time(t, opts[key]):
-            problems.append(f"{model}_ref.csv runs from {t_ref[0]!r} to {t_ref[-1]!r} s, "
-                            f"_ref.opt says {key} {opts[key]!r} s")
+            problems.append(
+                f"{model}_ref.csv runs from {t_ref[0]!r} to {t_ref[-1]!r} s, "
+                f"_ref.opt says {key} {opts[key]!r} s"
+            )
             return verdict
 
     # 2. and 3. simulation and comparison
@@ -291,23 +311,28 @@ def check_bundle(model_dir: Path) -> Verdict:
         verdict.runs.append(run)
         if fraction > MAX_OUTLIER_FRACTION:
             # validate_result reports the worst fraction only; name the outputs.
-            worst = [n for n in result.dtype.names[1:]
-                     if validate_result(result[["time", n]], reference) > MAX_OUTLIER_FRACTION]
-            problems.append(f"simulated {label}: validate_result finds "
-                            f"{100 * fraction:.1f} % of the samples outside the band "
-                            f"around {model}_ref.csv ({', '.join(worst)})")
+            worst = [
+                n
+                for n in result.dtype.names[1:]
+                if validate_result(result[["time", n]], reference) > MAX_OUTLIER_FRACTION
+            ]
+            problems.append(
+                f"simulated {label}: validate_result finds "
+                f"{100 * fraction:.1f} % of the samples outside the band "
+                f"around {model}_ref.csv ({', '.join(worst)})"
+            )
         if how != "opt":
             continue
         run.max_deviation, run.relative_deviation = _deviation(
-            result, reference, _jump_times(model_dir / f"{model}_in.csv"),
-            feedthrough_outputs(md))
+            result, reference, _jump_times(model_dir / f"{model}_in.csv"), feedthrough_outputs(md)
+        )
         if not run.max_deviation:
-            problems.append(f"simulated {label}: the result's time grid is not the "
-                            f"reference's")
+            problems.append(f"simulated {label}: the result's time grid is not the reference's")
         for name, rel in run.relative_deviation.items():
             if not rel <= MAX_RELATIVE_DEVIATION:
                 problems.append(
                     f"simulated {label}: {name} deviates from {model}_ref.csv by "
                     f"{run.max_deviation[name]:.3g} {TABLE[name].unit if name in TABLE else ''} = "
-                    f"{rel:.2e} of its range (bound {MAX_RELATIVE_DEVIATION:g})")
+                    f"{rel:.2e} of its range (bound {MAX_RELATIVE_DEVIATION:g})"
+                )
     return verdict

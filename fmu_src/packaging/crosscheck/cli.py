@@ -42,19 +42,35 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="python -m fmu_src.packaging.crosscheck",
-                     description="Write the FMI cross-check bundle of the plant FMU and "
-                                 "check it as the cross-check does.")
-    parser.add_argument("--fmu", type=Path, default=DEFAULT_FMU,
-                        help=f"plant FMU (default {DEFAULT_FMU})")
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT,
-                        help=f"root of the fmus/ tree (default {DEFAULT_OUT})")
-    parser.add_argument("--type", choices=("cs", "me"), default="cs", dest="fmi_type",
-                        help="interface of the bundle: cs (Co-Simulation, default) or me "
-                             "(Model Exchange: the FMI 3.0 plant, the native editions)")
-    parser.add_argument("--check", type=Path, metavar="MODEL_DIR",
-                        help="only check an existing bundle folder "
-                             "(.../fmus/<2.0|3.0>/<cs|me>/<platform>/<tool>/<version>/<model>)")
+    parser = _Parser(
+        prog="python -m fmu_src.packaging.crosscheck",
+        description="Write the FMI cross-check bundle of the plant FMU and "
+        "check it as the cross-check does.",
+    )
+    parser.add_argument(
+        "--fmu", type=Path, default=DEFAULT_FMU, help=f"plant FMU (default {DEFAULT_FMU})"
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=DEFAULT_OUT,
+        help=f"root of the fmus/ tree (default {DEFAULT_OUT})",
+    )
+    parser.add_argument(
+        "--type",
+        choices=("cs", "me"),
+        default="cs",
+        dest="fmi_type",
+        help="interface of the bundle: cs (Co-Simulation, default) or me "
+        "(Model Exchange: the FMI 3.0 plant, the native editions)",
+    )
+    parser.add_argument(
+        "--check",
+        type=Path,
+        metavar="MODEL_DIR",
+        help="only check an existing bundle folder "
+        "(.../fmus/<2.0|3.0>/<cs|me>/<platform>/<tool>/<version>/<model>)",
+    )
     return parser
 
 
@@ -79,4 +95,3 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     print(verdict.summary(), file=sys.stdout if verdict.passed else sys.stderr)
     return EXIT_PASS if verdict.passed else EXIT_FAIL
-

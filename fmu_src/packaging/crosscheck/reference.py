@@ -27,10 +27,16 @@ import math
 
 import numpy as np
 import pandas as pd
-
 from furuta_fmus.FurutaPendulum import TABLE
-from furuta_model import (ParameterError, PendulumParameters, PendulumState, applied_torque,
-                          dynamics, parameter_names, same_time)
+from furuta_model import (
+    ParameterError,
+    PendulumParameters,
+    PendulumState,
+    applied_torque,
+    dynamics,
+    parameter_names,
+    same_time,
+)
 
 #: Experiment of the bundle [s]: the FMU's default experiment (the paper's run at
 #: the master's 100 Hz).
@@ -42,7 +48,13 @@ START_TIME, STOP_TIME, STEP_SIZE = TABLE.default_experiment
 #: (pi) to 5.68 rad (0.6 rad short of upright on the other side) and back,
 #: |omega1| <= 20.3 rad/s, |omega2| <= 15.4 rad/s: smooth, no full turn.
 TORQUE_STEPS: tuple[tuple[float, float], ...] = (
-    (0.0, 0.0), (1.0, 0.01), (3.0, -0.01), (5.0, 0.005), (7.0, -0.005), (9.0, 0.0))
+    (0.0, 0.0),
+    (1.0, 0.01),
+    (3.0, -0.01),
+    (5.0, 0.005),
+    (7.0, -0.005),
+    (9.0, 0.0),
+)
 
 #: solve_ivp tolerances of the reference.  DOP853 at these tolerances is about
 #: 1e-9 off the exact solution, far below the 1e-4 relative error of the FMU's
@@ -71,17 +83,20 @@ class BundleError(RuntimeError):
 
 # -- the experiment -----------------------------------------------------------
 
-def step_count(start: float = START_TIME, stop: float = STOP_TIME,
-               step: float = STEP_SIZE) -> int:
+
+def step_count(start: float = START_TIME, stop: float = STOP_TIME, step: float = STEP_SIZE) -> int:
     """Number N of communication steps of size ``step`` [s] from ``start`` to ``stop``."""
     if not (step > 0.0 and math.isfinite(step) and stop > start):
-        raise BundleError(f"need StepSize > 0 and StopTime > StartTime, got "
-                          f"{start!r}, {stop!r}, {step!r}")
+        raise BundleError(
+            f"need StepSize > 0 and StopTime > StartTime, got {start!r}, {stop!r}, {step!r}"
+        )
     n = round((stop - start) / step)
     # k h computed in floating point is a few ulp off, a real mismatch a fraction of a step
     if not same_time(n * step, stop - start):
-        raise BundleError(f"StopTime - StartTime = {stop - start!r} s is not a whole "
-                          f"number of steps of {step!r} s")
+        raise BundleError(
+            f"StopTime - StartTime = {stop - start!r} s is not a whole "
+            f"number of steps of {step!r} s"
+        )
     return n
 
 
@@ -89,13 +104,16 @@ def grid_index(t: float, start: float = START_TIME, step: float = STEP_SIZE) -> 
     """The k with t = start + k step [s], or BundleError if ``t`` is off the grid."""
     k = round((t - start) / step)
     if not same_time(start + k * step, t):
-        raise BundleError(f"torque jump at t = {t!r} s is not a communication point "
-                          f"(multiple of {step!r} s from {start!r} s)")
+        raise BundleError(
+            f"torque jump at t = {t!r} s is not a communication point "
+            f"(multiple of {step!r} s from {start!r} s)"
+        )
     return k
 
 
-def held_torques(steps=TORQUE_STEPS, start: float = START_TIME, stop: float = STOP_TIME,
-                 step: float = STEP_SIZE) -> np.ndarray:
+def held_torques(
+    steps=TORQUE_STEPS, start: float = START_TIME, stop: float = STOP_TIME, step: float = STEP_SIZE
+) -> np.ndarray:
     """Torque tau_k [N.m] held over each communication step [t_k, t_k + h), k = 0..N-1."""
     n = step_count(start, stop, step)
     if not steps or grid_index(steps[0][0], start, step) != 0:
@@ -115,8 +133,9 @@ def _file_time(t: float) -> float:
     return float(f"{t:.{_TIME_DIGITS}g}")
 
 
-def input_table(steps=TORQUE_STEPS, start: float = START_TIME,
-                stop: float = STOP_TIME, step: float = STEP_SIZE) -> pd.DataFrame:
+def input_table(
+    steps=TORQUE_STEPS, start: float = START_TIME, stop: float = STOP_TIME, step: float = STEP_SIZE
+) -> pd.DataFrame:
     """The input file's rows: the staircase with a repeated time stamp at each jump."""
     held_torques(steps, start, stop, step)  # validates the staircase
     rows = [(_file_time(start), steps[0][1])]
@@ -145,8 +164,13 @@ def plant_from_start_values(model_description) -> tuple[PendulumParameters, Pend
     return params, x0
 
 
-def reference_solution(params: PendulumParameters, x0: PendulumState, taus: np.ndarray,
-                       start: float = START_TIME, step: float = STEP_SIZE) -> pd.DataFrame:
+def reference_solution(
+    params: PendulumParameters,
+    x0: PendulumState,
+    taus: np.ndarray,
+    start: float = START_TIME,
+    step: float = STEP_SIZE,
+) -> pd.DataFrame:
     """Outputs at t_k = start + k step, k = 0..N, by solve_ivp with tau_k held on [t_k, t_k+1].
 
     Parameters
@@ -179,12 +203,16 @@ def reference_solution(params: PendulumParameters, x0: PendulumState, taus: np.n
         t0, t1 = start + k * step, start + (k + 1) * step
         # Restarting at every communication point puts the torque jumps on
         # step boundaries of the integrator: no error control across a jump.
-        sol = solve_ivp(lambda _t, y, tau=float(tau): dynamics(y, tau, params),
-                        (t0, t1), states[k], method="DOP853",
-                        rtol=REFERENCE_RTOL, atol=REFERENCE_ATOL)
+        sol = solve_ivp(
+            lambda _t, y, tau=float(tau): dynamics(y, tau, params),
+            (t0, t1),
+            states[k],
+            method="DOP853",
+            rtol=REFERENCE_RTOL,
+            atol=REFERENCE_ATOL,
+        )
         if not sol.success:
-            raise BundleError(f"reference integration failed on [{t0:g}, {t1:g}] s: "
-                              f"{sol.message}")
+            raise BundleError(f"reference integration failed on [{t0:g}, {t1:g}] s: {sol.message}")
         states[k + 1] = sol.y[:, -1]
     times = [_file_time(start + k * step) for k in range(n + 1)]
     frame = pd.DataFrame(states, columns=list(STATE_NAMES))

@@ -59,8 +59,7 @@ def _read_opt(path: Path) -> tuple[dict, list[str]]:
 _FMPY_TYPES = {"cs": "CoSimulation", "me": "ModelExchange"}
 
 
-def _simulate(fmu: Path, label: str, opts: dict, signals, outputs, log: list,
-              fmi_type: str = "cs"):
+def _simulate(fmu: Path, label: str, opts: dict, signals, outputs, log: list, fmi_type: str = "cs"):
     """Simulate ``fmu`` with fmpy, freeing the instance and the extracted folder."""
     from fmpy import extract, instantiate_fmu, read_model_description, simulate_fmu
 
@@ -76,40 +75,60 @@ def _simulate(fmu: Path, label: str, opts: dict, signals, outputs, log: list,
         else:  # fmpy's choice when no type is given: Co-Simulation if there is one
             kind = "CoSimulation" if md.coSimulation is not None else "ModelExchange"
         if md.fmiVersion.startswith("3."):  # FMI 3's logMessage has no instance argument
+
             def logger(_env, status, _category, message):
                 record(status, message)
         else:
+
             def logger(_env, _instance, status, _category, message):
                 record(status, message)
-        instance = instantiate_fmu(unzipdir, md, fmi_type=kind,
-                                   debug_logging=True, logger=logger)
+
+        instance = instantiate_fmu(unzipdir, md, fmi_type=kind, debug_logging=True, logger=logger)
         try:
             if label == "opt":
                 # As _ref.opt says: the communication (output) step is StepSize;
                 # Model Exchange records no extra rows at the input's jumps.
-                return simulate_fmu(unzipdir, validate=False, model_description=md,
-                                    fmu_instance=instance, fmi_type=kind, record_events=False,
-                                    start_time=opts["StartTime"], stop_time=opts["StopTime"],
-                                    relative_tolerance=opts["RelTol"],
-                                    output_interval=opts["StepSize"],
-                                    input=signals, output=outputs)
+                return simulate_fmu(
+                    unzipdir,
+                    validate=False,
+                    model_description=md,
+                    fmu_instance=instance,
+                    fmi_type=kind,
+                    record_events=False,
+                    start_time=opts["StartTime"],
+                    stop_time=opts["StopTime"],
+                    relative_tolerance=opts["RelTol"],
+                    output_interval=opts["StepSize"],
+                    input=signals,
+                    output=outputs,
+                )
             # As `python -m fmpy.cross_check --simulate` does (its __main__.simulate).
-            return simulate_fmu(unzipdir, validate=False, model_description=md,
-                                fmu_instance=instance, fmi_type=kind,
-                                step_size=None if opts["StepSize"] == 0 else opts["StepSize"],
-                                stop_time=opts["StopTime"], input=signals, output=outputs)
+            return simulate_fmu(
+                unzipdir,
+                validate=False,
+                model_description=md,
+                fmu_instance=instance,
+                fmi_type=kind,
+                step_size=None if opts["StepSize"] == 0 else opts["StepSize"],
+                stop_time=opts["StopTime"],
+                input=signals,
+                output=outputs,
+            )
         finally:
             instance.freeInstance()
     finally:
         shutil.rmtree(unzipdir, ignore_errors=True)
 
 
-RUN_LABELS = {"opt": "as _ref.opt (output_interval = StepSize)",
-              "fmpy.cross_check": "as python -m fmpy.cross_check --simulate"}
+RUN_LABELS = {
+    "opt": "as _ref.opt (output_interval = StepSize)",
+    "fmpy.cross_check": "as python -m fmpy.cross_check --simulate",
+}
 
 
-def simulate_bundle(model_dir: Path, how: str = "opt", extra_outputs: tuple[str, ...] = (),
-                    fmi_type: str = "cs"):
+def simulate_bundle(
+    model_dir: Path, how: str = "opt", extra_outputs: tuple[str, ...] = (), fmi_type: str = "cs"
+):
     """Simulate the bundle's FMU from its ``_in.csv`` and ``_ref.opt`` with fmpy.
 
     Parameters
@@ -142,8 +161,15 @@ def simulate_bundle(model_dir: Path, how: str = "opt", extra_outputs: tuple[str,
     signals = read_csv(str(model_dir / f"{model}_in.csv"))
     log: list[str] = []
     try:
-        return _simulate(model_dir / f"{model}.fmu", how, opts, signals,
-                         [*reference.dtype.names[1:], *extra_outputs], log, fmi_type)
+        return _simulate(
+            model_dir / f"{model}.fmu",
+            how,
+            opts,
+            signals,
+            [*reference.dtype.names[1:], *extra_outputs],
+            log,
+            fmi_type,
+        )
     except Exception as exc:  # fmpy raises bare Exception / FMICallException
         detail = f" (FMU: {log[-1]})" if log else ""
         raise BundleError(f"simulation {RUN_LABELS[how]} failed: {exc}{detail}") from exc

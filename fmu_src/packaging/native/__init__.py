@@ -40,8 +40,11 @@ def source_files(fmi_version: int, root: Path, model: str) -> dict[str, bytes]:
     generated model."""
     framework = root / FRAMEWORK
     other = {API[v] for v in API if v != fmi_version}
-    files = {p.name: p.read_bytes() for p in sorted(framework.iterdir())
-             if p.suffix in (".c", ".h") and p.name not in other}
+    files = {
+        p.name: p.read_bytes()
+        for p in sorted(framework.iterdir())
+        if p.suffix in (".c", ".h") and p.name not in other
+    }
     files.update({name: text.encode() for name, text in generate(model).items()})
     return dict(sorted(files.items()))
 
@@ -53,8 +56,9 @@ def native_members(table, fmi_version: int, root: Path, interfaces=None) -> dict
     c_files = [name for name in sources if name.endswith(".c")]
     members = {}
     if fmi_version == 2:
-        members["modelDescription.xml"] = fmi2_model_description(table, UNDATED, c_files,
-                                                                 interfaces)
+        members["modelDescription.xml"] = fmi2_model_description(
+            table, UNDATED, c_files, interfaces
+        )
     else:
         members["modelDescription.xml"] = fmi3_model_description(table, UNDATED, interfaces)
         members["sources/buildDescription.xml"] = build_description(table, c_files)

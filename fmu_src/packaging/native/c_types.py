@@ -12,6 +12,7 @@ class TranslationError(ValueError):
 
 # -- types ------------------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class Tuple:
     """A tuple of ``size`` floats: a C array."""
@@ -28,10 +29,18 @@ class Function:
 
 DOUBLE, INT, BOOL, PARAMS = "double", "long long", "bool", "params"
 #: Calls of ``math`` and their C names; the value is (C function, result type).
-MATH = {"sin": ("sin", DOUBLE), "cos": ("cos", DOUBLE), "tan": ("tan", DOUBLE),
-        "tanh": ("tanh", DOUBLE), "exp": ("exp", DOUBLE), "log": ("log", DOUBLE),
-        "sqrt": ("sqrt", DOUBLE), "isfinite": ("isfinite", BOOL),
-        "ceil": ("(long long)ceil", INT), "floor": ("(long long)floor", INT)}
+MATH = {
+    "sin": ("sin", DOUBLE),
+    "cos": ("cos", DOUBLE),
+    "tan": ("tan", DOUBLE),
+    "tanh": ("tanh", DOUBLE),
+    "exp": ("exp", DOUBLE),
+    "log": ("log", DOUBLE),
+    "sqrt": ("sqrt", DOUBLE),
+    "isfinite": ("isfinite", BOOL),
+    "ceil": ("(long long)ceil", INT),
+    "floor": ("(long long)floor", INT),
+}
 
 
 def c_double(value: float) -> str:
@@ -52,5 +61,15 @@ def c_string(text: str) -> str:
     return f'"{escaped}"'
 
 
-__all__ = ["BOOL", "DOUBLE", "Function", "INT", "MATH", "PARAMS", "TranslationError", "Tuple",
-           "c_double", "c_string"]
+__all__ = [
+    "BOOL",
+    "DOUBLE",
+    "Function",
+    "INT",
+    "MATH",
+    "PARAMS",
+    "TranslationError",
+    "Tuple",
+    "c_double",
+    "c_string",
+]

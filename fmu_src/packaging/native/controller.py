@@ -17,10 +17,30 @@ import inspect
 from dataclasses import fields
 from types import SimpleNamespace
 
-from .model_code import (GAIN_RULES, STRUCT, NativeModel, Parameter, Rule, Rules, printf_format,
-                         probe_rules, range_rule, time_rule, with_refusals)
-from .translate import DOUBLE, INT, PARAMS, Source, TranslationError, Tuple, c_double, \
-    c_string, translate
+from .model_code import (
+    GAIN_RULES,
+    STRUCT,
+    NativeModel,
+    Parameter,
+    Rule,
+    Rules,
+    printf_format,
+    probe_rules,
+    range_rule,
+    time_rule,
+    with_refusals,
+)
+from .translate import (
+    DOUBLE,
+    INT,
+    PARAMS,
+    Source,
+    TranslationError,
+    Tuple,
+    c_double,
+    c_string,
+    translate,
+)
 
 #: The modules whose functions are translated.
 CONTROLLER_MODULES = ("furuta_model.dynamics", "controllers.rbf", "controllers.law")
@@ -35,7 +55,7 @@ def controller_model(model: str) -> NativeModel:
     rbf = importlib.import_module("controllers.rbf")
     fm = importlib.import_module("furuta_model")
     table = package.TABLE
-    hats = package.MODEL_PARAMETERS              # plant name -> FMU parameter
+    hats = package.MODEL_PARAMETERS  # plant name -> FMU parameter
     plant_names = [f.name for f in fields(fm.PendulumParameters)]
     gains = list(ctl.gain_names())
     # The order of the Python's checks: the model (PendulumParameters, field order), the
@@ -43,13 +63,16 @@ def controller_model(model: str) -> NativeModel:
     settings = list(hooks.SETTINGS_CHECKED)
     order = [hats[n] for n in plant_names if n in hats] + gains + settings
     if sorted(order) != sorted(table.parameters):
-        raise TranslationError(f"{model}: the parameters {sorted(table.parameters)} are not "
-                               f"the ones the generator checks {sorted(order)}")
+        raise TranslationError(
+            f"{model}: the parameters {sorted(table.parameters)} are not "
+            f"the ones the generator checks {sorted(order)}"
+        )
     starts = {name: table[name].start for name in table.parameters}
 
     def problem(name):
         def check(value):
             return hooks.ControllerModel.build_model(SimpleNamespace(**{**starts, name: value}))
+
         return check
 
     from furuta_fmi.variables import INTEGER, INTERFACES
@@ -62,17 +85,18 @@ def controller_model(model: str) -> NativeModel:
             rule = range_rule(fm.RANGES[fm.parameter_info(plant_of[name])["range"]])
         elif name in gains:
             rule = GAIN_RULES[ctl.gain_info(name)["rule"]]
-        elif var.type == INTEGER:   # the variant's code (controllers.Variant.from_code)
+        elif var.type == INTEGER:  # the variant's code (controllers.Variant.from_code)
             rule = dict(minimum=0.0, maximum=float(len(ctl.Variant) - 1), integer=True)
-        elif name == hooks.PERIOD_PARAMETER:   # SlidingModeController's dt
+        elif name == hooks.PERIOD_PARAMETER:  # SlidingModeController's dt
             rule = dict(minimum=0.0, inclusive=False)
-        else:                                  # the set-point: any finite value
+        else:  # the set-point: any finite value
             rule = {}
         param = Parameter(name, var.unit or "", var.description, float(var.start), **rule)
         parameters.append(with_refusals(param, problem(name), plant_of.get(name, name)))
     index = {p.name: i for i, p in enumerate(parameters)}
-    struct = [(n, fm.parameter_info(n)["unit"]) for n in plant_names] + \
-        [(n, table[n].unit or "1") for n in (*gains, *settings)]
+    struct = [(n, fm.parameter_info(n)["unit"]) for n in plant_names] + [
+        (n, table[n].unit or "1") for n in (*gains, *settings)
+    ]
     assign = []
     for n in plant_names:
         if n in hats:
@@ -91,29 +115,39 @@ def controller_model(model: str) -> NativeModel:
     def argument(fn, name, param):
         """The C value the framework passes for the law's argument ``name``."""
         if param.annotation in ("ControllerGains", "PendulumParameters"):
-            return "p", PARAMS       # one struct holds the gains and the model
+            return "p", PARAMS  # one struct holds the gains and the model
         if name == "x":
-            return "u", Tuple(len(inputs))          # the measured state: the inputs
+            return "u", Tuple(len(inputs))  # the measured state: the inputs
         if name == "weights":
-            return "x", Tuple(n_weights)            # the RBF weights: the model's states
+            return "x", Tuple(n_weights)  # the RBF weights: the model's states
         if name == "dt":
             return f"p->{hooks.PERIOD_PARAMETER}", DOUBLE
         if name in table.parameters:
-            return ((f"(long long)p->{name}", INT) if table[name].type == INTEGER
-                    else (f"p->{name}", DOUBLE))
-        raise TranslationError(f"controllers.law.{fn}: no framework value for its argument "
-                               f"{name!r}")
+            return (
+                (f"(long long)p->{name}", INT)
+                if table[name].type == INTEGER
+                else (f"p->{name}", DOUBLE)
+            )
+        raise TranslationError(
+            f"controllers.law.{fn}: no framework value for its argument {name!r}"
+        )
 
-    entries = {fn: [argument(fn, a, p)
-                    for a, p in inspect.signature(getattr(law, fn)).parameters.items()]
-               for fn in ("control", "problem")}
+    entries = {
+        fn: [argument(fn, a, p) for a, p in inspect.signature(getattr(law, fn)).parameters.items()]
+        for fn in ("control", "problem")
+    }
     fns, definitions = translate(
         Source.of_modules(*CONTROLLER_MODULES),
-        [(name, [t for _, t in args]) for name, args in entries.items()], "smc_", STRUCT)
+        [(name, [t for _, t in args]) for name, args in entries.items()],
+        "smc_",
+        STRUCT,
+    )
     control, check = fns
     if control.result != Tuple(n_out + n_weights) or check.result != INT:
-        raise TranslationError("controllers.law.control must return the outputs and the "
-                               "weights, controllers.law.problem an int")
+        raise TranslationError(
+            "controllers.law.control must return the outputs and the "
+            "weights, controllers.law.problem an int"
+        )
     call = {name: ", ".join(code for code, _ in args) for name, args in entries.items()}
 
     fmi = {}
@@ -129,31 +163,54 @@ def controller_model(model: str) -> NativeModel:
             elif v.causality == "output" and v.name in law.OUTPUTS:
                 rows.append((v.name, "VAR_OUTPUT", law.OUTPUTS.index(v.name), False))
             else:
-                raise TranslationError(f"{model}: the native framework has no kind of "
-                                       f"variable for {v.name!r} ({v.causality})")
+                raise TranslationError(
+                    f"{model}: the native framework has no kind of "
+                    f"variable for {v.name!r} ({v.causality})"
+                )
         fmi[version] = rows
 
     period = index[hooks.PERIOD_PARAMETER]
 
     def step(v):
-        slave = SimpleNamespace(own_time=v["own_time"], _evaluate=lambda: True,
-                                **{hooks.PERIOD_PARAMETER: v["period"]})
+        slave = SimpleNamespace(
+            own_time=v["own_time"], _evaluate=lambda: True, **{hooks.PERIOD_PARAMETER: v["period"]}
+        )
         return hooks.ControllerModel.step_problem(slave, v["current_time"], v["step_size"])
 
     step_rules = probe_rules(
-        step, {"current_time": 0.0, "step_size": starts[hooks.PERIOD_PARAMETER], "own_time": 0.0,
-               "period": starts[hooks.PERIOD_PARAMETER]},
-        [Rule(f"!(fabs(step - values[{period}]) <= {c_double(fm.TIME_TOLERANCE)} "
-              f"* values[{period}])", {"step_size": 0.0125, "period": 0.0375}),
-         time_rule()],
-        {"current_time": "current_time", "step_size": "step", "own_time": "own_time",
-         "period": f"values[{period}]"}, f"{model}'s doStep")
-    rules = {"MODEL_N_OUTPUTS": str(n_out), "MODEL_MODEL_EXCHANGE": "0",
-             "MODEL_STEP_NEEDS_OUTPUTS": "1",
-             "MODEL_NO_OUTPUT_REFUSAL": c_string(hooks.NO_OUTPUT_MESSAGE),
-             "MODEL_OUTPUTS_BEFORE_START": "0",
-             "MODEL_OUTPUTS_SAMPLED": "1", "MODEL_HAS_INTEGERS": "1",
-             "MODEL_TIME_RELATIVE_TOLERANCE": c_double(fm.TIME_TOLERANCE)}
+        step,
+        {
+            "current_time": 0.0,
+            "step_size": starts[hooks.PERIOD_PARAMETER],
+            "own_time": 0.0,
+            "period": starts[hooks.PERIOD_PARAMETER],
+        },
+        [
+            Rule(
+                f"!(fabs(step - values[{period}]) <= {c_double(fm.TIME_TOLERANCE)} "
+                f"* values[{period}])",
+                {"step_size": 0.0125, "period": 0.0375},
+            ),
+            time_rule(),
+        ],
+        {
+            "current_time": "current_time",
+            "step_size": "step",
+            "own_time": "own_time",
+            "period": f"values[{period}]",
+        },
+        f"{model}'s doStep",
+    )
+    rules = {
+        "MODEL_N_OUTPUTS": str(n_out),
+        "MODEL_MODEL_EXCHANGE": "0",
+        "MODEL_STEP_NEEDS_OUTPUTS": "1",
+        "MODEL_NO_OUTPUT_REFUSAL": c_string(hooks.NO_OUTPUT_MESSAGE),
+        "MODEL_OUTPUTS_BEFORE_START": "0",
+        "MODEL_OUTPUTS_SAMPLED": "1",
+        "MODEL_HAS_INTEGERS": "1",
+        "MODEL_TIME_RELATIVE_TOLERANCE": c_double(fm.TIME_TOLERANCE),
+    }
 
     cases = []
     for code, template in sorted(law.PROBLEMS.items()):
@@ -167,45 +224,89 @@ def controller_model(model: str) -> NativeModel:
                 args.append(f"pyrepr(out[{law.OUTPUTS.index(name)}], r[{len(args)}])")
                 fmt = fmt.replace("%s", "%\1", 1)
         fmt = fmt.replace("%\1", "%s")
-        cases += [f"    case {code}:",
-                  *([f"        {control.name}({call['control']}, out);"]
-                    if any(n != "x" for n in used) else []),
-                  f"        snprintf(buf, size, {c_string(fmt)}{''.join(', ' + a for a in args)});",
-                  f"        return {code};"]
+        cases += [
+            f"    case {code}:",
+            *(
+                [f"        {control.name}({call['control']}, out);"]
+                if any(n != "x" for n in used)
+                else []
+            ),
+            f"        snprintf(buf, size, {c_string(fmt)}{''.join(', ' + a for a in args)});",
+            f"        return {code};",
+        ]
     n_r = max(len(inputs) + n_out, 1)
     functions = [
         f"/* controllers.law.control: (tau, s, d_hat, kappa, M_s) and the {n_weights} RBF weights */",
-        f"static void model_control(const double x[MODEL_N_STATES], const double u[MODEL_N_INPUTS],",
+        "static void model_control(const double x[MODEL_N_STATES], const double u[MODEL_N_INPUTS],",
         f"                          const struct {STRUCT} *p, double out[{n_out + n_weights}])",
-        "{", f"    {control.name}({call['control']}, out);", "}", "",
+        "{",
+        f"    {control.name}({call['control']}, out);",
+        "}",
+        "",
         "void model_derivatives(const double x[MODEL_N_STATES], const double u[MODEL_N_INPUTS],",
         f"                       const struct {STRUCT} *p, double dx[MODEL_N_STATES])",
-        "{", "    int i;", "    (void)x; (void)u; (void)p;",
+        "{",
+        "    int i;",
+        "    (void)x; (void)u; (void)p;",
         "    for (i = 0; i < MODEL_N_STATES; ++i)  /* no Model Exchange: discrete states */",
-        "        dx[i] = NAN;", "}", "",
+        "        dx[i] = NAN;",
+        "}",
+        "",
         "void model_advance(const double x[MODEL_N_STATES], const double u[MODEL_N_INPUTS],",
         f"                   const struct {STRUCT} *p, double step, double out[MODEL_N_STATES])",
-        "{", f"    double all[{n_out + n_weights}];", "    (void)step;",
+        "{",
+        f"    double all[{n_out + n_weights}];",
+        "    (void)step;",
         "    model_control(x, u, p, all);",
-        f"    memcpy(out, all + {n_out}, sizeof(double) * MODEL_N_STATES);", "}", "",
+        f"    memcpy(out, all + {n_out}, sizeof(double) * MODEL_N_STATES);",
+        "}",
+        "",
         "void model_outputs(const double x[MODEL_N_STATES], const double u[MODEL_N_INPUTS],",
         f"                   const struct {STRUCT} *p, double out[MODEL_N_OUTPUTS])",
-        "{", f"    double all[{n_out + n_weights}];",
+        "{",
+        f"    double all[{n_out + n_weights}];",
         "    model_control(x, u, p, all);",
-        "    memcpy(out, all, sizeof(double) * MODEL_N_OUTPUTS);", "}", "",
+        "    memcpy(out, all, sizeof(double) * MODEL_N_OUTPUTS);",
+        "}",
+        "",
         "long long model_substep_count(double step)",
-        "{", "    (void)step;", "    return 1;  /* no internal steps */", "}", "",
+        "{",
+        "    (void)step;",
+        "    return 1;  /* no internal steps */",
+        "}",
+        "",
         "int model_output_problem(const double x[MODEL_N_STATES], const double u[MODEL_N_INPUTS],",
         "                         const struct ModelParameters *p, char *buf, size_t size)",
-        "{", f"    char r[{n_r}][PYREPR_SIZE];", f"    double out[{n_out + n_weights}];",
+        "{",
+        f"    char r[{n_r}][PYREPR_SIZE];",
+        f"    double out[{n_out + n_weights}];",
         "    (void)r; (void)out;",
         f"    switch ({check.name}({call['problem']})) {{",
-        "    case 0:", "        buf[0] = '\\0';", "        return 0;",
+        "    case 0:",
+        "        buf[0] = '\\0';",
+        "        return 0;",
         *cases,
-        "    default:", "        snprintf(buf, size, \"no control output\");", "        return -1;",
-        "    }", "}", ""]
-    return NativeModel(table.model_identifier, "controllers.law", struct, parameters, assign,
-                       states, inputs, fmi, rules, definitions, functions, Rules(step=step_rules))
+        "    default:",
+        '        snprintf(buf, size, "no control output");',
+        "        return -1;",
+        "    }",
+        "}",
+        "",
+    ]
+    return NativeModel(
+        table.model_identifier,
+        "controllers.law",
+        struct,
+        parameters,
+        assign,
+        states,
+        inputs,
+        fmi,
+        rules,
+        definitions,
+        functions,
+        Rules(step=step_rules),
+    )
 
 
 __all__ = ["CONTROLLER_MODULES", "controller_model"]

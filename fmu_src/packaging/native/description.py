@@ -22,6 +22,7 @@ from ..annotate import start_text
 # The framework's facts (author, units, interfaces) are imported from the tree the
 # build staged (fmu_src.packaging.build.use_tree), when a description is written.
 
+
 def generation_tool() -> str:
     """``generationTool``: this project's generator and the project's version (``<tool> <version>``,
     as the FMI cross-check's folders need it)."""
@@ -32,9 +33,15 @@ def generation_tool() -> str:
     except PackageNotFoundError:  # a source tree that is not installed
         return "furuta-smc-ann-native 0+unknown"
 
+
 #: The log categories of every edition (as pythonfmu's).
-LOG_CATEGORIES = ("logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal",
-                  "logAll")
+LOG_CATEGORIES = (
+    "logStatusWarning",
+    "logStatusDiscard",
+    "logStatusError",
+    "logStatusFatal",
+    "logAll",
+)
 _CATEGORY_TEXT = {"logAll": "Log all messages."}
 #: Placeholders until the content stamp (:func:`fmu_src.packaging.annotate.stamp_guid`).
 UNSTAMPED = "{00000000-0000-0000-0000-000000000000}"
@@ -48,7 +55,7 @@ def _text(xml_root) -> bytes:
 def _category_description(name: str, version: int) -> str:
     if name in _CATEGORY_TEXT:
         return _CATEGORY_TEXT[name]
-    status = name[len("logStatus"):].lower()
+    status = name[len("logStatus") :].lower()
     return f"Log messages with fmi{version}{status.capitalize()} status."
 
 
@@ -58,9 +65,14 @@ def _root(table, version: int, date: str, capabilities, interfaces) -> ET.Elemen
     start, stop, step = table.default_experiment
     attrs = {"fmiVersion": f"{version}.0", "modelName": table.model_identifier}
     attrs["guid" if version == 2 else "instantiationToken"] = UNSTAMPED
-    attrs.update(generationTool=generation_tool(), generationDateAndTime=date,
-                 variableNamingConvention="structured",
-                 description=table.description_for(interfaces), author=AUTHOR, license=LICENSE)
+    attrs.update(
+        generationTool=generation_tool(),
+        generationDateAndTime=date,
+        variableNamingConvention="structured",
+        description=table.description_for(interfaces),
+        author=AUTHOR,
+        license=LICENSE,
+    )
     if version == 2:
         attrs["numberOfEventIndicators"] = "0"
     root = ET.Element("fmiModelDescription", attrs)
@@ -81,11 +93,15 @@ def _units(root, table, version, interfaces):
 def _log_and_experiment(root, version, experiment):
     cats = ET.SubElement(root, "LogCategories")
     for name in LOG_CATEGORIES:
-        ET.SubElement(cats, "Category", name=name,
-                      description=_category_description(name, version))
+        ET.SubElement(cats, "Category", name=name, description=_category_description(name, version))
     start, stop, step = experiment
-    ET.SubElement(root, "DefaultExperiment", startTime=repr(float(start)),
-                  stopTime=repr(float(stop)), stepSize=repr(float(step)))
+    ET.SubElement(
+        root,
+        "DefaultExperiment",
+        startTime=repr(float(start)),
+        stopTime=repr(float(stop)),
+        stepSize=repr(float(step)),
+    )
 
 
 def _calculated_output(v) -> bool:
@@ -101,11 +117,13 @@ def fmi2_model_description(table, date: str, sources, interfaces=None) -> bytes:
     interfaces = INTERFACES if interfaces is None else tuple(interfaces)
     caps = {"canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true"}
     root, common, experiment = _root(table, 2, date, caps, interfaces)
-    for interface, extra in (("ModelExchange", {"completedIntegratorStepNotNeeded": "true"}),
-                             ("CoSimulation",
-                              {"canHandleVariableCommunicationStepSize": "true"})):
-        if {"ModelExchange": MODEL_EXCHANGE, "CoSimulation": CO_SIMULATION}[interface] \
-                not in interfaces:
+    for interface, extra in (
+        ("ModelExchange", {"completedIntegratorStepNotNeeded": "true"}),
+        ("CoSimulation", {"canHandleVariableCommunicationStepSize": "true"}),
+    ):
+        if {"ModelExchange": MODEL_EXCHANGE, "CoSimulation": CO_SIMULATION}[
+            interface
+        ] not in interfaces:
             continue
         el = ET.SubElement(root, interface, {**common, **extra})
         files = ET.SubElement(el, "SourceFiles")
@@ -117,9 +135,13 @@ def fmi2_model_description(table, date: str, sources, interfaces=None) -> bytes:
     index = {v.name: i + 1 for i, v in enumerate(variables)}  # FMI 2.0 indices are 1-based
     mv = ET.SubElement(root, "ModelVariables")
     for vr, v in enumerate(variables):
-        attrs = {"name": v.name, "valueReference": str(vr),
-                 "description": v.documented_description, "causality": v.causality,
-                 "variability": v.variability}
+        attrs = {
+            "name": v.name,
+            "valueReference": str(vr),
+            "description": v.documented_description,
+            "causality": v.causality,
+            "variability": v.variability,
+        }
         if v.initial is not None:
             attrs["initial"] = v.initial
         sv = ET.SubElement(mv, "ScalarVariable", attrs)
@@ -136,20 +158,32 @@ def fmi2_model_description(table, date: str, sources, interfaces=None) -> bytes:
     outputs = ET.SubElement(ms, "Outputs")
     for v in variables:
         if v.causality == "output":
-            ET.SubElement(outputs, "Unknown", index=str(index[v.name]),
-                          dependencies=" ".join(str(index[d]) for d in direct[v.name]))
-    if any(v.derivative_of is not None for v in variables):   # FMI 2.0: never empty
+            ET.SubElement(
+                outputs,
+                "Unknown",
+                index=str(index[v.name]),
+                dependencies=" ".join(str(index[d]) for d in direct[v.name]),
+            )
+    if any(v.derivative_of is not None for v in variables):  # FMI 2.0: never empty
         derivatives = ET.SubElement(ms, "Derivatives")
         for v in variables:
             if v.derivative_of is not None:
-                ET.SubElement(derivatives, "Unknown", index=str(index[v.name]),
-                              dependencies=" ".join(str(index[d]) for d in direct[v.name]))
+                ET.SubElement(
+                    derivatives,
+                    "Unknown",
+                    index=str(index[v.name]),
+                    dependencies=" ".join(str(index[d]) for d in direct[v.name]),
+                )
     initial = ET.SubElement(ms, "InitialUnknowns")
     set_by = table.initial_dependencies()
     for v in variables:
         if v.name in set_by:
-            ET.SubElement(initial, "Unknown", index=str(index[v.name]),
-                          dependencies=" ".join(str(index[d]) for d in set_by[v.name]))
+            ET.SubElement(
+                initial,
+                "Unknown",
+                index=str(index[v.name]),
+                dependencies=" ".join(str(index[d]) for d in set_by[v.name]),
+            )
         elif v.derivative_of is not None or _calculated_output(v):
             ET.SubElement(initial, "Unknown", index=str(index[v.name]))  # on every known
     return _text(root)
@@ -166,17 +200,22 @@ def fmi3_model_description(table, date: str, interfaces=None) -> bytes:
     if MODEL_EXCHANGE in interfaces:
         ET.SubElement(root, "ModelExchange", {**common, "needsCompletedIntegratorStep": "false"})
     if CO_SIMULATION in interfaces:
-        ET.SubElement(root, "CoSimulation",
-                      {**common, "canHandleVariableCommunicationStepSize": "true"})
+        ET.SubElement(
+            root, "CoSimulation", {**common, "canHandleVariableCommunicationStepSize": "true"}
+        )
     _units(root, table, 3, interfaces)
     _log_and_experiment(root, 3, experiment)
     variables = table.edition(3, interfaces)
     vr = {v.name: i for i, v in enumerate(variables)}
     mv = ET.SubElement(root, "ModelVariables")
     for v in variables:
-        attrs = {"name": v.name, "valueReference": str(vr[v.name]),
-                 "description": v.documented_description, "causality": v.causality,
-                 "variability": v.variability}
+        attrs = {
+            "name": v.name,
+            "valueReference": str(vr[v.name]),
+            "description": v.documented_description,
+            "causality": v.causality,
+            "variability": v.variability,
+        }
         if v.initial is not None:
             attrs["initial"] = v.initial
         if v.derivative_of is not None:
@@ -188,17 +227,27 @@ def fmi3_model_description(table, date: str, interfaces=None) -> bytes:
         ET.SubElement(mv, v.fmi3_type, attrs)
     ms = ET.SubElement(root, "ModelStructure")
     direct = table.direct_dependencies(3, interfaces)
-    for kind, chosen in (("Output", lambda v: v.causality == "output"),
-                         ("ContinuousStateDerivative", lambda v: v.derivative_of is not None)):
+    for kind, chosen in (
+        ("Output", lambda v: v.causality == "output"),
+        ("ContinuousStateDerivative", lambda v: v.derivative_of is not None),
+    ):
         for v in variables:
             if chosen(v):
-                ET.SubElement(ms, kind, valueReference=str(vr[v.name]),
-                              dependencies=" ".join(str(vr[d]) for d in direct[v.name]))
+                ET.SubElement(
+                    ms,
+                    kind,
+                    valueReference=str(vr[v.name]),
+                    dependencies=" ".join(str(vr[d]) for d in direct[v.name]),
+                )
     set_by = table.initial_dependencies()
     for v in variables:
         if v.name in set_by:
-            ET.SubElement(ms, "InitialUnknown", valueReference=str(vr[v.name]),
-                          dependencies=" ".join(str(vr[d]) for d in set_by[v.name]))
+            ET.SubElement(
+                ms,
+                "InitialUnknown",
+                valueReference=str(vr[v.name]),
+                dependencies=" ".join(str(vr[d]) for d in set_by[v.name]),
+            )
         elif v.derivative_of is not None or _calculated_output(v):
             ET.SubElement(ms, "InitialUnknown", valueReference=str(vr[v.name]))
     return _text(root)
@@ -214,5 +263,9 @@ def build_description(table, sources, language: str = "C99") -> bytes:
     return _text(root)
 
 
-__all__ = ["build_description", "generation_tool", "fmi2_model_description",
-           "fmi3_model_description"]
+__all__ = [
+    "build_description",
+    "generation_tool",
+    "fmi2_model_description",
+    "fmi3_model_description",
+]

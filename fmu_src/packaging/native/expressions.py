@@ -9,8 +9,7 @@ import math
 from .c_types import BOOL, DOUBLE, INT, MATH, PARAMS, Function, Tuple, c_double
 
 _BINARY = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
-_COMPARE = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==",
-            ast.NotEq: "!="}
+_COMPARE = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!="}
 
 
 class Expressions:
@@ -99,8 +98,9 @@ class Expressions:
         if isinstance(node, ast.Subscript):
             base, bt = self.expr(node.value, out, pad)
             index = node.slice
-            if not isinstance(bt, Tuple) or not (isinstance(index, ast.Constant)
-                                                 and isinstance(index.value, int)):
+            if not isinstance(bt, Tuple) or not (
+                isinstance(index, ast.Constant) and isinstance(index.value, int)
+            ):
                 self.fail(node, "indexing other than a tuple by a constant")
             i = index.value + (bt.size if index.value < 0 else 0)
             if not 0 <= i < bt.size:
@@ -150,8 +150,11 @@ class Expressions:
         (``py_pow``: a call the C compiler cannot turn into ``x * x``, which differs from
         pow in the last bit now and then)."""
         exponent = node.right
-        if not (isinstance(exponent, ast.Constant) and isinstance(exponent.value, int)
-                and not isinstance(exponent.value, bool)):
+        if not (
+            isinstance(exponent, ast.Constant)
+            and isinstance(exponent.value, int)
+            and not isinstance(exponent.value, bool)
+        ):
             self.fail(node, "the operator Pow other than to an integer constant")
         base, bt = self.expr(node.left, out, pad)
         if bt != DOUBLE:
@@ -163,8 +166,12 @@ class Expressions:
     def iteration(self, target, iterable, out, pad):
         """Open a C loop over ``iterable`` (a tuple, or ``zip`` of tuples of one length) that
         binds ``target``; returns (the loop's length, the lines the loop body starts with)."""
-        if isinstance(iterable, ast.Call) and isinstance(iterable.func, ast.Name) \
-                and iterable.func.id == "zip" and "zip" not in self._env:
+        if (
+            isinstance(iterable, ast.Call)
+            and isinstance(iterable.func, ast.Name)
+            and iterable.func.id == "zip"
+            and "zip" not in self._env
+        ):
             if iterable.keywords or not iterable.args:
                 self.fail(iterable, "zip() with keywords or without arguments")
             operands = [self.expr(a, out, pad) for a in iterable.args]
@@ -192,8 +199,7 @@ class Expressions:
 
     def comprehension(self, node, out, pad):
         """``tuple(e for a, b in zip(A, B))`` (or of a list comprehension): a new array."""
-        if len(node.generators) != 1 or node.generators[0].ifs \
-                or node.generators[0].is_async:
+        if len(node.generators) != 1 or node.generators[0].ifs or node.generators[0].is_async:
             self.fail(node, "a comprehension other than one `for` without `if`")
         gen = node.generators[0]
         header = []
@@ -220,8 +226,11 @@ class Expressions:
             return None, Function(node.id)
         value = getattr(self._module, node.id, None)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.fail(node, f"the name {node.id} (not a local, a translated function or a "
-                            f"numeric constant of the module)")
+            self.fail(
+                node,
+                f"the name {node.id} (not a local, a translated function or a "
+                f"numeric constant of the module)",
+            )
         if isinstance(value, int):
             return f"{value}LL", INT
         return c_double(value), DOUBLE
@@ -235,11 +244,17 @@ class Expressions:
 
     def _math_name(self, func) -> str | None:
         """The math function ``func`` names (``math.sin`` or an imported ``sin``), or None."""
-        if isinstance(func, ast.Attribute) and isinstance(func.value, ast.Name) \
-                and getattr(self._module, func.value.id, None) is math:
+        if (
+            isinstance(func, ast.Attribute)
+            and isinstance(func.value, ast.Name)
+            and getattr(self._module, func.value.id, None) is math
+        ):
             return func.attr
-        if isinstance(func, ast.Name) and func.id not in self._env \
-                and func.id not in self.source.functions:
+        if (
+            isinstance(func, ast.Name)
+            and func.id not in self._env
+            and func.id not in self.source.functions
+        ):
             value = getattr(self._module, func.id, None)
             if value is not None and getattr(math, func.id, None) is value:
                 return func.id
@@ -258,17 +273,23 @@ class Expressions:
                 self.fail(node, f"math.{mname} of a {at}")
             cname, result = MATH[mname]
             return f"{cname}({arg})", result
-        if isinstance(func, ast.Name) and func.id in ("max", "min", "abs", "float") \
-                and func.id not in self._env:
+        if (
+            isinstance(func, ast.Name)
+            and func.id in ("max", "min", "abs", "float")
+            and func.id not in self._env
+        ):
             return self.builtin(func.id, node, out, pad)
         if isinstance(func, ast.Name) and func.id == "tuple" and "tuple" not in self._env:
-            if len(node.args) != 1 or not isinstance(node.args[0], (ast.ListComp,
-                                                                     ast.GeneratorExp)):
+            if len(node.args) != 1 or not isinstance(
+                node.args[0], (ast.ListComp, ast.GeneratorExp)
+            ):
                 self.fail(node, "tuple() of other than one comprehension")
             return self.comprehension(node.args[0], out, pad)
         if isinstance(func, ast.Name) and func.id == "sum" and "sum" not in self._env:
-            self.fail(node, "sum() (Python 3.12 sums floats compensated; write the loop "
-                            "`total = total + ...`)")
+            self.fail(
+                node,
+                "sum() (Python 3.12 sums floats compensated; write the loop `total = total + ...`)",
+            )
         args = []
         for arg in node.args:
             if isinstance(arg, ast.Starred):
@@ -277,8 +298,11 @@ class Expressions:
                 args.extend(self._env[f"*{arg.value.id}"])
             else:
                 args.append(self.expr(arg, out, pad))
-        _, ftype = (self.expr(func, out, pad) if isinstance(func, ast.Name)
-                    else self.fail(func, "calling something other than a name"))
+        _, ftype = (
+            self.expr(func, out, pad)
+            if isinstance(func, ast.Name)
+            else self.fail(func, "calling something other than a name")
+        )
         if not isinstance(ftype, Function):
             self.fail(node, f"calling a {ftype}")
         callee_node = self.source.functions.get(ftype.name, (None,))[0]
@@ -305,14 +329,15 @@ class Expressions:
             self.fail(node, f"a call of {fnode.name} with too few arguments")
         module = self.source.functions[fnode.name][2]
         completed = list(args)
-        for default in defaults[len(defaults) - missing:]:
+        for default in defaults[len(defaults) - missing :]:
             if not isinstance(default, ast.Name):
                 self.fail(default, "a default that is not a module constant")
             value = getattr(module, default.id, None)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 self.fail(default, f"the default {default.id}")
-            completed.append((c_double(value), DOUBLE) if isinstance(value, float)
-                             else (f"{value}LL", INT))
+            completed.append(
+                (c_double(value), DOUBLE) if isinstance(value, float) else (f"{value}LL", INT)
+            )
         return completed
 
     def builtin(self, name: str, node: ast.Call, out, pad):

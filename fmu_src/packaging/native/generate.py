@@ -55,13 +55,26 @@ from dataclasses import fields
 from types import SimpleNamespace
 
 from .controller import controller_model
-from .model_code import (BUILTINS, PLANT_RULES, STRUCT, NativeModel, Parameter, Rule, Rules,
-                         probe_rules, range_rule, time_rule, with_refusals, write)
+from .model_code import (
+    BUILTINS,
+    PLANT_RULES,
+    STRUCT,
+    NativeModel,
+    Parameter,
+    Rule,
+    Rules,
+    probe_rules,
+    range_rule,
+    time_rule,
+    with_refusals,
+    write,
+)
 from .translate import DOUBLE, PARAMS, Source, TranslationError, Tuple, c_double, translate
 
 PREFIX = "furuta_"
 
 # -- the plant ---------------------------------------------------------------------------
+
 
 def native_source(model: str) -> dict:
     """What the model folder ``model`` says its native C is generated from
@@ -80,9 +93,15 @@ def _model_parts(model: str):
     table = importlib.import_module(f"furuta_fmus.{model}").TABLE
     plant = importlib.import_module(f"furuta_fmus.{model}.model")
     physics = importlib.import_module(source["package"])
-    grid = importlib.import_module("furuta_model.grid")   # the one time rule
-    return (table, physics, getattr(physics, source["parameters"]), tuple(source["modules"]),
-            plant, grid)
+    grid = importlib.import_module("furuta_model.grid")  # the one time rule
+    return (
+        table,
+        physics,
+        getattr(physics, source["parameters"]),
+        tuple(source["modules"]),
+        plant,
+        grid,
+    )
 
 
 def parameter_info(params_class, name: str) -> dict:
@@ -126,8 +145,10 @@ def variable_kinds(table, fmi_version: int, parameters, states, inputs):
         elif v.computed_by is not None:
             rows.append((v.name, "VAR_OUTPUT", list(table.computed_outputs).index(v.name)))
         else:
-            raise TranslationError(f"{table.model_identifier}: the native framework has no "
-                                   f"kind of variable for {v.name!r} ({v.causality})")
+            raise TranslationError(
+                f"{table.model_identifier}: the native framework has no "
+                f"kind of variable for {v.name!r} ({v.causality})"
+            )
     return rows
 
 
@@ -144,8 +165,9 @@ def _entry_args(fn, table, n_states: int, params_class):
         elif name in ("step", "max_substep"):
             args.append((name if name == "step" else "MODEL_MAX_SUBSTEP", DOUBLE))
         else:
-            raise TranslationError(f"{fn.__qualname__}: no framework value for its argument "
-                                   f"{name!r}")
+            raise TranslationError(
+                f"{fn.__qualname__}: no framework value for its argument {name!r}"
+            )
     return args
 
 
@@ -164,8 +186,8 @@ def plant_model(model: str) -> NativeModel:
         entries[name] = _entry_args(getattr(fm, name), table, n, params_class)
     source = Source.of_modules(*modules)
     fns, definitions = translate(
-        source, [(name, [t for _, t in args]) for name, args in entries.items()],
-        PREFIX, STRUCT)
+        source, [(name, [t for _, t in args]) for name, args in entries.items()], PREFIX, STRUCT
+    )
     dynamics, advance, substep_count = fns[:3]
     by_function = dict(zip(computed, fns[3:]))
     for fname, fn in by_function.items():
@@ -182,46 +204,82 @@ def plant_model(model: str) -> NativeModel:
             except fm.ParameterError as exc:
                 return str(exc)
             return ""
+
         return check
 
     parameters = []
     for name in names:
         info = parameter_info(params_class, name)
-        param = Parameter(name, info["unit"], info["description"], float(info["default"]),
-                          **range_rule(fm.RANGES[info["range"]]))
+        param = Parameter(
+            name,
+            info["unit"],
+            info["description"],
+            float(info["default"]),
+            **range_rule(fm.RANGES[info["range"]]),
+        )
         parameters.append(with_refusals(param, problem(name), name))
-    fmi = {v: [(*row, False) for row in variable_kinds(table, v, names, states, inputs)]
-           for v in (2, 3)}
-    rules = {**PLANT_RULES, "MODEL_N_OUTPUTS": str(len(table.computed_outputs)),
-             "MODEL_MAX_SUBSTEP": c_double(fm.MAX_SUBSTEP),
-             "MODEL_MAX_SUBSTEPS_PER_STEP": f"{int(plant.MAX_SUBSTEPS_PER_STEP)}LL",
-             "MODEL_TIME_RELATIVE_TOLERANCE": c_double(grid.TIME_TOLERANCE)}
+    fmi = {
+        v: [(*row, False) for row in variable_kinds(table, v, names, states, inputs)]
+        for v in (2, 3)
+    }
+    rules = {
+        **PLANT_RULES,
+        "MODEL_N_OUTPUTS": str(len(table.computed_outputs)),
+        "MODEL_MAX_SUBSTEP": c_double(fm.MAX_SUBSTEP),
+        "MODEL_MAX_SUBSTEPS_PER_STEP": f"{int(plant.MAX_SUBSTEPS_PER_STEP)}LL",
+        "MODEL_TIME_RELATIVE_TOLERANCE": c_double(grid.TIME_TOLERANCE),
+    }
     functions = [
         "void model_derivatives(const double x[MODEL_N_STATES], const double u[MODEL_N_INPUTS],",
         f"                       const struct {STRUCT} *p, double dx[MODEL_N_STATES])",
-        "{", f"    {dynamics.name}({call['dynamics']}, dx);", "}", "",
+        "{",
+        f"    {dynamics.name}({call['dynamics']}, dx);",
+        "}",
+        "",
         "void model_advance(const double x[MODEL_N_STATES], const double u[MODEL_N_INPUTS],",
         f"                   const struct {STRUCT} *p, double step, double out[MODEL_N_STATES])",
-        "{", f"    {advance.name}({call['advance']}, out);", "}", "",
+        "{",
+        f"    {advance.name}({call['advance']}, out);",
+        "}",
+        "",
         "void model_outputs(const double x[MODEL_N_STATES], const double u[MODEL_N_INPUTS],",
         f"                   const struct {STRUCT} *p, double out[MODEL_N_OUTPUTS])",
-        "{", "    (void)x; (void)u; (void)p;" + ("" if computed else " (void)out;"),
-        *(f"    out[{i}] = {by_function[f].name}({call[f]});  /* {name} */"
-          for i, (name, f) in enumerate(table.computed_outputs.items())),
-        "}", "",
+        "{",
+        "    (void)x; (void)u; (void)p;" + ("" if computed else " (void)out;"),
+        *(
+            f"    out[{i}] = {by_function[f].name}({call[f]});  /* {name} */"
+            for i, (name, f) in enumerate(table.computed_outputs.items())
+        ),
+        "}",
+        "",
         "long long model_substep_count(double step)",
-        "{", f"    return {substep_count.name}({call['substep_count']});", "}", "",
+        "{",
+        f"    return {substep_count.name}({call['substep_count']});",
+        "}",
+        "",
         "int model_output_problem(const double x[MODEL_N_STATES], const double u[MODEL_N_INPUTS],",
         "                         const struct ModelParameters *p, char *buf, size_t size)",
-        "{", "    (void)x; (void)u; (void)p; (void)size;",
-        "    buf[0] = '\\0';  /* the plant's outputs exist at every state */", "    return 0;",
-        "}", ""]
+        "{",
+        "    (void)x; (void)u; (void)p; (void)size;",
+        "    buf[0] = '\\0';  /* the plant's outputs exist at every state */",
+        "    return 0;",
+        "}",
+        "",
+    ]
     return NativeModel(
-        table.model_identifier, fm.__name__,
-        [(name, parameter_info(params_class, name)["unit"]) for name in names], parameters,
+        table.model_identifier,
+        fm.__name__,
+        [(name, parameter_info(params_class, name)["unit"]) for name in names],
+        parameters,
         [f"    p->{name} = values[{i}];" for i, name in enumerate(names)],
-        states, inputs, fmi, rules, definitions, functions,
-        plant_rules(table, fm, params_class, plant, model, states, inputs))
+        states,
+        inputs,
+        fmi,
+        rules,
+        definitions,
+        functions,
+        plant_rules(table, fm, params_class, plant, model, states, inputs),
+    )
 
 
 def plant_rules(table, fm, params_class, plant, model, states, inputs) -> Rules:
@@ -242,46 +300,70 @@ def plant_rules(table, fm, params_class, plant, model, states, inputs) -> Rules:
             return str(exc)
         return ""
 
-    initial_of = table.initial_values     # state -> its initial-value parameter
+    initial_of = table.initial_values  # state -> its initial-value parameter
     initial = probe_rules(
-        setup, {}, [Rule(f"!isfinite(initial[{i}])", {initial_of[s]: nan})
-                    for i, s in enumerate(state_names)],
+        setup,
+        {},
+        [Rule(f"!isfinite(initial[{i}])", {initial_of[s]: nan}) for i, s in enumerate(state_names)],
         {initial_of[s]: f"initial[{i}]" for i, s in enumerate(state_names)},
-        f"{table.model_identifier}'s initial values")
+        f"{table.model_identifier}'s initial values",
+    )
 
     def step(v):
         slave = SimpleNamespace(own_time=v["own_time"], **{n: v[n] for n in input_names})
         return hooks.step_problem(slave, v["current_time"], v["step_size"])
 
     step_rules = probe_rules(
-        step, {"current_time": 0.0, "step_size": fm.MAX_SUBSTEP, "own_time": 0.0, **at_rest},
-        [Rule("!(step > 0.0 && isfinite(step))", {"step_size": nan}),
-         Rule("step > (double)MODEL_MAX_SUBSTEPS_PER_STEP * MODEL_MAX_SUBSTEP",
-              {"step_size": 1e300}),
-         time_rule(),
-         *(Rule(f"!isfinite({c_inputs[n]})", {n: nan}) for n in input_names)],
-        {"current_time": "current_time", "step_size": "step", "own_time": "own_time",
-         **c_inputs}, f"{table.model_identifier}'s doStep")
+        step,
+        {"current_time": 0.0, "step_size": fm.MAX_SUBSTEP, "own_time": 0.0, **at_rest},
+        [
+            Rule("!(step > 0.0 && isfinite(step))", {"step_size": nan}),
+            Rule(
+                "step > (double)MODEL_MAX_SUBSTEPS_PER_STEP * MODEL_MAX_SUBSTEP",
+                {"step_size": 1e300},
+            ),
+            time_rule(),
+            *(Rule(f"!isfinite({c_inputs[n]})", {n: nan}) for n in input_names),
+        ],
+        {"current_time": "current_time", "step_size": "step", "own_time": "own_time", **c_inputs},
+        f"{table.model_identifier}'s doStep",
+    )
 
     def derivatives(v):
         slave = SimpleNamespace(_params=params_class(), **v)
         return hooks.derivative_problem(slave, False)[0]
 
     derivative_rules = probe_rules(
-        derivatives, at_rest, [Rule(f"!isfinite({c_inputs[n]})", {n: nan}) for n in input_names],
-        c_inputs, f"{table.model_identifier}'s derivatives")
+        derivatives,
+        at_rest,
+        [Rule(f"!isfinite({c_inputs[n]})", {n: nan}) for n in input_names],
+        c_inputs,
+        f"{table.model_identifier}'s derivatives",
+    )
 
     def discard(v):
-        slave = SimpleNamespace(_params=params_class(),
-                                **{n: v[n] for n in (*state_names, *input_names)})
+        slave = SimpleNamespace(
+            _params=params_class(), **{n: v[n] for n in (*state_names, *input_names)}
+        )
         return hooks.advance_model(slave, v["current_time"], fm.MAX_SUBSTEP)
 
     finite = " && ".join(f"isfinite(x[{i}])" for i in range(len(state_names)))
     discard_rules = probe_rules(
-        discard, {"current_time": 0.0, **dict.fromkeys(state_names, 0.0), **at_rest},
-        [Rule(f"!({finite})", {state_names[0]: nan, "current_time": 1.25,
-                              **{n: 0.375 + i for i, n in enumerate(input_names)}})],
-        {"current_time": "current_time", **c_inputs}, f"{table.model_identifier}'s step")
+        discard,
+        {"current_time": 0.0, **dict.fromkeys(state_names, 0.0), **at_rest},
+        [
+            Rule(
+                f"!({finite})",
+                {
+                    state_names[0]: nan,
+                    "current_time": 1.25,
+                    **{n: 0.375 + i for i, n in enumerate(input_names)},
+                },
+            )
+        ],
+        {"current_time": "current_time", **c_inputs},
+        f"{table.model_identifier}'s step",
+    )
     return Rules(initial, step_rules, derivative_rules, discard_rules)
 
 
@@ -294,10 +376,22 @@ def generate(model: str) -> dict[str, str]:
     generator its folder names)."""
     name = native_source(model).get("generator")
     if name not in GENERATORS:
-        raise TranslationError(f"{model}: no native generator {name!r}; known: "
-                               f"{', '.join(GENERATORS)}")
+        raise TranslationError(
+            f"{model}: no native generator {name!r}; known: {', '.join(GENERATORS)}"
+        )
     return write(GENERATORS[name](model))
 
 
-__all__ = ["BUILTINS", "GENERATORS", "NativeModel", "Parameter", "generate", "native_source",
-           "parameter_info", "plant_model", "quantities", "variable_kinds", "write"]
+__all__ = [
+    "BUILTINS",
+    "GENERATORS",
+    "NativeModel",
+    "Parameter",
+    "generate",
+    "native_source",
+    "parameter_info",
+    "plant_model",
+    "quantities",
+    "variable_kinds",
+    "write",
+]

@@ -45,9 +45,9 @@ class CompileError(RuntimeError):
 class Target:
     """One platform binary of a native FMU."""
 
-    folder: str      #: the FMU's binaries/<folder>
-    triple: str      #: zig's -target
-    suffix: str      #: .so, .dll, .dylib
+    folder: str  #: the FMU's binaries/<folder>
+    triple: str  #: zig's -target
+    suffix: str  #: .so, .dll, .dylib
     #: further zig targets built alike and joined with ``triple``'s into one universal Mach-O
     also: tuple[str, ...] = ()
 
@@ -57,21 +57,34 @@ class Target:
 
 
 TARGETS = {
-    2: (Target("linux64", "x86_64-linux-gnu.2.17", ".so"),
+    2: (
+        Target("linux64", "x86_64-linux-gnu.2.17", ".so"),
         Target("win64", "x86_64-windows-gnu", ".dll"),
-        Target("darwin64", "x86_64-macos", ".dylib", also=("aarch64-macos",))),
-    3: (Target("x86_64-linux", "x86_64-linux-gnu.2.17", ".so"),
+        Target("darwin64", "x86_64-macos", ".dylib", also=("aarch64-macos",)),
+    ),
+    3: (
+        Target("x86_64-linux", "x86_64-linux-gnu.2.17", ".so"),
         Target("aarch64-linux", "aarch64-linux-gnu.2.17", ".so"),
         Target("x86_64-windows", "x86_64-windows-gnu", ".dll"),
         Target("x86_64-darwin", "x86_64-macos", ".dylib"),
-        Target("aarch64-darwin", "aarch64-macos", ".dylib")),
+        Target("aarch64-darwin", "aarch64-macos", ".dylib"),
+    ),
 }
 
 #: Flags of every build: C99, optimised, the Python's order of operations, FMI exports only.
 #: ``-s``: no debug information, hence no ``.pdb`` beside the DLL and the same bytes from
 #: every build of the same sources.
-CFLAGS = ("-std=c99", "-O2", "-s", "-ffp-contract=off", "-fno-fast-math",
-          "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror")
+CFLAGS = (
+    "-std=c99",
+    "-O2",
+    "-s",
+    "-ffp-contract=off",
+    "-fno-fast-math",
+    "-fvisibility=hidden",
+    "-Wall",
+    "-Wextra",
+    "-Werror",
+)
 
 
 def zig_cc() -> list[str]:
@@ -114,7 +127,7 @@ def universal_macho(slices: list[bytes]) -> bytes:
         if any(cputype == a[0] for a in arches):
             raise ValueError(f"two slices of CPU type {cputype:#x}")
         arches.append((cputype, cpusubtype, offset, len(data), FAT_ALIGN))
-        offset += -(-len(data) >> FAT_ALIGN) << FAT_ALIGN       # next aligned offset
+        offset += -(-len(data) >> FAT_ALIGN) << FAT_ALIGN  # next aligned offset
     assert header_size <= 1 << FAT_ALIGN
     out = bytearray(struct.pack(">II", FAT_MAGIC, len(slices)))
     for arch in arches:
@@ -133,22 +146,41 @@ def compile_target(target: Target, sources: Path, c_files, identifier: str) -> b
     no build path reaches a binary: two builds of the same sources give the same bytes.
     """
     if target.also:
-        return universal_macho([compile_target(Target(target.folder, triple, target.suffix),
-                                               sources, c_files, identifier)
-                                for triple in (target.triple, *target.also)])
+        return universal_macho(
+            [
+                compile_target(
+                    Target(target.folder, triple, target.suffix), sources, c_files, identifier
+                )
+                for triple in (target.triple, *target.also)
+            ]
+        )
     with tempfile.TemporaryDirectory(prefix="zig-") as tmp:
         name = f"{identifier}{target.suffix}"
         out = Path(tmp) / name
-        command = [*zig_cc(), "-target", target.triple, *CFLAGS, "-shared",
-                   "-I", ".", "-I", str(fmi_include_dir()), "-o", str(out), *c_files]
+        command = [
+            *zig_cc(),
+            "-target",
+            target.triple,
+            *CFLAGS,
+            "-shared",
+            "-I",
+            ".",
+            "-I",
+            str(fmi_include_dir()),
+            "-o",
+            str(out),
+            *c_files,
+        ]
         if target.is_linux:
             command += ["-fPIC", "-lm"]
         if target.suffix == ".dylib":
             command.append(f"-Wl,-install_name,@rpath/{name}")
         done = subprocess.run(command, capture_output=True, text=True, cwd=sources)
         if done.returncode != 0 or not out.is_file():
-            raise CompileError(f"zig cc -target {target.triple} failed "
-                               f"(exit {done.returncode}):\n{done.stderr.strip()}")
+            raise CompileError(
+                f"zig cc -target {target.triple} failed "
+                f"(exit {done.returncode}):\n{done.stderr.strip()}"
+            )
         return out.read_bytes()
 
 
@@ -156,10 +188,23 @@ def compile_all(fmi_version: int, sources: Path, c_files, identifier: str) -> di
     """``{"binaries/<folder>/<identifier><suffix>": bytes}`` for every target of ``fmi_version``."""
     targets = TARGETS[fmi_version]
     with ThreadPoolExecutor(max_workers=2) as pool:
-        binaries = list(pool.map(
-            lambda t: compile_target(t, sources, c_files, identifier), targets))
+        binaries = list(
+            pool.map(lambda t: compile_target(t, sources, c_files, identifier), targets)
+        )
     return {f"binaries/{t.folder}/{identifier}{t.suffix}": b for t, b in zip(targets, binaries)}
 
 
-__all__ = ["CFLAGS", "CompileError", "FAT_ALIGN", "FAT_MAGIC", "MH_MAGIC_64", "TARGETS", "Target",
-           "compile_all", "compile_target", "fmi_include_dir", "universal_macho", "zig_cc"]
+__all__ = [
+    "CFLAGS",
+    "CompileError",
+    "FAT_ALIGN",
+    "FAT_MAGIC",
+    "MH_MAGIC_64",
+    "TARGETS",
+    "Target",
+    "compile_all",
+    "compile_target",
+    "fmi_include_dir",
+    "universal_macho",
+    "zig_cc",
+]

@@ -40,21 +40,31 @@ import inspect
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .c_types import (BOOL, DOUBLE, INT, PARAMS, Function, TranslationError, Tuple, c_double,
-                      c_string)
+from .c_types import (
+    BOOL,
+    DOUBLE,
+    INT,
+    PARAMS,
+    Function,
+    TranslationError,
+    Tuple,
+    c_double,
+    c_string,
+)
 from .expressions import Expressions
 
 # -- the source ---------------------------------------------------------------------
+
 
 @dataclass
 class Source:
     """The functions and constants of the model's modules, by name."""
 
-    functions: dict = field(default_factory=dict)   # name -> (ast.FunctionDef, path, module)
-    modules: dict = field(default_factory=dict)     # path -> imported module
+    functions: dict = field(default_factory=dict)  # name -> (ast.FunctionDef, path, module)
+    modules: dict = field(default_factory=dict)  # path -> imported module
 
     @classmethod
-    def of_modules(cls, *names: str) -> "Source":
+    def of_modules(cls, *names: str) -> Source:
         source = cls()
         for name in names:
             module = importlib.import_module(name)
@@ -73,9 +83,9 @@ class CFunction:
 
     name: str
     python_name: str
-    params: list            # (C name, type)
-    result: object          # type, or None before it is known
-    module: str = ""        # the Python module it comes from
+    params: list  # (C name, type)
+    result: object  # type, or None before it is known
+    module: str = ""  # the Python module it comes from
     body: list = field(default_factory=list)
     locals: dict = field(default_factory=dict)
     raises: list = field(default_factory=list)
@@ -102,8 +112,8 @@ class Translator(Expressions):
         self.source = source
         self.prefix = prefix
         self.params_struct = params_struct
-        self.done: dict = {}     # (python name, arg types) -> CFunction
-        self.order: list = []    # CFunctions, callees first
+        self.done: dict = {}  # (python name, arg types) -> CFunction
+        self.order: list = []  # CFunctions, callees first
         self._temps = 0
 
     # -- errors ---------------------------------------------------------------
@@ -112,8 +122,10 @@ class Translator(Expressions):
         return f"{self._path}:{getattr(node, 'lineno', '?')}"
 
     def fail(self, node, what: str):
-        raise TranslationError(f"{self._where(node)}: {what} is not supported by the C "
-                               f"generator (fmu_src/packaging/native/translate.py)")
+        raise TranslationError(
+            f"{self._where(node)}: {what} is not supported by the C "
+            f"generator (fmu_src/packaging/native/translate.py)"
+        )
 
     # -- functions ---------------------------------------------------------------
 
@@ -125,8 +137,12 @@ class Translator(Expressions):
         if name not in self.source.functions:
             raise TranslationError(f"{name}() is not a function of the translated modules")
         node, path, module = self.source.functions[name]
-        saved = getattr(self, "_path", None), getattr(self, "_module", None), \
-            getattr(self, "_fn", None), getattr(self, "_env", None)
+        saved = (
+            getattr(self, "_path", None),
+            getattr(self, "_module", None),
+            getattr(self, "_fn", None),
+            getattr(self, "_env", None),
+        )
         self._path, self._module = path, module
         params, env = self._bind(node, arg_types)
         suffix = "".join(f"__{t.name}" for t in arg_types if isinstance(t, Function))
@@ -149,14 +165,15 @@ class Translator(Expressions):
         if a.posonlyargs or a.kwonlyargs or a.kwarg:
             self.fail(node, "keyword-only or ** arguments")
         names = [arg.arg for arg in a.args]
-        if len(arg_types) < len(names) - len(a.defaults) or \
-                (len(arg_types) > len(names) and a.vararg is None):
+        if len(arg_types) < len(names) - len(a.defaults) or (
+            len(arg_types) > len(names) and a.vararg is None
+        ):
             self.fail(node, f"a call of {node.name} with {len(arg_types)} arguments")
         params, env = [], {}
         for pname, ptype in zip(names, arg_types):
             self._declare_param(pname, ptype, params, env)
         if a.vararg is not None:
-            extra = arg_types[len(names):]
+            extra = arg_types[len(names) :]
             cnames = []
             for i, ptype in enumerate(extra):
                 cname = f"{a.vararg.arg}_{i}"
@@ -179,8 +196,11 @@ class Translator(Expressions):
 
     def statement(self, node, out: list, depth: int) -> None:
         pad = "    " * depth
-        if isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant) \
-                and isinstance(node.value.value, str):
+        if (
+            isinstance(node, ast.Expr)
+            and isinstance(node.value, ast.Constant)
+            and isinstance(node.value.value, str)
+        ):
             return  # a docstring
         out.append(f"{pad}/* {self._path.name}:{node.lineno} */")
         if isinstance(node, ast.Assign):
@@ -217,8 +237,9 @@ class Translator(Expressions):
         it = node.iter
         if node.orelse:
             self.fail(node, "a for loop with an else")
-        if not (isinstance(it, ast.Call) and isinstance(it.func, ast.Name)
-                and it.func.id == "range"):
+        if not (
+            isinstance(it, ast.Call) and isinstance(it.func, ast.Name) and it.func.id == "range"
+        ):
             _, _, body = self.iteration(node.target, it, out, pad)
             out.extend(body)
             for stmt in node.body:
@@ -310,17 +331,16 @@ class Translator(Expressions):
         return f"static {result} {fn.name}({', '.join(params) or 'void'})"
 
     def definition(self, fn: CFunction) -> str:
-        lines = [f"/* {fn.python_name}() of {fn.module}, translated */",
-                 self.signature(fn) + "\n{"]
+        lines = [f"/* {fn.python_name}() of {fn.module}, translated */", self.signature(fn) + "\n{"]
         for pname, ptype in fn.params:
             if isinstance(ptype, Tuple):
-                base = pname[:-len("_in")]
+                base = pname[: -len("_in")]
                 lines.append(f"    double {base}[{ptype.size}];")
         for name, ctype in fn.locals.items():
             lines.append(f"    {self.c_type(ctype, name, False)};")
         for pname, ptype in fn.params:
             if isinstance(ptype, Tuple):
-                base = pname[:-len("_in")]
+                base = pname[: -len("_in")]
                 lines.append(f"    memcpy({base}, {pname}, sizeof {base});")
         lines += fn.body
         lines.append("}")
@@ -341,5 +361,16 @@ def translate(source: Source, entries, prefix: str, params_struct: str):
     return fns, "\n\n".join(tr.definition(f) for f in tr.order)
 
 
-__all__ = ["BOOL", "DOUBLE", "Function", "INT", "PARAMS", "Source", "TranslationError",
-           "Tuple", "c_double", "c_string", "translate"]
+__all__ = [
+    "BOOL",
+    "DOUBLE",
+    "Function",
+    "INT",
+    "PARAMS",
+    "Source",
+    "TranslationError",
+    "Tuple",
+    "c_double",
+    "c_string",
+    "translate",
+]

@@ -48,6 +48,7 @@ class LoaderBuildError(RuntimeError):
 
 # -- what the loader records about the build's interpreter ---------------------
 
+
 def build_libpython() -> tuple[str, str]:
     """Path of the building interpreter's shared libpython and its home ("" if static).
 
@@ -70,26 +71,35 @@ def build_libpython() -> tuple[str, str]:
 #: answers them itself: a message at status error to the instance's logger and
 #: fmi3Error (NULL for the instantiation), never a call into the binary.
 PYTHONFMU3_ABORTING = {
-    **{f"fmi3{op}{t}": f"this FMU has no {t} variables"
-       for op in ("Get", "Set") for t in ("Float32", "Int8", "UInt8", "Int16", "UInt16",
-                                           "Binary", "Clock")},
-    **{f"fmi3{op}{what}": "this FMU has no clocks"
-       for op in ("Get", "Set") for what in ("IntervalDecimal", "IntervalFraction",
-                                              "ShiftDecimal", "ShiftFraction")},
+    **{
+        f"fmi3{op}{t}": f"this FMU has no {t} variables"
+        for op in ("Get", "Set")
+        for t in ("Float32", "Int8", "UInt8", "Int16", "UInt16", "Binary", "Clock")
+    },
+    **{
+        f"fmi3{op}{what}": "this FMU has no clocks"
+        for op in ("Get", "Set")
+        for what in ("IntervalDecimal", "IntervalFraction", "ShiftDecimal", "ShiftFraction")
+    },
     "fmi3ActivateModelPartition": "this FMU has no clocks (no Scheduled Execution)",
     "fmi3EvaluateDiscreteStates": "this FMU has no discrete states",
     "fmi3GetAdjointDerivative": "this FMU provides no adjoint derivatives",
     "fmi3GetNumberOfVariableDependencies": "this FMU declares its dependencies in the "
-                                           "modelDescription only",
+    "modelDescription only",
     "fmi3GetVariableDependencies": "this FMU declares its dependencies in the "
-                                   "modelDescription only",
+    "modelDescription only",
     "fmi3InstantiateScheduledExecution": "this FMU has no Scheduled Execution interface",
 }
 
 _TYPEDEF = re.compile(r"typedef\s+([\w\s\*]+?)\s*\b(fmi[23]\w+)TYPE\s*\(([^)]*)\)\s*;", re.S)
 _SPECIAL = {
-    "fmi2GetTypesPlatform", "fmi2GetVersion", "fmi2Instantiate", "fmi2FreeInstance",
-    "fmi3GetVersion", "fmi3InstantiateModelExchange", "fmi3InstantiateCoSimulation",
+    "fmi2GetTypesPlatform",
+    "fmi2GetVersion",
+    "fmi2Instantiate",
+    "fmi2FreeInstance",
+    "fmi3GetVersion",
+    "fmi3InstantiateModelExchange",
+    "fmi3InstantiateCoSimulation",
     "fmi3InstantiateScheduledExecution",
 }
 
@@ -105,7 +115,7 @@ def _parameters(text: str) -> list[tuple[str, bool]]:
         is_array = raw.endswith("[]")
         raw = raw[:-2].strip() if is_array else raw
         words = re.findall(r"\w+", raw)
-        if len([w for w in words if w != "const"]) >= 2:   # "type name": drop the name
+        if len([w for w in words if w != "const"]) >= 2:  # "type name": drop the name
             raw = raw[: raw.rfind(words[-1])].rstrip()
         params.append((raw, is_array))
     return params
@@ -120,8 +130,13 @@ def function_types(header: str) -> dict[str, tuple[str, list[tuple[str, bool]]]]
     return found
 
 
-def forwarders_source(fmi: int, exported: list[str], header: str, backend_name: str,
-                      refused: dict[str, str] | None = None) -> str:
+def forwarders_source(
+    fmi: int,
+    exported: list[str],
+    header: str,
+    backend_name: str,
+    refused: dict[str, str] | None = None,
+) -> str:
     """C source of the loader's FMI functions for an ``fmi``-version binary.
 
     ``refused`` maps functions the loader answers itself (see
@@ -138,15 +153,17 @@ def forwarders_source(fmi: int, exported: list[str], header: str, backend_name: 
         '#include "find_python.h"',
         f'#define BACKEND_NAME "{backend_name}"',
         f"#define FMI_VERSION {fmi}",
-        "#define EXPORT __attribute__((visibility(\"default\")))",
+        '#define EXPORT __attribute__((visibility("default")))',
         "",
     ]
     pointers, resolve, bodies = [], [], []
     for name in exported:
         ret, params = types[name]
         pointers.append(f"static {name}TYPE *p_{name};")
-        resolve.append(f'    if (!(p_{name} = ({name}TYPE *)furuta_backend_symbol(backend, "{name}"))) '
-                       f'missing = "{name}";')
+        resolve.append(
+            f'    if (!(p_{name} = ({name}TYPE *)furuta_backend_symbol(backend, "{name}"))) '
+            f'missing = "{name}";'
+        )
         lines.append(f"#define HAVE_{name} 1")
         if name in refused:
             lines.append(f"#define REFUSE_{name} {_c_string(refused[name])}")
@@ -166,17 +183,27 @@ def forwarders_source(fmi: int, exported: list[str], header: str, backend_name: 
             body = f"    if (p_{name}) p_{name}({args});"
         elif ret == status and params and params[0][0] in ("fmi2Component", "fmi3Instance"):
             # An error the backend logged during the call is returned (loader_common.inc).
-            body = (f"    Watch *w = watch_begin(a0);\n"
-                    f"    {status} s = p_{name} ? p_{name}({args}) : {status[:-6]}Error;\n"
-                    f"    return ({status})watch_end(w, (int)s);")
+            body = (
+                f"    Watch *w = watch_begin(a0);\n"
+                f"    {status} s = p_{name} ? p_{name}({args}) : {status[:-6]}Error;\n"
+                f"    return ({status})watch_end(w, (int)s);"
+            )
         elif ret == status:
             body = f"    return p_{name} ? p_{name}({args}) : {status[:-6]}Error;"
         else:
             raise LoaderBuildError(f"{name} returns {ret}: no forwarding rule")
         bodies.append(f"EXPORT {ret} {name}({decl or 'void'})\n{{\n{body}\n}}\n")
     lines += pointers
-    lines += ["", "static const char *resolve_all(void *backend)", "{",
-              "    const char *missing = NULL;", *resolve, "    return missing;", "}", ""]
+    lines += [
+        "",
+        "static const char *resolve_all(void *backend)",
+        "{",
+        "    const char *missing = NULL;",
+        *resolve,
+        "    return missing;",
+        "}",
+        "",
+    ]
     lines.append(f'#include "loader_fmi{fmi}.inc"')
     lines.append("")
     lines += bodies
@@ -185,11 +212,13 @@ def forwarders_source(fmi: int, exported: list[str], header: str, backend_name: 
 
 # -- compiling -------------------------------------------------------------------
 
+
 def _exported_fmi_functions(binary: Path) -> list[str]:
     """FMI functions the binary exports (``nm -D --defined-only``)."""
     try:
-        out = subprocess.run(["nm", "-D", "--defined-only", str(binary)], check=True,
-                             capture_output=True, text=True).stdout
+        out = subprocess.run(
+            ["nm", "-D", "--defined-only", str(binary)], check=True, capture_output=True, text=True
+        ).stdout
     except (OSError, subprocess.CalledProcessError) as exc:
         raise LoaderBuildError(f"cannot list the symbols of {binary}: {exc}") from exc
     names = {line.split()[-1] for line in out.splitlines() if line.strip()}
@@ -207,30 +236,51 @@ def fmi_headers() -> Path:
     return Path(fmpy.__file__).resolve().parent / "c-code"
 
 
-def compile_loader(backend: Path, fmi: int, backend_name: str, out: Path,
-                   refused: dict[str, str] | None = None) -> None:
+def compile_loader(
+    backend: Path, fmi: int, backend_name: str, out: Path, refused: dict[str, str] | None = None
+) -> None:
     """Compile the loader for the pythonfmu binary ``backend`` into ``out``."""
     compiler = os.environ.get("CC", "gcc")
     if shutil.which(compiler) is None:
-        raise LoaderBuildError(f"C compiler {compiler!r} not found: the FMUs' native loader "
-                               "needs gcc at build time (Debian: apt-get install gcc)")
+        raise LoaderBuildError(
+            f"C compiler {compiler!r} not found: the FMUs' native loader "
+            "needs gcc at build time (Debian: apt-get install gcc)"
+        )
     headers = fmi_headers()
     header = (headers / f"fmi{fmi}FunctionTypes.h").read_text()
-    source = forwarders_source(fmi, _exported_fmi_functions(backend), header, backend_name,
-                               refused)
+    source = forwarders_source(fmi, _exported_fmi_functions(backend), header, backend_name, refused)
     libpython, home = build_libpython()
     with tempfile.TemporaryDirectory(prefix="loader-") as tmp:
         generated = Path(tmp) / f"loader_fmi{fmi}.c"
         generated.write_text(source)
         # -s and a relative source name: no temporary path in the binary, so the
         # same sources give the same bytes (and the FMU the same GUID).
-        cmd = [compiler, "-shared", "-fPIC", "-O2", "-s", "-std=c11", "-Wall", "-Wextra",
-               "-Werror", "-fvisibility=hidden", "-I", str(HERE), "-I", str(headers),
-               f"-DFURUTA_BUILD_LIBPYTHON={_c_string(libpython)}",
-               f"-DFURUTA_BUILD_PYTHONHOME={_c_string(home)}",
-               "-include", str(HERE / "glibc_versions.h"),
-               generated.name, str(HERE / "find_python.c"),
-               "-o", str(Path(out).resolve()), "-ldl", "-lpthread"]
+        cmd = [
+            compiler,
+            "-shared",
+            "-fPIC",
+            "-O2",
+            "-s",
+            "-std=c11",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-fvisibility=hidden",
+            "-I",
+            str(HERE),
+            "-I",
+            str(headers),
+            f"-DFURUTA_BUILD_LIBPYTHON={_c_string(libpython)}",
+            f"-DFURUTA_BUILD_PYTHONHOME={_c_string(home)}",
+            "-include",
+            str(HERE / "glibc_versions.h"),
+            generated.name,
+            str(HERE / "find_python.c"),
+            "-o",
+            str(Path(out).resolve()),
+            "-ldl",
+            "-lpthread",
+        ]
         result = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp)
         if result.returncode != 0:
             raise LoaderBuildError("compiling the native loader failed:\n" + result.stderr)
@@ -238,8 +288,13 @@ def compile_loader(backend: Path, fmi: int, backend_name: str, out: Path,
 
 # -- rewriting the FMU -----------------------------------------------------------
 
-def install_loader(members: dict[str, bytes], model_identifier: str, fmi: int,
-                   refused: dict[str, str] | None = None) -> dict[str, bytes]:
+
+def install_loader(
+    members: dict[str, bytes],
+    model_identifier: str,
+    fmi: int,
+    refused: dict[str, str] | None = None,
+) -> dict[str, bytes]:
     """The archive ``members`` with ``<linux binaries>/<id>.so`` replaced by the loader.
 
     The original binary stays beside it as ``<id>.pythonfmu.so``.
@@ -258,5 +313,8 @@ def install_loader(members: dict[str, bytes], model_identifier: str, fmi: int,
         backend.write_bytes(members[original])
         loader = Path(tmp) / f"{model_identifier}.so"
         compile_loader(backend, fmi, backend_name, loader, refused)
-        return {**members, original: loader.read_bytes(),
-                f"{platform_dir}/{backend_name}": members[original]}
+        return {
+            **members,
+            original: loader.read_bytes(),
+            f"{platform_dir}/{backend_name}": members[original],
+        }

@@ -14,9 +14,12 @@ BUILD = {
     "embeds": ("furuta_model",),
     "pythonfmu": {2: ("co-simulation",), 3: ("co-simulation", "model-exchange")},
     "native": {2: ("co-simulation", "model-exchange"), 3: ("co-simulation", "model-exchange")},
-    "native_source": {"generator": "plant", "package": "furuta_model",
-                      "modules": ("furuta_model.dynamics", "furuta_model.integrator"),
-                      "parameters": "PendulumParameters"},
+    "native_source": {
+        "generator": "plant",
+        "package": "furuta_model",
+        "modules": ("furuta_model.dynamics", "furuta_model.integrator"),
+        "parameters": "PendulumParameters",
+    },
 }
 
 __all__ = ["TABLE", "start_values"]

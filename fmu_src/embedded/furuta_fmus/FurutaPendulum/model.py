@@ -28,8 +28,16 @@ import math
 
 import furuta_model
 from furuta_fmi.lifecycle import Lifecycle, time_problem
-from furuta_model import (MAX_SUBSTEP, ParameterError, PendulumParameters, PendulumState,
-                          advance, check_state, dynamics, parameter_names)
+from furuta_model import (
+    MAX_SUBSTEP,
+    ParameterError,
+    PendulumParameters,
+    PendulumState,
+    advance,
+    check_state,
+    dynamics,
+    parameter_names,
+)
 
 from .variables import TABLE
 
@@ -50,8 +58,10 @@ def step_problem(current_time: float, step_size: float, own_time: float, tau: fl
     if not (step_size > 0.0 and math.isfinite(step_size)):
         return f"communication step size must be finite and > 0, got {step_size!r}"
     if step_size > MAX_SUBSTEPS_PER_STEP * MAX_SUBSTEP:
-        return (f"communication step size {step_size!r} s needs more than "
-                f"{MAX_SUBSTEPS_PER_STEP} internal steps of {MAX_SUBSTEP} s")
+        return (
+            f"communication step size {step_size!r} s needs more than "
+            f"{MAX_SUBSTEPS_PER_STEP} internal steps of {MAX_SUBSTEP} s"
+        )
     problem = time_problem(current_time, own_time)
     if problem:
         return problem
@@ -100,8 +110,9 @@ class PlantModel:
                 return _NAN
         fn = getattr(furuta_model, function)
         args = {"x": self.state(), "p": params}
-        return fn(*(args[n] if n in args else getattr(self, n)
-                    for n in inspect.signature(fn).parameters))
+        return fn(
+            *(args[n] if n in args else getattr(self, n) for n in inspect.signature(fn).parameters)
+        )
 
     def build_model(self) -> str:
         try:
@@ -118,13 +129,19 @@ class PlantModel:
 
     def advance_model(self, current_time, step_size) -> str:
         try:
-            x = advance((self.theta1, self.theta2, self.omega1, self.omega2),
-                        self.tau, self._params, step_size)
+            x = advance(
+                (self.theta1, self.theta2, self.omega1, self.omega2),
+                self.tau,
+                self._params,
+                step_size,
+            )
         except _NON_FINITE_ERRORS:  # math.sin(inf) raises where C's sin gives NaN
             x = (_NAN,)
         if not all(math.isfinite(v) for v in x):
-            return (f"state became non-finite in the step from t = {current_time!r} s "
-                    f"(tau = {self.tau!r} N.m); step discarded, state kept")
+            return (
+                f"state became non-finite in the step from t = {current_time!r} s "
+                f"(tau = {self.tau!r} N.m); step discarded, state kept"
+            )
         self.theta1, self.theta2, self.omega1, self.omega2 = x
         return ""
 

@@ -27,8 +27,15 @@ derivatives' dependencies are those of :func:`furuta_model.dynamics`
 from __future__ import annotations
 
 from furuta_fmi.variables import MODEL_EXCHANGE, Variable, VariableTable
-from furuta_model import (INPUT_INFO, STATE_INFO, PendulumParameters, PendulumState, paper,
-                          parameter_info, parameter_names)
+from furuta_model import (
+    INPUT_INFO,
+    STATE_INFO,
+    PendulumParameters,
+    PendulumState,
+    paper,
+    parameter_info,
+    parameter_names,
+)
 
 #: Unit of the time derivative of each state unit.
 _PER_SECOND = {"rad": "rad/s", "rad/s": "rad/s2"}
@@ -39,34 +46,73 @@ APPLIED_TORQUE = "tau_applied"
 
 
 def _variables():
-    yield Variable("time", "independent", "continuous", "simulation time", unit="s",
-                   fmi_versions=(3,))
+    yield Variable(
+        "time", "independent", "continuous", "simulation time", unit="s", fmi_versions=(3,)
+    )
     for name in parameter_names():
         info = parameter_info(name)
-        yield Variable(name, "parameter", "fixed", f"{info['description']} ({info['symbol']})",
-                       unit=info["unit"], start=info["default"])
+        yield Variable(
+            name,
+            "parameter",
+            "fixed",
+            f"{info['description']} ({info['symbol']})",
+            unit=info["unit"],
+            start=info["default"],
+        )
     for name, value in zip(STATE_INFO, paper.INITIAL_STATE):
         unit, meaning = STATE_INFO[name]
-        yield Variable(f"{name}_0", "parameter", "fixed", f"initial value of {meaning}",
-                       unit=unit, start=value, initializes=name)
+        yield Variable(
+            f"{name}_0",
+            "parameter",
+            "fixed",
+            f"initial value of {meaning}",
+            unit=unit,
+            start=value,
+            initializes=name,
+        )
     unit_tau, meaning = INPUT_INFO[_TAU]
     yield Variable(_TAU, "input", "continuous", meaning, unit=unit_tau, start=0.0)
     for name, (unit, meaning) in STATE_INFO.items():
-        yield Variable(name, "output", "continuous", meaning, unit=unit, initial="calculated",
-                       depends_on=(name,))
+        yield Variable(
+            name,
+            "output",
+            "continuous",
+            meaning,
+            unit=unit,
+            initial="calculated",
+            depends_on=(name,),
+        )
     # The torque that acts: tau clipped to +-tau_max, a function of the input now.
-    yield Variable(APPLIED_TORQUE, "output", "continuous",
-                   "torque applied to the base: tau clipped to +-tau_max", unit=unit_tau,
-                   initial="calculated", depends_on=(_TAU,), computed_by="applied_torque")
+    yield Variable(
+        APPLIED_TORQUE,
+        "output",
+        "continuous",
+        "torque applied to the base: tau clipped to +-tau_max",
+        unit=unit_tau,
+        initial="calculated",
+        depends_on=(_TAU,),
+        computed_by="applied_torque",
+    )
     theta1, theta2, omega1, omega2 = STATE_INFO
     # d(theta)/dt = omega; d(omega)/dt depends on the angle of the pendulum, both
     # rates and the torque (Eq. 2; no term in theta1: the base is symmetric).
-    depends = {theta1: (omega1,), theta2: (omega2,),
-               omega1: (theta2, omega1, omega2, _TAU), omega2: (theta2, omega1, omega2, _TAU)}
+    depends = {
+        theta1: (omega1,),
+        theta2: (omega2,),
+        omega1: (theta2, omega1, omega2, _TAU),
+        omega2: (theta2, omega1, omega2, _TAU),
+    }
     for name, (unit, _) in STATE_INFO.items():
-        yield Variable(f"der({name})", "local", "continuous", f"time derivative of {name}",
-                       unit=_PER_SECOND[unit], depends_on=depends[name], derivative_of=name,
-                       interfaces=(MODEL_EXCHANGE,))
+        yield Variable(
+            f"der({name})",
+            "local",
+            "continuous",
+            f"time derivative of {name}",
+            unit=_PER_SECOND[unit],
+            depends_on=depends[name],
+            derivative_of=name,
+            interfaces=(MODEL_EXCHANGE,),
+        )
 
 
 TABLE = VariableTable(
@@ -78,15 +124,18 @@ TABLE = VariableTable(
     description_with_model_exchange=(
         "Damped Furuta (rotary inverted) pendulum, torque on the base; "
         "Co-Simulation: fixed-step RK4 at 200 Hz inside each communication step; "
-        "Model Exchange: the continuous states and their derivatives"))
-
+        "Model Exchange: the continuous states and their derivatives"
+    ),
+)
 
 
 def start_values(params: PendulumParameters, x0: PendulumState) -> dict:
     """The FMU's parameter values for the plant ``params`` and the initial state ``x0``."""
     initial = TABLE.initial_values
-    return {**{n: getattr(params, n) for n in parameter_names()},
-            **{initial[n]: float(v) for n, v in zip(PendulumState._fields, x0)}}
+    return {
+        **{n: getattr(params, n) for n in parameter_names()},
+        **{initial[n]: float(v) for n, v in zip(PendulumState._fields, x0)},
+    }
 
 
 __all__ = ["APPLIED_TORQUE", "TABLE", "start_values"]

@@ -21,16 +21,27 @@ from __future__ import annotations
 
 import math
 
-from controllers import (ControlDivergence, ControlOutput, ControllerError, ControllerGains,
-                         SlidingModeController, Variant, gain_names, law)
 from furuta_fmi.lifecycle import time_problem
 from furuta_model import ParameterError, PendulumState, controller_model, same_step
+
+from controllers import (
+    ControlDivergence,
+    ControllerError,
+    ControllerGains,
+    ControlOutput,
+    SlidingModeController,
+    Variant,
+    gain_names,
+    law,
+)
 
 from .variables import MODEL_PARAMETERS, TABLE
 
 #: doStep's refusal of another step than the sampling period.
-STEP_MESSAGE = ("communication step {step!r} s is not the controller's sampling period "
-                "sample_period = {period!r} s")
+STEP_MESSAGE = (
+    "communication step {step!r} s is not the controller's sampling period "
+    "sample_period = {period!r} s"
+)
 #: doStep's refusal where there is no torque (after the getter's warning says why).
 NO_OUTPUT_MESSAGE = "no control output at the current inputs (see the previous message)"
 #: The parameter every communication step must equal (the controller's dt).
@@ -52,7 +63,7 @@ class ControllerModel:
     description = TABLE.description
 
     _controller = None
-    _pending = None      # ControlOutput at the current inputs, not yet committed
+    _pending = None  # ControlOutput at the current inputs, not yet committed
 
     def variable_getter(self, name: str):
         if name not in _OUTPUTS:
@@ -61,6 +72,7 @@ class ControllerModel:
         def getter():
             out = self._evaluate()
             return math.nan if out is None else getattr(out, name)
+
         return getter
 
     def variable_setter(self, name: str):
@@ -70,6 +82,7 @@ class ControllerModel:
         def setter(value):
             setattr(self, name, value)
             self._pending = None
+
         return setter
 
     def build_model(self) -> str:
@@ -78,8 +91,12 @@ class ControllerModel:
             model = controller_model(**{n: getattr(self, v) for n, v in MODEL_PARAMETERS.items()})
             gains = ControllerGains(**{n: getattr(self, n) for n in gain_names()})
             self._controller = SlidingModeController(
-                model, gains, Variant.from_code(self.variant), dt=self.sample_period,
-                theta1_ref=self.theta1_ref)
+                model,
+                gains,
+                Variant.from_code(self.variant),
+                dt=self.sample_period,
+                theta1_ref=self.theta1_ref,
+            )
         except (ControllerError, ParameterError) as exc:
             self._controller = None
             return str(exc)
@@ -132,8 +149,10 @@ class ControllerModel:
 
     def model_state(self) -> dict:
         pending = self._pending
-        return {"weights": list(self._controller.weights) if self._controller else None,
-                "pending": None if pending is None else [*pending[:4], list(pending.weights)]}
+        return {
+            "weights": list(self._controller.weights) if self._controller else None,
+            "pending": None if pending is None else [*pending[:4], list(pending.weights)],
+        }
 
     def restore_model_state(self, state: dict) -> None:
         weights, pending = state.get("weights"), state.get("pending")
@@ -141,8 +160,9 @@ class ControllerModel:
             self._controller = None  # built at exitInitializationMode, not before
         if self._controller is not None and weights is not None:
             self._controller.weights = tuple(weights)
-        self._pending = None if pending is None else ControlOutput(
-            *pending[:4], weights=tuple(pending[4]))
+        self._pending = (
+            None if pending is None else ControlOutput(*pending[:4], weights=tuple(pending[4]))
+        )
 
 
 assert set(PendulumState._fields) == _INPUTS

@@ -21,10 +21,16 @@ The outputs depend directly on every input (a torque of the measured state).
 
 from __future__ import annotations
 
-from controllers import ControllerGains, SlidingModeController, Variant, gain_info, gain_names
 from furuta_fmi.variables import INTEGER, Variable, VariableTable
-from furuta_model import (STATE_INFO, PendulumParameters, model_parameter_names, paper,
-                          parameter_info)
+from furuta_model import (
+    STATE_INFO,
+    PendulumParameters,
+    model_parameter_names,
+    paper,
+    parameter_info,
+)
+
+from controllers import ControllerGains, SlidingModeController, Variant, gain_info, gain_names
 
 #: The FMU parameter of each parameter of the controller's model, by plant parameter name
 #: (:func:`furuta_model.model_parameter_names`; :func:`furuta_model.controller_model`
@@ -35,34 +41,76 @@ _INPUTS = tuple(STATE_INFO)
 
 
 def _variables():
-    yield Variable("variant", "parameter", "fixed",
-                   "controller variant: " + ", ".join(f"{v.code} {v.value}" for v in Variant),
-                   type=INTEGER, start=Variant.SMC_ANN.code)
+    yield Variable(
+        "variant",
+        "parameter",
+        "fixed",
+        "controller variant: " + ", ".join(f"{v.code} {v.value}" for v in Variant),
+        type=INTEGER,
+        start=Variant.SMC_ANN.code,
+    )
     for name in gain_names():
         info = gain_info(name)
-        yield Variable(name, "parameter", "fixed", info["description"], unit=info["unit"],
-                       start=paper.DEMO_GAINS[name])
-    yield Variable("theta1_ref", "parameter", "fixed", "constant base set-point theta1_ref",
-                   unit="rad", start=paper.THETA1_REF)
-    yield Variable("sample_period", "parameter", "fixed",
-                   "sampling period = the only accepted communication step", unit="s",
-                   start=paper.STEP)
+        yield Variable(
+            name,
+            "parameter",
+            "fixed",
+            info["description"],
+            unit=info["unit"],
+            start=paper.DEMO_GAINS[name],
+        )
+    yield Variable(
+        "theta1_ref",
+        "parameter",
+        "fixed",
+        "constant base set-point theta1_ref",
+        unit="rad",
+        start=paper.THETA1_REF,
+    )
+    yield Variable(
+        "sample_period",
+        "parameter",
+        "fixed",
+        "sampling period = the only accepted communication step",
+        unit="s",
+        start=paper.STEP,
+    )
     model = PendulumParameters().model_estimate(paper.MODEL_ERROR)
     for name, variable in MODEL_PARAMETERS.items():
         info = parameter_info(name)
-        yield Variable(variable, "parameter", "fixed",
-                       f"controller's model of {info['description']} ({info['symbol']})",
-                       unit=info["unit"], start=getattr(model, name))
+        yield Variable(
+            variable,
+            "parameter",
+            "fixed",
+            f"controller's model of {info['description']} ({info['symbol']})",
+            unit=info["unit"],
+            start=getattr(model, name),
+        )
     for name, (unit, meaning) in STATE_INFO.items():
         yield Variable(name, "input", "continuous", f"measured {meaning}", unit=unit, start=0.0)
-    yield Variable("tau", "output", "continuous", "torque on the base, Eq. (8)", unit="N.m",
-                   initial="calculated", depends_on=_INPUTS)
+    yield Variable(
+        "tau",
+        "output",
+        "continuous",
+        "torque on the base, Eq. (8)",
+        unit="N.m",
+        initial="calculated",
+        depends_on=_INPUTS,
+    )
     for column in SlidingModeController.columns:
-        yield Variable(column.name, "output", "continuous", column.description,
-                       unit=column.unit, initial="calculated", depends_on=_INPUTS)
+        yield Variable(
+            column.name,
+            "output",
+            "continuous",
+            column.description,
+            unit=column.unit,
+            initial="calculated",
+            depends_on=_INPUTS,
+        )
     # FMI 3.0 requires it; last, so that every other value reference is the FMI 2.0 one
-    yield Variable("time", "independent", "continuous", "simulation time", unit="s",
-                   fmi_versions=(3,))
+    yield Variable(
+        "time", "independent", "continuous", "simulation time", unit="s", fmi_versions=(3,)
+    )
 
 
 TABLE = VariableTable(
@@ -70,17 +118,27 @@ TABLE = VariableTable(
     "Sampled-data sliding mode controller (SMC, SMC+ANN) of the Furuta pendulum; "
     "tau depends directly on the measured state",
     tuple(_variables()),
-    (paper.START_TIME, paper.STOP_TIME, paper.STEP))
+    (paper.START_TIME, paper.STOP_TIME, paper.STEP),
+)
 
 
-def parameter_values(variant: Variant, gains: ControllerGains, theta1_ref: float,
-                     sample_period: float, model: PendulumParameters) -> dict:
+def parameter_values(
+    variant: Variant,
+    gains: ControllerGains,
+    theta1_ref: float,
+    sample_period: float,
+    model: PendulumParameters,
+) -> dict:
     """The FMU's parameter values for a controller of ``variant`` with ``gains``, the
     set-point ``theta1_ref`` [rad], the period ``sample_period`` [s] and its plant
     ``model`` (the estimated parameters)."""
-    return {"variant": Variant(variant).code, **{n: getattr(gains, n) for n in gain_names()},
-            "theta1_ref": theta1_ref, "sample_period": sample_period,
-            **{v: getattr(model, n) for n, v in MODEL_PARAMETERS.items()}}
+    return {
+        "variant": Variant(variant).code,
+        **{n: getattr(gains, n) for n in gain_names()},
+        "theta1_ref": theta1_ref,
+        "sample_period": sample_period,
+        **{v: getattr(model, n) for n, v in MODEL_PARAMETERS.items()},
+    }
 
 
 __all__ = ["MODEL_PARAMETERS", "TABLE", "parameter_values"]
