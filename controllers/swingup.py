@@ -23,7 +23,7 @@ rate dE/dt = -(M12 / M11) omega2 tau, so ``k > 0`` pumps energy in while
 E < E_up: with tau = k (E - E_up) sgn(omega2 cos theta2),
 dE/dt = -(m2 l1 l2 / M11) k (E - E_up) |omega2 cos theta2| >= 0 and
 V = (E - E_up)^2 / 2 decreases (Åström and Furuta's argument).  In the
-paper's convention the same law has k < 0.  ``tests/test_swingup.py`` checks
+paper's convention the same law has k < 0.  ``tests/controllers/test_swingup.py`` checks
 the rate on the equations and the pumping on the plant.
 
 Which energy
@@ -62,7 +62,7 @@ by up to ~30 % at the bottom of the swing): along the true orbit through
 upright the model's E is then above E_up at the bottom and below it near the
 top (or the reverse), and the law settles on an orbit that does not reach
 the top (without learning, the preset's +15 % error leaves the pendulum
-short for good: tests/test_swingup.py).  The apex angle, which the
+short for good: tests/controllers/test_swingup.py).  The apex angle, which the
 encoder measures without any model, tells the truth, so the controller
 scales the model's kinetic energy by rho (E_rho = rho T + V) and learns rho
 once per half swing:

@@ -32,7 +32,7 @@ Two ways to the same bytes:
     Formatting costs about a tenth of ``repr``'s; the substitutions scan the
     text a few times at C speed.  Rows with an infinity go the reference way.
 
-``tests/test_results.py`` checks that both give pandas' bytes, on tricky values
+``tests/cosim/test_results.py`` checks that both give pandas' bytes, on tricky values
 and on millions of random doubles.
 """
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import atexit
 import functools
 import shutil
+import sys
 import tempfile
 from pathlib import Path
 
@@ -20,6 +21,17 @@ except ImportError:
     pass
 
 ROOT = Path(__file__).resolve().parents[1]
+TESTS = Path(__file__).resolve().parent
+
+# The test folders mirror the packages (tests/cosim, tests/native, ...) and have no
+# __init__.py: pytest imports each test file by its own name, so the names are unique
+# across the folders.  A test that uses another file's oracle or tolerance (its one
+# place) imports that file by name wherever the two sit; so every folder is on the
+# path, not only those of the files collected so far.
+for _folder in sorted(p for p in TESTS.iterdir() if p.is_dir() and any(p.glob("test_*.py"))):
+    if str(_folder) not in sys.path:
+        sys.path.append(str(_folder))
+
 PLANT_FMU = ROOT / "build" / "FurutaPendulum.fmu"
 
 

@@ -4,17 +4,17 @@ The Python packages come with the venv (``pip install -e '.[test]'``, ecos's
 run bits by ``tools/ecos_run_bits.py``); this checks the rest, each with the
 tests that need it and how to get it:
 
-- gcc and nm (the FMUs' native loader, the C host of tests/test_native_host.py);
-- ``unshare -m`` (hiding every libpython: tests/test_native_host.py);
+- gcc and nm (the FMUs' native loader, the C host of tests/packaging/test_native_host.py);
+- ``unshare -m`` (hiding every libpython: tests/packaging/test_native_host.py);
 - the venv's interpreter built with a shared libpython (a C host loads the FMU);
 - another shared CPython 3.10+ and a shared CPython 3.9 under ~/.pyenv
   (FURUTA_FMU_LIBPYTHON selecting another interpreter, refusing a too old one);
-- a statically linked /usr/bin/python3 (tests/test_python_hosts.py);
+- a statically linked /usr/bin/python3 (tests/packaging/test_python_hosts.py);
 - libcosimpy, fmutool, ecospy's ``ecos`` with its run bit and tbb's libtbb.so.12;
 - the native editions' other platforms: wine (the Windows binaries,
-  tests/test_host_platforms.py), qemu-aarch64-static with an arm64 C library
+  tests/native/test_host_platforms.py), qemu-aarch64-static with an arm64 C library
   in /usr/aarch64-linux-gnu (the aarch64 binary), cmake (``fmpy compile`` of
-  the source-code FMUs, tests/test_native_interop.py);
+  the source-code FMUs, tests/native/test_native_interop.py);
 - chromium (headless: every page of the documentation site and each FMU's
   documentation page, tests/docs/test_browser.py).
 

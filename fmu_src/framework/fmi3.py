@@ -8,7 +8,7 @@ have a derivative (:attr:`~furuta_fmi.variables.VariableTable.derivatives`),
 in table order.
 
 How pythonfmu3 0.3.4 answers a Python exception (read in its C++ layer,
-``PySlaveInstance.cpp``, and seen in ``tests/test_fmi3.py``): the FMI call
+``PySlaveInstance.cpp``, and seen in ``tests/framework/test_fmi3.py``): the FMI call
 returns ``fmi3Fatal`` with the exception's repr as a fatal log message, but
 first ``handle_py_exception`` releases the slave's class, instance and log
 queue without clearing the pointers, and the instance's destructor

@@ -1,4 +1,4 @@
-"""Generate the golden closed-loop results of ``tests/test_closed_loop_golden.py``.
+"""Generate the golden closed-loop results of ``tests/cosim/test_closed_loop_golden.py``.
 
 Run manually from the repository root, then commit the CSV files::
 

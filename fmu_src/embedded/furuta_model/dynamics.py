@@ -14,7 +14,7 @@ terms, minus viscous damping).
 
 Relation to the paper's Eq. (11), derived from the Lagrangian
 T = 1/2 (I1 + m2 l1^2 + m2 l2^2 S^2) th1'^2 + m2 l1 l2 C th1' th2'
-+ 1/2 (I2 + m2 l2^2) th2'^2, V = m2 g l2 C (tests/test_dynamics.py checks
++ 1/2 (I2 + m2 l2^2) th2'^2, V = m2 g l2 C (tests/models/test_dynamics.py checks
 this symbolically):
 
 * Eq. (11) as printed has a negative-definite mass matrix.  Together with its

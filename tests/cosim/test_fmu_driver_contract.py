@@ -1,0 +1,509 @@
+"""What ``cosim.fmu`` promises any FMU, also where the project's FMUs never go.
+
+The project's FMUs always answer OK to a get or a set and never fail a
+reset, so a driver's error paths would stay unseen with them alone.  Here
+the FMI function a port or a reset calls is replaced by a stand-in that
+returns a chosen status, and the driver's answer is checked against its
+docstrings: a status above warning is :class:`cosim.fmu.FmuError` naming the
+instance, the call, the status and the FMU's last message; warning and OK
+are not errors; the FMI 3.0 driver also raises on a refusal logged at
+status error behind an OK (pythonfmu3 cannot return another status), once.
+And what a host may rely on in the calls the driver makes: the start time
+reaches the FMU, the FMU is asked to log, Terminate is called only on an
+initialized instance, an FMI 3.0 Co-Simulation instance promises no
+rollback (``noSetFMUStatePriorToCurrentPoint``).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import zipfile
+from pathlib import Path
+
+import pytest
+
+import cosim.fmu.common as fmu_module   # the caches shared by both FMI versions
+from cosim.fmu import (Float64Port, Fmu3Instance, FmuError, FmuInstance, RealPort, fmi_version,
+                       open_instance, release_extracted)
+
+ROOT = Path(__file__).resolve().parents[2]
+FMU2 = ROOT / "build" / "FurutaPendulum.fmu"
+FMU3 = ROOT / "build" / "fmi3" / "FurutaPendulum.fmu"
+STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
+
+
+def quiet(*_):
+    pass
+
+
+@pytest.fixture(params=["fmi2", "fmi3"])
+def instance(request):
+    path = FMU2 if request.param == "fmi2" else FMU3
+    if not path.is_file():
+        pytest.skip(f"{path} not built: run 'make fmu'")
+    cls = FmuInstance if request.param == "fmi2" else Fmu3Instance
+    with cls(path, "p", log=quiet) as inst:
+        yield inst
+
+
+def test_a_fresh_instance_has_no_message_and_its_own_classes(instance):
+    assert (instance.last_message, instance.last_status) == ("", "")
+    assert instance.slave.instanceName == "p"
+    if isinstance(instance, Fmu3Instance):
+        from fmpy.fmi3 import FMU3Slave
+
+        assert type(instance.slave) is FMU3Slave and instance.interface == "co-simulation"
+        assert isinstance(instance.port(["tau"]), Float64Port)
+    else:
+        from fmpy.fmi2 import FMU2Slave
+
+        assert type(instance.slave) is FMU2Slave
+        assert isinstance(instance.port(["tau"]), RealPort)
+
+
+@pytest.mark.parametrize("status", range(7))
+def test_check_names_the_instance_the_call_the_status_and_the_message(instance, status):
+    if status <= 1:
+        instance.check("fmiXCall", status)   # OK and warning are no errors
+        return
+    label = STATUS[status] if status < len(STATUS) else str(status)
+    with pytest.raises(FmuError) as info:
+        instance.check("fmiXCall", status)
+    assert str(info.value) == f"p: fmiXCall returned {label}"
+    instance.last_message = "the reason"
+    with pytest.raises(FmuError) as info:
+        instance.check("fmiXCall", status)
+    assert str(info.value) == f"p: fmiXCall returned {label}: the reason"
+
+
+@pytest.mark.parametrize("logged", ["error", "fatal"])
+def test_fmi3_an_ok_behind_a_logged_refusal_is_an_error_once(logged):
+    if not FMU3.is_file():
+        pytest.skip(f"{FMU3} not built: run 'make fmu'")
+    with Fmu3Instance(FMU3, "p", log=quiet) as inst:
+        inst.last_status, inst.last_message = logged, "refused: why"
+        with pytest.raises(FmuError) as info:
+            inst.check("fmi3SetFloat64", 0)
+        assert str(info.value) == "p: fmi3SetFloat64 returned ok: refused: why"
+        assert inst.last_status == ""
+        inst.check("fmi3SetFloat64", 0)     # remembered once only
+        inst.last_status = "warning"
+        inst.check("fmi3SetFloat64", 1)
+
+
+@pytest.mark.parametrize("status", [0, 1, 2, 3, 4])
+def test_a_port_raises_for_a_status_above_warning_naming_the_call(instance, status, monkeypatch):
+    fmi = "fmi2" if isinstance(instance, FmuInstance) else "fmi3"
+    kind = "Real" if fmi == "fmi2" else "Float64"
+    port = instance.port(["theta1", "theta2"])
+    monkeypatch.setattr(port, "_get", lambda *args: status)   # stands in for fmiXGetReal
+    monkeypatch.setattr(port, "_set", lambda *args: status)
+    instance.last_message = ""
+    if status <= 1:
+        assert len(port.get()) == 2
+        port.set((0.0, 0.0))
+        return
+    for call, act in ((f"{fmi}Get{kind}", port.get), (f"{fmi}Set{kind}", lambda: port.set((1, 2)))):
+        with pytest.raises(FmuError) as info:
+            act()
+        assert str(info.value) == f"p: {call} returned {STATUS[status]}"
+
+
+def test_a_failed_reset_is_an_error_and_reset_forgets_the_last_message(instance, monkeypatch):
+    fmi = "fmi2" if isinstance(instance, FmuInstance) else "fmi3"
+    instance.last_message, instance.last_status = "old news", "error"
+    instance.reset()
+    assert (instance.last_message, instance.last_status) == ("", "")
+    monkeypatch.setattr(instance.dll, f"{fmi}Reset", lambda component: 3)
+    with pytest.raises(FmuError) as info:
+        instance.reset()
+    assert str(info.value) == f"p: {fmi}Reset returned error"
+
+
+def _spy(monkeypatch, obj, name):
+    calls = []
+    real = getattr(obj, name)
+
+    def spy(*args, **kwargs):
+        calls.append((args, kwargs))
+        return real(*args, **kwargs)
+    monkeypatch.setattr(obj, name, spy)
+    return calls
+
+
+def test_terminate_is_called_on_an_initialized_instance_only(instance, monkeypatch):
+    terminated = _spy(monkeypatch, instance.slave, "terminate")
+    freed = _spy(monkeypatch, instance.slave, "freeInstance")
+    instance.initialize({"theta2_0": 0.1})
+    instance.reset()                         # back to instantiated: no Terminate allowed
+    instance.close()
+    assert (len(terminated), len(freed)) == (0, 1)
+
+
+def test_close_terminates_after_initialization_and_is_idempotent(instance, monkeypatch):
+    terminated = _spy(monkeypatch, instance.slave, "terminate")
+    freed = _spy(monkeypatch, instance.slave, "freeInstance")
+    instance.initialize({"theta2_0": 0.1})
+    instance.close()
+    instance.close()
+    assert (len(terminated), len(freed)) == (1, 1)
+
+
+def test_a_fresh_instance_is_freed_without_terminate(instance, monkeypatch):
+    terminated = _spy(monkeypatch, instance.slave, "terminate")
+    instance.close()
+    assert terminated == []
+
+
+@pytest.mark.parametrize("start", [None, 2.5])
+def test_the_start_time_reaches_the_fmu(instance, monkeypatch, start):
+    if isinstance(instance, FmuInstance):
+        calls = _spy(monkeypatch, instance.slave, "setupExperiment")
+    else:
+        calls = _spy(monkeypatch, instance.slave, "enterInitializationMode")
+    if start is None:
+        instance.initialize({})
+    else:
+        instance.initialize({}, start_time=start)
+    assert calls == [((), {"startTime": 0.0 if start is None else start})]
+
+
+def test_initialization_is_not_refused_for_a_message_logged_before_it(instance):
+    """A refusal logged by an earlier call (a bad get) is not one of initialization."""
+    instance.last_message, instance.last_status = "an earlier refusal", "error"
+    instance.initialize({"theta2_0": 0.3})
+    assert instance.port(["theta2"]).get() == (0.3,)
+
+
+def test_initialization_sets_reals_and_refuses_unknown_names(instance):
+    with pytest.raises(FmuError) as info:
+        instance.initialize({"theta2_0": 0.3, "nope": 1.0, "nix": 2.0})
+    assert str(info.value) == "p has no variables nope, nix"
+    with pytest.raises(FmuError) as info:
+        instance.port(["theta1", "nope", "nix"])
+    assert str(info.value) == "p has no variables nope, nix"
+
+
+def test_fmi3_initialization_refuses_what_is_not_float64_or_int32(monkeypatch):
+    if not FMU3.is_file():
+        pytest.skip(f"{FMU3} not built: run 'make fmu'")
+    with Fmu3Instance(FMU3, "p", log=quiet) as inst:
+        monkeypatch.setitem(inst.types, "m2", "Int64")    # as a foreign FMU would declare
+        monkeypatch.setitem(inst.types, "c1", "Boolean")
+        with pytest.raises(FmuError) as info:
+            inst.initialize({"theta2_0": 0.1, "m2": 1, "c1": 0.0})
+        assert str(info.value) == "p: m2, c1 are not Float64 or Int32 variables"
+
+
+def test_a_refused_fmi3_initialization_names_the_fmus_message():
+    if not FMU3.is_file():
+        pytest.skip(f"{FMU3} not built: run 'make fmu'")
+    messages = []
+    with Fmu3Instance(FMU3, "p", log=lambda *m: messages.append(m)) as inst:
+        with pytest.raises(FmuError) as info:
+            inst.initialize({"m2": -1.0})
+        assert str(info.value).startswith("p: initialization refused: parameter m2")
+        assert str(info.value) == f"p: {messages[-1][3]}" and messages[-1][1] == "error"
+
+
+def test_fmi2_the_fmu_is_asked_to_log(monkeypatch):
+    from fmpy.fmi2 import FMU2Slave
+
+    calls = _spy(monkeypatch, FMU2Slave, "instantiate")
+    with FmuInstance(FMU2, "p", log=quiet):
+        pass
+    assert calls[0][1]["loggingOn"] is True
+
+
+def test_fmi3_the_fmu_is_asked_to_log_and_cs_promises_no_rollback(monkeypatch):
+    from fmpy.fmi3 import FMU3Model, FMU3Slave
+
+    if not FMU3.is_file():
+        pytest.skip(f"{FMU3} not built: run 'make fmu'")
+    cs_calls = _spy(monkeypatch, FMU3Slave, "instantiate")
+    me_calls = _spy(monkeypatch, FMU3Model, "instantiate")
+    with Fmu3Instance(FMU3, "p", log=quiet) as inst:
+        steps = []
+
+        def do_step(component, t, h, no_rollback, *flags):
+            steps.append((t, h, no_rollback.value))
+            return 0
+        inst._do_step = do_step               # the function do_step calls: fmi3DoStep
+        assert inst.do_step(0.0, 0.01) is True
+        assert steps == [(0.0, 0.01, True)]
+    with Fmu3Instance(FMU3, "m", log=quiet, interface="model-exchange") as inst:
+        assert type(inst.slave) is FMU3Model and inst.slave.instanceName == "m"
+    assert cs_calls[0][1]["loggingOn"] is True and me_calls[0][1]["loggingOn"] is True
+
+
+def _variant(path: Path, tmp_path: Path, name: str, drop: str | None = None,
+             add_me: bool = False, extra_attribute: str = "") -> Path:
+    """A copy of the FMU, its model description without the element ``drop``, with a
+    ModelExchange element (FMI 2.0) or an attribute of the root element the schema does
+    not know; a copy always has new content (a comment), so a new digest."""
+    out = tmp_path / name
+    with zipfile.ZipFile(path) as src, zipfile.ZipFile(out, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "modelDescription.xml":
+                text = data.decode()
+                if drop:
+                    start = text.index(f"<{drop} ")
+                    text = text[:start] + text[text.index("/>", start) + 2:]
+                if add_me:
+                    text = text.replace("<UnitDefinitions>", '<ModelExchange modelIdentifier='
+                                        '"FurutaPendulum" />\n  <UnitDefinitions>', 1)
+                if extra_attribute:
+                    text = text.replace("<fmiModelDescription ",
+                                        f"<fmiModelDescription {extra_attribute} ", 1)
+                data = text.encode()
+            dst.writestr(item, data)
+        dst.comment = name.encode()
+    return out
+
+
+def test_fmi3_each_interface_is_taken_from_its_own_element(tmp_path):
+    if not FMU3.is_file():
+        pytest.skip(f"{FMU3} not built: run 'make fmu'")
+    cs_only = _variant(FMU3, tmp_path, "cs.fmu", drop="ModelExchange")
+    me_only = _variant(FMU3, tmp_path, "me.fmu", drop="CoSimulation")
+    with Fmu3Instance(cs_only, "p", log=quiet) as inst:
+        inst.initialize({"theta2_0": 0.1})
+        assert inst.do_step(0.0, 0.01)
+    with pytest.raises(FmuError, match="has no Model Exchange interface"):
+        Fmu3Instance(cs_only, "p", log=quiet, interface="model-exchange")
+    with Fmu3Instance(me_only, "p", log=quiet, interface="model-exchange") as inst:
+        assert inst.interface == "model-exchange"
+    with pytest.raises(FmuError, match=f"^{me_only} has no Co-Simulation interface$"):
+        Fmu3Instance(me_only, "p", log=quiet)
+
+
+def test_open_instance_takes_the_version_and_the_required_names(tmp_path):
+    if not FMU3.is_file():
+        pytest.skip(f"{FMU3} not built: run 'make fmu'")
+    for path, cls in ((FMU2, FmuInstance), (FMU3, Fmu3Instance)):
+        with open_instance(path, "p", log=quiet, required=("theta1",)) as inst:
+            assert type(inst) is cls and inst.name == "p"
+        with pytest.raises(FmuError, match=f"^{path} lacks the variables zeta$"):
+            open_instance(path, "p", log=quiet, required=("theta1", "zeta"))
+    old = tmp_path / "v1.fmu"   # the smallest FMI 1.0 model description fmpy reads
+    with zipfile.ZipFile(old, "w") as archive:
+        archive.writestr("modelDescription.xml", (
+            '<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription fmiVersion="1.0" '
+            'modelName="old" modelIdentifier="old" guid="{00000000-0000-0000-0000-000000000000}" '
+            'numberOfContinuousStates="0" numberOfEventIndicators="0"><ModelVariables/>'
+            '</fmiModelDescription>\n'))
+    assert fmi_version(old) == "1.0"   # a file not read before: its own description
+    with pytest.raises(FmuError) as info:
+        open_instance(old, "p")
+    assert str(info.value) == f"{old}: FMI version 1.0 is not supported (2.0 or 3.0)"
+
+
+def test_release_deletes_the_extracted_folders_and_tolerates_missing_ones(tmp_path):
+    path = _variant(FMU2, tmp_path, "copy.fmu") if FMU2.is_file() else None
+    if path is None:
+        pytest.skip(f"{FMU2} not built: run 'make fmu'")
+    first = FmuInstance(path, "a", log=quiet)
+    second = FmuInstance(FMU2, "b", log=quiet)
+    folders = [first._unzip_dir, second._unzip_dir]
+    first.close()
+    second.close()
+    assert all(os.path.isdir(f) for f in folders) and folders[0] != folders[1]
+    shutil.rmtree(folders[0])                 # deleted by someone else meanwhile
+    release_extracted()
+    assert not any(os.path.exists(f) for f in folders)
+    assert fmu_module._EXTRACTED == {}
+    with FmuInstance(FMU2, "c", log=quiet) as again:   # extracts anew
+        assert os.path.isdir(again._unzip_dir)
+
+
+def _fmi(instance) -> str:
+    return "fmi2" if isinstance(instance, FmuInstance) else "fmi3"
+
+
+def _stand_in(instance, status, logged=None):
+    """A doStep that logs ``logged`` (status, message) through the driver's logger
+    callback, as an FMU does inside its call, and returns ``status``."""
+    def do_step(component, t, h, *args):
+        if logged:
+            instance._record(instance.name, logged[0], b"category", logged[1].encode())
+        return status
+    return do_step
+
+
+@pytest.mark.parametrize("status,logged,answer", [
+    (0, None, True), (1, (1, "slow"), True),
+    (2, None, False), (2, (2, "diverged"), False), (2, (1, "hm"), False),
+    (2, (3, "refused: why"), "p: refused: why"), (2, (4, "dead"), "p: dead"),
+    (3, None, "p: {fmi}DoStep returned error"),
+    (3, (3, "bad"), "p: {fmi}DoStep returned error: bad"),
+    (4, None, "p: {fmi}DoStep returned fatal"),
+])
+def test_do_step_tells_a_divergence_from_a_refusal(instance, monkeypatch, status, logged, answer):
+    """True when done; False for a discard (a divergence); FmuError for a discard behind
+    a refusal logged at error or fatal, and for error and fatal."""
+    monkeypatch.setattr(instance, "_do_step", _stand_in(instance, status, logged))
+    instance.last_status = "error"            # left by an earlier call: not this step's
+    if isinstance(answer, bool):
+        assert instance.do_step(0.0, 0.01) is answer
+        return
+    with pytest.raises(FmuError) as info:
+        instance.do_step(0.0, 0.01)
+    assert str(info.value) == answer.format(fmi=_fmi(instance))
+
+
+def test_fmi2_do_step_promises_no_rollback(monkeypatch):
+    with FmuInstance(FMU2, "p", log=quiet) as inst:
+        calls = []
+        monkeypatch.setattr(inst, "_do_step", lambda c, t, h, *a: calls.append((t, h, a)) or 0)
+        assert inst.do_step(0.5, 0.01) is True
+        assert calls == [(0.5, 0.01, (1,))]    # fmi2True, not merely true
+
+
+@pytest.mark.parametrize("status,label", [(0, "ok"), (5, "pending"), (6, "6"), (-1, "-1")])
+def test_the_logger_labels_each_status(instance, status, label):
+    messages = []
+    instance._log = lambda *m: messages.append(m)
+    instance._record("p", status, b"c", b"m")
+    assert messages == [("p", label, "c", "m")] and instance.last_status == label
+
+
+def test_a_refusal_with_an_error_status_raises_the_fmus_message_once(instance, monkeypatch):
+    """The loader returns fmi2Error/fmi3Error after a logged refusal: the error is the
+    FMU's message, as when the status was OK (pythonfmu alone), not the message twice."""
+    from fmpy.fmi1 import FMICallException
+
+    def refuse():
+        instance._record("p", 3, b"c", b"the FMU's reason")
+        raise FMICallException(function=f"{_fmi(instance)}ExitInitializationMode", status=3)
+    monkeypatch.setattr(instance.slave, "exitInitializationMode", refuse)
+    with pytest.raises(FmuError) as info:
+        instance.initialize({"theta2_0": 0.1})
+    assert isinstance(info.value.__cause__, FMICallException)
+    assert str(info.value) == "p: the FMU's reason"
+
+
+def test_a_failed_fmi_call_without_a_logged_error_names_the_call(instance, monkeypatch):
+    from fmpy.fmi1 import FMICallException
+
+    def fail():
+        instance._record("p", 1, b"c", b"a warning")
+        raise FMICallException(function=f"{_fmi(instance)}ExitInitializationMode", status=3)
+    monkeypatch.setattr(instance.slave, "exitInitializationMode", fail)
+    with pytest.raises(FmuError) as info:
+        instance.initialize({"theta2_0": 0.1})
+    exc = info.value.__cause__
+    assert isinstance(exc, FMICallException)
+    assert str(info.value) == f"p: {exc}: a warning"
+
+
+@pytest.mark.parametrize("level", [3, 4])
+def test_a_refusal_logged_during_initialization_is_an_error(instance, monkeypatch, level):
+    real = instance.slave.exitInitializationMode
+
+    def exit_logging():
+        real()
+        instance._record("p", level, b"c", b"no, not these values")
+    monkeypatch.setattr(instance.slave, "exitInitializationMode", exit_logging)
+    with pytest.raises(FmuError) as info:
+        instance.initialize({"theta2_0": 0.1})
+    assert str(info.value) == "p: no, not these values"
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+def test_a_failed_instantiation_propagates_and_frees_nothing(version, monkeypatch):
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
+
+    cls, path, slave_cls = ((FmuInstance, FMU2, FMU2Slave) if version == "fmi2"
+                            else (Fmu3Instance, FMU3, FMU3Slave))
+    if not path.is_file():
+        pytest.skip(f"{path} not built: run 'make fmu'")
+
+    def fail(self, *args, **kwargs):
+        raise RuntimeError("instantiation failed")
+    monkeypatch.setattr(slave_cls, "instantiate", fail)
+    freed = _spy(monkeypatch, slave_cls, "freeInstance")
+    with pytest.raises(RuntimeError, match="^instantiation failed$"):
+        cls(path, "p", log=quiet)
+    assert freed == []
+
+
+def test_close_frees_an_instance_whose_terminate_fails(instance, monkeypatch):
+    from fmpy.fmi1 import FMICallException
+
+    instance.initialize({"theta2_0": 0.1})
+
+    def refuse():
+        raise FMICallException(function="terminate", status=3)
+    monkeypatch.setattr(instance.slave, "terminate", refuse)
+    freed = _spy(monkeypatch, instance.slave, "freeInstance")
+    instance.close()
+    assert len(freed) == 1
+
+
+def test_fmi2_an_fmu_without_co_simulation_is_refused(tmp_path):
+    me_only = _variant(FMU2, tmp_path, "me2.fmu", drop="CoSimulation", add_me=True)
+    with pytest.raises(FmuError) as info:
+        FmuInstance(me_only, "p", log=quiet)
+    assert str(info.value) == f"{me_only} has no Co-Simulation interface"
+
+
+def test_an_unreadable_fmu_file_is_an_error_naming_why(tmp_path, monkeypatch):
+    path = tmp_path / "locked.fmu"
+    shutil.copy(FMU2, path)
+
+    def locked(self):
+        raise PermissionError(13, "Permission denied", str(self))
+    monkeypatch.setattr(Path, "read_bytes", locked)
+    with pytest.raises(FmuError) as info:
+        FmuInstance(path, "p", log=quiet)
+    assert str(info.value) == f"cannot read {path}: Permission denied"
+
+    def odd(self):
+        raise OSError("no reason given")
+    monkeypatch.setattr(Path, "read_bytes", odd)
+    with pytest.raises(FmuError) as info:
+        fmi_version(path)
+    assert str(info.value) == f"cannot read {path}: no reason given"
+
+
+def test_instances_of_one_fmu_share_its_description_and_folder(tmp_path, monkeypatch):
+    """Read and extracted once per process (README); the folders are deleted at exit."""
+    registered = []
+    monkeypatch.setattr(fmu_module.atexit, "register", registered.append)
+    # As at the start of a process (a test process may have read this very content).
+    monkeypatch.setattr(fmu_module, "_DESCRIPTIONS", {})
+    release_extracted()
+    copy = _variant(FMU2, tmp_path, "shared.fmu")
+    with FmuInstance(copy, "a", log=quiet) as a:
+        assert registered == [release_extracted]   # with the first folder
+        with FmuInstance(copy, "b", log=quiet) as b, FmuInstance(FMU2, "c", log=quiet) as c:
+            assert a.model_description is b.model_description
+            assert a._unzip_dir == b._unzip_dir != c._unzip_dir
+    assert registered == [release_extracted]       # and once only
+    release_extracted()
+
+
+def test_an_fmu_outside_the_schema_is_read_as_far_as_it_goes(tmp_path, monkeypatch):
+    """The driver does not validate (``fmpy validate`` does): an attribute the schema
+    does not know does not keep it from running the FMU."""
+    from fmpy import read_model_description
+
+    monkeypatch.setattr(fmu_module, "_DESCRIPTIONS", {})   # not read by an earlier test
+    odd = _variant(FMU2, tmp_path, "odd.fmu", extra_attribute='vendorFlag="1"')
+    with pytest.raises(Exception):
+        read_model_description(str(odd), validate=True)   # truly outside the schema
+    with FmuInstance(odd, "p", log=quiet) as inst:
+        inst.initialize({"theta2_0": 0.1})
+        assert inst.do_step(0.0, 0.01)
+
+
+def test_a_refused_step_is_reported_once_not_again_by_the_next_call(instance, monkeypatch):
+    """The FMI 3.0 driver raises on a refusal remembered from the FMU's log: after
+    do_step has raised it, the next get must not raise it a second time."""
+    monkeypatch.setattr(instance, "_do_step", _stand_in(instance, 2, (3, "refused: why")))
+    with pytest.raises(FmuError, match="^p: refused: why$"):
+        instance.do_step(0.0, 0.01)
+    assert instance.port(["theta1"]).get() == (0.0,)

@@ -1,0 +1,336 @@
+"""The controller FMU and the closed loop as a system of FMUs (SSP, OSP, libcosim).
+
+Oracles: the Python controller (controllers/) run by the Python master, for
+the controller FMU and the Gauss-Seidel system run; libcosim, the Open
+Simulation Platform's engine, for the Jacobi coupling; fmpy's SSP reader
+with schema validation for the SSD; both offline FMU checkers.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from cosim.config import make_scenario
+from cosim.fmu import FmuError, FmuInstance
+from contract import SMC_COLUMNS as COLUMNS
+from cosim.api import simulate
+from cosim.system import (build_system_files, closed_loop_system, read_ssp, run_ssp,
+                          run_system)
+
+ROOT = Path(__file__).resolve().parents[2]
+BUILD = ROOT / "build"
+CONTROLLER_FMU = BUILD / "SmcAnnController.fmu"
+SSP = BUILD / "FurutaClosedLoop.ssp"
+OSP = BUILD / "FurutaClosedLoop" / "OspSystemStructure.xml"
+# Same code in the same interpreter: the FMU and the Python controller agree to
+# the last bit; 1e-12 is the issue's bound.
+SAME_CODE_RTOL = 1e-12
+# libcosim hands the FMUs step sizes a few ulp off 0.01 s (time kept in integer
+# nanoseconds); over 1000 closed-loop steps the states drift apart by ~4e-14
+# (measured 3.9e-14).  1e-9 is the issue's bound.
+LIBCOSIM_ATOL = 1e-9
+INPUTS = ("theta1", "theta2", "omega1", "omega2")
+OUTPUTS = ("tau", "s", "d_hat", "kappa")
+
+
+@pytest.fixture(scope="module")
+def built():
+    for path in (CONTROLLER_FMU, SSP, OSP):
+        if not path.is_file():
+            pytest.skip(f"{path} not built: run 'make fmu'")
+
+
+def _controller_parameters(scenario) -> dict:
+    return closed_loop_system(scenario).component("controller").parameters
+
+
+# -- the controller FMU alone -----------------------------------------------------
+
+def test_controller_fmu_passes_both_checkers(built):
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(CONTROLLER_FMU)) == []
+    fmutool = shutil.which("fmutool", path=str(Path(sys.executable).parent))
+    if fmutool is None:
+        pytest.skip("fmutool (fmu-manipulation-toolbox) is not installed")
+    p = subprocess.run([fmutool, "-input", str(CONTROLLER_FMU), "-check"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0 and "No semantic error" in p.stdout + p.stderr, p.stderr
+
+
+def test_controller_model_description(built):
+    with zipfile.ZipFile(CONTROLLER_FMU) as z:
+        root = ElementTree.fromstring(z.read("modelDescription.xml"))
+    variables = {v.get("name"): v for v in root.iter("ScalarVariable")}
+    names = list(variables)
+    assert variables["variant"].find("Integer").get("start") == "2"
+    assert float(variables["lambda_u"].find("Real").get("start")) == 3.0  # demo gains
+    assert float(variables["m2_hat"].find("Real").get("start")) == 0.494 * 1.15
+    assert float(variables["g_hat"].find("Real").get("start")) == 9.81
+    for v in root.iter("ScalarVariable"):
+        assert v.get("description"), v.get("name")
+        real = v.find("Real")
+        assert real is None or real.get("unit"), v.get("name")
+    outputs = {names[int(u.get("index")) - 1]: sorted(names[int(d) - 1] for d in
+                                                      u.get("dependencies").split())
+               for u in root.find("ModelStructure/Outputs")}
+    assert outputs == {o: sorted(INPUTS) for o in OUTPUTS}   # direct feedthrough
+    assert variables["tau"].find("Real").get("unit") == "N.m"
+
+
+@pytest.mark.parametrize("variant", ["smc-sgn", "smc-sat", "smc-ann"])
+def test_controller_fmu_fed_the_plant_states_gives_the_python_torques(built, variant):
+    scenario = make_scenario("demo", controller=variant)
+    reference = simulate(scenario, backend="python").frame
+    got = []
+    with FmuInstance(CONTROLLER_FMU, "controller") as fmu:
+        fmu.initialize(_controller_parameters(scenario))
+        inputs, outputs = fmu.port(INPUTS), fmu.port(OUTPUTS)
+        for k, row in enumerate(reference[list(INPUTS)].itertuples(index=False)):
+            inputs.set(row)
+            got.append(outputs.get())
+            assert fmu.do_step(k * scenario.step, scenario.step)
+    assert_allclose(np.array(got), reference[list(OUTPUTS)].to_numpy(),
+                    rtol=SAME_CODE_RTOL, atol=0)
+
+
+def test_controller_outputs_hold_after_do_step_until_inputs_change(built):
+    scenario = make_scenario("demo")
+    with FmuInstance(CONTROLLER_FMU, "controller") as fmu:
+        fmu.initialize(_controller_parameters(scenario))
+        inputs, outputs = fmu.port(INPUTS), fmu.port(OUTPUTS)
+        inputs.set((0.0, 0.2, 0.0, 0.0))
+        at_t0 = outputs.get()
+        assert fmu.do_step(0.0, 0.01)
+        assert outputs.get() == at_t0            # sampled-data: held over the step
+        inputs.set((0.0, 0.2, 0.0, 0.0))         # same state, adapted weights
+        assert outputs.get() != at_t0
+
+
+@pytest.mark.parametrize("t,h,expected", [
+    (0.0, 0.02, "sampling period"),
+    (0.0, 0.005, "sampling period"),
+    (0.5, 0.01, "currentCommunicationPoint"),
+])
+def test_controller_refuses_a_step_other_than_its_period(built, t, h, expected):
+    messages = []
+    with FmuInstance(CONTROLLER_FMU, "controller",
+                     log=lambda *a: messages.append(a)) as fmu:
+        fmu.initialize(_controller_parameters(make_scenario("demo")))
+        with pytest.raises(FmuError, match=expected):
+            fmu.do_step(t, h)
+    assert any(status == "error" and expected in msg for _, status, _, msg in messages)
+
+
+@pytest.mark.parametrize("name,value,expected", [
+    ("variant", 7, "variant"), ("phi", 0.0, "phi"), ("m2_hat", -1.0, "m2"),
+    ("sample_period", 0.0, "dt"),
+])
+def test_controller_refuses_invalid_parameters(built, name, value, expected):
+    with FmuInstance(CONTROLLER_FMU, "controller", log=lambda *a: None) as fmu:
+        with pytest.raises(FmuError, match=expected):
+            fmu.initialize({name: value})
+        with pytest.raises(FmuError, match="initialization refused"):
+            fmu.do_step(0.0, 0.01)
+
+
+def test_controller_state_rollback_is_bit_for_bit(built):
+    scenario = make_scenario("demo")
+    states = simulate(scenario, backend="python").frame[list(INPUTS)].to_numpy()
+    with FmuInstance(CONTROLLER_FMU, "controller") as fmu:
+        fmu.initialize(_controller_parameters(scenario))
+        inputs, outputs = fmu.port(INPUTS), fmu.port(OUTPUTS)
+
+        def run(k0, k1):
+            out = []
+            for k in range(k0, k1):
+                inputs.set(states[k])
+                out.append(outputs.get())
+                assert fmu.do_step(k * 0.01, 0.01)
+            return out
+
+        run(0, 30)
+        saved = fmu.slave.getFMUstate()
+        first = run(30, 60)
+        fmu.slave.setFMUstate(saved)
+        fmu.slave.freeFMUstate(saved)
+        assert run(30, 60) == first
+
+
+# -- the system files -----------------------------------------------------------------
+
+def test_ssd_is_valid_ssp_1_0(built):
+    """fmpy reads the SSD with validation against the SSP 1.0 schema."""
+    from fmpy.ssp.ssd import read_ssd
+
+    ssd = read_ssd(str(SSP), validate=True)
+    assert ssd.system.name == "FurutaClosedLoop"
+    assert sorted(c.name for c in ssd.system.elements) == ["controller", "plant"]
+    assert len(ssd.system.connections) == 5
+
+
+def test_ssp_and_osp_say_the_same(built, tmp_path):
+    desc = read_ssp(SSP, tmp_path)
+    assert desc == closed_loop_system(make_scenario("demo"))
+    root = ElementTree.parse(OSP).getroot()
+    ns = {"o": "http://opensimulationplatform.com/MSMI/OSPSystemStructure"}
+    assert float(root.find("o:BaseStepSize", ns).text) == 0.01
+    pairs = sorted((tuple((v.get("simulator"), v.get("name")) for v in c))
+                   for c in root.iterfind("o:Connections/o:VariableConnection", ns))
+    assert pairs == sorted((c.start, c.end) for c in desc.connections)
+    for sim in root.iterfind("o:Simulators/o:Simulator", ns):
+        values = {iv.get("variable"): float(next(iter(iv)).get("value"))
+                  for iv in sim.iterfind("o:InitialValues/o:InitialValue", ns)}
+        assert values == {k: float(v) for k, v in desc.component(sim.get("name"))
+                          .parameters.items()}
+
+
+def test_system_files_come_from_one_description(built, tmp_path):
+    """Another scenario gives other parameter values in both files, consistently."""
+    scenario = make_scenario("demo", theta2_0=-0.1, controller="smc-sat", t_end=2.0)
+    ssp, osp = build_system_files(scenario, BUILD, tmp_path)
+    desc = read_ssp(ssp, tmp_path / "x")
+    assert desc.component("plant").parameters["theta2_0"] == -0.1
+    assert desc.component("controller").parameters["variant"] == 1
+    assert desc.stop_time == 2.0
+    assert '<InitialValue variable="theta2_0">' in osp.read_text()
+
+
+# -- running the system --------------------------------------------------------------
+
+@pytest.mark.slow
+@pytest.mark.parametrize("overrides", [{}, {"controller": "smc-sat", "theta2_0": -0.15,
+                                             "theta1_ref": 0.1, "t_end": 5.0}])
+def test_gauss_seidel_system_run_equals_the_python_controller(built, tmp_path, overrides):
+    scenario = make_scenario("demo", **overrides)
+    ssp, _ = build_system_files(scenario, BUILD, tmp_path)
+    got = run_ssp(ssp).frame
+    expected = simulate(scenario, backend="python").frame
+    assert list(got.columns) == list(COLUMNS)
+    assert_allclose(got.to_numpy(), expected.to_numpy(), rtol=SAME_CODE_RTOL, atol=0)
+
+
+def _libcosim_run(source: Path, n: int):
+    """Plant states and applied torque after each of n steps of libcosim."""
+    pytest.importorskip("libcosimpy")
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.WARNING)
+    if source.suffix == ".ssp":
+        execution = CosimExecution.from_ssp_file(str(source), step_size=10_000_000)
+    else:
+        execution = CosimExecution.from_osp_config_file(str(source.parent))
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    index = {i.name.decode(): i.index for i in execution.slave_infos()}
+    vr = {v.name.decode(): v.reference for v in execution.slave_variables(index["plant"])}
+    rows = []
+    for _ in range(n):
+        assert execution.step()
+        rows.append(observer.last_real_values(index["plant"],
+                                              [vr[name] for name in (*INPUTS, "tau")]))
+    return np.array(rows)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("source", [OSP, SSP], ids=["osp", "ssp"])
+def test_jacobi_coupling_reproduces_libcosim(built, source):
+    n = 1000
+    lib = _libcosim_run(source, n)
+    ours = run_ssp(SSP, coupling="jacobi").frame.to_numpy()
+    # libcosim's row i is after step i: the states at t_{i+1} and the torque
+    # applied over [t_i, t_{i+1}], which is our logged tau of row i.
+    assert_allclose(lib[:, :4], ours[1:n + 1, 1:5], rtol=0, atol=LIBCOSIM_ATOL)
+    assert_allclose(lib[:, 4], ours[:n, 5], rtol=0, atol=LIBCOSIM_ATOL)
+    # and the Jacobi loop is really another one than Gauss-Seidel (a one-step delay)
+    gs = run_ssp(SSP).frame.to_numpy()
+    assert np.max(np.abs(gs[1:n + 1, 1:5] - lib[:, :4])) > 1e-3
+
+
+@pytest.mark.slow
+def test_libcosim_closed_loop_stabilises_the_demo(built):
+    lib = _libcosim_run(OSP, 1000)
+    last_second = np.abs(lib[-100:, 1])
+    assert np.all(last_second < np.radians(1.0))
+    assert abs(lib[-1, 0]) < 1e-3    # and the base back at its set-point 0
+
+
+def test_run_system_rejects_an_unknown_coupling(built, tmp_path):
+    from cosim.system import SystemFileError
+
+    with pytest.raises(SystemFileError, match="coupling"):
+        run_system(read_ssp(SSP, tmp_path), tmp_path / "resources", coupling="newton")
+
+
+def test_cli_runs_the_system(built, tmp_path):
+    out = tmp_path / "sys.csv"
+    p = subprocess.run([sys.executable, "-m", "cosim", "run", "--system", str(SSP),
+                        "--coupling", "jacobi", "--out", str(out)],
+                       capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert out.read_text().splitlines()[0] == ",".join(f'"{c}"' for c in COLUMNS)
+    p = subprocess.run([sys.executable, "-m", "cosim", "run", "--system", str(SSP),
+                        "--lambda-u", "2"], capture_output=True, text=True, timeout=300,
+                       cwd=tmp_path)
+    assert p.returncode == 2 and "--lambda-u does not apply" in p.stderr
+
+
+def _corrupt_copy(tmp_path, old: str, new: str, after: str = "") -> Path:
+    """The SSP with the first ``old`` after the first ``after`` replaced by ``new``."""
+    out = tmp_path / "corrupt.ssp"
+    with zipfile.ZipFile(SSP) as src, zipfile.ZipFile(out, "w") as dst:
+        for info in src.infolist():
+            data = src.read(info.filename)
+            if info.filename == "SystemStructure.ssd":
+                start = data.index(after.encode())
+                assert old.encode() in data[start:]
+                data = data[:start] + data[start:].replace(old.encode(), new.encode(), 1)
+            dst.writestr(info, data)
+    return out
+
+
+@pytest.mark.parametrize("old,new,after,expected", [
+    ('stopTime="10.0"', 'stopTime="ten"', "", "stopTime"),
+    ('<ssv:Real value="0.1" />', '<ssv:Real value="abc" />', "", "not a valid Real"),
+    ('endElement="plant"', 'endElement="plantX"', "", "plantX"),
+    # The sample period's value, not the plant's omega_c of the same 0.01.
+    ('<ssv:Real value="0.01" />', '<ssv:Real value="0.0" />',
+     '<ssv:Parameter name="sample_period">', "sample_period > 0"),
+])
+def test_corrupt_ssp_is_a_one_line_error(built, tmp_path, old, new, after, expected):
+    bad = _corrupt_copy(tmp_path, old, new, after)
+    p = subprocess.run([sys.executable, "-m", "cosim", "run", "--system", str(bad),
+                        "--out", str(tmp_path / "x.csv")], capture_output=True, text=True,
+                       timeout=300, cwd=tmp_path)
+    assert p.returncode == 2, p.stderr
+    assert expected in p.stderr and "Traceback" not in p.stderr
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_the_system_files_leave_an_infinite_default_to_the_fmu():
+    """tau_max's default inf (no torque limit) is the FMU's start: the description leaves
+    it out (libcosim reads no INF in an SSP); a finite limit is written as any value."""
+    from cosim.config import make_scenario
+    from cosim.system import SystemFileError, closed_loop_system
+
+    default = closed_loop_system(make_scenario("demo", controller="smc-ann"))
+    plant = default.components[0].parameters
+    assert "tau_max" not in plant and plant["fc1"] == 0.0 and plant["omega_c"] == 0.01
+    limited = closed_loop_system(make_scenario("demo", controller="smc-ann",
+                                               plant={"tau_max": 0.3}))
+    assert limited.components[0].parameters["tau_max"] == 0.3
+    from cosim.system.description import _finite_values
+    with pytest.raises(SystemFileError, match="cannot set m2 = inf"):
+        _finite_values({"m2": math.inf})
