@@ -27,8 +27,15 @@ the FMU's unmutated copy or with the tests' independent oracles.
 
 mutmut names a mutant by its module, and the embedded modules are top-level
 modules (``furuta_model``, not ``fmu_src.embedded.furuta_model``), so the run
-is made in a staging copy of the tree, ``build/mutation/``, with every
-top-level module under ``src/`` (which mutmut puts first on ``sys.path``).
+is made in a staging copy of the tree, ``build/mutation/`` (:func:`stage`):
+every file of the checkout at its own path (the tests read the docs, the
+examples, the model folders' data), the built FMUs, and every installed
+package once more under ``src/`` in its import-name layout, read from
+pyproject's ``[tool.setuptools]`` (mutmut mutates ``src/`` and puts it first
+on ``sys.path``).  Nothing of it is a list kept here: a new file, folder or
+package is staged as it is checked in.  ``tests/packaging/test_mutate.py``
+runs tests of the selection in a stage, unmutated, so a stage that lacks what
+the tests read fails ``make test``, not only ``make mutate``.
 
 Output: killed / survived / timeout / other per module on stdout, the
 survivors (name and diff) in ``build/mutation/survivors.txt``; survivors
@@ -56,17 +63,6 @@ STAGE = ROOT / "build" / "mutation"
 EQUIVALENTS = ROOT / "tests" / "mutation_equivalents.txt"
 VERDICTS = STAGE / "verdicts.json"
 GOAL = 0.95
-
-#: Top-level modules and packages of the tree, where they live in the checkout
-#: (besides every module of fmu_src/embedded/, see :func:`stage`).
-LAYOUT = {
-    "furuta_model": "fmu_src/embedded/furuta_model",
-    "furuta_fmi": "fmu_src/framework",
-    "furuta_fmus": "fmu_src/models",
-    "controllers": "controllers",
-    "cosim": "cosim",
-    "fmu_src": "fmu_src",
-}
 
 #: Files mutated (in the staging tree's src/) and the mutant-name patterns run.
 ONLY_MUTATE = ["src/furuta_model/*.py", "src/furuta_fmi/*.py", "src/furuta_fmus/*/*.py",
@@ -132,34 +128,85 @@ def _toml_list(values) -> str:
     return "[" + ", ".join(json.dumps(v) for v in values) + "]"
 
 
-def stage() -> None:
-    """A copy of the tree in build/mutation/ with every top-level module under src/."""
-    if STAGE.exists():
-        shutil.rmtree(STAGE)   # verdicts.json and the logs of earlier runs go too
-    (STAGE / "src").mkdir(parents=True)
-    ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "embedded", "framework",
-                                    "models")
-    for module in (ROOT / "fmu_src" / "embedded").glob("*.py"):
-        shutil.copy2(module, STAGE / "src" / module.name)
-    for name, where in LAYOUT.items():
-        source, target = ROOT / where, STAGE / "src" / name
-        if source.is_dir():
-            shutil.copytree(source, target, ignore=ignore if name == "fmu_src" else
-                            shutil.ignore_patterns("__pycache__"))
-        else:
-            shutil.copy2(source, target)
-    shutil.copytree(ROOT / "tests", STAGE / "tests", ignore=shutil.ignore_patterns("__pycache__"))
-    build = STAGE / "build"
-    build.mkdir()
-    for item in (ROOT / "build").iterdir():
-        if item.name in ("mutation",) or item.name.startswith("cross-check"):
+def project_files(root: Path = ROOT) -> list[str]:
+    """The checkout's files as git sees them: tracked, or new and not ignored (their
+    working-tree content), relative to ``root``; no build output, caches or venv."""
+    done = subprocess.run(["git", "-C", str(root), "ls-files", "-z", "--cached", "--others",
+                           "--exclude-standard"], check=True, capture_output=True, text=True)
+    return sorted(f for f in set(done.stdout.split("\0")) if f and (root / f).is_file())
+
+
+def package_dirs(root: Path = ROOT) -> dict[str, str]:
+    """Every installed package and module: its import name (``furuta_fmi.native``,
+    ``furuta_pendulum_slave``) -> its path in the checkout.  setuptools reads
+    pyproject's ``[tool.setuptools]`` (a list or a find directive alike); the path is
+    setuptools' rule, the longest ``package-dir`` prefix of the name."""
+    from setuptools.config.pyprojecttoml import apply_configuration
+    from setuptools.dist import Distribution
+
+    dist = apply_configuration(Distribution(), str(root / "pyproject.toml"))
+    mapping = dist.package_dir or {}
+
+    def where(name: str) -> str:
+        parts = name.split(".")
+        for n in range(len(parts), -1, -1):
+            prefix = ".".join(parts[:n])
+            if prefix in mapping:
+                return "/".join(p for p in [mapping[prefix].rstrip("/"), *parts[n:]] if p)
+        return "/".join(parts)
+
+    out = {name: where(name) for name in dist.packages or []}
+    out.update({name: where(name) + ".py" for name in dist.py_modules or []})
+    return out
+
+
+def staged_path(path: str, packages: dict[str, str]) -> str | None:
+    """Where a checkout file goes under the stage's ``src/``: the file's deepest package
+    in import-name layout (``fmu_src/framework/lifecycle.py`` ->
+    ``furuta_fmi/lifecycle.py``), or None for a file of no package."""
+    best = None
+    for name, where in packages.items():
+        if where.endswith(".py"):
+            if path == where:
+                return name + ".py"
+        elif path.startswith(where + "/") and (best is None or len(where) > len(packages[best])):
+            best = name
+    if best is None:
+        return None
+    return best.replace(".", "/") + "/" + path[len(packages[best]) + 1:]
+
+
+def stage(dest: Path = STAGE, root: Path = ROOT, build: Path | None = None) -> None:
+    """The tree as mutmut needs it in ``dest``: every file of the checkout
+    (:func:`project_files`) at its own path, because the tests read files of the tree
+    (docs, examples, the model folders' data, the golden results), the built FMUs of
+    ``build`` (default ``root/build``) in ``build/``, and the installed packages once
+    more under ``src/`` in their import-name layout (:func:`package_dirs`), which
+    mutmut mutates and puts first on ``sys.path``."""
+    if dest.exists():
+        shutil.rmtree(dest)   # verdicts.json and the logs of earlier runs go too
+    dest.mkdir(parents=True)
+    packages = package_dirs(root)
+    files = project_files(root)
+    for path in files:
+        staged = staged_path(path, packages)
+        for target in (path, staged and "src/" + staged):
+            if target:
+                (dest / target).parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(root / path, dest / target)
+    built = build or root / "build"
+    (dest / "build").mkdir()
+    for item in built.iterdir():
+        if item.name == "mutation" or item.name.startswith("cross-check"):
             continue
-        (shutil.copytree if item.is_dir() else shutil.copy2)(item, build / item.name)
-    shutil.copy2(ROOT / "README.md", STAGE / "README.md")
-    # the tests run the example plug-ins (tests/controllers/test_plugins.py)
-    shutil.copytree(ROOT / "examples", STAGE / "examples",
-                    ignore=shutil.ignore_patterns("__pycache__"))
-    write_config()
+        (shutil.copytree if item.is_dir() else shutil.copy2)(item, dest / "build" / item.name)
+    write_config(dest, also_copy=["build", *top_level(files)])
+
+
+def top_level(files: list[str]) -> list[str]:
+    """The checkout's top-level files and folders, which mutmut copies beside its mutants
+    (its own pyproject.toml it writes itself)."""
+    return sorted({path.split("/")[0] for path in files} - {"pyproject.toml"})
 
 
 def refresh_tests() -> None:
@@ -167,36 +214,29 @@ def refresh_tests() -> None:
     for target in (STAGE / "tests", STAGE / "mutants" / "tests"):
         shutil.copytree(ROOT / "tests", target, dirs_exist_ok=True,
                         ignore=shutil.ignore_patterns("__pycache__"))
-    write_config()
+    write_config(STAGE, also_copy=["build", *top_level(project_files())])
 
 
-def write_config() -> None:
-    (STAGE / "pyproject.toml").write_text(f"""[tool.pytest.ini_options]
-testpaths = ["tests"]
-markers = ["slow: closed-loop or multi-process tests that take more than a second"]
-addopts = "-p no:cacheprovider"
-
+def write_config(dest: Path, also_copy: list[str]) -> None:
+    """The checkout's pyproject (the tests read it) with mutmut's settings added."""
+    (dest / "pyproject.toml").write_text((ROOT / "pyproject.toml").read_text() + f"""
 [tool.mutmut]
 source_paths = ["src"]
 only_mutate = {_toml_list(ONLY_MUTATE)}
-also_copy = ["build", "README.md", "examples"]
-pytest_add_cli_args_test_selection = {_toml_list(_existing(TESTS))}
+also_copy = {_toml_list(also_copy)}
+pytest_add_cli_args_test_selection = {_toml_list(selection())}
 """)
 
 
-def _existing(args: list[str]) -> list[str]:
-    """The test selection without files (or deselections of files) that are not there."""
-    out, i = [], 0
-    while i < len(args):
-        if args[i] == "--deselect":
-            if (ROOT / args[i + 1].split("::")[0]).is_file():
-                out += args[i:i + 2]
-            i += 2
-            continue
-        if (ROOT / args[i]).is_file():
-            out.append(args[i])
-        i += 1
-    return out
+def selection(args: list[str] = TESTS) -> list[str]:
+    """The test selection, checked: a file of it (or of a deselection) that is not
+    there is an error, never a test silently left out."""
+    missing = [a.split("::")[0] for a in args if a.startswith("tests/")
+               and not (ROOT / a.split("::")[0]).is_file()]
+    if missing:
+        raise SystemExit(f"tools/mutate.py: TESTS names test files that do not exist: "
+                         f"{', '.join(sorted(set(missing)))}")
+    return list(args)
 
 
 def module_of(name: str) -> str:
