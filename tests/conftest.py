@@ -33,6 +33,7 @@ for _folder in sorted(p for p in TESTS.iterdir() if p.is_dir() and any(p.glob("t
         sys.path.append(str(_folder))
 
 PLANT_FMU = ROOT / "build" / "FurutaPendulum.fmu"
+PLANT_FMU3 = ROOT / "build" / "fmi3" / "FurutaPendulum.fmu"
 
 
 @pytest.fixture(scope="session")
@@ -41,6 +42,14 @@ def plant_fmu() -> Path:
     if not PLANT_FMU.is_file():
         pytest.skip(f"{PLANT_FMU} not built: run 'make fmu' (make test does it)")
     return PLANT_FMU
+
+
+@pytest.fixture(scope="session")
+def plant_fmu3() -> Path:
+    """Path of build/fmi3/FurutaPendulum.fmu (the FMI 3.0 plant), after ``make fmu``."""
+    if not PLANT_FMU3.is_file():
+        pytest.skip(f"{PLANT_FMU3} not built: run 'make fmu' (make test does it)")
+    return PLANT_FMU3
 
 
 GOLDEN_GENERATOR = ROOT / "tests" / "golden" / "generate_golden.py"

@@ -77,7 +77,8 @@ TARGETS = ["furuta_model.*", "furuta_fmi.*", "furuta_fmus.*", "controllers.*", "
 #: Left out for time, as the functions they run are covered by these: the command
 #: line's flag replay (tests/cosim/test_cli_flags.py, 35 closed loops through cli.main),
 #: the FMI 3.0 plant's own tests (tests/framework/test_fmi3.py; its driver is checked by
-#: tests/cosim/test_fmu_drivers.py) and the property test of the FMU's boundary.
+#: tests/cosim/test_fmu.py) and the property test of the FMU's boundary
+#: (tests/framework/test_fmi2.py::test_fmu_boundary, 150 random runs through the FMU).
 TESTS = [
     "tests/models/test_dynamics.py",
     "tests/controllers/test_controllers.py",
@@ -87,10 +88,8 @@ TESTS = [
     "tests/models/test_contracts.py",
     "tests/cosim/test_closed_loop_golden.py",
     "tests/cosim/test_divergence.py",
-    "tests/framework/test_fmu.py",
-    "tests/cosim/test_fmu_drivers.py",
-    "tests/cosim/test_fmu_driver_contract.py",
-    "tests/framework/test_fmu_access.py",
+    "tests/framework/test_fmi2.py",
+    "tests/cosim/test_fmu.py",
     "tests/packaging/test_fmi3_refusals.py",
     "tests/framework/test_slaves_in_process.py",
     "tests/framework/test_fmi3_slave_in_process.py",
@@ -98,21 +97,21 @@ TESTS = [
     "tests/models/test_references.py",
     "tests/studies/test_metrics.py",
     "tests/cosim/test_system.py",
-    "tests/cosim/test_system_divergence.py",
     "tests/framework/test_reference_counts.py",
     # A step of 5000 s, the largest accepted: a million RK4 steps in this process
     # and in the FMU, 40 s, for each of the hundreds of mutants of the step's path.
     # tests/framework/test_refusal_rules.py checks that boundary of the rule itself.
     "--deselect",
     "tests/framework/test_slaves_in_process.py::test_plant_refuses_or_discards_steps_like_the_fmu[0.0-5000.0-0.0]",
+    "--deselect", "tests/framework/test_fmi2.py::test_fmu_boundary",
     # These start a subprocess (the command line, a checker), which imports the
     # unmutated tree: they cannot see a mutant.
-    "--deselect", "tests/framework/test_fmu.py::test_host_survives_many_refusals",
+    "--deselect", "tests/framework/test_fmi2.py::test_host_survives_many_refusals",
     "--deselect", "tests/cosim/test_system.py::test_controller_fmu_passes_both_checkers",
     "--deselect", "tests/cosim/test_system.py::test_cli_runs_the_system",
     "--deselect", "tests/cosim/test_system.py::test_corrupt_ssp_is_a_one_line_error",
     "--deselect", "tests/framework/test_reference_counts.py::test_instances_leave_the_slave_module_its_references",
-    "--deselect", "tests/framework/test_fmu_access.py::test_wrong_value_references_are_refused_not_fatal",
+    "--deselect", "tests/framework/test_fmi2.py::test_wrong_value_references_are_refused_not_fatal",
 ]
 
 #: mutmut's exit codes of a mutant's test run (mutmut.stats.status_by_exit_code); a
