@@ -6,10 +6,18 @@ tree (``furuta_pendulum_fmi3_slave.FurutaPendulum``), called as pythonfmu3
 :class:`cosim.fmu.Fmu3Instance` (fmpy's FMU3Slave or FMU3Model, raw calls);
 after every call the statuses, the values and the messages to the logger
 (status, category, text) must be the same, bit for bit (NaN and the sign of
-zero included).  The FMU embeds its own renamed copy of the slave, of the
-model and of pythonfmu3 (README, "Every FMU runs its own code"), so it is an
-oracle built from the committed sources: a change of a refusal, a message, a
-status or a value in the working tree's slave shows here.
+zero included).
+
+What this checks, and what not: ``make test`` builds the FMU from the same
+working tree, so both sides run the same slave and model code, and this is no
+oracle of what that code does (the model's and the framework's own tests
+are).  It checks the way from the code to the FMU: the FMU's embedded,
+renamed copy of the slave, the model and pythonfmu3 (README, "Every FMU runs
+its own code"), pythonfmu3's C++ layer and the FMU's native loader answer
+every call as the code answers it in process, and :class:`InProcess` is true
+to how that C++ layer calls a slave (below).  Under ``make mutate`` the FMU,
+built before, keeps the unmutated code while the slave here runs a mutant;
+there, and only there, the FMU is an oracle of the unmutated sources.
 
 How the C++ layer (``PySlaveInstance.cpp``, ``fmi_functions.cpp``) calls the
 slave, mirrored by :class:`InProcess`:

@@ -5,10 +5,19 @@ outputs, steps, refusals, FMU-state rollback) goes to the slave class
 imported from the working tree, called as pythonfmu's binary calls it, and
 to the FMU through fmpy (raw calls, fmpy's FMU2Slave); after every call the
 results, the statuses and the messages to the logger must be the same, bit
-for bit.  The FMU embeds its own renamed copy of the slave and of the model
-(README, "Every FMU runs its own code"), so it is an oracle built from the
-committed sources: a change of a refusal, a message, a status or a value in
-the working tree's slave shows here.
+for bit.
+
+What this checks, and what not: ``make test`` builds the FMUs from the same
+working tree, so both sides run the same slave and model code, and this is no
+oracle of what that code does (the model's, the framework's and the
+controller's own tests are).  It checks the way from the code to the FMU: the
+FMU's embedded, renamed copy of the slave and the model (README, "Every FMU
+runs its own code"), pythonfmu's binary and the FMU's native loader (which
+makes a refusal logged at status error the call's status) answer every call
+as the code answers it in process, and :class:`InProcess` is true to how
+pythonfmu's binary calls a slave.  Under ``make mutate`` the FMUs, built
+before, keep the unmutated code while the slave here runs a mutant; there,
+and only there, the FMU is an oracle of the unmutated sources.
 """
 
 from __future__ import annotations
