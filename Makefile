@@ -107,7 +107,7 @@ test: $(STAMP_TEST) $(FMUS) $(SYSTEMS) $(FMU3) $(NATIVE) docs
 
 # Mutation testing with mutmut 3 (tools/mutate.py): a table per module, the
 # survivors in build/mutation/survivors.txt.  Not part of make test (minutes).
-mutate: $(FMUS) $(SYSTEMS)
+mutate: $(FMUS) $(FMU3) $(SYSTEMS)
 	$(PY) -m pip install --quiet -e '.[test,mutate]'
 	$(PY) tools/mutate.py
 

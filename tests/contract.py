@@ -1,4 +1,4 @@
-"""The result files' columns as the README documents them: the tests' own copy of the contract.
+"""The result files' columns as docs/usage/results.md ("The CSV") documents them: the tests' own copy.
 
 Written out here, not imported from the project, so that a change of the
 project's columns fails the tests that read a CSV.

@@ -98,6 +98,11 @@ TESTS = [
     "tests/studies/test_metrics.py",
     "tests/cosim/test_system.py",
     "tests/framework/test_reference_counts.py",
+    # the Model Exchange plant driver, the sensor in the loop and the swing-up
+    # controller, whose in-process tests these are (no other selected test runs them)
+    "tests/cosim/test_model_exchange.py",
+    "tests/cosim/test_sensor.py",
+    "tests/controllers/test_swingup.py",
     # A step of 5000 s, the largest accepted: a million RK4 steps in this process
     # and in the FMU, 40 s, for each of the hundreds of mutants of the step's path.
     # tests/framework/test_refusal_rules.py checks that boundary of the rule itself.

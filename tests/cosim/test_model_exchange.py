@@ -1,0 +1,161 @@
+"""The Model Exchange plant driver (``cosim.plant.model_exchange``), run in this process.
+
+The driver integrates the FMU's derivatives with CVode between communication
+points, the torque held over each step and the integrator restarted at every
+point (the torque jumps there).  Oracle: DOP853 (scipy, rtol = atol = 1e-12)
+on the equations of motion derived with sympy from the Lagrangian
+(``tests/models/test_dynamics.py``'s oracle), integrated interval by interval
+with each interval's torque, so a driver that does not restart at a jump, or
+holds another torque, leaves the tolerance.  The FMI 3.0 edition
+(pythonfmu3) and the native FMI 2.0 edition take both branches of the driver;
+the FMI 2.0 pythonfmu edition has no Model Exchange interface and is refused.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from cosim.data import PROJECT_BUILD
+from cosim.fmu import FmuError
+from cosim.plant import PlantSettingError
+from cosim.plant.model_exchange import ModelExchangePlant
+from furuta_model import PendulumParameters, PendulumState
+
+FMUS = {"fmi3": PROJECT_BUILD / "fmi3" / "FurutaPendulum.fmu",
+        "native fmi2": PROJECT_BUILD / "native" / "FurutaPendulum.fmu"}
+#: Communication step [s] and steps; a torque that jumps at every point.
+H, N = 0.01, 60
+TAUS = [0.05 * math.sin(0.7 * k) for k in range(N)]
+X0 = PendulumState(0.1, 0.4, -0.2, 0.3)
+#: The oracle's tolerance (solve_ivp's rtol = atol).
+REF_TOL = 1e-12
+#: Allowed distance to the oracle, relative to each state's range over the run: CVode
+#: at the driver's default rtol 1e-10 (as tests/framework/test_fmi3.py's ME_RANGE_TOL).
+RANGE_TOL = 1e-7
+#: Bounds of the largest error over 30 steps at the default rtol and at rtol 1e-4
+#: (measured 5.3e-8 and 2.0e-2): a factor 20 and 200 from what was seen.
+DEFAULT_ERROR_BOUND, LOOSE_ERROR_BOUND = 1e-6, 1e-4
+
+
+@pytest.fixture(params=sorted(FMUS))
+def fmu(request):
+    path = FMUS[request.param]
+    if not path.is_file():
+        pytest.skip(f"{path} not built: run 'make fmu'")
+    return path
+
+
+def _quiet(*_):
+    pass
+
+
+def _reference(p: PendulumParameters, x0, taus, h):
+    """The oracle's state at every communication point, each interval with its torque."""
+    from scipy.integrate import solve_ivp
+    from test_dynamics import lagrangian_oracle
+
+    acc = lagrangian_oracle()["acc"]
+    params = (p.m2, p.l1, p.l2, p.I1, p.I2, p.c1, p.c2, p.g)
+    rows, x = [tuple(x0)], list(x0)
+    for k, tau in enumerate(taus):
+        sol = solve_ivp(lambda _t, s: [s[2], s[3], *acc(*s, tau, *params)],
+                        (k * h, (k + 1) * h), x, method="DOP853", rtol=REF_TOL, atol=REF_TOL)
+        assert sol.success, sol.message
+        x = list(sol.y[:, -1])
+        rows.append(tuple(x))
+    return np.array(rows)
+
+
+def _run(plant, p, x0, taus, h, start=0.0):
+    plant.initialize(p, x0, start)
+    rows = [plant.outputs()]
+    for k, tau in enumerate(taus):
+        assert plant.do_step(start + k * h, h, tau)
+        rows.append(plant.outputs())
+    return np.array(rows)
+
+
+def test_the_plant_follows_the_independent_solution_through_torque_jumps(fmu):
+    p = PendulumParameters(m2=0.9 * PendulumParameters().m2)   # not the defaults the FMU starts with
+    with ModelExchangePlant(fmu, log=_quiet) as plant:
+        rows = _run(plant, p, X0, TAUS, H)
+    ref = _reference(p, X0, TAUS, H)
+    assert rows.shape == ref.shape
+    assert_allclose(rows[0], X0, rtol=0, atol=0)
+    for j in range(4):
+        span = np.ptp(ref[:, j])
+        assert_allclose(rows[:, j], ref[:, j], rtol=0, atol=RANGE_TOL * span, err_msg=str(j))
+
+
+def test_reset_and_a_new_initialization_repeat_the_run_bit_for_bit(fmu):
+    p = PendulumParameters()
+    with ModelExchangePlant(fmu, log=_quiet) as plant:
+        first = _run(plant, p, X0, TAUS[:20], H)
+        plant.reset()
+        again = _run(plant, p, X0, TAUS[:20], H)
+    assert np.array_equal(first, again)
+
+
+def test_a_start_time_other_than_zero_gives_the_same_states(fmu):
+    """The system is autonomous: a run from t0 = 2.5 s equals the run from 0, up to
+    CVode's tolerance (its steps fall elsewhere in floating point)."""
+    p = PendulumParameters()
+    with ModelExchangePlant(fmu, log=_quiet) as plant:
+        from_zero = _run(plant, p, X0, TAUS[:20], H)
+    with ModelExchangePlant(fmu, log=_quiet) as plant:
+        later = _run(plant, p, X0, TAUS[:20], H, start=2.5)
+    span = np.ptp(from_zero, axis=0)
+    assert np.all(np.abs(later - from_zero) <= RANGE_TOL * span)
+
+
+def test_the_relative_tolerance_is_the_one_given():
+    """CVode at rtol 1e-4 is far from the oracle, at the default 1e-10 close to it (30 steps:
+    measured 2.0e-2 and 5.3e-8 at most, in any state)."""
+    path = FMUS["fmi3"]
+    if not path.is_file():
+        pytest.skip(f"{path} not built: run 'make fmu'")
+    p = PendulumParameters()
+    ref = _reference(p, X0, TAUS[:30], H)
+    errors = {}
+    for rtol in (1e-4, None):
+        with ModelExchangePlant(path, log=_quiet, relative_tolerance=rtol) as plant:
+            errors[rtol] = np.abs(_run(plant, p, X0, TAUS[:30], H) - ref).max()
+    assert errors[None] < DEFAULT_ERROR_BOUND and errors[1e-4] > LOOSE_ERROR_BOUND, errors
+
+
+def test_a_non_finite_torque_is_an_error_naming_it():
+    """The FMI 3.0 edition logs its refusal behind an OK, which the driver raises.  (The
+    native FMI 2.0 edition's refusal, a status error of fmi2GetDerivatives inside CVode's
+    callback, reaches the driver as CVode's failure, which it reports as a divergence with
+    CVode's message: not checked here.)"""
+    fmu = FMUS["fmi3"]
+    if not fmu.is_file():
+        pytest.skip(f"{fmu} not built: run 'make fmu'")
+    messages = []
+    with ModelExchangePlant(fmu, log=lambda *m: messages.append(m)) as plant:
+        plant.initialize(PendulumParameters(), X0)
+        assert plant.do_step(0.0, H, 0.0)
+        with pytest.raises(FmuError, match="tau"):
+            plant.do_step(H, H, math.nan)
+
+
+def test_do_step_before_initialize_is_an_error(fmu):
+    with ModelExchangePlant(fmu, log=_quiet) as plant:
+        with pytest.raises(FmuError, match="do_step before initialize"):
+            plant.do_step(0.0, H, 0.0)
+
+
+@pytest.mark.parametrize("rtol", [0.0, -1e-6, 1.0, 2.0, math.nan, math.inf])
+def test_a_relative_tolerance_outside_zero_one_is_refused(rtol):
+    with pytest.raises(PlantSettingError, match="relative tolerance must be in \\(0, 1\\)"):
+        ModelExchangePlant(FMUS["fmi3"], relative_tolerance=rtol)
+
+
+def test_an_fmu_without_model_exchange_is_refused_naming_those_that_have_it(plant_fmu):
+    with pytest.raises(PlantSettingError, match="has no Model Exchange interface; these FMUs "
+                                                "have one: build/fmi3/FurutaPendulum.fmu"):
+        ModelExchangePlant(plant_fmu)
