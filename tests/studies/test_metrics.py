@@ -89,6 +89,8 @@ def test_a_full_circle_run_settles_upright_a_turn_away_with_wrap():
     assert settling_theta2(frame(theta2=theta2), wrap=True) == pytest.approx(3.0, abs=1e-12)
     m = compute_metrics(frame(theta2=theta2), wrap=True)
     assert m["settling_theta2"] == pytest.approx(3.0, abs=1e-12)
+    # compute_metrics, like settling_theta2, wraps only when asked to
+    assert compute_metrics(frame(theta2=theta2))["settling_theta2"] is None
     # the integral stays on theta2 as logged
     assert m["iae_theta2"] == compute_metrics(frame(theta2=theta2))["iae_theta2"]
 
@@ -287,3 +289,11 @@ def test_actual_disturbance_is_nan_where_no_torque_was_computed():
     result = simulate(scenario, backend="python")
     d = actual_disturbance(scenario, result.frame)
     assert result.diverged and np.isnan(d[-1]) and np.isfinite(d[:-1]).all()
+
+
+def test_theta1_settles_around_zero_unless_a_reference_is_given():
+    """The default reference of both settling functions is theta1 = 0 (the paper's set point)."""
+    theta1 = 0.5 * BAND
+    assert settling_theta1(frame(theta1=theta1)) == 0.0
+    assert compute_metrics(frame(theta1=theta1))["settling_theta1"] == 0.0
+    assert settling_theta1(frame(theta1=theta1), theta1_ref=1.0) is None
