@@ -105,6 +105,7 @@ TESTS = [
     "tests/controllers/test_swingup.py",
     "tests/controllers/test_law.py",
     "tests/models/test_variables.py",
+    "tests/framework/test_variables.py",
     # A step of 5000 s, the largest accepted: a million RK4 steps in this process
     # and in the FMU, 40 s, for each of the hundreds of mutants of the step's path.
     # tests/framework/test_refusal_rules.py checks that boundary of the rule itself.
