@@ -183,13 +183,14 @@ def staged_path(path: str, packages: dict[str, str]) -> str | None:
     return best.replace(".", "/") + "/" + path[len(packages[best]) + 1:]
 
 
-def stage(dest: Path = STAGE, root: Path = ROOT, build: Path | None = None) -> None:
+def stage(dest: Path | None = None, root: Path = ROOT, build: Path | None = None) -> None:
     """The tree as mutmut needs it in ``dest``: every file of the checkout
     (:func:`project_files`) at its own path, because the tests read files of the tree
     (docs, examples, the model folders' data, the golden results), the built FMUs of
     ``build`` (default ``root/build``) in ``build/``, and the installed packages once
     more under ``src/`` in their import-name layout (:func:`package_dirs`), which
     mutmut mutates and puts first on ``sys.path``."""
+    dest = dest or STAGE
     if dest.exists():
         shutil.rmtree(dest)   # verdicts.json and the logs of earlier runs go too
     dest.mkdir(parents=True)
@@ -204,7 +205,8 @@ def stage(dest: Path = STAGE, root: Path = ROOT, build: Path | None = None) -> N
     built = build or root / "build"
     (dest / "build").mkdir()
     for item in built.iterdir():
-        if item.name == "mutation" or item.name.startswith("cross-check"):
+        # no stage (this one or another) and no cross-check bundle: the tests use neither
+        if item.name.startswith(("mutation", "cross-check")) or item.resolve() == dest.resolve():
             continue
         (shutil.copytree if item.is_dir() else shutil.copy2)(item, dest / "build" / item.name)
     write_config(dest, also_copy=["build", *top_level(files)])
@@ -319,6 +321,7 @@ def show(name: str) -> str:
 
 
 def main(argv=None) -> int:
+    global STAGE, VERDICTS
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--max-children", type=int, default=os.cpu_count() or 2)
     parser.add_argument("--report-only", action="store_true",
@@ -326,8 +329,12 @@ def main(argv=None) -> int:
     parser.add_argument("--rerun-survivors", action="store_true",
                         help="keep the last run, take the working tree's tests and run the "
                              "mutants it did not kill again")
+    parser.add_argument("--stage", type=Path, default=STAGE,
+                        help="the staging folder (default build/mutation); another one runs "
+                             "beside a run in progress")
     parser.add_argument("patterns", nargs="*", help="mutant-name patterns (default: all targets)")
     args = parser.parse_args(argv)
+    STAGE, VERDICTS = args.stage.resolve(), args.stage.resolve() / "verdicts.json"
     start = time.monotonic()
     if args.rerun_survivors:
         before = results()

@@ -46,3 +46,19 @@ def test_model_estimate_takes_per_parameter_errors_and_names_bad_ones():
                                                  f"got {bad!r}"):
             p.model_estimate(0.1, l1=bad)
     assert p.model_estimate(-0.999).m2 == pytest.approx(p.m2 * 0.001)
+
+
+def test_gain_and_parameter_info_give_the_defaults():
+    from controllers import ControllerGains
+    from furuta_model import PendulumParameters
+
+    assert gain_info("alpha_u")["default"] == ControllerGains().alpha_u
+    assert parameter_info("m2")["default"] == PendulumParameters().m2
+
+
+def test_a_parameter_field_of_an_unknown_range_is_refused_naming_the_known_ones():
+    from furuta_model.parameters import RANGES, _param
+
+    with pytest.raises(ValueError, match=f"unknown parameter range 'sideways'; known: "
+                                         f"{', '.join(RANGES)}$"):
+        _param(1.0, "kg", "m", "a mass", valid="sideways")

@@ -297,3 +297,10 @@ def test_theta1_settles_around_zero_unless_a_reference_is_given():
     assert settling_theta1(frame(theta1=theta1)) == 0.0
     assert compute_metrics(frame(theta1=theta1))["settling_theta1"] == 0.0
     assert settling_theta1(frame(theta1=theta1), theta1_ref=1.0) is None
+
+
+def test_a_diverged_run_has_no_settling_time_even_where_it_would_settle():
+    f = frame(theta1=0.0, theta2=0.0, n=50)
+    assert compute_metrics(f)["settling_theta1"] == 0.0
+    m = compute_metrics(f, diverged=True)
+    assert m["settling_theta1"] is None and m["settling_theta2"] is None
