@@ -104,7 +104,7 @@ TESTS = [
     "tests/cosim/test_sensor.py",
     "tests/controllers/test_swingup.py",
     "tests/controllers/test_law.py",
-    "tests/models/test_variables.py",
+    "tests/models/test_model_variables.py",
     "tests/framework/test_variables.py",
     # A step of 5000 s, the largest accepted: a million RK4 steps in this process
     # and in the FMU, 40 s, for each of the hundreds of mutants of the step's path.
@@ -209,7 +209,11 @@ def stage(dest: Path | None = None, root: Path = ROOT, build: Path | None = None
         if item.name.startswith(("mutation", "cross-check")) or item.resolve() == dest.resolve():
             continue
         (shutil.copytree if item.is_dir() else shutil.copy2)(item, dest / "build" / item.name)
-    write_config(dest, also_copy=["build", *top_level(files)])
+    # cosim.data finds the built FMUs beside the packages in a clone (PROJECT_BUILD, where a
+    # pyproject.toml is): so beside src/'s too
+    (dest / "src" / "build").symlink_to(Path("..") / "build", target_is_directory=True)
+    (dest / "src" / "pyproject.toml").symlink_to(Path("..") / "pyproject.toml")
+    write_config(dest, also_copy=["build", "src/build", *top_level(files)])
 
 
 def top_level(files: list[str]) -> list[str]:
@@ -223,7 +227,7 @@ def refresh_tests() -> None:
     for target in (STAGE / "tests", STAGE / "mutants" / "tests"):
         shutil.copytree(ROOT / "tests", target, dirs_exist_ok=True,
                         ignore=shutil.ignore_patterns("__pycache__"))
-    write_config(STAGE, also_copy=["build", *top_level(project_files())])
+    write_config(STAGE, also_copy=["build", "src/build", *top_level(project_files())])
 
 
 def write_config(dest: Path, also_copy: list[str]) -> None:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -51,8 +52,10 @@ sys.exit(code)
 
 def _pytest_in(stage: Path, *args: str) -> tuple[subprocess.CompletedProcess, dict]:
     names = sorted({name.split(".")[0] for name in mutate.package_dirs()})
-    done = subprocess.run([sys.executable, "-c", _RUNNER, ",".join(names),
-                           *args], cwd=stage, capture_output=True, text=True, timeout=TIMEOUT)
+    # CI=true: a test that skips in the stage (a file it needs not there) fails here
+    done = subprocess.run([sys.executable, "-c", _RUNNER, ",".join(names), *args], cwd=stage,
+                          env={**os.environ, "CI": "true"}, capture_output=True, text=True,
+                          timeout=TIMEOUT)
     line = [x for x in done.stdout.splitlines() if x.startswith("MODULES ")]
     return done, json.loads(line[-1][len("MODULES "):]) if line else {}
 
@@ -91,15 +94,18 @@ def test_the_selection_names_existing_tests_and_every_deselection_takes_one(coll
 
 def test_the_stage_runs_tests_of_every_selected_file_unmutated_from_its_src(stage, collected):
     files, deselected = _files_and_deselected(mutate.selection())
-    # The first test of each selected file, and one that reads the docs (the stage
-    # once lacked docs/, and the whole unmutated run failed).
+    # The first test of each selected file.
     chosen = {}
     for test_id in collected:
         if not any(test_id == d or test_id.startswith(d + "[") for d in deselected):
             chosen.setdefault(test_id.split("::")[0], test_id)
     assert set(chosen) == set(files), f"a selected file has no test: {set(files) - set(chosen)}"
+    # and tests that once failed there: one reads the docs, one runs the CLI's default
+    # plant (found beside the packages, cosim.data.PROJECT_BUILD)
     done, modules = _pytest_in(stage, "-q", *chosen.values(),
-                               "tests/cosim/test_closed_loop_golden.py")
+                               "tests/cosim/test_closed_loop_golden.py",
+                               "tests/cosim/test_sensor.py::"
+                               "test_run_with_sensor_flags_writes_the_measured_columns")
     assert done.returncode == 0, f"the unmutated run fails in the stage:\n{done.stdout[-4000:]}"
     imported = {n: f for n, f in modules.items() if f}
     assert {"cosim", "furuta_model", "controllers"} <= set(imported), imported
