@@ -255,6 +255,32 @@ def test_from_scenario_takes_the_scenarios_model_and_set_point():
     assert controller.model == scenario.controller_model()
     assert controller.model.tau_max == 0.3 and controller.theta1_ref == 0.3
 
+
+def test_from_scenario_takes_the_default_or_the_given_settings_and_needs_a_catch():
+    from dataclasses import replace
+
+    from cosim.config import make_scenario
+
+    scenario = make_scenario("demo")
+    default = SwingUpController.from_scenario(scenario, catch=RecordingCatch())
+    assert default.params == SwingUpParameters()
+    given = replace(SwingUpParameters(), k=7.0)
+    assert SwingUpController.from_scenario(scenario, given, catch=RecordingCatch()).params is given
+    with pytest.raises(SwingUpError, match=r"^the swing-up needs a balancing controller to hand "
+                                           r"over to \(catch=\.\.\.; the master builds the LQR\)$"):
+        SwingUpController.from_scenario(scenario)
+
+
+def test_a_setting_field_carries_its_default_unit_description_and_rule():
+    """The settings' field helper, called anew (the dataclass calls it at import only)."""
+    from controllers.swingup import _setting
+
+    f = _setting(2.0, "N.m/J", "a gain")
+    assert f.default == 2.0
+    assert dict(f.metadata) == {"unit": "N.m/J", "description": "a gain", "rule": "positive"}
+    assert _setting(0.0, "1", "off", rule="nonnegative").metadata["rule"] == "nonnegative"
+
+
 # -- the preset through the master and the FMU -------------------------------------------
 
 #: The issue's criterion: within 0.02 rad of upright over the last 2 s of 15 s.

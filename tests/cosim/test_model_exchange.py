@@ -143,8 +143,13 @@ def test_a_non_finite_torque_is_an_error_naming_it():
             plant.do_step(H, H, math.nan)
 
 
-def test_do_step_before_initialize_is_an_error(fmu):
+def test_do_step_before_initialize_is_an_error_also_after_a_reset(fmu):
     with ModelExchangePlant(fmu, log=_quiet) as plant:
+        with pytest.raises(FmuError, match="do_step before initialize"):
+            plant.do_step(0.0, H, 0.0)
+        plant.initialize(PendulumParameters(), X0)
+        assert plant.do_step(0.0, H, 0.0)
+        plant.reset()
         with pytest.raises(FmuError, match="do_step before initialize"):
             plant.do_step(0.0, H, 0.0)
 
