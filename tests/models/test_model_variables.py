@@ -3,12 +3,12 @@
 A table is built once, when its module is imported; a test that only reads
 ``TABLE`` never runs the code that builds it again.  Here every model folder's
 ``_variables()`` runs in the test, and the table it gives is checked against
-the modelDescription of the model's built FMUs, written by the build: the
-FMI 2.0 pythonfmu edition (Co-Simulation) and the native FMI 2.0 edition
-(Co-Simulation and Model Exchange, with the state derivatives): every
-variable's name, value reference, causality, variability, initial, description
-with its unit, type, start value and derivative, and the dependencies of the
-outputs and the derivatives.
+the modelDescription of every built FMU of the model (each edition the build
+makes, FMI 2.0 and 3.0, pythonfmu and native, with the interfaces each
+offers): every variable's name, value reference, causality, variability,
+initial, description with its unit, type, start value and derivative; in FMI
+2.0 also the dependencies of the outputs, the derivatives and the initial
+unknowns.
 
 What this checks: ``make test`` builds the FMUs from the same tables, so it
 shows that the build writes what the table says (a stale or hand-edited build
@@ -33,7 +33,12 @@ from furuta_fmi.variables import CO_SIMULATION, MODEL_EXCHANGE
 
 #: Every model folder (a package of furuta_fmus with a variables module).
 MODELS = sorted(m.name for m in pkgutil.iter_modules(furuta_fmus.__path__) if m.ispkg)
-EDITIONS = {"pythonfmu": "", "native": "native/"}
+#: Every built FMU of a model folder (each edition the build makes; the copies in the
+#: system folders left out), as a path relative to build/.
+BUILT = sorted(str(p.relative_to(PROJECT_BUILD)) for m in MODELS
+               for p in PROJECT_BUILD.glob(f"**/{m}.fmu")
+               if not any(part.startswith(("mutation", "cross-check")) or part.endswith("ClosedLoop")
+                          for part in p.relative_to(PROJECT_BUILD).parts[:-1]))
 
 
 def _fresh_table(model: str):
@@ -46,16 +51,20 @@ def _model_description(path):
         return ElementTree.fromstring(z.read("modelDescription.xml"))
 
 
-def test_there_are_model_folders():
+def test_there_are_model_folders_and_their_fmus():
     assert {"FurutaPendulum", "SmcAnnController"} <= set(MODELS)
+    assert {"FurutaPendulum.fmu", "SmcAnnController.fmu"} <= set(BUILT), \
+        f"the FMUs are not built in {PROJECT_BUILD}: run 'make fmu'"
 
 
-@pytest.mark.parametrize("edition", sorted(EDITIONS))
-@pytest.mark.parametrize("model", MODELS)
-def test_the_table_built_anew_is_what_the_fmus_declare(model, edition):
-    path = PROJECT_BUILD / f"{EDITIONS[edition]}{model}.fmu"
-    if not path.is_file():
-        pytest.skip(f"{path} not built: run 'make fmu'")
+def _fmi_version(path) -> int:
+    return int(_model_description(path).get("fmiVersion")[0])
+
+
+@pytest.mark.parametrize("fmu", [f for f in BUILT if _fmi_version(PROJECT_BUILD / f) == 2])
+def test_the_table_built_anew_is_what_the_fmi2_fmus_declare(fmu):
+    path = PROJECT_BUILD / fmu
+    model = path.stem
     root = _model_description(path)
     interfaces = tuple(i for i, tag in ((CO_SIMULATION, "CoSimulation"),
                                         (MODEL_EXCHANGE, "ModelExchange"))
@@ -89,3 +98,37 @@ def test_the_table_built_anew_is_what_the_fmus_declare(model, edition):
             deps = (unknown.get("dependencies") or "").split()
             declared_deps[names[int(unknown.get("index"))]] = [names[int(d)] for d in deps]
     assert declared_deps == table.direct_dependencies(2, interfaces)
+    initial = {names[int(u.get("index"))]: [names[int(d)] for d in u.get("dependencies").split()]
+               for u in root.find("ModelStructure").findall("InitialUnknowns/Unknown")
+               if u.get("dependencies")}
+    assert initial == table.initial_dependencies()
+
+
+@pytest.mark.parametrize("fmu", [f for f in BUILT if _fmi_version(PROJECT_BUILD / f) == 3])
+def test_the_table_built_anew_is_what_the_fmi3_fmus_declare(fmu):
+    """The FMI 3.0 editions: their variables, ``time`` first."""
+    path = PROJECT_BUILD / fmu
+    model = path.stem
+    root = _model_description(path)
+    interfaces = tuple(i for i, tag in ((CO_SIMULATION, "CoSimulation"),
+                                        (MODEL_EXCHANGE, "ModelExchange"))
+                       if root.find(tag) is not None)
+    table = _fresh_table(model)
+    expected = table.edition(3, interfaces)
+    declared = list(root.find("ModelVariables"))
+    assert [v.get("name") for v in declared] == [v.name for v in expected]
+    references = table.value_references(3)
+    for var, element in zip(expected, declared):
+        assert element.tag == var.fmi3_type, var.name
+        assert int(element.get("valueReference")) == references[var.name], var.name
+        assert (element.get("causality"), element.get("variability"), element.get("initial")) \
+            == (var.causality, var.variability, var.initial), var.name
+        assert element.get("description") == var.documented_description, var.name
+        assert (element.get("unit") or "") == var.unit, var.name
+        if var.start is None:
+            assert element.get("start") is None, var.name
+        else:
+            assert type(var.start)(element.get("start")) == var.start, var.name
+        derivative = element.get("derivative")
+        assert derivative == (None if var.derivative_of is None
+                              else str(references[var.derivative_of])), var.name
