@@ -70,8 +70,10 @@ def _reference(p: PendulumParameters, x0, taus, h):
     return np.array(rows)
 
 
-def _run(plant, p, x0, taus, h, start=0.0):
-    plant.initialize(p, x0, start)
+def _run(plant, p, x0, taus, h, start=None):
+    """The outputs at every point; ``start`` None: initialize's default start time, 0."""
+    plant.initialize(p, x0) if start is None else plant.initialize(p, x0, start)
+    start = start or 0.0
     rows = [plant.outputs()]
     for k, tau in enumerate(taus):
         assert plant.do_step(start + k * h, h, tau)
@@ -139,7 +141,7 @@ def test_a_non_finite_torque_is_an_error_naming_it():
     with ModelExchangePlant(fmu, log=lambda *m: messages.append(m)) as plant:
         plant.initialize(PendulumParameters(), X0)
         assert plant.do_step(0.0, H, 0.0)
-        with pytest.raises(FmuError, match="tau"):
+        with pytest.raises(FmuError, match="^plant: .*tau"):   # the default instance name
             plant.do_step(H, H, math.nan)
 
 
