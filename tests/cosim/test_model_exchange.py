@@ -141,7 +141,9 @@ def test_a_non_finite_torque_is_an_error_naming_it():
     with ModelExchangePlant(fmu, log=lambda *m: messages.append(m)) as plant:
         plant.initialize(PendulumParameters(), X0)
         assert plant.do_step(0.0, H, 0.0)
-        with pytest.raises(FmuError, match="^plant: .*tau"):   # the default instance name
+        # the default instance name, the call, its status and the FMU's message
+        with pytest.raises(FmuError, match="^plant: fmi3GetContinuousStateDerivatives returned "
+                                           "ok: derivatives refused: input tau must be finite"):
             plant.do_step(H, H, math.nan)
 
 
