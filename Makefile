@@ -106,8 +106,9 @@ test: $(STAMP_TEST) $(FMUS) $(SYSTEMS) $(FMU3) $(NATIVE) docs
 	$(PY) -m pytest
 
 # Mutation testing with mutmut 3 (tools/mutate.py): a table per module, the
-# survivors in build/mutation/survivors.txt.  Not part of make test (minutes).
-mutate: $(FMUS) $(FMU3) $(SYSTEMS)
+# survivors in build/mutation/survivors.txt.  Not part of make test (hours on two
+# cores); tests/packaging/test_mutate.py checks its stage in make test.
+mutate: $(FMUS) $(FMU3) $(NATIVE) $(SYSTEMS)
 	$(PY) -m pip install --quiet -e '.[test,mutate]'
 	$(PY) tools/mutate.py
 
