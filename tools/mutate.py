@@ -362,6 +362,11 @@ def main(argv=None) -> int:
             # verdict is read from the .meta files below.
             subprocess.run(cmd, cwd=STAGE, env=env, stdout=log, stderr=subprocess.STDOUT)
     status = results()
+    if args.patterns and not args.rerun_survivors:   # a subset: its mutants only
+        import fnmatch
+
+        status = {k: v for k, v in status.items()
+                  if any(fnmatch.fnmatch(k, p) for p in args.patterns)}
     if not status:
         print(f"no mutant results in {STAGE / 'mutants'}: see {STAGE / 'mutmut.log'}",
               file=sys.stderr)
