@@ -5,6 +5,7 @@ from __future__ import annotations
 import atexit
 import functools
 import shutil
+import sys
 import tempfile
 from pathlib import Path
 
@@ -20,7 +21,19 @@ except ImportError:
     pass
 
 ROOT = Path(__file__).resolve().parents[1]
+TESTS = Path(__file__).resolve().parent
+
+# The test folders mirror the packages (tests/cosim, tests/native, ...) and have no
+# __init__.py: pytest imports each test file by its own name, so the names are unique
+# across the folders.  A test that uses another file's oracle or tolerance (its one
+# place) imports that file by name wherever the two sit; so every folder is on the
+# path, not only those of the files collected so far.
+for _folder in sorted(p for p in TESTS.iterdir() if p.is_dir() and any(p.glob("test_*.py"))):
+    if str(_folder) not in sys.path:
+        sys.path.append(str(_folder))
+
 PLANT_FMU = ROOT / "build" / "FurutaPendulum.fmu"
+PLANT_FMU3 = ROOT / "build" / "fmi3" / "FurutaPendulum.fmu"
 
 
 @pytest.fixture(scope="session")
@@ -29,6 +42,14 @@ def plant_fmu() -> Path:
     if not PLANT_FMU.is_file():
         pytest.skip(f"{PLANT_FMU} not built: run 'make fmu' (make test does it)")
     return PLANT_FMU
+
+
+@pytest.fixture(scope="session")
+def plant_fmu3() -> Path:
+    """Path of build/fmi3/FurutaPendulum.fmu (the FMI 3.0 plant), after ``make fmu``."""
+    if not PLANT_FMU3.is_file():
+        pytest.skip(f"{PLANT_FMU3} not built: run 'make fmu' (make test does it)")
+    return PLANT_FMU3
 
 
 GOLDEN_GENERATOR = ROOT / "tests" / "golden" / "generate_golden.py"

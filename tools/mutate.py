@@ -27,8 +27,15 @@ the FMU's unmutated copy or with the tests' independent oracles.
 
 mutmut names a mutant by its module, and the embedded modules are top-level
 modules (``furuta_model``, not ``fmu_src.embedded.furuta_model``), so the run
-is made in a staging copy of the tree, ``build/mutation/``, with every
-top-level module under ``src/`` (which mutmut puts first on ``sys.path``).
+is made in a staging copy of the tree, ``build/mutation/`` (:func:`stage`):
+every file of the checkout at its own path (the tests read the docs, the
+examples, the model folders' data), the built FMUs, and every installed
+package once more under ``src/`` in its import-name layout, read from
+pyproject's ``[tool.setuptools]`` (mutmut mutates ``src/`` and puts it first
+on ``sys.path``).  Nothing of it is a list kept here: a new file, folder or
+package is staged as it is checked in.  ``tests/packaging/test_mutate.py``
+runs tests of the selection in a stage, unmutated, so a stage that lacks what
+the tests read fails ``make test``, not only ``make mutate``.
 
 Output: killed / survived / timeout / other per module on stdout, the
 survivors (name and diff) in ``build/mutation/survivors.txt``; survivors
@@ -56,17 +63,6 @@ STAGE = ROOT / "build" / "mutation"
 EQUIVALENTS = ROOT / "tests" / "mutation_equivalents.txt"
 VERDICTS = STAGE / "verdicts.json"
 GOAL = 0.95
-
-#: Top-level modules and packages of the tree, where they live in the checkout
-#: (besides every module of fmu_src/embedded/, see :func:`stage`).
-LAYOUT = {
-    "furuta_model": "fmu_src/embedded/furuta_model",
-    "furuta_fmi": "fmu_src/embedded/furuta_fmi",
-    "furuta_fmus": "fmu_src/embedded/furuta_fmus",
-    "controllers": "controllers",
-    "cosim": "cosim",
-    "fmu_src": "fmu_src",
-}
 
 #: Files mutated (in the staging tree's src/) and the mutant-name patterns run.
 ONLY_MUTATE = [
@@ -96,50 +92,51 @@ TARGETS = [
 
 #: The tests run against the mutants: those that run the working tree's code here.
 #: Left out for time, as the functions they run are covered by these: the command
-#: line's flag replay (tests/test_cli_flags.py, 35 closed loops through cli.main),
-#: the FMI 3.0 plant's own tests (tests/test_fmi3.py; its driver is checked by
-#: tests/test_fmu_drivers.py) and the property test of the FMU's boundary.
+#: line's flag replay (tests/cosim/test_cli_flags.py, 35 closed loops through cli.main),
+#: the FMI 3.0 plant's own tests (tests/framework/test_fmi3.py; its driver is checked by
+#: tests/cosim/test_fmu.py) and the property test of the FMU's boundary
+#: (tests/framework/test_fmi2.py::test_fmu_boundary, 150 random runs through the FMU).
 TESTS = [
-    "tests/test_dynamics.py",
-    "tests/test_controllers.py",
-    "tests/test_plugins.py",
-    "tests/test_protocol.py",
-    "tests/test_lqr.py",
-    "tests/test_contracts.py",
-    "tests/test_closed_loop_golden.py",
-    "tests/test_divergence.py",
-    "tests/test_fmu.py",
-    "tests/test_fmu_drivers.py",
-    "tests/test_fmu_driver_contract.py",
-    "tests/test_fmu_access.py",
-    "tests/test_fmi3_refusals.py",
-    "tests/test_slaves_in_process.py",
-    "tests/test_fmi3_slave_in_process.py",
-    "tests/test_refusal_rules.py",
-    "tests/test_references.py",
+    "tests/models/test_dynamics.py",
+    "tests/controllers/test_controllers.py",
+    "tests/controllers/test_plugins.py",
+    "tests/controllers/test_protocol.py",
+    "tests/cosim/test_lqr.py",
+    "tests/models/test_contracts.py",
+    "tests/cosim/test_closed_loop_golden.py",
+    "tests/cosim/test_divergence.py",
+    "tests/framework/test_fmi2.py",
+    "tests/cosim/test_fmu.py",
+    "tests/packaging/test_fmi3_refusals.py",
+    "tests/framework/test_slaves_in_process.py",
+    "tests/framework/test_fmi3_slave_in_process.py",
+    "tests/framework/test_refusal_rules.py",
+    "tests/models/test_references.py",
     "tests/studies/test_metrics.py",
-    "tests/test_system.py",
-    "tests/test_system_divergence.py",
-    "tests/test_reference_counts.py",
+    "tests/cosim/test_system.py",
+    "tests/framework/test_reference_counts.py",
+    # the Model Exchange plant driver, the sensor in the loop and the swing-up
+    # controller, whose in-process tests these are (no other selected test runs them)
+    "tests/cosim/test_model_exchange.py",
+    "tests/cosim/test_sensor.py",
+    "tests/controllers/test_swingup.py",
+    "tests/controllers/test_law.py",
+    "tests/models/test_model_variables.py",
+    "tests/framework/test_variables.py",
     # A step of 5000 s, the largest accepted: a million RK4 steps in this process
     # and in the FMU, 40 s, for each of the hundreds of mutants of the step's path.
-    # tests/test_refusal_rules.py checks that boundary of the rule itself.
+    # tests/framework/test_refusal_rules.py checks that boundary of the rule itself.
     "--deselect",
-    "tests/test_slaves_in_process.py::test_plant_refuses_or_discards_steps_like_the_fmu[0.0-5000.0-0.0]",
+    "tests/framework/test_slaves_in_process.py::test_plant_refuses_or_discards_steps_like_the_fmu[0.0-5000.0-0.0]",
+    "--deselect", "tests/framework/test_fmi2.py::test_fmu_boundary",
     # These start a subprocess (the command line, a checker), which imports the
     # unmutated tree: they cannot see a mutant.
-    "--deselect",
-    "tests/test_fmu.py::test_host_survives_many_refusals",
-    "--deselect",
-    "tests/test_system.py::test_controller_fmu_passes_both_checkers",
-    "--deselect",
-    "tests/test_system.py::test_cli_runs_the_system",
-    "--deselect",
-    "tests/test_system.py::test_corrupt_ssp_is_a_one_line_error",
-    "--deselect",
-    "tests/test_reference_counts.py::test_instances_leave_the_slave_module_its_references",
-    "--deselect",
-    "tests/test_fmu_access.py::test_wrong_value_references_are_refused_not_fatal",
+    "--deselect", "tests/framework/test_fmi2.py::test_host_survives_many_refusals",
+    "--deselect", "tests/cosim/test_system.py::test_controller_fmu_passes_both_checkers",
+    "--deselect", "tests/cosim/test_system.py::test_cli_runs_the_system",
+    "--deselect", "tests/cosim/test_system.py::test_corrupt_ssp_is_a_one_line_error",
+    "--deselect", "tests/framework/test_reference_counts.py::test_instances_leave_the_slave_module_its_references",
+    "--deselect", "tests/framework/test_fmi2.py::test_wrong_value_references_are_refused_not_fatal",
 ]
 
 #: mutmut's exit codes of a mutant's test run (mutmut.stats.status_by_exit_code); a
@@ -169,75 +166,121 @@ def _toml_list(values) -> str:
     return "[" + ", ".join(json.dumps(v) for v in values) + "]"
 
 
-def stage() -> None:
-    """A copy of the tree in build/mutation/ with every top-level module under src/."""
-    if STAGE.exists():
-        shutil.rmtree(STAGE)  # verdicts.json and the logs of earlier runs go too
-    (STAGE / "src").mkdir(parents=True)
-    ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "embedded")
-    for module in (ROOT / "fmu_src" / "embedded").glob("*.py"):
-        shutil.copy2(module, STAGE / "src" / module.name)
-    for name, where in LAYOUT.items():
-        source, target = ROOT / where, STAGE / "src" / name
-        if source.is_dir():
-            shutil.copytree(
-                source,
-                target,
-                ignore=ignore if name == "fmu_src" else shutil.ignore_patterns("__pycache__"),
-            )
-        else:
-            shutil.copy2(source, target)
-    shutil.copytree(ROOT / "tests", STAGE / "tests", ignore=shutil.ignore_patterns("__pycache__"))
-    build = STAGE / "build"
-    build.mkdir()
-    for item in (ROOT / "build").iterdir():
-        if item.name in ("mutation",) or item.name.startswith("cross-check"):
+def project_files(root: Path = ROOT) -> list[str]:
+    """The checkout's files as git sees them: tracked, or new and not ignored (their
+    working-tree content), relative to ``root``; no build output, caches or venv."""
+    done = subprocess.run(["git", "-C", str(root), "ls-files", "-z", "--cached", "--others",
+                           "--exclude-standard"], check=True, capture_output=True, text=True)
+    return sorted(f for f in set(done.stdout.split("\0")) if f and (root / f).is_file())
+
+
+def package_dirs(root: Path = ROOT) -> dict[str, str]:
+    """Every installed package and module: its import name (``furuta_fmi.native``,
+    ``furuta_pendulum_slave``) -> its path in the checkout.  setuptools reads
+    pyproject's ``[tool.setuptools]`` (a list or a find directive alike); the path is
+    setuptools' rule, the longest ``package-dir`` prefix of the name."""
+    from setuptools.config.pyprojecttoml import apply_configuration
+    from setuptools.dist import Distribution
+
+    dist = apply_configuration(Distribution(), str(root / "pyproject.toml"))
+    mapping = dist.package_dir or {}
+
+    def where(name: str) -> str:
+        parts = name.split(".")
+        for n in range(len(parts), -1, -1):
+            prefix = ".".join(parts[:n])
+            if prefix in mapping:
+                return "/".join(p for p in [mapping[prefix].rstrip("/"), *parts[n:]] if p)
+        return "/".join(parts)
+
+    out = {name: where(name) for name in dist.packages or []}
+    out.update({name: where(name) + ".py" for name in dist.py_modules or []})
+    return out
+
+
+def staged_path(path: str, packages: dict[str, str]) -> str | None:
+    """Where a checkout file goes under the stage's ``src/``: the file's deepest package
+    in import-name layout (``fmu_src/embedded/furuta_fmi/lifecycle.py`` ->
+    ``furuta_fmi/lifecycle.py``), or None for a file of no package."""
+    best = None
+    for name, where in packages.items():
+        if where.endswith(".py"):
+            if path == where:
+                return name + ".py"
+        elif path.startswith(where + "/") and (best is None or len(where) > len(packages[best])):
+            best = name
+    if best is None:
+        return None
+    return best.replace(".", "/") + "/" + path[len(packages[best]) + 1:]
+
+
+def stage(dest: Path | None = None, root: Path = ROOT, build: Path | None = None) -> None:
+    """The tree as mutmut needs it in ``dest``: every file of the checkout
+    (:func:`project_files`) at its own path, because the tests read files of the tree
+    (docs, examples, the model folders' data, the golden results), the built FMUs of
+    ``build`` (default ``root/build``) in ``build/``, and the installed packages once
+    more under ``src/`` in their import-name layout (:func:`package_dirs`), which
+    mutmut mutates and puts first on ``sys.path``."""
+    dest = dest or STAGE
+    if dest.exists():
+        shutil.rmtree(dest)   # verdicts.json and the logs of earlier runs go too
+    dest.mkdir(parents=True)
+    packages = package_dirs(root)
+    files = project_files(root)
+    for path in files:
+        staged = staged_path(path, packages)
+        for target in (path, staged and "src/" + staged):
+            if target:
+                (dest / target).parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(root / path, dest / target)
+    built = build or root / "build"
+    (dest / "build").mkdir()
+    for item in built.iterdir():
+        # no stage (this one or another) and no cross-check bundle: the tests use neither
+        if item.name.startswith(("mutation", "cross-check")) or item.resolve() == dest.resolve():
             continue
-        (shutil.copytree if item.is_dir() else shutil.copy2)(item, build / item.name)
-    shutil.copy2(ROOT / "README.md", STAGE / "README.md")
-    # the tests run the example plug-ins (tests/test_plugins.py)
-    shutil.copytree(
-        ROOT / "examples", STAGE / "examples", ignore=shutil.ignore_patterns("__pycache__")
-    )
-    write_config()
+        (shutil.copytree if item.is_dir() else shutil.copy2)(item, dest / "build" / item.name)
+    # cosim.data finds the built FMUs beside the packages in a clone (PROJECT_BUILD, where a
+    # pyproject.toml is): so beside src/'s too
+    (dest / "src" / "build").symlink_to(Path("..") / "build", target_is_directory=True)
+    (dest / "src" / "pyproject.toml").symlink_to(Path("..") / "pyproject.toml")
+    write_config(dest, also_copy=["build", "src/build", *top_level(files)])
+
+
+def top_level(files: list[str]) -> list[str]:
+    """The checkout's top-level files and folders, which mutmut copies beside its mutants
+    (its own pyproject.toml it writes itself)."""
+    return sorted({path.split("/")[0] for path in files} - {"pyproject.toml"})
 
 
 def refresh_tests() -> None:
     """The working tree's tests (and test selection) into an existing stage, results kept."""
     for target in (STAGE / "tests", STAGE / "mutants" / "tests"):
-        shutil.copytree(
-            ROOT / "tests", target, dirs_exist_ok=True, ignore=shutil.ignore_patterns("__pycache__")
-        )
-    write_config()
+        shutil.copytree(ROOT / "tests", target, dirs_exist_ok=True,
+                        ignore=shutil.ignore_patterns("__pycache__"))
+    write_config(STAGE, also_copy=["build", "src/build", *top_level(project_files())])
 
 
-def write_config() -> None:
-    (STAGE / "pyproject.toml").write_text(f"""[tool.pytest.ini_options]
-testpaths = ["tests"]
-markers = ["slow: closed-loop or multi-process tests that take more than a second"]
-addopts = "-p no:cacheprovider"
-
+def write_config(dest: Path, also_copy: list[str]) -> None:
+    """The checkout's pyproject (the tests read it) with mutmut's settings added."""
+    (dest / "pyproject.toml").write_text((ROOT / "pyproject.toml").read_text() + f"""
 [tool.mutmut]
 source_paths = ["src"]
 only_mutate = {_toml_list(ONLY_MUTATE)}
-also_copy = ["build", "README.md", "examples"]
-pytest_add_cli_args_test_selection = {_toml_list(_existing(TESTS))}
+also_copy = {_toml_list(also_copy)}
+pytest_add_cli_args_test_selection = {_toml_list(selection())}
 """)
 
 
-def _existing(args: list[str]) -> list[str]:
-    """The test selection without files (or deselections of files) that are not there."""
-    out, i = [], 0
-    while i < len(args):
-        if args[i] == "--deselect":
-            if (ROOT / args[i + 1].split("::")[0]).is_file():
-                out += args[i : i + 2]
-            i += 2
-            continue
-        if (ROOT / args[i]).is_file():
-            out.append(args[i])
-        i += 1
-    return out
+def selection(args: list[str] = TESTS) -> list[str]:
+    """The test selection, checked: a file of it (or of a deselection) that is not
+    there is an error, never a test silently left out."""
+    missing = [a.split("::")[0] for a in args if a.startswith("tests/")
+               and not (ROOT / a.split("::")[0]).is_file()]
+    if missing:
+        raise SystemExit(f"tools/mutate.py: TESTS names test files that do not exist: "
+                         f"{', '.join(sorted(set(missing)))}")
+    return list(args)
 
 
 def module_of(name: str) -> str:
@@ -321,21 +364,20 @@ def show(name: str) -> str:
 
 
 def main(argv=None) -> int:
+    global STAGE, VERDICTS
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--max-children", type=int, default=os.cpu_count() or 2)
-    parser.add_argument(
-        "--report-only",
-        action="store_true",
-        help="summarise the last run in build/mutation/ without running",
-    )
-    parser.add_argument(
-        "--rerun-survivors",
-        action="store_true",
-        help="keep the last run, take the working tree's tests and run the "
-        "mutants it did not kill again",
-    )
+    parser.add_argument("--report-only", action="store_true",
+                        help="summarise the last run in build/mutation/ without running")
+    parser.add_argument("--rerun-survivors", action="store_true",
+                        help="keep the last run, take the working tree's tests and run the "
+                             "mutants it did not kill again")
+    parser.add_argument("--stage", type=Path, default=STAGE,
+                        help="the staging folder (default build/mutation); another one runs "
+                             "beside a run in progress")
     parser.add_argument("patterns", nargs="*", help="mutant-name patterns (default: all targets)")
     args = parser.parse_args(argv)
+    STAGE, VERDICTS = args.stage.resolve(), args.stage.resolve() / "verdicts.json"
     start = time.monotonic()
     if args.rerun_survivors:
         before = results()
@@ -366,6 +408,11 @@ def main(argv=None) -> int:
             # verdict is read from the .meta files below.
             subprocess.run(cmd, cwd=STAGE, env=env, stdout=log, stderr=subprocess.STDOUT)
     status = results()
+    if args.patterns and not args.rerun_survivors:   # a subset: its mutants only
+        import fnmatch
+
+        status = {k: v for k, v in status.items()
+                  if any(fnmatch.fnmatch(k, p) for p in args.patterns)}
     if not status:
         print(
             f"no mutant results in {STAGE / 'mutants'}: see {STAGE / 'mutmut.log'}", file=sys.stderr
