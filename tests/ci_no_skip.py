@@ -20,15 +20,16 @@ def _in_ci() -> bool:
 
 
 def _skip_reason(longrepr) -> str:
-    if isinstance(longrepr, tuple) and len(longrepr) == 3:   # (path, line, "Skipped: why")
+    if isinstance(longrepr, tuple) and len(longrepr) == 3:  # (path, line, "Skipped: why")
         return f"{longrepr[2]} ({longrepr[0]}:{longrepr[1]})"
     return str(longrepr)
 
 
 def _fail_skip(report) -> None:
     report.outcome = "failed"
-    report.longrepr = (f"skipped under CI=true, which allows no skip: "
-                       f"{_skip_reason(report.longrepr)}")
+    report.longrepr = (
+        f"skipped under CI=true, which allows no skip: {_skip_reason(report.longrepr)}"
+    )
 
 
 @pytest.hookimpl(hookwrapper=True)
@@ -43,5 +44,5 @@ def pytest_runtest_makereport(item, call):
 def pytest_make_collect_report(collector):
     outcome = yield
     report = outcome.get_result()
-    if _in_ci() and report.skipped:   # a module-level importorskip or skip
+    if _in_ci() and report.skipped:  # a module-level importorskip or skip
         _fail_skip(report)

@@ -71,7 +71,7 @@ def golden_generator():
     return load_golden_generator()
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _golden_equations():
     # Kept for the process (a sympy derivation takes seconds): it depends on
     # the generator's file only, never on the project's code.
@@ -84,7 +84,7 @@ def golden_equations():
     return _golden_equations()
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _golden_friction_equations():
     return load_golden_generator().derive_friction_equations()
 

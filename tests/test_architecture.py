@@ -52,8 +52,12 @@ STDLIB = frozenset(sys.stdlib_module_names)
 SCIPY_IMPORTERS = ("controllers.lqr", "cosim.identification.fit", "fmu_src.packaging.crosscheck")
 #: The controllers whose design may import these inside its functions (module docstring).
 DESIGN_IMPORTERS, DESIGN_PACKAGES = ("controllers.lqr",), ("numpy", "scipy")
-SOURCE_ROOTS = (("cosim", "cosim"), ("controllers", "controllers"), ("fmu_src", "fmu_src"),
-                ("fmu_src/embedded", None))
+SOURCE_ROOTS = (
+    ("cosim", "cosim"),
+    ("controllers", "controllers"),
+    ("fmu_src", "fmu_src"),
+    ("fmu_src/embedded", None),
+)
 #: The folder of fmu_src whose modules and packages install top-level.
 _INSTALLED_APART = ("embedded",)
 #: Where the embedded code lives (a path part).
@@ -64,8 +68,8 @@ EMBEDDED_PARTS = frozenset(_INSTALLED_APART)
 class Import:
     """One imported module name, as written and resolved against the project."""
 
-    module: str   # the importing module
-    target: str   # the absolute name imported (a module, or the module of a name)
+    module: str  # the importing module
+    target: str  # the absolute name imported (a module, or the module of a name)
     line: int
 
 
@@ -94,7 +98,7 @@ def _resolve(module: str, is_package: bool, node: ast.ImportFrom) -> str:
         return node.module or ""
     parts = module.split(".")
     package = parts if is_package else parts[:-1]
-    base = package[:len(package) - (node.level - 1)]
+    base = package[: len(package) - (node.level - 1)]
     return ".".join(base + ([node.module] if node.module else []))
 
 
@@ -139,41 +143,60 @@ def rule_violations(names: dict[str, Path], imports: list[Import]) -> list[str]:
     for imp in imports:
         top = _top(imp.target)
         where = f"{imp.module} (line {imp.line}) imports {imp.target}"
-        if imp.module in embedded and top not in STDLIB | set(FMU_EXPORTERS) \
-                | {"controllers"} | embedded_tops:
-            problems.append(f"{where}: embedded code imports only the standard library, "
-                            f"pythonfmu, pythonfmu3 and embedded modules")
-        if top in FMU_EXPORTERS and imp.module not in embedded \
-                and not _is_under(imp.module, "fmu_src"):
+        if (
+            imp.module in embedded
+            and top not in STDLIB | set(FMU_EXPORTERS) | {"controllers"} | embedded_tops
+        ):
+            problems.append(
+                f"{where}: embedded code imports only the standard library, "
+                f"pythonfmu, pythonfmu3 and embedded modules"
+            )
+        if (
+            top in FMU_EXPORTERS
+            and imp.module not in embedded
+            and not _is_under(imp.module, "fmu_src")
+        ):
             problems.append(f"{where}: only fmu_src/ imports {top}")
-        if top == "fmpy" and not (_is_under(imp.module, "cosim")
-                                  or _is_under(imp.module, "fmu_src.packaging")):
+        if top == "fmpy" and not (
+            _is_under(imp.module, "cosim") or _is_under(imp.module, "fmu_src.packaging")
+        ):
             problems.append(f"{where}: only cosim/ and fmu_src/packaging import fmpy")
         if top == "fmpy" and _is_under(imp.module, "cosim.studies"):
             problems.append(f"{where}: the studies reach the FMU through cosim.plant")
-        if _is_under(imp.module, "controllers") and top not in STDLIB | {"furuta_model",
-                                                                           "controllers"} \
-                and not (imp.module in DESIGN_IMPORTERS and top in DESIGN_PACKAGES):
-            problems.append(f"{where}: controllers/ imports only furuta_model and the "
-                            f"standard library")
+        if (
+            _is_under(imp.module, "controllers")
+            and top not in STDLIB | {"furuta_model", "controllers"}
+            and not (imp.module in DESIGN_IMPORTERS and top in DESIGN_PACKAGES)
+        ):
+            problems.append(
+                f"{where}: controllers/ imports only furuta_model and the standard library"
+            )
         if top == "scipy" and not any(_is_under(imp.module, m) for m in SCIPY_IMPORTERS):
             problems.append(f"{where}: only {', '.join(SCIPY_IMPORTERS)} import scipy")
-        if _is_under(imp.module, "furuta_fmi") and top in ("furuta_model", "furuta_fmus",
-                                                             "controllers") \
-                and imp.target != TIME_RULE:
+        if (
+            _is_under(imp.module, "furuta_fmi")
+            and top in ("furuta_model", "furuta_fmus", "controllers")
+            and imp.target != TIME_RULE
+        ):
             problems.append(f"{where}: the FMI framework imports no model")
         if top == "furuta_fmus" and not _may_read_tables(imp.module, embedded):
-            problems.append(f"{where}: the variable tables are read by the slaves, the "
-                            f"build and cosim.variables only")
+            problems.append(
+                f"{where}: the variable tables are read by the slaves, the "
+                f"build and cosim.variables only"
+            )
     return problems
 
 
 def _may_read_tables(module: str, embedded: set) -> bool:
-    if _is_under(module, "furuta_model") or _is_under(module, "controllers") \
-            or _is_under(module, "furuta_fmi"):
+    if (
+        _is_under(module, "furuta_model")
+        or _is_under(module, "controllers")
+        or _is_under(module, "furuta_fmi")
+    ):
         return False
-    return (module in embedded or _is_under(module, "fmu_src.packaging")
-            or module == "cosim.variables")
+    return (
+        module in embedded or _is_under(module, "fmu_src.packaging") or module == "cosim.variables"
+    )
 
 
 #: Calls that register an FMU variable (pythonfmu, pythonfmu3): the adapters' only.
@@ -212,8 +235,11 @@ def list_violations(names: dict[str, Path], variables: frozenset) -> list[str]:
                 if any(t in ("_0", "_hat") or t.startswith("der(") for t in texts):
                     problems.append(f"{where} makes FMU variable names: {ast.unparse(node)}")
             if isinstance(node, ast.Call) and not _is_under(module, "furuta_fmi"):
-                called = node.func.attr if isinstance(node.func, ast.Attribute) else \
-                    getattr(node.func, "id", "")
+                called = (
+                    node.func.attr
+                    if isinstance(node.func, ast.Attribute)
+                    else getattr(node.func, "id", "")
+                )
                 if called in _REGISTERING:
                     problems.append(f"{where} registers an FMU variable ({called})")
     return problems
@@ -233,7 +259,7 @@ def find_cycle(names: dict[str, Path], imports: list[Import]) -> list[str] | Non
         path.append(node)
         for nxt in sorted(graph[node]):
             if state.get(nxt) == 1:
-                return path[path.index(nxt):] + [nxt]
+                return path[path.index(nxt) :] + [nxt]
             if nxt not in state:
                 found = visit(nxt)
                 if found:
@@ -252,6 +278,7 @@ def find_cycle(names: dict[str, Path], imports: list[Import]) -> list[str] | Non
 
 # -- the project ----------------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def project():
     return read_imports(ROOT)
@@ -260,11 +287,19 @@ def project():
 def test_every_package_is_read(project):
     names, imports = project
     # A few modules of each area, so that a wrong root cannot make the rules vacuous.
-    for name in ("cosim.cli", "cosim.plant", "cosim.studies.sweep.execute",
-                 "cosim.studies.report.runs", "controllers.smc", "furuta_model.dynamics",
-                 "fmu_src.packaging.models", "fmu_src.packaging.build",
-                 "fmu_src.packaging.crosscheck.check", "furuta_fmi.fmi2",
-                 "furuta_fmus.FurutaPendulum.variables"):
+    for name in (
+        "cosim.cli",
+        "cosim.plant",
+        "cosim.studies.sweep.execute",
+        "cosim.studies.report.runs",
+        "controllers.smc",
+        "furuta_model.dynamics",
+        "fmu_src.packaging.models",
+        "fmu_src.packaging.build",
+        "fmu_src.packaging.crosscheck.check",
+        "furuta_fmi.fmi2",
+        "furuta_fmus.FurutaPendulum.variables",
+    ):
         assert name in names, name
     importers = {(i.module, _top(i.target)) for i in imports}
     # function-local imports are read: fmpy is imported only inside functions here
@@ -286,9 +321,12 @@ def test_no_module_lists_the_fmu_variables_of_its_own(project):
 def test_modules_stay_small():
     """A module does one job: at about 400 lines, the second job hiding in it is split off."""
     names, _ = read_imports(ROOT)
-    long = {m: n for m, p in names.items()
-            if (n := len(p.read_text(encoding="utf-8").splitlines())) > 400
-            and not _is_under(m, "controllers")}
+    long = {
+        m: n
+        for m, p in names.items()
+        if (n := len(p.read_text(encoding="utf-8").splitlines())) > 400
+        and not _is_under(m, "controllers")
+    }
     assert long == {}, long
 
 
@@ -306,11 +344,13 @@ def test_package_docstrings_say_what_they_may_import(project):
         assert doc, f"{name} has no docstring"
         paragraphs = doc.split("\n\n")
         # line 1: what the package is; line 3 (after the blank line): what it may import
-        assert len(paragraphs) > 1 and paragraphs[1].startswith("May import"), \
+        assert len(paragraphs) > 1 and paragraphs[1].startswith("May import"), (
             f"{name}: its docstring does not say, second, what it may import"
+        )
 
 
 # -- the checker on trees that break the rules ------------------------------------
+
 
 def _tree(tmp_path: Path, files: dict[str, str]) -> Path:
     for rel, text in files.items():
@@ -368,14 +408,20 @@ def test_checker_finds_a_cycle_through_a_local_import(tmp_path):
     names, imports = read_imports(_tree(tmp_path, BROKEN))
     cycle = find_cycle(names, imports)
     assert cycle is not None and cycle[0] == cycle[-1]
-    assert set(cycle) == {"cosim.studies.sweep", "cosim.studies.sweep.run",
-                          "cosim.studies.sweep.plugin"}
+    assert set(cycle) == {
+        "cosim.studies.sweep",
+        "cosim.studies.sweep.run",
+        "cosim.studies.sweep.plugin",
+    }
 
 
 def test_checker_passes_a_tree_without_cycles(tmp_path):
     # the two cycles of BROKEN cut: plugin -> sweep, and build <-> furuta_model
-    files = {**BROKEN, "cosim/studies/sweep/plugin.py": "import fmpy.util\n",
-             "fmu_src/packaging/build.py": "import pythonfmu\nimport fmpy\n"}
+    files = {
+        **BROKEN,
+        "cosim/studies/sweep/plugin.py": "import fmpy.util\n",
+        "fmu_src/packaging/build.py": "import pythonfmu\nimport fmpy\n",
+    }
     names, imports = read_imports(_tree(tmp_path, files))
     assert find_cycle(names, imports) is None
 
@@ -384,10 +430,12 @@ def test_list_checker_reports_each_way_of_listing_the_variables(tmp_path):
     variables = frozenset({"theta1", "theta2", "omega1", "m2"})
     files = {
         "cosim/__init__.py": "",
-        "cosim/ports.py": ('NAMES = ("theta1", "theta2", "omega1")\n'
-                           'UNITS = {"theta1": "rad", "theta2": "rad", "m2": "kg"}\n'
-                           'def f(n):\n    return f"{n}_0"\n'
-                           'def g(slave, v):\n    slave.register_variable(v)\n'),
+        "cosim/ports.py": (
+            'NAMES = ("theta1", "theta2", "omega1")\n'
+            'UNITS = {"theta1": "rad", "theta2": "rad", "m2": "kg"}\n'
+            'def f(n):\n    return f"{n}_0"\n'
+            "def g(slave, v):\n    slave.register_variable(v)\n"
+        ),
         "cosim/reader.py": 'def h(frame):\n    return frame["theta1"], ("theta2", "x", "y")\n',
         "controllers/__init__.py": 'STATE = ("theta1", "theta2", "omega1")\n',
         "fmu_src/__init__.py": "",
@@ -395,12 +443,14 @@ def test_list_checker_reports_each_way_of_listing_the_variables(tmp_path):
     }
     names, _ = read_imports(_tree(tmp_path, files))
     problems = list_violations(names, variables)
-    assert sorted(problems) == sorted([
-        "cosim.ports (line 1) lists the FMU variables omega1, theta1, theta2",
-        "cosim.ports (line 2) lists the FMU variables m2, theta1, theta2",
-        "cosim.ports (line 4) makes FMU variable names: f'{n}_0'",
-        "cosim.ports (line 6) registers an FMU variable (register_variable)",
-    ]), problems
+    assert sorted(problems) == sorted(
+        [
+            "cosim.ports (line 1) lists the FMU variables omega1, theta1, theta2",
+            "cosim.ports (line 2) lists the FMU variables m2, theta1, theta2",
+            "cosim.ports (line 4) makes FMU variable names: f'{n}_0'",
+            "cosim.ports (line 6) registers an FMU variable (register_variable)",
+        ]
+    ), problems
 
 
 # -- a model is a folder: found, never listed ----------------------------------------
@@ -415,8 +465,11 @@ MODELS_PACKAGE = Path("fmu_src", "embedded", "furuta_fmus")
 def model_names(root: Path) -> frozenset[str]:
     """The model folders of the tree ``root``: every package folder of the models package."""
     base = root / MODELS_PACKAGE
-    return frozenset(p.name for p in base.iterdir() if (p / "__init__.py").is_file()) \
-        if base.is_dir() else frozenset()
+    return (
+        frozenset(p.name for p in base.iterdir() if (p / "__init__.py").is_file())
+        if base.is_dir()
+        else frozenset()
+    )
 
 
 def _named_models(node, models) -> set[str]:
@@ -438,14 +491,15 @@ def model_list_violations(root: Path) -> list[str]:
     models = model_names(root)
     problems = []
     for module, path in module_names(root).items():
-        if MODELS_PACKAGE.parts[-1] in path.parts:   # a model's own folder names itself
+        if MODELS_PACKAGE.parts[-1] in path.parts:  # a model's own folder names itself
             continue
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, (ast.List, ast.Tuple, ast.Set, ast.Dict)):
                 named = _named_models(node, models)
                 if len(named) > 1:
-                    problems.append(f"{module} (line {node.lineno}) lists the models "
-                                    f"{', '.join(sorted(named))}")
+                    problems.append(
+                        f"{module} (line {node.lineno}) lists the models {', '.join(sorted(named))}"
+                    )
     pyproject = root / "pyproject.toml"
     if pyproject.is_file():
         for number, line in enumerate(pyproject.read_text(encoding="utf-8").splitlines(), 1):
@@ -477,8 +531,9 @@ def test_model_list_checker_reports_each_list(tmp_path):
         "fmu_src/embedded/furuta_fmus/Beta/__init__.py": "",
         "fmu_src/embedded/furuta_fmus/notes/readme.md": "not a package: not a model\n",
         "fmu_src/packaging/__init__.py": "",
-        "fmu_src/packaging/build.py": ('EDITIONS = (Edition("Alpha", 2), Edition("Beta", 2))\n'
-                                       'ONE = ("Alpha", 2)\n'),
+        "fmu_src/packaging/build.py": (
+            'EDITIONS = (Edition("Alpha", 2), Edition("Beta", 2))\nONE = ("Alpha", 2)\n'
+        ),
         "fmu_src/packaging/native.py": 'MODELS = {"Alpha": f, "Beta": g}\n',
         "cosim/__init__.py": "",
         "cosim/plant.py": 'PLANT = "Alpha"\nPACKAGES = ["furuta_fmus.Alpha", "furuta_fmus.Beta"]\n',
@@ -486,12 +541,14 @@ def test_model_list_checker_reports_each_list(tmp_path):
     }
     root = _tree(tmp_path, files)
     assert model_names(root) == {"Alpha", "Beta"}
-    assert sorted(model_list_violations(root)) == sorted([
-        "fmu_src.packaging.build (line 1) lists the models Alpha, Beta",
-        "fmu_src.packaging.native (line 1) lists the models Alpha, Beta",
-        "cosim.plant (line 2) lists the models Alpha, Beta",
-        "pyproject.toml (line 2) names the model Beta",
-    ])
+    assert sorted(model_list_violations(root)) == sorted(
+        [
+            "fmu_src.packaging.build (line 1) lists the models Alpha, Beta",
+            "fmu_src.packaging.native (line 1) lists the models Alpha, Beta",
+            "cosim.plant (line 2) lists the models Alpha, Beta",
+            "pyproject.toml (line 2) names the model Beta",
+        ]
+    )
 
 
 # -- the hand-written C holds no message text of a model rule --------------------------------
@@ -529,8 +586,11 @@ def _model_slaves():
             continue
         model = importlib.import_module(f"furuta_fmus.{info.name}.model")
         for hooks in vars(model).values():
-            if isinstance(hooks, type) and hooks.__module__ == model.__name__ \
-                    and hasattr(hooks, "build_model"):
+            if (
+                isinstance(hooks, type)
+                and hooks.__module__ == model.__name__
+                and hasattr(hooks, "build_model")
+            ):
                 yield type(info.name, (hooks, TableSlave), {})
 
 
@@ -546,6 +606,7 @@ def _said(slave_class, setup=(), inputs=(), steps=()) -> list:
             s.set_integer([vr[name]], [value])
         else:
             s.set_real([vr[name]], [value])
+
     s.setup_experiment(0.0)
     s.enter_initialization_mode()
     for name, value in setup:
@@ -571,8 +632,14 @@ def model_rule_messages() -> set:
         for name in table.inputs:
             for value in (*_BAD_FLOATS[:2], _DIVERGING):
                 said += _said(cls, inputs=[(name, value)], steps=[(0.0, h)])
-        for t, step in ((0.0, _BAD_FLOATS[0]), (0.0, 0.0), (0.0, -h), (0.0, 1e300), (1.25, h),
-                        (0.0, 1.25 * h)):
+        for t, step in (
+            (0.0, _BAD_FLOATS[0]),
+            (0.0, 0.0),
+            (0.0, -h),
+            (0.0, 1e300),
+            (1.25, h),
+            (0.0, 1.25 * h),
+        ):
             said += _said(cls, steps=[(t, step)])
     return {m.rsplit(_REFUSED, 1)[-1] for m in said}
 
@@ -581,7 +648,7 @@ def c_literals(text: str) -> list:
     """(line, text) of every string literal of C source ``text``, adjacent literals joined,
     comments skipped."""
     literals, i, line, n = [], 0, 1, len(text)
-    joining = False   # only whitespace or comments since the last literal
+    joining = False  # only whitespace or comments since the last literal
     while i < n:
         c = text[i]
         if text.startswith("/*", i):
@@ -601,8 +668,9 @@ def c_literals(text: str) -> list:
             end, chars = i + 1, []
             while end < n and text[end] != '"':
                 if text[end] == "\\" and end + 1 < n:
-                    chars.append({"n": "\n", "t": "\t", "0": "\0"}.get(text[end + 1],
-                                                                      text[end + 1]))
+                    chars.append(
+                        {"n": "\n", "t": "\t", "0": "\0"}.get(text[end + 1], text[end + 1])
+                    )
                     end += 2
                 else:
                     chars.append(text[end])
@@ -637,14 +705,16 @@ def model_message_violations(root: Path, messages) -> list:
             pattern = re.compile(".+?".join(re.escape(p) for p in pieces), re.DOTALL)
             said = sorted(m for m in messages if pattern.search(m))
             if said:
-                problems.append(f"{path.relative_to(root)} (line {line}) writes a message of a "
-                                f"model rule: {literal!r} (the Python says {said[0]!r})")
+                problems.append(
+                    f"{path.relative_to(root)} (line {line}) writes a message of a "
+                    f"model rule: {literal!r} (the Python says {said[0]!r})"
+                )
     return problems
 
 
 def test_the_hand_written_c_holds_no_message_of_a_model_rule():
     messages = model_rule_messages()
-    assert len(messages) >= 10, messages   # every folder's rules were broken and answered
+    assert len(messages) >= 10, messages  # every folder's rules were broken and answered
     assert model_message_violations(ROOT, messages) == []
 
 
@@ -657,16 +727,19 @@ def test_message_checker_finds_a_model_rule_written_into_the_framework(tmp_path)
     (folder / "instance.c").write_text(
         '/* "input %s must be finite, got %s" in a comment is no literal */\n'
         'static const char OK[] = "doStep refused: %s";\n'
-        'void f(char *buf, double t)\n{\n'
+        "void f(char *buf, double t)\n{\n"
         '    snprintf(buf, 64, "input %s must be finite, got %s", "tau", "nan");\n'
         '    snprintf(buf, 64, "communication step size must be "\n'
         '                      "finite and > 0, got %s", "0.0");\n'
         '    snprintf(buf, 64, "%s is not the FMU\'s time %s s (steps must be contiguous)",\n'
-        '             "1.0", "0.0");\n}\n', encoding="utf-8")
+        '             "1.0", "0.0");\n}\n',
+        encoding="utf-8",
+    )
     (folder / "model.h").write_text('#include "model_config.h"\n', encoding="utf-8")
     problems = model_message_violations(tmp_path, messages)
     assert [p.split(" writes")[0] for p in problems] == [
-        f"{Path(FRAMEWORK, 'instance.c')} (line {n})" for n in (5, 6, 8)], problems
+        f"{Path(FRAMEWORK, 'instance.c')} (line {n})" for n in (5, 6, 8)
+    ], problems
 
 
 # -- one loop: only the master's core steps a plant over time ----------------------
@@ -675,8 +748,7 @@ def test_message_checker_finds_a_model_rule_written_into_the_framework(tmp_path)
 MASTER_CORE = "cosim.loop.run_steps"
 #: Functions that step a plant over time and are not a master, each with the reason.
 NOT_MASTERS = {
-    "cosim.identification.simulate.Simulator.angles":
-        "replays a recording open loop, at the recording's own sample times (not a grid)",
+    "cosim.identification.simulate.Simulator.angles": "replays a recording open loop, at the recording's own sample times (not a grid)",
 }
 #: The names of a plant's step (the drivers' do_step, an instance's bound raw_do_step).
 _STEP_CALLS = frozenset({"do_step", "raw_do_step"})
@@ -685,8 +757,7 @@ _STEP_CALLS = frozenset({"do_step", "raw_do_step"})
 def _own_nodes(node):
     """The nodes of ``node``'s body, not those of the functions defined in it."""
     for child in ast.iter_child_nodes(node):
-        if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda,
-                              ast.ClassDef)):
+        if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda, ast.ClassDef)):
             continue
         yield child
         yield from _own_nodes(child)
@@ -694,20 +765,28 @@ def _own_nodes(node):
 
 def _names_a_step(node, aliases: set) -> bool:
     """True if the expression ``node`` mentions a plant's step or a name bound to one."""
-    return any((isinstance(n, ast.Attribute) and n.attr in _STEP_CALLS)
-               or (isinstance(n, ast.Name) and n.id in aliases) for n in ast.walk(node))
+    return any(
+        (isinstance(n, ast.Attribute) and n.attr in _STEP_CALLS)
+        or (isinstance(n, ast.Name) and n.id in aliases)
+        for n in ast.walk(node)
+    )
 
 
 def _is_time_loop(node) -> bool:
     """A loop over the steps of a run: ``while``, or ``for`` over ``range(...)``."""
     if isinstance(node, ast.While):
         return True
-    return isinstance(node, ast.For) and isinstance(node.iter, ast.Call) \
-        and isinstance(node.iter.func, ast.Name) and node.iter.func.id == "range"
+    return (
+        isinstance(node, ast.For)
+        and isinstance(node.iter, ast.Call)
+        and isinstance(node.iter.func, ast.Name)
+        and node.iter.func.id == "range"
+    )
 
 
 def _functions(tree, prefix: str):
     """``(qualified name, def node, names bound in its enclosing functions)`` of every function."""
+
     def visit(node, qualname, outer):
         for child in ast.iter_child_nodes(node):
             if isinstance(child, ast.ClassDef):
@@ -716,6 +795,7 @@ def _functions(tree, prefix: str):
                 name = f"{qualname}.{child.name}"
                 yield name, child, outer
                 yield from visit(child, name, outer | _step_aliases(child, outer))
+
     yield from visit(tree, prefix, frozenset())
 
 
@@ -751,8 +831,11 @@ def stepping_loops(names: dict[str, Path]) -> list[str]:
         for qualname, fn, outer in _functions(tree, module):
             aliases = _step_aliases(fn, outer)
             for loop in (n for n in _own_nodes(fn) if _is_time_loop(n)):
-                calls = [n for n in _own_nodes(loop) if isinstance(n, ast.Call)
-                         and _names_a_step(n.func, aliases)]
+                calls = [
+                    n
+                    for n in _own_nodes(loop)
+                    if isinstance(n, ast.Call) and _names_a_step(n.func, aliases)
+                ]
                 if calls:
                     found.append(f"{qualname} (line {calls[0].lineno})")
                     break
@@ -772,41 +855,52 @@ def test_loop_checker_finds_each_way_of_stepping_a_plant(tmp_path):
     files = {
         "cosim/__init__.py": "",
         # the loops of before: a driver's method, its alias, the system's bound calls
-        "cosim/loop.py": ("def run(plant, n):\n"
-                          "    for k in range(n + 1):\n"
-                          "        plant.do_step(k, 1.0, 0.0)\n"
-                          "def with_sensor(plant, n):\n"
-                          "    step = plant.do_step\n"
-                          "    k = 0\n"
-                          "    while k < n:\n"
-                          "        if not step(k, 1.0, 0.0):\n"
-                          "            return\n"
-                          "        k += 1\n"),
-        "cosim/system.py": ("class Run:\n"
-                            "    def run(self, n):\n"
-                            "        steps = [i.raw_do_step(0.1) for i in self.instances]\n"
-                            "        for k in range(n):\n"
-                            "            for do_step, start, inst in steps:\n"
-                            "                do_step()\n"),
-        "cosim/cli.py": ("def run_command(plant, n):\n"
-                         "    def inner():\n"
-                         "        pass\n"
-                         "    for k in range(n):\n"
-                         "        ok = plant.do_step(k, 0.1, 0.0)\n"),
+        "cosim/loop.py": (
+            "def run(plant, n):\n"
+            "    for k in range(n + 1):\n"
+            "        plant.do_step(k, 1.0, 0.0)\n"
+            "def with_sensor(plant, n):\n"
+            "    step = plant.do_step\n"
+            "    k = 0\n"
+            "    while k < n:\n"
+            "        if not step(k, 1.0, 0.0):\n"
+            "            return\n"
+            "        k += 1\n"
+        ),
+        "cosim/system.py": (
+            "class Run:\n"
+            "    def run(self, n):\n"
+            "        steps = [i.raw_do_step(0.1) for i in self.instances]\n"
+            "        for k in range(n):\n"
+            "            for do_step, start, inst in steps:\n"
+            "                do_step()\n"
+        ),
+        "cosim/cli.py": (
+            "def run_command(plant, n):\n"
+            "    def inner():\n"
+            "        pass\n"
+            "    for k in range(n):\n"
+            "        ok = plant.do_step(k, 0.1, 0.0)\n"
+        ),
         # not loops over time: one step, and a loop over the components of one step
-        "cosim/fine.py": ("def one(plant):\n"
-                          "    return plant.do_step(0.0, 0.1, 0.0)\n"
-                          "def each(steps):\n"
-                          "    for do_step, start, inst in steps:\n"
-                          "        do_step()\n"
-                          "def no_step(plant, n):\n"
-                          "    for k in range(n):\n"
-                          "        plant.outputs()\n"),
+        "cosim/fine.py": (
+            "def one(plant):\n"
+            "    return plant.do_step(0.0, 0.1, 0.0)\n"
+            "def each(steps):\n"
+            "    for do_step, start, inst in steps:\n"
+            "        do_step()\n"
+            "def no_step(plant, n):\n"
+            "    for k in range(n):\n"
+            "        plant.outputs()\n"
+        ),
     }
     names, _ = read_imports(_tree(tmp_path, files))
     assert sorted(stepping_loops(names)) == [
-        "cosim.cli.run_command (line 5)", "cosim.loop.run (line 3)",
-        "cosim.loop.with_sensor (line 8)", "cosim.system.Run.run (line 6)"]
+        "cosim.cli.run_command (line 5)",
+        "cosim.loop.run (line 3)",
+        "cosim.loop.with_sensor (line 8)",
+        "cosim.system.Run.run (line 6)",
+    ]
 
 
 # -- one time rule: the grid's tolerance is written in furuta_model only ------------------
@@ -829,8 +923,11 @@ def tolerance_constants(names: dict[str, Path], owner: str = "furuta_model") -> 
                 targets, value = [node.target], node.value
             else:
                 continue
-            if isinstance(value, ast.Constant) and type(value.value) is float \
-                    and value.value == GRID_TOLERANCE_VALUE:
+            if (
+                isinstance(value, ast.Constant)
+                and type(value.value) is float
+                and value.value == GRID_TOLERANCE_VALUE
+            ):
                 found += [f"{module} (line {node.lineno}) {ast.unparse(t)}" for t in targets]
     return found
 
@@ -838,8 +935,9 @@ def tolerance_constants(names: dict[str, Path], owner: str = "furuta_model") -> 
 def test_no_module_but_furuta_model_writes_the_time_tolerance(project):
     assert tolerance_constants(project[0]) == []
     # without the exemption the scan finds the one place where it is written
-    assert [e.split(" (")[0] for e in tolerance_constants(project[0], owner="")] == \
-        ["furuta_model.grid"]
+    assert [e.split(" (")[0] for e in tolerance_constants(project[0], owner="")] == [
+        "furuta_model.grid"
+    ]
 
 
 def test_tolerance_checker_finds_a_constant_of_its_own(tmp_path):
@@ -847,17 +945,21 @@ def test_tolerance_checker_finds_a_constant_of_its_own(tmp_path):
         "cosim/__init__.py": "",
         "cosim/master.py": "GRID_TOLERANCE = 1e-9\nOTHER = 1e-6\n",
         "cosim/studies/__init__.py": "",
-        "cosim/studies/runs.py": ("TIME_TOLERANCE: float = 1e-9\n"
-                                  "def f(t):\n    slack = 1e-9\n    return t + slack\n"),
+        "cosim/studies/runs.py": (
+            "TIME_TOLERANCE: float = 1e-9\ndef f(t):\n    slack = 1e-9\n    return t + slack\n"
+        ),
         "fmu_src/embedded/furuta_model/__init__.py": "",
         "fmu_src/embedded/furuta_model/grid.py": "TIME_TOLERANCE = 1e-9\n",
     }
     names, _ = read_imports(_tree(tmp_path, files))
     assert sorted(tolerance_constants(names)) == [
-        "cosim.master (line 1) GRID_TOLERANCE", "cosim.studies.runs (line 1) TIME_TOLERANCE"]
+        "cosim.master (line 1) GRID_TOLERANCE",
+        "cosim.studies.runs (line 1) TIME_TOLERANCE",
+    ]
 
 
 # -- a controller's design imports numpy and scipy inside its functions only ------
+
 
 def _outside_functions(tree: ast.AST):
     """Every node of ``tree`` that is not inside a function (module level, class bodies,
@@ -866,8 +968,11 @@ def _outside_functions(tree: ast.AST):
     while stack:
         node = stack.pop()
         yield node
-        stack += [c for c in ast.iter_child_nodes(node)
-                  if not isinstance(c, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda))]
+        stack += [
+            c
+            for c in ast.iter_child_nodes(node)
+            if not isinstance(c, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda))
+        ]
 
 
 def design_import_violations(names: dict[str, Path]) -> list[str]:
@@ -889,9 +994,12 @@ def design_import_violations(names: dict[str, Path]) -> list[str]:
                 targets = [node.module or ""]
             else:
                 continue
-            problems += [f"{module} (line {node.lineno}) imports {t} outside a function: "
-                         f"a controller's design imports it in its design function"
-                         for t in targets if _top(t) in DESIGN_PACKAGES]
+            problems += [
+                f"{module} (line {node.lineno}) imports {t} outside a function: "
+                f"a controller's design imports it in its design function"
+                for t in targets
+                if _top(t) in DESIGN_PACKAGES
+            ]
     return sorted(problems)
 
 
@@ -906,10 +1014,12 @@ def test_controllers_import_numpy_and_scipy_inside_functions_only(project):
 def test_design_checker_reports_each_import_outside_a_function(tmp_path):
     files = {
         "controllers/__init__.py": "",
-        "controllers/lqr.py": ("import numpy\nif True:\n    from scipy import linalg\n"
-                               "def design():\n    import scipy.linalg\n"
-                               "class C:\n    import numpy as np\n"
-                               "    def f(self):\n        from numpy import zeros\n"),
+        "controllers/lqr.py": (
+            "import numpy\nif True:\n    from scipy import linalg\n"
+            "def design():\n    import scipy.linalg\n"
+            "class C:\n    import numpy as np\n"
+            "    def f(self):\n        from numpy import zeros\n"
+        ),
         "controllers/smc.py": "def f():\n    import scipy\n",
         "cosim/__init__.py": "import numpy\n",
     }
@@ -928,5 +1038,6 @@ def test_design_checker_reports_each_import_outside_a_function(tmp_path):
         "controllers.smc (line 2) imports scipy: controllers/ imports only furuta_model and "
         "the standard library",
         "controllers.smc (line 2) imports scipy: only controllers.lqr, "
-        "cosim.identification.fit, fmu_src.packaging.crosscheck import scipy"]
+        "cosim.identification.fit, fmu_src.packaging.crosscheck import scipy",
+    ]
     assert not [p for p in problems if p.startswith("controllers.lqr")]

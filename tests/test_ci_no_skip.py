@@ -15,7 +15,7 @@ import pytest
 
 TESTS = Path(__file__).resolve().parent
 
-SKIPPING = '''
+SKIPPING = """
 import pytest
 
 def test_needs_gcc():
@@ -27,7 +27,7 @@ def test_expected_failure():
 
 def test_passes():
     pass
-'''
+"""
 
 
 def run_pytest(tmp_path, source: str, ci: str | None):
@@ -37,9 +37,24 @@ def run_pytest(tmp_path, source: str, ci: str | None):
     if ci is not None:
         env["CI"] = ci
     env["PYTHONPATH"] = os.pathsep.join([str(TESTS), env.get("PYTHONPATH", "")])
-    return subprocess.run([sys.executable, "-m", "pytest", "-p", "ci_no_skip", "-q",
-                           "-p", "no:cacheprovider", "test_probe.py"], cwd=tmp_path, env=env,
-                          capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pytest",
+            "-p",
+            "ci_no_skip",
+            "-q",
+            "-p",
+            "no:cacheprovider",
+            "test_probe.py",
+        ],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 def test_a_skip_fails_under_ci_with_its_reason(tmp_path):

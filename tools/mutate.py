@@ -128,15 +128,22 @@ TESTS = [
     # tests/framework/test_refusal_rules.py checks that boundary of the rule itself.
     "--deselect",
     "tests/framework/test_slaves_in_process.py::test_plant_refuses_or_discards_steps_like_the_fmu[0.0-5000.0-0.0]",
-    "--deselect", "tests/framework/test_fmi2.py::test_fmu_boundary",
+    "--deselect",
+    "tests/framework/test_fmi2.py::test_fmu_boundary",
     # These start a subprocess (the command line, a checker), which imports the
     # unmutated tree: they cannot see a mutant.
-    "--deselect", "tests/framework/test_fmi2.py::test_host_survives_many_refusals",
-    "--deselect", "tests/cosim/test_system.py::test_controller_fmu_passes_both_checkers",
-    "--deselect", "tests/cosim/test_system.py::test_cli_runs_the_system",
-    "--deselect", "tests/cosim/test_system.py::test_corrupt_ssp_is_a_one_line_error",
-    "--deselect", "tests/framework/test_reference_counts.py::test_instances_leave_the_slave_module_its_references",
-    "--deselect", "tests/framework/test_fmi2.py::test_wrong_value_references_are_refused_not_fatal",
+    "--deselect",
+    "tests/framework/test_fmi2.py::test_host_survives_many_refusals",
+    "--deselect",
+    "tests/cosim/test_system.py::test_controller_fmu_passes_both_checkers",
+    "--deselect",
+    "tests/cosim/test_system.py::test_cli_runs_the_system",
+    "--deselect",
+    "tests/cosim/test_system.py::test_corrupt_ssp_is_a_one_line_error",
+    "--deselect",
+    "tests/framework/test_reference_counts.py::test_instances_leave_the_slave_module_its_references",
+    "--deselect",
+    "tests/framework/test_fmi2.py::test_wrong_value_references_are_refused_not_fatal",
 ]
 
 #: mutmut's exit codes of a mutant's test run (mutmut.stats.status_by_exit_code); a
@@ -169,8 +176,12 @@ def _toml_list(values) -> str:
 def project_files(root: Path = ROOT) -> list[str]:
     """The checkout's files as git sees them: tracked, or new and not ignored (their
     working-tree content), relative to ``root``; no build output, caches or venv."""
-    done = subprocess.run(["git", "-C", str(root), "ls-files", "-z", "--cached", "--others",
-                           "--exclude-standard"], check=True, capture_output=True, text=True)
+    done = subprocess.run(
+        ["git", "-C", str(root), "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
     return sorted(f for f in set(done.stdout.split("\0")) if f and (root / f).is_file())
 
 
@@ -211,7 +222,7 @@ def staged_path(path: str, packages: dict[str, str]) -> str | None:
             best = name
     if best is None:
         return None
-    return best.replace(".", "/") + "/" + path[len(packages[best]) + 1:]
+    return best.replace(".", "/") + "/" + path[len(packages[best]) + 1 :]
 
 
 def stage(dest: Path | None = None, root: Path = ROOT, build: Path | None = None) -> None:
@@ -223,7 +234,7 @@ def stage(dest: Path | None = None, root: Path = ROOT, build: Path | None = None
     mutmut mutates and puts first on ``sys.path``."""
     dest = dest or STAGE
     if dest.exists():
-        shutil.rmtree(dest)   # verdicts.json and the logs of earlier runs go too
+        shutil.rmtree(dest)  # verdicts.json and the logs of earlier runs go too
     dest.mkdir(parents=True)
     packages = package_dirs(root)
     files = project_files(root)
@@ -256,30 +267,39 @@ def top_level(files: list[str]) -> list[str]:
 def refresh_tests() -> None:
     """The working tree's tests (and test selection) into an existing stage, results kept."""
     for target in (STAGE / "tests", STAGE / "mutants" / "tests"):
-        shutil.copytree(ROOT / "tests", target, dirs_exist_ok=True,
-                        ignore=shutil.ignore_patterns("__pycache__"))
+        shutil.copytree(
+            ROOT / "tests", target, dirs_exist_ok=True, ignore=shutil.ignore_patterns("__pycache__")
+        )
     write_config(STAGE, also_copy=["build", "src/build", *top_level(project_files())])
 
 
 def write_config(dest: Path, also_copy: list[str]) -> None:
     """The checkout's pyproject (the tests read it) with mutmut's settings added."""
-    (dest / "pyproject.toml").write_text((ROOT / "pyproject.toml").read_text() + f"""
+    (dest / "pyproject.toml").write_text(
+        (ROOT / "pyproject.toml").read_text()
+        + f"""
 [tool.mutmut]
 source_paths = ["src"]
 only_mutate = {_toml_list(ONLY_MUTATE)}
 also_copy = {_toml_list(also_copy)}
 pytest_add_cli_args_test_selection = {_toml_list(selection())}
-""")
+"""
+    )
 
 
 def selection(args: list[str] = TESTS) -> list[str]:
     """The test selection, checked: a file of it (or of a deselection) that is not
     there is an error, never a test silently left out."""
-    missing = [a.split("::")[0] for a in args if a.startswith("tests/")
-               and not (ROOT / a.split("::")[0]).is_file()]
+    missing = [
+        a.split("::")[0]
+        for a in args
+        if a.startswith("tests/") and not (ROOT / a.split("::")[0]).is_file()
+    ]
     if missing:
-        raise SystemExit(f"tools/mutate.py: TESTS names test files that do not exist: "
-                         f"{', '.join(sorted(set(missing)))}")
+        raise SystemExit(
+            f"tools/mutate.py: TESTS names test files that do not exist: "
+            f"{', '.join(sorted(set(missing)))}"
+        )
     return list(args)
 
 
@@ -367,14 +387,24 @@ def main(argv=None) -> int:
     global STAGE, VERDICTS
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--max-children", type=int, default=os.cpu_count() or 2)
-    parser.add_argument("--report-only", action="store_true",
-                        help="summarise the last run in build/mutation/ without running")
-    parser.add_argument("--rerun-survivors", action="store_true",
-                        help="keep the last run, take the working tree's tests and run the "
-                             "mutants it did not kill again")
-    parser.add_argument("--stage", type=Path, default=STAGE,
-                        help="the staging folder (default build/mutation); another one runs "
-                             "beside a run in progress")
+    parser.add_argument(
+        "--report-only",
+        action="store_true",
+        help="summarise the last run in build/mutation/ without running",
+    )
+    parser.add_argument(
+        "--rerun-survivors",
+        action="store_true",
+        help="keep the last run, take the working tree's tests and run the "
+        "mutants it did not kill again",
+    )
+    parser.add_argument(
+        "--stage",
+        type=Path,
+        default=STAGE,
+        help="the staging folder (default build/mutation); another one runs "
+        "beside a run in progress",
+    )
     parser.add_argument("patterns", nargs="*", help="mutant-name patterns (default: all targets)")
     args = parser.parse_args(argv)
     STAGE, VERDICTS = args.stage.resolve(), args.stage.resolve() / "verdicts.json"
@@ -408,11 +438,12 @@ def main(argv=None) -> int:
             # verdict is read from the .meta files below.
             subprocess.run(cmd, cwd=STAGE, env=env, stdout=log, stderr=subprocess.STDOUT)
     status = results()
-    if args.patterns and not args.rerun_survivors:   # a subset: its mutants only
+    if args.patterns and not args.rerun_survivors:  # a subset: its mutants only
         import fnmatch
 
-        status = {k: v for k, v in status.items()
-                  if any(fnmatch.fnmatch(k, p) for p in args.patterns)}
+        status = {
+            k: v for k, v in status.items() if any(fnmatch.fnmatch(k, p) for p in args.patterns)
+        }
     if not status:
         print(
             f"no mutant results in {STAGE / 'mutants'}: see {STAGE / 'mutmut.log'}", file=sys.stderr

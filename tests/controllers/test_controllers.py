@@ -18,12 +18,11 @@ import math
 
 import numpy as np
 import pytest
+from furuta_model import PendulumParameters, accelerations, dynamics
 from numpy.testing import assert_allclose
 
-from controllers import ControllerGains, SlidingModeController, Variant, sat, sgn
-from controllers import rbf
+from controllers import ControllerGains, SlidingModeController, Variant, rbf, sat, sgn
 from cosim.config import make_scenario
-from furuta_model import PendulumParameters, accelerations, dynamics
 
 # The closed forms and the project's M^-1 route take a few dozen flops each and
 # det(M) has only a mild cancellation (M12^2 / (M11 M22) < 0.3): rounding is
@@ -56,6 +55,7 @@ PAPER_MODEL = PAPER_PLANT.model_estimate(0.15)  # the paper's "15 % error"
 
 # -- the paper's closed forms, typed in as printed (only the m2 correction) ---
 
+
 def paper_ms_fs(theta2, omega1, omega2, alpha_a, alpha_u, p, corrected=True):
     """M_s and f_s as printed below the paper's Eq. (12).
 
@@ -68,21 +68,37 @@ def paper_ms_fs(theta2, omega1, omega2, alpha_a, alpha_u, p, corrected=True):
     C = l2**2 * m2
     D = l1 * l2 * m2 * math.cos(theta2)
     E = l2 * m2 * math.sin(theta2)
-    den = (-2 * I1 * (A) - m2 * (I2 * (2 * l1**2 + l2**2) + l2**2 * B)
-           + C * (I2 + B) * math.cos(2 * theta2))
+    den = (
+        -2 * I1 * (A)
+        - m2 * (I2 * (2 * l1**2 + l2**2) + l2**2 * B)
+        + C * (I2 + B) * math.cos(2 * theta2)
+    )
     ms = -2 * (alpha_a * (A) + alpha_u * D) / den
     two_l1sq = 2 * l1**2 * m2 if corrected else 2 * l1**2
-    fs = (-E * (2 * alpha_a * D + alpha_u * (2 * I1 + two_l1sq + C - C * math.cos(2 * theta2)))
-          * (g + l2 * math.cos(theta2) * omega1**2)) / den \
-        + (E * (4 * l2 * math.cos(theta2) * (alpha_a * (A) + alpha_u * D) * omega1 * omega2
-                + 2 * l1 * (alpha_a * (A) + alpha_u * D) * omega2**2)) / den
+    fs = (
+        -E
+        * (2 * alpha_a * D + alpha_u * (2 * I1 + two_l1sq + C - C * math.cos(2 * theta2)))
+        * (g + l2 * math.cos(theta2) * omega1**2)
+    ) / den + (
+        E
+        * (
+            4 * l2 * math.cos(theta2) * (alpha_a * (A) + alpha_u * D) * omega1 * omega2
+            + 2 * l1 * (alpha_a * (A) + alpha_u * D) * omega2**2
+        )
+    ) / den
     return ms, fs
 
 
 def _as_dict(p: PendulumParameters, mirror: bool) -> dict:
     """Parameters for the paper's forms; ``mirror`` applies l1 -> -l1."""
-    return {"m2": p.m2, "l1": -p.l1 if mirror else p.l1, "l2": p.l2,
-            "I1": p.I1, "I2": p.I2, "g": p.g}
+    return {
+        "m2": p.m2,
+        "l1": -p.l1 if mirror else p.l1,
+        "l2": p.l2,
+        "I1": p.I1,
+        "I2": p.I2,
+        "g": p.g,
+    }
 
 
 def _random_cases(seed: int, n: int = N_RANDOM):
@@ -95,9 +111,14 @@ def _random_cases(seed: int, n: int = N_RANDOM):
         if i % 2 == 0:
             model = PAPER_MODEL
         else:  # any positive parameter set, +-50 % around the paper's
-            model = PendulumParameters(**{n: getattr(PAPER_PLANT, n) * float(rng.uniform(0.5, 1.5))
-                                          for n in ("m2", "l1", "l2", "I1", "I2", "g")},
-                                       c1=0.0, c2=0.0)
+            model = PendulumParameters(
+                **{
+                    n: getattr(PAPER_PLANT, n) * float(rng.uniform(0.5, 1.5))
+                    for n in ("m2", "l1", "l2", "I1", "I2", "g")
+                },
+                c1=0.0,
+                c2=0.0,
+            )
         yield x, alpha_a, alpha_u, model
 
 
@@ -106,8 +127,9 @@ def _project_and_paper(seed, mirror=True, corrected=True):
     for x, aa, au, model in _random_cases(seed):
         ctrl = SlidingModeController(model, ControllerGains(alpha_a=aa, alpha_u=au))
         ours.append(ctrl.sliding_model(x))
-        paper.append(paper_ms_fs(x[1], x[2], x[3], aa, au, _as_dict(model, mirror),
-                                 corrected=corrected))
+        paper.append(
+            paper_ms_fs(x[1], x[2], x[3], aa, au, _as_dict(model, mirror), corrected=corrected)
+        )
     return np.array(ours), np.array(paper)
 
 
@@ -123,16 +145,17 @@ class TestClosedForms:
         # (u = -M_s^-1 [...] of Eqs. 6, 8 then has the same sign as here).
         ours, paper = _project_and_paper(seed=11)
         assert_allclose(ours[:, 0], paper[:, 0], rtol=CLOSED_FORM_RTOL, err_msg="M_s")
-        assert_allclose(ours[:, 1], paper[:, 1], rtol=CLOSED_FORM_RTOL,
-                        atol=CLOSED_FORM_ATOL, err_msg="f_s")
+        assert_allclose(
+            ours[:, 1], paper[:, 1], rtol=CLOSED_FORM_RTOL, atol=CLOSED_FORM_ATOL, err_msg="f_s"
+        )
 
     def test_paper_denominator_is_minus_two_det_m(self):
         rng = np.random.default_rng(12)
         p = _as_dict(PAPER_MODEL, mirror=False)
         for theta2 in rng.uniform(-1.5, 1.5, 50).tolist():
-            m11 = p["I1"] + p["m2"] * p["l1"]**2 + p["m2"] * p["l2"]**2 * math.sin(theta2)**2
+            m11 = p["I1"] + p["m2"] * p["l1"] ** 2 + p["m2"] * p["l2"] ** 2 * math.sin(theta2) ** 2
             m12 = p["m2"] * p["l1"] * p["l2"] * math.cos(theta2)
-            m22 = p["I2"] + p["m2"] * p["l2"]**2
+            m22 = p["I2"] + p["m2"] * p["l2"] ** 2
             # M_s with alpha_a = 1, alpha_u = 0 is -2 A / den, i.e. A / det(M)
             ms, _ = paper_ms_fs(theta2, 0.0, 0.0, 1.0, 0.0, p)
             assert_allclose(ms, m22 / (m11 * m22 - m12**2), rtol=CLOSED_FORM_RTOL)
@@ -150,8 +173,7 @@ class TestClosedForms:
         rel = np.abs(ours[:, 1] - paper[:, 1]) / np.abs(ours[:, 1]).max()
         assert rel.max() > MISPRINT_MIN_RELATIVE_ERROR
         with pytest.raises(AssertionError):
-            assert_allclose(ours[:, 1], paper[:, 1], rtol=CLOSED_FORM_RTOL,
-                            atol=CLOSED_FORM_ATOL)
+            assert_allclose(ours[:, 1], paper[:, 1], rtol=CLOSED_FORM_RTOL, atol=CLOSED_FORM_ATOL)
 
 
 # -- RBF compensator -----------------------------------------------------------
@@ -169,7 +191,6 @@ def _psi(s, phi=0.4, psi=0.4):
 
 
 class TestRbf:
-
     @pytest.mark.parametrize("phi, psi", [(0.4, 0.4), (0.25, 1.3)])
     def test_centres_and_widths_of_fig_2(self, phi, psi):
         assert_allclose(rbf.rbf_centres(phi), phi * PAPER_CENTRES, rtol=RBF_RTOL)
@@ -244,12 +265,14 @@ class TestRbf:
 
 # -- the control law drives the model ---------------------------------------------
 
+
 @pytest.mark.parametrize("variant", [v.value for v in Variant])
 def test_control_law_imposes_sliding_dynamics_on_its_model(variant):
     # Controller's model == plant (no damping, param_error 0): then along the
     # model s' = M_s tau + f_s + sdot_r = -(d_hat + kappa sw(s)), Eq. (8).
-    scenario = make_scenario("demo", controller=variant, param_error=0.0,
-                             plant={"c1": 0.0, "c2": 0.0})
+    scenario = make_scenario(
+        "demo", controller=variant, param_error=0.0, plant={"c1": 0.0, "c2": 0.0}
+    )
     model = scenario.controller_model()
     assert model == PendulumParameters(c1=0.0, c2=0.0)
     rng = np.random.default_rng(31)
@@ -259,8 +282,9 @@ def test_control_law_imposes_sliding_dynamics_on_its_model(variant):
         x = tuple(rng.uniform((-1, -1.2, -4, -4), (1, 1.2, 4, 4)).tolist())
         out = ctrl.step(x)  # step: the ANN weights become nonzero as we go
         a1, a2 = accelerations(x, out.tau, model)
-        sdot = gains.alpha_a * a1 + gains.alpha_u * a2 + gains.lambda_a * x[2] \
-            + gains.lambda_u * x[3]
+        sdot = (
+            gains.alpha_a * a1 + gains.alpha_u * a2 + gains.lambda_a * x[2] + gains.lambda_u * x[3]
+        )
         sw = sgn(out.s) if variant == "smc-sgn" else max(-1.0, min(1.0, out.s / gains.phi))
         assert_allclose(sdot, -(out.d_hat + out.kappa * sw), rtol=0, atol=IDENTITY_ATOL)
     if variant == "smc-ann":
@@ -269,6 +293,7 @@ def test_control_law_imposes_sliding_dynamics_on_its_model(variant):
 
 # -- linearised sliding dynamics about the upright equilibrium --------------------
 
+
 def _linear_model(p: PendulumParameters):
     """A, B of x' = A x + B u at the upright equilibrium, written out by hand.
 
@@ -276,8 +301,9 @@ def _linear_model(p: PendulumParameters):
     only first-order generalized force is gravity m2 g l2 theta2 on the
     pendulum (centrifugal/Coriolis terms are quadratic in the rates).
     """
-    m0 = np.array([[p.I1 + p.m2 * p.l1**2, p.m2 * p.l1 * p.l2],
-                   [p.m2 * p.l1 * p.l2, p.I2 + p.m2 * p.l2**2]])
+    m0 = np.array(
+        [[p.I1 + p.m2 * p.l1**2, p.m2 * p.l1 * p.l2], [p.m2 * p.l1 * p.l2, p.I2 + p.m2 * p.l2**2]]
+    )
     k = np.array([[0.0, 0.0], [0.0, p.m2 * p.g * p.l2]])
     m0_inv = np.linalg.inv(m0)
     a = np.zeros((4, 4))
@@ -333,28 +359,31 @@ def _sorted(ev):
 # conservative model, hence exactly imaginary.
 PUBLISHED_SLIDING_EIGS_MODEL = np.array([-1.0, -5.44470465j, 5.44470465j])
 PUBLISHED_SLIDING_EIGS_NOMINAL = np.array([-1.0, -5.87927766j, 5.87927766j])
-DEMO_SLIDING_EIGS_MODEL = np.array([-1.66364488 - 4.80184612j, -1.66364488 + 4.80184612j,
-                                    -1.1478917])
+DEMO_SLIDING_EIGS_MODEL = np.array(
+    [-1.66364488 - 4.80184612j, -1.66364488 + 4.80184612j, -1.1478917]
+)
 # The expected values above are printed to 8 decimals.
 PRINTED_ATOL = 1e-7
 
 
 class TestSlidingDynamics:
-
     @pytest.mark.parametrize("lambda_u", [1.0, 3.0])
     def test_controller_linearisation_matches_hand_written_one(self, lambda_u):
         gains = ControllerGains(lambda_u=lambda_u)
-        assert_allclose(_sorted(sliding_eigenvalues_of_controller(PAPER_MODEL, gains)),
-                        _sorted(sliding_eigenvalues_exact(PAPER_MODEL, gains)),
-                        atol=EIG_FD_ATOL)
+        assert_allclose(
+            _sorted(sliding_eigenvalues_of_controller(PAPER_MODEL, gains)),
+            _sorted(sliding_eigenvalues_exact(PAPER_MODEL, gains)),
+            atol=EIG_FD_ATOL,
+        )
 
     def test_published_gains_are_only_marginally_stable(self):
         ev = sliding_eigenvalues_exact(PAPER_MODEL, ControllerGains())
         assert_allclose(ev.real.max(), 0.0, atol=EIG_EXACT_ATOL)  # an undamped pair
         assert_allclose(_sorted(ev), _sorted(PUBLISHED_SLIDING_EIGS_MODEL), atol=PRINTED_ATOL)
         ev_nominal = sliding_eigenvalues_exact(PAPER_PLANT, ControllerGains())
-        assert_allclose(_sorted(ev_nominal), _sorted(PUBLISHED_SLIDING_EIGS_NOMINAL),
-                        atol=PRINTED_ATOL)
+        assert_allclose(
+            _sorted(ev_nominal), _sorted(PUBLISHED_SLIDING_EIGS_NOMINAL), atol=PRINTED_ATOL
+        )
 
     def test_demo_gains_are_stable(self):
         ev = sliding_eigenvalues_exact(PAPER_MODEL, ControllerGains(lambda_u=3.0))
@@ -364,12 +393,14 @@ class TestSlidingDynamics:
 
 # -- construction: defaults, refusals, the scenario's settings -------------------------
 
+
 def test_defaults_are_the_papers_100_hz_smc_ann_at_set_point_zero():
     """Defaults of the docstring: smc-ann, the paper's 100 Hz controller (dt = 10 ms),
     theta1_ref = 0; the same outputs as with every setting given explicitly."""
     default = SlidingModeController(PAPER_MODEL)
-    explicit = SlidingModeController(PAPER_MODEL, ControllerGains(), "smc-ann", dt=0.01,
-                                     theta1_ref=0.0)
+    explicit = SlidingModeController(
+        PAPER_MODEL, ControllerGains(), "smc-ann", dt=0.01, theta1_ref=0.0
+    )
     assert default.variant is Variant.SMC_ANN
     assert default.dt == 0.01 and default.theta1_ref == 0.0
     # theta1 = 0 is the default set-point: e1 = 0, so s = lambda_u theta2 at rest
@@ -388,8 +419,7 @@ def test_unknown_variant_is_refused_naming_the_known_ones(variant):
 
 
 def test_from_scenario_takes_its_step_set_point_gains_or_the_given_gains():
-    scenario = make_scenario("demo", controller="smc-ann", step=0.005, theta1_ref=0.2,
-                             t_end=1.0)
+    scenario = make_scenario("demo", controller="smc-ann", step=0.005, theta1_ref=0.2, t_end=1.0)
     ctrl = SlidingModeController.from_scenario(scenario)
     assert ctrl.dt == 0.005 and ctrl.theta1_ref == 0.2 and ctrl.variant is Variant.SMC_ANN
     assert ctrl.gains == scenario.params == ControllerGains(lambda_u=3.0)  # the demo preset
@@ -397,8 +427,9 @@ def test_from_scenario_takes_its_step_set_point_gains_or_the_given_gains():
     other = ControllerGains(lambda_u=2.0, eta=50.0)
     assert SlidingModeController.from_scenario(scenario, other).gains == other
     # the step is the adaptation's dt: the same outputs as a controller built by hand
-    by_hand = SlidingModeController(scenario.controller_model(), scenario.params, "smc-ann",
-                                    dt=0.005, theta1_ref=0.2)
+    by_hand = SlidingModeController(
+        scenario.controller_model(), scenario.params, "smc-ann", dt=0.005, theta1_ref=0.2
+    )
     for x in np.random.default_rng(25).uniform(-0.3, 0.3, (5, 4)).tolist():
         assert ctrl.step(x) == by_hand.step(x)
 
@@ -437,10 +468,9 @@ def test_the_gain_field_helper_files_each_argument_under_its_key():
     from controllers.gains import ControllerGains, _gain
 
     f = _gain("eta", "a weight", "1/s", "positive")
-    assert f.default == 200.0   # the paper's eta: the default is the published gain of the name
+    assert f.default == 200.0  # the paper's eta: the default is the published gain of the name
     assert dict(f.metadata) == {"description": "a weight", "unit": "1/s", "rule": "positive"}
-    assert all(set(f.metadata) == {"description", "unit", "rule"}
-               for f in fields(ControllerGains))
+    assert all(set(f.metadata) == {"description", "unit", "rule"} for f in fields(ControllerGains))
 
 
 def test_the_controller_fmu_and_the_master_build_one_controller_model():
@@ -454,12 +484,24 @@ def test_the_controller_fmu_and_the_master_build_one_controller_model():
     from furuta_fmus.SmcAnnController import TABLE, parameter_values
     from furuta_fmus.SmcAnnController.model import ControllerModel
 
-    plant = PendulumParameters(c1=0.01, c2=0.002, g=9.8, tau_max=0.3, fc1=0.005, fc2=0.0002,
-                               omega_c=0.02)
+    plant = PendulumParameters(
+        c1=0.01, c2=0.002, g=9.8, tau_max=0.3, fc1=0.005, fc2=0.0002, omega_c=0.02
+    )
     model = plant.model_estimate(0.15)
-    expected = {"m2": plant.m2 * 1.15, "l1": plant.l1 * 1.15, "l2": plant.l2 * 1.15,
-                "I1": plant.I1 * 1.15, "I2": plant.I2 * 1.15, "g": 9.8, "tau_max": 0.3,
-                "omega_c": 0.02, "c1": 0.0, "c2": 0.0, "fc1": 0.0, "fc2": 0.0}
+    expected = {
+        "m2": plant.m2 * 1.15,
+        "l1": plant.l1 * 1.15,
+        "l2": plant.l2 * 1.15,
+        "I1": plant.I1 * 1.15,
+        "I2": plant.I2 * 1.15,
+        "g": 9.8,
+        "tau_max": 0.3,
+        "omega_c": 0.02,
+        "c1": 0.0,
+        "c2": 0.0,
+        "fc1": 0.0,
+        "fc2": 0.0,
+    }
     assert {n: getattr(model, n) for n in expected} == expected
     values = parameter_values(Variant.SMC_ANN, ControllerGains(), 0.0, 0.01, model)
     assert set(values) == set(TABLE.parameters)
@@ -475,7 +517,7 @@ def test_the_controller_fmu_and_the_master_build_one_controller_model():
 def test_the_gaussian_is_its_formula_up_to_its_zero(z):
     """Where the guard does not cut in, the Gaussian is exp(-z^2/2) to the bit: the
     arithmetic of every ordinary run is unchanged."""
-    assert rbf.gaussian(z) == math.exp(-0.5 * z ** 2)
+    assert rbf.gaussian(z) == math.exp(-0.5 * z**2)
 
 
 @pytest.mark.parametrize("z", [math.nextafter(1e150, math.inf), -1e154, 1e200, math.inf])
@@ -488,7 +530,7 @@ def test_the_gaussian_beyond_its_zero_is_the_ieee_value_without_overflow(z):
     assert rbf.gaussian(z) == ieee == 0.0
     if math.isfinite(z) and abs(z) > 1.35e154:
         with pytest.raises(OverflowError):
-            _ = z ** 2
+            _ = z**2
     assert rbf.activations(z, rbf.rbf_centres(0.4), rbf.rbf_widths(0.4)) == (0.0,) * 7
 
 
@@ -512,7 +554,8 @@ def test_a_finite_state_where_the_outputs_overflow_is_a_divergence_with_the_weig
         assert not isinstance(refused.value, SingularControlError)
         assert str(refused.value).startswith(
             "control law's output is not finite at the measured state (0.0, 0.2, 1e+200, 0.0): "
-            "tau = nan, s = ")
+            "tau = nan, s = "
+        )
         assert ctl.weights == weights
     args = (ctl.weights, variant.code, 0.0, ctl.dt, ctl.gains, model)
     assert law.problem(huge, *args) == law.OUTPUT_NOT_FINITE

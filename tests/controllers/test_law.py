@@ -15,10 +15,10 @@ from __future__ import annotations
 import math
 
 import pytest
+from furuta_model import PendulumParameters
 
 from controllers import ControllerGains
 from controllers.law import NOT_FINITE, PROBLEMS, SINGULAR, control, problem
-from furuta_model import PendulumParameters
 
 MODEL = PendulumParameters().model_estimate(0.15)
 X = (0.0, 0.2, 0.1, -0.3)

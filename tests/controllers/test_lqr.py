@@ -16,12 +16,12 @@ import sys
 import numpy as np
 import pandas as pd
 import pytest
+from contract import TORQUE_COLUMNS
 from numpy.testing import assert_allclose
 
-from contract import TORQUE_COLUMNS
+from controllers.lqr import LqrWeights, design_gain, linearise_upright
 from cosim.api import simulate
 from cosim.config import make_scenario
-from controllers.lqr import LqrWeights, design_gain, linearise_upright
 from cosim.studies.sweep import stabilized
 
 H = 0.01
@@ -29,8 +29,9 @@ H = 0.01
 
 def _by_hand(p):
     """(A, B) at upright from the constant mass matrix and the gravity stiffness."""
-    m0 = np.array([[p.I1 + p.m2 * p.l1 ** 2, p.m2 * p.l1 * p.l2],
-                   [p.m2 * p.l1 * p.l2, p.I2 + p.m2 * p.l2 ** 2]])
+    m0 = np.array(
+        [[p.I1 + p.m2 * p.l1**2, p.m2 * p.l1 * p.l2], [p.m2 * p.l1 * p.l2, p.I2 + p.m2 * p.l2**2]]
+    )
     inv = np.linalg.inv(m0)
     a = np.zeros((4, 4))
     a[0, 2] = a[1, 3] = 1.0
@@ -122,17 +123,35 @@ def test_closed_loop_through_the_fmu_stabilises_the_demo(plant_fmu, demo):
 
 def test_it_tracks_the_base_set_point(plant_fmu):
     # at rest with theta2 = 0 the only equilibrium of the damped plant is theta1 = ref
-    result = simulate(make_scenario("demo", controller="lqr", theta1_ref=0.5, t_end=15.0),
-                      plant_fmu)
+    result = simulate(
+        make_scenario("demo", controller="lqr", theta1_ref=0.5, t_end=15.0), plant_fmu
+    )
     assert_allclose(result.frame["theta1"].iloc[-1], 0.5, atol=1e-4)
 
 
 def test_cli_writes_tau_and_no_smc_columns(plant_fmu, tmp_path):
     out = tmp_path / "lqr.csv"
-    p = subprocess.run([sys.executable, "-m", "cosim", "run", "--controller", "lqr",
-                        "--controller-param", "q_theta2=20", "--t-end", "2",
-                        "--fmu", str(plant_fmu), "--out", str(out)],
-                       capture_output=True, text=True, timeout=300)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cosim",
+            "run",
+            "--controller",
+            "lqr",
+            "--controller-param",
+            "q_theta2=20",
+            "--t-end",
+            "2",
+            "--fmu",
+            str(plant_fmu),
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert p.returncode == 0, p.stderr
     lines = out.read_text().splitlines()
     assert lines[0] == ",".join(f'"{c}"' for c in TORQUE_COLUMNS)  # the LQR logs no s, d_hat
@@ -143,15 +162,38 @@ def test_cli_writes_tau_and_no_smc_columns(plant_fmu, tmp_path):
     assert_allclose(frame["tau"].to_numpy(), -(x @ np.array(k)), rtol=1e-12, atol=1e-15)
 
 
-@pytest.mark.parametrize("setting, needle", [
-    ("r=0", "r must be > 0"), ("q_theta2=-1", "q_theta2 must be >= 0"),
-    ("q_omega1=abc", "is not a number"), ("q_omega1=nan", "not a finite number"),
-    ("k=1", "unknown parameter 'k'")])
+@pytest.mark.parametrize(
+    "setting, needle",
+    [
+        ("r=0", "r must be > 0"),
+        ("q_theta2=-1", "q_theta2 must be >= 0"),
+        ("q_omega1=abc", "is not a number"),
+        ("q_omega1=nan", "not a finite number"),
+        ("k=1", "unknown parameter 'k'"),
+    ],
+)
 def test_bad_weights_are_refused(tmp_path, setting, needle):
     out = tmp_path / "x.csv"
-    p = subprocess.run([sys.executable, "-m", "cosim", "run", "--controller", "lqr",
-                        "--backend", "python", "--controller-param", setting, "--out", str(out)],
-                       capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cosim",
+            "run",
+            "--controller",
+            "lqr",
+            "--backend",
+            "python",
+            "--controller-param",
+            setting,
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+    )
     assert p.returncode == 2, p.stderr
     assert len(p.stderr.strip().splitlines()) == 1 and needle in p.stderr, p.stderr
     assert not out.exists()

@@ -24,8 +24,9 @@ from controllers import ParameterInfo, make_parameters, parameter_table
 class WithParameters:
     @dataclasses.dataclass(frozen=True)
     class Parameters:
-        gain: float = dataclasses.field(default=1.5, metadata={"unit": "N.m/rad",
-                                                                "description": "a gain"})
+        gain: float = dataclasses.field(
+            default=1.5, metadata={"unit": "N.m/rad", "description": "a gain"}
+        )
         count: int = 3
         on: bool = False
         mode: str = "fast"
@@ -52,10 +53,12 @@ class NoDefault:
 
 def test_the_table_reads_names_defaults_units_and_descriptions():
     table = parameter_table(WithParameters)
-    assert table == (ParameterInfo("gain", 1.5, "N.m/rad", "a gain"),
-                     ParameterInfo("count", 3, "", ""),
-                     ParameterInfo("on", False, "", ""),
-                     ParameterInfo("mode", "fast", "", ""))
+    assert table == (
+        ParameterInfo("gain", 1.5, "N.m/rad", "a gain"),
+        ParameterInfo("count", 3, "", ""),
+        ParameterInfo("on", False, "", ""),
+        ParameterInfo("mode", "fast", "", ""),
+    )
     assert all(isinstance(p, ParameterInfo) for p in table)
     assert parameter_table(WithoutParameters) == ()
 
@@ -65,18 +68,31 @@ def test_the_table_refuses_what_is_no_parameter_dataclass():
         parameter_table(NotADataclass)
     with pytest.raises(TypeError, match=r"^NoDefault\.Parameters\.gain has no default$"):
         parameter_table(NoDefault)
+
     # An instance of a dataclass is not a class: refused too.
     class Instance:
         Parameters = WithParameters.Parameters()
+
     with pytest.raises(TypeError, match="must be a dataclass"):
         parameter_table(Instance)
 
 
-@pytest.mark.parametrize("text,value", [
-    ("1", True), ("true", True), (" Yes ", True), ("TRUE", True),
-    ("0", False), ("false", False), ("no", False), (" NO", False),
-    (1, True), (0, False), (True, True),
-])
+@pytest.mark.parametrize(
+    "text,value",
+    [
+        ("1", True),
+        ("true", True),
+        (" Yes ", True),
+        ("TRUE", True),
+        ("0", False),
+        ("false", False),
+        ("no", False),
+        (" NO", False),
+        (1, True),
+        (0, False),
+        (True, True),
+    ],
+)
 def test_booleans_from_text_or_numbers(text, value):
     params = make_parameters(WithParameters, {"on": text})
     assert params.on is value
@@ -88,7 +104,9 @@ def test_a_boolean_of_another_spelling_is_refused(text):
         make_parameters(WithParameters, {"on": text})
 
 
-@pytest.mark.parametrize("text,value", [("4", 4), ("4.0", 4), (" -2 ", -2), (7.0, 7), ("1e3", 1000)])
+@pytest.mark.parametrize(
+    "text,value", [("4", 4), ("4.0", 4), (" -2 ", -2), (7.0, 7), ("1e3", 1000)]
+)
 def test_whole_numbers(text, value):
     params = make_parameters(WithParameters, {"count": text})
     assert params.count == value and type(params.count) is int
@@ -106,10 +124,16 @@ def test_real_numbers(text, value):
     assert params.gain == value and type(params.gain) is float
 
 
-@pytest.mark.parametrize("text,why", [("x", "is not a number"), (None, "is not a number"),
-                                      ("nan", "is not a finite number"),
-                                      ("-inf", "is not a finite number"),
-                                      (math.inf, "is not a finite number")])
+@pytest.mark.parametrize(
+    "text,why",
+    [
+        ("x", "is not a number"),
+        (None, "is not a number"),
+        ("nan", "is not a finite number"),
+        ("-inf", "is not a finite number"),
+        (math.inf, "is not a finite number"),
+    ],
+)
 def test_a_real_number_that_is_not_one_is_refused(text, why):
     with pytest.raises(ValueError, match=rf"^gain: {text!r} {why}$"):
         make_parameters(WithParameters, {"gain": text})
@@ -122,11 +146,17 @@ def test_other_kinds_are_passed_as_given_and_defaults_kept():
 
 
 def test_an_unknown_name_is_refused_with_the_known_ones():
-    with pytest.raises(ValueError, match=r"^unknown parameter 'gian' of WithParameters; "
-                                         r"known: gain, count, on, mode$"):
+    with pytest.raises(
+        ValueError,
+        match=r"^unknown parameter 'gian' of WithParameters; "
+        r"known: gain, count, on, mode$",
+    ):
         make_parameters(WithParameters, {"gain": "1", "gian": "2"})
-    with pytest.raises(ValueError, match=r"^unknown parameter 'k' of WithoutParameters; "
-                                         r"known: none$"):
+    with pytest.raises(
+        ValueError,
+        match=r"^unknown parameter 'k' of WithoutParameters; "
+        r"known: none$",
+    ):
         make_parameters(WithoutParameters, {"k": "1"})
     assert make_parameters(WithoutParameters, {}) is None
 
@@ -144,5 +174,6 @@ def test_a_type_error_of_the_dataclass_names_the_class():
 
             def __post_init__(self):
                 raise TypeError("gain: wrong kind")
+
     with pytest.raises(ValueError, match=r"^Strict: gain: wrong kind$"):
         make_parameters(Strict, {"gain": "2"})

@@ -19,21 +19,26 @@ from __future__ import annotations
 
 import math
 
+import furuta_model as fm
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
 import cosim
-import furuta_model as fm
-from controllers import (Control, SlidingModeController, SwingUpController, SwingUpError,
-                         SwingUpParameters, handles_full_circle, logged_columns, wrap_angle)
+from controllers import (
+    Control,
+    SlidingModeController,
+    SwingUpController,
+    SwingUpError,
+    SwingUpParameters,
+    handles_full_circle,
+    logged_columns,
+    wrap_angle,
+)
 from controllers.swingup import BALANCE, SWING
-from cosim.config import SWINGUP_PRESET
 from cosim import cli
-from cosim.config import make_scenario
-from controllers import SwingUpController
+from cosim.config import SWINGUP_PRESET, make_scenario
 from cosim.studies.swingup_study import SUCCESS_ANGLE, SUCCESS_HOLD, catch_time, success
-
 
 #: Seed of the random states of the energy-rate test.
 SEED_RATE = 17
@@ -56,8 +61,9 @@ class RecordingCatch:
 
 
 def _controller(catch=None, **settings):
-    return SwingUpController(PLANT.model_estimate(), catch or RecordingCatch(),
-                             SwingUpParameters(**settings))
+    return SwingUpController(
+        PLANT.model_estimate(), catch or RecordingCatch(), SwingUpParameters(**settings)
+    )
 
 
 def _orbit_rate(controller, theta2, error=0.0):
@@ -73,6 +79,7 @@ def _orbit_rate(controller, theta2, error=0.0):
 # --------------------------------------------------------------------------
 # 1. The energy and its rate: why k > 0 pumps
 # --------------------------------------------------------------------------
+
 
 def test_the_torque_changes_the_swing_energy_at_the_stated_rate():
     """grad(E) . dynamics = -(M12/M11) w2 tau_a + p1^2 M11' w2 / (2 M11^2) - c2 w2^2
@@ -90,18 +97,27 @@ def test_the_torque_changes_the_swing_energy_at_the_stated_rate():
         x = np.array([0.0, rng.uniform(-math.pi, math.pi), *rng.uniform(-10.0, 10.0, 2)])
         tau = rng.uniform(-1.0, 1.0)
         xdot = np.array(fm.dynamics(tuple(x), tau, p))
-        grad = [(sum(controller.swing_energy(tuple(x + e)))
-                 - sum(controller.swing_energy(tuple(x - e)))) / (2 * step)
-                for e in np.eye(4) * step]
+        grad = [
+            (
+                sum(controller.swing_energy(tuple(x + e)))
+                - sum(controller.swing_energy(tuple(x - e)))
+            )
+            / (2 * step)
+            for e in np.eye(4) * step
+        ]
         got = float(np.dot(grad, xdot))
         _, th2, w1, w2 = x
         m11, m12, _ = fm.mass_matrix(th2, p)
-        dm11 = 2.0 * p.m2 * p.l2 ** 2 * math.sin(th2) * math.cos(th2)
+        dm11 = 2.0 * p.m2 * p.l2**2 * math.sin(th2) * math.cos(th2)
         p1 = m11 * w1 + m12 * w2
         f1 = p.c1 * w1 + p.fc1 * math.tanh(w1 / p.omega_c)
         f2 = p.c2 * w2 + p.fc2 * math.tanh(w2 / p.omega_c)
-        terms = [-(m12 / m11) * w2 * tau, p1 ** 2 * dm11 * w2 / (2 * m11 ** 2), -f2 * w2,
-                 (m12 / m11) * w2 * f1]
+        terms = [
+            -(m12 / m11) * w2 * tau,
+            p1**2 * dm11 * w2 / (2 * m11**2),
+            -f2 * w2,
+            (m12 / m11) * w2 * f1,
+        ]
         worst = max(worst, abs(got - sum(terms)) / sum(abs(t) for t in terms))
     assert worst <= rtol
 
@@ -110,20 +126,21 @@ def test_k_positive_pumps_the_pendulum_up_swing_after_swing():
     """From near hanging, the true plant's energy at each apex exceeds the last one's
     while it is far below E_up (no model error, exact sensor, no catch)."""
     model = PLANT.model_estimate()
-    controller = SwingUpController(model, RecordingCatch(),
-                                   SwingUpParameters(catch_angle=1e-9, release_angle=0.5))
+    controller = SwingUpController(
+        model, RecordingCatch(), SwingUpParameters(catch_angle=1e-9, release_angle=0.5)
+    )
     assert controller.params.k > 0.0
     x, apex_energy = (0.0, math.pi + 0.05, 0.0, 0.0), []
-    for _ in range(300):                                  # 3 s
+    for _ in range(300):  # 3 s
         nxt = fm.advance(x, controller.step(x).tau, PLANT, 0.01)
         if nxt[3] * x[3] < 0.0:
             apex_energy.append(sum(controller.swing_energy(nxt)))
         x = nxt
     e_up = controller.energy_up
-    far = [e for e in apex_energy if e < e_up - 0.2 * (2 * e_up)]   # below 80 % of the way
+    far = [e for e in apex_energy if e < e_up - 0.2 * (2 * e_up)]  # below 80 % of the way
     assert len(far) >= 4, apex_energy
     assert all(b > a for a, b in zip(far, far[1:])), far
-    assert far[0] > -e_up        # the first half swing already pumped
+    assert far[0] > -e_up  # the first half swing already pumped
 
 
 def test_the_energy_up_is_that_of_upright_rest():
@@ -131,18 +148,20 @@ def test_the_energy_up_is_that_of_upright_rest():
     m = controller.model
     assert controller.energy_up == fm.energy((0.0, 0.0, 0.0, 0.0), m)
     assert_allclose(controller.energy_up, m.m2 * m.g * m.l2, rtol=1e-15)
-    assert_allclose(sum(controller.swing_energy((3.0, 0.0, 2.5, 0.0))), controller.energy_up,
-                    rtol=1e-15)   # the arm's spin alone is not the pendulum's energy
+    assert_allclose(
+        sum(controller.swing_energy((3.0, 0.0, 2.5, 0.0))), controller.energy_up, rtol=1e-15
+    )  # the arm's spin alone is not the pendulum's energy
 
 
 # --------------------------------------------------------------------------
 # 2. The hand-over
 # --------------------------------------------------------------------------
 
+
 def test_it_catches_on_entering_the_catch_region_with_the_energy_right():
     catch = RecordingCatch(output=10.0)
     controller = _controller(catch)
-    turns = 4.0 * math.pi                                 # theta2 is not wrapped for it
+    turns = 4.0 * math.pi  # theta2 is not wrapped for it
     outside = 0.3
     out = controller.step((1.0, outside + turns, 0.5, _orbit_rate(controller, outside)))
     assert out.mode == SWING and catch.seen == []
@@ -150,9 +169,9 @@ def test_it_catches_on_entering_the_catch_region_with_the_energy_right():
     w2 = _orbit_rate(controller, inside)
     out = controller.step((1.0, inside + turns, 0.5, w2))
     assert out.mode == BALANCE and catch.resets == 1
-    assert out.tau == PLANT.tau_max                       # 10 N.m asked, the limit applied
+    assert out.tau == PLANT.tau_max  # 10 N.m asked, the limit applied
     assert_allclose(catch.seen[-1], (0.0, inside, 0.5, w2), atol=1e-14)
-    assert abs(out.energy_error) < 1e-12                  # on the orbit through upright
+    assert abs(out.energy_error) < 1e-12  # on the orbit through upright
     # The balancing controller sees theta1 relative to the catch and theta2 wrapped.
     controller.step((1.7, 0.1 + turns, 0.2, -0.5))
     assert_allclose(catch.seen[-1], (0.7, 0.1, 0.2, -0.5), atol=1e-14)
@@ -167,13 +186,19 @@ def test_it_does_not_catch_what_it_could_not_hold(case):
     p = controller.params
     inside = 0.15
     w1, w2 = 0.5, _orbit_rate(controller, inside)
-    if case == "energy":            # too fast: E - E_up beyond the tolerance
+    if case == "energy":  # too fast: E - E_up beyond the tolerance
         w2 = _orbit_rate(controller, inside, 1.01 * p.energy_tolerance)
     elif case == "arm rate":
         w1 = 1.1 * p.catch_rate
-    else:                           # inside already at the previous step, with the wrong energy
-        controller.step((0.0, inside + 0.01, 0.5,
-                         _orbit_rate(controller, inside + 0.01, 2.0 * p.energy_tolerance)))
+    else:  # inside already at the previous step, with the wrong energy
+        controller.step(
+            (
+                0.0,
+                inside + 0.01,
+                0.5,
+                _orbit_rate(controller, inside + 0.01, 2.0 * p.energy_tolerance),
+            )
+        )
     before = (0.0, 0.3, w1, _orbit_rate(controller, 0.3)) if case != "already inside" else None
     if before:
         controller.step(before)
@@ -193,15 +218,24 @@ def test_just_within_the_energy_tolerance_it_catches():
 
 def test_the_balancing_controllers_torque_is_applied_within_the_limit():
     controller = _controller(RecordingCatch(Control(0.1)))
-    out = controller.step((0.0, 0.01, 0.0, 0.0))   # at rest near upright: caught at once
+    out = controller.step((0.0, 0.01, 0.0, 0.0))  # at rest near upright: caught at once
     assert out.mode == BALANCE and out.tau == 0.1
     out = _controller(RecordingCatch(-7.0)).step((0.0, 0.01, 0.0, 0.0))
     assert out.tau == -PLANT.tau_max
 
 
-@pytest.mark.parametrize("angle, wrapped", [(0.0, 0.0), (math.pi, math.pi), (-math.pi, math.pi),
-                                            (3 * math.pi, math.pi), (2 * math.pi + 0.1, 0.1),
-                                            (-2 * math.pi - 0.1, -0.1), (7.0, 7.0 - 2 * math.pi)])
+@pytest.mark.parametrize(
+    "angle, wrapped",
+    [
+        (0.0, 0.0),
+        (math.pi, math.pi),
+        (-math.pi, math.pi),
+        (3 * math.pi, math.pi),
+        (2 * math.pi + 0.1, 0.1),
+        (-2 * math.pi - 0.1, -0.1),
+        (7.0, 7.0 - 2 * math.pi),
+    ],
+)
 def test_wrap_angle_is_to_minus_pi_exclusive_pi_inclusive(angle, wrapped):
     assert_allclose(wrap_angle(angle), wrapped, atol=1e-15)
     assert -math.pi < wrap_angle(angle) <= math.pi
@@ -209,7 +243,7 @@ def test_wrap_angle_is_to_minus_pi_exclusive_pi_inclusive(angle, wrapped):
 
 def test_it_declares_the_full_circle_and_its_columns():
     assert SwingUpController.full_circle is True and handles_full_circle(SwingUpController)
-    assert not handles_full_circle(SlidingModeController)   # the paper's keep the rule
+    assert not handles_full_circle(SlidingModeController)  # the paper's keep the rule
     names = [c.name for c in logged_columns(SwingUpController)]
     assert names == ["energy_error", "mode", "kinetic_scale"]
     out = _controller().step((0.0, math.pi, 0.0, 0.0))
@@ -220,17 +254,24 @@ def test_it_declares_the_full_circle_and_its_columns():
 # 3. Settings and construction
 # --------------------------------------------------------------------------
 
-@pytest.mark.parametrize("settings, needle", [
-    ({"k": 0.0}, "k must be > 0 [N.m/J]"), ({"k": -1.0}, "k must be > 0"),
-    ({"catch_angle": math.nan}, "catch_angle must be a finite number [rad]"),
-    ({"energy_tolerance": 0.0}, "energy_tolerance must be > 0 [J]"),
-    ({"momentum_gain": -0.1}, "momentum_gain must be >= 0 [1/s]"),
-    ({"gamma": True}, "gamma must be a finite number"),
-    ({"release_angle": 3.5}, "release_angle must be <= pi"),
-    ({"catch_angle": 0.6, "release_angle": 0.5}, "catch_angle (0.6 rad) must be below "
-                                                 "release_angle (0.5 rad)"),
-    ({"catch": "foo"}, "catch must be one of lqr, smc-ann, smc-sat, got 'foo'"),
-])
+
+@pytest.mark.parametrize(
+    "settings, needle",
+    [
+        ({"k": 0.0}, "k must be > 0 [N.m/J]"),
+        ({"k": -1.0}, "k must be > 0"),
+        ({"catch_angle": math.nan}, "catch_angle must be a finite number [rad]"),
+        ({"energy_tolerance": 0.0}, "energy_tolerance must be > 0 [J]"),
+        ({"momentum_gain": -0.1}, "momentum_gain must be >= 0 [1/s]"),
+        ({"gamma": True}, "gamma must be a finite number"),
+        ({"release_angle": 3.5}, "release_angle must be <= pi"),
+        (
+            {"catch_angle": 0.6, "release_angle": 0.5},
+            "catch_angle (0.6 rad) must be below release_angle (0.5 rad)",
+        ),
+        ({"catch": "foo"}, "catch must be one of lqr, smc-ann, smc-sat, got 'foo'"),
+    ],
+)
 def test_bad_settings_are_refused_by_name(settings, needle):
     with pytest.raises(SwingUpError) as info:
         SwingUpParameters(**settings)
@@ -250,9 +291,10 @@ def test_construction_needs_a_catch_controller():
 def test_from_scenario_builds_the_catch_its_settings_name():
     """Without a catch given, the one of ``catch``: the LQR of the weights its docstring
     states (Q = diag(0.003, 1, 0.001, 0.025), R = 40), or an SMC variant of the demo gains."""
-    from controllers import (LqrController, LqrWeights, SlidingModeController, design_gain)
-    from cosim.config import make_scenario
     from furuta_model import paper
+
+    from controllers import LqrController, LqrWeights, SlidingModeController, design_gain
+    from cosim.config import make_scenario
 
     scenario = make_scenario("swingup")
     model = scenario.controller_model()
@@ -285,8 +327,11 @@ def test_from_scenario_takes_the_default_or_the_given_settings_and_needs_a_catch
     assert default.params == SwingUpParameters()
     given = replace(SwingUpParameters(), k=7.0)
     assert SwingUpController.from_scenario(scenario, given, catch=RecordingCatch()).params is given
-    with pytest.raises(SwingUpError, match=r"^the swing-up needs a balancing controller to hand "
-                                           r"over to \(catch=\.\.\.; the master builds the LQR\)$"):
+    with pytest.raises(
+        SwingUpError,
+        match=r"^the swing-up needs a balancing controller to hand "
+        r"over to \(catch=\.\.\.; the master builds the LQR\)$",
+    ):
         SwingUpController.from_scenario(scenario)
 
 
@@ -331,10 +376,10 @@ def test_through_the_fmu_the_preset_swings_up_and_balances(plant_fmu):
     columns = result.columns()
     assert not result.diverged
     assert _held_upright(columns)
-    assert success(columns)                               # the project's criterion agrees
+    assert success(columns)  # the project's criterion agrees
     # it started hanging and swung: theta2 went through the horizontal
     assert abs(columns["theta2"][0]) == math.pi and np.min(np.abs(columns["theta2"])) < 0.5
-    assert np.max(np.abs(columns["tau"])) <= 0.3          # the torque limit
+    assert np.max(np.abs(columns["tau"])) <= 0.3  # the torque limit
     assert 0.0 < catch_time(columns) < T_END - HOLD
     assert result.names[-2:] == ("theta1_meas", "theta2_meas")
 
@@ -342,8 +387,9 @@ def test_through_the_fmu_the_preset_swings_up_and_balances(plant_fmu):
 def test_without_learning_the_model_error_leaves_it_short():
     """gamma = 0 (no kinetic scale learnt): the +15 % error keeps it from upright;
     so the preset's success is the controller's, not the plant's."""
-    result = cosim.simulate(make_scenario("swingup", controller_params={"gamma": 0.0}),
-                            backend="python")
+    result = cosim.simulate(
+        make_scenario("swingup", controller_params={"gamma": 0.0}), backend="python"
+    )
     assert not _held_upright(result.columns()) and math.isnan(catch_time(result.columns()))
 
 
@@ -358,8 +404,9 @@ def test_with_a_count_of_noise_it_still_succeeds_and_the_seed_fixes_the_run():
 @pytest.mark.parametrize("catch", ["lqr", "smc-ann", "smc-sat"])
 def test_each_catch_takes_over_near_upright(catch):
     """From just off upright the swing-up hands over at once, to the catch named."""
-    scenario = make_scenario("swingup", theta2_0=0.05, t_end=1.0,
-                             controller_params={"catch": catch})
+    scenario = make_scenario(
+        "swingup", theta2_0=0.05, t_end=1.0, controller_params={"catch": catch}
+    )
     result = cosim.simulate(scenario, backend="python")
     assert result.columns()["mode"][0] == 1.0 and not result.diverged
 
@@ -370,8 +417,9 @@ def test_the_master_does_not_stop_a_full_circle_controller_below_the_horizontal(
 
 
 def test_the_paper_controllers_keep_the_horizontal_rule():
-    result = cosim.simulate(make_scenario("swingup", controller="smc-ann", t_end=1.0),
-                            backend="python")
+    result = cosim.simulate(
+        make_scenario("swingup", controller="smc-ann", t_end=1.0), backend="python"
+    )
     assert result.diverged_at == 0.0 and "pi/2" in result.reason
 
 
@@ -388,23 +436,35 @@ class TruthyFullCircle:
 
 
 def test_only_true_lifts_the_rule_for_a_plug_in():
-    result = cosim.simulate(make_scenario("swingup", controller=f"{__name__}:TruthyFullCircle",
-                                          t_end=0.1), backend="python")
+    result = cosim.simulate(
+        make_scenario("swingup", controller=f"{__name__}:TruthyFullCircle", t_end=0.1),
+        backend="python",
+    )
     assert result.diverged_at == 0.0
 
 
 def test_run_preset_swingup_writes_its_csv(tmp_path, plant_fmu):
     out = tmp_path / "swingup.csv"
-    assert cli.main(["run", "--preset", "swingup", "--catch", "lqr", "--t-end", "1",
-                     "--out", str(out)]) == cli.EXIT_OK
+    assert (
+        cli.main(
+            ["run", "--preset", "swingup", "--catch", "lqr", "--t-end", "1", "--out", str(out)]
+        )
+        == cli.EXIT_OK
+    )
     header = out.read_text().splitlines()[0]
-    assert header == ('"time","theta1","theta2","omega1","omega2","tau","energy_error",'
-                      '"mode","kinetic_scale","theta1_meas","theta2_meas"')
+    assert header == (
+        '"time","theta1","theta2","omega1","omega2","tau","energy_error",'
+        '"mode","kinetic_scale","theta1_meas","theta2_meas"'
+    )
 
 
 def test_catch_on_another_controller_is_one_line_and_exit_status_2(tmp_path, capsys):
-    assert cli.main(["run", "--controller", "smc-ann", "--catch", "lqr",
-                     "--out", str(tmp_path / "x.csv")]) == cli.EXIT_USAGE
+    assert (
+        cli.main(
+            ["run", "--controller", "smc-ann", "--catch", "lqr", "--out", str(tmp_path / "x.csv")]
+        )
+        == cli.EXIT_USAGE
+    )
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "catch" in err
 
@@ -433,9 +493,9 @@ def test_a_pendulum_pushed_off_is_swung_up_and_caught_again():
     scenario = make_scenario("swingup", controller=f"{__name__}:PushedSwingUp", t_end=20.0)
     columns = cosim.simulate(scenario, backend="python").columns()
     mode, t = columns["mode"], columns["time"]
-    assert mode[PUSH_START] == 1.0                     # balancing when pushed
+    assert mode[PUSH_START] == 1.0  # balancing when pushed
     released = np.flatnonzero((t > 8.0) & (mode == 0.0))
-    assert len(released)                                       # it lost the pendulum, swung
+    assert len(released)  # it lost the pendulum, swung
     assert mode[-1] == 1.0 and np.sum(np.diff(mode) > 0) == 2  # caught twice in all
     theta2 = np.mod(columns["theta2"] + math.pi, 2 * math.pi) - math.pi
     assert np.all(np.abs(theta2[t >= 18.0 - TIME_SLACK]) < ANGLE)

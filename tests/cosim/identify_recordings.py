@@ -27,12 +27,22 @@ COUNTS, NOISE = 2048, 0.002
 
 def excitation(t: np.ndarray) -> np.ndarray:
     """A multi-sine torque [N.m] around the arm's and the pendulum's frequencies."""
-    return (0.03 * np.sin(2 * np.pi * 0.6 * t) + 0.02 * np.sin(2 * np.pi * 1.7 * t + 1.0)
-            + 0.015 * np.sin(2 * np.pi * 3.1 * t + 2.0))
+    return (
+        0.03 * np.sin(2 * np.pi * 0.6 * t)
+        + 0.02 * np.sin(2 * np.pi * 1.7 * t + 1.0)
+        + 0.015 * np.sin(2 * np.pi * 3.1 * t + 2.0)
+    )
 
 
-def write_recording(path, params=TRUE, x0=X0, torque: bool = True, seed: int = 1,
-                    duration: float = DURATION, times=None) -> dict:
+def write_recording(
+    path,
+    params=TRUE,
+    x0=X0,
+    torque: bool = True,
+    seed: int = 1,
+    duration: float = DURATION,
+    times=None,
+) -> dict:
     """Write a recording CSV at ``path``; return the true values.
 
     ``times``: the sample times [s] (default: RATE for ``duration``).
@@ -58,6 +68,12 @@ def write_recording(path, params=TRUE, x0=X0, torque: bool = True, seed: int = 1
         w = csv.writer(f)
         w.writerow(["time", "theta1", "theta2", *(["tau"] if torque else [])])
         for k in range(n):
-            w.writerow([repr(float(t[k])), repr(float(angles[k, 0])), repr(float(angles[k, 1])),
-                        *([repr(float(tau[k]))] if torque else [])])
+            w.writerow(
+                [
+                    repr(float(t[k])),
+                    repr(float(angles[k, 0])),
+                    repr(float(angles[k, 1])),
+                    *([repr(float(tau[k]))] if torque else []),
+                ]
+            )
     return {"params": params, "x0": x0, "states": states}

@@ -18,9 +18,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+from contract import SMC_COLUMNS as COLUMNS
 
 from cosim import cli
-from contract import SMC_COLUMNS as COLUMNS
 
 STATE = ["theta1", "theta2", "omega1", "omega2"]
 CONTROL = ["tau", "s", "d_hat", "kappa"]
@@ -53,9 +53,19 @@ CASES = [
     ("--eta", "100", "eta"),
     ("--step", "0.02", "step"),
     ("--t-end", "0.3", "t_end"),
-    *[("--plant", f"{n}={v}", f"plant.{n}") for n, v in (
-        ("m2", 0.45), ("l1", 0.06), ("l2", 0.18), ("I1", 0.003), ("I2", 0.0018),
-        ("c1", 0.006), ("c2", 0.002), ("g", 9.7))],
+    *[
+        ("--plant", f"{n}={v}", f"plant.{n}")
+        for n, v in (
+            ("m2", 0.45),
+            ("l1", 0.06),
+            ("l2", 0.18),
+            ("I1", 0.003),
+            ("I2", 0.0018),
+            ("c1", 0.006),
+            ("c2", 0.002),
+            ("g", 9.7),
+        )
+    ],
 ]
 
 
@@ -70,7 +80,7 @@ def replay_mismatch(gen, equations, v: dict, plant: dict, frame: pd.DataFrame) -
     """Largest deviation of ``frame`` from the generator's replay, in units of the tolerance."""
     accel, mass, force = equations
     saved = dict(gen.PLANT)
-    gen.PLANT.update(plant)       # the generator reads its true plant from PLANT
+    gen.PLANT.update(plant)  # the generator reads its true plant from PLANT
     try:
         ctrl = gen.Controller(v, mass, force)
         rk4 = gen.make_rk4_step(gen.plant_rhs(accel), v["step"])
@@ -109,12 +119,23 @@ def _value(name: str, text: str):
 # Every flag with the in-process slave; the plant's parameters also through
 # the FMU, whose parameters they must set.
 PARAMS = [pytest.param(*c, "python", id=f"{c[0]}={c[1]}-python") for c in CASES] + [
-    pytest.param(*c, "fmu", id=f"{c[0]}={c[1]}-fmu") for c in CASES if c[2].startswith("plant.")]
+    pytest.param(*c, "fmu", id=f"{c[0]}={c[1]}-fmu") for c in CASES if c[2].startswith("plant.")
+]
 
 
 @pytest.mark.parametrize("flag,text,name,backend", PARAMS)
-def test_flag_reaches_the_run(flag, text, name, backend, golden_generator, golden_equations,
-                              plant_fmu, tmp_path, monkeypatch, capsys):
+def test_flag_reaches_the_run(
+    flag,
+    text,
+    name,
+    backend,
+    golden_generator,
+    golden_equations,
+    plant_fmu,
+    tmp_path,
+    monkeypatch,
+    capsys,
+):
     out = tmp_path / "run.csv"
     monkeypatch.chdir(tmp_path)
     args = ["run", "--backend", backend, "--fmu", str(plant_fmu), "--out", str(out)]
@@ -129,5 +150,6 @@ def test_flag_reaches_the_run(flag, text, name, backend, golden_generator, golde
     with_flag = _settings(golden_generator, {} if plant else {name: value})
     assert replay_mismatch(golden_generator, golden_equations, with_flag, plant, frame) <= 1.0
     without = _settings(golden_generator, {})
-    assert replay_mismatch(golden_generator, golden_equations, without, {}, frame) > 1.0, \
+    assert replay_mismatch(golden_generator, golden_equations, without, {}, frame) > 1.0, (
         f"{flag} {text} does not change the run: the check cannot see it"
+    )

@@ -23,17 +23,17 @@ import importlib.util
 import math
 import os
 import re
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+from contract import SMC_COLUMNS as COLUMNS
 from numpy.testing import assert_allclose, assert_array_equal
 
-from cosim.config import make_scenario
-from contract import SMC_COLUMNS as COLUMNS
 from cosim.api import simulate
+from cosim.config import make_scenario
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 GOLDEN_DIR = REPO_ROOT / "tests" / "golden"
@@ -42,8 +42,9 @@ FMU_PATH = REPO_ROOT / "build" / "FurutaPendulum.fmu"
 
 def _load_generator():
     """The golden generator as a module, for its scenario table (one source of truth)."""
-    spec = importlib.util.spec_from_file_location("generate_golden",
-                                                  GOLDEN_DIR / "generate_golden.py")
+    spec = importlib.util.spec_from_file_location(
+        "generate_golden", GOLDEN_DIR / "generate_golden.py"
+    )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)  # module level imports only math, sys, pathlib
     return module
@@ -96,7 +97,7 @@ def _run(name: str, backend: str) -> pd.DataFrame:
     return _run_once(name, backend, os.environ.get("MUTANT_UNDER_TEST", ""))
 
 
-@lru_cache(maxsize=None)
+@cache
 def _run_once(name: str, backend: str, _mutant: str) -> pd.DataFrame:
     fmu = _fmu_or_skip() if backend == "fmu" else None
     result = simulate(_scenario(name), fmu, backend)
@@ -111,19 +112,24 @@ def _golden(name: str, method: str) -> pd.DataFrame:
     return pd.read_csv(path)
 
 
-def _compare(frame: pd.DataFrame, golden: pd.DataFrame, tol: float, label: str,
-             rows: int | None = None) -> None:
+def _compare(
+    frame: pd.DataFrame, golden: pd.DataFrame, tol: float, label: str, rows: int | None = None
+) -> None:
     """Compare every column; only the first ``rows`` rows if given (tolerance from all)."""
     assert list(golden.columns) == list(COLUMNS)
     assert list(frame.columns) == list(COLUMNS)
     assert len(frame) == len(golden), f"{label}: {len(frame)} rows, golden {len(golden)}"
-    assert_allclose(frame["time"], golden["time"], rtol=0, atol=TIME_ATOL,
-                    err_msg=f"{label}: time")
+    assert_allclose(frame["time"], golden["time"], rtol=0, atol=TIME_ATOL, err_msg=f"{label}: time")
     for col in COLUMNS[1:]:
         ref = golden[col].to_numpy()
         atol = tol * np.abs(ref).max()  # exact comparison for an all-zero column
-        assert_allclose(frame[col].to_numpy()[:rows], ref[:rows], rtol=0, atol=atol,
-                        err_msg=f"{label}: column {col}")
+        assert_allclose(
+            frame[col].to_numpy()[:rows],
+            ref[:rows],
+            rtol=0,
+            atol=atol,
+            err_msg=f"{label}: column {col}",
+        )
 
 
 def robust_switching_rows(golden: pd.DataFrame, tol: float) -> int:
@@ -161,8 +167,7 @@ def test_matches_solve_ivp_to_rk4_truncation(name, backend):
     if _scenario(name).controller == "smc-sgn":
         rows = robust_switching_rows(golden, IVP_GOLDEN_TOL)
         assert rows >= MIN_ROBUST_ROWS, f"{name}: only {rows} rows to compare"
-    _compare(_run(name, backend), golden, IVP_GOLDEN_TOL, f"{name} {backend} vs solve_ivp",
-             rows)
+    _compare(_run(name, backend), golden, IVP_GOLDEN_TOL, f"{name} {backend} vs solve_ivp", rows)
 
 
 def test_repeated_runs_are_identical():

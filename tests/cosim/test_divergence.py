@@ -20,16 +20,16 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from contract import SMC_COLUMNS as COLUMNS
+from furuta_model import PendulumParameters
 
 from controllers import ControllerGains, SlidingModeController
 from cosim import cli
 from cosim import plant as plant_module
 from cosim.config import make_scenario
-from contract import SMC_COLUMNS as COLUMNS
 from cosim.loop import run_closed_loop
-from cosim.run_rules import divergence_reason
 from cosim.plant import PythonPlant
-from furuta_model import PendulumParameters
+from cosim.run_rules import divergence_reason
 
 CONTROLLER_COLUMNS = ["tau", "s", "d_hat", "kappa"]
 STATE_COLUMNS = ["theta1", "theta2", "omega1", "omega2"]
@@ -69,9 +69,23 @@ def test_zero_input_gain_diverges_at_that_row(backend, plant_fmu, tmp_path, monk
     theta2 = 0.01
     alpha_u = alpha_u_with_zero_input_gain(theta2)
     out = tmp_path / "ms.csv"
-    status, err = run_cli(["--backend", backend, "--fmu", plant_fmu, "--theta2-0", theta2,
-                           "--alpha-u", repr(alpha_u), "--out", out], tmp_path,
-                          monkeypatch, capsys)
+    status, err = run_cli(
+        [
+            "--backend",
+            backend,
+            "--fmu",
+            plant_fmu,
+            "--theta2-0",
+            theta2,
+            "--alpha-u",
+            repr(alpha_u),
+            "--out",
+            out,
+        ],
+        tmp_path,
+        monkeypatch,
+        capsys,
+    )
     assert status == 3, err
     assert "diverged at t = 0 s" in err and "M_s = 0.0" in err
     frame = pd.read_csv(out)
@@ -83,16 +97,23 @@ def test_zero_input_gain_diverges_at_that_row(backend, plant_fmu, tmp_path, monk
 
 
 @pytest.mark.parametrize("backend", ["python", "fmu"])
-def test_a_state_where_the_law_overflows_diverges_at_that_row(backend, plant_fmu, tmp_path,
-                                                              monkeypatch, capsys):
+def test_a_state_where_the_law_overflows_diverges_at_that_row(
+    backend, plant_fmu, tmp_path, monkeypatch, capsys
+):
     """omega1(0) = 1e200 is finite, but the law's f_s overflows (tau = nan) and so would the
     RBF's ((s - c) / w) ** 2: a divergence with the law's reason, not a traceback."""
     out = tmp_path / "huge.csv"
-    status, err = run_cli(["--backend", backend, "--fmu", plant_fmu, "--omega1-0", "1e200",
-                           "--out", out], tmp_path, monkeypatch, capsys)
+    status, err = run_cli(
+        ["--backend", backend, "--fmu", plant_fmu, "--omega1-0", "1e200", "--out", out],
+        tmp_path,
+        monkeypatch,
+        capsys,
+    )
     assert status == 3, err
-    assert ("diverged at t = 0 s (control law's output is not finite at the measured state "
-            "(0.0, 0.2, 1e+200, 0.0): tau = nan") in err
+    assert (
+        "diverged at t = 0 s (control law's output is not finite at the measured state "
+        "(0.0, 0.2, 1e+200, 0.0): tau = nan"
+    ) in err
     assert "Traceback" not in err
     frame = pd.read_csv(out)
     assert len(frame) == 1
@@ -104,23 +125,40 @@ def test_a_state_where_the_law_overflows_diverges_at_that_row(backend, plant_fmu
 # (0.1 * 0.5 is the double of 0.05): sgn(0) = 0 keeps the first torque small;
 # from t_1 on, s != 0 and tau = -kappa sgn(s) / M_s ~ 1e298 N m, which makes
 # the state overflow within the FMU's next step.
-DISCARD_ARGS = ["--controller", "smc-sgn", "--theta2-0", "0", "--omega1-0", "0.5",
-                "--omega2-0", "-0.05", "--zeta", "1e300", "--t-end", "1"]
+DISCARD_ARGS = [
+    "--controller",
+    "smc-sgn",
+    "--theta2-0",
+    "0",
+    "--omega1-0",
+    "0.5",
+    "--omega2-0",
+    "-0.05",
+    "--zeta",
+    "1e300",
+    "--t-end",
+    "1",
+]
 
 
 @pytest.mark.parametrize("backend", ["python", "fmu"])
 def test_a_discarded_step_ends_the_run_with_an_empty_row_at_the_next_point(
-        backend, plant_fmu, tmp_path, monkeypatch, capsys):
+    backend, plant_fmu, tmp_path, monkeypatch, capsys
+):
     out = tmp_path / "discard.csv"
-    status, err = run_cli(["--backend", backend, "--fmu", plant_fmu, *DISCARD_ARGS,
-                           "--out", out], tmp_path, monkeypatch, capsys)
+    status, err = run_cli(
+        ["--backend", backend, "--fmu", plant_fmu, *DISCARD_ARGS, "--out", out],
+        tmp_path,
+        monkeypatch,
+        capsys,
+    )
     assert status == 3, err
     assert "diverged at t = 0.02 s (the plant discarded the step from t = 0.01 s)" in err
     frame = pd.read_csv(out)
     assert frame["time"].tolist() == [0.0, 0.01, 0.02]
     assert np.isfinite(frame.iloc[:2].to_numpy()).all()
-    assert frame.iloc[1]["tau"] > 1e290       # the torque of the discarded step
-    assert frame.iloc[2][list(COLUMNS[1:])].isna().all()   # t_(k+1), nothing measured
+    assert frame.iloc[1]["tau"] > 1e290  # the torque of the discarded step
+    assert frame.iloc[2][list(COLUMNS[1:])].isna().all()  # t_(k+1), nothing measured
 
 
 class NanAfter:
@@ -171,15 +209,16 @@ def test_a_non_finite_output_ends_the_run_at_that_row(which, value):
     assert last[CONTROLLER_COLUMNS].isna().all()
     measured = last[STATE_COLUMNS].to_numpy()
     assert not math.isfinite(measured[which])
-    assert np.isfinite(np.delete(measured, which)).all()   # the other outputs are logged
+    assert np.isfinite(np.delete(measured, which)).all()  # the other outputs are logged
     assert np.isfinite(frame.iloc[:-1].to_numpy()).all()
 
 
 def test_a_non_finite_output_is_exit_3_with_the_csv_kept(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(plant_module, "open_plant", lambda *a, **k: NanAfter(k=3, which=1))
     out = tmp_path / "nan.csv"
-    status, err = run_cli(["--backend", "python", "--t-end", "1", "--out", out], tmp_path,
-                          monkeypatch, capsys)
+    status, err = run_cli(
+        ["--backend", "python", "--t-end", "1", "--out", out], tmp_path, monkeypatch, capsys
+    )
     assert status == 3, err
     assert "diverged at t = 0.03 s (an output is not finite)" in err
     frame = pd.read_csv(out)
@@ -191,12 +230,14 @@ def test_a_non_finite_output_is_exit_3_with_the_csv_kept(tmp_path, monkeypatch, 
 @pytest.mark.parametrize("theta2", [math.pi / 2, -math.pi / 2])
 def test_theta2_exactly_at_the_horizontal_has_not_yet_fallen(theta2):
     """|theta2| > pi/2 diverges; pi/2 itself does not (the limit is strict)."""
-    result = run_closed_loop(make_scenario("demo", t_end=0.02, theta2_0=theta2,
-                                           controller="smc-sat"), PythonPlant())
+    result = run_closed_loop(
+        make_scenario("demo", t_end=0.02, theta2_0=theta2, controller="smc-sat"), PythonPlant()
+    )
     assert not math.isnan(result.frame.iloc[0]["tau"])
     beyond = math.nextafter(theta2, 2 * theta2)
-    result = run_closed_loop(make_scenario("demo", t_end=0.02, theta2_0=beyond, omega1_0=0.3),
-                             PythonPlant())
+    result = run_closed_loop(
+        make_scenario("demo", t_end=0.02, theta2_0=beyond, omega1_0=0.3), PythonPlant()
+    )
     assert result.diverged_at == 0.0 and result.reason == "|theta2| = 1.571 rad > pi/2"
     assert len(result.frame) == 1 and math.isnan(result.frame.iloc[0]["tau"])
     # the rule the system master applies to the outputs it reads (cosim/system.py)

@@ -30,13 +30,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from contract import SMC_COLUMNS as COLUMNS
+from furuta_model import PendulumParameters, PendulumState, parameter_names
 from numpy.testing import assert_allclose
 
-from contract import SMC_COLUMNS as COLUMNS
 from cosim.plant import FmuPlant
-from cosim.variables import PLANT_OUTPUTS
 from cosim.system import run_ssp
-from furuta_model import PendulumParameters, PendulumState, parameter_names
+from cosim.variables import PLANT_OUTPUTS
 
 ROOT = Path(__file__).resolve().parents[2]
 SSP = ROOT / "build" / "FurutaClosedLoop.ssp"
@@ -52,7 +52,7 @@ SAME_CODE_RTOL = 1e-12
 # A run is an interpreter start-up plus at most 1000 steps of two FMUs: seconds.
 TIMEOUT = 300
 SEED = 20261215
-STATES = tuple(PLANT_OUTPUTS)                  # theta1 theta2 omega1 omega2
+STATES = tuple(PLANT_OUTPUTS)  # theta1 theta2 omega1 omega2
 CONTROLLER_OUTPUTS = ("tau", "s", "d_hat", "kappa")
 
 
@@ -75,7 +75,8 @@ def ecos() -> Path:
         pytest.skip("the FMUs' native no-set-up path is Linux's (binaries/linux64)")
     exe = _wheel_file("ecospy", "ecos", parent="Scripts")
     assert os.access(exe, os.X_OK), (
-        f"{exe} has no run bit: make (tools/ecos_run_bits.py) sets it after pip install")
+        f"{exe} has no run bit: make (tools/ecos_run_bits.py) sets it after pip install"
+    )
     return exe
 
 
@@ -90,9 +91,14 @@ def _clean_env(tbb_lib: Path) -> dict:
 
 
 def _run_ecos(ecos: Path, tbb_lib: Path, cwd: Path, *args: str) -> subprocess.CompletedProcess:
-    p = subprocess.run([str(ecos), "simulate", *args, "--logLevel", "warn"], cwd=cwd,
-                       env=_clean_env(tbb_lib), capture_output=True, text=True,
-                       timeout=TIMEOUT)
+    p = subprocess.run(
+        [str(ecos), "simulate", *args, "--logLevel", "warn"],
+        cwd=cwd,
+        env=_clean_env(tbb_lib),
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+    )
     assert p.returncode == 0, f"ecos exit status {p.returncode}\n{p.stdout}\n{p.stderr}"
     return p
 
@@ -107,9 +113,14 @@ def _run_ecospy(script: str, tbb_lib: Path, cwd: Path, *args: str) -> list:
     """
     _wheel_file("ecospy", "libecosc.so")
     out = cwd / "ecospy.json"
-    p = subprocess.run([sys.executable, "-c", script, *args, str(out)], cwd=cwd,
-                       env=_clean_env(tbb_lib), capture_output=True, text=True,
-                       timeout=TIMEOUT)
+    p = subprocess.run(
+        [sys.executable, "-c", script, *args, str(out)],
+        cwd=cwd,
+        env=_clean_env(tbb_lib),
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+    )
     assert p.returncode == 0, p.stdout + p.stderr
     return json.loads(out.read_text())
 
@@ -148,22 +159,31 @@ def test_ecos_runs_the_plant_fmu_like_fmpy(ecos, tbb_lib, plant_fmu, tmp_path, t
     if torque:
         (tmp_path / "torque.xml").write_text(SCENARIO)
         args += ["--scenarioConfig", "torque.xml"]
-        signal = np.array([(0.0, 0.01), (0.5, 0.01), (0.5, -0.02), (1.0, -0.02)],
-                          dtype=[("time", np.float64), ("tau", np.float64)])
+        signal = np.array(
+            [(0.0, 0.01), (0.5, 0.01), (0.5, -0.02), (1.0, -0.02)],
+            dtype=[("time", np.float64), ("tau", np.float64)],
+        )
     _run_ecos(ecos, tbb_lib, tmp_path, *args)
     got = _read_ecos_csv(tmp_path / "FurutaPendulum.csv")
-    expected = simulate_fmu(str(plant_fmu), start_time=0.0, stop_time=1.0,
-                            output_interval=STEP, input=signal, output=list(STATES))
+    expected = simulate_fmu(
+        str(plant_fmu),
+        start_time=0.0,
+        stop_time=1.0,
+        output_interval=STEP,
+        input=signal,
+        output=list(STATES),
+    )
     # ecos adds up its time (t + h) and steps while t + h <= stopTime: 99 steps to
     # 0.99 s here, the 100th would end at 1.0000000000000007 s.
     n = len(got)
     assert n == 100
     assert_allclose(got["time"], np.arange(n) * STEP, rtol=0, atol=1e-9)
-    assert got["instance::theta2"].iloc[0] == 0.4      # the FMU's default start
+    assert got["instance::theta2"].iloc[0] == 0.4  # the FMU's default start
     for name in STATES:
-        assert_allclose(got[f"instance::{name}"], expected[name][:n], rtol=0,
-                        atol=ECOS_CSV_ATOL, err_msg=name)
-    if torque:   # logged after each step: the torque just applied
+        assert_allclose(
+            got[f"instance::{name}"], expected[name][:n], rtol=0, atol=ECOS_CSV_ATOL, err_msg=name
+        )
+    if torque:  # logged after each step: the torque just applied
         assert_allclose(got["instance::tau"][1:], np.where(np.arange(1, n) <= 50, 0.01, -0.02))
 
 
@@ -199,10 +219,20 @@ def test_ecos_engine_sets_start_values_parameters_and_inputs(tbb_lib, plant_fmu,
     params = PendulumParameters().with_values(m2=0.3, c1=0.01)
     x0 = PendulumState(0.1, 0.3, -0.5, 1.0)
     taus = np.random.default_rng(SEED).uniform(-0.3, 0.3, size=200)
-    start = {**{n: getattr(params, n) for n in parameter_names()},
-             **{f"{n}_0": v for n, v in zip(PendulumState._fields, x0)}}
-    got = np.array(_run_ecospy(ECOSPY_PLANT_SCRIPT, tbb_lib, tmp_path, str(plant_fmu),
-                               json.dumps(start), json.dumps(taus.tolist())))
+    start = {
+        **{n: getattr(params, n) for n in parameter_names()},
+        **{f"{n}_0": v for n, v in zip(PendulumState._fields, x0)},
+    }
+    got = np.array(
+        _run_ecospy(
+            ECOSPY_PLANT_SCRIPT,
+            tbb_lib,
+            tmp_path,
+            str(plant_fmu),
+            json.dumps(start),
+            json.dumps(taus.tolist()),
+        )
+    )
     expected = []
     with FmuPlant(plant_fmu, log=lambda *msg: None) as plant:
         plant.initialize(params, x0)
@@ -215,6 +245,7 @@ def test_ecos_engine_sets_start_values_parameters_and_inputs(tbb_lib, plant_fmu,
 
 # -- the closed loop ------------------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def built_ssp():
     if not SSP.is_file():
@@ -226,8 +257,19 @@ def built_ssp():
 def ecos_closed_loop(ecos, tbb_lib, built_ssp, tmp_path_factory) -> pd.DataFrame:
     """The README's command: the demo scenario, 10 s at 0.01 s."""
     cwd = tmp_path_factory.mktemp("ecos-ssp")
-    _run_ecos(ecos, tbb_lib, cwd, "--path", str(built_ssp), "--stopTime", "10",
-              "--stepSize", str(STEP), "--parameterSet", "demo")
+    _run_ecos(
+        ecos,
+        tbb_lib,
+        cwd,
+        "--path",
+        str(built_ssp),
+        "--stopTime",
+        "10",
+        "--stepSize",
+        str(STEP),
+        "--parameterSet",
+        "demo",
+    )
     return _read_ecos_csv(cwd / "FurutaClosedLoop.csv")
 
 
@@ -236,9 +278,24 @@ def master_jacobi(built_ssp, tmp_path_factory) -> pd.DataFrame:
     """``python -m cosim run --system build/FurutaClosedLoop.ssp --coupling jacobi``."""
     cwd = tmp_path_factory.mktemp("master")
     out = cwd / "jacobi.csv"
-    p = subprocess.run([sys.executable, "-m", "cosim", "run", "--system", str(built_ssp),
-                        "--coupling", "jacobi", "--out", str(out)], cwd=cwd,
-                       capture_output=True, text=True, timeout=TIMEOUT)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cosim",
+            "run",
+            "--system",
+            str(built_ssp),
+            "--coupling",
+            "jacobi",
+            "--out",
+            str(out),
+        ],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+    )
     assert p.returncode == 0, p.stderr
     frame = pd.read_csv(out)
     assert list(frame.columns) == list(COLUMNS)
@@ -248,7 +305,7 @@ def master_jacobi(built_ssp, tmp_path_factory) -> pd.DataFrame:
 @pytest.mark.slow
 def test_ecos_closed_loop_applies_the_demo_set_and_stabilises(ecos_closed_loop):
     e = ecos_closed_loop
-    assert len(e) == 1001 and e["time"].iloc[-1] == 10.0    # 1000 steps, t = 0 .. 10 s
+    assert len(e) == 1001 and e["time"].iloc[-1] == 10.0  # 1000 steps, t = 0 .. 10 s
     # The demo set is applied: the plant starts from theta2 = 0.2 rad (its own default
     # is 0.4 rad, from which this controller loses the pendulum), smc-ann with lambda_u 3.
     assert e["plant::theta2"].iloc[0] == 0.2
@@ -267,10 +324,19 @@ def test_ecos_applies_only_the_named_parameter_set(ecos, tbb_lib, built_ssp, tmp
     """Without ``--parameterSet demo`` the SSD's values are not applied."""
     # 20 steps: ecos 0.7.2 dies of SIGFPE on runs of fewer than 10 steps (its
     # progress report divides by a tenth of the step count).
-    _run_ecos(ecos, tbb_lib, tmp_path, "--path", str(built_ssp), "--stopTime", "0.2",
-              "--stepSize", str(STEP))
+    _run_ecos(
+        ecos,
+        tbb_lib,
+        tmp_path,
+        "--path",
+        str(built_ssp),
+        "--stopTime",
+        "0.2",
+        "--stepSize",
+        str(STEP),
+    )
     e = _read_ecos_csv(tmp_path / "FurutaClosedLoop.csv")
-    assert e["plant::theta2"].iloc[0] == 0.4     # the FMU's default start value
+    assert e["plant::theta2"].iloc[0] == 0.4  # the FMU's default start value
 
 
 @pytest.mark.slow
@@ -280,16 +346,16 @@ def test_jacobi_master_reproduces_ecos(ecos_closed_loop, master_jacobi):
     assert len(e) == len(m)
     assert_allclose(e["time"], m["time"], rtol=0, atol=1e-9)
     for name in STATES:
-        assert_allclose(e[f"plant::{name}"], m[name], rtol=0, atol=ECOS_CSV_ATOL,
-                        err_msg=name)
+        assert_allclose(e[f"plant::{name}"], m[name], rtol=0, atol=ECOS_CSV_ATOL, err_msg=name)
     # ecos logs the plant's tau after setting it: the torque applied over
     # [t_k, t_k + h), which is the master's logged tau.
     assert_allclose(e["plant::tau"], m["tau"], rtol=0, atol=ECOS_CSV_ATOL)
     # ecos reads the controller's outputs after setting x_k (its output of t_k); the
     # Jacobi master reads them at t_{k+1}, before the exchange (still those of t_k).
     for name in CONTROLLER_OUTPUTS:
-        assert_allclose(e[f"controller::{name}"][:-1], m[name][1:], rtol=0,
-                        atol=ECOS_CSV_ATOL, err_msg=name)
+        assert_allclose(
+            e[f"controller::{name}"][:-1], m[name][1:], rtol=0, atol=ECOS_CSV_ATOL, err_msg=name
+        )
     # and Gauss-Seidel (no delay) is another loop: the coupling is really found
     gs = run_ssp(SSP).frame
     assert np.max(np.abs(gs["theta2"] - e["plant::theta2"])) > 1e-2
@@ -317,8 +383,9 @@ with open(out, "w") as f:
 
 
 @pytest.mark.slow
-def test_ecospy_in_process_equals_the_jacobi_master_bit_for_bit(tbb_lib, built_ssp,
-                                                                master_jacobi, tmp_path):
+def test_ecospy_in_process_equals_the_jacobi_master_bit_for_bit(
+    tbb_lib, built_ssp, master_jacobi, tmp_path
+):
     """ecospy drives the same engine (libecosc.so, ecos 0.7.2) and returns full doubles."""
     e = np.array(_run_ecospy(ECOSPY_SSP_SCRIPT, tbb_lib, tmp_path, str(built_ssp), "1000"))
     m = master_jacobi
@@ -327,5 +394,4 @@ def test_ecospy_in_process_equals_the_jacobi_master_bit_for_bit(tbb_lib, built_s
     assert_allclose(e[:, 0], m["time"], rtol=0, atol=1e-12)
     assert_allclose(e[:, 1:5], m[list(STATES)], rtol=SAME_CODE_RTOL, atol=0)
     assert_allclose(e[:, 5], m["tau"], rtol=SAME_CODE_RTOL, atol=0)
-    assert_allclose(e[:-1, 6:10], m[list(CONTROLLER_OUTPUTS)][1:], rtol=SAME_CODE_RTOL,
-                    atol=0)
+    assert_allclose(e[:-1, 6:10], m[list(CONTROLLER_OUTPUTS)][1:], rtol=SAME_CODE_RTOL, atol=0)

@@ -34,14 +34,20 @@ import zipfile
 from pathlib import Path
 
 import pytest
-
-import cosim.fmu.common as fmu_module   # the caches shared by both FMI versions
-from cosim.fmu import (Float64Port, Fmu3Instance, FmuError, FmuInstance, RealPort, fmi_version,
-                       open_instance, release_extracted)
-from cosim.fmu import FmuError
-from cosim.plant import FmuPlant
 from furuta_model import PendulumParameters, PendulumState, advance
 
+import cosim.fmu.common as fmu_module  # the caches shared by both FMI versions
+from cosim.fmu import (
+    Float64Port,
+    Fmu3Instance,
+    FmuError,
+    FmuInstance,
+    RealPort,
+    fmi_version,
+    open_instance,
+    release_extracted,
+)
+from cosim.plant import FmuPlant
 
 ROOT = Path(__file__).resolve().parents[2]
 FMU2 = ROOT / "build" / "FurutaPendulum.fmu"
@@ -85,7 +91,7 @@ def test_a_fresh_instance_has_no_message_and_its_own_classes(instance):
 @pytest.mark.parametrize("status", range(7))
 def test_check_names_the_instance_the_call_the_status_and_the_message(instance, status):
     if status <= 1:
-        instance.check("fmiXCall", status)   # OK and warning are no errors
+        instance.check("fmiXCall", status)  # OK and warning are no errors
         return
     label = STATUS[status] if status < len(STATUS) else str(status)
     with pytest.raises(FmuError) as info:
@@ -107,7 +113,7 @@ def test_fmi3_an_ok_behind_a_logged_refusal_is_an_error_once(logged):
             inst.check("fmi3SetFloat64", 0)
         assert str(info.value) == "p: fmi3SetFloat64 returned ok: refused: why"
         assert inst.last_status == ""
-        inst.check("fmi3SetFloat64", 0)     # remembered once only
+        inst.check("fmi3SetFloat64", 0)  # remembered once only
         inst.last_status = "warning"
         inst.check("fmi3SetFloat64", 1)
 
@@ -117,7 +123,7 @@ def test_a_port_raises_for_a_status_above_warning_naming_the_call(instance, stat
     fmi = "fmi2" if isinstance(instance, FmuInstance) else "fmi3"
     kind = "Real" if fmi == "fmi2" else "Float64"
     port = instance.port(["theta1", "theta2"])
-    monkeypatch.setattr(port, "_get", lambda *args: status)   # stands in for fmiXGetReal
+    monkeypatch.setattr(port, "_get", lambda *args: status)  # stands in for fmiXGetReal
     monkeypatch.setattr(port, "_set", lambda *args: status)
     instance.last_message = ""
     if status <= 1:
@@ -148,6 +154,7 @@ def _spy(monkeypatch, obj, name):
     def spy(*args, **kwargs):
         calls.append((args, kwargs))
         return real(*args, **kwargs)
+
     monkeypatch.setattr(obj, name, spy)
     return calls
 
@@ -156,7 +163,7 @@ def test_terminate_is_called_on_an_initialized_instance_only(instance, monkeypat
     terminated = _spy(monkeypatch, instance.slave, "terminate")
     freed = _spy(monkeypatch, instance.slave, "freeInstance")
     instance.initialize({"theta2_0": 0.1})
-    instance.reset()                         # back to instantiated: no Terminate allowed
+    instance.reset()  # back to instantiated: no Terminate allowed
     instance.close()
     assert (len(terminated), len(freed)) == (0, 1)
 
@@ -209,7 +216,7 @@ def test_fmi3_initialization_refuses_what_is_not_float64_or_int32(monkeypatch):
     if not FMU3.is_file():
         pytest.skip(f"{FMU3} not built: run 'make fmu'")
     with Fmu3Instance(FMU3, "p", log=quiet) as inst:
-        monkeypatch.setitem(inst.types, "m2", "Int64")    # as a foreign FMU would declare
+        monkeypatch.setitem(inst.types, "m2", "Int64")  # as a foreign FMU would declare
         monkeypatch.setitem(inst.types, "c1", "Boolean")
         with pytest.raises(FmuError) as info:
             inst.initialize({"theta2_0": 0.1, "m2": 1, "c1": 0.0})
@@ -249,7 +256,8 @@ def test_fmi3_the_fmu_is_asked_to_log_and_cs_promises_no_rollback(monkeypatch):
         def do_step(component, t, h, no_rollback, *flags):
             steps.append((t, h, no_rollback.value))
             return 0
-        inst._do_step = do_step               # the function do_step calls: fmi3DoStep
+
+        inst._do_step = do_step  # the function do_step calls: fmi3DoStep
         assert inst.do_step(0.0, 0.01) is True
         assert steps == [(0.0, 0.01, True)]
     with Fmu3Instance(FMU3, "m", log=quiet, interface="model-exchange") as inst:
@@ -257,8 +265,14 @@ def test_fmi3_the_fmu_is_asked_to_log_and_cs_promises_no_rollback(monkeypatch):
     assert cs_calls[0][1]["loggingOn"] is True and me_calls[0][1]["loggingOn"] is True
 
 
-def _variant(path: Path, tmp_path: Path, name: str, drop: str | None = None,
-             add_me: bool = False, extra_attribute: str = "") -> Path:
+def _variant(
+    path: Path,
+    tmp_path: Path,
+    name: str,
+    drop: str | None = None,
+    add_me: bool = False,
+    extra_attribute: str = "",
+) -> Path:
     """A copy of the FMU, its model description without the element ``drop``, with a
     ModelExchange element (FMI 2.0) or an attribute of the root element the schema does
     not know; a copy always has new content (a comment), so a new digest."""
@@ -270,13 +284,17 @@ def _variant(path: Path, tmp_path: Path, name: str, drop: str | None = None,
                 text = data.decode()
                 if drop:
                     start = text.index(f"<{drop} ")
-                    text = text[:start] + text[text.index("/>", start) + 2:]
+                    text = text[:start] + text[text.index("/>", start) + 2 :]
                 if add_me:
-                    text = text.replace("<UnitDefinitions>", '<ModelExchange modelIdentifier='
-                                        '"FurutaPendulum" />\n  <UnitDefinitions>', 1)
+                    text = text.replace(
+                        "<UnitDefinitions>",
+                        '<ModelExchange modelIdentifier="FurutaPendulum" />\n  <UnitDefinitions>',
+                        1,
+                    )
                 if extra_attribute:
-                    text = text.replace("<fmiModelDescription ",
-                                        f"<fmiModelDescription {extra_attribute} ", 1)
+                    text = text.replace(
+                        "<fmiModelDescription ", f"<fmiModelDescription {extra_attribute} ", 1
+                    )
                 data = text.encode()
             dst.writestr(item, data)
         dst.comment = name.encode()
@@ -307,14 +325,18 @@ def test_open_instance_takes_the_version_and_the_required_names(tmp_path):
             assert type(inst) is cls and inst.name == "p"
         with pytest.raises(FmuError, match=f"^{path} lacks the variables zeta$"):
             open_instance(path, "p", log=quiet, required=("theta1", "zeta"))
-    old = tmp_path / "v1.fmu"   # the smallest FMI 1.0 model description fmpy reads
+    old = tmp_path / "v1.fmu"  # the smallest FMI 1.0 model description fmpy reads
     with zipfile.ZipFile(old, "w") as archive:
-        archive.writestr("modelDescription.xml", (
-            '<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription fmiVersion="1.0" '
-            'modelName="old" modelIdentifier="old" guid="{00000000-0000-0000-0000-000000000000}" '
-            'numberOfContinuousStates="0" numberOfEventIndicators="0"><ModelVariables/>'
-            '</fmiModelDescription>\n'))
-    assert fmi_version(old) == "1.0"   # a file not read before: its own description
+        archive.writestr(
+            "modelDescription.xml",
+            (
+                '<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription fmiVersion="1.0" '
+                'modelName="old" modelIdentifier="old" guid="{00000000-0000-0000-0000-000000000000}" '
+                'numberOfContinuousStates="0" numberOfEventIndicators="0"><ModelVariables/>'
+                "</fmiModelDescription>\n"
+            ),
+        )
+    assert fmi_version(old) == "1.0"  # a file not read before: its own description
     with pytest.raises(FmuError) as info:
         open_instance(old, "p")
     assert str(info.value) == f"{old}: FMI version 1.0 is not supported (2.0 or 3.0)"
@@ -330,11 +352,11 @@ def test_release_deletes_the_extracted_folders_and_tolerates_missing_ones(tmp_pa
     first.close()
     second.close()
     assert all(os.path.isdir(f) for f in folders) and folders[0] != folders[1]
-    shutil.rmtree(folders[0])                 # deleted by someone else meanwhile
+    shutil.rmtree(folders[0])  # deleted by someone else meanwhile
     release_extracted()
     assert not any(os.path.exists(f) for f in folders)
     assert fmu_module._EXTRACTED == {}
-    with FmuInstance(FMU2, "c", log=quiet) as again:   # extracts anew
+    with FmuInstance(FMU2, "c", log=quiet) as again:  # extracts anew
         assert os.path.isdir(again._unzip_dir)
 
 
@@ -345,26 +367,35 @@ def _fmi(instance) -> str:
 def _stand_in(instance, status, logged=None):
     """A doStep that logs ``logged`` (status, message) through the driver's logger
     callback, as an FMU does inside its call, and returns ``status``."""
+
     def do_step(component, t, h, *args):
         if logged:
             instance._record(instance.name, logged[0], b"category", logged[1].encode())
         return status
+
     return do_step
 
 
-@pytest.mark.parametrize("status,logged,answer", [
-    (0, None, True), (1, (1, "slow"), True),
-    (2, None, False), (2, (2, "diverged"), False), (2, (1, "hm"), False),
-    (2, (3, "refused: why"), "p: refused: why"), (2, (4, "dead"), "p: dead"),
-    (3, None, "p: {fmi}DoStep returned error"),
-    (3, (3, "bad"), "p: {fmi}DoStep returned error: bad"),
-    (4, None, "p: {fmi}DoStep returned fatal"),
-])
+@pytest.mark.parametrize(
+    "status,logged,answer",
+    [
+        (0, None, True),
+        (1, (1, "slow"), True),
+        (2, None, False),
+        (2, (2, "diverged"), False),
+        (2, (1, "hm"), False),
+        (2, (3, "refused: why"), "p: refused: why"),
+        (2, (4, "dead"), "p: dead"),
+        (3, None, "p: {fmi}DoStep returned error"),
+        (3, (3, "bad"), "p: {fmi}DoStep returned error: bad"),
+        (4, None, "p: {fmi}DoStep returned fatal"),
+    ],
+)
 def test_do_step_tells_a_divergence_from_a_refusal(instance, monkeypatch, status, logged, answer):
     """True when done; False for a discard (a divergence); FmuError for a discard behind
     a refusal logged at error or fatal, and for error and fatal."""
     monkeypatch.setattr(instance, "_do_step", _stand_in(instance, status, logged))
-    instance.last_status = "error"            # left by an earlier call: not this step's
+    instance.last_status = "error"  # left by an earlier call: not this step's
     if isinstance(answer, bool):
         assert instance.do_step(0.0, 0.01) is answer
         return
@@ -378,7 +409,7 @@ def test_fmi2_do_step_promises_no_rollback(monkeypatch):
         calls = []
         monkeypatch.setattr(inst, "_do_step", lambda c, t, h, *a: calls.append((t, h, a)) or 0)
         assert inst.do_step(0.5, 0.01) is True
-        assert calls == [(0.5, 0.01, (1,))]    # fmi2True, not merely true
+        assert calls == [(0.5, 0.01, (1,))]  # fmi2True, not merely true
 
 
 @pytest.mark.parametrize("status,label", [(0, "ok"), (5, "pending"), (6, "6"), (-1, "-1")])
@@ -397,6 +428,7 @@ def test_a_refusal_with_an_error_status_raises_the_fmus_message_once(instance, m
     def refuse():
         instance._record("p", 3, b"c", b"the FMU's reason")
         raise FMICallException(function=f"{_fmi(instance)}ExitInitializationMode", status=3)
+
     monkeypatch.setattr(instance.slave, "exitInitializationMode", refuse)
     with pytest.raises(FmuError) as info:
         instance.initialize({"theta2_0": 0.1})
@@ -410,6 +442,7 @@ def test_a_failed_fmi_call_without_a_logged_error_names_the_call(instance, monke
     def fail():
         instance._record("p", 1, b"c", b"a warning")
         raise FMICallException(function=f"{_fmi(instance)}ExitInitializationMode", status=3)
+
     monkeypatch.setattr(instance.slave, "exitInitializationMode", fail)
     with pytest.raises(FmuError) as info:
         instance.initialize({"theta2_0": 0.1})
@@ -425,6 +458,7 @@ def test_a_refusal_logged_during_initialization_is_an_error(instance, monkeypatc
     def exit_logging():
         real()
         instance._record("p", level, b"c", b"no, not these values")
+
     monkeypatch.setattr(instance.slave, "exitInitializationMode", exit_logging)
     with pytest.raises(FmuError) as info:
         instance.initialize({"theta2_0": 0.1})
@@ -436,13 +470,15 @@ def test_a_failed_instantiation_propagates_and_frees_nothing(version, monkeypatc
     from fmpy.fmi2 import FMU2Slave
     from fmpy.fmi3 import FMU3Slave
 
-    cls, path, slave_cls = ((FmuInstance, FMU2, FMU2Slave) if version == "fmi2"
-                            else (Fmu3Instance, FMU3, FMU3Slave))
+    cls, path, slave_cls = (
+        (FmuInstance, FMU2, FMU2Slave) if version == "fmi2" else (Fmu3Instance, FMU3, FMU3Slave)
+    )
     if not path.is_file():
         pytest.skip(f"{path} not built: run 'make fmu'")
 
     def fail(self, *args, **kwargs):
         raise RuntimeError("instantiation failed")
+
     monkeypatch.setattr(slave_cls, "instantiate", fail)
     freed = _spy(monkeypatch, slave_cls, "freeInstance")
     with pytest.raises(RuntimeError, match="^instantiation failed$"):
@@ -457,6 +493,7 @@ def test_close_frees_an_instance_whose_terminate_fails(instance, monkeypatch):
 
     def refuse():
         raise FMICallException(function="terminate", status=3)
+
     monkeypatch.setattr(instance.slave, "terminate", refuse)
     freed = _spy(monkeypatch, instance.slave, "freeInstance")
     instance.close()
@@ -476,6 +513,7 @@ def test_an_unreadable_fmu_file_is_an_error_naming_why(tmp_path, monkeypatch):
 
     def locked(self):
         raise PermissionError(13, "Permission denied", str(self))
+
     monkeypatch.setattr(Path, "read_bytes", locked)
     with pytest.raises(FmuError) as info:
         FmuInstance(path, "p", log=quiet)
@@ -483,6 +521,7 @@ def test_an_unreadable_fmu_file_is_an_error_naming_why(tmp_path, monkeypatch):
 
     def odd(self):
         raise OSError("no reason given")
+
     monkeypatch.setattr(Path, "read_bytes", odd)
     with pytest.raises(FmuError) as info:
         fmi_version(path)
@@ -498,11 +537,11 @@ def test_instances_of_one_fmu_share_its_description_and_folder(tmp_path, monkeyp
     release_extracted()
     copy = _variant(FMU2, tmp_path, "shared.fmu")
     with FmuInstance(copy, "a", log=quiet) as a:
-        assert registered == [release_extracted]   # with the first folder
+        assert registered == [release_extracted]  # with the first folder
         with FmuInstance(copy, "b", log=quiet) as b, FmuInstance(FMU2, "c", log=quiet) as c:
             assert a.model_description is b.model_description
             assert a._unzip_dir == b._unzip_dir != c._unzip_dir
-    assert registered == [release_extracted]       # and once only
+    assert registered == [release_extracted]  # and once only
     release_extracted()
 
 
@@ -511,10 +550,10 @@ def test_an_fmu_outside_the_schema_is_read_as_far_as_it_goes(tmp_path, monkeypat
     does not know does not keep it from running the FMU."""
     from fmpy import read_model_description
 
-    monkeypatch.setattr(fmu_module, "_DESCRIPTIONS", {})   # not read by an earlier test
+    monkeypatch.setattr(fmu_module, "_DESCRIPTIONS", {})  # not read by an earlier test
     odd = _variant(FMU2, tmp_path, "odd.fmu", extra_attribute='vendorFlag="1"')
     with pytest.raises(Exception):
-        read_model_description(str(odd), validate=True)   # truly outside the schema
+        read_model_description(str(odd), validate=True)  # truly outside the schema
     with FmuInstance(odd, "p", log=quiet) as inst:
         inst.initialize({"theta2_0": 0.1})
         assert inst.do_step(0.0, 0.01)
@@ -536,13 +575,14 @@ X0 = PendulumState(0.0, 0.2, 0.1, -0.3)
 
 def collect():
     messages = []
-    return messages, (lambda instance, status, category, msg:
-                      messages.append((instance, status, category, msg)))
+    return messages, (
+        lambda instance, status, category, msg: messages.append((instance, status, category, msg))
+    )
 
 
 def _bad(name, value):
     params = PendulumParameters()
-    object.__setattr__(params, name, value)   # past the dataclass's own check
+    object.__setattr__(params, name, value)  # past the dataclass's own check
     return params
 
 
@@ -563,12 +603,15 @@ def test_a_refused_initialization_is_an_error_naming_it(fmu, name, value):
         assert plant.outputs() == tuple(advance(X0, 0.01, PendulumParameters(), 0.01))
 
 
-@pytest.mark.parametrize("t,h,tau,needle", [
-    (0.5, 0.01, 0.0, "currentCommunicationPoint"),
-    (0.01, 0.0, 0.0, "step size"),
-    (0.01, 6000.0, 0.0, "step size"),
-    (0.01, 0.01, math.nan, "tau"),
-])
+@pytest.mark.parametrize(
+    "t,h,tau,needle",
+    [
+        (0.5, 0.01, 0.0, "currentCommunicationPoint"),
+        (0.01, 0.0, 0.0, "step size"),
+        (0.01, 6000.0, 0.0, "step size"),
+        (0.01, 0.01, math.nan, "tau"),
+    ],
+)
 def test_a_refused_step_is_an_error_naming_it(fmu, t, h, tau, needle):
     """After one step (the FMI 3.0 plant takes its time from its first step, README)."""
     messages, log = collect()
@@ -651,7 +694,7 @@ def test_a_missing_or_unreadable_fmu_or_one_without_the_variables_is_an_error(fm
 @pytest.mark.parametrize("version", ["fmi2", "fmi3"])
 def test_each_driver_names_what_is_wrong_with_the_fmu(version, plant_fmu, tmp_path):
     """The FMI 2.0 and 3.0 instance classes, opened directly."""
-    from cosim.fmu import FmuError, FmuInstance, Fmu3Instance
+    from cosim.fmu import Fmu3Instance, FmuError, FmuInstance
 
     if not FMU3.is_file():
         pytest.skip(f"{FMU3} not built: run 'make fmu'")
@@ -676,7 +719,7 @@ def test_each_driver_names_what_is_wrong_with_the_fmu(version, plant_fmu, tmp_pa
 
 
 def test_fmi3_interfaces_are_checked(plant_fmu):
-    from cosim.fmu import FmuError, Fmu3Instance
+    from cosim.fmu import Fmu3Instance, FmuError
 
     if not FMU3.is_file():
         pytest.skip(f"{FMU3} not built: run 'make fmu'")
@@ -706,12 +749,14 @@ def test_the_logger_callback_takes_any_c_strings_and_status(version, plant_fmu):
     if version == "fmi2":
         inst = FmuInstance(plant_fmu, "p", log=log)
         callback = lambda status, category, message: inst._callbacks.logger(  # noqa: E731
-            inst._callbacks.componentEnvironment, b"inst \xff", status, category, message)
+            inst._callbacks.componentEnvironment, b"inst \xff", status, category, message
+        )
         instance = "inst \ufffd"
     else:
         inst = Fmu3Instance(FMU3, "p", log=log)
         callback = lambda status, category, message: inst._logger(  # noqa: E731
-            None, status, category, message)
+            None, status, category, message
+        )
         instance = "p"
     with inst:
         callback(3, b"cat \xfe", b"msg \xff")
@@ -754,8 +799,10 @@ def test_the_python_backend_logs_and_refuses_like_the_fmu(plant_fmu):
     from cosim.plant import PythonPlant
 
     runs = {}
-    for backend, make in (("fmu", lambda log: FmuPlant(plant_fmu, log=log)),
-                          ("python", lambda log: PythonPlant(log=log))):
+    for backend, make in (
+        ("fmu", lambda log: FmuPlant(plant_fmu, log=log)),
+        ("python", lambda log: PythonPlant(log=log)),
+    ):
         messages, log = collect()
         with make(log) as plant:
             runs[backend] = _drive(plant, messages)
@@ -801,16 +848,17 @@ def test_each_instance_gets_its_own_messages(version, plant_fmu):
             c.initialize({})
         assert got["c"] == [] and len(got["b"]) == 1 and len(got["a"]) == 1
         with pytest.raises(FmuError, match="^a: .*refused"):
-            a.do_step(0.0, 0.01)            # c is closed: a's messages still reach a
+            a.do_step(0.0, 0.01)  # c is closed: a's messages still reach a
         assert len(got["a"]) == 2 and got["a"][-1][1] == "error"
 
 
 def test_fmi2_messages_reach_the_logger_from_the_first_instance_and_none_is_kept_after_close(
-        plant_fmu):
+    plant_fmu,
+):
     """The dispatcher of FMI 2.0 messages (see the test above) is made with the first
     instance of a process and forgets an instance when it is closed; a message for an
     instance that is gone is dropped, never raised into the FMU's call."""
-    import cosim.fmu.fmi2 as fmu_module   # the FMI 2.0 dispatcher
+    import cosim.fmu.fmi2 as fmu_module  # the FMI 2.0 dispatcher
     from cosim.fmu import FmuError, FmuInstance
 
     # As in a fresh process.  Not restored: fmpy's native proxy keeps the dispatcher

@@ -15,9 +15,22 @@ ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT / "examples" / "data" / "lund-furuta" / "free_swing.csv"
 #: The command of docs/identify.md: m2 fixed (a free swing fixes only ratios), the
 #: start from the rig's nominal geometry (the data's README).
-FLAGS = ["--fix", "m2=0.035", "--start", "l1=0.245", "--start", "l2=0.21",
-         "--start", "I1=0.0033", "--start", "I2=0.0023", "--start", "fc1=0.012",
-         "--start", "fc2=0.002"]
+FLAGS = [
+    "--fix",
+    "m2=0.035",
+    "--start",
+    "l1=0.245",
+    "--start",
+    "l2=0.21",
+    "--start",
+    "I1=0.0033",
+    "--start",
+    "I2=0.0023",
+    "--start",
+    "fc1=0.012",
+    "--start",
+    "fc2=0.002",
+]
 #: The issue's bounds on the RMS over the 40 s [rad].
 RMS_THETA1, RMS_THETA2 = 0.08, 0.06
 #: The recording scatters by about 0.03 rad (arm) at rest (its README): the end
@@ -66,8 +79,24 @@ def test_the_angles_at_40_s(lund):
 def test_the_fit_runs_at_once(lund, tmp_path, plant_fmu):
     _, path = lund
     out = tmp_path / "run.csv"
-    assert main(["run", "--plant-file", str(path), "--controller", "lqr", "--t-end", "0.2",
-                 "--theta2-0", "0.05", "--out", str(out)]) == EXIT_OK
+    assert (
+        main(
+            [
+                "run",
+                "--plant-file",
+                str(path),
+                "--controller",
+                "lqr",
+                "--t-end",
+                "0.2",
+                "--theta2-0",
+                "0.05",
+                "--out",
+                str(out),
+            ]
+        )
+        == EXIT_OK
+    )
     assert out.is_file()
 
 
@@ -86,7 +115,7 @@ def test_the_summary_on_the_docs_page_is_the_fits(lund):
     block = next(b for b in page.split("```text\n")[1:] if b.startswith("arm sign"))
     quoted = block.split("```")[0].strip().splitlines()
     lines = summary(fit).splitlines()
-    assert quoted == lines[1:1 + len(quoted)]
+    assert quoted == lines[1 : 1 + len(quoted)]
 
 
 def test_with_m2_fitted_too_only_ratios_as_the_docs_page_says(lund, tmp_path):
@@ -98,16 +127,32 @@ def test_with_m2_fitted_too_only_ratios_as_the_docs_page_says(lund, tmp_path):
     fixed, _ = lund
     out = tmp_path / "FIT.json"
     flags = [f for f in FLAGS if f != "m2=0.035" and f != "--fix"] + ["--start", "m2=0.035"]
-    assert main(["identify", "--data", str(DATA), "--fit", "m2,l1,l2,I1,I2,c1,c2,fc1,fc2",
-                 "--arm-sign", "-1", *flags, "--out", str(out)]) == EXIT_OK
+    assert (
+        main(
+            [
+                "identify",
+                "--data",
+                str(DATA),
+                "--fit",
+                "m2,l1,l2,I1,I2,c1,c2,fc1,fc2",
+                "--arm-sign",
+                "-1",
+                *flags,
+                "--out",
+                str(out),
+            ]
+        )
+        == EXIT_OK
+    )
     fit = json.loads(out.read_text())
     ident = fit["identifiability"]
     assert ident["only_ratios"] and ident["held"] == "m2"
     assert set(ident["undetermined"]) == set(SCALE_SET)
     # m2 held where the other fit fixed it: the same optimum
     for name in fixed["fitted"]:
-        np.testing.assert_allclose(fit["parameters"][name], fixed["parameters"][name],
-                                   rtol=1e-9, err_msg=name)
+        np.testing.assert_allclose(
+            fit["parameters"][name], fixed["parameters"][name], rtol=1e-9, err_msg=name
+        )
     # the lines the page quotes (it elides some with "...")
     page = (ROOT / "docs" / "identify.md").read_text()
     block = next(b for b in page.split("```text\n")[1:] if b.startswith("parameter "))

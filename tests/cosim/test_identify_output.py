@@ -22,8 +22,22 @@ def fit_file(tmp_path_factory, native_fmu):
     folder = tmp_path_factory.mktemp("fit")
     write_recording(folder / "rec.csv", torque=True, seed=5, duration=4.0)
     out = folder / "FIT.json"
-    assert main(["identify", "--data", str(folder / "rec.csv"), "--fix", f"m2={TRUE.m2}",
-                 "--arm-sign", "+1", "--out", str(out)]) == EXIT_OK
+    assert (
+        main(
+            [
+                "identify",
+                "--data",
+                str(folder / "rec.csv"),
+                "--fix",
+                f"m2={TRUE.m2}",
+                "--arm-sign",
+                "+1",
+                "--out",
+                str(out),
+            ]
+        )
+        == EXIT_OK
+    )
     return out
 
 
@@ -31,7 +45,7 @@ def test_fit_json_holds_what_the_issue_lists(fit_file):
     fit = json.loads(fit_file.read_text())
     assert set(fit["parameters"]) == set(parameter_names())
     assert fit["parameters"]["tau_max"] is None  # no limit: JSON has no infinity
-    assert fit["parameters"]["m2"] == TRUE.m2     # fixed
+    assert fit["parameters"]["m2"] == TRUE.m2  # fixed
     fitted = fit["options"]["fit"]
     assert set(fit["standard_errors"]) == set(fitted)
     assert set(fit["correlations"]) == set(fitted)
@@ -55,19 +69,26 @@ def test_read_fit_gives_every_parameter(fit_file):
 
 
 def test_run_takes_the_fitted_plant_and_plant_overrides_it(fit_file):
-    args = build_parser("run").parse_args(["run", "--plant-file", str(fit_file),
-                                           "--plant", "c1=0.01"])
+    args = build_parser("run").parse_args(
+        ["run", "--plant-file", str(fit_file), "--plant", "c1=0.01"]
+    )
     plant = scenario_from_args(args).plant
     values = read_fit(fit_file)
     assert plant.l1 == values["l1"] and plant.I2 == values["I2"] and plant.c1 == 0.01
 
 
-@pytest.mark.parametrize("text, words", [
-    ("{", "not a JSON file"),
-    ('{"format": "other"}', "not a fit"),
-    ('{"format": "furuta-cosim fit 1", "parameters": {"mass": 1.0}}', "unknown plant parameter"),
-    ('{"format": "furuta-cosim fit 1", "parameters": {"m2": -1.0}}', "m2"),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("{", "not a JSON file"),
+        ('{"format": "other"}', "not a fit"),
+        (
+            '{"format": "furuta-cosim fit 1", "parameters": {"mass": 1.0}}',
+            "unknown plant parameter",
+        ),
+        ('{"format": "furuta-cosim fit 1", "parameters": {"m2": -1.0}}', "m2"),
+    ],
+)
 def test_a_bad_plant_file_is_one_line_and_exit_2(tmp_path, capsys, text, words):
     bad = tmp_path / "FIT.json"
     bad.write_text(text)
@@ -86,8 +107,9 @@ def test_sweep_around_the_fit(fit_file, tmp_path):
     low, high, count = axes[0].partition("=")[2].split(":")
     assert float(low) == pytest.approx(values["c1"] - 2 * se) and count == "3"
     assert float(high) == pytest.approx(values["c1"] + 2 * se)
-    rows = cosim.sweep(axes, controllers="lqr", plant_file=fit_file, t_end=0.1,
-                       preset="demo", workers=0)
+    rows = cosim.sweep(
+        axes, controllers="lqr", plant_file=fit_file, t_end=0.1, preset="demo", workers=0
+    )
     assert len(rows) == 3
     assert rows["plant.c1"].tolist() == pytest.approx([float(low), values["c1"], float(high)])
     for name in ("l1", "l2", "I1", "I2", "fc1"):
@@ -107,8 +129,19 @@ def test_around_refuses_a_parameter_without_standard_error(fit_file):
 def test_ssp_parameter_set_of_the_fit(fit_file, tmp_path, plant_fmu):
     from cosim.system.__main__ import main as system_main
 
-    assert system_main(["--dest", str(plant_fmu.parent), "--plant-file", str(fit_file),
-                        "--out-dir", str(tmp_path)]) == 0
+    assert (
+        system_main(
+            [
+                "--dest",
+                str(plant_fmu.parent),
+                "--plant-file",
+                str(fit_file),
+                "--out-dir",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
     with zipfile.ZipFile(tmp_path / "FurutaClosedLoop.ssp") as z:
         ssd = z.read("SystemStructure.ssd").decode()
     assert 'ParameterSet version="1.0" name="FIT"' in ssd
@@ -127,8 +160,13 @@ def test_multi_start_in_processes_gives_the_same_fit(tmp_path, native_fmu):
     # Two starts per arm sign (four fits), in this process and in two workers.
     path = tmp_path / "short.csv"
     write_recording(path, torque=True, seed=9, duration=1.5)
-    kwargs = {"fit": ("l1", "I1"), "fix": {"m2": TRUE.m2}, "starts": 2, "seed": 3,
-              "horizons": (0.5, 1.0)}
+    kwargs = {
+        "fit": ("l1", "I1"),
+        "fix": {"m2": TRUE.m2},
+        "starts": 2,
+        "seed": 3,
+        "horizons": (0.5, 1.0),
+    }
     here = cosim.identify(path, workers=1, **kwargs)
     there = cosim.identify(path, workers=2, **kwargs)
     assert there["parameters"] == here["parameters"]
@@ -140,9 +178,27 @@ def test_sweep_command_takes_the_plant_file(fit_file, tmp_path):
     import pandas as pd
 
     out = tmp_path / "sweep.csv"
-    assert main(["sweep", "--plant-file", str(fit_file), "--grid", "plant.c1=0.001,0.002",
-                 "--controllers", "lqr", "--t-end", "0.1", "--workers", "0", "--no-progress",
-                 "--out", str(out)]) == EXIT_OK
+    assert (
+        main(
+            [
+                "sweep",
+                "--plant-file",
+                str(fit_file),
+                "--grid",
+                "plant.c1=0.001,0.002",
+                "--controllers",
+                "lqr",
+                "--t-end",
+                "0.1",
+                "--workers",
+                "0",
+                "--no-progress",
+                "--out",
+                str(out),
+            ]
+        )
+        == EXIT_OK
+    )
     rows = pd.read_csv(out)
     values = read_fit(fit_file)
     assert rows["plant.c1"].tolist() == [0.001, 0.002]
@@ -154,8 +210,10 @@ def test_figure_and_fit_cannot_be_one_file(tmp_path, capsys):
     data = tmp_path / "rec.csv"
     write_recording(data, torque=True, duration=1.0)
     out = tmp_path / "FIT.json"
-    assert main(["identify", "--data", str(data), "--out", str(out), "--figure",
-                 str(out)]) == EXIT_USAGE
+    assert (
+        main(["identify", "--data", str(data), "--out", str(out), "--figure", str(out)])
+        == EXIT_USAGE
+    )
     assert "same file" in capsys.readouterr().err and not out.exists()
 
 

@@ -15,8 +15,16 @@ pytestmark = pytest.mark.slow
 
 FIT = ("l1", "l2", "I1", "I2", "c1", "c2", "fc1", "fc2")
 #: Start 10-40 % off the truth (a factor 2 for the frictions): the fit must travel.
-START = {"l1": TRUE.l1 * 1.15, "l2": TRUE.l2 * 0.9, "I1": TRUE.I1 * 1.3, "I2": TRUE.I2 * 0.8,
-         "c1": TRUE.c1 * 2, "c2": TRUE.c2 * 0.5, "fc1": TRUE.fc1 * 0.5, "fc2": TRUE.fc2 * 2}
+START = {
+    "l1": TRUE.l1 * 1.15,
+    "l2": TRUE.l2 * 0.9,
+    "I1": TRUE.I1 * 1.3,
+    "I2": TRUE.I2 * 0.8,
+    "c1": TRUE.c1 * 2,
+    "c2": TRUE.c2 * 0.5,
+    "fc1": TRUE.fc1 * 0.5,
+    "fc2": TRUE.fc2 * 2,
+}
 #: The issue's bounds: geometry and inertias within 2 %, the four frictions within 20 %.
 GEOMETRY_TOLERANCE, FRICTION_TOLERANCE = 0.02, 0.20
 #: A standard error "covers" the truth within 3 of it (a 99.7 % interval for a
@@ -33,14 +41,22 @@ def torque_fit(tmp_path_factory, native_fmu):
 
 def test_torque_recording_recovers_geometry_and_inertias(torque_fit):
     for name in ("l1", "l2", "I1", "I2"):
-        np.testing.assert_allclose(torque_fit["parameters"][name], getattr(TRUE, name),
-                                   rtol=GEOMETRY_TOLERANCE, err_msg=name)
+        np.testing.assert_allclose(
+            torque_fit["parameters"][name],
+            getattr(TRUE, name),
+            rtol=GEOMETRY_TOLERANCE,
+            err_msg=name,
+        )
 
 
 def test_torque_recording_recovers_friction(torque_fit):
     for name in ("c1", "c2", "fc1", "fc2"):
-        np.testing.assert_allclose(torque_fit["parameters"][name], getattr(TRUE, name),
-                                   rtol=FRICTION_TOLERANCE, err_msg=name)
+        np.testing.assert_allclose(
+            torque_fit["parameters"][name],
+            getattr(TRUE, name),
+            rtol=FRICTION_TOLERANCE,
+            err_msg=name,
+        )
 
 
 def test_standard_errors_cover_the_true_values(torque_fit):
@@ -79,18 +95,24 @@ def test_free_swing_determines_only_the_ratios(tmp_path, native_fmu):
         assert fit["standard_errors"][name] is None, name
     # What it does determine: the lengths, and the ratios (here over m2).
     for name in ("l1", "l2"):
-        np.testing.assert_allclose(fit["parameters"][name], getattr(TRUE, name),
-                                   rtol=GEOMETRY_TOLERANCE, err_msg=name)
+        np.testing.assert_allclose(
+            fit["parameters"][name], getattr(TRUE, name), rtol=GEOMETRY_TOLERANCE, err_msg=name
+        )
     for name in ("I1", "I2"):
-        np.testing.assert_allclose(fit["ratios"][f"{name}/m2"], getattr(TRUE, name) / TRUE.m2,
-                                   rtol=GEOMETRY_TOLERANCE, err_msg=name)
+        np.testing.assert_allclose(
+            fit["ratios"][f"{name}/m2"],
+            getattr(TRUE, name) / TRUE.m2,
+            rtol=GEOMETRY_TOLERANCE,
+            err_msg=name,
+        )
 
 
 def test_the_same_fit_with_a_torque_determines_the_scale(tmp_path, native_fmu):
     path = tmp_path / "excited.csv"
     write_recording(path, torque=True, seed=3)
-    fit = cosim.identify(path, ("m2", *FIT), {"g": TRUE.g},
-                         start={**START, "m2": TRUE.m2 * 1.2}, arm_sign="+1")
+    fit = cosim.identify(
+        path, ("m2", *FIT), {"g": TRUE.g}, start={**START, "m2": TRUE.m2 * 1.2}, arm_sign="+1"
+    )
     assert fit["identifiability"]["undetermined"] == []
     assert not fit["identifiability"]["only_ratios"]
     np.testing.assert_allclose(fit["parameters"]["m2"], TRUE.m2, rtol=GEOMETRY_TOLERANCE)
@@ -100,8 +122,9 @@ def test_the_arm_sign_of_a_reversed_recording_is_found(tmp_path, native_fmu):
     # The same rig read with the arm's sense (and the torque's) reversed.
     path = tmp_path / "excited.csv"
     write_recording(path, torque=True, seed=4)
-    fit = cosim.identify(path, FIT, {"m2": TRUE.m2}, start=START,
-                         signs={"theta1": -1, "tau": -1}, arm_sign="both")
+    fit = cosim.identify(
+        path, FIT, {"m2": TRUE.m2}, start=START, signs={"theta1": -1, "tau": -1}, arm_sign="both"
+    )
     assert fit["arm_sign"]["chosen"] == -1
     cost = fit["arm_sign"]["cost"]
     assert cost["+1"] > 100 * cost["-1"], cost
@@ -117,8 +140,9 @@ def test_samples_off_the_masters_grid(tmp_path, native_fmu):
     write_recording(path, torque=True, seed=7, times=times)
     fit = cosim.identify(path, FIT, {"m2": TRUE.m2}, start=START, arm_sign="+1")
     for name in ("l1", "l2", "I1", "I2"):
-        np.testing.assert_allclose(fit["parameters"][name], getattr(TRUE, name),
-                                   rtol=GEOMETRY_TOLERANCE, err_msg=name)
+        np.testing.assert_allclose(
+            fit["parameters"][name], getattr(TRUE, name), rtol=GEOMETRY_TOLERANCE, err_msg=name
+        )
 
 
 def test_any_plant_fmu_the_pythonfmu_edition_fits_alike(tmp_path, native_fmu, plant_fmu):
@@ -126,8 +150,7 @@ def test_any_plant_fmu_the_pythonfmu_edition_fits_alike(tmp_path, native_fmu, pl
     # the same fit through either FMU gives the same doubles.
     path = tmp_path / "short.csv"
     write_recording(path, torque=True, seed=8, duration=1.5)
-    kwargs = {"fit": ("l1", "I1"), "fix": {"m2": TRUE.m2}, "arm_sign": "+1",
-              "horizons": (1.0,)}
+    kwargs = {"fit": ("l1", "I1"), "fix": {"m2": TRUE.m2}, "arm_sign": "+1", "horizons": (1.0,)}
     native = cosim.identify(path, **kwargs)
     python = cosim.identify(path, fmu=plant_fmu, **kwargs)
     assert python["parameters"] == native["parameters"]

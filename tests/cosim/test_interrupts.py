@@ -38,15 +38,45 @@ from cosim.plant import FmuNotBuiltError, plant_fmu
 T_END = "3600"
 #: Delays after the handler is in place [s]: start-up and FMU instantiation (the first
 #: tenths of a second), then the closed loop.
-SIGINT_DELAYS = (0.0, 0.0, 0.001, 0.002, 0.005, 0.01, 0.02, 0.03, 0.05, 0.07, 0.1, 0.13, 0.16,
-                 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6, 0.7, 0.85, 1.0, 1.2, 1.5, 2.0, 2.5)
+SIGINT_DELAYS = (
+    0.0,
+    0.0,
+    0.001,
+    0.002,
+    0.005,
+    0.01,
+    0.02,
+    0.03,
+    0.05,
+    0.07,
+    0.1,
+    0.13,
+    0.16,
+    0.2,
+    0.25,
+    0.3,
+    0.35,
+    0.4,
+    0.5,
+    0.6,
+    0.7,
+    0.85,
+    1.0,
+    1.2,
+    1.5,
+    2.0,
+    2.5,
+)
 SIGTERM_DELAYS = (0.0, 0.2, 1.0)
 TIMEOUT = 120  # safety net of one try [s]; a try ends within about a second of its signal
 POLL = 0.0005  # [s] between two looks at the child
 
-pytestmark = [pytest.mark.slow,
-              pytest.mark.skipif(not sys.platform.startswith("linux"),
-                                 reason="reads /proc/<pid>/status: Linux only")]
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.skipif(
+        not sys.platform.startswith("linux"), reason="reads /proc/<pid>/status: Linux only"
+    ),
+]
 
 
 def _catches_sigterm(pid: int) -> bool:
@@ -60,10 +90,24 @@ def _catches_sigterm(pid: int) -> bool:
 
 def _start(out: Path) -> subprocess.Popen:
     fmu = plant_fmu(None)
-    return subprocess.Popen([sys.executable, "-m", "cosim", "run", "--t-end", T_END,
-                             "--fmu", str(fmu), "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            cwd=out.parent)
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "cosim",
+            "run",
+            "--t-end",
+            T_END,
+            "--fmu",
+            str(fmu),
+            "--out",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=out.parent,
+    )
 
 
 def _wait_until(p: subprocess.Popen, ready, what: str) -> None:
@@ -94,7 +138,7 @@ def _try(tmp_path: Path, n: int, signum: int, delay: float | None) -> tuple[int,
         p.wait()
     left = sorted(f.name for f in folder.iterdir() if f.name != "run.csv")
     assert left == [], (n, left)
-    if out.exists():   # finished before the signal was seen: complete, never a half file
+    if out.exists():  # finished before the signal was seen: complete, never a half file
         text = out.read_text()
         lines = text.splitlines()
         assert text.endswith("\n") and lines[0].startswith('"time"'), n
@@ -111,8 +155,12 @@ def fmu():
 
 
 def test_every_interrupt_ends_with_exit_130_and_no_half_written_file(fmu, tmp_path):
-    tries = [(signal.SIGINT, d) for d in SIGINT_DELAYS] + [(signal.SIGINT, None)] * 2 \
-        + [(signal.SIGTERM, d) for d in SIGTERM_DELAYS] + [(signal.SIGTERM, None)]
+    tries = (
+        [(signal.SIGINT, d) for d in SIGINT_DELAYS]
+        + [(signal.SIGINT, None)] * 2
+        + [(signal.SIGTERM, d) for d in SIGTERM_DELAYS]
+        + [(signal.SIGTERM, None)]
+    )
     assert len(tries) >= 30
     results = []
     for n, (signum, delay) in enumerate(tries):
@@ -124,20 +172,35 @@ def test_every_interrupt_ends_with_exit_130_and_no_half_written_file(fmu, tmp_pa
         assert "Traceback" not in err, (name, delay, err[-2000:])
         assert re.fullmatch(r"interrupted( at t = [0-9.e+-]+ s)?", err), (name, delay, err)
     # The tries reached the closed loop and stopped it there (not all before it).
-    times = [float(m.group(1)) for *_, err in results
-             if (m := re.search(r"at t = (\S+) s", err))]
+    times = [float(m.group(1)) for *_, err in results if (m := re.search(r"at t = (\S+) s", err))]
     assert any(t > 0 for t in times), results
 
 
 def test_sigterm_stops_an_inline_sweep_with_143_and_keeps_its_rows(fmu, tmp_path):
     out = tmp_path / "sweep.csv"
-    p = subprocess.Popen([sys.executable, "-m", "cosim", "sweep", "--grid",
-                          "lambda_u=1:4:200", "--workers", "0", "--no-progress", "--fmu",
-                          str(fmu), "--out", str(out)], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "cosim",
+            "sweep",
+            "--grid",
+            "lambda_u=1:4:200",
+            "--workers",
+            "0",
+            "--no-progress",
+            "--fmu",
+            str(fmu),
+            "--out",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+    )
     try:
-        _wait_until(p, lambda: out.is_file() and out.read_text().count("\n") >= 3,
-                    "finished rows")
+        _wait_until(p, lambda: out.is_file() and out.read_text().count("\n") >= 3, "finished rows")
         p.send_signal(signal.SIGTERM)
         _, err = p.communicate(timeout=TIMEOUT)
     finally:
@@ -154,14 +217,30 @@ def test_ctrl_c_to_the_process_group_stops_a_dask_sweep_cleanly(fmu, tmp_path):
     """A terminal sends Ctrl-C to every process of the group, the LocalCluster's workers
     too: they ignore it (their FMUs would take it inside the slave), the master stops."""
     out = tmp_path / "sweep.csv"
-    p = subprocess.Popen([sys.executable, "-m", "cosim", "sweep", "--grid",
-                          "lambda_u=1:4:400", "--workers", "2", "--no-progress", "--fmu",
-                          str(fmu), "--out", str(out)], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True, cwd=tmp_path,
-                         start_new_session=True)
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "cosim",
+            "sweep",
+            "--grid",
+            "lambda_u=1:4:400",
+            "--workers",
+            "2",
+            "--no-progress",
+            "--fmu",
+            str(fmu),
+            "--out",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+        start_new_session=True,
+    )
     try:
-        _wait_until(p, lambda: out.is_file() and out.read_text().count("\n") >= 3,
-                    "finished rows")
+        _wait_until(p, lambda: out.is_file() and out.read_text().count("\n") >= 3, "finished rows")
         os.killpg(p.pid, signal.SIGINT)
         _, err = p.communicate(timeout=TIMEOUT)
     finally:
@@ -192,8 +271,13 @@ print(signal.getsignal(signal.SIGINT) is signal.default_int_handler)
 
 
 def test_simulate_raises_keyboard_interrupt_at_a_step_boundary(fmu, tmp_path):
-    p = subprocess.run([sys.executable, "-c", _SIMULATE], capture_output=True, text=True,
-                       timeout=TIMEOUT, cwd=tmp_path)
+    p = subprocess.run(
+        [sys.executable, "-c", _SIMULATE],
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+        cwd=tmp_path,
+    )
     assert p.returncode == 0, p.stderr
     word, t = p.stdout.splitlines()[0].split()
     step = 0.01  # the demo's communication step [s]
@@ -206,8 +290,13 @@ def _command_try(tmp_path: Path, name: str, args: list[str], delay: float) -> tu
     """``python -m cosim ARGS`` in ``tmp_path/name``, SIGINT ``delay`` s after the handler."""
     folder = tmp_path / name
     folder.mkdir()
-    p = subprocess.Popen([sys.executable, "-m", "cosim", *args], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True, cwd=folder)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "cosim", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=folder,
+    )
     try:
         _wait_until(p, lambda: _catches_sigterm(p.pid), "signal handler")
         time.sleep(delay)
@@ -234,12 +323,27 @@ def test_ctrl_c_stops_compare_run_system_and_report_with_130(fmu, tmp_path, dela
     commands = {
         "compare": ["compare", "--t-end", T_END, "--fmu", str(fmu), "--out-dir", "out"],
         "system": ["system", str(ssp), "--out", "system.csv"],
-        "report": ["report", "--basin", "5", "--mc-samples", "4", "--t-end", "10",
-                   "--workers", "0", "--no-progress", "--fmu", str(fmu), "--out-dir", "out"],
+        "report": [
+            "report",
+            "--basin",
+            "5",
+            "--mc-samples",
+            "4",
+            "--t-end",
+            "10",
+            "--workers",
+            "0",
+            "--no-progress",
+            "--fmu",
+            str(fmu),
+            "--out-dir",
+            "out",
+        ],
     }
     for name, args in commands.items():
         status, err = _command_try(tmp_path, f"{name}-{delay}", args, delay)
         assert status == 130, (name, status, err[-2000:])
         assert "Traceback" not in err, (name, err[-2000:])
-        assert re.fullmatch(r"interrupted(: \d+ of \d+ runs in \S+| at t = \S+ s)?",
-                            err.splitlines()[-1]), (name, err)
+        assert re.fullmatch(
+            r"interrupted(: \d+ of \d+ runs in \S+| at t = \S+ s)?", err.splitlines()[-1]
+        ), (name, err)

@@ -17,16 +17,18 @@ import math
 
 import numpy as np
 import pytest
+from furuta_model import PendulumParameters, PendulumState
 from numpy.testing import assert_allclose
 
 from cosim.data import PROJECT_BUILD
 from cosim.fmu import FmuError
 from cosim.plant import PlantSettingError
 from cosim.plant.model_exchange import ModelExchangePlant
-from furuta_model import PendulumParameters, PendulumState
 
-FMUS = {"fmi3": PROJECT_BUILD / "fmi3" / "FurutaPendulum.fmu",
-        "native fmi2": PROJECT_BUILD / "native" / "FurutaPendulum.fmu"}
+FMUS = {
+    "fmi3": PROJECT_BUILD / "fmi3" / "FurutaPendulum.fmu",
+    "native fmi2": PROJECT_BUILD / "native" / "FurutaPendulum.fmu",
+}
 #: Communication step [s] and steps; a torque that jumps at every point.
 H, N = 0.01, 60
 TAUS = [0.05 * math.sin(0.7 * k) for k in range(N)]
@@ -62,8 +64,14 @@ def _reference(p: PendulumParameters, x0, taus, h):
     params = (p.m2, p.l1, p.l2, p.I1, p.I2, p.c1, p.c2, p.g)
     rows, x = [tuple(x0)], list(x0)
     for k, tau in enumerate(taus):
-        sol = solve_ivp(lambda _t, s: [s[2], s[3], *acc(*s, tau, *params)],
-                        (k * h, (k + 1) * h), x, method="DOP853", rtol=REF_TOL, atol=REF_TOL)
+        sol = solve_ivp(
+            lambda _t, s: [s[2], s[3], *acc(*s, tau, *params)],
+            (k * h, (k + 1) * h),
+            x,
+            method="DOP853",
+            rtol=REF_TOL,
+            atol=REF_TOL,
+        )
         assert sol.success, sol.message
         x = list(sol.y[:, -1])
         rows.append(tuple(x))
@@ -82,7 +90,7 @@ def _run(plant, p, x0, taus, h, start=None):
 
 
 def test_the_plant_follows_the_independent_solution_through_torque_jumps(fmu):
-    p = PendulumParameters(m2=0.9 * PendulumParameters().m2)   # not the defaults the FMU starts with
+    p = PendulumParameters(m2=0.9 * PendulumParameters().m2)  # not the defaults the FMU starts with
     with ModelExchangePlant(fmu, log=_quiet) as plant:
         rows = _run(plant, p, X0, TAUS, H)
     ref = _reference(p, X0, TAUS, H)
@@ -142,8 +150,11 @@ def test_a_non_finite_torque_is_an_error_naming_it():
         plant.initialize(PendulumParameters(), X0)
         assert plant.do_step(0.0, H, 0.0)
         # the default instance name, the call, its status and the FMU's message
-        with pytest.raises(FmuError, match="^plant: fmi3GetContinuousStateDerivatives returned "
-                                           "ok: derivatives refused: input tau must be finite"):
+        with pytest.raises(
+            FmuError,
+            match="^plant: fmi3GetContinuousStateDerivatives returned "
+            "ok: derivatives refused: input tau must be finite",
+        ):
             plant.do_step(H, H, math.nan)
 
 
@@ -165,6 +176,8 @@ def test_a_relative_tolerance_outside_zero_one_is_refused(rtol):
 
 
 def test_an_fmu_without_model_exchange_is_refused_naming_those_that_have_it(plant_fmu):
-    with pytest.raises(PlantSettingError, match="has no Model Exchange interface; these FMUs "
-                                                "have one: build/fmi3/FurutaPendulum.fmu"):
+    with pytest.raises(
+        PlantSettingError,
+        match="has no Model Exchange interface; these FMUs have one: build/fmi3/FurutaPendulum.fmu",
+    ):
         ModelExchangePlant(plant_fmu)

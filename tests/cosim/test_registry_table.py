@@ -13,11 +13,13 @@ from controllers import LqrController, SlidingModeController, SwingUpController
 from cosim import registry
 
 #: The built-ins, in the order of the tables and plots, with their classes and titles.
-EXPECTED = {"smc-sgn": (SlidingModeController, "SMC (sgn)"),
-            "smc-sat": (SlidingModeController, "SMC (sat)"),
-            "smc-ann": (SlidingModeController, "SMC+ANN"),
-            "lqr": (LqrController, "LQR"),
-            "swingup": (SwingUpController, "swing-up")}
+EXPECTED = {
+    "smc-sgn": (SlidingModeController, "SMC (sgn)"),
+    "smc-sat": (SlidingModeController, "SMC (sat)"),
+    "smc-ann": (SlidingModeController, "SMC+ANN"),
+    "lqr": (LqrController, "LQR"),
+    "swingup": (SwingUpController, "swing-up"),
+}
 
 
 def test_every_built_in_name_maps_to_its_class_and_title():
@@ -41,6 +43,8 @@ def test_the_report_and_the_comparison_read_the_titles():
 
 
 def test_an_unknown_name_lists_the_table():
-    with pytest.raises(registry.ControllerSpecError,
-                       match="one of smc-sgn, smc-sat, smc-ann, lqr, swingup, or PATH.py"):
+    with pytest.raises(
+        registry.ControllerSpecError,
+        match="one of smc-sgn, smc-sat, smc-ann, lqr, swingup, or PATH.py",
+    ):
         registry.canonical_name("pid")

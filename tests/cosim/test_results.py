@@ -23,15 +23,60 @@ from cosim import csv_format
 from cosim.results import write_csv, write_rows
 
 TRICKY = [
-    0.0, -0.0, 1e-300, -1e-300, 5e-324, -5e-324, 2.2250738585072014e-308,
-    2.225073858507201e-308, 1.7976931348623157e308, -1.7976931348623157e308,
-    0.1, 0.2, 0.30000000000000004, 1 / 3, 2 / 3, 0.6000000000000001,
-    1e-4, 0.00010000000000000002, 9.999999999999999e-05, 1e-5, -1e-5, 1.2345e-5,
-    -1.2345678901234567e-5, 1.0000000000000002e-05, 9.99999e-06, 1e-6, 1e-7, -1.5e-7,
-    1.5e-10, 10.00001, 100.00001, -10.00001, 0.5, 1.0, -1.0, 2.0, 100.0,
-    1e15, 1e15 + 0.5, 9999999999999998.0, 1e16, -1e16, 1e17, 1.2345678901234568e17,
-    9007199254740993.0, 2.0 ** 60, 1e21, 1e22, 1e23, 1e100, 1e300,
-    math.nan, math.inf, -math.inf,
+    0.0,
+    -0.0,
+    1e-300,
+    -1e-300,
+    5e-324,
+    -5e-324,
+    2.2250738585072014e-308,
+    2.225073858507201e-308,
+    1.7976931348623157e308,
+    -1.7976931348623157e308,
+    0.1,
+    0.2,
+    0.30000000000000004,
+    1 / 3,
+    2 / 3,
+    0.6000000000000001,
+    1e-4,
+    0.00010000000000000002,
+    9.999999999999999e-05,
+    1e-5,
+    -1e-5,
+    1.2345e-5,
+    -1.2345678901234567e-5,
+    1.0000000000000002e-05,
+    9.99999e-06,
+    1e-6,
+    1e-7,
+    -1.5e-7,
+    1.5e-10,
+    10.00001,
+    100.00001,
+    -10.00001,
+    0.5,
+    1.0,
+    -1.0,
+    2.0,
+    100.0,
+    1e15,
+    1e15 + 0.5,
+    9999999999999998.0,
+    1e16,
+    -1e16,
+    1e17,
+    1.2345678901234568e17,
+    9007199254740993.0,
+    2.0**60,
+    1e21,
+    1e22,
+    1e23,
+    1e100,
+    1e300,
+    math.nan,
+    math.inf,
+    -math.inf,
 ]
 INTS = [0, 1, -1, 2**53 + 1, 2**62, 2**63 - 1, -(2**63), 10**18, -(10**15)]
 
@@ -55,8 +100,9 @@ def test_tricky_values_as_pandas_writes_them(tmp_path):
     frame = frame_of(TRICKY)
     assert (frame.dtypes == "float64").all()
     write_csv(frame, tmp_path / "a.csv")
-    write_rows(list(frame.itertuples(index=False, name=None)), list(frame.columns),
-               tmp_path / "b.csv")
+    write_rows(
+        list(frame.itertuples(index=False, name=None)), list(frame.columns), tmp_path / "b.csv"
+    )
     expected = pandas_bytes(frame)
     assert (tmp_path / "a.csv").read_bytes() == expected
     assert (tmp_path / "b.csv").read_bytes() == expected
@@ -75,7 +121,7 @@ def test_nan_and_infinities_across_chunk_boundaries(tmp_path, with_inf):
 
 
 def test_int64_and_mixed_columns(tmp_path):
-    frame = pd.DataFrame({"i": INTS, "x": TRICKY[:len(INTS)], "j": INTS[::-1]})
+    frame = pd.DataFrame({"i": INTS, "x": TRICKY[: len(INTS)], "j": INTS[::-1]})
     assert list(frame.dtypes.astype(str)) == ["int64", "float64", "int64"]
     write_csv(frame, tmp_path / "m.csv")
     assert (tmp_path / "m.csv").read_bytes() == pandas_bytes(frame)
@@ -86,13 +132,18 @@ def test_rows_with_a_value_that_is_not_a_float_go_through_pandas(tmp_path, odd):
     """An int among floats is ``3.0`` in pandas' float64 column, not ``3``."""
     rows = [(0.5, 1e-5), (odd, 2.0), (0.25, math.nan)]
     write_rows(rows, ["a", "b"], tmp_path / "o.csv")
-    assert (tmp_path / "o.csv").read_bytes() == pandas_bytes(
-        pd.DataFrame(rows, columns=["a", "b"]))
+    assert (tmp_path / "o.csv").read_bytes() == pandas_bytes(pd.DataFrame(rows, columns=["a", "b"]))
 
 
-@pytest.mark.parametrize("column", [
-    [True, False, True], ["a", "b,c", 'd"e'], np.array([0.1, 0.2, 0.3], dtype=np.float32),
-    pd.array([1, None, 3], dtype="Int64")])
+@pytest.mark.parametrize(
+    "column",
+    [
+        [True, False, True],
+        ["a", "b,c", 'd"e'],
+        np.array([0.1, 0.2, 0.3], dtype=np.float32),
+        pd.array([1, None, 3], dtype="Int64"),
+    ],
+)
 def test_other_column_types_are_written_by_pandas(tmp_path, column):
     frame = pd.DataFrame({"x": [0.1, -0.0, 1e-5], "y": column})
     write_csv(frame, tmp_path / "t.csv")
@@ -135,8 +186,8 @@ def test_reference_formatting_equals_pandas_on_random_doubles():
 
 def test_closed_loop_result_file_equals_pandas(tmp_path):
     """A real run's CSV (outputs, torques, RBF terms down to 1e-6) as pandas writes it."""
-    from cosim.config import make_scenario
     from cosim.api import simulate
+    from cosim.config import make_scenario
 
     result = simulate(make_scenario("demo", t_end=3.0), backend="python")
     write_rows(result.rows, result.names, tmp_path / "run.csv")

@@ -28,24 +28,33 @@ import cosim
 from cosim import cli
 from cosim.config import ScenarioError, make_scenario
 from cosim.run_rules import run_columns
-from cosim.sensor import (MEASURED_COLUMNS, Sensor, SensorError, SensorParameters,
-                          filter_coefficient, quantise)
+from cosim.sensor import (
+    MEASURED_COLUMNS,
+    Sensor,
+    SensorError,
+    SensorParameters,
+    filter_coefficient,
+    quantise,
+)
 
-
-H = 0.01                       # communication step [s]
-COUNTS = 2048                  # the swing-up preset's encoder
-Q = 2.0 * math.pi / COUNTS     # its count step [rad]
+H = 0.01  # communication step [s]
+COUNTS = 2048  # the swing-up preset's encoder
+Q = 2.0 * math.pi / COUNTS  # its count step [rad]
 #: So many counts that the quantisation (6e-12 rad) is below every tolerance here:
 #: the filter seen alone.
-FINE_COUNTS = 2 ** 40
+FINE_COUNTS = 2**40
 #: Seed of the random states of the identity and quantisation tests.
 SEED_STATES = 3
 
 
 def _ramp(sensor, rate, n, theta0=0.3):
     """Measurements of theta1 = theta0 + rate t_k, theta2 = -theta1, k = 0..n-1."""
-    return np.array([sensor.measure((theta0 + rate * k * H, -(theta0 + rate * k * H), 0.0, 0.0))
-                     for k in range(n)])
+    return np.array(
+        [
+            sensor.measure((theta0 + rate * k * H, -(theta0 + rate * k * H), 0.0, 0.0))
+            for k in range(n)
+        ]
+    )
 
 
 def test_without_any_setting_the_controller_sees_the_exact_state():
@@ -74,7 +83,7 @@ def test_a_sensor_model_feeds_its_measurement_and_logs_its_angles_after_the_cont
 
     def step(y):
         seen.append(y)
-        return (0.5, 7.0)          # a controller's torque and one logged column
+        return (0.5, 7.0)  # a controller's torque and one logged column
 
     assert [c.name for c in sensor.columns] == ["theta1_meas", "theta2_meas"]
     fed, read = sensor.feed(step, tuple)
@@ -94,7 +103,7 @@ def test_a_rate_filter_alone_estimates_the_rates_from_exact_angles():
     first = sensor.measure((0.1, 0.2, 5.0, -5.0))
     second = sensor.measure((0.11, 0.19, 5.0, -5.0))
     a = filter_coefficient(0.05, H)
-    assert first == (0.1, 0.2, 0.0, 0.0)               # the angles exact, the rates at rest
+    assert first == (0.1, 0.2, 0.0, 0.0)  # the angles exact, the rates at rest
     assert_allclose(second[2:], ((1 - a) * 0.01 / H, -(1 - a) * 0.01 / H), rtol=1e-12)
 
 
@@ -106,9 +115,9 @@ def test_angles_are_quantised_to_the_nearest_count():
         x = tuple(rng.uniform(-20.0, 20.0, size=2)) + (0.0, 0.0)
         m = sensor.measure(x)
         for true, got in zip(x[:2], m[:2]):
-            assert got == Q * round(got / Q)         # on the grid: a whole number of counts
+            assert got == Q * round(got / Q)  # on the grid: a whole number of counts
             assert abs(got - true) <= Q / 2 * (1 + 1e-12)
-    assert quantise(math.pi, Q) == math.pi            # 1024 counts
+    assert quantise(math.pi, Q) == math.pi  # 1024 counts
     assert SensorParameters(encoder_counts=COUNTS).count_step == Q
 
 
@@ -118,7 +127,7 @@ def test_a_slow_sweep_steps_by_one_count():
     m = _ramp(sensor, rate=10 * Q / (1000 * H), n=1000)
     steps = np.diff(m[:, 0])
     assert set(np.round(steps / Q).astype(int)) == {0, 1}
-    assert_allclose(steps[steps > 0], Q, rtol=1e-9)   # rounding of the subtraction only
+    assert_allclose(steps[steps > 0], Q, rtol=1e-9)  # rounding of the subtraction only
     assert np.sum(steps > 0) == 10
 
 
@@ -133,7 +142,7 @@ def test_a_constant_rate_is_the_continuous_filters_step_response(rate_filter):
     # the count step 2 pi / 2^40 = 5.7e-12 rad over h: <= 1.2e-9 rad/s per difference
     assert_allclose(m[:, 2], want, atol=2e-9, rtol=0)
     assert_allclose(m[:, 3], -want, atol=2e-9, rtol=0)
-    assert_allclose(m[-1, 2], v, rtol=1e-8)   # DC gain 1 once the transient is over
+    assert_allclose(m[-1, 2], v, rtol=1e-8)  # DC gain 1 once the transient is over
 
 
 def _ramp_lag(a, h, terms=100_000):
@@ -142,7 +151,7 @@ def _ramp_lag(a, h, terms=100_000):
     The difference of an angle parabola is the rate at the step's midpoint (lag
     h/2); the filter's impulse response (1 - a) a^j delays it by sum_j j h (1 - a) a^j.
     """
-    return h / 2 + sum(j * h * (1 - a) * a ** j for j in range(terms))
+    return h / 2 + sum(j * h * (1 - a) * a**j for j in range(terms))
 
 
 @pytest.mark.parametrize("rate_filter", [0.0, 0.01, 0.03])
@@ -159,7 +168,7 @@ def test_a_rate_ramp_is_followed_with_the_filters_lag(rate_filter):
     t = H * np.arange(n)
     # after 600 steps the transient a^k is below 1e-40; the quantisation as above
     assert_allclose(m[-100:, 2], alpha * (t[-100:] - lag), atol=1e-8, rtol=0)
-    if rate_filter:   # the filter's own lag is about its time constant
+    if rate_filter:  # the filter's own lag is about its time constant
         assert abs((lag - H / 2) - rate_filter) < H
 
 
@@ -205,7 +214,7 @@ def test_noise_is_counted_by_the_encoder():
     sensor = Sensor(SensorParameters(encoder_counts=COUNTS, noise_std=3 * Q, noise_seed=2), H)
     m = np.array([sensor.measure((0.1, 3.0, 0.0, 0.0)) for _ in range(200)])
     assert_array_equal(Q * np.round(m[:, :2] / Q), m[:, :2])
-    assert len(np.unique(m[:, 0])) > 3   # the noise of 3 counts shows
+    assert len(np.unique(m[:, 0])) > 3  # the noise of 3 counts shows
 
 
 def test_the_rate_estimate_starts_at_rest_and_reset_forgets_the_past():
@@ -216,16 +225,19 @@ def test_the_rate_estimate_starts_at_rest_and_reset_forgets_the_past():
     assert sensor.measure((3.0, 2.0, 0.0, 0.0))[2:] == (0.0, 0.0)
 
 
-@pytest.mark.parametrize("settings, needle", [
-    ({"encoder_counts": -1}, "encoder_counts must be >= 0"),
-    ({"encoder_counts": 2048.0}, "encoder_counts must be a whole number"),
-    ({"encoder_counts": True}, "encoder_counts must be a whole number"),
-    ({"noise_std": -1e-3}, "noise_std must be finite and >= 0 [rad]"),
-    ({"noise_std": math.nan}, "noise_std must be finite"),
-    ({"rate_filter": math.inf}, "rate_filter must be finite and >= 0 [s]"),
-    ({"rate_filter": "0.01"}, "rate_filter must be finite"),
-    ({"noise_seed": 1.5}, "noise_seed must be a whole number"),
-])
+@pytest.mark.parametrize(
+    "settings, needle",
+    [
+        ({"encoder_counts": -1}, "encoder_counts must be >= 0"),
+        ({"encoder_counts": 2048.0}, "encoder_counts must be a whole number"),
+        ({"encoder_counts": True}, "encoder_counts must be a whole number"),
+        ({"noise_std": -1e-3}, "noise_std must be finite and >= 0 [rad]"),
+        ({"noise_std": math.nan}, "noise_std must be finite"),
+        ({"rate_filter": math.inf}, "rate_filter must be finite and >= 0 [s]"),
+        ({"rate_filter": "0.01"}, "rate_filter must be finite"),
+        ({"noise_seed": 1.5}, "noise_seed must be a whole number"),
+    ],
+)
 def test_bad_settings_are_refused_by_name(settings, needle):
     with pytest.raises(SensorError) as info:
         SensorParameters(**settings)
@@ -236,6 +248,7 @@ def test_bad_settings_are_refused_by_name(settings, needle):
 def test_a_bad_step_is_refused(step):
     with pytest.raises(SensorError, match="sensor step"):
         Sensor(SensorParameters(), step)
+
 
 # -- the sensor in the master ------------------------------------------------------------
 
@@ -265,8 +278,7 @@ def _run(**overrides):
 
 
 def test_the_controller_sees_the_sensor_and_the_csv_logs_the_true_state():
-    scenario, result = _run(encoder_counts=512, noise_std=0.002, rate_filter=0.02,
-                            noise_seed=SEED)
+    scenario, result = _run(encoder_counts=512, noise_std=0.002, rate_filter=0.02, noise_seed=SEED)
     assert result.names == (*run_columns(), *MEASURED_COLUMNS) and not result.diverged
     columns = result.columns()
     true = np.column_stack([columns[c] for c in ("theta1", "theta2", "omega1", "omega2")])
@@ -299,28 +311,34 @@ def test_the_seed_fixes_the_noise():
     assert first.rows != other.rows
 
 
-@pytest.mark.parametrize("setting, needle", [
-    ({"encoder_counts": -1}, "encoder_counts must be >= 0"),
-    ({"encoder_counts": 2048.5}, "encoder_counts must be a whole number"),
-    ({"rate_filter": -1.0}, "rate_filter must be finite and >= 0 [s]"),
-    ({"noise_std": math.inf}, "noise_std must be finite"),
-    ({"noise_seed": 0.5}, "noise_seed must be a whole number"),
-])
+@pytest.mark.parametrize(
+    "setting, needle",
+    [
+        ({"encoder_counts": -1}, "encoder_counts must be >= 0"),
+        ({"encoder_counts": 2048.5}, "encoder_counts must be a whole number"),
+        ({"rate_filter": -1.0}, "rate_filter must be finite and >= 0 [s]"),
+        ({"noise_std": math.inf}, "noise_std must be finite"),
+        ({"noise_seed": 0.5}, "noise_seed must be a whole number"),
+    ],
+)
 def test_make_scenario_refuses_a_bad_sensor_setting_by_name(setting, needle):
     with pytest.raises(ScenarioError) as info:
         make_scenario("demo", **setting)
     assert needle in str(info.value)
 
 
-@pytest.mark.parametrize("flags, needle", [
-    (["--encoder-counts", "0"], "--encoder-counts: must be >= 1"),
-    (["--encoder-counts", "x"], "--encoder-counts: 'x' is not a whole number"),
-    (["--rate-filter", "-1"], "--rate-filter: must be finite and >= 0 [s]"),
-    (["--noise-std", "nan"], "--noise-std: must be finite and >= 0 [rad]"),
-    (["--noise-seed", "-3"], "--noise-seed: must be >= 0"),
-    # the noise's seed is --noise-seed; --seed is the Monte Carlo draw's, of sweep and report
-    (["--seed", "3"], "unrecognized arguments: --seed 3"),
-])
+@pytest.mark.parametrize(
+    "flags, needle",
+    [
+        (["--encoder-counts", "0"], "--encoder-counts: must be >= 1"),
+        (["--encoder-counts", "x"], "--encoder-counts: 'x' is not a whole number"),
+        (["--rate-filter", "-1"], "--rate-filter: must be finite and >= 0 [s]"),
+        (["--noise-std", "nan"], "--noise-std: must be finite and >= 0 [rad]"),
+        (["--noise-seed", "-3"], "--noise-seed: must be >= 0"),
+        # the noise's seed is --noise-seed; --seed is the Monte Carlo draw's, of sweep and report
+        (["--seed", "3"], "unrecognized arguments: --seed 3"),
+    ],
+)
 def test_a_bad_sensor_flag_is_one_line_and_exit_status_2(flags, needle, tmp_path, capsys):
     out = tmp_path / "run.csv"
     assert cli.main(["run", *flags, "--out", str(out)]) == cli.EXIT_USAGE
@@ -331,13 +349,31 @@ def test_a_bad_sensor_flag_is_one_line_and_exit_status_2(flags, needle, tmp_path
 
 def test_run_with_sensor_flags_writes_the_measured_columns(tmp_path, plant_fmu):
     out = tmp_path / "run.csv"
-    status = cli.main(["run", "--t-end", "0.2", "--encoder-counts", "2048", "--rate-filter",
-                       "0.007", "--noise-std", "0.001", "--noise-seed", "3", "--out", str(out)])
+    status = cli.main(
+        [
+            "run",
+            "--t-end",
+            "0.2",
+            "--encoder-counts",
+            "2048",
+            "--rate-filter",
+            "0.007",
+            "--noise-std",
+            "0.001",
+            "--noise-seed",
+            "3",
+            "--out",
+            str(out),
+        ]
+    )
     assert status == cli.EXIT_OK
     header = out.read_text().splitlines()[0]
-    assert header == ",".join(f'"{c}"' for c in (*run_columns(("s", "d_hat", "kappa")),
-                                                  *MEASURED_COLUMNS))
-    want = make_scenario("demo", t_end=0.2, encoder_counts=2048, rate_filter=0.007,
-                         noise_std=0.001, noise_seed=3)
+    assert header == ",".join(
+        f'"{c}"' for c in (*run_columns(("s", "d_hat", "kappa")), *MEASURED_COLUMNS)
+    )
+    want = make_scenario(
+        "demo", t_end=0.2, encoder_counts=2048, rate_filter=0.007, noise_std=0.001, noise_seed=3
+    )
     assert cosim.simulate(want, plant_fmu).rows == [
-        tuple(float(v) for v in line.split(",")) for line in out.read_text().splitlines()[1:]]
+        tuple(float(v) for v in line.split(",")) for line in out.read_text().splitlines()[1:]
+    ]

@@ -28,15 +28,20 @@ from xml.etree import ElementTree
 
 import numpy as np
 import pytest
+from contract import SMC_COLUMNS as COLUMNS
 from numpy.testing import assert_allclose
 
-from contract import SMC_COLUMNS as COLUMNS
 from cosim.api import simulate
 from cosim.config import make_scenario
 from cosim.fmu import FmuError, FmuInstance
-from cosim.system import (SystemFileError, build_system_files, closed_loop_system, read_ssp,
-                          run_ssp, run_system)
-
+from cosim.system import (
+    SystemFileError,
+    build_system_files,
+    closed_loop_system,
+    read_ssp,
+    run_ssp,
+    run_system,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 BUILD = ROOT / "build"
@@ -67,6 +72,7 @@ def _controller_parameters(scenario) -> dict:
 
 # -- the controller FMU alone -----------------------------------------------------
 
+
 def test_controller_fmu_passes_both_checkers(built):
     from fmpy.validation import validate_fmu
 
@@ -74,8 +80,12 @@ def test_controller_fmu_passes_both_checkers(built):
     fmutool = shutil.which("fmutool", path=str(Path(sys.executable).parent))
     if fmutool is None:
         pytest.skip("fmutool (fmu-manipulation-toolbox) is not installed")
-    p = subprocess.run([fmutool, "-input", str(CONTROLLER_FMU), "-check"],
-                       capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [fmutool, "-input", str(CONTROLLER_FMU), "-check"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 0 and "No semantic error" in p.stdout + p.stderr, p.stderr
 
 
@@ -92,10 +102,13 @@ def test_controller_model_description(built):
         assert v.get("description"), v.get("name")
         real = v.find("Real")
         assert real is None or real.get("unit"), v.get("name")
-    outputs = {names[int(u.get("index")) - 1]: sorted(names[int(d) - 1] for d in
-                                                      u.get("dependencies").split())
-               for u in root.find("ModelStructure/Outputs")}
-    assert outputs == {o: sorted(INPUTS) for o in OUTPUTS}   # direct feedthrough
+    outputs = {
+        names[int(u.get("index")) - 1]: sorted(
+            names[int(d) - 1] for d in u.get("dependencies").split()
+        )
+        for u in root.find("ModelStructure/Outputs")
+    }
+    assert outputs == {o: sorted(INPUTS) for o in OUTPUTS}  # direct feedthrough
     assert variables["tau"].find("Real").get("unit") == "N.m"
 
 
@@ -111,8 +124,7 @@ def test_controller_fmu_fed_the_plant_states_gives_the_python_torques(built, var
             inputs.set(row)
             got.append(outputs.get())
             assert fmu.do_step(k * scenario.step, scenario.step)
-    assert_allclose(np.array(got), reference[list(OUTPUTS)].to_numpy(),
-                    rtol=SAME_CODE_RTOL, atol=0)
+    assert_allclose(np.array(got), reference[list(OUTPUTS)].to_numpy(), rtol=SAME_CODE_RTOL, atol=0)
 
 
 def test_controller_outputs_hold_after_do_step_until_inputs_change(built):
@@ -123,30 +135,37 @@ def test_controller_outputs_hold_after_do_step_until_inputs_change(built):
         inputs.set((0.0, 0.2, 0.0, 0.0))
         at_t0 = outputs.get()
         assert fmu.do_step(0.0, 0.01)
-        assert outputs.get() == at_t0            # sampled-data: held over the step
-        inputs.set((0.0, 0.2, 0.0, 0.0))         # same state, adapted weights
+        assert outputs.get() == at_t0  # sampled-data: held over the step
+        inputs.set((0.0, 0.2, 0.0, 0.0))  # same state, adapted weights
         assert outputs.get() != at_t0
 
 
-@pytest.mark.parametrize("t,h,expected", [
-    (0.0, 0.02, "sampling period"),
-    (0.0, 0.005, "sampling period"),
-    (0.5, 0.01, "currentCommunicationPoint"),
-])
+@pytest.mark.parametrize(
+    "t,h,expected",
+    [
+        (0.0, 0.02, "sampling period"),
+        (0.0, 0.005, "sampling period"),
+        (0.5, 0.01, "currentCommunicationPoint"),
+    ],
+)
 def test_controller_refuses_a_step_other_than_its_period(built, t, h, expected):
     messages = []
-    with FmuInstance(CONTROLLER_FMU, "controller",
-                     log=lambda *a: messages.append(a)) as fmu:
+    with FmuInstance(CONTROLLER_FMU, "controller", log=lambda *a: messages.append(a)) as fmu:
         fmu.initialize(_controller_parameters(make_scenario("demo")))
         with pytest.raises(FmuError, match=expected):
             fmu.do_step(t, h)
     assert any(status == "error" and expected in msg for _, status, _, msg in messages)
 
 
-@pytest.mark.parametrize("name,value,expected", [
-    ("variant", 7, "variant"), ("phi", 0.0, "phi"), ("m2_hat", -1.0, "m2"),
-    ("sample_period", 0.0, "dt"),
-])
+@pytest.mark.parametrize(
+    "name,value,expected",
+    [
+        ("variant", 7, "variant"),
+        ("phi", 0.0, "phi"),
+        ("m2_hat", -1.0, "m2"),
+        ("sample_period", 0.0, "dt"),
+    ],
+)
 def test_controller_refuses_invalid_parameters(built, name, value, expected):
     with FmuInstance(CONTROLLER_FMU, "controller", log=lambda *a: None) as fmu:
         with pytest.raises(FmuError, match=expected):
@@ -180,6 +199,7 @@ def test_controller_state_rollback_is_bit_for_bit(built):
 
 # -- the system files -----------------------------------------------------------------
 
+
 def test_ssd_is_valid_ssp_1_0(built):
     """fmpy reads the SSD with validation against the SSP 1.0 schema."""
     from fmpy.ssp.ssd import read_ssd
@@ -196,14 +216,19 @@ def test_ssp_and_osp_say_the_same(built, tmp_path):
     root = ElementTree.parse(OSP).getroot()
     ns = {"o": "http://opensimulationplatform.com/MSMI/OSPSystemStructure"}
     assert float(root.find("o:BaseStepSize", ns).text) == 0.01
-    pairs = sorted((tuple((v.get("simulator"), v.get("name")) for v in c))
-                   for c in root.iterfind("o:Connections/o:VariableConnection", ns))
+    pairs = sorted(
+        (tuple((v.get("simulator"), v.get("name")) for v in c))
+        for c in root.iterfind("o:Connections/o:VariableConnection", ns)
+    )
     assert pairs == sorted((c.start, c.end) for c in desc.connections)
     for sim in root.iterfind("o:Simulators/o:Simulator", ns):
-        values = {iv.get("variable"): float(next(iter(iv)).get("value"))
-                  for iv in sim.iterfind("o:InitialValues/o:InitialValue", ns)}
-        assert values == {k: float(v) for k, v in desc.component(sim.get("name"))
-                          .parameters.items()}
+        values = {
+            iv.get("variable"): float(next(iter(iv)).get("value"))
+            for iv in sim.iterfind("o:InitialValues/o:InitialValue", ns)
+        }
+        assert values == {
+            k: float(v) for k, v in desc.component(sim.get("name")).parameters.items()
+        }
 
 
 def test_system_files_come_from_one_description(built, tmp_path):
@@ -219,9 +244,11 @@ def test_system_files_come_from_one_description(built, tmp_path):
 
 # -- running the system --------------------------------------------------------------
 
+
 @pytest.mark.slow
-@pytest.mark.parametrize("overrides", [{}, {"controller": "smc-sat", "theta2_0": -0.15,
-                                             "theta1_ref": 0.1, "t_end": 5.0}])
+@pytest.mark.parametrize(
+    "overrides", [{}, {"controller": "smc-sat", "theta2_0": -0.15, "theta1_ref": 0.1, "t_end": 5.0}]
+)
 def test_gauss_seidel_system_run_equals_the_python_controller(built, tmp_path, overrides):
     scenario = make_scenario("demo", **overrides)
     ssp, _ = build_system_files(scenario, BUILD, tmp_path)
@@ -250,8 +277,9 @@ def _libcosim_run(source: Path, n: int):
     rows = []
     for _ in range(n):
         assert execution.step()
-        rows.append(observer.last_real_values(index["plant"],
-                                              [vr[name] for name in (*INPUTS, "tau")]))
+        rows.append(
+            observer.last_real_values(index["plant"], [vr[name] for name in (*INPUTS, "tau")])
+        )
     return np.array(rows)
 
 
@@ -263,11 +291,11 @@ def test_jacobi_coupling_reproduces_libcosim(built, source):
     ours = run_ssp(SSP, coupling="jacobi").frame.to_numpy()
     # libcosim's row i is after step i: the states at t_{i+1} and the torque
     # applied over [t_i, t_{i+1}], which is our logged tau of row i.
-    assert_allclose(lib[:, :4], ours[1:n + 1, 1:5], rtol=0, atol=LIBCOSIM_ATOL)
+    assert_allclose(lib[:, :4], ours[1 : n + 1, 1:5], rtol=0, atol=LIBCOSIM_ATOL)
     assert_allclose(lib[:, 4], ours[:n, 5], rtol=0, atol=LIBCOSIM_ATOL)
     # and the Jacobi loop is really another one than Gauss-Seidel (a one-step delay)
     gs = run_ssp(SSP).frame.to_numpy()
-    assert np.max(np.abs(gs[1:n + 1, 1:5] - lib[:, :4])) > 1e-3
+    assert np.max(np.abs(gs[1 : n + 1, 1:5] - lib[:, :4])) > 1e-3
 
 
 @pytest.mark.slow
@@ -275,7 +303,7 @@ def test_libcosim_closed_loop_stabilises_the_demo(built):
     lib = _libcosim_run(OSP, 1000)
     last_second = np.abs(lib[-100:, 1])
     assert np.all(last_second < np.radians(1.0))
-    assert abs(lib[-1, 0]) < 1e-3    # and the base back at its set-point 0
+    assert abs(lib[-1, 0]) < 1e-3  # and the base back at its set-point 0
 
 
 def test_run_system_rejects_an_unknown_coupling(built, tmp_path):
@@ -287,25 +315,63 @@ def test_run_system_rejects_an_unknown_coupling(built, tmp_path):
 
 def test_cli_runs_the_system(built, tmp_path):
     out = tmp_path / "sys.csv"
-    p = subprocess.run([sys.executable, "-m", "cosim", "system", str(SSP),
-                        "--coupling", "jacobi", "--out", str(out)],
-                       capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cosim",
+            "system",
+            str(SSP),
+            "--coupling",
+            "jacobi",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+    )
     assert p.returncode == 0, p.stderr
     assert out.read_text().splitlines()[0] == ",".join(f'"{c}"' for c in COLUMNS)
     # run --system is its alias: the same bytes, and no scenario flag
     alias = tmp_path / "alias.csv"
-    p = subprocess.run([sys.executable, "-m", "cosim", "run", "--system", str(SSP),
-                        "--coupling", "jacobi", "--out", str(alias)],
-                       capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cosim",
+            "run",
+            "--system",
+            str(SSP),
+            "--coupling",
+            "jacobi",
+            "--out",
+            str(alias),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+    )
     assert p.returncode == 0, p.stderr
     assert alias.read_bytes() == out.read_bytes()
-    p = subprocess.run([sys.executable, "-m", "cosim", "run", "--system", str(SSP),
-                        "--lambda-u", "2"], capture_output=True, text=True, timeout=300,
-                       cwd=tmp_path)
+    p = subprocess.run(
+        [sys.executable, "-m", "cosim", "run", "--system", str(SSP), "--lambda-u", "2"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+    )
     assert p.returncode == 2 and "--lambda-u does not apply" in p.stderr
     # the subcommand has no scenario flag to refuse: argparse does not know it
-    p = subprocess.run([sys.executable, "-m", "cosim", "system", str(SSP), "--lambda-u", "2"],
-                       capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    p = subprocess.run(
+        [sys.executable, "-m", "cosim", "system", str(SSP), "--lambda-u", "2"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+    )
     assert p.returncode == 2 and "unrecognized arguments: --lambda-u 2" in p.stderr
 
 
@@ -323,19 +389,30 @@ def _corrupt_copy(tmp_path, old: str, new: str, after: str = "") -> Path:
     return out
 
 
-@pytest.mark.parametrize("old,new,after,expected", [
-    ('stopTime="10.0"', 'stopTime="ten"', "", "stopTime"),
-    ('<ssv:Real value="0.1" />', '<ssv:Real value="abc" />', "", "not a valid Real"),
-    ('endElement="plant"', 'endElement="plantX"', "", "plantX"),
-    # The sample period's value, not the plant's omega_c of the same 0.01.
-    ('<ssv:Real value="0.01" />', '<ssv:Real value="0.0" />',
-     '<ssv:Parameter name="sample_period">', "sample_period > 0"),
-])
+@pytest.mark.parametrize(
+    "old,new,after,expected",
+    [
+        ('stopTime="10.0"', 'stopTime="ten"', "", "stopTime"),
+        ('<ssv:Real value="0.1" />', '<ssv:Real value="abc" />', "", "not a valid Real"),
+        ('endElement="plant"', 'endElement="plantX"', "", "plantX"),
+        # The sample period's value, not the plant's omega_c of the same 0.01.
+        (
+            '<ssv:Real value="0.01" />',
+            '<ssv:Real value="0.0" />',
+            '<ssv:Parameter name="sample_period">',
+            "sample_period > 0",
+        ),
+    ],
+)
 def test_corrupt_ssp_is_a_one_line_error(built, tmp_path, old, new, after, expected):
     bad = _corrupt_copy(tmp_path, old, new, after)
-    p = subprocess.run([sys.executable, "-m", "cosim", "system", str(bad),
-                        "--out", str(tmp_path / "x.csv")], capture_output=True, text=True,
-                       timeout=300, cwd=tmp_path)
+    p = subprocess.run(
+        [sys.executable, "-m", "cosim", "system", str(bad), "--out", str(tmp_path / "x.csv")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+    )
     assert p.returncode == 2, p.stderr
     assert expected in p.stderr and "Traceback" not in p.stderr
     assert not (tmp_path / "x.csv").exists()
@@ -350,12 +427,15 @@ def test_the_system_files_leave_an_infinite_default_to_the_fmu():
     default = closed_loop_system(make_scenario("demo", controller="smc-ann"))
     plant = default.components[0].parameters
     assert "tau_max" not in plant and plant["fc1"] == 0.0 and plant["omega_c"] == 0.01
-    limited = closed_loop_system(make_scenario("demo", controller="smc-ann",
-                                               plant={"tau_max": 0.3}))
+    limited = closed_loop_system(
+        make_scenario("demo", controller="smc-ann", plant={"tau_max": 0.3})
+    )
     assert limited.components[0].parameters["tau_max"] == 0.3
     from cosim.system.description import _finite_values
+
     with pytest.raises(SystemFileError, match="cannot set m2 = inf"):
         _finite_values({"m2": math.inf})
+
 
 # -- the system master on the divergence paths ------------------------------------------
 
@@ -388,13 +468,21 @@ def test_the_paper_preset_diverges_at_the_python_masters_row(fmu_dir, coupling):
     assert last[CONTROLLER_COLUMNS].isna().all() and abs(last["theta2"]) > math.pi / 2
     assert np.isfinite(got.frame.iloc[:-1].to_numpy()).all()
     if coupling == "gauss-seidel":
-        np.testing.assert_allclose(got.frame.to_numpy(), expected.frame.to_numpy(),
-                                   rtol=0, atol=1e-12)
+        np.testing.assert_allclose(
+            got.frame.to_numpy(), expected.frame.to_numpy(), rtol=0, atol=1e-12
+        )
 
 
 def test_a_discarded_plant_step_ends_the_run_at_the_next_point(fmu_dir):
-    scenario = make_scenario("demo", controller="smc-sgn", theta2_0=0.0, omega1_0=0.5,
-                             omega2_0=-0.05, zeta=1e300, t_end=1.0)
+    scenario = make_scenario(
+        "demo",
+        controller="smc-sgn",
+        theta2_0=0.0,
+        omega1_0=0.5,
+        omega2_0=-0.05,
+        zeta=1e300,
+        t_end=1.0,
+    )
     got = run_system(closed_loop_system(scenario), fmu_dir, log=quiet)
     assert got.diverged_at == pytest.approx(0.02, abs=1e-12)
     assert got.reason == "plant discarded the step from t = 0.01 s"
@@ -409,8 +497,11 @@ def test_non_finite_controller_outputs_end_the_run(fmu_dir):
     alpha_u = alpha_u_with_zero_input_gain(0.01)
     scenario = make_scenario("demo", theta2_0=0.01, alpha_u=alpha_u, t_end=1.0)
     messages = []
-    got = run_system(closed_loop_system(scenario), fmu_dir,
-                     log=lambda i, status, c, msg: messages.append((i, status, msg)))
+    got = run_system(
+        closed_loop_system(scenario),
+        fmu_dir,
+        log=lambda i, status, c, msg: messages.append((i, status, msg)),
+    )
     assert got.diverged_at == 0.0
     assert got.reason == "the controller's outputs are not finite"
     assert len(got.frame) == 1 and got.frame.iloc[0][CONTROLLER_COLUMNS].isna().all()
@@ -418,27 +509,31 @@ def test_non_finite_controller_outputs_end_the_run(fmu_dir):
     # RunResult.rows holds floats: the empty controller columns are NaN, as in the loop's
     assert all(isinstance(v, float) for row in got.rows for v in row), got.rows
     assert all(math.isnan(v) for v in got.rows[0][5:])
-    assert any(i == "controller" and status == "warning" and "M_s" in msg
-               for i, status, msg in messages), messages
+    assert any(
+        i == "controller" and status == "warning" and "M_s" in msg for i, status, msg in messages
+    ), messages
 
 
 def test_a_stop_time_off_the_step_grid_and_an_unknown_coupling_are_refused(fmu_dir):
     desc = closed_loop_system(make_scenario("demo", t_end=1.0))
-    with pytest.raises(SystemFileError, match="stop time 1.005 s is not a whole number of "
-                                              "steps of 0.01 s"):
+    with pytest.raises(
+        SystemFileError, match="stop time 1.005 s is not a whole number of steps of 0.01 s"
+    ):
         run_system(replace(desc, stop_time=1.005), fmu_dir, log=quiet)
-    with pytest.raises(SystemFileError, match="unknown coupling 'gs'; known: gauss-seidel, "
-                                              "jacobi"):
+    with pytest.raises(SystemFileError, match="unknown coupling 'gs'; known: gauss-seidel, jacobi"):
         run_system(desc, fmu_dir, "gs", log=quiet)
     got = run_system(replace(desc, start_time=0.5, stop_time=1.0), fmu_dir, log=quiet)
     assert got.frame["time"].iloc[0] == 0.5 and len(got.frame) == 51
 
 
-@pytest.mark.parametrize("steps, off, on_grid", [
-    (100, 1e-8, True),     # within the tolerance 1e-9 x 100 steps
-    (1, 1.5e-9, False),    # beyond 1e-9 x max(1, 1) steps
-    (1, 0.5e-9, True),     # within it
-])
+@pytest.mark.parametrize(
+    "steps, off, on_grid",
+    [
+        (100, 1e-8, True),  # within the tolerance 1e-9 x 100 steps
+        (1, 1.5e-9, False),  # beyond 1e-9 x max(1, 1) steps
+        (1, 0.5e-9, True),  # within it
+    ],
+)
 def test_the_stop_time_grid_rule_is_the_scenarios(fmu_dir, steps, off, on_grid):
     """A stop time counts as a whole number of steps by the rule of a scenario's t_end
     (cosim.config: within 1e-9 x max(1, steps) steps); such a run has steps + 1 rows."""

@@ -15,9 +15,24 @@ ROOT = Path(__file__).resolve().parents[2]
 def build_site(dest: Path) -> subprocess.CompletedProcess:
     """``mkdocs build --strict`` of this checkout into ``dest`` (as ``make docs`` does)."""
     env = {**os.environ, "NO_MKDOCS_2_WARNING": "1"}
-    return subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict",
-                           "--config-file", str(ROOT / "mkdocs.yml"), "--site-dir", str(dest)],
-                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mkdocs",
+            "build",
+            "--strict",
+            "--config-file",
+            str(ROOT / "mkdocs.yml"),
+            "--site-dir",
+            str(dest),
+        ],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 @pytest.fixture(scope="session")

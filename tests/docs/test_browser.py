@@ -26,17 +26,34 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 SCREENSHOTS = ROOT / "build" / "screenshots"
-FMUS = ("FurutaPendulum.fmu", "SmcAnnController.fmu", "fmi3/FurutaPendulum.fmu",
-        "native/FurutaPendulum.fmu", "native/fmi3/FurutaPendulum.fmu")
+FMUS = (
+    "FurutaPendulum.fmu",
+    "SmcAnnController.fmu",
+    "fmi3/FurutaPendulum.fmu",
+    "native/FurutaPendulum.fmu",
+    "native/fmi3/FurutaPendulum.fmu",
+)
 MAIN_PAGE = {"2.0": "documentation/_main.html", "3.0": "documentation/index.html"}
 #: What a page may take to load and settle [s] (a shared 2-core machine).
 LOAD_TIMEOUT = 30
 # Root needs --no-sandbox; the machine has no network, and without the
 # background-networking flags Chromium floods it with refused connections.
-FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--disable-default-apps", "--disable-extensions", "--mute-audio",
-         "--window-size=1280,900", "--remote-debugging-port=0", "--remote-allow-origins=*")
+FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-default-apps",
+    "--disable-extensions",
+    "--mute-audio",
+    "--window-size=1280,900",
+    "--remote-debugging-port=0",
+    "--remote-allow-origins=*",
+)
 
 _CHECK_PAGE = """(() => {
   const broken = Array.from(document.images)
@@ -56,8 +73,9 @@ class DevTools:
     def __init__(self, websocket_url: str):
         import websocket
 
-        self.ws = websocket.create_connection(websocket_url, timeout=LOAD_TIMEOUT,
-                                              suppress_origin=True)
+        self.ws = websocket.create_connection(
+            websocket_url, timeout=LOAD_TIMEOUT, suppress_origin=True
+        )
         self.next_id = 0
         self.events: list[dict] = []
         for domain in ("Page", "Runtime", "Log", "Network"):
@@ -100,10 +118,14 @@ class DevTools:
         self.call("Page.navigate", url=url)
         self.wait_for("Page.loadEventFired")
         self.settle()
-        found = json.loads(self.call("Runtime.evaluate", expression=_CHECK_PAGE,
-                                     returnByValue=True)["result"]["value"])
-        found["problems"] = _problems(self.events) + [f"image not loaded: {src}"
-                                                      for src in found["broken"]]
+        found = json.loads(
+            self.call("Runtime.evaluate", expression=_CHECK_PAGE, returnByValue=True)["result"][
+                "value"
+            ]
+        )
+        found["problems"] = _problems(self.events) + [
+            f"image not loaded: {src}" for src in found["broken"]
+        ]
         return found
 
     def screenshot(self, path: Path) -> None:
@@ -124,7 +146,9 @@ def _problems(events: list[dict]) -> list[str]:
             problems.append(f"console.{params['type']}: {args}")
         elif method == "Runtime.exceptionThrown":
             details = params["exceptionDetails"]
-            problems.append(f"exception: {details.get('exception', {}).get('description') or details.get('text')}")
+            problems.append(
+                f"exception: {details.get('exception', {}).get('description') or details.get('text')}"
+            )
         elif method == "Log.entryAdded" and params["entry"]["level"] == "error":
             entry = params["entry"]
             problems.append(f"console error: {entry['text']} {entry.get('url', '')}".strip())
@@ -140,11 +164,15 @@ def browser():
     exe = _chromium()
     if exe is None:
         pytest.skip("chromium is not installed (Debian: apt-get install chromium)")
-    pytest.importorskip("websocket", reason="websocket-client is not installed: "
-                                            "pip install -e '.[test]'")
+    pytest.importorskip(
+        "websocket", reason="websocket-client is not installed: pip install -e '.[test]'"
+    )
     profile = Path(tempfile.mkdtemp(prefix="chromium-profile-"))
-    process = subprocess.Popen([exe, *FLAGS, f"--user-data-dir={profile}", "about:blank"],
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    process = subprocess.Popen(
+        [exe, *FLAGS, f"--user-data-dir={profile}", "about:blank"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         port_file = profile / "DevToolsActivePort"
         deadline = time.monotonic() + LOAD_TIMEOUT
@@ -173,6 +201,7 @@ def browser():
 @pytest.fixture(scope="module")
 def served_site(built_site):
     """The built site over HTTP on 127.0.0.1, a free port."""
+
     class Quiet(http.server.SimpleHTTPRequestHandler):
         def log_message(self, *args):
             pass
@@ -229,9 +258,12 @@ def test_the_fmu_documentation_page_loads_cleanly(browser, fmu, tmp_path):
 def test_a_missing_image_and_a_console_error_are_found(browser, tmp_path):
     """The check itself: a page with a broken image and an error must fail it."""
     page = tmp_path / "bad.html"
-    page.write_text("<!DOCTYPE html><html><head><title>bad</title></head><body>"
-                    + "<p>text</p>" * 50 + "<img src='missing.png' alt='x'>"
-                    "<script>console.error('boom')</script></body></html>")
+    page.write_text(
+        "<!DOCTYPE html><html><head><title>bad</title></head><body>"
+        + "<p>text</p>" * 50
+        + "<img src='missing.png' alt='x'>"
+        "<script>console.error('boom')</script></body></html>"
+    )
     found = browser.visit(page.as_uri())
     assert any("missing.png" in p for p in found["problems"]), found["problems"]
     assert any("boom" in p for p in found["problems"]), found["problems"]

@@ -20,13 +20,12 @@ def _field(text: str, name: str) -> str:
 
 
 def test_the_citation_names_pyprojects_version_and_its_changelog_date():
-    version = re.search(r'^version = "([^"]+)"', (ROOT / "pyproject.toml").read_text(),
-                        re.M).group(1)
+    version = re.search(r'^version = "([^"]+)"', (ROOT / "pyproject.toml").read_text(), re.M).group(
+        1
+    )
     citation = (ROOT / "CITATION.cff").read_text(encoding="utf-8")
     assert _field(citation, "version") == version
     changelog = (ROOT / "CHANGELOG.md").read_text(encoding="utf-8")
-    date = re.search(rf"^## \[{re.escape(version)}\] - (\d{{4}}-\d{{2}}-\d{{2}})$", changelog,
-                     re.M)
+    date = re.search(rf"^## \[{re.escape(version)}\] - (\d{{4}}-\d{{2}}-\d{{2}})$", changelog, re.M)
     assert date, f"the CHANGELOG has no dated section for {version}"
     assert _field(citation, "date-released") == date.group(1)
-

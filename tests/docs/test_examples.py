@@ -45,8 +45,8 @@ class DirectiveError(ValueError):
 @dataclass
 class Block:
     source: Path
-    line: int                     #: line of the opening fence, 1-based
-    language: str                 #: "shell" or "python"
+    line: int  #: line of the opening fence, 1-based
+    language: str  #: "shell" or "python"
     text: str
     skip: str | None = None
     subs: list = field(default_factory=list)
@@ -81,17 +81,20 @@ def parse_blocks(path: Path, text: str | None = None) -> list[Block]:
                 raise DirectiveError(f"{path}:{i + 1}: a code block that is not closed")
             language = LANGUAGES.get(fence.group(1))
             if language:
-                block = Block(path, i + 1, language, "\n".join(lines[i + 1:end]) + "\n")
+                block = Block(path, i + 1, language, "\n".join(lines[i + 1 : end]) + "\n")
                 for where, kind, arg in pending:
                     _apply(block, kind, arg, f"{path}:{where}")
                 blocks.append(block)
             elif pending:
-                raise DirectiveError(f"{path}:{pending[0][0]}: a docs-test comment before "
-                                     f"a block that is not run ({fence.group(1) or 'no language'})")
+                raise DirectiveError(
+                    f"{path}:{pending[0][0]}: a docs-test comment before "
+                    f"a block that is not run ({fence.group(1) or 'no language'})"
+                )
             pending, i = [], end
         elif line.strip() and pending:
-            raise DirectiveError(f"{path}:{pending[0][0]}: a docs-test comment not right "
-                                 "before a code block")
+            raise DirectiveError(
+                f"{path}:{pending[0][0]}: a docs-test comment not right before a code block"
+            )
         i += 1
     if pending:
         raise DirectiveError(f"{path}:{pending[0][0]}: a docs-test comment after the last block")
@@ -142,11 +145,13 @@ def _run(block: Block, folder: Path) -> subprocess.CompletedProcess:
         args = ["bash", "-e", "-o", "pipefail", "-c", script + block.code()]
     else:
         if script:
-            subprocess.run(["bash", "-e", "-c", script], cwd=folder, env=env, check=True,
-                           timeout=TIMEOUT)
+            subprocess.run(
+                ["bash", "-e", "-c", script], cwd=folder, env=env, check=True, timeout=TIMEOUT
+            )
         args = [sys.executable, "-c", block.code()]
-    return subprocess.run(args, cwd=folder, env=env, capture_output=True, text=True,
-                          timeout=TIMEOUT)
+    return subprocess.run(
+        args, cwd=folder, env=env, capture_output=True, text=True, timeout=TIMEOUT
+    )
 
 
 _BLOCKS = _all_blocks()
@@ -169,7 +174,8 @@ def test_code_block_runs(block, workspaces):
     done = _run(block, workspaces[block.source])
     assert done.returncode == 0, (
         f"{block.name} failed (exit status {done.returncode}):\n{block.code()}\n"
-        f"--- stdout\n{done.stdout[-3000:]}\n--- stderr\n{done.stderr[-3000:]}")
+        f"--- stdout\n{done.stdout[-3000:]}\n--- stderr\n{done.stderr[-3000:]}"
+    )
 
 
 def test_there_are_blocks_and_every_skip_has_a_reason():
@@ -185,21 +191,26 @@ def test_a_substitution_that_matches_nothing_fails():
         block.code()
 
 
-@pytest.mark.parametrize("text, message", [
-    ("<!-- docs-test: skip -->\n```sh\necho\n```\n", "needs a reason"),
-    ("<!-- docs-test: skipp why -->\n```sh\necho\n```\n", "unknown docs-test directive"),
-    ("<!-- docs-test: skip why -->\n\nsome text\n```sh\necho\n```\n", "not right before"),
-    ("<!-- docs-test: skip why -->\n```text\noutput\n```\n", "not run"),
-    ("<!-- docs-test: sub a -> b -->\n```sh\necho a\n```\n", "expected 'sub OLD => NEW'"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("<!-- docs-test: skip -->\n```sh\necho\n```\n", "needs a reason"),
+        ("<!-- docs-test: skipp why -->\n```sh\necho\n```\n", "unknown docs-test directive"),
+        ("<!-- docs-test: skip why -->\n\nsome text\n```sh\necho\n```\n", "not right before"),
+        ("<!-- docs-test: skip why -->\n```text\noutput\n```\n", "not run"),
+        ("<!-- docs-test: sub a -> b -->\n```sh\necho a\n```\n", "expected 'sub OLD => NEW'"),
+    ],
+)
 def test_a_malformed_directive_is_an_error(text, message):
     with pytest.raises(DirectiveError, match=message):
         parse_blocks(ROOT / "x.md", text)
 
 
 def test_directives_apply_to_the_next_block_only():
-    text = ("<!-- docs-test: sub one => two -->\n<!-- docs-test: before echo first -->\n"
-            "```python\nprint('one')\n```\n\n```sh\necho one\n```\n")
+    text = (
+        "<!-- docs-test: sub one => two -->\n<!-- docs-test: before echo first -->\n"
+        "```python\nprint('one')\n```\n\n```sh\necho one\n```\n"
+    )
     first, second = parse_blocks(ROOT / "x.md", text)
     assert first.code() == "print('two')\n" and first.before == ["echo first"]
     assert second.code() == "echo one\n" and not second.subs and not second.before

@@ -12,8 +12,10 @@ from fmu_src.packaging.build import EDITIONS
 
 ROOT = Path(__file__).resolve().parents[2]
 #: Where FMI 2.0 and 3.0 put an FMU's page and icon (the standards' paths).
-PAGE_AND_ICON = {2: ("documentation/_main.html", "model.png"),
-                 3: ("documentation/index.html", "terminalsAndIcons/icon.png")}
+PAGE_AND_ICON = {
+    2: ("documentation/_main.html", "model.png"),
+    3: ("documentation/index.html", "terminalsAndIcons/icon.png"),
+}
 #: Each built FMU (every edition of every model folder): its model, FMI version, page, icon.
 FMUS = {e.name: (e.model, e.fmi_version, *PAGE_AND_ICON[e.fmi_version]) for e in EDITIONS}
 
@@ -42,14 +44,19 @@ def test_the_fmu_ships_its_page_readme_and_icon(name):
     assert "<h2>Refusals</h2>" in html
     assert "Angular Position Control of Furuta Pendulum" in html
     table = importlib.import_module(f"furuta_fmus.{model}").TABLE
-    interfaces = ("co-simulation", "model-exchange") if "native" in name or version == 3 \
+    interfaces = (
+        ("co-simulation", "model-exchange")
+        if "native" in name or version == 3
         else ("co-simulation",)
+    )
     for variable in table.edition(version, interfaces):
         row = f"<td><code>{variable.name}</code></td>"
         assert row in html, (name, variable.name)
         if variable.unit:
-            assert f"{row}\n<td>{variable.causality}</td>\n<td>{variable.variability}</td>\n" \
-                   f"<td>{variable.unit}</td>" in html, (name, variable.name)
+            assert (
+                f"{row}\n<td>{variable.causality}</td>\n<td>{variable.variability}</td>\n"
+                f"<td>{variable.unit}</td>" in html
+            ), (name, variable.name)
     assert "http://" not in html and "https://" not in html and "<script" not in html
 
 

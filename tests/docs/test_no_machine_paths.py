@@ -25,25 +25,36 @@ MACHINE_SPECIFIC = re.compile(
     r"|\bthis (?:\d+-core |development |build )?machine\b"
     r"|\bthe (?:\d+-core )?(?:development|build) machine\b"
     r"|\bon the \d+-core machine\b",
-    re.IGNORECASE)
+    re.IGNORECASE,
+)
 
 
 def machine_specific(text: str) -> list[tuple[int, str]]:
     """(line number, matched text) of every machine-specific path or phrase in ``text``."""
-    return [(number, m.group(0)) for number, line in enumerate(text.splitlines(), 1)
-            for m in MACHINE_SPECIFIC.finditer(line)]
+    return [
+        (number, m.group(0))
+        for number, line in enumerate(text.splitlines(), 1)
+        for m in MACHINE_SPECIFIC.finditer(line)
+    ]
 
 
 def sources(root: Path) -> list[Path]:
     """The Markdown a reader reads under ``root``: README, CHANGELOG, docs/, the FMUs' readmes."""
-    found = [root / "README.md", root / "CHANGELOG.md", *sorted((root / "docs").rglob("*.md")),
-             *sorted((root / "fmu_src" / "embedded" / "furuta_fmus").glob("*/readme.md"))]
+    found = [
+        root / "README.md",
+        root / "CHANGELOG.md",
+        *sorted((root / "docs").rglob("*.md")),
+        *sorted((root / "fmu_src" / "embedded" / "furuta_fmus").glob("*/readme.md")),
+    ]
     return [p for p in found if p.is_file()]
 
 
 def offences(root: Path) -> list[str]:
-    return [f"{path.relative_to(root)}:{line}: {what}" for path in sources(root)
-            for line, what in machine_specific(path.read_text(encoding="utf-8"))]
+    return [
+        f"{path.relative_to(root)}:{line}: {what}"
+        for path in sources(root)
+        for line, what in machine_specific(path.read_text(encoding="utf-8"))
+    ]
 
 
 def test_the_readme_and_the_docs_name_no_machine():
@@ -56,21 +67,26 @@ def test_the_built_site_names_no_machine(built_site):
     found = []
     for page in sorted(built_site.rglob("*.html")):
         text = html.unescape(re.sub(r"<[^>]+>", "", page.read_text(encoding="utf-8")))
-        found += [f"{page.relative_to(built_site)}:{line}: {what}"
-                  for line, what in machine_specific(text)]
+        found += [
+            f"{page.relative_to(built_site)}:{line}: {what}"
+            for line, what in machine_specific(text)
+        ]
     assert found == []
 
 
-@pytest.mark.parametrize("line", [
-    "the build's libpython (here `/root/.pyenv/versions/3.11.7/lib/libpython3.11.so.1.0`)",
-    "run from /work/main/build/FurutaPendulum.fmu",
-    "see /home/alice/furuta/results",
-    "on macOS, /Users/bob/furuta",
-    "took 9 min on this 2-core machine",
-    "measured on this machine",
-    "on the 2-core development machine while other jobs ran",
-    "on the 2-core machine (two measurements)",
-])
+@pytest.mark.parametrize(
+    "line",
+    [
+        "the build's libpython (here `/root/.pyenv/versions/3.11.7/lib/libpython3.11.so.1.0`)",
+        "run from /work/main/build/FurutaPendulum.fmu",
+        "see /home/alice/furuta/results",
+        "on macOS, /Users/bob/furuta",
+        "took 9 min on this 2-core machine",
+        "measured on this machine",
+        "on the 2-core development machine while other jobs ran",
+        "on the 2-core machine (two measurements)",
+    ],
+)
 def test_a_page_that_names_its_machine_fails(tmp_path, line):
     """The check on a copy of the tree with one page broken: it names the page and line."""
     (tmp_path / "docs" / "fmus").mkdir(parents=True)
@@ -82,11 +98,14 @@ def test_a_page_that_names_its_machine_fails(tmp_path, line):
     assert found.startswith("docs/fmus/page.md:4: ")
 
 
-@pytest.mark.parametrize("line", [
-    "Debian's statically linked `/usr/bin/python3`",
-    "the machine: a Furuta pendulum is a machine",
-    "any machine with a shared CPython",
-    "`build/native/FurutaPendulum.fmu` in `results/`",
-])
+@pytest.mark.parametrize(
+    "line",
+    [
+        "Debian's statically linked `/usr/bin/python3`",
+        "the machine: a Furuta pendulum is a machine",
+        "any machine with a shared CPython",
+        "`build/native/FurutaPendulum.fmu` in `results/`",
+    ],
+)
 def test_what_names_no_machine_passes(line):
     assert machine_specific(line) == []

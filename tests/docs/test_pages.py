@@ -24,8 +24,12 @@ DOCS = ROOT / "docs"
 CLI_PAGE = DOCS / "usage" / "cli.md"
 RESULTS_PAGE = DOCS / "usage" / "results.md"
 #: The pages that must hold generated blocks: the CLI reference, the FMUs' own pages, the CSV.
-GENERATED_PAGES = (CLI_PAGE, DOCS / "fmus" / "FurutaPendulum.md",
-                   DOCS / "fmus" / "SmcAnnController.md", RESULTS_PAGE)
+GENERATED_PAGES = (
+    CLI_PAGE,
+    DOCS / "fmus" / "FurutaPendulum.md",
+    DOCS / "fmus" / "SmcAnnController.md",
+    RESULTS_PAGE,
+)
 
 
 HOOKS = ROOT / "tools" / "docs_hooks.py"
@@ -42,8 +46,13 @@ hooks = _hooks()
 
 
 def cosim(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "cosim", *map(str, args)], cwd=cwd,
-                          capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "cosim", *map(str, args)],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 def _blocks(text: str) -> dict[str, str]:
@@ -55,9 +64,15 @@ def _blocks(text: str) -> dict[str, str]:
 # which it cannot do in a process that imported them already (this one): it
 # runs in a subprocess, as `make docs-pages` runs it.
 
+
 def generator(*args) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(HOOKS), *map(str, args)],
-                          cwd=ROOT, capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, str(HOOKS), *map(str, args)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 def test_the_committed_pages_are_what_the_generator_writes():
@@ -86,16 +101,18 @@ def test_a_stale_page_is_found_and_rewritten(docs_copy):
     row = next(line for line in committed.splitlines() if line.startswith("| `--rtol` |"))
     page.write_text(committed.replace(row + "\n", ""), encoding="utf-8")
     other = docs_copy / "fmus" / "FurutaPendulum.md"
-    other.write_text(other.read_text(encoding="utf-8").replace("tau_applied", "tau_out", 1),
-                     encoding="utf-8")
+    other.write_text(
+        other.read_text(encoding="utf-8").replace("tau_applied", "tau_out", 1), encoding="utf-8"
+    )
     p = generator("--check", "--docs", docs_copy)
     assert p.returncode == 1
-    assert p.stderr.splitlines() == ["stale: docs/fmus/FurutaPendulum.md (run make docs-pages)",
-                                     "stale: docs/usage/cli.md (run make docs-pages)"]
+    assert p.stderr.splitlines() == [
+        "stale: docs/fmus/FurutaPendulum.md (run make docs-pages)",
+        "stale: docs/usage/cli.md (run make docs-pages)",
+    ]
     p = generator("--write", "--docs", docs_copy)
     assert p.returncode == 0, p.stderr
-    assert p.stdout.splitlines() == ["wrote docs/fmus/FurutaPendulum.md",
-                                     "wrote docs/usage/cli.md"]
+    assert p.stdout.splitlines() == ["wrote docs/fmus/FurutaPendulum.md", "wrote docs/usage/cli.md"]
     assert page.read_text(encoding="utf-8") == committed
     assert other.read_bytes() == (DOCS / "fmus" / "FurutaPendulum.md").read_bytes()
     assert generator("--check", "--docs", docs_copy).returncode == 0
@@ -104,8 +121,9 @@ def test_a_stale_page_is_found_and_rewritten(docs_copy):
 def test_the_site_refuses_a_stale_page(docs_copy):
     """The MkDocs hook, as the site's build calls it, on a stale and on the committed page."""
     page = docs_copy / "usage" / "results.md"
-    page.write_text(page.read_text(encoding="utf-8").replace("| `kappa` |", "| `k` |", 1),
-                    encoding="utf-8")
+    page.write_text(
+        page.read_text(encoding="utf-8").replace("| `kappa` |", "| `k` |", 1), encoding="utf-8"
+    )
     script = (
         "import importlib.util, sys\n"
         "from mkdocs.exceptions import PluginError\n"
@@ -119,12 +137,16 @@ def test_the_site_refuses_a_stale_page(docs_copy):
         "try:\n"
         f"    h.on_page_markdown(open({str(page)!r}).read(), Page, None, None)\n"
         "except PluginError as exc:\n"
-        "    print(exc)\n")
-    p = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True,
-                       timeout=300)
+        "    print(exc)\n"
+    )
+    p = subprocess.run(
+        [sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=300
+    )
     assert p.returncode == 0, p.stderr
-    assert p.stdout.strip() == ("docs/usage/results.md: a generated block is out of date with "
-                                "the code; run `make docs-pages` and commit the page")
+    assert p.stdout.strip() == (
+        "docs/usage/results.md: a generated block is out of date with "
+        "the code; run `make docs-pages` and commit the page"
+    )
 
 
 def test_a_subcommand_without_a_section_gets_one(docs_copy):
@@ -134,12 +156,13 @@ def test_a_subcommand_without_a_section_gets_one(docs_copy):
     start = committed.rindex("\n## ")  # the last subcommand's section, wholly generated
     end = committed.index(hooks.END, start) + len(hooks.END) + 1
     assert end == len(committed)
-    page.write_text(committed[:start + 1], encoding="utf-8")
+    page.write_text(committed[: start + 1], encoding="utf-8")
     assert generator("--write", "--docs", docs_copy).returncode == 0
     assert page.read_text(encoding="utf-8") == committed
 
 
 # -- the CLI page names every option of every subcommand -------------------------------------
+
 
 def test_the_cli_page_names_every_option_of_every_subcommand():
     from cosim.cli.parser import build_parser, subcommands
@@ -167,6 +190,7 @@ def test_the_cli_page_names_every_option_of_every_subcommand():
 
 
 # -- the CSV table matches the runs ------------------------------------------------------------
+
 
 def _header_table() -> dict[str, list[str]]:
     body = _blocks(RESULTS_PAGE.read_text(encoding="utf-8"))["csv-columns"]
@@ -197,16 +221,38 @@ def test_the_csv_table_is_the_header_of_a_run_of_each_built_in_controller(plant_
     for name in BUILTINS:
         out = tmp_path / f"{name}.csv"
         # 0.05 s: five steps, enough for a header and rows; exact angles (no sensor flag)
-        p = cosim("run", "--controller", name, "--t-end", "0.05", "--fmu", plant_fmu,
-                  "--out", out, cwd=tmp_path)
+        p = cosim(
+            "run",
+            "--controller",
+            name,
+            "--t-end",
+            "0.05",
+            "--fmu",
+            plant_fmu,
+            "--out",
+            out,
+            cwd=tmp_path,
+        )
         assert p.returncode == 0, p.stderr
         assert _csv_header(out) == headers[name], name
         for column in headers[name]:
             assert column in columns and columns[column][0].strip(), (name, column)
         # with a sensor model the measured angles follow
         out = tmp_path / f"{name}-encoders.csv"
-        p = cosim("run", "--controller", name, "--t-end", "0.05", "--encoder-counts", "2048",
-                  "--fmu", plant_fmu, "--out", out, cwd=tmp_path)
+        p = cosim(
+            "run",
+            "--controller",
+            name,
+            "--t-end",
+            "0.05",
+            "--encoder-counts",
+            "2048",
+            "--fmu",
+            plant_fmu,
+            "--out",
+            out,
+            cwd=tmp_path,
+        )
         assert p.returncode == 0, p.stderr
         assert _csv_header(out) == headers[name] + measured, name
 
@@ -220,13 +266,15 @@ def test_no_page_lists_the_csv_columns_by_hand():
 
 # -- the quoted metrics table ----------------------------------------------------------------
 
+
 def test_the_quoted_metrics_table_is_what_compare_prints(plant_fmu, tmp_path):
     text = RESULTS_PAGE.read_text(encoding="utf-8")
-    section = text[text.index("## The metrics table"):]
+    section = text[text.index("## The metrics table") :]
     start = section.index("```text\n") + len("```text\n")
-    quoted = section[start:section.index("\n```", start)]
-    p = cosim("compare", "--preset", "demo", "--fmu", plant_fmu, "--out-dir", tmp_path / "r",
-              cwd=tmp_path)
+    quoted = section[start : section.index("\n```", start)]
+    p = cosim(
+        "compare", "--preset", "demo", "--fmu", plant_fmu, "--out-dir", tmp_path / "r", cwd=tmp_path
+    )
     assert p.returncode == 0, p.stderr
     assert quoted in p.stdout
     assert "settling th1 [s]" in quoted and "settling th2 [s]" in quoted

@@ -53,7 +53,8 @@ def test_the_fmu_pages_show_every_variable_of_the_tables(built_site):
         for variable in table:
             assert f"<code>{variable.name}</code>" in text, (model, variable.name)
         assert (built_site / "images" / f"{model}-icon.png").read_bytes() == (
-            ROOT / "fmu_src" / "embedded" / "furuta_fmus" / model / "icon.png").read_bytes()
+            ROOT / "fmu_src" / "embedded" / "furuta_fmus" / model / "icon.png"
+        ).read_bytes()
 
 
 def test_the_api_page_is_generated_from_the_docstrings(built_site):

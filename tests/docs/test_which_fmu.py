@@ -22,13 +22,15 @@ ROOT = Path(__file__).resolve().parents[2]
 PAGE = ROOT / "docs" / "fmus" / "index.md"
 #: Mach-O CPU types (mach/machine.h): CPU_TYPE_X86_64, CPU_TYPE_ARM64.
 CPU = {0x01000007: "x86_64", 0x0100000C: "arm64"}
-_PLATFORM = re.compile(r"`((?:linux|win|darwin)(?:32|64)|(?:x86_64|aarch64)-(?:linux|windows|darwin))`")
+_PLATFORM = re.compile(
+    r"`((?:linux|win|darwin)(?:32|64)|(?:x86_64|aarch64)-(?:linux|windows|darwin))`"
+)
 
 
 def _section() -> str:
     text = PAGE.read_text(encoding="utf-8")
     start = text.index("## Which FMU for my tool")
-    return text[start:text.index("\n## ", start + 1)]
+    return text[start : text.index("\n## ", start + 1)]
 
 
 def _editions() -> dict[str, set[str]]:
@@ -45,15 +47,19 @@ def _editions() -> dict[str, set[str]]:
 
 def _shipped(fmu: Path) -> set[str]:
     with zipfile.ZipFile(fmu) as z:
-        return {n.split("/")[1] for n in z.namelist() if n.startswith("binaries/") and n.count("/") >= 2}
+        return {
+            n.split("/")[1] for n in z.namelist() if n.startswith("binaries/") and n.count("/") >= 2
+        }
 
 
 def macho_cpus(data: bytes) -> list[str]:
     """The CPUs of a Mach-O file: one for a thin 64-bit file, one per slice of a universal one."""
     if data[:4] == b"\xca\xfe\xba\xbe":
         (count,) = struct.unpack(">I", data[4:8])
-        return [CPU.get(struct.unpack(">i", data[8 + 20 * i:12 + 20 * i])[0], "?")
-                for i in range(count)]
+        return [
+            CPU.get(struct.unpack(">i", data[8 + 20 * i : 12 + 20 * i])[0], "?")
+            for i in range(count)
+        ]
     if data[:4] == b"\xcf\xfa\xed\xfe":
         return [CPU.get(struct.unpack("<i", data[4:8])[0], "?")]
     raise ValueError("not a 64-bit Mach-O file")
@@ -67,8 +73,12 @@ def _need(path: Path) -> Path:
 
 def test_the_table_lists_the_binaries_each_fmu_ships():
     rows = _editions()
-    assert set(rows) >= {"build/FurutaPendulum.fmu", "build/fmi3/FurutaPendulum.fmu",
-                         "build/native/FurutaPendulum.fmu", "build/native/fmi3/FurutaPendulum.fmu"}
+    assert set(rows) >= {
+        "build/FurutaPendulum.fmu",
+        "build/fmi3/FurutaPendulum.fmu",
+        "build/native/FurutaPendulum.fmu",
+        "build/native/fmi3/FurutaPendulum.fmu",
+    }
     for path, platforms in rows.items():
         assert platforms == _shipped(_need(ROOT / path)), path
 
@@ -80,7 +90,7 @@ def test_the_darwin64_note_says_which_cpus_the_fmi2_macos_binary_has():
     note = re.search(r'<span id="darwin64">(.*?)</span>', _section()).group(1)
     if cpus == ["x86_64"]:
         assert "x86_64 only" in note, note
-    else:   # a universal binary: the page must name its slices and no longer say "only"
+    else:  # a universal binary: the page must name its slices and no longer say "only"
         assert "only" not in note and all(cpu in note for cpu in cpus), (cpus, note)
 
 
@@ -90,13 +100,20 @@ def test_every_test_the_section_cites_exists():
     assert [c for c in sorted(cited) if not (ROOT / c).is_file()] == []
 
 
-@pytest.mark.parametrize("data, cpus", [
-    (b"\xcf\xfa\xed\xfe" + struct.pack("<i", 0x01000007) + bytes(24), ["x86_64"]),
-    (b"\xcf\xfa\xed\xfe" + struct.pack("<i", 0x0100000C) + bytes(24), ["arm64"]),
-    (b"\xca\xfe\xba\xbe" + struct.pack(">I", 2)
-     + struct.pack(">iiIII", 0x01000007, 3, 4096, 100, 12)
-     + struct.pack(">iiIII", 0x0100000C, 0, 8192, 100, 14), ["x86_64", "arm64"]),
-])
+@pytest.mark.parametrize(
+    "data, cpus",
+    [
+        (b"\xcf\xfa\xed\xfe" + struct.pack("<i", 0x01000007) + bytes(24), ["x86_64"]),
+        (b"\xcf\xfa\xed\xfe" + struct.pack("<i", 0x0100000C) + bytes(24), ["arm64"]),
+        (
+            b"\xca\xfe\xba\xbe"
+            + struct.pack(">I", 2)
+            + struct.pack(">iiIII", 0x01000007, 3, 4096, 100, 12)
+            + struct.pack(">iiIII", 0x0100000C, 0, 8192, 100, 14),
+            ["x86_64", "arm64"],
+        ),
+    ],
+)
 def test_the_mach_o_reader_tells_thin_from_universal(data, cpus):
     assert macho_cpus(data) == cpus
 

@@ -37,16 +37,22 @@ from xml.etree import ElementTree
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, seed, settings, strategies as st
+from furuta_model import (
+    ParameterError,
+    PendulumParameters,
+    PendulumState,
+    advance,
+    parameter_info,
+    parameter_names,
+)
+from hypothesis import HealthCheck, given, seed, settings
+from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from cosim.api import simulate
 from cosim.config import make_scenario
-from cosim.api import simulate
 from cosim.fmu import FmuError
 from cosim.plant import FmuPlant, PythonPlant
-from furuta_model import (ParameterError, PendulumParameters, PendulumState, advance,
-                          parameter_info, parameter_names)
 
 # The FMU runs the very same Python code as the in-process model in the same
 # interpreter, so results agree to the last bit; 1e-12 is the issue's bound.
@@ -90,13 +96,18 @@ def test_model_description_interface(plant_fmu):
     assert "m1" not in variables
     outputs = [u.get("index") for u in root.find("ModelStructure/Outputs")]
     names = list(variables)
-    assert sorted(names[int(i) - 1] for i in outputs) == \
-        sorted((*PendulumState._fields, "tau_applied"))
-    initial = {names[int(u.get("index")) - 1]: u.get("dependencies")
-               for u in root.find("ModelStructure/InitialUnknowns")}
+    assert sorted(names[int(i) - 1] for i in outputs) == sorted(
+        (*PendulumState._fields, "tau_applied")
+    )
+    initial = {
+        names[int(u.get("index")) - 1]: u.get("dependencies")
+        for u in root.find("ModelStructure/InitialUnknowns")
+    }
     # the states from their *_0; the applied torque (no dependencies given: on every known)
-    assert initial == {**{n: f"{names.index(n + '_0') + 1}" for n in PendulumState._fields},
-                       "tau_applied": None}
+    assert initial == {
+        **{n: f"{names.index(n + '_0') + 1}" for n in PendulumState._fields},
+        "tau_applied": None,
+    }
 
 
 def test_outputs_follow_the_initial_state_in_initialization_mode(plant_fmu):
@@ -108,8 +119,9 @@ def test_outputs_follow_the_initial_state_in_initialization_mode(plant_fmu):
     md = read_model_description(str(plant_fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     unzipped = extract(str(plant_fmu))
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier="FurutaPendulum",
-                    instanceName="init")
+    fmu = FMU2Slave(
+        guid=md.guid, unzipDirectory=unzipped, modelIdentifier="FurutaPendulum", instanceName="init"
+    )
     try:
         fmu.instantiate()
         fmu.setupExperiment(startTime=0.0)
@@ -122,6 +134,7 @@ def test_outputs_follow_the_initial_state_in_initialization_mode(plant_fmu):
     finally:
         fmu.freeInstance()
         import shutil
+
         shutil.rmtree(unzipped, ignore_errors=True)
 
 
@@ -142,11 +155,14 @@ def test_fmu_steps_equal_model_advance(plant_fmu, step):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("overrides", [
-    {},
-    {"controller": "smc-sat", "theta2_0": -0.15, "omega1_0": 0.5, "theta1_ref": 0.2},
-    {"controller": "smc-sgn", "t_end": 3.0, "step": 0.02},
-])
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        {},
+        {"controller": "smc-sat", "theta2_0": -0.15, "omega1_0": 0.5, "theta1_ref": 0.2},
+        {"controller": "smc-sgn", "t_end": 3.0, "step": 0.02},
+    ],
+)
 def test_fmu_backend_equals_python_backend(plant_fmu, overrides):
     scenario = make_scenario("demo", **overrides)
     a = simulate(scenario, plant_fmu).frame
@@ -155,9 +171,16 @@ def test_fmu_backend_equals_python_backend(plant_fmu, overrides):
     assert_allclose(a.to_numpy(), b.to_numpy(), rtol=SAME_CODE_RTOL, atol=0)
 
 
-@pytest.mark.parametrize("name,value", [
-    ("m2", -1.0), ("l1", 0.0), ("I2", math.inf), ("g", math.nan), ("c1", -0.1),
-])
+@pytest.mark.parametrize(
+    "name,value",
+    [
+        ("m2", -1.0),
+        ("l1", 0.0),
+        ("I2", math.inf),
+        ("g", math.nan),
+        ("c1", -0.1),
+    ],
+)
 def test_invalid_parameter_refused_at_initialization(plant_fmu, name, value):
     """The refusal reaches the importer's logger at status error and names the parameter."""
     messages, log = _collecting_log()
@@ -187,16 +210,19 @@ def _started(plant_fmu, log):
     return plant
 
 
-@pytest.mark.parametrize("t,h,tau,expected", [
-    (0.0, 0.0, 0.0, "step size"),
-    (0.0, -0.01, 0.0, "step size"),
-    (0.0, math.nan, 0.0, "step size"),
-    (0.5, 0.01, 0.0, "currentCommunicationPoint"),
-    (0.0, 0.01, math.nan, "tau"),
-    (0.0, 0.01, math.inf, "tau"),
-    (0.0, 1e300, 0.0, "internal steps"),   # would run forever
-    (0.0, 5000.01, 0.0, "internal steps"),
-])
+@pytest.mark.parametrize(
+    "t,h,tau,expected",
+    [
+        (0.0, 0.0, 0.0, "step size"),
+        (0.0, -0.01, 0.0, "step size"),
+        (0.0, math.nan, 0.0, "step size"),
+        (0.5, 0.01, 0.0, "currentCommunicationPoint"),
+        (0.0, 0.01, math.nan, "tau"),
+        (0.0, 0.01, math.inf, "tau"),
+        (0.0, 1e300, 0.0, "internal steps"),  # would run forever
+        (0.0, 5000.01, 0.0, "internal steps"),
+    ],
+)
 def test_bad_step_refused_with_message(plant_fmu, t, h, tau, expected):
     messages, log = _collecting_log()
     with _started(plant_fmu, log) as plant:
@@ -244,23 +270,27 @@ for _ in range(100):
     gc.collect()
 print("survived")
 """)
-    p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
-                       timeout=300)
+    p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr[-2000:]
     assert p.stdout.strip() == "survived"
 
 
-@pytest.mark.parametrize("t,h,tau", [
-    (1.0, 0.01, 0.0),            # currentCommunicationPoint off the FMU's time
-    (0.0, 0.0, 0.0),             # step size <= 0
-    (0.0, 0.01, math.nan),       # non-finite tau
-    (0.0, 6000.0, 0.0),          # more than 10^6 internal steps
-])
+@pytest.mark.parametrize(
+    "t,h,tau",
+    [
+        (1.0, 0.01, 0.0),  # currentCommunicationPoint off the FMU's time
+        (0.0, 0.0, 0.0),  # step size <= 0
+        (0.0, 0.01, math.nan),  # non-finite tau
+        (0.0, 6000.0, 0.0),  # more than 10^6 internal steps
+    ],
+)
 def test_python_backend_refuses_like_the_fmu(plant_fmu, t, h, tau):
     """The same refusal, with the same message, from the FMU and from its slave in-process."""
     seen = {}
-    for name, plant_class in (("fmu", lambda log: FmuPlant(plant_fmu, log=log)),
-                              ("python", lambda log: PythonPlant(log=log))):
+    for name, plant_class in (
+        ("fmu", lambda log: FmuPlant(plant_fmu, log=log)),
+        ("python", lambda log: PythonPlant(log=log)),
+    ):
         messages, log = _collecting_log()
         with plant_class(log) as plant:
             plant.initialize(PendulumParameters(), PendulumState(0, 0.1, 0, 0))
@@ -313,8 +343,11 @@ def test_fixed_parameter_set_after_initialization_is_refused_and_leaves_the_stat
         before = plant.outputs()
         with pytest.raises(FMICallException, match="fmi2SetReal"):
             plant.slave.setReal([plant.vr["theta2_0"]], [1.0])
-        assert messages[-1] == ("error", "fmi2SetReal refused: theta2_0 is a fixed parameter: "
-                                         "it can be set before initialization ends; nothing set")
+        assert messages[-1] == (
+            "error",
+            "fmi2SetReal refused: theta2_0 is a fixed parameter: "
+            "it can be set before initialization ends; nothing set",
+        )
         assert plant.outputs() == before
         assert plant.slave.getReal([plant.vr["theta2_0"]]) == [0.2]
 
@@ -331,15 +364,27 @@ def _parameter(name):
 
 
 parameters = st.fixed_dictionaries({name: _parameter(name) for name in parameter_names()})
-_state_value = st.one_of(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(-1.0, 1.0),
-                         st.sampled_from((math.nan, math.inf)))
+_state_value = st.one_of(
+    st.floats(-1.0, 1.0),
+    st.floats(-1.0, 1.0),
+    st.floats(-1.0, 1.0),
+    st.sampled_from((math.nan, math.inf)),
+)
 states = st.tuples(_state_value, _state_value, _state_value, _state_value)
 step_call = st.tuples(
     st.sampled_from(("on time", "on time", "on time", "on time", "late", "early")),
-    st.one_of(st.floats(1e-4, 0.05), st.floats(1e-4, 0.05), st.floats(1e-4, 0.05),
-              st.sampled_from((0.0, -0.01, math.nan, math.inf))),
-    st.one_of(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(-1.0, 1.0),
-              st.sampled_from((math.nan, math.inf, 1e300))),
+    st.one_of(
+        st.floats(1e-4, 0.05),
+        st.floats(1e-4, 0.05),
+        st.floats(1e-4, 0.05),
+        st.sampled_from((0.0, -0.01, math.nan, math.inf)),
+    ),
+    st.one_of(
+        st.floats(-1.0, 1.0),
+        st.floats(-1.0, 1.0),
+        st.floats(-1.0, 1.0),
+        st.sampled_from((math.nan, math.inf, 1e300)),
+    ),
 )
 
 
@@ -356,8 +401,9 @@ def _expected_refusal(values: dict, x0) -> str | None:
 
 
 @seed(20261213)
-@settings(max_examples=150, deadline=None, database=None,
-          suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=150, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow]
+)
 @given(values=parameters, x0=states, calls=st.lists(step_call, max_size=12))
 def test_fmu_boundary(plant_fmu, values, x0, calls):
     messages = []
@@ -460,28 +506,38 @@ def test_wrong_value_references_are_refused_not_fatal(fmu_name):
     fmu = ROOT / "build" / fmu_name
     if not fmu.is_file():
         pytest.skip(f"{fmu} not built: run 'make fmu'")
-    result = subprocess.run([sys.executable, "-c", _SCRIPT, str(fmu), str(ROUNDS)],
-                            capture_output=True, text=True, timeout=TIMEOUT)
+    result = subprocess.run(
+        [sys.executable, "-c", _SCRIPT, str(fmu), str(ROUNDS)],
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     out = json.loads(result.stdout.splitlines()[-1])
     # pythonfmu cannot return fmi2Error from Python (it returns OK); the FMU's loader
     # sees the refusal logged at status error (3) and returns fmi2Error: never fatal.
     assert out["statuses"] == [3]
     logged = [m for status, m in out["messages"] if status == 3]
-    assert any(m.startswith("fmi2GetReal refused: unknown value references [999999]")
-               for m in logged), logged
-    assert any(m.startswith("fmi2GetString refused: valueReference ") and
-               "not a String variable" in m for m in logged), logged
+    assert any(
+        m.startswith("fmi2GetReal refused: unknown value references [999999]") for m in logged
+    ), logged
+    assert any(
+        m.startswith("fmi2GetString refused: valueReference ") and "not a String variable" in m
+        for m in logged
+    ), logged
     assert len(logged) >= 8
 
 
 # -- the same refusals from the working tree's slaves, compared with the FMUs ----------
 
+
 def _slave_classes():
     from fmu_src.packaging.models import load_slave
 
-    return {"FurutaPendulum.fmu": load_slave("FurutaPendulum", 2),
-            "SmcAnnController.fmu": load_slave("SmcAnnController", 2)}
+    return {
+        "FurutaPendulum.fmu": load_slave("FurutaPendulum", 2),
+        "SmcAnnController.fmu": load_slave("SmcAnnController", 2),
+    }
 
 
 _KINDS = ("Real", "Integer", "Boolean", "String")
@@ -507,19 +563,19 @@ def test_the_slaves_refuse_and_answer_every_typed_access_like_their_fmus(fmu_nam
     logged = []
     inst = FmuInstance(fmu, "x", log=lambda i, status, category, msg: logged.append((status, msg)))
     try:
-        by_kind = {k: [vr for vr, v in slave.vars.items() if type(v).__name__ == k]
-                   for k in _KINDS}
+        by_kind = {k: [vr for vr, v in slave.vars.items() if type(v).__name__ == k] for k in _KINDS}
         real, other = by_kind["Real"][0], by_kind["Integer"] or by_kind["Real"][1:2]
         neutral = {"Real": 1.5, "Integer": 7, "Boolean": True, "String": "s"}
         cases = []
         for kind in _KINDS:
             valid = by_kind[kind][:1]
-            wrong = [real] if kind != "Real" else [by_kind["Integer"][0]] if by_kind["Integer"] \
-                else []
+            wrong = (
+                [real] if kind != "Real" else [by_kind["Integer"][0]] if by_kind["Integer"] else []
+            )
             for vrs in (valid, [999_999], [*valid, 999_999], wrong):
                 if vrs:
                     cases.append((kind, vrs))
-        assert other   # the controller has an Integer (variant), the plant more Reals
+        assert other  # the controller has an Integer (variant), the plant more Reals
         for kind, vrs in cases:
             here = getattr(slave, f"get_{kind.lower()}")(vrs)
             status, there = _call(inst, "Get", kind, vrs)
@@ -532,8 +588,11 @@ def test_the_slaves_refuse_and_answer_every_typed_access_like_their_fmus(fmu_nam
             assert mine == logged, (kind, vrs, mine, logged)
             refused_set = len([m for m in mine if m[0] == "error"]) > refused_get
             # A refusal logged at status error is the call's status (FMI 2.0: fmi2Error = 3).
-            assert (status, set_status) == (3 if refused_get else 0, 3 if refused_set else 0), \
-                (kind, vrs, mine)
+            assert (status, set_status) == (3 if refused_get else 0, 3 if refused_set else 0), (
+                kind,
+                vrs,
+                mine,
+            )
             logged.clear()
         # After all the refusals, the valid values are the same on both.
         assert _same(slave.get_real(by_kind["Real"]), inst.slave.getReal(by_kind["Real"]))
@@ -542,8 +601,12 @@ def test_the_slaves_refuse_and_answer_every_typed_access_like_their_fmus(fmu_nam
         slave.terminate()
 
 
-_CTYPES = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int,
-           "String": ctypes.c_char_p}
+_CTYPES = {
+    "Real": ctypes.c_double,
+    "Integer": ctypes.c_int,
+    "Boolean": ctypes.c_int,
+    "String": ctypes.c_char_p,
+}
 
 
 def _call(inst, op: str, kind: str, vrs, values=None):
@@ -566,5 +629,7 @@ def _same(a, b) -> bool:
     import math
 
     return len(a) == len(b) and all(
-        x == y or (isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y))
-        for x, y in zip(a, b))
+        x == y
+        or (isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y))
+        for x, y in zip(a, b)
+    )

@@ -33,13 +33,12 @@ from xml.etree import ElementTree
 
 import numpy as np
 import pytest
+from furuta_fmi.units import UNIT_DEFINITIONS
+from furuta_model import MAX_SUBSTEP, PendulumParameters, PendulumState, advance, parameter_names
 from numpy.testing import assert_allclose, assert_array_equal
 
-from cosim.fmu import FmuError, Fmu3Instance
+from cosim.fmu import Fmu3Instance, FmuError
 from cosim.plant import FmuPlant
-from furuta_fmi.units import UNIT_DEFINITIONS
-from furuta_model import (MAX_SUBSTEP, PendulumParameters, PendulumState,
-                          advance, parameter_names)
 
 ROOT = Path(__file__).resolve().parents[2]
 FMU3 = ROOT / "build" / "fmi3" / "FurutaPendulum.fmu"
@@ -76,19 +75,28 @@ def fmu3() -> Path:
 def _collecting_log():
     messages = []
     return messages, lambda _instance, status, _category, message: messages.append(
-        (status, message))
+        (status, message)
+    )
 
 
 def _random_parameters(rng) -> PendulumParameters:
     return PendulumParameters(
-        m2=rng.uniform(0.1, 1.5), l1=rng.uniform(0.02, 0.3), l2=rng.uniform(0.05, 0.4),
-        I1=rng.uniform(5e-4, 1e-2), I2=rng.uniform(5e-4, 1e-2),
-        c1=rng.uniform(0.0, 0.02), c2=rng.uniform(0.0, 0.02), g=rng.uniform(5.0, 15.0))
+        m2=rng.uniform(0.1, 1.5),
+        l1=rng.uniform(0.02, 0.3),
+        l2=rng.uniform(0.05, 0.4),
+        I1=rng.uniform(5e-4, 1e-2),
+        I2=rng.uniform(5e-4, 1e-2),
+        c1=rng.uniform(0.0, 0.02),
+        c2=rng.uniform(0.0, 0.02),
+        g=rng.uniform(5.0, 15.0),
+    )
 
 
 def _start_values(p: PendulumParameters, x0) -> dict:
-    return {**{n: getattr(p, n) for n in parameter_names()},
-            **{f"{n}_0": float(v) for n, v in zip(STATES, x0)}}
+    return {
+        **{n: getattr(p, n) for n in parameter_names()},
+        **{f"{n}_0": float(v) for n, v in zip(STATES, x0)},
+    }
 
 
 # -- a fresh host that runs the FMUs' own code ---------------------------------
@@ -168,13 +176,19 @@ def _clean_host(tmp_path: Path, job: dict):
     worker.write_text(_WORKER)
     spec = tmp_path / f"job-{len(list(tmp_path.glob('job-*')))}.json"
     spec.write_text(json.dumps(job))
-    p = subprocess.run([sys.executable, str(worker), str(spec)], capture_output=True,
-                       text=True, timeout=600, cwd=tmp_path)
+    p = subprocess.run(
+        [sys.executable, str(worker), str(spec)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=tmp_path,
+    )
     assert p.returncode == 0, p.stderr[-3000:] + p.stdout[-1000:]
     return json.loads(p.stdout.splitlines()[-1])
 
 
 # -- the archive and its modelDescription --------------------------------------
+
 
 def _root(fmu: Path):
     with zipfile.ZipFile(fmu) as z:
@@ -209,18 +223,22 @@ def test_model_description_has_both_interfaces_and_the_fmi2_variables(fmu3, plan
 def test_model_structure(fmu3):
     root = _root(fmu3)
     name = {v.get("valueReference"): v.get("name") for v in root.find("ModelVariables")}
-    deps = {(u.tag, name[u.get("valueReference")]):
-            sorted(name[d] for d in u.get("dependencies", "*").split() if d != "*")
-            for u in root.find("ModelStructure")}
+    deps = {
+        (u.tag, name[u.get("valueReference")]): sorted(
+            name[d] for d in u.get("dependencies", "*").split() if d != "*"
+        )
+        for u in root.find("ModelStructure")
+    }
     for s in STATES:
-        assert deps[("Output", s)] == [s]               # a state: no feedthrough of tau
+        assert deps[("Output", s)] == [s]  # a state: no feedthrough of tau
         assert deps[("InitialUnknown", s)] == [f"{s}_0"]
         assert ("InitialUnknown", f"der({s})") in deps
     assert deps[("ContinuousStateDerivative", "der(theta1)")] == ["omega1"]
     assert deps[("ContinuousStateDerivative", "der(theta2)")] == ["omega2"]
     for s in ("omega1", "omega2"):
         assert deps[("ContinuousStateDerivative", f"der({s})")] == sorted(
-            ["theta2", "omega1", "omega2", "tau"])
+            ["theta2", "omega1", "omega2", "tau"]
+        )
     assert root.find("ModelStructure/EventIndicator") is None
     v = {x.get("name"): x for x in root.find("ModelVariables")}
     for s in STATES:
@@ -237,28 +255,46 @@ def test_fmutool_check_reports_nothing(fmu3):
     fmutool = shutil.which("fmutool", path=str(Path(sys.executable).parent))
     if fmutool is None:
         pytest.skip("fmutool (fmu-manipulation-toolbox) is not installed")
-    p = subprocess.run([fmutool, "-input", str(fmu3), "-check"], capture_output=True,
-                       text=True, timeout=120)
+    p = subprocess.run(
+        [fmutool, "-input", str(fmu3), "-check"], capture_output=True, text=True, timeout=120
+    )
     text = p.stdout + p.stderr
     assert p.returncode == 0, text
     assert "compliant with FMI-3.0" in text
     assert "No semantic error" in text
-    problems = [line for line in text.splitlines()
-                if line.split("|")[0].strip() in ("WARNING", "ERROR", "CRITICAL")]
+    problems = [
+        line
+        for line in text.splitlines()
+        if line.split("|")[0].strip() in ("WARNING", "ERROR", "CRITICAL")
+    ]
     assert problems == [], text
 
 
 def test_rebuild_gives_the_same_instantiation_token(fmu3, tmp_path):
-    subprocess.run([sys.executable, "-m", "fmu_src.packaging.build", "--dest", str(tmp_path),
-                    "--only", "fmi3/FurutaPendulum.fmu"], check=True, capture_output=True,
-                   cwd=ROOT, timeout=300)
-    assert _root(tmp_path / "fmi3" / "FurutaPendulum.fmu").get("instantiationToken") == \
-        _root(fmu3).get("instantiationToken")
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fmu_src.packaging.build",
+            "--dest",
+            str(tmp_path),
+            "--only",
+            "fmi3/FurutaPendulum.fmu",
+        ],
+        check=True,
+        capture_output=True,
+        cwd=ROOT,
+        timeout=300,
+    )
+    assert _root(tmp_path / "fmi3" / "FurutaPendulum.fmu").get("instantiationToken") == _root(
+        fmu3
+    ).get("instantiationToken")
     assert [p.name for p in tmp_path.iterdir()] == ["fmi3"]  # no leftovers
     assert [p.name for p in (tmp_path / "fmi3").iterdir()] == ["FurutaPendulum.fmu"]
 
 
 # -- Co-Simulation: the FMI 2 plant bit for bit ---------------------------------
+
 
 def test_co_simulation_equals_the_fmi2_plant_bit_for_bit(fmu3, plant_fmu, tmp_path):
     rng = np.random.default_rng(SEED)
@@ -280,6 +316,7 @@ def test_co_simulation_equals_the_fmi2_plant_bit_for_bit(fmu3, plant_fmu, tmp_pa
 
 # -- Model Exchange against an independent solution -----------------------------
 
+
 def _reference(p: PendulumParameters, x0, tau: float, t_eval):
     """DOP853 on the sympy-derived equations of motion, tau held constant."""
     from scipy.integrate import solve_ivp
@@ -291,8 +328,9 @@ def _reference(p: PendulumParameters, x0, tau: float, t_eval):
     def rhs(_t, x):
         return [x[2], x[3], *acc(*x, tau, *params)]
 
-    sol = solve_ivp(rhs, (t_eval[0], t_eval[-1]), x0, method="DOP853", t_eval=t_eval,
-                    rtol=REF_TOL, atol=REF_TOL)
+    sol = solve_ivp(
+        rhs, (t_eval[0], t_eval[-1]), x0, method="DOP853", t_eval=t_eval, rtol=REF_TOL, atol=REF_TOL
+    )
     assert sol.success, sol.message
     return sol.y.T
 
@@ -308,17 +346,26 @@ ME_CASES = [  # (parameters, initial state, tau): paper values, damped and stron
 @pytest.mark.parametrize("p,x0,tau", ME_CASES)
 def test_model_exchange_matches_an_independent_solution(fmu3, tmp_path, p, x0, tau):
     t_end, dt = 2.0, 0.01
-    rows = np.array(_clean_host(tmp_path, {
-        "kind": "me", "fmu": str(fmu3), "rtol": ME_RTOL, "t_end": t_end, "dt": dt,
-        "start": {**_start_values(p, x0), "tau": tau}}))
+    rows = np.array(
+        _clean_host(
+            tmp_path,
+            {
+                "kind": "me",
+                "fmu": str(fmu3),
+                "rtol": ME_RTOL,
+                "t_end": t_end,
+                "dt": dt,
+                "start": {**_start_values(p, x0), "tau": tau},
+            },
+        )
+    )
     t = rows[:, 0]
     assert_allclose(t, np.arange(len(t)) * dt, atol=1e-12)
     assert t[-1] == pytest.approx(t_end)
     ref = _reference(p, x0, tau, t)
     for j, name in enumerate(STATES):
         span = np.ptp(ref[:, j])
-        assert_allclose(rows[:, 1 + j], ref[:, j], rtol=0, atol=ME_RANGE_TOL * span,
-                        err_msg=name)
+        assert_allclose(rows[:, 1 + j], ref[:, j], rtol=0, atol=ME_RANGE_TOL * span, err_msg=name)
 
 
 @pytest.mark.slow
@@ -326,11 +373,24 @@ def test_model_exchange_differs_from_co_simulation_by_the_rk4_error(fmu3, tmp_pa
     p, x0, tau = PendulumParameters(), (0.0, 0.3, 0.0, 0.0), 0.02
     h, n = 0.01, 200
     start = _start_values(p, x0)
-    cs = np.array(_clean_host(tmp_path, {"kind": "cs", "fmu": str(fmu3), "start": start,
-                                         "h": h, "taus": [tau] * n}))
-    me = np.array(_clean_host(tmp_path, {"kind": "me", "fmu": str(fmu3), "rtol": ME_RTOL,
-                                         "t_end": n * h, "dt": h,
-                                         "start": {**start, "tau": tau}}))[:, 1:]
+    cs = np.array(
+        _clean_host(
+            tmp_path, {"kind": "cs", "fmu": str(fmu3), "start": start, "h": h, "taus": [tau] * n}
+        )
+    )
+    me = np.array(
+        _clean_host(
+            tmp_path,
+            {
+                "kind": "me",
+                "fmu": str(fmu3),
+                "rtol": ME_RTOL,
+                "t_end": n * h,
+                "dt": h,
+                "start": {**start, "tau": tau},
+            },
+        )
+    )[:, 1:]
     fine, coarse = [tuple(x0)], [tuple(x0)]
     for _ in range(n):
         coarse.append(advance(coarse[-1], tau, p, h))
@@ -341,6 +401,7 @@ def test_model_exchange_differs_from_co_simulation_by_the_rk4_error(fmu3, tmp_pa
 
 
 # -- FMU state, reset -----------------------------------------------------------
+
 
 def _cs_instance(fmu3, log=None, **start):
     inst = Fmu3Instance(fmu3, "plant3", log=log or (lambda *a: None))
@@ -367,7 +428,7 @@ def test_get_set_and_serialized_state_replay_bit_for_bit(fmu3):
         state = s.getFMUState()
         serialized = s.serializeFMUState(state)
         first = _run(inst, 20, taus[20:])
-        s.setFMUState(state)           # rollback: the time check accepts t = 0.2 s again
+        s.setFMUState(state)  # rollback: the time check accepts t = 0.2 s again
         assert _run(inst, 20, taus[20:]) == first
         s.freeFMUState(state)
         restored = fresh.slave.deserializeFMUState(serialized)
@@ -387,9 +448,17 @@ def test_reset_and_new_initialization_repeat_the_first_run(fmu3):
 
 # -- refusals -------------------------------------------------------------------
 
-@pytest.mark.parametrize("name,value,named", [
-    ("m2", 0.0, "m2"), ("l2", -0.1, "l2"), ("c1", -1e-3, "c1"), ("g", math.nan, "g"),
-    ("theta2_0", math.inf, "initial state theta2")])
+
+@pytest.mark.parametrize(
+    "name,value,named",
+    [
+        ("m2", 0.0, "m2"),
+        ("l2", -0.1, "l2"),
+        ("c1", -1e-3, "c1"),
+        ("g", math.nan, "g"),
+        ("theta2_0", math.inf, "initial state theta2"),
+    ],
+)
 def test_invalid_setup_refused_at_initialization_and_every_step(fmu3, name, value, named):
     messages, log = _collecting_log()
     inst = Fmu3Instance(fmu3, "plant3", log=log)
@@ -403,12 +472,15 @@ def test_invalid_setup_refused_at_initialization_and_every_step(fmu3, name, valu
     assert any(status == "error" and named in msg for status, msg in messages), messages
 
 
-@pytest.mark.parametrize("t,h,tau,expected", [
-    (0.0, 0.0, 0.0, "step size"),
-    (0.0, math.nan, 0.0, "step size"),
-    (0.0, 1e300, 0.0, "internal steps"),
-    (0.0, 0.01, math.nan, "tau"),
-])
+@pytest.mark.parametrize(
+    "t,h,tau,expected",
+    [
+        (0.0, 0.0, 0.0, "step size"),
+        (0.0, math.nan, 0.0, "step size"),
+        (0.0, 1e300, 0.0, "internal steps"),
+        (0.0, 0.01, math.nan, "tau"),
+    ],
+)
 def test_bad_step_refused_with_message(fmu3, t, h, tau, expected):
     messages, log = _collecting_log()
     with _cs_instance(fmu3, log) as inst:
@@ -463,7 +535,8 @@ def test_host_survives_many_refusals(fmu3, tmp_path):
     """pythonfmu3 releases the slave's objects twice after a Python exception
     (a host crashed with SIGSEGV after a few in a probe); refusals never raise."""
     script = tmp_path / "refusals.py"
-    script.write_text(textwrap.dedent(f"""
+    script.write_text(
+        textwrap.dedent(f"""
         import gc, math
         from cosim.fmu import Fmu3Instance, FmuError
         from fmpy.fmi1 import FMICallException
@@ -492,9 +565,11 @@ def test_host_survives_many_refusals(fmu3, tmp_path):
                     pass
             gc.collect()
         print("survived")
-    """))
-    p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
-                       timeout=300, cwd=ROOT)
+    """)
+    )
+    p = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, timeout=300, cwd=ROOT
+    )
     assert p.returncode == 0, p.stderr[-2000:]
     assert p.stdout.strip() == "survived"
 
@@ -515,6 +590,7 @@ def test_model_exchange_refuses_non_finite_input_with_nan_derivatives(fmu3):
 
 # -- the master ------------------------------------------------------------------
 
+
 def test_fmu_plant_reads_the_fmi_version(fmu3, plant_fmu):
     with FmuPlant(fmu3) as three, FmuPlant(plant_fmu) as two:
         for plant in (three, two):
@@ -526,15 +602,29 @@ def test_fmu_plant_reads_the_fmi_version(fmu3, plant_fmu):
 
 
 def _cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "cosim", "run", *args], capture_output=True,
-                          text=True, timeout=300, cwd=cwd)
+    return subprocess.run(
+        [sys.executable, "-m", "cosim", "run", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=cwd,
+    )
 
 
 @pytest.mark.slow
 def test_cli_run_through_fmi3_writes_the_fmi2_csv_bytes(fmu3, plant_fmu, tmp_path):
     for fmu, out in ((fmu3, "three.csv"), (plant_fmu, "two.csv")):
-        p = _cli("--preset", "demo", "--controller", "smc-ann", "--fmu", str(fmu),
-                 "--out", str(tmp_path / out), cwd=ROOT)
+        p = _cli(
+            "--preset",
+            "demo",
+            "--controller",
+            "smc-ann",
+            "--fmu",
+            str(fmu),
+            "--out",
+            str(tmp_path / out),
+            cwd=ROOT,
+        )
         assert p.returncode == 0, p.stderr
     assert (tmp_path / "three.csv").read_bytes() == (tmp_path / "two.csv").read_bytes()
 
@@ -544,8 +634,19 @@ def test_cli_model_exchange_run_is_close_to_co_simulation(fmu3, tmp_path):
     import pandas as pd
 
     for interface, out in (("co-simulation", "cs.csv"), ("model-exchange", "me.csv")):
-        p = _cli("--preset", "demo", "--t-end", "3", "--fmu", str(fmu3), "--interface",
-                 interface, "--out", str(tmp_path / out), cwd=ROOT)
+        p = _cli(
+            "--preset",
+            "demo",
+            "--t-end",
+            "3",
+            "--fmu",
+            str(fmu3),
+            "--interface",
+            interface,
+            "--out",
+            str(tmp_path / out),
+            cwd=ROOT,
+        )
         assert p.returncode == 0, p.stderr
     cs, me = pd.read_csv(tmp_path / "cs.csv"), pd.read_csv(tmp_path / "me.csv")
     assert_array_equal(cs["time"], me["time"])
@@ -555,12 +656,17 @@ def test_cli_model_exchange_run_is_close_to_co_simulation(fmu3, tmp_path):
     assert (diff > 0).all() and (diff < 1e-3).all(), diff
 
 
-@pytest.mark.parametrize("args,expected", [
-    (("--interface", "model-exchange", "--fmu", "PLANT"), "no Model Exchange interface"),
-    (("--rtol", "1e-8"), "rtol applies to the model-exchange interface only"),
-    (("--interface", "model-exchange", "--backend", "python"),
-     "the model-exchange interface needs the fmu backend"),
-])
+@pytest.mark.parametrize(
+    "args,expected",
+    [
+        (("--interface", "model-exchange", "--fmu", "PLANT"), "no Model Exchange interface"),
+        (("--rtol", "1e-8"), "rtol applies to the model-exchange interface only"),
+        (
+            ("--interface", "model-exchange", "--backend", "python"),
+            "the model-exchange interface needs the fmu backend",
+        ),
+    ],
+)
 def test_cli_interface_usage_errors(args, expected, tmp_path, plant_fmu):
     args = [str(plant_fmu) if a == "PLANT" else a for a in args]  # FMI 2.0 CS only
     p = _cli(*args, "--out", str(tmp_path / "x.csv"), cwd=ROOT)
@@ -571,10 +677,31 @@ def test_cli_interface_usage_errors(args, expected, tmp_path, plant_fmu):
 @pytest.mark.slow
 def test_sweep_accepts_the_fmi3_plant(fmu3, plant_fmu, tmp_path):
     for fmu, out in ((fmu3, "three.csv"), (plant_fmu, "two.csv")):
-        p = subprocess.run([sys.executable, "-m", "cosim", "sweep", "--grid", "theta2_0=0.1,0.2",
-                            "--controllers", "smc-sat", "--workers", "0", "--t-end", "1",
-                            "--no-progress", "--fmu", str(fmu), "--out", str(tmp_path / out)],
-                           capture_output=True, text=True, timeout=300, cwd=ROOT)
+        p = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "cosim",
+                "sweep",
+                "--grid",
+                "theta2_0=0.1,0.2",
+                "--controllers",
+                "smc-sat",
+                "--workers",
+                "0",
+                "--t-end",
+                "1",
+                "--no-progress",
+                "--fmu",
+                str(fmu),
+                "--out",
+                str(tmp_path / out),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
+            cwd=ROOT,
+        )
         assert p.returncode == 0, p.stderr
     assert (tmp_path / "three.csv").read_bytes() == (tmp_path / "two.csv").read_bytes()
 
@@ -607,18 +734,27 @@ def test_ecos_runs_the_fmi3_co_simulation_like_the_model(fmu3, tmp_path):
     from test_ecos import _wheel_file  # skips when ecospy or tbb is not installed
 
     _wheel_file("ecospy", "libecosc.so")
-    env = {"PATH": "/usr/bin:/bin",
-           "LD_LIBRARY_PATH": str(_wheel_file("tbb", "libtbb.so.12").parent)}
+    env = {
+        "PATH": "/usr/bin:/bin",
+        "LD_LIBRARY_PATH": str(_wheel_file("tbb", "libtbb.so.12").parent),
+    }
     rng = np.random.default_rng(SEED + 2)
     p, x0, h = _random_parameters(rng), (0.1, 0.3, -0.5, 0.2), 0.01
     taus = rng.uniform(-0.2, 0.2, 100).tolist()
     worker, spec = tmp_path / "ecos_worker.py", tmp_path / "ecos_job.json"
     worker.write_text(_ECOS_WORKER)
-    spec.write_text(json.dumps({"fmu": str(fmu3), "start": _start_values(p, x0), "h": h,
-                                "taus": taus}))
+    spec.write_text(
+        json.dumps({"fmu": str(fmu3), "start": _start_values(p, x0), "h": h, "taus": taus})
+    )
     result = tmp_path / "ecos_result.json"
-    run = subprocess.run([sys.executable, str(worker), str(spec), str(result)],
-                         capture_output=True, text=True, timeout=300, cwd=tmp_path, env=env)
+    run = subprocess.run(
+        [sys.executable, str(worker), str(spec), str(result)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+        env=env,
+    )
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-3000:]
     x, expected = tuple(x0), [tuple(x0)]
     for tau in taus:
@@ -641,5 +777,6 @@ def test_ecos_command_line_runs_the_fmi3_plant_with_no_set_up(fmu3, tmp_path):
     k = np.rint(ecos["time"].to_numpy() / 0.01).astype(int)
     assert len(k) >= 100 and np.array_equal(k, np.arange(len(k)))
     for name in STATES:
-        assert_allclose(ecos[f"instance::{name}"], ref[name][k], rtol=0, atol=ECOS_CSV_ATOL,
-                        err_msg=name)
+        assert_allclose(
+            ecos[f"instance::{name}"], ref[name][k], rtol=0, atol=ECOS_CSV_ATOL, err_msg=name
+        )

@@ -59,8 +59,8 @@ from xml.etree import ElementTree
 
 import numpy as np
 import pytest
-
 from furuta_model import PendulumParameters, parameter_names
+
 from fmu_src.packaging.models import load_slave
 
 FurutaPendulum = load_slave("FurutaPendulum", 3)
@@ -135,8 +135,9 @@ class InProcess:
         # One class serves both interfaces: the C++ layer instantiates it alike for
         # either.  ``logger`` is the address of its C++ logger (unused by the slave),
         # ``resources`` the extracted FMU's folder (read by nothing in the slave).
-        self.s = FurutaPendulum(instance_name="x", resources=str(ROOT / "resources"),
-                                logger=0, visible=0)
+        self.s = FurutaPendulum(
+            instance_name="x", resources=str(ROOT / "resources"), logger=0, visible=0
+        )
         self.queue = self.s._get_log_queue()
         self.vr = {v.name: vr for vr, v in self.s.vars.items()}
         self.states = []
@@ -146,8 +147,9 @@ class InProcess:
         n = len(self.queue)
         for m in self.queue[:n]:
             if not m.debug or self.LOGGING_ON:
-                self.delivered.append((_STATUS[int(m.status)],
-                                       "" if m.category is None else m.category, m.msg))
+                self.delivered.append(
+                    (_STATUS[int(m.status)], "" if m.category is None else m.category, m.msg)
+                )
         del self.queue[:n]
 
     def messages(self):
@@ -183,8 +185,7 @@ class InProcess:
             value = _read(s.get_float64(vrs), len(vrs), _as_double)
         elif op == "typed_get":
             kind, vrs = args
-            value = _read(getattr(s, f"get_{kind.lower()}")(list(vrs)), len(vrs),
-                          _TYPED_GET[kind])
+            value = _read(getattr(s, f"get_{kind.lower()}")(list(vrs)), len(vrs), _TYPED_GET[kind])
         elif op == "typed_set":
             kind, vrs, values = args
             getattr(s, f"set_{kind.lower()}")(list(vrs), [_TYPED_SET[kind](v) for v in values])
@@ -195,8 +196,7 @@ class InProcess:
                 status = int(f.status)
             else:
                 status = OK if f else DISCARD
-            terminate = bool(f.terminateSimulation) if hasattr(f, "terminateSimulation") \
-                else False
+            terminate = bool(f.terminateSimulation) if hasattr(f, "terminateSimulation") else False
             self._clear_log_buffer()
             # (eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime)
             return status, (False, terminate, False, t + h if status == OK else t)
@@ -238,9 +238,12 @@ class ViaFmpy:
         from cosim.fmu import Fmu3Instance
 
         self._log = []
-        self._instance = Fmu3Instance(fmu_path, "x", interface=interface,
-                                      log=lambda _i, status, category, msg:
-                                      self._log.append((status, category, msg)))
+        self._instance = Fmu3Instance(
+            fmu_path,
+            "x",
+            interface=interface,
+            log=lambda _i, status, category, msg: self._log.append((status, category, msg)),
+        )
         self.slave = self._instance.slave
         self.vr = self._instance.vr
         self.states = []
@@ -279,8 +282,14 @@ class ViaFmpy:
                 t, h = args
                 flags = [fmi3Boolean(False) for _ in range(3)]
                 last = fmi3Float64()
-                status = s.dll.fmi3DoStep(s.component, t, h, fmi3Boolean(True),
-                                          *map(ctypes.byref, flags), ctypes.byref(last))
+                status = s.dll.fmi3DoStep(
+                    s.component,
+                    t,
+                    h,
+                    fmi3Boolean(True),
+                    *map(ctypes.byref, flags),
+                    ctypes.byref(last),
+                )
                 return status, (*(bool(f.value) for f in flags), last.value)
             elif op == "save":
                 self.states.append(s.getFMUState())
@@ -364,14 +373,22 @@ def steps(t0, taus, h=0.01):
 
 
 def _random_setup(rng) -> dict:
-    p = dict(m2=rng.uniform(0.1, 1.5), l1=rng.uniform(0.02, 0.3), l2=rng.uniform(0.05, 0.4),
-             I1=rng.uniform(5e-4, 1e-2), I2=rng.uniform(5e-4, 1e-2), c1=rng.uniform(0.0, 0.02),
-             c2=rng.uniform(0.0, 0.02), g=rng.uniform(5.0, 15.0))
+    p = dict(
+        m2=rng.uniform(0.1, 1.5),
+        l1=rng.uniform(0.02, 0.3),
+        l2=rng.uniform(0.05, 0.4),
+        I1=rng.uniform(5e-4, 1e-2),
+        I2=rng.uniform(5e-4, 1e-2),
+        c1=rng.uniform(0.0, 0.02),
+        c2=rng.uniform(0.0, 0.02),
+        g=rng.uniform(5.0, 15.0),
+    )
     x0 = rng.uniform(-1.0, 1.0, 4)
     return {**p, **{f"{n}_0": float(v) for n, v in zip(OUT, x0)}}
 
 
 # -- Co-Simulation ----------------------------------------------------------------
+
 
 @pytest.mark.parametrize("case", range(3))
 def test_steps_with_random_torques_states_and_rollback(fmu3, case):
@@ -381,7 +398,7 @@ def test_steps_with_random_torques_states_and_rollback(fmu3, case):
     calls = init(**_random_setup(rng)) + steps(0.0, taus[:15], h) + [("save",)]
     calls += steps(15 * h, taus[15:], h) + [("serialize", 0)]
     calls += [("restore", 0), ("get", ALL)] + steps(15 * h, taus[15:], h)
-    calls += [("restore", 0), ("step", 20 * h, h)]   # the restored time: not 20 h
+    calls += [("restore", 0), ("step", 20 * h, h)]  # the restored time: not 20 h
     calls += [("terminate",)]
     answers = same_answers(fmu3, calls)
     # Independent of the FMU: the serialized state is the JSON of the variables.
@@ -393,21 +410,35 @@ def test_a_serialized_state_restores_into_a_fresh_instance(fmu3):
     rng = np.random.default_rng(SEED + 10)
     setup = _random_setup(rng)
     taus = rng.uniform(-0.1, 0.1, 12).tolist()
-    first = same_answers(fmu3, init(**setup) + steps(0.0, taus[:6]) + [("save",),
-                                                                        ("serialize", 0)])
+    first = same_answers(fmu3, init(**setup) + steps(0.0, taus[:6]) + [("save",), ("serialize", 0)])
     blob = first[-1][1]
     calls = [("deserialize", blob), ("restore", 0), ("get", ALL)] + steps(0.06, taus[6:])
     calls += [("step", 0.0, 0.01)]  # started: the time must be contiguous
     same_answers(fmu3, calls)
 
 
-@pytest.mark.parametrize("t,h,tau", [
-    (0.01, 0.0, 0.0), (0.01, -0.01, 0.0), (0.01, math.nan, 0.0), (0.01, math.inf, 0.0),
-    (0.01, -math.inf, 0.0), (0.01, math.nextafter(5000.0, math.inf), 0.0), (0.01, 1e300, 0.0),
-    (0.5, 0.01, 0.0), (0.0, 0.01, 0.0), (0.01 + 2e-9, 0.01, 0.0), (0.01 + 5e-10, 0.01, 0.0),
-    (0.01, 0.01, math.inf), (0.01, 0.01, -math.inf), (0.01, 0.01, math.nan),
-    (0.01, 0.01, 1e300), (0.01, 0.01, -1e300), (0.01, 0.01, 1e154),
-])
+@pytest.mark.parametrize(
+    "t,h,tau",
+    [
+        (0.01, 0.0, 0.0),
+        (0.01, -0.01, 0.0),
+        (0.01, math.nan, 0.0),
+        (0.01, math.inf, 0.0),
+        (0.01, -math.inf, 0.0),
+        (0.01, math.nextafter(5000.0, math.inf), 0.0),
+        (0.01, 1e300, 0.0),
+        (0.5, 0.01, 0.0),
+        (0.0, 0.01, 0.0),
+        (0.01 + 2e-9, 0.01, 0.0),
+        (0.01 + 5e-10, 0.01, 0.0),
+        (0.01, 0.01, math.inf),
+        (0.01, 0.01, -math.inf),
+        (0.01, 0.01, math.nan),
+        (0.01, 0.01, 1e300),
+        (0.01, 0.01, -1e300),
+        (0.01, 0.01, 1e154),
+    ],
+)
 def test_refused_or_discarded_steps(fmu3, t, h, tau):
     """After one step from 0: a bad step size, time or torque is refused (error, discard),
     a step whose state becomes non-finite is discarded (discard) with the state kept;
@@ -427,21 +458,42 @@ def test_a_discarded_first_step_leaves_the_time_free(fmu3, tau):
 
 def test_the_first_step_sets_the_time(fmu3):
     """pythonfmu3 does not pass the start time on: the first step may start anywhere."""
-    same_answers(fmu3, init() + steps(5.0, [0.01, 0.02]) + [("step", 6.0, 0.01)]
-                 + steps(5.02, [0.0]))
+    same_answers(
+        fmu3, init() + steps(5.0, [0.01, 0.02]) + [("step", 6.0, 0.01)] + steps(5.02, [0.0])
+    )
 
 
 def test_steps_before_and_during_initialization_are_refused(fmu3):
-    calls = [("set", {"tau": 0.01}), ("step", 0.0, 0.01), ("get", ALL), ("enter",),
-             ("step", 0.0, 0.01), ("get", ALL), ("exit",)] + steps(0.0, [0.01])
+    calls = [
+        ("set", {"tau": 0.01}),
+        ("step", 0.0, 0.01),
+        ("get", ALL),
+        ("enter",),
+        ("step", 0.0, 0.01),
+        ("get", ALL),
+        ("exit",),
+    ] + steps(0.0, [0.01])
     same_answers(fmu3, calls)
 
 
-@pytest.mark.parametrize("name,value", [
-    ("m2", -1.0), ("m2", 0.0), ("l1", 0.0), ("l2", math.inf), ("I1", -0.1), ("I2", math.nan),
-    ("g", 0.0), ("c1", -0.001), ("c2", math.nan), ("theta1_0", math.nan),
-    ("theta2_0", math.inf), ("omega1_0", -math.inf), ("omega2_0", math.nan),
-])
+@pytest.mark.parametrize(
+    "name,value",
+    [
+        ("m2", -1.0),
+        ("m2", 0.0),
+        ("l1", 0.0),
+        ("l2", math.inf),
+        ("I1", -0.1),
+        ("I2", math.nan),
+        ("g", 0.0),
+        ("c1", -0.001),
+        ("c2", math.nan),
+        ("theta1_0", math.nan),
+        ("theta2_0", math.inf),
+        ("omega1_0", -math.inf),
+        ("omega2_0", math.nan),
+    ],
+)
 def test_invalid_parameters_refused_at_initialization(fmu3, name, value):
     """Refused at exitInitializationMode; every step and derivative after it is refused,
     and no parameter can be set any more."""
@@ -452,9 +504,18 @@ def test_invalid_parameters_refused_at_initialization(fmu3, name, value):
 
 
 def test_initial_value_setters_update_the_outputs_only_before_initialization(fmu3):
-    calls = [("get", ALL), ("set", {"theta2_0": 0.3, "omega2_0": -0.4}), ("get", ALL),
-             ("enter",), ("set", {"theta1_0": 0.1, "omega1_0": 0.2}), ("get", ALL), ("exit",),
-             ("get", ALL), ("set", {"theta1_0": 0.5, "theta2_0": 0.6}), ("get", ALL)]
+    calls = [
+        ("get", ALL),
+        ("set", {"theta2_0": 0.3, "omega2_0": -0.4}),
+        ("get", ALL),
+        ("enter",),
+        ("set", {"theta1_0": 0.1, "omega1_0": 0.2}),
+        ("get", ALL),
+        ("exit",),
+        ("get", ALL),
+        ("set", {"theta1_0": 0.5, "theta2_0": 0.6}),
+        ("get", ALL),
+    ]
     calls += steps(0.0, [0.0]) + [("set", {"omega1_0": 1.0}), ("get", ALL)]
     same_answers(fmu3, calls)
 
@@ -464,18 +525,25 @@ def test_forbidden_float64_access_is_refused(fmu3, when):
     """Outputs, the time, derivatives, fixed parameters after initialization, unknown
     value references, a wrong number of values: a message, nothing set, NaN read."""
     vr = {v.name: k for k, v in FurutaPendulum(instance_name="v").vars.items()}
-    calls = {"instantiated": [], "initialization": [("enter",)],
-             "after": [("enter",), ("exit",)]}[when]
+    calls = {"instantiated": [], "initialization": [("enter",)], "after": [("enter",), ("exit",)]}[
+        when
+    ]
     for name in ("theta1", "omega2", "time", "der(omega1)", "m2", "theta2_0", "tau"):
         calls += [("set", {name: 0.25}), ("get", ALL)]
-    calls += [("set", {"tau": 0.1, "theta1": 0.2}), ("set", {"g": 5.0, "m2": 0.3}),
-              ("get", ALL)]
-    calls += [("set_vr", [UNKNOWN_VR], [1.0]), ("set_vr", [vr["tau"], UNKNOWN_VR, 1000],
-                                                    [1.0, 2.0, 3.0]),
-              ("set_vr", [vr["tau"]], [1.0, 2.0]), ("set_vr", [vr["tau"], vr["m2"]], [1.0]),
-              ("set_vr", [], [1.0]), ("set_vr", [vr["tau"]], []), ("set_vr", [], []),
-              ("get_vr", [UNKNOWN_VR]), ("get_vr", [vr["theta1"], UNKNOWN_VR, 1000]),
-              ("get_vr", []), ("get", ALL)]
+    calls += [("set", {"tau": 0.1, "theta1": 0.2}), ("set", {"g": 5.0, "m2": 0.3}), ("get", ALL)]
+    calls += [
+        ("set_vr", [UNKNOWN_VR], [1.0]),
+        ("set_vr", [vr["tau"], UNKNOWN_VR, 1000], [1.0, 2.0, 3.0]),
+        ("set_vr", [vr["tau"]], [1.0, 2.0]),
+        ("set_vr", [vr["tau"], vr["m2"]], [1.0]),
+        ("set_vr", [], [1.0]),
+        ("set_vr", [vr["tau"]], []),
+        ("set_vr", [], []),
+        ("get_vr", [UNKNOWN_VR]),
+        ("get_vr", [vr["theta1"], UNKNOWN_VR, 1000]),
+        ("get_vr", []),
+        ("get", ALL),
+    ]
     calls += steps(0.0, [0.0]) if when == "after" else []
     same_answers(fmu3, calls)
 
@@ -486,22 +554,28 @@ def test_every_typed_access_of_a_type_the_fmu_lacks_is_refused(fmu3, kind):
     calls = []
     for phase in ([], [("enter",)], [("exit",)]):
         calls += phase
-        calls += [("typed_get", kind, [15]), ("typed_get", kind, [1, 15, UNKNOWN_VR]),
-                  ("typed_get", kind, []), ("typed_set", kind, [15], [value]),
-                  ("typed_set", kind, [13, UNKNOWN_VR], [value, value]), ("get", ALL)]
+        calls += [
+            ("typed_get", kind, [15]),
+            ("typed_get", kind, [1, 15, UNKNOWN_VR]),
+            ("typed_get", kind, []),
+            ("typed_set", kind, [15], [value]),
+            ("typed_set", kind, [13, UNKNOWN_VR], [value, value]),
+            ("get", ALL),
+        ]
     same_answers(fmu3, calls + steps(0.0, [0.01]))
 
 
 # -- FMU state ----------------------------------------------------------------------
 
+
 def test_rollbacks_carry_the_refusal_and_the_started_flag(fmu3):
-    calls = [("save",)] + init(theta2_0=0.1) + [("save",)]           # 0: instantiated, 1: ready
-    calls += steps(2.0, [0.01, 0.02]) + [("save",)]                   # 2: started at 2.0 s
+    calls = [("save",)] + init(theta2_0=0.1) + [("save",)]  # 0: instantiated, 1: ready
+    calls += steps(2.0, [0.01, 0.02]) + [("save",)]  # 2: started at 2.0 s
     calls += steps(2.02, [0.0]) + [("restore", 1), ("get", ALL)]
-    calls += steps(7.0, [0.01])                                        # not started: any time
-    calls += [("restore", 2), ("get", ALL), ("step", 7.01, 0.01)]     # started: refused
+    calls += steps(7.0, [0.01])  # not started: any time
+    calls += [("restore", 2), ("get", ALL), ("step", 7.01, 0.01)]  # started: refused
     calls += steps(2.02, [0.0])
-    calls += [("restore", 0), ("get", ALL)] + steps(0.0, [0.01])     # not initialized
+    calls += [("restore", 0), ("get", ALL)] + steps(0.0, [0.01])  # not initialized
     calls += [("set", {"m2": 0.7, "theta2_0": 0.2}), ("get", ALL), ("enter",), ("exit",)]
     calls += [("get", ALL)] + steps(0.0, [0.01])
     calls += [("serialize", 0), ("serialize", 1), ("serialize", 2)]  # the flags as saved
@@ -538,42 +612,102 @@ ME = "model-exchange"
 def test_model_exchange_states_and_derivatives(fmu3):
     rng = np.random.default_rng(SEED + 20)
     setup = _random_setup(rng)
-    calls = [("n_states",), ("get_states", 4), ("derivatives", 4), ("enter",), ("set", setup),
-             ("get_states", 4), ("derivatives", 4), ("get", ALL), ("set", {"m2": -1.0}),
-             ("derivatives", 4), ("get", DER), ("set", {"m2": 0.3, "tau": 0.05}),
-             ("derivatives", 4), ("set", {"theta2_0": math.nan}), ("derivatives", 4),
-             ("set", {"theta2_0": 0.1}), ("exit",), ("continuous_time_mode",), ("n_states",)]
+    calls = [
+        ("n_states",),
+        ("get_states", 4),
+        ("derivatives", 4),
+        ("enter",),
+        ("set", setup),
+        ("get_states", 4),
+        ("derivatives", 4),
+        ("get", ALL),
+        ("set", {"m2": -1.0}),
+        ("derivatives", 4),
+        ("get", DER),
+        ("set", {"m2": 0.3, "tau": 0.05}),
+        ("derivatives", 4),
+        ("set", {"theta2_0": math.nan}),
+        ("derivatives", 4),
+        ("set", {"theta2_0": 0.1}),
+        ("exit",),
+        ("continuous_time_mode",),
+        ("n_states",),
+    ]
     for k in range(8):
         x = rng.uniform(-2.0, 2.0, 4).tolist()
-        calls += [("time", 0.1 * k), ("set", {"tau": float(rng.uniform(-0.2, 0.2))}),
-                  ("set_states", x), ("get_states", 4), ("derivatives", 4), ("get", ALL)]
-    calls += [("set_states", [0.1, 0.2, 0.3]), ("get_states", 4),
-              ("set_states", [0.1, 0.2, 0.3, 0.4, 0.5]), ("get_states", 4), ("get_states", 2),
-              ("set", {"tau": math.nan}), ("derivatives", 4), ("get", ALL),
-              ("set", {"tau": math.inf}), ("derivatives", 4), ("set", {"tau": 0.0}),
-              ("set_states", [0.0, math.nan, 0.0, 0.0]), ("derivatives", 4), ("get", ALL),
-              ("save",), ("set_states", [0.0, 0.1, 0.0, 0.0]), ("restore", 0), ("get", ALL),
-              ("derivatives", 4), ("terminate",)]
+        calls += [
+            ("time", 0.1 * k),
+            ("set", {"tau": float(rng.uniform(-0.2, 0.2))}),
+            ("set_states", x),
+            ("get_states", 4),
+            ("derivatives", 4),
+            ("get", ALL),
+        ]
+    calls += [
+        ("set_states", [0.1, 0.2, 0.3]),
+        ("get_states", 4),
+        ("set_states", [0.1, 0.2, 0.3, 0.4, 0.5]),
+        ("get_states", 4),
+        ("get_states", 2),
+        ("set", {"tau": math.nan}),
+        ("derivatives", 4),
+        ("get", ALL),
+        ("set", {"tau": math.inf}),
+        ("derivatives", 4),
+        ("set", {"tau": 0.0}),
+        ("set_states", [0.0, math.nan, 0.0, 0.0]),
+        ("derivatives", 4),
+        ("get", ALL),
+        ("save",),
+        ("set_states", [0.0, 0.1, 0.0, 0.0]),
+        ("restore", 0),
+        ("get", ALL),
+        ("derivatives", 4),
+        ("terminate",),
+    ]
     same_answers(fmu3, calls, ME)
 
 
 def test_model_exchange_after_a_refused_initialization(fmu3):
-    calls = [("enter",), ("set", {"l2": -0.2}), ("derivatives", 4), ("exit",),
-             ("derivatives", 4), ("get", ALL), ("set_states", [0.0, 0.1, 0.0, 0.0]),
-             ("derivatives", 4), ("save",), ("restore", 0), ("derivatives", 4)]
+    calls = [
+        ("enter",),
+        ("set", {"l2": -0.2}),
+        ("derivatives", 4),
+        ("exit",),
+        ("derivatives", 4),
+        ("get", ALL),
+        ("set_states", [0.0, 0.1, 0.0, 0.0]),
+        ("derivatives", 4),
+        ("save",),
+        ("restore", 0),
+        ("derivatives", 4),
+    ]
     same_answers(fmu3, calls, ME)
 
 
 def test_model_exchange_rollback_to_initialization_mode(fmu3):
     """Restored to before the end of initialization, the derivatives follow the
     parameters as set again."""
-    calls = [("enter",), ("set", {"m2": 0.4}), ("save",), ("exit",), ("set", {"tau": 0.1}),
-             ("derivatives", 4), ("restore", 0), ("derivatives", 4), ("set", {"m2": 0.6}),
-             ("derivatives", 4), ("set", {"I1": 0.0}), ("derivatives", 4), ("get", DER)]
+    calls = [
+        ("enter",),
+        ("set", {"m2": 0.4}),
+        ("save",),
+        ("exit",),
+        ("set", {"tau": 0.1}),
+        ("derivatives", 4),
+        ("restore", 0),
+        ("derivatives", 4),
+        ("set", {"m2": 0.6}),
+        ("derivatives", 4),
+        ("set", {"I1": 0.0}),
+        ("derivatives", 4),
+        ("get", DER),
+    ]
     same_answers(fmu3, calls, ME)
 
 
 # -- the model description ----------------------------------------------------------
+
 
 def _tree(element):
     """Tag, attributes and children of ``element`` (the layout whitespace left out)."""
@@ -608,16 +742,20 @@ def test_the_slave_describes_itself_as_its_built_fmu(fmu3):
     with zipfile.ZipFile(fmu3) as z:
         built = ElementTree.fromstring(z.read("modelDescription.xml"))
     volatile = ("instantiationToken", "generationDateAndTime")
-    assert ({k: v for k, v in mine.attrib.items() if k not in volatile}
-            == {k: v for k, v in built.attrib.items() if k not in volatile})
+    assert {k: v for k, v in mine.attrib.items() if k not in volatile} == {
+        k: v for k, v in built.attrib.items() if k not in volatile
+    }
     assert [e.tag for e in mine] == [e.tag for e in built]
     for section in ("UnitDefinitions", "LogCategories", "DefaultExperiment", "ModelVariables"):
         assert _values(_tree(mine.find(section))) == _values(_tree(built.find(section))), section
     strip = ("dependencies", "dependenciesKind")
-    assert ([(e.tag, {k: v for k, v in e.attrib.items() if k not in strip})
-             for e in mine.find("ModelStructure")]
-            == [(e.tag, {k: v for k, v in e.attrib.items() if k not in strip})
-                for e in built.find("ModelStructure")])
+    assert [
+        (e.tag, {k: v for k, v in e.attrib.items() if k not in strip})
+        for e in mine.find("ModelStructure")
+    ] == [
+        (e.tag, {k: v for k, v in e.attrib.items() if k not in strip})
+        for e in built.find("ModelStructure")
+    ]
     # An oracle of its own: the defaults are those of the model package.
     start = {v.get("name"): v.get("start") for v in mine.find("ModelVariables")}
     for name in parameter_names():

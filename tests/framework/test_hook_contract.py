@@ -18,7 +18,6 @@ import ast
 import inspect
 
 import pytest
-
 from furuta_fmi import fmi2, fmi3, slave
 from furuta_fmi.slave import CoSimulationHooks, HookError, ModelExchangeHooks, contract_hooks
 
@@ -54,7 +53,12 @@ ADAPTERS = [(fmi2.TableSlave, CoSimulationHooks), (fmi3.TableSlave3, ModelExchan
 def test_the_contracts_name_the_hooks():
     assert contract_hooks(CoSimulationHooks) == ("build_model", "step_problem", "advance_model")
     assert contract_hooks(ModelExchangeHooks) == (
-        "build_model", "step_problem", "advance_model", "derivative_problem", "derivatives")
+        "build_model",
+        "step_problem",
+        "advance_model",
+        "derivative_problem",
+        "derivatives",
+    )
 
 
 @pytest.mark.parametrize("adapter, contract", ADAPTERS, ids=["fmi2", "fmi3"])
@@ -71,14 +75,20 @@ def test_a_class_missing_a_hook_fails_when_it_is_made_naming_the_hook(adapter, c
         # FMI 2.0 offers Co-Simulation only: it never calls the derivatives
         type("CoSimulationOnly", (half, adapter), {})
         return
-    with pytest.raises(HookError, match=rf"^Model: the model lacks the hook {hook} "
-                                        rf"\(furuta_fmi\.slave\.{contract.__name__}\)$"):
+    with pytest.raises(
+        HookError,
+        match=rf"^Model: the model lacks the hook {hook} "
+        rf"\(furuta_fmi\.slave\.{contract.__name__}\)$",
+    ):
         type("Model", (half, adapter), {})
 
 
 def test_a_class_missing_several_hooks_names_them_all():
-    with pytest.raises(HookError, match="lacks the hooks build_model, step_problem, "
-                                        "advance_model, derivative_problem, derivatives"):
+    with pytest.raises(
+        HookError,
+        match="lacks the hooks build_model, step_problem, "
+        "advance_model, derivative_problem, derivatives",
+    ):
         type("Empty", (fmi3.TableSlave3,), {})
 
 
@@ -90,12 +100,17 @@ def test_the_contract_covers_every_hook_the_adapters_call():
     called = {}
     for module in (slave, fmi2, fmi3):
         for node in ast.walk(ast.parse(inspect.getsource(module))):
-            if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) \
-                    and isinstance(node.func.value, ast.Name) and node.func.value.id == "self" \
-                    and node.func.attr not in defined:
+            if (
+                isinstance(node, ast.Call)
+                and isinstance(node.func, ast.Attribute)
+                and isinstance(node.func.value, ast.Name)
+                and node.func.value.id == "self"
+                and node.func.attr not in defined
+            ):
                 called.setdefault(module.__name__, set()).add(node.func.attr)
-    assert called.get("furuta_fmi.slave", set()) | called.get("furuta_fmi.fmi2", set()) \
-        <= set(contract_hooks(CoSimulationHooks)), called
+    assert called.get("furuta_fmi.slave", set()) | called.get("furuta_fmi.fmi2", set()) <= set(
+        contract_hooks(CoSimulationHooks)
+    ), called
     assert set().union(*called.values()) == set(contract_hooks(ModelExchangeHooks)), called
 
 

@@ -18,12 +18,12 @@ from xml.etree import ElementTree
 
 import numpy as np
 import pytest
+from furuta_fmi.units import UNIT_DEFINITIONS
+from furuta_model import PendulumParameters, PendulumState, advance
 from numpy.testing import assert_allclose
 
 from cosim.plant import FmuPlant
 from cosim.variables import PLANT_OUTPUTS
-from furuta_fmi.units import UNIT_DEFINITIONS
-from furuta_model import PendulumParameters, PendulumState, advance
 
 # Every importer runs the same slave code in the same interpreter: results
 # agree to the last bit; 1e-12 is the issue's bound for "the same states".
@@ -58,18 +58,23 @@ def _reference(x0: PendulumState, params: PendulumParameters, torques) -> np.nda
 
 # -- offline checkers and the modelDescription ---------------------------------
 
+
 def test_fmutool_check_reports_nothing(plant_fmu):
     fmutool = shutil.which("fmutool", path=str(Path(sys.executable).parent))
     if fmutool is None:
         pytest.skip("fmutool (fmu-manipulation-toolbox) is not installed")
-    p = subprocess.run([fmutool, "-input", str(plant_fmu), "-check"], capture_output=True,
-                       text=True, timeout=120)
+    p = subprocess.run(
+        [fmutool, "-input", str(plant_fmu), "-check"], capture_output=True, text=True, timeout=120
+    )
     text = p.stdout + p.stderr
     assert p.returncode == 0, text
     assert "compliant with FMI-2.0" in text
     assert "No semantic error" in text
-    problems = [line for line in text.splitlines()
-                if line.split("|")[0].strip() in ("WARNING", "ERROR", "CRITICAL")]
+    problems = [
+        line
+        for line in text.splitlines()
+        if line.split("|")[0].strip() in ("WARNING", "ERROR", "CRITICAL")
+    ]
     assert problems == [], text
 
 
@@ -92,8 +97,11 @@ def test_every_real_has_a_defined_si_unit_and_a_description(plant_fmu):
 def test_default_experiment_capabilities_and_structure(plant_fmu):
     root = _root(plant_fmu)
     de = root.find("DefaultExperiment")
-    assert (float(de.get("startTime")), float(de.get("stopTime")),
-            float(de.get("stepSize"))) == (0.0, 10.0, 0.01)
+    assert (float(de.get("startTime")), float(de.get("stopTime")), float(de.get("stepSize"))) == (
+        0.0,
+        10.0,
+        0.01,
+    )
     cs = root.find("CoSimulation")
     assert cs.get("canGetAndSetFMUstate") == "true"
     assert cs.get("canSerializeFMUstate") == "true"
@@ -108,25 +116,38 @@ def test_default_experiment_capabilities_and_structure(plant_fmu):
 
 def test_guid_is_a_function_of_the_content(plant_fmu, tmp_path):
     """Rebuilding unchanged sources gives the same GUID (tools cache FMUs by GUID)."""
-    subprocess.run([sys.executable, "-m", "fmu_src.packaging.build", "--dest", str(tmp_path)],
-                   check=True, capture_output=True, timeout=300,
-                   cwd=Path(__file__).resolve().parents[2])
+    subprocess.run(
+        [sys.executable, "-m", "fmu_src.packaging.build", "--dest", str(tmp_path)],
+        check=True,
+        capture_output=True,
+        timeout=300,
+        cwd=Path(__file__).resolve().parents[2],
+    )
     assert _root(tmp_path / "FurutaPendulum.fmu").get("guid") == _root(plant_fmu).get("guid")
 
 
 # -- other importers ----------------------------------------------------------
+
 
 def test_fmpy_simulate_fmu_with_input_and_start_values(plant_fmu):
     from fmpy import simulate_fmu
 
     n = 200
     torques = _torques(n + 1)
-    signal = np.array(list(zip(np.arange(n + 1) * STEP, torques)),
-                      dtype=[("time", np.float64), ("tau", np.float64)])
+    signal = np.array(
+        list(zip(np.arange(n + 1) * STEP, torques)),
+        dtype=[("time", np.float64), ("tau", np.float64)],
+    )
     start = {"theta2_0": 0.25, "omega1_0": -0.3, "m2": 0.4, "c2": 0.002}
-    result = simulate_fmu(str(plant_fmu), start_time=0.0, stop_time=n * STEP,
-                          output_interval=STEP, input=signal, start_values=start,
-                          output=list(PLANT_OUTPUTS))
+    result = simulate_fmu(
+        str(plant_fmu),
+        start_time=0.0,
+        stop_time=n * STEP,
+        output_interval=STEP,
+        input=signal,
+        start_values=start,
+        output=list(PLANT_OUTPUTS),
+    )
     params = PendulumParameters().with_values(m2=0.4, c2=0.002)
     x0 = PendulumState(0.0, 0.25, -0.3, 0.0)
     expected = _reference(x0, params, torques[:n])
@@ -164,8 +185,13 @@ def test_libcosim_gives_the_states_of_fmpy(plant_fmu):
     slave = CosimLocalSlave(fmu_path=str(plant_fmu), instance_name="plant")
     index = execution.add_local_slave(slave)
     vr = {v.name.decode(): v.reference for v in execution.slave_variables(index)}
-    for name, value in {"l2": 0.25, "c1": 0.005, "theta1_0": 0.1, "theta2_0": 0.3,
-                        "omega2_0": -0.2}.items():
+    for name, value in {
+        "l2": 0.25,
+        "c1": 0.005,
+        "theta1_0": 0.1,
+        "theta2_0": 0.3,
+        "omega2_0": -0.2,
+    }.items():
         execution.real_initial_value(index, vr[name], value)
     observer = CosimObserver.create_last_value()
     execution.add_observer(observer)
@@ -177,13 +203,19 @@ def test_libcosim_gives_the_states_of_fmpy(plant_fmu):
         override.slave_real_values(index, [vr["tau"]], [tau])
         assert execution.step()
         got.append(observer.last_real_values(index, out_vr))
-    assert_allclose(np.array(got), _fmpy_run(plant_fmu, x0, params, torques),
-                    rtol=SAME_CODE_RTOL, atol=LIBCOSIM_ATOL)
-    assert_allclose(np.array(got), _reference(x0, params, torques),
-                    rtol=SAME_CODE_RTOL, atol=LIBCOSIM_ATOL)
+    assert_allclose(
+        np.array(got),
+        _fmpy_run(plant_fmu, x0, params, torques),
+        rtol=SAME_CODE_RTOL,
+        atol=LIBCOSIM_ATOL,
+    )
+    assert_allclose(
+        np.array(got), _reference(x0, params, torques), rtol=SAME_CODE_RTOL, atol=LIBCOSIM_ATOL
+    )
 
 
 # -- several instances, state, reset ---------------------------------------------
+
 
 def test_two_instances_in_one_process_stay_independent(plant_fmu):
     n = 100
@@ -221,7 +253,7 @@ def test_rollback_and_replay_from_a_serialized_state_are_bit_for_bit(plant_fmu):
         state = fmu.getFMUstate()
         blob = fmu.serializeFMUstate(state)
         first = _steps(plant, 40, torques[40:])
-        fmu.setFMUstate(state)          # rollback to t = 0.4 s, internal time included
+        fmu.setFMUstate(state)  # rollback to t = 0.4 s, internal time included
         again = _steps(plant, 40, torques[40:])
         fmu.freeFMUstate(state)
     assert again == first

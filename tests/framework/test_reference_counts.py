@@ -56,8 +56,12 @@ def test_instances_leave_the_slave_module_its_references(fmu_name):
     fmu = ROOT / "build" / fmu_name
     if not fmu.is_file():
         pytest.skip(f"{fmu} not built: run 'make fmu'")
-    result = subprocess.run([sys.executable, "-c", _SCRIPT, str(fmu), str(N_INSTANCES)],
-                            capture_output=True, text=True, timeout=TIMEOUT)
+    result = subprocess.run(
+        [sys.executable, "-c", _SCRIPT, str(fmu), str(N_INSTANCES)],
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+    )
     assert result.returncode == 0, result.stderr
     out = json.loads(result.stdout.splitlines()[-1])
     assert out["count"] >= out["referrers"], out

@@ -16,11 +16,15 @@ from __future__ import annotations
 import math
 
 import pytest
-
 from furuta_fmi.lifecycle import NOT_INITIALIZED, time_problem
 from furuta_fmus.FurutaPendulum.model import MAX_SUBSTEPS_PER_STEP, read_setup, step_problem
-from furuta_model import (TIME_TOLERANCE, ParameterError, PendulumParameters, PendulumState,
-                          parameter_names)
+from furuta_model import (
+    TIME_TOLERANCE,
+    ParameterError,
+    PendulumParameters,
+    PendulumState,
+    parameter_names,
+)
 
 
 def test_the_documented_constants():
@@ -38,7 +42,8 @@ def test_a_communication_point_within_the_tolerance_is_the_fmus_time(own):
     for point in (own + 1.001e-9 * scale, own - 1.001e-9 * scale, own + 0.01):
         assert time_problem(point, own) == (
             f"currentCommunicationPoint {point!r} s is not the FMU's time {own!r} s "
-            f"(steps must be contiguous)")
+            f"(steps must be contiguous)"
+        )
 
 
 def test_a_point_exactly_at_the_tolerance_is_accepted():
@@ -60,7 +65,8 @@ def test_the_tolerance_is_relative_to_the_larger_of_one_second_and_the_time():
 @pytest.mark.parametrize("h", [0.0, -0.01, -math.inf, math.inf, math.nan])
 def test_a_step_size_not_finite_and_positive_is_refused(h):
     assert step_problem(0.0, h, 0.0, 0.0) == (
-        f"communication step size must be finite and > 0, got {h!r}")
+        f"communication step size must be finite and > 0, got {h!r}"
+    )
 
 
 def test_the_largest_step_size_is_a_million_internal_steps():
@@ -69,9 +75,9 @@ def test_the_largest_step_size_is_a_million_internal_steps():
     assert step_problem(0.0, largest, 0.0, 0.0) == ""
     too_large = math.nextafter(largest, math.inf)
     assert step_problem(0.0, too_large, 0.0, 0.0) == (
-        f"communication step size {too_large!r} s needs more than 1000000 internal "
-        f"steps of 0.005 s")
-    assert step_problem(0.0, 5e-324, 0.0, 0.0) == ""   # the smallest positive step
+        f"communication step size {too_large!r} s needs more than 1000000 internal steps of 0.005 s"
+    )
+    assert step_problem(0.0, 5e-324, 0.0, 0.0) == ""  # the smallest positive step
 
 
 def test_the_checks_come_in_order_step_size_time_torque():
@@ -84,7 +90,7 @@ def test_the_checks_come_in_order_step_size_time_torque():
 @pytest.mark.parametrize("tau", [math.inf, -math.inf, math.nan])
 def test_a_non_finite_torque_is_refused(tau):
     assert step_problem(0.5, 0.01, 0.5, tau) == f"input tau must be finite, got {tau!r}"
-    assert step_problem(0.5, 0.01, 0.5, 1e300) == ""   # finite: the step may diverge
+    assert step_problem(0.5, 0.01, 0.5, 1e300) == ""  # finite: the step may diverge
 
 
 def _values(**overrides):
@@ -101,10 +107,14 @@ def test_the_setup_reads_every_parameter_and_initial_state_by_name():
     assert all(type(v) is float for v in x0)
 
 
-@pytest.mark.parametrize("name,value,needle", [
-    ("l2", -1.0, "parameter l2"), ("g", math.inf, "parameter g must be finite"),
-    ("omega2_0", math.nan, "initial state omega2 must be a finite number"),
-])
+@pytest.mark.parametrize(
+    "name,value,needle",
+    [
+        ("l2", -1.0, "parameter l2"),
+        ("g", math.inf, "parameter g must be finite"),
+        ("omega2_0", math.nan, "initial state omega2 must be a finite number"),
+    ],
+)
 def test_the_setup_names_the_first_value_out_of_range(name, value, needle):
     with pytest.raises(ParameterError, match=needle):
         read_setup(_values(**{name: value}))

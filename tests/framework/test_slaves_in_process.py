@@ -29,9 +29,9 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 import pytest
+from furuta_model import PendulumParameters, parameter_info
 
 from controllers import ControllerGains, SlidingModeController
-from furuta_model import PendulumParameters, parameter_info
 
 ROOT = Path(__file__).resolve().parents[2]
 CONTROLLER_FMU = ROOT / "build" / "SmcAnnController.fmu"
@@ -98,8 +98,9 @@ class ViaFmpy:
         from cosim.fmu import FmuInstance
 
         self._log = []
-        self._instance = FmuInstance(fmu_path, "x", log=lambda i, status, c, msg:
-                                     self._log.append((status, msg)))
+        self._instance = FmuInstance(
+            fmu_path, "x", log=lambda i, status, c, msg: self._log.append((status, msg))
+        )
         self.slave = self._instance.slave
         self.vr = self._instance.vr
         self.types = self._instance.types
@@ -153,8 +154,13 @@ def same_answers(slave_class, fmu_path, calls):
             got, want = a.call(op, *args), b.call(op, *args)
             if op == "get" and not isinstance(want, str):  # a str: the refused get's status
                 # Bit for bit, NaN included.
-                assert np.array_equal(np.array(got), np.array(want), equal_nan=True), \
-                    (i, op, args, got, want)
+                assert np.array_equal(np.array(got), np.array(want), equal_nan=True), (
+                    i,
+                    op,
+                    args,
+                    got,
+                    want,
+                )
             else:
                 assert got == want, (i, op, args, got, want)
             assert a.messages() == b.messages(), (i, op, args)
@@ -169,8 +175,14 @@ PLANT_OUT = ["theta1", "theta2", "omega1", "omega2"]
 
 
 def plant_init(**values):
-    return [("setup", 0.0), ("enter",), ("set", values), ("get", PLANT_OUT), ("exit",),
-            ("get", PLANT_OUT)]
+    return [
+        ("setup", 0.0),
+        ("enter",),
+        ("set", values),
+        ("get", PLANT_OUT),
+        ("exit",),
+        ("get", PLANT_OUT),
+    ]
 
 
 def _plant_class():
@@ -194,24 +206,45 @@ def test_plant_steps_states_and_rollback(plant_fmu):
     same_answers(_plant_class(), plant_fmu, calls)
 
 
-@pytest.mark.parametrize("name,value", [
-    ("m2", -1.0), ("l1", 0.0), ("l2", math.inf), ("I1", -0.1), ("I2", math.nan),
-    ("g", 0.0), ("c1", -0.001), ("c2", math.nan), ("theta2_0", math.inf),
-    ("omega1_0", math.nan),
-])
+@pytest.mark.parametrize(
+    "name,value",
+    [
+        ("m2", -1.0),
+        ("l1", 0.0),
+        ("l2", math.inf),
+        ("I1", -0.1),
+        ("I2", math.nan),
+        ("g", 0.0),
+        ("c1", -0.001),
+        ("c2", math.nan),
+        ("theta2_0", math.inf),
+        ("omega1_0", math.nan),
+    ],
+)
 def test_plant_refuses_invalid_start_values_like_the_fmu(plant_fmu, name, value):
-    same_answers(_plant_class(), plant_fmu,
-                 plant_init(**{name: value}) + _steps(0.0, [0.0, 0.0]))
+    same_answers(_plant_class(), plant_fmu, plant_init(**{name: value}) + _steps(0.0, [0.0, 0.0]))
 
 
-@pytest.mark.parametrize("t,h,tau", [
-    (0.0, 0.0, 0.0), (0.0, -0.01, 0.0), (0.0, math.nan, 0.0), (0.0, 6000.0, 0.0),
-    (0.0, 5000.0, 0.0), (0.5, 0.01, 0.0), (0.0, 0.01, math.inf), (0.0, 0.01, 1e300),
-    (1e-13, 0.01, 0.0),
-])
+@pytest.mark.parametrize(
+    "t,h,tau",
+    [
+        (0.0, 0.0, 0.0),
+        (0.0, -0.01, 0.0),
+        (0.0, math.nan, 0.0),
+        (0.0, 6000.0, 0.0),
+        (0.0, 5000.0, 0.0),
+        (0.5, 0.01, 0.0),
+        (0.0, 0.01, math.inf),
+        (0.0, 0.01, 1e300),
+        (1e-13, 0.01, 0.0),
+    ],
+)
 def test_plant_refuses_or_discards_steps_like_the_fmu(plant_fmu, t, h, tau):
-    calls = plant_init(theta2_0=0.2) + [("set", {"tau": tau}), ("step", t, h),
-                                        ("get", PLANT_OUT)] + _steps(0.0, [0.01, 0.02])
+    calls = (
+        plant_init(theta2_0=0.2)
+        + [("set", {"tau": tau}), ("step", t, h), ("get", PLANT_OUT)]
+        + _steps(0.0, [0.01, 0.02])
+    )
     same_answers(_plant_class(), plant_fmu, calls)
 
 
@@ -252,8 +285,20 @@ def ctrl_init(**values):
 def _states(n):
     """Measured states along a smooth made-up trajectory (the inputs need no plant)."""
     t = np.arange(n) * 0.01
-    return [dict(zip(STATE_IN, (0.1 * np.sin(t[k]), 0.2 * np.cos(3 * t[k]), 0.1 * np.cos(t[k]),
-                                -0.6 * np.sin(3 * t[k])))) for k in range(n)]
+    return [
+        dict(
+            zip(
+                STATE_IN,
+                (
+                    0.1 * np.sin(t[k]),
+                    0.2 * np.cos(3 * t[k]),
+                    0.1 * np.cos(t[k]),
+                    -0.6 * np.sin(3 * t[k]),
+                ),
+            )
+        )
+        for k in range(n)
+    ]
 
 
 def _ctrl_steps(states, t0=0.0, h=0.01):
@@ -274,18 +319,32 @@ def test_controller_outputs_steps_and_rollback(controller_fmu, variant):
     same_answers(_controller_class(), controller_fmu, calls)
 
 
-@pytest.mark.parametrize("values", [
-    {"phi": 0.0}, {"psi": -1.0}, {"eta": -1.0}, {"alpha_a": 0.0}, {"zeta": math.nan},
-    {"variant": 3}, {"variant": -1}, {"m2_hat": -1.0}, {"l2_hat": 0.0}, {"g_hat": math.inf},
-    {"sample_period": 0.0}, {"theta1_ref": math.nan},
-])
+@pytest.mark.parametrize(
+    "values",
+    [
+        {"phi": 0.0},
+        {"psi": -1.0},
+        {"eta": -1.0},
+        {"alpha_a": 0.0},
+        {"zeta": math.nan},
+        {"variant": 3},
+        {"variant": -1},
+        {"m2_hat": -1.0},
+        {"l2_hat": 0.0},
+        {"g_hat": math.inf},
+        {"sample_period": 0.0},
+        {"theta1_ref": math.nan},
+    ],
+)
 def test_controller_refuses_invalid_parameters_like_the_fmu(controller_fmu, values):
     calls = ctrl_init(**values) + _ctrl_steps(_states(2))
     same_answers(_controller_class(), controller_fmu, calls)
 
 
-@pytest.mark.parametrize("t,h", [(0.0, 0.02), (0.0, 0.01 * (1 + 2e-9)), (0.0, 0.01 * (1 + 5e-10)),
-                                 (0.3, 0.01), (0.0, 0.0)])
+@pytest.mark.parametrize(
+    "t,h",
+    [(0.0, 0.02), (0.0, 0.01 * (1 + 2e-9)), (0.0, 0.01 * (1 + 5e-10)), (0.3, 0.01), (0.0, 0.0)],
+)
 def test_controller_refuses_steps_like_the_fmu(controller_fmu, t, h):
     x = _states(1)[0]
     calls = ctrl_init() + [("set", x), ("get", CTRL_OUT), ("step", t, h), ("get", CTRL_OUT)]
@@ -310,13 +369,27 @@ def test_controller_refuses_a_zero_input_gain_like_the_fmu(controller_fmu):
     guess = 0.1 * (p.I2 + p.m2 * p.l2**2) / (p.m2 * p.l1 * p.l2 * math.cos(x[1]))
     candidates = [guess]
     for _ in range(4):
-        candidates += [math.nextafter(candidates[-2 if len(candidates) > 1 else 0], 0.0),
-                       math.nextafter(candidates[-1], 1.0)]
-    alpha_u = next((a for a in candidates if SlidingModeController(
-        model, ControllerGains(alpha_u=a, lambda_u=3.0)).sliding_model(x)[0] == 0.0), None)
+        candidates += [
+            math.nextafter(candidates[-2 if len(candidates) > 1 else 0], 0.0),
+            math.nextafter(candidates[-1], 1.0),
+        ]
+    alpha_u = next(
+        (
+            a
+            for a in candidates
+            if SlidingModeController(model, ControllerGains(alpha_u=a, lambda_u=3.0)).sliding_model(
+                x
+            )[0]
+            == 0.0
+        ),
+        None,
+    )
     assert alpha_u is not None, "no alpha_u gives M_s = 0.0 exactly"
-    calls = ctrl_init(alpha_u=alpha_u) + [("set", dict(zip(STATE_IN, x))), ("get", CTRL_OUT),
-                                          ("step", 0.0, 0.01)]
+    calls = ctrl_init(alpha_u=alpha_u) + [
+        ("set", dict(zip(STATE_IN, x))),
+        ("get", CTRL_OUT),
+        ("step", 0.0, 0.01),
+    ]
     same_answers(_controller_class(), controller_fmu, calls)
 
 
@@ -327,6 +400,7 @@ def test_controller_step_before_initialization_like_the_fmu(controller_fmu):
 
 # -- the variables -------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("which", ["plant", "controller"])
 def test_the_slave_declares_the_variables_of_its_built_fmu(which, plant_fmu, controller_fmu):
     """Name, value reference, causality, variability, initial, start, unit and description
@@ -334,8 +408,9 @@ def test_the_slave_declares_the_variables_of_its_built_fmu(which, plant_fmu, con
     and the modelDescription of the built FMU agree."""
     from fmpy import read_model_description
 
-    slave_class, fmu = ((_plant_class(), plant_fmu) if which == "plant"
-                        else (_controller_class(), controller_fmu))
+    slave_class, fmu = (
+        (_plant_class(), plant_fmu) if which == "plant" else (_controller_class(), controller_fmu)
+    )
     slave = slave_class(instance_name="x", resources=None)
     declared = {v.name: v for v in read_model_description(str(fmu)).modelVariables}
     # the initial attribute as written (fmpy fills in FMI's defaults): the build lists
@@ -360,6 +435,7 @@ def test_the_slave_declares_the_variables_of_its_built_fmu(which, plant_fmu, con
 
 
 # -- rollbacks that carry a refusal or pending outputs --------------------------------------
+
 
 def test_plant_rollback_to_before_initialization_refuses_steps_again(plant_fmu):
     calls = [("setup", 0.0), ("save",), ("enter",), ("set", {"theta2_0": 0.1}), ("exit",)]
@@ -397,8 +473,7 @@ def test_controller_rollback_of_a_refused_initialization_stays_refused(controlle
 
 def test_controller_outputs_right_after_initialization(controller_fmu):
     """No input set yet: the outputs at the inputs' start values (the upright state)."""
-    calls = ctrl_init(theta1_ref=0.1) + [("get", CTRL_OUT), ("step", 0.0, 0.01),
-                                         ("get", CTRL_OUT)]
+    calls = ctrl_init(theta1_ref=0.1) + [("get", CTRL_OUT), ("step", 0.0, 0.01), ("get", CTRL_OUT)]
     same_answers(_controller_class(), controller_fmu, calls)
 
 
@@ -416,13 +491,18 @@ def test_controller_rollback_after_a_refused_set_of_a_fixed_parameter(controller
         answers.append(a.call(op, *args))
         if op == "set" and "phi" in args[0]:
             assert answers[-1] == "error"
-            assert a.messages() == [("error", "fmi2SetReal refused: phi is a fixed parameter: "
-                                              "it can be set before initialization ends; "
-                                              "nothing set")]
+            assert a.messages() == [
+                (
+                    "error",
+                    "fmi2SetReal refused: phi is a fixed parameter: "
+                    "it can be set before initialization ends; "
+                    "nothing set",
+                )
+            ]
     a.close()
     after_save = calls.index(("save",)) + 1
     after_restore = calls.index(("restore", 0)) + 2
-    assert answers[after_save:after_save + 4] == answers[after_restore:after_restore + 4]
+    assert answers[after_save : after_save + 4] == answers[after_restore : after_restore + 4]
 
 
 @pytest.mark.parametrize("which", ["plant", "controller"])

@@ -11,9 +11,14 @@ dependencies per edition) as written out here.
 from __future__ import annotations
 
 import pytest
-
-from furuta_fmi.variables import (CO_SIMULATION, INTERFACES, MODEL_EXCHANGE, TableError,
-                                  Variable, VariableTable)
+from furuta_fmi.variables import (
+    CO_SIMULATION,
+    INTERFACES,
+    MODEL_EXCHANGE,
+    TableError,
+    Variable,
+    VariableTable,
+)
 
 
 def _table(*variables):
@@ -26,22 +31,42 @@ def _good():
         Variable("k", "parameter", "fixed", "gain", unit="1", start=2.0),
         Variable("x_0", "parameter", "fixed", "initial x", unit="m", start=0.5, initializes="x"),
         Variable("u", "input", "continuous", "force", unit="N", start=0.0),
-        Variable("x", "output", "continuous", "position", unit="m", initial="calculated",
-                 depends_on=("x",)),
-        Variable("y", "output", "continuous", "k u", unit="N", initial="calculated",
-                 depends_on=("u",)),
-        Variable("der(x)", "local", "continuous", "rate of x", unit="m/s", depends_on=("x", "u"),
-                 derivative_of="x", interfaces=(MODEL_EXCHANGE,)))
+        Variable(
+            "x",
+            "output",
+            "continuous",
+            "position",
+            unit="m",
+            initial="calculated",
+            depends_on=("x",),
+        ),
+        Variable(
+            "y", "output", "continuous", "k u", unit="N", initial="calculated", depends_on=("u",)
+        ),
+        Variable(
+            "der(x)",
+            "local",
+            "continuous",
+            "rate of x",
+            unit="m/s",
+            depends_on=("x", "u"),
+            derivative_of="x",
+            interfaces=(MODEL_EXCHANGE,),
+        ),
+    )
 
 
-@pytest.mark.parametrize("field,value,needle", [
-    ("causality", "outward", "variable 'v': causality 'outward' is not one of"),
-    ("variability", "sometimes", "variable 'v': variability 'sometimes' is not one of"),
-    ("initial", "guessed", "variable 'v': initial 'guessed' is not one of"),
-    ("type", "Float32", "variable 'v': type 'Float32' is not one of"),
-    ("interfaces", (), "variable 'v': interfaces ()"),
-    ("interfaces", ("co-simulation", "scheduled"), "variable 'v': interfaces"),
-])
+@pytest.mark.parametrize(
+    "field,value,needle",
+    [
+        ("causality", "outward", "variable 'v': causality 'outward' is not one of"),
+        ("variability", "sometimes", "variable 'v': variability 'sometimes' is not one of"),
+        ("initial", "guessed", "variable 'v': initial 'guessed' is not one of"),
+        ("type", "Float32", "variable 'v': type 'Float32' is not one of"),
+        ("interfaces", (), "variable 'v': interfaces ()"),
+        ("interfaces", ("co-simulation", "scheduled"), "variable 'v': interfaces"),
+    ],
+)
 def test_a_bad_field_of_a_variable_is_an_error_naming_it(field, value, needle):
     fields = dict(name="v", causality="output", variability="continuous", description="d")
     fields[field] = value
@@ -52,30 +77,45 @@ def test_a_bad_field_of_a_variable_is_an_error_naming_it(field, value, needle):
 def test_a_good_variable_is_made():
     for causality in ("parameter", "input", "output", "local", "independent"):
         assert Variable("v", causality, "continuous", "d").causality == causality
-    v = Variable("v", "output", "continuous", "d", unit="m", type="Integer", initial="exact",
-                 interfaces=(CO_SIMULATION,))
+    v = Variable(
+        "v",
+        "output",
+        "continuous",
+        "d",
+        unit="m",
+        type="Integer",
+        initial="exact",
+        interfaces=(CO_SIMULATION,),
+    )
     assert (v.documented_description, v.fmi3_type) == ("d [m]", "Int32")
     assert Variable("w", "local", "continuous", "plain").documented_description == "plain"
 
 
 def test_a_name_listed_twice_is_an_error():
     with pytest.raises(TableError, match="Toy: variable 'a' is listed twice"):
-        _table(Variable("a", "input", "continuous", "1"), Variable("b", "input", "continuous", "2"),
-               Variable("a", "output", "continuous", "3"))
+        _table(
+            Variable("a", "input", "continuous", "1"),
+            Variable("b", "input", "continuous", "2"),
+            Variable("a", "output", "continuous", "3"),
+        )
 
 
 @pytest.mark.parametrize("reference", ["depends_on", "initializes", "derivative_of"])
 def test_a_reference_to_an_unknown_variable_is_an_error(reference):
     value = ("ghost",) if reference == "depends_on" else "ghost"
     with pytest.raises(TableError, match="Toy: 'x' names the unknown variable 'ghost'"):
-        _table(Variable("u", "input", "continuous", "u"),
-               Variable("x", "output", "continuous", "x", **{reference: value}))
+        _table(
+            Variable("u", "input", "continuous", "u"),
+            Variable("x", "output", "continuous", "x", **{reference: value}),
+        )
 
 
 def test_a_variable_of_every_interface_after_a_restricted_one_is_an_error():
     with pytest.raises(TableError, match="Toy: 'y' follows a variable of fewer interfaces"):
-        _table(Variable("x", "output", "continuous", "x", interfaces=(MODEL_EXCHANGE,)),
-               Variable("y", "output", "continuous", "y"))
+        _table(
+            Variable("x", "output", "continuous", "x", interfaces=(MODEL_EXCHANGE,)),
+            Variable("y", "output", "continuous", "y"),
+        )
 
 
 def test_a_good_table_answers_its_look_ups():
@@ -85,8 +125,15 @@ def test_a_good_table_answers_its_look_ups():
         table["ghost"]
     assert [v.name for v in table] == ["time", "k", "x_0", "u", "x", "y", "der(x)"]
     assert table.value_references(2) == {"k": 0, "x_0": 1, "u": 2, "x": 3, "y": 4, "der(x)": 5}
-    assert table.value_references(3) == {"time": 0, "k": 1, "x_0": 2, "u": 3, "x": 4, "y": 5,
-                                         "der(x)": 6}
+    assert table.value_references(3) == {
+        "time": 0,
+        "k": 1,
+        "x_0": 2,
+        "u": 3,
+        "x": 4,
+        "y": 5,
+        "der(x)": 6,
+    }
     assert table.initial_values == {"x": "x_0"}
     assert table.start_values() == {"k": 2.0, "x_0": 0.5, "u": 0.0}
     assert table.derivatives == {"x": "der(x)"}
@@ -98,8 +145,11 @@ def test_the_dependencies_follow_the_edition():
     and in FMI 3.0 on inputs and states, the derivatives' included."""
     table = _good()
     assert table.direct_dependencies(2, (CO_SIMULATION,)) == {"x": [], "y": ["u"]}
-    assert table.direct_dependencies(2, INTERFACES) == {"x": ["x"], "y": ["u"],
-                                                        "der(x)": ["x", "u"]}
+    assert table.direct_dependencies(2, INTERFACES) == {
+        "x": ["x"],
+        "y": ["u"],
+        "der(x)": ["x", "u"],
+    }
     assert table.direct_dependencies(3, (CO_SIMULATION,)) == {"x": ["x"], "y": ["u"]}
     undeclared = _table(Variable("x", "output", "continuous", "x"))
     with pytest.raises(TableError, match="Toy: 'x' declares no dependencies"):

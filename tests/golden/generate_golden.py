@@ -50,18 +50,43 @@ GOLDEN_DIR = Path(__file__).resolve().parent
 COLUMNS = ("time", "theta1", "theta2", "omega1", "omega2", "tau", "s", "d_hat", "kappa")
 
 #: True plant, paper Sec. "Applied Example" (SI units).
-PLANT = {"m2": 0.494, "l1": 0.05, "l2": 0.2, "I1": 0.0027, "I2": 0.0016,
-         "c1": 0.003, "c2": 0.001, "g": 9.81}
+PLANT = {
+    "m2": 0.494,
+    "l1": 0.05,
+    "l2": 0.2,
+    "I1": 0.0027,
+    "I2": 0.0016,
+    "c1": 0.003,
+    "c2": 0.001,
+    "g": 9.81,
+}
 
 #: Published gains, paper Sec. "Applied Example".
-PAPER_GAINS = {"alpha_a": 0.1, "alpha_u": 1.0, "lambda_a": 0.1, "lambda_u": 1.0,
-               "phi": 0.4, "psi": 0.4, "zeta": 0.1, "delta": 0.5, "eta": 200.0}
+PAPER_GAINS = {
+    "alpha_a": 0.1,
+    "alpha_u": 1.0,
+    "lambda_a": 0.1,
+    "lambda_u": 1.0,
+    "phi": 0.4,
+    "psi": 0.4,
+    "zeta": 0.1,
+    "delta": 0.5,
+    "eta": 200.0,
+}
 
 #: Scenario settings of the presets, written out from the issue (not imported).
 PRESET_VALUES = {
-    "paper": {**PAPER_GAINS, "theta1_0": 0.0, "theta2_0": 0.4, "omega1_0": 0.0,
-              "omega2_0": 0.0, "theta1_ref": 0.0, "param_error": 0.15,
-              "t_end": 10.0, "step": 0.01},
+    "paper": {
+        **PAPER_GAINS,
+        "theta1_0": 0.0,
+        "theta2_0": 0.4,
+        "omega1_0": 0.0,
+        "omega2_0": 0.0,
+        "theta1_ref": 0.0,
+        "param_error": 0.15,
+        "t_end": 10.0,
+        "step": 0.01,
+    },
 }
 PRESET_VALUES["demo"] = {**PRESET_VALUES["paper"], "theta2_0": 0.2, "lambda_u": 3.0}
 
@@ -72,11 +97,20 @@ SCENARIOS = {
     "demo_smc_ann": {"preset": "demo", "overrides": {"controller": "smc-ann"}},
     "demo_smc_sat": {"preset": "demo", "overrides": {"controller": "smc-sat"}},
     "demo_smc_sgn": {"preset": "demo", "overrides": {"controller": "smc-sgn"}},
-    "demo_smc_ann_ref": {"preset": "demo", "overrides": {
-        "controller": "smc-ann", "theta2_0": 0.15, "omega2_0": 0.3, "theta1_ref": 0.1}},
+    "demo_smc_ann_ref": {
+        "preset": "demo",
+        "overrides": {
+            "controller": "smc-ann",
+            "theta2_0": 0.15,
+            "omega2_0": 0.3,
+            "theta1_ref": 0.1,
+        },
+    },
     # Published gains (marginally stable sliding dynamics) from 0.2 rad.
-    "paper_smc_sat_02": {"preset": "paper", "overrides": {
-        "controller": "smc-sat", "theta2_0": 0.2}},
+    "paper_smc_sat_02": {
+        "preset": "paper",
+        "overrides": {"controller": "smc-sat", "theta2_0": 0.2},
+    },
 }
 
 #: Plant substep of the RK4 golden set [s]: 200 Hz, the project's spec.
@@ -108,9 +142,11 @@ def derive_equations():
     th2 = sp.Function("th2")(t)
     q = [th1, th2]
     qd = [sp.diff(v, t) for v in q]
-    T = (sp.Rational(1, 2) * (I1 + m2 * l1**2 + m2 * l2**2 * sp.sin(th2)**2) * qd[0]**2
-         + m2 * l1 * l2 * sp.cos(th2) * qd[0] * qd[1]
-         + sp.Rational(1, 2) * (I2 + m2 * l2**2) * qd[1]**2)
+    T = (
+        sp.Rational(1, 2) * (I1 + m2 * l1**2 + m2 * l2**2 * sp.sin(th2) ** 2) * qd[0] ** 2
+        + m2 * l1 * l2 * sp.cos(th2) * qd[0] * qd[1]
+        + sp.Rational(1, 2) * (I2 + m2 * l2**2) * qd[1] ** 2
+    )
     V = m2 * g * l2 * sp.cos(th2)
     L = T - V
     Q = [tau - c1 * qd[0], -c2 * qd[1]]
@@ -131,11 +167,11 @@ def derive_equations():
     acc = sp.simplify(-M.LUsolve(rest))
     f_model = sp.simplify((-rest).subs({tau: 0, c1: 0, c2: 0}))
 
-    accel = sp.lambdify((x2, w1, w2, tau, m2, l1, l2, I1, I2, c1, c2, g),
-                        [acc[0], acc[1]], modules="math")
+    accel = sp.lambdify(
+        (x2, w1, w2, tau, m2, l1, l2, I1, I2, c1, c2, g), [acc[0], acc[1]], modules="math"
+    )
     mass = sp.lambdify((x2, m2, l1, l2, I1, I2), M.tolist(), modules="math")
-    force = sp.lambdify((x2, w1, w2, m2, l1, l2, g), [f_model[0], f_model[1]],
-                        modules="math")
+    force = sp.lambdify((x2, w1, w2, m2, l1, l2, g), [f_model[0], f_model[1]], modules="math")
     return accel, mass, force
 
 
@@ -169,13 +205,17 @@ def derive_friction_equations():
     th2 = sp.Function("th2")(t)
     q = [th1, th2]
     qd = [sp.diff(v, t) for v in q]
-    T = (sp.Rational(1, 2) * (I1 + m2 * l1**2 + m2 * l2**2 * sp.sin(th2)**2) * qd[0]**2
-         + m2 * l1 * l2 * sp.cos(th2) * qd[0] * qd[1]
-         + sp.Rational(1, 2) * (I2 + m2 * l2**2) * qd[1]**2)
+    T = (
+        sp.Rational(1, 2) * (I1 + m2 * l1**2 + m2 * l2**2 * sp.sin(th2) ** 2) * qd[0] ** 2
+        + m2 * l1 * l2 * sp.cos(th2) * qd[0] * qd[1]
+        + sp.Rational(1, 2) * (I2 + m2 * l2**2) * qd[1] ** 2
+    )
     V = m2 * g * l2 * sp.cos(th2)
     L = T - V
-    Q = [tau_a - c1 * qd[0] - fc1 * sp.tanh(qd[0] / omega_c),
-         -c2 * qd[1] - fc2 * sp.tanh(qd[1] / omega_c)]
+    Q = [
+        tau_a - c1 * qd[0] - fc1 * sp.tanh(qd[0] / omega_c),
+        -c2 * qd[1] - fc2 * sp.tanh(qd[1] / omega_c),
+    ]
     el = [sp.diff(sp.diff(L, qd[i]), t) - sp.diff(L, q[i]) - Q[i] for i in range(2)]
 
     x2, w1, w2, a1, a2 = sp.symbols("x2 w1 w2 a1 a2", real=True)
@@ -189,16 +229,23 @@ def derive_friction_equations():
     acc = -M.LUsolve(rest)
     f_all = (-rest).subs({tau_a: 0})
 
-    accel_a = sp.lambdify((x2, w1, w2, tau_a, m2, l1, l2, I1, I2, c1, c2, g, fc1, fc2, omega_c),
-                          [acc[0], acc[1]], modules="math")
-    force = sp.lambdify((x2, w1, w2, m2, l1, l2, c1, c2, g, fc1, fc2, omega_c),
-                        [f_all[0], f_all[1]], modules="math")
+    accel_a = sp.lambdify(
+        (x2, w1, w2, tau_a, m2, l1, l2, I1, I2, c1, c2, g, fc1, fc2, omega_c),
+        [acc[0], acc[1]],
+        modules="math",
+    )
+    force = sp.lambdify(
+        (x2, w1, w2, m2, l1, l2, c1, c2, g, fc1, fc2, omega_c), [f_all[0], f_all[1]], modules="math"
+    )
 
-    def accel(x2_, w1_, w2_, tau_, m2_, l1_, l2_, I1_, I2_, c1_, c2_, g_, fc1_, fc2_,
-              omega_c_, tau_max_):
-        applied = max(-tau_max_, min(tau_max_, tau_))   # the actuator's limit
-        return accel_a(x2_, w1_, w2_, applied, m2_, l1_, l2_, I1_, I2_, c1_, c2_, g_,
-                       fc1_, fc2_, omega_c_)
+    def accel(
+        x2_, w1_, w2_, tau_, m2_, l1_, l2_, I1_, I2_, c1_, c2_, g_, fc1_, fc2_, omega_c_, tau_max_
+    ):
+        applied = max(-tau_max_, min(tau_max_, tau_))  # the actuator's limit
+        return accel_a(
+            x2_, w1_, w2_, applied, m2_, l1_, l2_, I1_, I2_, c1_, c2_, g_, fc1_, fc2_, omega_c_
+        )
+
     return accel, force
 
 
@@ -236,8 +283,7 @@ class Controller:
         s = v["alpha_a"] * w1 + v["lambda_a"] * e1 + v["alpha_u"] * w2 + v["lambda_u"] * th2
         sdot_r = v["lambda_a"] * w1 + v["lambda_u"] * w2
         M = np.array(self.mass(th2, p["m2"], p["l1"], p["l2"], p["I1"], p["I2"]), dtype=float)
-        f = np.array(self.force(th2, w1, w2, p["m2"], p["l1"], p["l2"], PLANT["g"]),
-                     dtype=float)
+        f = np.array(self.force(th2, w1, w2, p["m2"], p["l1"], p["l2"], PLANT["g"]), dtype=float)
         row = np.array([v["alpha_a"], v["alpha_u"]])
         M_s = row @ np.linalg.solve(M, [1.0, 0.0])
         f_s = row @ np.linalg.solve(M, f)
@@ -249,8 +295,8 @@ class Controller:
             sw = min(1.0, max(-1.0, s / v["phi"]))
             if controller == "smc-ann":
                 act = np.exp(-0.5 * ((s - self.c) / self.w) ** 2)
-                self.W = self.W + v["step"] * v["eta"] * s * act   # Eq. (10), Euler
-                d_hat = float(self.W @ act)                        # Eq. (9), after the update
+                self.W = self.W + v["step"] * v["eta"] * s * act  # Eq. (10), Euler
+                d_hat = float(self.W @ act)  # Eq. (9), after the update
         else:
             raise ValueError(f"unknown controller {controller!r}")
         kappa = v["zeta"] + v["delta"] + abs(d_hat)
@@ -265,6 +311,7 @@ def plant_rhs(accel):
     def rhs(x, tau):
         a1, a2 = accel(x[1], x[2], x[3], tau, *p)
         return (x[2], x[3], a1, a2)
+
     return rhs
 
 
@@ -281,9 +328,9 @@ def make_rk4_step(rhs, h: float):
             k2 = rhs([xi + dt / 2 * ki for xi, ki in zip(x, k1)], tau)
             k3 = rhs([xi + dt / 2 * ki for xi, ki in zip(x, k2)], tau)
             k4 = rhs([xi + dt * ki for xi, ki in zip(x, k3)], tau)
-            x = [xi + dt * (a + 2 * b + 2 * c + d) / 6
-                 for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]
+            x = [xi + dt * (a + 2 * b + 2 * c + d) / 6 for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]
         return x
+
     return step
 
 
@@ -292,11 +339,18 @@ def make_ivp_step(rhs, h: float):
     from scipy.integrate import solve_ivp
 
     def step(x, tau, t0):
-        sol = solve_ivp(lambda _t, y: rhs(y, tau), (t0, t0 + h), list(x), method="DOP853",
-                        rtol=IVP_RTOL, atol=IVP_ATOL)
+        sol = solve_ivp(
+            lambda _t, y: rhs(y, tau),
+            (t0, t0 + h),
+            list(x),
+            method="DOP853",
+            rtol=IVP_RTOL,
+            atol=IVP_ATOL,
+        )
         if not sol.success:
             raise RuntimeError(f"solve_ivp failed at t = {t0}: {sol.message}")
         return [float(v) for v in sol.y[:, -1]]
+
     return step
 
 
@@ -339,8 +393,7 @@ def main(argv=None) -> int:
     names = list(argv if argv else SCENARIOS)
     unknown = [n for n in names if n not in SCENARIOS]
     if unknown:
-        print(f"unknown scenario {unknown[0]!r}; known: {', '.join(SCENARIOS)}",
-              file=sys.stderr)
+        print(f"unknown scenario {unknown[0]!r}; known: {', '.join(SCENARIOS)}", file=sys.stderr)
         return 2
     accel, mass, force = derive_equations()
     for name in names:
@@ -349,8 +402,10 @@ def main(argv=None) -> int:
             path = GOLDEN_DIR / f"{name}_{method}.csv"
             write_csv(rows, path)
             last = rows[-1]
-            print(f"{path.name}: {len(rows)} rows, final theta1 = {last[1]:.6g} rad, "
-                  f"theta2 = {last[2]:.3g} rad")
+            print(
+                f"{path.name}: {len(rows)} rows, final theta1 = {last[1]:.6g} rad, "
+                f"theta2 = {last[2]:.3g} rad"
+            )
     return 0
 
 

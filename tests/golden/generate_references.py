@@ -68,8 +68,9 @@ def write(rows, columns, path: Path) -> None:
 
 def main() -> int:
     accel, mass, force = golden.derive_equations()
-    write(plant_reference(accel), PLANT_COLUMNS,
-          MODELS / "FurutaPendulum" / "FurutaPendulum_ref.csv")
+    write(
+        plant_reference(accel), PLANT_COLUMNS, MODELS / "FurutaPendulum" / "FurutaPendulum_ref.csv"
+    )
     rows = golden.run(golden.SCENARIOS[CONTROLLER_SCENARIO], "ivp", accel, mass, force)
     assert all(math.isfinite(v) for r in rows for v in r)
     write(rows, golden.COLUMNS, MODELS / "SmcAnnController" / "SmcAnnController_ref.csv")

@@ -23,17 +23,16 @@ from __future__ import annotations
 
 import math
 import re
-from functools import lru_cache
+from functools import cache
 from types import SimpleNamespace
 
+import furuta_model as fm
 import numpy as np
 import pytest
 import sympy as sp
+from furuta_model import ParameterError, PendulumParameters, check_state
 from numpy.testing import assert_allclose, assert_array_equal
 from scipy.integrate import solve_ivp
-
-import furuta_model as fm
-from furuta_model import ParameterError, PendulumParameters, check_state
 
 # --------------------------------------------------------------------------
 # Seeds and tolerances
@@ -78,7 +77,7 @@ RTOL_DAMPED_RATE = 0.05
 ENERGY_DRIFT_RTOL = 1e-4
 # Halving the RK4 substep must shrink the drift by >= 2^3.7 (4th order with a
 # little pre-asymptotic slack); measured ratios 20.6, 25.9, 21.9, 17.9.
-MIN_DRIFT_RATIO = 2.0 ** 3.7
+MIN_DRIFT_RATIO = 2.0**3.7
 
 # Central differences of the energy with step 1e-5: exact up to rounding in the
 # rates (E is quadratic in them), truncation ~h^2 = 1e-10 in theta2, rounding
@@ -108,8 +107,7 @@ SEED_RK4_LINEAR = 11
 RTOL_ESTIMATE = 4.0 * np.finfo(float).eps
 
 #: The paper's Applied Example parameters (g is not printed; 9.81 m/s2 assumed).
-PAPER = dict(m2=0.494, l1=0.05, l2=0.2, I1=0.0027, I2=0.0016, g=9.81,
-             c1=0.003, c2=0.001)
+PAPER = dict(m2=0.494, l1=0.05, l2=0.2, I1=0.0027, I2=0.0016, g=9.81, c1=0.003, c2=0.001)
 
 POSITIVE_FIELDS = ("m2", "l1", "l2", "I1", "I2", "g")
 DAMPING_FIELDS = ("c1", "c2")
@@ -126,12 +124,14 @@ _TAU = sp.Symbol("tau", real=True)
 
 def _kinetic(m2, l1, l2, I1, I2, th2, w1, w2):
     """Kinetic energy T of the brief (th2 = 0 upright)."""
-    return (sp.Rational(1, 2) * (I1 + m2 * l1**2 + m2 * l2**2 * sp.sin(th2)**2) * w1**2
-            + m2 * l1 * l2 * sp.cos(th2) * w1 * w2
-            + sp.Rational(1, 2) * (I2 + m2 * l2**2) * w2**2)
+    return (
+        sp.Rational(1, 2) * (I1 + m2 * l1**2 + m2 * l2**2 * sp.sin(th2) ** 2) * w1**2
+        + m2 * l1 * l2 * sp.cos(th2) * w1 * w2
+        + sp.Rational(1, 2) * (I2 + m2 * l2**2) * w2**2
+    )
 
 
-@lru_cache(maxsize=None)
+@cache
 def lagrangian_oracle():
     """Euler-Lagrange equations of L = T - V with dissipation D, derived with sympy.
 
@@ -148,24 +148,30 @@ def lagrangian_oracle():
 
     T = _kinetic(m2, l1, l2, I1, I2, q2, q1.diff(t), q2.diff(t))
     V = m2 * g * l2 * sp.cos(q2)
-    D = sp.Rational(1, 2) * c1 * q1.diff(t)**2 + sp.Rational(1, 2) * c2 * q2.diff(t)**2
+    D = sp.Rational(1, 2) * c1 * q1.diff(t) ** 2 + sp.Rational(1, 2) * c2 * q2.diff(t) ** 2
     L = T - V
     Q = (_TAU, 0)
 
     # Substitute second derivatives first, then first derivatives, then angles.
-    to_plain = [(q1.diff(t, 2), a1), (q2.diff(t, 2), a2),
-                (q1.diff(t), w1s), (q2.diff(t), w2s), (q1, th1s), (q2, th2s)]
+    to_plain = [
+        (q1.diff(t, 2), a1),
+        (q2.diff(t, 2), a2),
+        (q1.diff(t), w1s),
+        (q2.diff(t), w2s),
+        (q1, th1s),
+        (q2, th2s),
+    ]
     eqs = []
     for qi, Qi in zip((q1, q2), Q):
         qd = qi.diff(t)
         el = L.diff(qd).diff(t) - L.diff(qi) + D.diff(qd) - Qi
         eqs.append(sp.expand(el.subs(to_plain)))
-    eqs = sp.Matrix(eqs)                       # M a + h(x) - [tau, 0] = 0
+    eqs = sp.Matrix(eqs)  # M a + h(x) - [tau, 0] = 0
 
-    M_el = eqs.jacobian([a1, a2])              # coefficients of the accelerations
-    rest = eqs.subs({a1: 0, a2: 0})            # h(x) - [tau, 0]
-    f_gen = -rest.subs(_TAU, 0)                # generalized forces without tau
-    acc = M_el.LUsolve(-rest)                  # accelerations with tau
+    M_el = eqs.jacobian([a1, a2])  # coefficients of the accelerations
+    rest = eqs.subs({a1: 0, a2: 0})  # h(x) - [tau, 0]
+    f_gen = -rest.subs(_TAU, 0)  # generalized forces without tau
+    acc = M_el.LUsolve(-rest)  # accelerations with tau
 
     T_plain = _kinetic(m2, l1, l2, I1, I2, th2s, w1s, w2s)
     hessian_T = sp.hessian(T_plain, (w1s, w2s))
@@ -177,10 +183,11 @@ def lagrangian_oracle():
         return sp.lambdify(args, expr, modules="math")
 
     return {
-        "M_el": M_el, "hessian_T": hessian_T, "f_gen": f_gen,
+        "M_el": M_el,
+        "hessian_T": hessian_T,
+        "f_gen": f_gen,
         "mass": lam([M_el[0, 0], M_el[0, 1], M_el[1, 1]]),
-        "hessian": lam([hessian_T[0, 0], hessian_T[0, 1], hessian_T[1, 0],
-                        hessian_T[1, 1]]),
+        "hessian": lam([hessian_T[0, 0], hessian_T[0, 1], hessian_T[1, 0], hessian_T[1, 1]]),
         "forces": lam(list(f_gen)),
         "acc": lam(list(acc)),
         "energy": lam(energy),
@@ -191,7 +198,7 @@ def _sym_args(x, tau, p):
     return (*x, tau, p.m2, p.l1, p.l2, p.I1, p.I2, p.c1, p.c2, p.g)
 
 
-@lru_cache(maxsize=None)
+@cache
 def paper_eq11():
     """Eq. (11) of the paper typed in exactly as printed, solved for the accelerations.
 
@@ -202,19 +209,32 @@ def paper_eq11():
     """
     m2, l1, l2, I1, I2, c1, c2, g = _PARAM_SYMBOLS
     th1, th2, w1, w2 = _STATE_SYMBOLS
-    M = sp.Matrix([
-        [-I1 - l1**2 * m2 - l2**2 * m2 / 2 + sp.Rational(1, 2) * l2**2 * m2 * sp.cos(2 * th2),
-         l1 * l2 * m2 * sp.cos(th2)],
-        [l1 * l2 * m2 * sp.cos(th2), -I2 - l2**2 * m2]])
-    k = sp.Matrix([-l2 * m2 * sp.sin(th2) * w2 * (2 * l2 * sp.cos(th2) * w1 + l1 * w2),
-                   l2**2 * m2 * sp.cos(th2) * sp.sin(th2) * w1**2])
+    M = sp.Matrix(
+        [
+            [
+                -I1
+                - l1**2 * m2
+                - l2**2 * m2 / 2
+                + sp.Rational(1, 2) * l2**2 * m2 * sp.cos(2 * th2),
+                l1 * l2 * m2 * sp.cos(th2),
+            ],
+            [l1 * l2 * m2 * sp.cos(th2), -I2 - l2**2 * m2],
+        ]
+    )
+    k = sp.Matrix(
+        [
+            -l2 * m2 * sp.sin(th2) * w2 * (2 * l2 * sp.cos(th2) * w1 + l1 * w2),
+            l2**2 * m2 * sp.cos(th2) * sp.sin(th2) * w1**2,
+        ]
+    )
     gvec = sp.Matrix([0, l2 * m2 * sp.sin(th2) * g])
     u = sp.Matrix([_TAU, 0])
-    acc = M.LUsolve(gvec + u - k)               # as printed: M q'' + k = g + u
+    acc = M.LUsolve(gvec + u - k)  # as printed: M q'' + k = g + u
     acc_corrected = (-M).LUsolve(gvec + u + k)  # LHS negated: -M q'' - k = g + u
     state_rhs = sp.Matrix([w1, w2, acc[0], acc[1]])
     jac0 = state_rhs.jacobian(sp.Matrix(_STATE_SYMBOLS)).subs(
-        {th1: 0, th2: 0, w1: 0, w2: 0, _TAU: 0})
+        {th1: 0, th2: 0, w1: 0, w2: 0, _TAU: 0}
+    )
     args = (*_STATE_SYMBOLS, _TAU, *_PARAM_SYMBOLS)
     return {
         "M": M,
@@ -238,14 +258,24 @@ def _matrix(m):
 def _random_parameters(rng):
     """A random valid parameter set spanning a few times the paper's values."""
     return PendulumParameters(
-        m2=rng.uniform(0.05, 2.0), l1=rng.uniform(0.01, 0.5), l2=rng.uniform(0.05, 0.5),
-        I1=rng.uniform(1e-4, 1e-2), I2=rng.uniform(1e-4, 1e-2),
-        c1=rng.uniform(0.0, 0.05), c2=rng.uniform(0.0, 0.05), g=rng.uniform(1.0, 20.0))
+        m2=rng.uniform(0.05, 2.0),
+        l1=rng.uniform(0.01, 0.5),
+        l2=rng.uniform(0.05, 0.5),
+        I1=rng.uniform(1e-4, 1e-2),
+        I2=rng.uniform(1e-4, 1e-2),
+        c1=rng.uniform(0.0, 0.05),
+        c2=rng.uniform(0.0, 0.05),
+        g=rng.uniform(1.0, 20.0),
+    )
 
 
 def _random_state(rng):
-    return (rng.uniform(-math.pi, math.pi), rng.uniform(-math.pi, math.pi),
-            rng.uniform(-10.0, 10.0), rng.uniform(-10.0, 10.0))
+    return (
+        rng.uniform(-math.pi, math.pi),
+        rng.uniform(-math.pi, math.pi),
+        rng.uniform(-10.0, 10.0),
+        rng.uniform(-10.0, 10.0),
+    )
 
 
 def _central_jacobian(f, x0, h):
@@ -266,7 +296,7 @@ def _upright_rate(p):
     theta2'' = (M0^-1)_22 m2 g l2 theta2 = (M0_11 / det M0) m2 g l2 theta2.
     """
     a = p.I1 + p.m2 * p.l1**2
-    det = a * (p.I2 + p.m2 * p.l2**2) - (p.m2 * p.l1 * p.l2)**2
+    det = a * (p.I2 + p.m2 * p.l2**2) - (p.m2 * p.l1 * p.l2) ** 2
     return math.sqrt(p.m2 * p.g * p.l2 * a / det)
 
 
@@ -274,10 +304,13 @@ def _upright_rate(p):
 # 1. Symbolic oracle
 # --------------------------------------------------------------------------
 
+
 def _symbolic_samples():
     rng = np.random.default_rng(SEED_SYMBOLIC)
-    return [(_random_state(rng), rng.uniform(-1.0, 1.0), _random_parameters(rng))
-            for _ in range(N_SYMBOLIC)]
+    return [
+        (_random_state(rng), rng.uniform(-1.0, 1.0), _random_parameters(rng))
+        for _ in range(N_SYMBOLIC)
+    ]
 
 
 def test_mass_matrix_is_hessian_of_kinetic_energy_symbolically():
@@ -311,8 +344,7 @@ def test_generalized_forces_match_lagrangian():
         want.append(oracle["forces"](*_sym_args(x, tau, p)))
         scale.append(max(1.0, np.max(np.abs(want[-1]))))
     got, want = np.array(got), np.array(want)
-    assert_allclose(got, want, rtol=RTOL_SYMBOLIC,
-                    atol=ATOL_SYMBOLIC_SCALE * max(scale))
+    assert_allclose(got, want, rtol=RTOL_SYMBOLIC, atol=ATOL_SYMBOLIC_SCALE * max(scale))
 
 
 def test_accelerations_match_lagrangian():
@@ -324,8 +356,7 @@ def test_accelerations_match_lagrangian():
         want.append(oracle["acc"](*_sym_args(x, tau, p)))
         assert_array_equal(fm.dynamics(x, tau, p), (x[2], x[3], *got[-1]))
     got, want = np.array(got), np.array(want)
-    assert_allclose(got, want, rtol=RTOL_ACCEL,
-                    atol=ATOL_SYMBOLIC_SCALE * np.max(np.abs(want)))
+    assert_allclose(got, want, rtol=RTOL_ACCEL, atol=ATOL_SYMBOLIC_SCALE * np.max(np.abs(want)))
 
 
 def test_energy_matches_lagrangian():
@@ -335,8 +366,7 @@ def test_energy_matches_lagrangian():
     for x, tau, p in _symbolic_samples():
         got.append(fm.energy(x, p))
         want.append(oracle["energy"](*_sym_args(x, tau, p)))
-    assert_allclose(got, want, rtol=RTOL_SYMBOLIC,
-                    atol=ATOL_SYMBOLIC_SCALE * np.max(np.abs(want)))
+    assert_allclose(got, want, rtol=RTOL_SYMBOLIC, atol=ATOL_SYMBOLIC_SCALE * np.max(np.abs(want)))
 
 
 # --------------------------------------------------------------------------
@@ -371,11 +401,13 @@ def test_printed_mass_matrix_is_minus_project_mass_with_l1_flipped():
     mass = paper_eq11()["mass"]
     for th2 in PAPER_ANGLES:
         printed = np.array(mass(th2, *_paper_param_tuple(p)), dtype=float)
-        assert_allclose(printed, -_matrix(fm.mass_matrix(th2, p_flipped)),
-                        rtol=RTOL_SYMBOLIC, atol=0.0)
+        assert_allclose(
+            printed, -_matrix(fm.mass_matrix(th2, p_flipped)), rtol=RTOL_SYMBOLIC, atol=0.0
+        )
         # theta1 -> -theta1 is the congruence S M S; same statement, valid parameters.
-        assert_allclose(printed, -S @ _matrix(fm.mass_matrix(th2, p)) @ S,
-                        rtol=RTOL_SYMBOLIC, atol=0.0)
+        assert_allclose(
+            printed, -S @ _matrix(fm.mass_matrix(th2, p)) @ S, rtol=RTOL_SYMBOLIC, atol=0.0
+        )
 
 
 def test_printed_eq11_is_project_model_hanging_and_corrected_is_l1_flipped():
@@ -399,10 +431,12 @@ def test_printed_eq11_is_project_model_hanging_and_corrected_is_l1_flipped():
         hanging.append(fm.accelerations((x[0], x[1] + math.pi, x[2], x[3]), -tau, p))
         corrected.append(eq11["acc_corrected"](*args))
         flipped.append(fm.accelerations(x, tau, p_flipped))
-    assert_allclose(hanging, printed, rtol=RTOL_ACCEL,
-                    atol=ATOL_SYMBOLIC_SCALE * np.max(np.abs(printed)))
-    assert_allclose(flipped, corrected, rtol=RTOL_ACCEL,
-                    atol=ATOL_SYMBOLIC_SCALE * np.max(np.abs(corrected)))
+    assert_allclose(
+        hanging, printed, rtol=RTOL_ACCEL, atol=ATOL_SYMBOLIC_SCALE * np.max(np.abs(printed))
+    )
+    assert_allclose(
+        flipped, corrected, rtol=RTOL_ACCEL, atol=ATOL_SYMBOLIC_SCALE * np.max(np.abs(corrected))
+    )
 
 
 def test_linearised_printed_eq11_oscillates_while_project_model_is_unstable():
@@ -418,19 +452,29 @@ def test_linearised_printed_eq11_oscillates_while_project_model_is_unstable():
     jac_printed = np.array(paper_eq11()["jac0"](*_paper_param_tuple(p)), dtype=float)
     eig_printed = np.linalg.eigvals(jac_printed)
     assert_allclose(eig_printed.real, 0.0, atol=ATOL_REAL_PART)
-    assert_allclose(np.sort(np.abs(eig_printed.imag)), [0.0, 0.0, rate, rate],
-                    rtol=RTOL_LINEARISATION, atol=ATOL_REAL_PART)
+    assert_allclose(
+        np.sort(np.abs(eig_printed.imag)),
+        [0.0, 0.0, rate, rate],
+        rtol=RTOL_LINEARISATION,
+        atol=ATOL_REAL_PART,
+    )
 
     undamped = p.with_values(c1=0.0, c2=0.0)
-    jac_project = _central_jacobian(lambda x: fm.dynamics(x, 0.0, undamped),
-                                    np.zeros(4), FD_STEP_LINEARISATION)
+    jac_project = _central_jacobian(
+        lambda x: fm.dynamics(x, 0.0, undamped), np.zeros(4), FD_STEP_LINEARISATION
+    )
     eig_project = np.linalg.eigvals(jac_project)
     assert_allclose(eig_project.imag, 0.0, atol=ATOL_REAL_PART)
-    assert_allclose(np.sort(eig_project.real), [-rate, 0.0, 0.0, rate],
-                    rtol=RTOL_LINEARISATION, atol=ATOL_REAL_PART)
+    assert_allclose(
+        np.sort(eig_project.real),
+        [-rate, 0.0, 0.0, rate],
+        rtol=RTOL_LINEARISATION,
+        atol=ATOL_REAL_PART,
+    )
 
-    jac_damped = _central_jacobian(lambda x: fm.dynamics(x, 0.0, p),
-                                   np.zeros(4), FD_STEP_LINEARISATION)
+    jac_damped = _central_jacobian(
+        lambda x: fm.dynamics(x, 0.0, p), np.zeros(4), FD_STEP_LINEARISATION
+    )
     eig_damped = np.linalg.eigvals(jac_damped)
     unstable = eig_damped[eig_damped.real > 0.0]
     assert unstable.size == 1, f"eigenvalues {eig_damped}"
@@ -443,10 +487,14 @@ def test_linearised_printed_eq11_oscillates_while_project_model_is_unstable():
 # --------------------------------------------------------------------------
 
 #: Non-trivial initial states (theta1, theta2, omega1, omega2) for the energy test.
-ENERGY_STATES = ((0.0, 1.0, 2.0, 0.0), (0.0, 1.0, 0.0, 0.0),
-                 (0.0, 0.5, 5.0, -2.0), (0.3, 2.5, -3.0, 1.0))
-ENERGY_STEP = 0.01        # communication step [s]
-ENERGY_DURATION = 10.0    # [s]
+ENERGY_STATES = (
+    (0.0, 1.0, 2.0, 0.0),
+    (0.0, 1.0, 0.0, 0.0),
+    (0.0, 0.5, 5.0, -2.0),
+    (0.3, 2.5, -3.0, 1.0),
+)
+ENERGY_STEP = 0.01  # communication step [s]
+ENERGY_DURATION = 10.0  # [s]
 
 
 def _max_energy_drift(x0, max_substep):
@@ -474,12 +522,14 @@ def test_energy_drift_is_fourth_order(x0):
     coarse = _max_energy_drift(x0, fm.MAX_SUBSTEP)
     fine = _max_energy_drift(x0, fm.MAX_SUBSTEP / 2)
     assert coarse / fine >= MIN_DRIFT_RATIO, (
-        f"drift {coarse:.3e} -> {fine:.3e}, ratio {coarse / fine:.2f}")
+        f"drift {coarse:.3e} -> {fine:.3e}, ratio {coarse / fine:.2f}"
+    )
 
 
 # --------------------------------------------------------------------------
 # 4. Power balance (exact identity with damping and torque)
 # --------------------------------------------------------------------------
+
 
 def test_power_balance():
     """grad(energy) . dynamics = tau*omega1 - c1*omega1^2 - c2*omega2^2."""
@@ -494,12 +544,14 @@ def test_power_balance():
         for i in range(4):
             e = np.zeros(4)
             e[i] = FD_STEP_POWER
-            grad[i] = (fm.energy(tuple(x + e), p) - fm.energy(tuple(x - e), p)) / (2 * FD_STEP_POWER)
+            grad[i] = (fm.energy(tuple(x + e), p) - fm.energy(tuple(x - e), p)) / (
+                2 * FD_STEP_POWER
+            )
         terms = grad * xdot
         got.append(terms.sum())
-        want.append(tau * x[2] - p.c1 * x[2]**2 - p.c2 * x[3]**2)
+        want.append(tau * x[2] - p.c1 * x[2] ** 2 - p.c2 * x[3] ** 2)
         scale.append(np.abs(terms).sum())
-        damping.append(p.c1 * x[2]**2 + p.c2 * x[3]**2)
+        damping.append(p.c1 * x[2] ** 2 + p.c2 * x[3] ** 2)
     got, want, scale, damping = map(np.array, (got, want, scale, damping))
     # Per sample: |got - want| <= RTOL_POWER * (sum of |terms|).
     assert_allclose((got - want) / scale, 0.0, atol=RTOL_POWER)
@@ -512,22 +564,33 @@ def test_power_balance():
 # --------------------------------------------------------------------------
 
 #: Smooth swinging trajectories (x0, constant tau [N.m]) with the paper's damping.
-ORDER_CASES = (((0.1, 2.4, -1.5, 1.5), -0.05),
-               ((0.0, 2.8, 0.5, -2.0), 0.03),
-               ((0.0, 2.5, 1.0, -1.0), 0.1))
+ORDER_CASES = (
+    ((0.1, 2.4, -1.5, 1.5), -0.05),
+    ((0.0, 2.8, 0.5, -2.0), 0.03),
+    ((0.0, 2.5, 1.0, -1.0), 0.1),
+)
 
 
 @pytest.mark.parametrize("x0, tau", ORDER_CASES)
 def test_rk4_observed_order(x0, tau):
     """log2(err(h)/err(h/2)) is within [ORDER_MIN, ORDER_MAX] for h, h/2, h/4."""
     p = PendulumParameters()
-    ref = solve_ivp(lambda t, y: fm.dynamics(y, tau, p), (0.0, 1.0), x0,
-                    method="DOP853", rtol=REF_RTOL, atol=REF_ATOL).y[:, -1]
-    errs = [np.max(np.abs(np.array(fm.advance(x0, tau, p, 1.0, max_substep=h)) - ref))
-            for h in (ORDER_H, ORDER_H / 2, ORDER_H / 4)]
+    ref = solve_ivp(
+        lambda t, y: fm.dynamics(y, tau, p),
+        (0.0, 1.0),
+        x0,
+        method="DOP853",
+        rtol=REF_RTOL,
+        atol=REF_ATOL,
+    ).y[:, -1]
+    errs = [
+        np.max(np.abs(np.array(fm.advance(x0, tau, p, 1.0, max_substep=h)) - ref))
+        for h in (ORDER_H, ORDER_H / 2, ORDER_H / 4)
+    ]
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert np.all((orders >= ORDER_MIN) & (orders <= ORDER_MAX)), (
-        f"errors {errs}, observed orders {orders}")
+        f"errors {errs}, observed orders {orders}"
+    )
 
 
 def test_rk4_step_is_taylor_polynomial_on_linear_system():
@@ -540,30 +603,40 @@ def test_rk4_step_is_taylor_polynomial_on_linear_system():
         hA = h * A
         taylor = np.eye(4) + hA + hA @ hA / 2 + hA @ hA @ hA / 6 + hA @ hA @ hA @ hA / 24
         got = fm.rk4_step(lambda y: tuple(A @ np.array(y)), tuple(x0), h)
-        assert_allclose(got, taylor @ x0, rtol=0.0,
-                        atol=RTOL_RK4_LINEAR * np.max(np.abs(x0)))
+        assert_allclose(got, taylor @ x0, rtol=0.0, atol=RTOL_RK4_LINEAR * np.max(np.abs(x0)))
 
 
 # --------------------------------------------------------------------------
 # 6. substep_count and advance
 # --------------------------------------------------------------------------
 
-@pytest.mark.parametrize("step, expected", [
-    (0.01, 2), (0.005, 1), (0.001, 1),
-    (0.035, 7),        # 0.035 / 0.005 = 7.000000000000001 in binary
-    (0.015, 3), (0.0051, 2),
-])
+
+@pytest.mark.parametrize(
+    "step, expected",
+    [
+        (0.01, 2),
+        (0.005, 1),
+        (0.001, 1),
+        (0.035, 7),  # 0.035 / 0.005 = 7.000000000000001 in binary
+        (0.015, 3),
+        (0.0051, 2),
+    ],
+)
 def test_substep_count(step, expected):
     """Smallest n with step / n <= MAX_SUBSTEP, robust to float rounding."""
     assert fm.substep_count(step) == expected
 
 
-@pytest.mark.parametrize("ratio, expected", [
-    (1000 * (1 + 0.5e-9), 1000),   # within the slack of 1e-9 relative: rounded down
-    (1000 * (1 + 2e-9), 1001),     # beyond it: one substep more
-    (1 + 0.5e-9, 1), (1 + 1.5e-9, 2),   # near 1 the slack is 1e-9 absolute
-    (0.5, 1),
-])
+@pytest.mark.parametrize(
+    "ratio, expected",
+    [
+        (1000 * (1 + 0.5e-9), 1000),  # within the slack of 1e-9 relative: rounded down
+        (1000 * (1 + 2e-9), 1001),  # beyond it: one substep more
+        (1 + 0.5e-9, 1),
+        (1 + 1.5e-9, 2),  # near 1 the slack is 1e-9 absolute
+        (0.5, 1),
+    ],
+)
 def test_substep_count_slack_is_relative_to_the_larger_of_one_and_the_ratio(ratio, expected):
     """The rounding slack (integrator.py) is 1e-9 of max(1, step / MAX_SUBSTEP)."""
     assert fm.substep_count(ratio * fm.MAX_SUBSTEP) == expected
@@ -592,6 +665,7 @@ def test_advance_is_two_rk4_substeps_bit_for_bit():
 # --------------------------------------------------------------------------
 # 7. PendulumParameters validation
 # --------------------------------------------------------------------------
+
 
 def _names_field(message, name):
     return re.search(rf"\b{re.escape(name)}\b", message) is not None
@@ -632,15 +706,17 @@ def test_parameters_and_states_refuse_bools_and_text(value):
     with pytest.raises(ParameterError) as info:
         check_state((0.0, value, 0.0, 0.0))
     assert str(info.value) == f"initial state theta2 must be a finite number, got {value!r}"
-    assert check_state((0, 1, 0.5, -2)) == (0.0, 1.0, 0.5, -2.0)   # ints are numbers
+    assert check_state((0, 1, 0.5, -2)) == (0.0, 1.0, 0.5, -2.0)  # ints are numbers
 
 
 def test_with_values_rejects_unknown_name():
     """with_values(m3=...) raises ParameterError naming 'm3' and the known names."""
     with pytest.raises(ParameterError) as info:
         PendulumParameters().with_values(m3=1.0)
-    assert str(info.value) == ("unknown plant parameter 'm3'; "
-                               "known: m2, l1, l2, I1, I2, c1, c2, g, tau_max, fc1, fc2, omega_c")
+    assert str(info.value) == (
+        "unknown plant parameter 'm3'; "
+        "known: m2, l1, l2, I1, I2, c1, c2, g, tau_max, fc1, fc2, omega_c"
+    )
 
 
 def test_model_estimate_scales_uncertain_parameters():
@@ -648,11 +724,15 @@ def test_model_estimate_scales_uncertain_parameters():
     p = PendulumParameters()
     est = p.model_estimate(0.15)
     names = ("m2", "l1", "l2", "I1", "I2")
-    assert_allclose([getattr(est, n) for n in names],
-                    [1.15 * getattr(p, n) for n in names], rtol=RTOL_ESTIMATE, atol=0.0)
+    assert_allclose(
+        [getattr(est, n) for n in names],
+        [1.15 * getattr(p, n) for n in names],
+        rtol=RTOL_ESTIMATE,
+        atol=0.0,
+    )
     assert est.g == p.g
     assert (est.c1, est.c2) == (0.0, 0.0)
-    assert p.c1 > 0.0 and p.c2 > 0.0   # the original is unchanged (frozen copy)
+    assert p.c1 > 0.0 and p.c2 > 0.0  # the original is unchanged (frozen copy)
 
 
 def test_model_estimate_without_error_is_the_undamped_plant():
@@ -660,7 +740,7 @@ def test_model_estimate_without_error_is_the_undamped_plant():
     p = PendulumParameters(m2=0.3, l1=0.07, I2=0.002, c1=0.01)
     assert p.model_estimate() == p.with_values(c1=0.0, c2=0.0)
     assert p.model_estimate(l2=0.1).l2 == pytest.approx(1.1 * p.l2, rel=RTOL_ESTIMATE)
-    assert p.model_estimate(l2=0.1).m2 == p.m2   # the others without error
+    assert p.model_estimate(l2=0.1).m2 == p.m2  # the others without error
 
 
 @pytest.mark.parametrize("err", [-1.0, -1.5, math.nan, math.inf])
@@ -680,24 +760,40 @@ def test_the_parameter_field_helper_files_each_argument_under_its_key():
 
     f = _param(0.25, "kg", "m_x", "a mass")
     assert f.default == 0.25
-    assert dict(f.metadata) == {"unit": "kg", "symbol": "m_x", "description": "a mass",
-                                "range": "positive"}
+    assert dict(f.metadata) == {
+        "unit": "kg",
+        "symbol": "m_x",
+        "description": "a mass",
+        "range": "positive",
+    }
     g = _param(0.0, "N.m.s/rad", "c_x", "a damping", valid="nonnegative")
     assert g.default == 0.0 and g.metadata["range"] == "nonnegative"
     with pytest.raises(ValueError, match="unknown parameter range 'finite'"):
         _param(0.0, "N.m", "x", "a torque", valid="finite")
     # Every field of the dataclass carries exactly these keys (parameter_info reads them),
     # and its range is one a code generator can look up.
-    assert all(set(f.metadata) == {"unit", "symbol", "description", "range"}
-               for f in fields(fm.PendulumParameters))
+    assert all(
+        set(f.metadata) == {"unit", "symbol", "description", "range"}
+        for f in fields(fm.PendulumParameters)
+    )
     assert all(f.metadata["range"] in fm.RANGES for f in fields(fm.PendulumParameters))
 
 
 #: The range each field declares, written out from the issue (not read from the code).
-DECLARED_RANGES = {"m2": "positive", "l1": "positive", "l2": "positive", "I1": "positive",
-                   "I2": "positive", "c1": "nonnegative", "c2": "nonnegative", "g": "positive",
-                   "tau_max": "positive_or_inf", "fc1": "nonnegative", "fc2": "nonnegative",
-                   "omega_c": "positive"}
+DECLARED_RANGES = {
+    "m2": "positive",
+    "l1": "positive",
+    "l2": "positive",
+    "I1": "positive",
+    "I2": "positive",
+    "c1": "nonnegative",
+    "c2": "nonnegative",
+    "g": "positive",
+    "tau_max": "positive_or_inf",
+    "fc1": "nonnegative",
+    "fc2": "nonnegative",
+    "omega_c": "positive",
+}
 
 
 def test_each_field_declares_its_range():
@@ -708,15 +804,26 @@ def test_each_field_declares_its_range():
     assert (defaults.fc1, defaults.fc2, defaults.omega_c) == (0.0, 0.0, 0.01)
 
 
-@pytest.mark.parametrize("kind, value, admitted", [
-    ("positive", 1e-300, True), ("positive", 0.0, False), ("positive", -0.0, False),
-    ("positive", math.inf, False), ("positive", math.nan, False),
-    ("nonnegative", 0.0, True), ("nonnegative", -0.0, True), ("nonnegative", -1e-300, False),
-    ("nonnegative", math.inf, False), ("nonnegative", math.nan, False),
-    ("positive_or_inf", math.inf, True), ("positive_or_inf", 1e-300, True),
-    ("positive_or_inf", 0.0, False), ("positive_or_inf", -math.inf, False),
-    ("positive_or_inf", math.nan, False),
-])
+@pytest.mark.parametrize(
+    "kind, value, admitted",
+    [
+        ("positive", 1e-300, True),
+        ("positive", 0.0, False),
+        ("positive", -0.0, False),
+        ("positive", math.inf, False),
+        ("positive", math.nan, False),
+        ("nonnegative", 0.0, True),
+        ("nonnegative", -0.0, True),
+        ("nonnegative", -1e-300, False),
+        ("nonnegative", math.inf, False),
+        ("nonnegative", math.nan, False),
+        ("positive_or_inf", math.inf, True),
+        ("positive_or_inf", 1e-300, True),
+        ("positive_or_inf", 0.0, False),
+        ("positive_or_inf", -math.inf, False),
+        ("positive_or_inf", math.nan, False),
+    ],
+)
 def test_a_range_admits_what_its_name_says(kind, value, admitted):
     """The ranges as data: bound, inclusive, inf allowed; NaN never admitted."""
     assert fm.RANGES[kind].admits(value) is admitted
@@ -734,7 +841,8 @@ def test_tau_max_refuses_zero_negative_and_nan(value):
         PendulumParameters(tau_max=value)
     assert str(info.value) == (
         "parameter tau_max (actuator torque limit, the applied torque is tau clipped to "
-        f"+-tau_max) must be > 0 (inf: no limit) [N.m], got {value!r}")
+        f"+-tau_max) must be > 0 (inf: no limit) [N.m], got {value!r}"
+    )
 
 
 @pytest.mark.parametrize("name", ["fc1", "fc2"])
@@ -760,8 +868,9 @@ def test_the_paper_fields_keep_their_messages():
     assert str(info.value) == "parameter m2 (pendulum mass) must be > 0 [kg], got 0.0"
     with pytest.raises(ParameterError) as info:
         PendulumParameters(c1=-1.0)
-    assert str(info.value) == ("parameter c1 (viscous damping of the base joint) must be "
-                               ">= 0 [N.m.s/rad], got -1.0")
+    assert str(info.value) == (
+        "parameter c1 (viscous damping of the base joint) must be >= 0 [N.m.s/rad], got -1.0"
+    )
     with pytest.raises(ParameterError) as info:
         PendulumParameters(g=math.inf)
     assert str(info.value) == "parameter g must be finite, got inf"

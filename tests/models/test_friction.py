@@ -21,12 +21,11 @@ from __future__ import annotations
 import math
 import struct
 
+import furuta_model as fm
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose, assert_array_equal
-
-import furuta_model as fm
 from furuta_model import PendulumParameters
+from numpy.testing import assert_allclose, assert_array_equal
 
 #: Seed of the random states, torques and parameter sets of the symbolic test.
 SEED_SYMBOLIC = 20250301
@@ -51,7 +50,7 @@ ATOL_SYMBOLIC_SCALE = 1e-13
 # ~omega_c/|w'| ~ 0.2 ms, is not yet in the asymptotic range) -> 1e-7.  A
 # friction torque 1 % off changes the work by 1e-2.
 WORK_STEP = 0.005 / 16
-WORK_DURATION = 4.0           # [s], a whole number of WORK_STEPs, even
+WORK_DURATION = 4.0  # [s], a whole number of WORK_STEPs, even
 WORK_RTOL = 1e-7
 #: Initial states (theta1, theta2, omega1, omega2) of the work test: swings
 #: through upright and hanging, one from rest (both rates cross zero often).
@@ -65,8 +64,8 @@ WORK_FRICTION = dict(fc1=0.005, fc2=0.001)
 # (measured); after CREEP_DURATION it is below rounding, and the measured
 # relative deviation of omega1 from omega_c atanh(tau/fc1) is <= 7e-16 -> 1e-12.
 CREEP_RTOL = 1e-12
-CREEP_DURATION = 12.5         # [s]
-CREEP_STEP = 0.01             # communication step of advance() [s]
+CREEP_DURATION = 12.5  # [s]
+CREEP_STEP = 0.01  # communication step of advance() [s]
 # For tau/fc = 0.1 the viscous reading of the docstring, omega = tau omega_c / fc,
 # is atanh's first term: off by x^2/3 = 0.33 % -> 0.5 %.
 VISCOUS_READING_RTOL = 0.005
@@ -78,11 +77,19 @@ PAPER = PendulumParameters()
 def _random_friction_parameters(rng):
     """A random valid plant with a finite torque limit and friction on."""
     return PendulumParameters(
-        m2=rng.uniform(0.05, 2.0), l1=rng.uniform(0.01, 0.5), l2=rng.uniform(0.05, 0.5),
-        I1=rng.uniform(1e-4, 1e-2), I2=rng.uniform(1e-4, 1e-2),
-        c1=rng.uniform(0.0, 0.05), c2=rng.uniform(0.0, 0.05), g=rng.uniform(1.0, 20.0),
-        tau_max=rng.uniform(0.05, 2.0), fc1=rng.uniform(1e-4, 0.05),
-        fc2=rng.uniform(1e-4, 0.05), omega_c=10.0 ** rng.uniform(-3.0, 0.0))
+        m2=rng.uniform(0.05, 2.0),
+        l1=rng.uniform(0.01, 0.5),
+        l2=rng.uniform(0.05, 0.5),
+        I1=rng.uniform(1e-4, 1e-2),
+        I2=rng.uniform(1e-4, 1e-2),
+        c1=rng.uniform(0.0, 0.05),
+        c2=rng.uniform(0.0, 0.05),
+        g=rng.uniform(1.0, 20.0),
+        tau_max=rng.uniform(0.05, 2.0),
+        fc1=rng.uniform(1e-4, 0.05),
+        fc2=rng.uniform(1e-4, 0.05),
+        omega_c=10.0 ** rng.uniform(-3.0, 0.0),
+    )
 
 
 def _random_rates(rng, omega_c):
@@ -100,8 +107,10 @@ def _oracle_args(x, p):
 # 1. The independent derivation, friction and limit on
 # --------------------------------------------------------------------------
 
+
 def test_dynamics_with_friction_and_limit_match_the_independent_derivation(
-        golden_friction_equations):
+    golden_friction_equations,
+):
     """Accelerations (commanded torque, often beyond the limit) and generalized forces."""
     accel, force = golden_friction_equations
     rng = np.random.default_rng(SEED_SYMBOLIC)
@@ -114,17 +123,37 @@ def test_dynamics_with_friction_and_limit_match_the_independent_derivation(
         tau = rng.uniform(-3.0, 3.0)
         clipped += abs(tau) > p.tau_max
         got_a.append(fm.accelerations(x, tau, p))
-        want_a.append(accel(x[1], x[2], x[3], tau, p.m2, p.l1, p.l2, p.I1, p.I2, p.c1, p.c2,
-                            p.g, p.fc1, p.fc2, p.omega_c, p.tau_max))
+        want_a.append(
+            accel(
+                x[1],
+                x[2],
+                x[3],
+                tau,
+                p.m2,
+                p.l1,
+                p.l2,
+                p.I1,
+                p.I2,
+                p.c1,
+                p.c2,
+                p.g,
+                p.fc1,
+                p.fc2,
+                p.omega_c,
+                p.tau_max,
+            )
+        )
         got_f.append(fm.generalized_forces(x, p))
-        want_f.append(force(x[1], x[2], x[3], p.m2, p.l1, p.l2, p.c1, p.c2, p.g, p.fc1,
-                            p.fc2, p.omega_c))
+        want_f.append(
+            force(x[1], x[2], x[3], p.m2, p.l1, p.l2, p.c1, p.c2, p.g, p.fc1, p.fc2, p.omega_c)
+        )
     # Both sides of the limit are exercised.
     assert N_SYMBOLIC // 4 < clipped < 3 * N_SYMBOLIC // 4, clipped
     for got, want in ((got_f, want_f), (got_a, want_a)):
         want = np.array(want, dtype=float)
-        assert_allclose(got, want, rtol=RTOL_SYMBOLIC,
-                        atol=ATOL_SYMBOLIC_SCALE * np.max(np.abs(want)))
+        assert_allclose(
+            got, want, rtol=RTOL_SYMBOLIC, atol=ATOL_SYMBOLIC_SCALE * np.max(np.abs(want))
+        )
 
 
 def test_the_friction_is_what_separates_the_two_derivations(golden_friction_equations):
@@ -133,8 +162,20 @@ def test_the_friction_is_what_separates_the_two_derivations(golden_friction_equa
     _, force = golden_friction_equations
     x = (0.0, 0.7, 0.3, -0.02)
     p = PAPER.with_values(fc1=0.01, fc2=0.002)
-    paper_f = force(x[1], x[2], x[3], PAPER.m2, PAPER.l1, PAPER.l2, PAPER.c1, PAPER.c2,
-                    PAPER.g, 0.0, 0.0, PAPER.omega_c)
+    paper_f = force(
+        x[1],
+        x[2],
+        x[3],
+        PAPER.m2,
+        PAPER.l1,
+        PAPER.l2,
+        PAPER.c1,
+        PAPER.c2,
+        PAPER.g,
+        0.0,
+        0.0,
+        PAPER.omega_c,
+    )
     assert_allclose(fm.generalized_forces(x, PAPER), paper_f, rtol=RTOL_SYMBOLIC)
     shift = np.subtract(fm.generalized_forces(x, p), fm.generalized_forces(x, PAPER))
     # tanh(30) = 1 to 1e-26, tanh(-2) = -0.964: the friction opposes each rate.
@@ -145,6 +186,7 @@ def test_the_friction_is_what_separates_the_two_derivations(golden_friction_equa
 # 2. The friction's work: the energy decays at the rate friction does work
 # --------------------------------------------------------------------------
 
+
 def _friction_power(xs, p):
     w1, w2 = xs[:, 2], xs[:, 3]
     return p.fc1 * w1 * np.tanh(w1 / p.omega_c) + p.fc2 * w2 * np.tanh(w2 / p.omega_c)
@@ -153,8 +195,9 @@ def _friction_power(xs, p):
 def _simpson(values, h):
     """Composite Simpson's rule on an odd number of equally spaced samples."""
     assert len(values) % 2 == 1
-    return h / 3.0 * (values[0] + values[-1] + 4.0 * values[1:-1:2].sum()
-                      + 2.0 * values[2:-1:2].sum())
+    return (
+        h / 3.0 * (values[0] + values[-1] + 4.0 * values[1:-1:2].sum() + 2.0 * values[2:-1:2].sum())
+    )
 
 
 @pytest.mark.parametrize("x0", WORK_STATES)
@@ -176,11 +219,12 @@ def _energy_gradient(x, p):
     """(dE/dtheta2, dE/dw1, dE/dw2) of E = T + V, T and V of the Lagrangian, by hand."""
     _, th2, w1, w2 = x
     S, C = math.sin(th2), math.cos(th2)
-    m11 = p.I1 + p.m2 * p.l1 ** 2 + p.m2 * p.l2 ** 2 * S ** 2
+    m11 = p.I1 + p.m2 * p.l1**2 + p.m2 * p.l2**2 * S**2
     m12 = p.m2 * p.l1 * p.l2 * C
-    m22 = p.I2 + p.m2 * p.l2 ** 2
-    d_theta2 = (p.m2 * p.l2 ** 2 * S * C * w1 ** 2 - p.m2 * p.l1 * p.l2 * S * w1 * w2
-                - p.m2 * p.g * p.l2 * S)
+    m22 = p.I2 + p.m2 * p.l2**2
+    d_theta2 = (
+        p.m2 * p.l2**2 * S * C * w1**2 - p.m2 * p.l1 * p.l2 * S * w1 * w2 - p.m2 * p.g * p.l2 * S
+    )
     return d_theta2, m11 * w1 + m12 * w2, m12 * w1 + m22 * w2
 
 
@@ -203,8 +247,13 @@ def test_the_power_of_the_friction_is_exact_at_every_state():
         g_theta2, g_w1, g_w2 = _energy_gradient(x, p)
         terms = np.array([g_theta2 * w2, g_w1 * a1, g_w2 * a2])
         tau_a = min(max(tau, -p.tau_max), p.tau_max)
-        want = (tau_a * w1 - p.c1 * w1 ** 2 - p.c2 * w2 ** 2
-                - p.fc1 * w1 * math.tanh(w1 / p.omega_c) - p.fc2 * w2 * math.tanh(w2 / p.omega_c))
+        want = (
+            tau_a * w1
+            - p.c1 * w1**2
+            - p.c2 * w2**2
+            - p.fc1 * w1 * math.tanh(w1 / p.omega_c)
+            - p.fc2 * w2 * math.tanh(w2 / p.omega_c)
+        )
         assert abs(terms.sum() - want) <= rtol * np.abs(terms).sum(), (x, tau, p)
 
 
@@ -249,15 +298,18 @@ def test_without_a_limit_the_applied_torque_is_the_same_double(tau):
 # 4. The defaults are the paper model, bit for bit
 # --------------------------------------------------------------------------
 
+
 def _paper_equations(theta2, w1, w2, p):
     """The paper model's equations in the order of operations before the friction existed."""
     s2, c2 = math.sin(theta2), math.cos(theta2)
     m2l2 = p.m2 * p.l2
-    return (p.I1 + p.m2 * p.l1 * p.l1 + m2l2 * p.l2 * s2 * s2,
-            m2l2 * p.l1 * c2,
-            p.I2 + m2l2 * p.l2,
-            -2.0 * m2l2 * p.l2 * s2 * c2 * w1 * w2 + m2l2 * p.l1 * s2 * w2 * w2 - p.c1 * w1,
-            m2l2 * p.l2 * s2 * c2 * w1 * w1 + m2l2 * p.g * s2 - p.c2 * w2)
+    return (
+        p.I1 + p.m2 * p.l1 * p.l1 + m2l2 * p.l2 * s2 * s2,
+        m2l2 * p.l1 * c2,
+        p.I2 + m2l2 * p.l2,
+        -2.0 * m2l2 * p.l2 * s2 * c2 * w1 * w2 + m2l2 * p.l1 * s2 * w2 * w2 - p.c1 * w1,
+        m2l2 * p.l2 * s2 * c2 * w1 * w1 + m2l2 * p.g * s2 - p.c2 * w2,
+    )
 
 
 def _bits(values):
@@ -304,9 +356,10 @@ def test_a_torque_below_the_friction_level_creeps_at_omega_c_atanh(ratio):
     assert_allclose(x[2], CREEP_PLANT.omega_c * math.atanh(ratio), rtol=CREEP_RTOL)
     # The hanging pendulum stays where it is (no centrifugal force at theta2 = pi).
     assert_allclose([x[1] - math.pi, x[3]], 0.0, atol=1e-9)
-    if ratio == 0.1:   # for tau << fc the friction is a damper fc/omega_c
-        assert_allclose(x[2], tau / (CREEP_PLANT.fc1 / CREEP_PLANT.omega_c),
-                        rtol=VISCOUS_READING_RTOL)
+    if ratio == 0.1:  # for tau << fc the friction is a damper fc/omega_c
+        assert_allclose(
+            x[2], tau / (CREEP_PLANT.fc1 / CREEP_PLANT.omega_c), rtol=VISCOUS_READING_RTOL
+        )
 
 
 def test_a_torque_above_the_friction_level_slides_as_a_one_joint_model_does():
@@ -322,10 +375,16 @@ def test_a_torque_above_the_friction_level_slides_as_a_one_joint_model_does():
     for _ in range(round(duration / CREEP_STEP)):
         x = fm.advance(x, tau, CREEP_PLANT, CREEP_STEP)
     p = CREEP_PLANT
-    inertia = p.I1 + p.m2 * p.l1 ** 2
-    one_joint = solve_ivp(lambda _t, w: [(tau - p.fc1 * math.tanh(w[0] / p.omega_c)) / inertia],
-                          (0.0, duration), [0.0], method="DOP853", rtol=1e-12, atol=1e-14)
+    inertia = p.I1 + p.m2 * p.l1**2
+    one_joint = solve_ivp(
+        lambda _t, w: [(tau - p.fc1 * math.tanh(w[0] / p.omega_c)) / inertia],
+        (0.0, duration),
+        [0.0],
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-14,
+    )
     # The pendulum is not rigid: the base's acceleration tilts it by ~1e-3 rad and
     # its swing reacts on the base; measured deviation 0.23 % -> 1 %.
     assert_allclose(x[2], one_joint.y[0, -1], rtol=0.01)
-    assert x[2] > 50 * p.omega_c * math.atanh(0.9)   # far beyond any creep rate
+    assert x[2] > 50 * p.omega_c * math.atanh(0.9)  # far beyond any creep rate

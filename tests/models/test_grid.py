@@ -12,7 +12,6 @@ import math
 from fractions import Fraction
 
 import pytest
-
 from furuta_model import TIME_TOLERANCE, same_step, same_time, whole_steps
 
 STEPS = (0.01, 0.005, 0.035, 0.001, 0.02)
@@ -36,8 +35,11 @@ def test_a_duration_computed_as_k_steps_is_k_whole_steps(step):
 @pytest.mark.parametrize("step", STEPS)
 def test_a_duration_off_the_grid_is_not_whole(step):
     for k in COUNTS:
-        for duration in ((k + 0.5) * step, k * step * (1 + 4 * TIME_TOLERANCE),
-                         k * step * (1 - 4 * TIME_TOLERANCE)):
+        for duration in (
+            (k + 0.5) * step,
+            k * step * (1 + 4 * TIME_TOLERANCE),
+            k * step * (1 - 4 * TIME_TOLERANCE),
+        ):
             ratio = _exact_ratio(duration, step)
             assert abs(ratio - round(ratio)) > 2 * Fraction(TIME_TOLERANCE) * max(1, k)
             assert whole_steps(duration, step) is None, (k, step, duration)
@@ -48,8 +50,7 @@ def test_same_time_is_relative_to_the_larger_of_one_second_and_the_time(grid_tim
     scale = max(1.0, abs(grid_time))
     for factor, same in ((0.5, True), (-0.5, True), (2.0, False), (-2.0, False)):
         t = grid_time + factor * TIME_TOLERANCE * scale
-        exact = abs(Fraction(t) - Fraction(grid_time)) <= Fraction(TIME_TOLERANCE) * \
-            Fraction(scale)
+        exact = abs(Fraction(t) - Fraction(grid_time)) <= Fraction(TIME_TOLERANCE) * Fraction(scale)
         assert exact == same and same_time(t, grid_time) == same, (t, grid_time)
     assert same_time(grid_time, grid_time)
 

@@ -28,12 +28,16 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 ROOT = Path(__file__).resolve().parents[2]
 FOLDER = Path(__file__).resolve().parent / "DampedOscillator"
-NAMES = ("DampedOscillator.fmu", "fmi3/DampedOscillator.fmu", "native/DampedOscillator.fmu",
-         "native/fmi3/DampedOscillator.fmu")
+NAMES = (
+    "DampedOscillator.fmu",
+    "fmi3/DampedOscillator.fmu",
+    "native/DampedOscillator.fmu",
+    "native/fmi3/DampedOscillator.fmu",
+)
 #: The run: parameters, initial state, constant force, communication step, steps.
-PARAMS = {"m": 2.0, "c": 0.8, "k": 8.0}       # zeta = c / (2 sqrt(m k)) = 0.1, w0 = 2 rad/s
+PARAMS = {"m": 2.0, "c": 0.8, "k": 8.0}  # zeta = c / (2 sqrt(m k)) = 0.1, w0 = 2 rad/s
 X0, V0, FORCE = 1.0, -0.5, 0.6
-STEP, STEPS = 0.01, 1000                      # 10 s, 3 periods
+STEP, STEPS = 0.01, 1000  # 10 s, 3 periods
 #: RK4's global error is about T w0 (w0 h)^4 / 120 ~ 3e-12 m for T = 10 s, w0 = 2 rad/s and
 #: substeps h = 1 ms, plus rounding over 10^4 substeps (~1e-13; measured: 9.2e-13 in v):
 #: 1e-9 has margin for both, and a damping 0.1 % off is 7e-4 away, so a wrong term fails.
@@ -59,8 +63,9 @@ def stage(tmp: Path) -> Path:
     ignore = shutil.ignore_patterns("__pycache__", "*.egg-info")
     shutil.copytree(ROOT / "fmu_src" / "embedded", root / "fmu_src" / "embedded", ignore=ignore)
     shutil.copytree(ROOT / "controllers", root / "controllers", ignore=ignore)
-    shutil.copytree(FOLDER, root / "fmu_src" / "embedded" / "furuta_fmus" / FOLDER.name,
-                    ignore=ignore)
+    shutil.copytree(
+        FOLDER, root / "fmu_src" / "embedded" / "furuta_fmus" / FOLDER.name, ignore=ignore
+    )
     return root
 
 
@@ -72,9 +77,23 @@ def built(tmp_path_factory):
     only = [arg for name in NAMES for arg in ("--only", name)]
     env = {**os.environ, "SOURCE_DATE_EPOCH": "1700000000"}
     # a process of its own: the build imports the staged tree's packages, not this one's
-    run = subprocess.run([sys.executable, "-m", "fmu_src.packaging.build", "--root", str(root),
-                          "--dest", str(dest), *only], cwd=tmp, env=env, capture_output=True,
-                         text=True, timeout=900)
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fmu_src.packaging.build",
+            "--root",
+            str(root),
+            "--dest",
+            str(dest),
+            *only,
+        ],
+        cwd=tmp,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert run.returncode == 0, run.stderr
     return {name: dest / name for name in NAMES}
 
@@ -128,12 +147,13 @@ def test_each_edition_follows_the_closed_form(runs, name):
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(sys.platform != "linux" or os.uname().machine != "x86_64",
-                    reason="bit-identity of the transcription is measured on x86-64 Linux")
+@pytest.mark.skipif(
+    sys.platform != "linux" or os.uname().machine != "x86_64",
+    reason="bit-identity of the transcription is measured on x86-64 Linux",
+)
 def test_the_native_editions_compute_what_the_python_computes(runs):
     assert_array_equal(runs["native/DampedOscillator.fmu"], runs["DampedOscillator.fmu"])
-    assert_array_equal(runs["native/fmi3/DampedOscillator.fmu"],
-                       runs["fmi3/DampedOscillator.fmu"])
+    assert_array_equal(runs["native/fmi3/DampedOscillator.fmu"], runs["fmi3/DampedOscillator.fmu"])
 
 
 def test_a_model_that_lacks_a_hook_fails_the_build_naming_it(tmp_path):
@@ -141,15 +161,31 @@ def test_a_model_that_lacks_a_hook_fails_the_build_naming_it(tmp_path):
     model = root / "fmu_src" / "embedded" / "furuta_fmus" / FOLDER.name / "model.py"
     text = model.read_text(encoding="utf-8")
     assert "    def advance_model(" in text
-    model.write_text(text.replace("    def advance_model(", "    def advance_model_renamed("),
-                     encoding="utf-8")
-    run = subprocess.run([sys.executable, "-m", "fmu_src.packaging.build", "--root", str(root),
-                          "--dest", str(tmp_path / "build"), "--only", "DampedOscillator.fmu"],
-                         cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    model.write_text(
+        text.replace("    def advance_model(", "    def advance_model_renamed("), encoding="utf-8"
+    )
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fmu_src.packaging.build",
+            "--root",
+            str(root),
+            "--dest",
+            str(tmp_path / "build"),
+            "--only",
+            "DampedOscillator.fmu",
+        ],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert run.returncode == 1, run.stderr
     assert run.stderr.splitlines() == [
         "build.py: error: DampedOscillator.fmu: DampedOscillator: the model lacks the hook "
-        "advance_model (furuta_fmi.slave.CoSimulationHooks)"], run.stderr
+        "advance_model (furuta_fmi.slave.CoSimulationHooks)"
+    ], run.stderr
     assert not (tmp_path / "build" / "DampedOscillator.fmu").exists()
 
 
@@ -159,15 +195,28 @@ MODEL_EXCHANGE_ATOL = 1e-6
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["fmi3/DampedOscillator.fmu", "native/DampedOscillator.fmu",
-                                  "native/fmi3/DampedOscillator.fmu"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "fmi3/DampedOscillator.fmu",
+        "native/DampedOscillator.fmu",
+        "native/fmi3/DampedOscillator.fmu",
+    ],
+)
 def test_the_model_exchange_editions_give_the_closed_forms_derivatives(built, name):
     from fmpy import simulate_fmu
 
-    result = simulate_fmu(str(built[name]), fmi_type="ModelExchange", stop_time=STEPS * STEP,
-                          output_interval=STEP, relative_tolerance=1e-10, output=["x", "v"],
-                          start_values={**PARAMS, "x_0": X0, "v_0": V0, "F": FORCE})
+    result = simulate_fmu(
+        str(built[name]),
+        fmi_type="ModelExchange",
+        stop_time=STEPS * STEP,
+        output_interval=STEP,
+        relative_tolerance=1e-10,
+        output=["x", "v"],
+        start_values={**PARAMS, "x_0": X0, "v_0": V0, "F": FORCE},
+    )
     expected = closed_form(result["time"], **PARAMS, x0=X0, v0=V0, force=FORCE)
     assert len(result) == STEPS + 1
-    assert_allclose(np.column_stack([result["x"], result["v"]]), expected, rtol=0,
-                    atol=MODEL_EXCHANGE_ATOL)
+    assert_allclose(
+        np.column_stack([result["x"], result["v"]]), expected, rtol=0, atol=MODEL_EXCHANGE_ATOL
+    )

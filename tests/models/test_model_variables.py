@@ -25,20 +25,25 @@ import pkgutil
 import zipfile
 from xml.etree import ElementTree
 
-import pytest
-
 import furuta_fmus
-from cosim.data import PROJECT_BUILD
+import pytest
 from furuta_fmi.variables import CO_SIMULATION, MODEL_EXCHANGE
+
+from cosim.data import PROJECT_BUILD
 
 #: Every model folder (a package of furuta_fmus with a variables module).
 MODELS = sorted(m.name for m in pkgutil.iter_modules(furuta_fmus.__path__) if m.ispkg)
 #: Every built FMU of a model folder (each edition the build makes; the copies in the
 #: system folders left out), as a path relative to build/.
-BUILT = sorted(str(p.relative_to(PROJECT_BUILD)) for m in MODELS
-               for p in PROJECT_BUILD.glob(f"**/{m}.fmu")
-               if not any(part.startswith(("mutation", "cross-check")) or part.endswith("ClosedLoop")
-                          for part in p.relative_to(PROJECT_BUILD).parts[:-1]))
+BUILT = sorted(
+    str(p.relative_to(PROJECT_BUILD))
+    for m in MODELS
+    for p in PROJECT_BUILD.glob(f"**/{m}.fmu")
+    if not any(
+        part.startswith(("mutation", "cross-check")) or part.endswith("ClosedLoop")
+        for part in p.relative_to(PROJECT_BUILD).parts[:-1]
+    )
+)
 
 
 def _fresh_table(model: str):
@@ -53,8 +58,9 @@ def _model_description(path):
 
 def test_there_are_model_folders_and_their_fmus():
     assert {"FurutaPendulum", "SmcAnnController"} <= set(MODELS)
-    assert {"FurutaPendulum.fmu", "SmcAnnController.fmu"} <= set(BUILT), \
+    assert {"FurutaPendulum.fmu", "SmcAnnController.fmu"} <= set(BUILT), (
         f"the FMUs are not built in {PROJECT_BUILD}: run 'make fmu'"
+    )
 
 
 def _fmi_version(path) -> int:
@@ -66,14 +72,16 @@ def test_the_table_built_anew_is_what_the_fmi2_fmus_declare(fmu):
     path = PROJECT_BUILD / fmu
     model = path.stem
     root = _model_description(path)
-    interfaces = tuple(i for i, tag in ((CO_SIMULATION, "CoSimulation"),
-                                        (MODEL_EXCHANGE, "ModelExchange"))
-                       if root.find(tag) is not None)
+    interfaces = tuple(
+        i
+        for i, tag in ((CO_SIMULATION, "CoSimulation"), (MODEL_EXCHANGE, "ModelExchange"))
+        if root.find(tag) is not None
+    )
     table = _fresh_table(model)
     expected = table.edition(2, interfaces)
     declared = root.find("ModelVariables").findall("ScalarVariable")
     assert [v.get("name") for v in declared] == [v.name for v in expected]
-    index = {v.name: i + 1 for i, v in enumerate(expected)}   # FMI 2.0 indices are 1-based
+    index = {v.name: i + 1 for i, v in enumerate(expected)}  # FMI 2.0 indices are 1-based
     references = table.value_references(2)
     for var, element in zip(expected, declared):
         typed = next(iter(element))
@@ -89,8 +97,9 @@ def test_the_table_built_anew_is_what_the_fmi2_fmus_declare(fmu):
         else:
             assert type(var.start)(typed.get("start")) == var.start, var.name
         derivative = typed.get("derivative")
-        assert derivative == (None if var.derivative_of is None
-                              else str(index[var.derivative_of])), var.name
+        assert derivative == (
+            None if var.derivative_of is None else str(index[var.derivative_of])
+        ), var.name
     names = {i: n for n, i in index.items()}
     declared_deps = {}
     for section in ("Outputs", "Derivatives"):
@@ -98,9 +107,11 @@ def test_the_table_built_anew_is_what_the_fmi2_fmus_declare(fmu):
             deps = (unknown.get("dependencies") or "").split()
             declared_deps[names[int(unknown.get("index"))]] = [names[int(d)] for d in deps]
     assert declared_deps == table.direct_dependencies(2, interfaces)
-    initial = {names[int(u.get("index"))]: [names[int(d)] for d in u.get("dependencies").split()]
-               for u in root.find("ModelStructure").findall("InitialUnknowns/Unknown")
-               if u.get("dependencies")}
+    initial = {
+        names[int(u.get("index"))]: [names[int(d)] for d in u.get("dependencies").split()]
+        for u in root.find("ModelStructure").findall("InitialUnknowns/Unknown")
+        if u.get("dependencies")
+    }
     assert initial == table.initial_dependencies()
 
 
@@ -110,9 +121,11 @@ def test_the_table_built_anew_is_what_the_fmi3_fmus_declare(fmu):
     path = PROJECT_BUILD / fmu
     model = path.stem
     root = _model_description(path)
-    interfaces = tuple(i for i, tag in ((CO_SIMULATION, "CoSimulation"),
-                                        (MODEL_EXCHANGE, "ModelExchange"))
-                       if root.find(tag) is not None)
+    interfaces = tuple(
+        i
+        for i, tag in ((CO_SIMULATION, "CoSimulation"), (MODEL_EXCHANGE, "ModelExchange"))
+        if root.find(tag) is not None
+    )
     table = _fresh_table(model)
     expected = table.edition(3, interfaces)
     declared = list(root.find("ModelVariables"))
@@ -121,8 +134,11 @@ def test_the_table_built_anew_is_what_the_fmi3_fmus_declare(fmu):
     for var, element in zip(expected, declared):
         assert element.tag == var.fmi3_type, var.name
         assert int(element.get("valueReference")) == references[var.name], var.name
-        assert (element.get("causality"), element.get("variability"), element.get("initial")) \
-            == (var.causality, var.variability, var.initial), var.name
+        assert (element.get("causality"), element.get("variability"), element.get("initial")) == (
+            var.causality,
+            var.variability,
+            var.initial,
+        ), var.name
         assert element.get("description") == var.documented_description, var.name
         assert (element.get("unit") or "") == var.unit, var.name
         if var.start is None:
@@ -130,5 +146,6 @@ def test_the_table_built_anew_is_what_the_fmi3_fmus_declare(fmu):
         else:
             assert type(var.start)(element.get("start")) == var.start, var.name
         derivative = element.get("derivative")
-        assert derivative == (None if var.derivative_of is None
-                              else str(references[var.derivative_of])), var.name
+        assert derivative == (
+            None if var.derivative_of is None else str(references[var.derivative_of])
+        ), var.name

@@ -36,14 +36,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from furuta_model import PendulumParameters
 
 from controllers.lqr import design_gain
-from furuta_model import PendulumParameters
 
 ROOT = Path(__file__).resolve().parents[2]
 HOSTS_DIR = ROOT / "tools" / "fmi_host"
-NATIVE_FMUS = {2: ROOT / "build" / "native" / "FurutaPendulum.fmu",
-               3: ROOT / "build" / "native" / "fmi3" / "FurutaPendulum.fmu"}
+NATIVE_FMUS = {
+    2: ROOT / "build" / "native" / "FurutaPendulum.fmu",
+    3: ROOT / "build" / "native" / "fmi3" / "FurutaPendulum.fmu",
+}
 INSTALL = "apt-get install wine64 qemu-user-static libc6-arm64-cross"
 AARCH64_SYSROOT = Path("/usr/aarch64-linux-gnu")
 SEED = 20261217
@@ -102,9 +104,25 @@ def linux_host(version, tmp_path_factory) -> Path:
         pytest.skip("gcc on Linux is needed for the reference host")
     exe = tmp_path_factory.mktemp("linux") / _host(version)
     build = subprocess.run(
-        [gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-ffp-contract=off", "-I",
-         str(_build_hosts_module().fmi_headers()), str(HOSTS_DIR / f"{_host(version)}.c"),
-         "-o", str(exe), "-ldl"], capture_output=True, text=True, timeout=TIMEOUT)
+        [
+            gcc,
+            "-std=c99",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-O2",
+            "-ffp-contract=off",
+            "-I",
+            str(_build_hosts_module().fmi_headers()),
+            str(HOSTS_DIR / f"{_host(version)}.c"),
+            "-o",
+            str(exe),
+            "-ldl",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+    )
     assert build.returncode == 0, build.stderr
     return exe
 
@@ -126,8 +144,9 @@ def windows(version, tmp_path_factory):
         pytest.skip(f"wine is not installed: {INSTALL}")
     exe = _cross_host(version, "x86_64-windows-gnu", tmp_path_factory.mktemp("win"))
     env = {**os.environ, "WINEDEBUG": "-all"}
-    return lambda args: subprocess.run([wine, str(exe), *map(str, args)], capture_output=True,
-                                       text=True, env=env, timeout=TIMEOUT)
+    return lambda args: subprocess.run(
+        [wine, str(exe), *map(str, args)], capture_output=True, text=True, env=env, timeout=TIMEOUT
+    )
 
 
 @pytest.fixture(scope="module")
@@ -137,14 +156,22 @@ def aarch64(version, tmp_path_factory):
     if qemu is None or not (AARCH64_SYSROOT / "lib" / "ld-linux-aarch64.so.1").exists():
         pytest.skip(f"qemu-aarch64-static or the aarch64 C library is missing: {INSTALL}")
     exe = _cross_host(version, "aarch64-linux-gnu", tmp_path_factory.mktemp("arm"))
-    return lambda args: subprocess.run([qemu, "-L", str(AARCH64_SYSROOT), str(exe),
-                                        *map(str, args)], capture_output=True, text=True,
-                                       timeout=TIMEOUT)
+    return lambda args: subprocess.run(
+        [qemu, "-L", str(AARCH64_SYSROOT), str(exe), *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+    )
 
 
 def _linux(host: Path, args) -> subprocess.CompletedProcess:
-    return subprocess.run([str(host), *map(str, args)], capture_output=True, text=True,
-                          env={"PATH": "/usr/bin:/bin", "LANG": "C.UTF-8"}, timeout=TIMEOUT)
+    return subprocess.run(
+        [str(host), *map(str, args)],
+        capture_output=True,
+        text=True,
+        env={"PATH": "/usr/bin:/bin", "LANG": "C.UTF-8"},
+        timeout=TIMEOUT,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -157,9 +184,18 @@ def torque_file(tmp_path_factory) -> Path:
 
 
 def _scenarios(fmu_dir: Path, torque_file: Path) -> dict[str, list]:
-    return {"open loop": [fmu_dir, STEP, N_STEPS, torque_file, *START],
-            "closed loop": ["--gains", ",".join(map(repr, GAINS)), fmu_dir, STEP, N_STEPS,
-                            0.0, *CLOSED_LOOP_START]}
+    return {
+        "open loop": [fmu_dir, STEP, N_STEPS, torque_file, *START],
+        "closed loop": [
+            "--gains",
+            ",".join(map(repr, GAINS)),
+            fmu_dir,
+            STEP,
+            N_STEPS,
+            0.0,
+            *CLOSED_LOOP_START,
+        ],
+    }
 
 
 def _csv(result: subprocess.CompletedProcess) -> np.ndarray:
@@ -176,7 +212,7 @@ def _assert_agree(got: np.ndarray, reference: np.ndarray, what: str) -> None:
     span = np.ptp(reference[:, 1:], axis=0)
     span[span == 0] = 1.0
     error = np.abs(got[:, 1:] - reference[:, 1:]) / span
-    early = error[:EARLY_STEPS + 1].max()
+    early = error[: EARLY_STEPS + 1].max()
     assert early <= EARLY_RTOL, f"{what}: first second differs by {early:.3g} of the range"
     assert error.max() <= RUN_RTOL, f"{what}: 10 s differ by {error.max():.3g} of the range"
 
@@ -191,8 +227,9 @@ def test_the_windows_binary_under_wine_equals_linux(fmu_dir, linux_host, torque_
     _compare(windows, linux_host, fmu_dir, torque_file, "x86_64-windows under wine")
 
 
-def test_the_aarch64_binary_under_qemu_equals_linux(version, fmu_dir, linux_host, torque_file,
-                                                    aarch64):
+def test_the_aarch64_binary_under_qemu_equals_linux(
+    version, fmu_dir, linux_host, torque_file, aarch64
+):
     if version == 2:  # FMI 2.0 names no aarch64 platform; the native FMU has none
         result = aarch64([fmu_dir, STEP, 10, 0.0])
         assert result.returncode == EXIT_LOAD, result.stderr
@@ -202,8 +239,9 @@ def test_the_aarch64_binary_under_qemu_equals_linux(version, fmu_dir, linux_host
 
 
 @pytest.mark.parametrize("platform", ["linux", "windows", "aarch64"])
-def test_an_unknown_value_reference_is_an_error_on_every_platform(version, fmu_dir, platform,
-                                                                  request):
+def test_an_unknown_value_reference_is_an_error_on_every_platform(
+    version, fmu_dir, platform, request
+):
     """fmi2GetReal / fmi3GetFloat64 of value reference 999999 returns error (3)."""
     if platform == "linux":
         host = request.getfixturevalue("linux_host")
@@ -219,8 +257,10 @@ def test_an_unknown_value_reference_is_an_error_on_every_platform(version, fmu_d
 
 # -- the hosts themselves, on the pythonfmu FMUs of build/ (Linux, now) ----------------
 
-PYTHONFMU_FMUS = {2: ROOT / "build" / "FurutaPendulum.fmu",
-                  3: ROOT / "build" / "fmi3" / "FurutaPendulum.fmu"}
+PYTHONFMU_FMUS = {
+    2: ROOT / "build" / "FurutaPendulum.fmu",
+    3: ROOT / "build" / "fmi3" / "FurutaPendulum.fmu",
+}
 
 
 @pytest.fixture(scope="module")
@@ -239,9 +279,25 @@ def pythonfmu_runs(tmp_path_factory):
             z.extractall(folders[v])
         hosts[v] = folders[v] / _host(v)
         build = subprocess.run(
-            [gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-ffp-contract=off", "-I",
-             str(_build_hosts_module().fmi_headers()), str(HOSTS_DIR / f"{_host(v)}.c"),
-             "-o", str(hosts[v]), "-ldl"], capture_output=True, text=True, timeout=TIMEOUT)
+            [
+                gcc,
+                "-std=c99",
+                "-Wall",
+                "-Wextra",
+                "-Werror",
+                "-O2",
+                "-ffp-contract=off",
+                "-I",
+                str(_build_hosts_module().fmi_headers()),
+                str(HOSTS_DIR / f"{_host(v)}.c"),
+                "-o",
+                str(hosts[v]),
+                "-ldl",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=TIMEOUT,
+        )
         assert build.returncode == 0, build.stderr
     return lambda v, args: _linux(hosts[v], [folders[v] if a == "FMU" else a for a in args])
 
@@ -263,6 +319,17 @@ def test_the_hosts_probe_and_reset_check_on_the_pythonfmu_fmus(pythonfmu_runs, f
     result = pythonfmu_runs(fmi, ["--probe-unknown-vr", "FMU"])
     assert result.returncode == 0, result.stdout + result.stderr
     assert result.stdout.strip() == "probe vr 999999 error 3"
-    result = pythonfmu_runs(fmi, ["--reset-check", "--gains", ",".join(map(repr, GAINS)),
-                                  "FMU", STEP, 100, 0.0, *CLOSED_LOOP_START])
+    result = pythonfmu_runs(
+        fmi,
+        [
+            "--reset-check",
+            "--gains",
+            ",".join(map(repr, GAINS)),
+            "FMU",
+            STEP,
+            100,
+            0.0,
+            *CLOSED_LOOP_START,
+        ],
+    )
     assert result.returncode == 0, result.stderr

@@ -37,9 +37,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from contract import SMC_COLUMNS as COLUMNS
 from numpy.testing import assert_array_equal
 
-from contract import SMC_COLUMNS as COLUMNS
 from cosim.config import make_scenario
 from cosim.system import CONTROLLER_FMU, PLANT_FMU, closed_loop_system, run_system
 
@@ -91,10 +91,18 @@ def _arguments(fmus: Path) -> list[str]:
     """PLANT_DIR CONTROLLER_DIR STEP N_STEPS and the demo's parameter values."""
     desc = closed_loop_system(make_scenario("demo"))
     n = round((desc.stop_time - desc.start_time) / desc.step)
-    values = [f"{c.name}.{name}={value!r}" for c in desc.components
-              for name, value in c.parameters.items()]
-    return [str(fmus / PLANT_FMU.removesuffix(".fmu")),
-            str(fmus / CONTROLLER_FMU.removesuffix(".fmu")), repr(desc.step), str(n), *values]
+    values = [
+        f"{c.name}.{name}={value!r}"
+        for c in desc.components
+        for name, value in c.parameters.items()
+    ]
+    return [
+        str(fmus / PLANT_FMU.removesuffix(".fmu")),
+        str(fmus / CONTROLLER_FMU.removesuffix(".fmu")),
+        repr(desc.step),
+        str(n),
+        *values,
+    ]
 
 
 def _host_name(version: int) -> str:
@@ -108,17 +116,38 @@ def linux_host(version, tmp_path_factory) -> Path:
         pytest.skip("gcc on Linux is needed for the reference host")
     exe = tmp_path_factory.mktemp("linux") / _host_name(version)
     build = subprocess.run(
-        [gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-ffp-contract=off", "-I",
-         str(_build_hosts_module().fmi_headers()), str(HOSTS_DIR / f"{_host_name(version)}.c"),
-         "-o", str(exe), "-ldl"], capture_output=True, text=True, timeout=TIMEOUT)
+        [
+            gcc,
+            "-std=c99",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-O2",
+            "-ffp-contract=off",
+            "-I",
+            str(_build_hosts_module().fmi_headers()),
+            str(HOSTS_DIR / f"{_host_name(version)}.c"),
+            "-o",
+            str(exe),
+            "-ldl",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+    )
     assert build.returncode == 0, build.stderr
     return exe
 
 
 def _run(argv, **kw) -> subprocess.CompletedProcess:
-    return subprocess.run([str(a) for a in argv], capture_output=True, text=True,
-                          env={"PATH": "/usr/bin:/bin", **kw.pop("env", {})},
-                          timeout=TIMEOUT, **kw)
+    return subprocess.run(
+        [str(a) for a in argv],
+        capture_output=True,
+        text=True,
+        env={"PATH": "/usr/bin:/bin", **kw.pop("env", {})},
+        timeout=TIMEOUT,
+        **kw,
+    )
 
 
 def _frame(p: subprocess.CompletedProcess) -> pd.DataFrame:
@@ -135,8 +164,9 @@ def linux_runs(linux_host, fmus) -> dict:
 @pytest.mark.parametrize("coupling", COUPLINGS)
 def test_the_c_loop_is_the_masters_run_bit_for_bit(version, fmus, linux_runs, coupling):
     host = linux_runs[coupling]
-    master = run_system(closed_loop_system(make_scenario("demo")), fmus, coupling,
-                        log=lambda *a: None).frame
+    master = run_system(
+        closed_loop_system(make_scenario("demo")), fmus, coupling, log=lambda *a: None
+    ).frame
     assert list(host.columns) == list(COLUMNS) == list(master.columns)
     assert_array_equal(host.to_numpy(), master.to_numpy())
     # The demo is stabilised: upright within 1 degree over the last second.
@@ -171,8 +201,9 @@ def _wine() -> str | None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("coupling", COUPLINGS)
-def test_the_windows_binaries_in_the_windows_host_under_wine(version, fmus, linux_runs,
-                                                             coupling, tmp_path_factory):
+def test_the_windows_binaries_in_the_windows_host_under_wine(
+    version, fmus, linux_runs, coupling, tmp_path_factory
+):
     wine = _wine()
     if wine is None:
         pytest.skip(f"wine is not installed: {INSTALL}")
@@ -185,8 +216,9 @@ def test_the_windows_binaries_in_the_windows_host_under_wine(version, fmus, linu
 
 @pytest.mark.slow
 @pytest.mark.parametrize("coupling", COUPLINGS)
-def test_the_aarch64_binaries_in_the_aarch64_host_under_qemu(version, fmus, linux_runs,
-                                                              coupling, tmp_path_factory):
+def test_the_aarch64_binaries_in_the_aarch64_host_under_qemu(
+    version, fmus, linux_runs, coupling, tmp_path_factory
+):
     qemu = shutil.which("qemu-aarch64-static")
     if qemu is None or not (AARCH64_SYSROOT / "lib" / "ld-linux-aarch64.so.1").exists():
         pytest.skip(f"qemu-aarch64-static or the aarch64 C library is missing: {INSTALL}")
@@ -201,15 +233,19 @@ def test_the_aarch64_binaries_in_the_aarch64_host_under_qemu(version, fmus, linu
     assert _same_within_range(got, linux_runs[coupling]) <= PLATFORM_RTOL
 
 
-@pytest.mark.parametrize("arg, message", [
-    ("controller.nope=1", "the FMU has no variable nope"),
-    ("controller.variant=1.5", "controller.variant: not a 32-bit integer: 1.5"),
-    ("plant.m2=abc", "plant.m2: not a number or +-inf: abc"),
-    ("plant.tau_applied=1", "variable tau_applied has causality output"),
-    ("motor.k=1", "expected plant.NAME=VALUE or controller.NAME=VALUE, got motor.k=1"),
-])
+@pytest.mark.parametrize(
+    "arg, message",
+    [
+        ("controller.nope=1", "the FMU has no variable nope"),
+        ("controller.variant=1.5", "controller.variant: not a 32-bit integer: 1.5"),
+        ("plant.m2=abc", "plant.m2: not a number or +-inf: abc"),
+        ("plant.tau_applied=1", "variable tau_applied has causality output"),
+        ("motor.k=1", "expected plant.NAME=VALUE or controller.NAME=VALUE, got motor.k=1"),
+    ],
+)
 def test_bad_start_values_are_a_one_line_error_before_the_loop_runs(
-        version, linux_host, fmus, arg, message):
+    version, linux_host, fmus, arg, message
+):
     p = _run([linux_host, *_arguments(fmus)[:4], arg])
     assert p.returncode == EXIT_USAGE and message in p.stderr, p.stderr
     assert p.stdout == ""

@@ -14,8 +14,13 @@ import math
 import pytest
 
 from fmu_src.packaging.native.generate import generate
-from fmu_src.packaging.native.model_code import Rule, Rules, probe_format, probe_rules, \
-    rule_functions
+from fmu_src.packaging.native.model_code import (
+    Rule,
+    Rules,
+    probe_format,
+    probe_rules,
+    rule_functions,
+)
 from fmu_src.packaging.native.translate import TranslationError
 
 C_NAMES = {"h": "step", "t": "current_time", "own": "own_time"}
@@ -32,20 +37,24 @@ def toy(v) -> str:
 
 
 def _rules():
-    return [Rule("!(step > 0.0)", {"h": -1.5}),
-            Rule("current_time != own_time", {"t": 1.25, "own": 0.375})]
+    return [
+        Rule("!(step > 0.0)", {"h": -1.5}),
+        Rule("current_time != own_time", {"t": 1.25, "own": 0.375}),
+    ]
 
 
 def test_each_message_is_the_pythons_with_the_probe_values_as_arguments():
     size, time = probe_rules(toy, BASE, _rules(), C_NAMES, "toy")
     assert (size.format, size.args) == ("step %s must be > 0 (100%% sure)", ["step"])
-    assert (time.format, time.args) == ("time %s s is not the FMU's %s s",
-                                        ["current_time", "own_time"])
+    assert (time.format, time.args) == (
+        "time %s s is not the FMU's %s s",
+        ["current_time", "own_time"],
+    )
     # the C: the rules in order, each message with Python's repr of its values
     c = "\n".join(rule_functions(Rules(step=[size, time])))
-    assert c.index('"step %s must be > 0 (100%% sure)", pyrepr(step, r[0])') < \
-        c.index('"time %s s is not the FMU\'s %s s", pyrepr(current_time, r[0]), '
-                'pyrepr(own_time, r[1])')
+    assert c.index('"step %s must be > 0 (100%% sure)", pyrepr(step, r[0])') < c.index(
+        '"time %s s is not the FMU\'s %s s", pyrepr(current_time, r[0]), pyrepr(own_time, r[1])'
+    )
 
 
 def test_a_python_that_checks_in_another_order_is_refused():
@@ -73,9 +82,16 @@ def test_a_changed_message_of_the_python_changes_the_generated_c(monkeypatch):
 
     before = generate("FurutaPendulum")["model.c"]
     assert "(steps must be contiguous)" in before
-    monkeypatch.setattr(model, "time_problem", lambda current, own: "" if current == own else
-                        f"doStep at {current!r} s, but the FMU is at {own!r} s")
+    monkeypatch.setattr(
+        model,
+        "time_problem",
+        lambda current, own: (
+            "" if current == own else f"doStep at {current!r} s, but the FMU is at {own!r} s"
+        ),
+    )
     after = generate("FurutaPendulum")["model.c"]
     assert "(steps must be contiguous)" not in after
-    assert '"doStep at %s s, but the FMU is at %s s", pyrepr(current_time, r[0]), ' \
-           'pyrepr(own_time, r[1])' in after
+    assert (
+        '"doStep at %s s, but the FMU is at %s s", pyrepr(current_time, r[0]), '
+        "pyrepr(own_time, r[1])" in after
+    )

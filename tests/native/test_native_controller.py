@@ -31,16 +31,18 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 import pytest
-
-from controllers import ControlDivergence, ControllerGains, SlidingModeController, Variant
-from cosim.fmu import Fmu3Instance, FmuInstance, fmi_version
 from furuta_fmus.SmcAnnController import MODEL_PARAMETERS, parameter_values
 from furuta_model import PendulumParameters
 
+from controllers import ControlDivergence, ControllerGains, SlidingModeController, Variant
+from cosim.fmu import Fmu3Instance, FmuInstance, fmi_version
+
 ROOT = Path(__file__).resolve().parents[2]
 BUILD = ROOT / "build"
-NATIVE = {2: BUILD / "native" / "SmcAnnController.fmu",
-          3: BUILD / "native" / "fmi3" / "SmcAnnController.fmu"}
+NATIVE = {
+    2: BUILD / "native" / "SmcAnnController.fmu",
+    3: BUILD / "native" / "fmi3" / "SmcAnnController.fmu",
+}
 PYTHONFMU = BUILD / "SmcAnnController.fmu"
 INPUTS = ("theta1", "theta2", "omega1", "omega2")
 OUTPUTS = ("tau", "s", "d_hat", "kappa")
@@ -76,8 +78,9 @@ class _Raw:
         self.messages = []
         self.three = fmi_version(fmu).startswith("3")
         cls = Fmu3Instance if self.three else FmuInstance
-        self.inst = cls(fmu, "c", log=lambda _i, status, _c, message:
-                        self.messages.append((status, message)))
+        self.inst = cls(
+            fmu, "c", log=lambda _i, status, _c, message: self.messages.append((status, message))
+        )
         self.dll, self.c = self.inst.dll, self.inst.component
         self.types = self.inst.types
 
@@ -85,8 +88,9 @@ class _Raw:
         self.inst.close()
 
     def _vrs(self, names):
-        return (ctypes.c_uint * len(names))(*(self.inst.vr[n] if isinstance(n, str) else n
-                                              for n in names))
+        return (ctypes.c_uint * len(names))(
+            *(self.inst.vr[n] if isinstance(n, str) else n for n in names)
+        )
 
     def enter(self) -> int:
         if self.three:
@@ -95,8 +99,11 @@ class _Raw:
         return self.dll.fmi2EnterInitializationMode(self.c)
 
     def exit(self) -> int:
-        return (self.dll.fmi3ExitInitializationMode if self.three
-                else self.dll.fmi2ExitInitializationMode)(self.c)
+        return (
+            self.dll.fmi3ExitInitializationMode
+            if self.three
+            else self.dll.fmi2ExitInitializationMode
+        )(self.c)
 
     def terminate(self) -> int:
         return (self.dll.fmi3Terminate if self.three else self.dll.fmi2Terminate)(self.c)
@@ -105,50 +112,83 @@ class _Raw:
         if self.three:
             flags = [ctypes.c_bool() for _ in range(3)]
             last = ctypes.c_double()
-            return self.dll.fmi3DoStep(self.c, ctypes.c_double(t), ctypes.c_double(h), True,
-                                       *map(ctypes.byref, flags), ctypes.byref(last))
+            return self.dll.fmi3DoStep(
+                self.c,
+                ctypes.c_double(t),
+                ctypes.c_double(h),
+                True,
+                *map(ctypes.byref, flags),
+                ctypes.byref(last),
+            )
         return self.dll.fmi2DoStep(self.c, ctypes.c_double(t), ctypes.c_double(h), 1)
 
     def set(self, name, value) -> int:
         vrs = self._vrs([name])
         if isinstance(value, int):
             v = (ctypes.c_int * 1)(value)
-            return (self.dll.fmi3SetInt32(self.c, vrs, 1, v, 1) if self.three
-                    else self.dll.fmi2SetInteger(self.c, vrs, 1, v))
+            return (
+                self.dll.fmi3SetInt32(self.c, vrs, 1, v, 1)
+                if self.three
+                else self.dll.fmi2SetInteger(self.c, vrs, 1, v)
+            )
         v = (ctypes.c_double * 1)(value)
-        return (self.dll.fmi3SetFloat64(self.c, vrs, 1, v, 1) if self.three
-                else self.dll.fmi2SetReal(self.c, vrs, 1, v))
+        return (
+            self.dll.fmi3SetFloat64(self.c, vrs, 1, v, 1)
+            if self.three
+            else self.dll.fmi2SetReal(self.c, vrs, 1, v)
+        )
 
     def set_reals(self, names, values) -> int:
         vrs, v = self._vrs(names), (ctypes.c_double * len(names))(*values)
-        return (self.dll.fmi3SetFloat64(self.c, vrs, len(names), v, len(names)) if self.three
-                else self.dll.fmi2SetReal(self.c, vrs, len(names), v))
+        return (
+            self.dll.fmi3SetFloat64(self.c, vrs, len(names), v, len(names))
+            if self.three
+            else self.dll.fmi2SetReal(self.c, vrs, len(names), v)
+        )
 
     def get(self, names):
         vrs, v = self._vrs(names), (ctypes.c_double * len(names))()
-        status = (self.dll.fmi3GetFloat64(self.c, vrs, len(names), v, len(names)) if self.three
-                  else self.dll.fmi2GetReal(self.c, vrs, len(names), v))
+        status = (
+            self.dll.fmi3GetFloat64(self.c, vrs, len(names), v, len(names))
+            if self.three
+            else self.dll.fmi2GetReal(self.c, vrs, len(names), v)
+        )
         return status, tuple(v)
 
     def get_integer(self, name):
         vrs, v = self._vrs([name]), (ctypes.c_int * 1)()
-        status = (self.dll.fmi3GetInt32(self.c, vrs, 1, v, 1) if self.three
-                  else self.dll.fmi2GetInteger(self.c, vrs, 1, v))
+        status = (
+            self.dll.fmi3GetInt32(self.c, vrs, 1, v, 1)
+            if self.three
+            else self.dll.fmi2GetInteger(self.c, vrs, 1, v)
+        )
         return status, v[0]
 
 
 # -- the same bits ---------------------------------------------------------------------------
 
+
 def _random_case(rng: random.Random, case: int):
     """A variant, random gains, a random model of the plant, a set-point and measured states."""
     variant = list(Variant)[case % 3]
-    gains = ControllerGains(alpha_a=rng.choice([-1, 1]) * rng.uniform(0.02, 0.5),
-                            alpha_u=rng.uniform(0.5, 2.0), lambda_a=rng.uniform(-0.5, 0.5),
-                            lambda_u=rng.uniform(0.5, 10.0), phi=rng.uniform(0.05, 1.0),
-                            psi=rng.uniform(0.2, 1.0), zeta=rng.uniform(0.0, 1.0),
-                            delta=rng.uniform(0.0, 1.0), eta=rng.uniform(10.0, 2000.0))
-    model = PendulumParameters().model_estimate(rng.uniform(-0.3, 0.3)).with_values(
-        tau_max=rng.choice([math.inf, rng.uniform(0.1, 1.0)]), omega_c=rng.uniform(0.005, 0.1))
+    gains = ControllerGains(
+        alpha_a=rng.choice([-1, 1]) * rng.uniform(0.02, 0.5),
+        alpha_u=rng.uniform(0.5, 2.0),
+        lambda_a=rng.uniform(-0.5, 0.5),
+        lambda_u=rng.uniform(0.5, 10.0),
+        phi=rng.uniform(0.05, 1.0),
+        psi=rng.uniform(0.2, 1.0),
+        zeta=rng.uniform(0.0, 1.0),
+        delta=rng.uniform(0.0, 1.0),
+        eta=rng.uniform(10.0, 2000.0),
+    )
+    model = (
+        PendulumParameters()
+        .model_estimate(rng.uniform(-0.3, 0.3))
+        .with_values(
+            tau_max=rng.choice([math.inf, rng.uniform(0.1, 1.0)]), omega_c=rng.uniform(0.005, 0.1)
+        )
+    )
     period = rng.choice([0.001, 0.005, 0.01, 0.02])
     # states near the set-point, where s falls among the RBF centres and the network learns
     ref = rng.uniform(-0.02, 0.02)
@@ -206,18 +246,26 @@ def test_a_sampled_output_holds_until_an_input_is_set(version):
         try:
             raw.enter(), raw.exit()
             x = (0.1, -0.2, 0.3, 0.05)
-            rows = [raw.set_reals(INPUTS, x), raw.get(OUTPUTS), raw.step(0.0, 0.01),
-                    raw.get(OUTPUTS), raw.step(0.01, 0.01), raw.get(OUTPUTS),
-                    raw.set_reals(INPUTS, x), raw.get(OUTPUTS)]
+            rows = [
+                raw.set_reals(INPUTS, x),
+                raw.get(OUTPUTS),
+                raw.step(0.0, 0.01),
+                raw.get(OUTPUTS),
+                raw.step(0.01, 0.01),
+                raw.get(OUTPUTS),
+                raw.set_reals(INPUTS, x),
+                raw.get(OUTPUTS),
+            ]
             runs[fmu] = rows
         finally:
             raw.close()
     native, pythonfmu = runs.values()
     assert native == pythonfmu
-    assert native[1] == native[3] == native[5] != native[7]   # d_hat after the first update
+    assert native[1] == native[3] == native[5] != native[7]  # d_hat after the first update
 
 
 # -- the same variables, the same documentation ------------------------------------------------
+
 
 def _variables(fmu: Path) -> list[tuple]:
     with zipfile.ZipFile(fmu) as z:
@@ -226,22 +274,41 @@ def _variables(fmu: Path) -> list[tuple]:
     if root.get("fmiVersion").startswith("2"):
         for sv in root.iter("ScalarVariable"):
             typed = sv[0]
-            rows.append((sv.get("name"), sv.get("valueReference"), sv.get("causality"),
-                         sv.get("variability"), sv.get("initial"), sv.get("description"),
-                         {"Real": "Float64", "Integer": "Int32"}[typed.tag],
-                         typed.get("start"), typed.get("unit")))
+            rows.append(
+                (
+                    sv.get("name"),
+                    sv.get("valueReference"),
+                    sv.get("causality"),
+                    sv.get("variability"),
+                    sv.get("initial"),
+                    sv.get("description"),
+                    {"Real": "Float64", "Integer": "Int32"}[typed.tag],
+                    typed.get("start"),
+                    typed.get("unit"),
+                )
+            )
     else:
         for v in root.find("ModelVariables"):
-            rows.append((v.get("name"), v.get("valueReference"), v.get("causality"),
-                         v.get("variability"), v.get("initial"), v.get("description"),
-                         v.tag, v.get("start"), v.get("unit")))
+            rows.append(
+                (
+                    v.get("name"),
+                    v.get("valueReference"),
+                    v.get("causality"),
+                    v.get("variability"),
+                    v.get("initial"),
+                    v.get("description"),
+                    v.tag,
+                    v.get("start"),
+                    v.get("unit"),
+                )
+            )
     return rows
 
 
 def test_the_native_controllers_variables_are_the_pythonfmu_controllers(version):
     expected = _variables(PYTHONFMU)
     native = _variables(NATIVE[version])
-    if version == 3:   # and FMI 3.0's independent variable, last
+    if version == 3:  # and FMI 3.0's independent variable, last
         assert native[-1][:3] == ("time", str(len(expected)), "independent")
         native = native[:-1]
     assert native == expected
@@ -259,13 +326,14 @@ def _members(fmu: Path) -> dict[str, bytes]:
 def test_the_native_controller_offers_co_simulation_and_the_same_documentation(version):
     native, pythonfmu = _members(NATIVE[version]), _members(PYTHONFMU)
     root = ET.fromstring(native["modelDescription.xml"])
-    assert [el.tag for el in root if el.tag in ("CoSimulation", "ModelExchange")] == \
-        ["CoSimulation"]
+    assert [el.tag for el in root if el.tag in ("CoSimulation", "ModelExchange")] == [
+        "CoSimulation"
+    ]
     docs = {n for n in pythonfmu if n.startswith("documentation/") or n.endswith(".png")}
     assert docs
     if version == 2:  # the same FMI 2.0 layout: the same files, byte for byte
         assert {n: native[n] for n in docs} == {n: pythonfmu[n] for n in docs}
-    else:             # FMI 3.0 keeps the icon under terminalsAndIcons/
+    else:  # FMI 3.0 keeps the icon under terminalsAndIcons/
         assert native["terminalsAndIcons/icon.png"] == pythonfmu["model.png"]
     assert any(n.startswith("sources/") and n.endswith("model.c") for n in native)
     assert not any(n.startswith("binaries/") and "python" in n.lower() for n in native)
@@ -275,45 +343,103 @@ def test_the_native_controller_offers_co_simulation_and_the_same_documentation(v
 
 INF, NAN = math.inf, math.nan
 REFUSAL_CASES = {
-    "gain not positive": [("enter",), ("set", "phi", 0.0), ("exit",), ("step", 0.0, 0.01),
-                          ("get", "tau")],
+    "gain not positive": [
+        ("enter",),
+        ("set", "phi", 0.0),
+        ("exit",),
+        ("step", 0.0, 0.01),
+        ("get", "tau"),
+    ],
     "gain not finite": [("enter",), ("set", "eta", INF), ("exit",)],
     "gain zero": [("enter",), ("set", "alpha_a", 0.0), ("exit",)],
     "gain negative": [("enter",), ("set", "delta", -1.0), ("exit",)],
     "model mass": [("enter",), ("set", "m2_hat", -1.0), ("exit",), ("step", 0.0, 0.01)],
     "model torque limit": [("enter",), ("set", "tau_max_hat", 0.0), ("exit",)],
     "model friction scale": [("enter",), ("set", "omega_c_hat", NAN), ("exit",)],
-    "model and gain: the model first": [("enter",), ("set", "phi", -1.0),
-                                        ("set", "g_hat", INF), ("exit",)],
+    "model and gain: the model first": [
+        ("enter",),
+        ("set", "phi", -1.0),
+        ("set", "g_hat", INF),
+        ("exit",),
+    ],
     "variant": [("enter",), ("set", "variant", 3), ("exit",), ("get_integer", "variant")],
     "variant negative": [("enter",), ("set", "variant", -1), ("exit",)],
     "sampling period": [("enter",), ("set", "sample_period", NAN), ("exit",)],
     "set-point": [("enter",), ("set", "theta1_ref", INF), ("exit",)],
-    "wrong type": [("set", "variant", 1.0), ("set", "phi", 2), ("get_integer", "tau"),
-                   ("get", "variant")],
+    "wrong type": [
+        ("set", "variant", 1.0),
+        ("set", "phi", 2),
+        ("get_integer", "tau"),
+        ("get", "variant"),
+    ],
     "step before initialization": [("step", 0.0, 0.01), ("get", "tau")],
-    "step size": [("enter",), ("exit",), ("step", 0.0, 0.02), ("step", 0.0, 0.0),
-                  ("step", 0.0, NAN), ("step", 0.0, 0.01 * (1 + 1e-12)), ("get", "tau")],
-    "communication point": [("enter",), ("exit",), ("step", 0.5, 0.01), ("step", 0.0, 0.01),
-                            ("step", 0.0, 0.01)],
-    "state not finite": [("enter",), ("exit",), ("set", "omega2", NAN), ("get", "tau"),
-                         ("get", "kappa"), ("step", 0.0, 0.01), ("set", "omega2", 0.0),
-                         ("step", 0.0, 0.01), ("get", "tau")],
+    "step size": [
+        ("enter",),
+        ("exit",),
+        ("step", 0.0, 0.02),
+        ("step", 0.0, 0.0),
+        ("step", 0.0, NAN),
+        ("step", 0.0, 0.01 * (1 + 1e-12)),
+        ("get", "tau"),
+    ],
+    "communication point": [
+        ("enter",),
+        ("exit",),
+        ("step", 0.5, 0.01),
+        ("step", 0.0, 0.01),
+        ("step", 0.0, 0.01),
+    ],
+    "state not finite": [
+        ("enter",),
+        ("exit",),
+        ("set", "omega2", NAN),
+        ("get", "tau"),
+        ("get", "kappa"),
+        ("step", 0.0, 0.01),
+        ("set", "omega2", 0.0),
+        ("step", 0.0, 0.01),
+        ("get", "tau"),
+    ],
     # M_s = alpha_a b1 + alpha_u b2 rounds to 0.0: the smallest alpha_a, a heavy base
-    "no torque moves s": [("enter",), ("set", "alpha_u", 0.0), ("set", "alpha_a", 5e-324),
-                          ("set", "I1_hat", 1000.0), ("exit",), ("set", "theta2", 0.3),
-                          ("get", "tau"), ("step", 0.0, 0.01)],
+    "no torque moves s": [
+        ("enter",),
+        ("set", "alpha_u", 0.0),
+        ("set", "alpha_a", 5e-324),
+        ("set", "I1_hat", 1000.0),
+        ("exit",),
+        ("set", "theta2", 0.3),
+        ("get", "tau"),
+        ("step", 0.0, 0.01),
+    ],
     # finite, but the law's outputs overflow (the pythonfmu edition's z ** 2 raised OverflowError)
-    "outputs not finite": [("enter",), ("exit",), ("step", 0.0, 0.01), ("set", "theta1", 1e200),
-                           ("set", "theta2", 1e200), ("set", "omega1", 1e200),
-                           ("set", "omega2", 1e200), ("get", "tau"), ("get", "s"),
-                           ("step", 0.01, 0.01), ("set", "theta1", 0.0), ("set", "theta2", 0.0),
-                           ("set", "omega1", 0.0), ("set", "omega2", 0.0),
-                           ("step", 0.01, 0.01), ("get", "tau")],
+    "outputs not finite": [
+        ("enter",),
+        ("exit",),
+        ("step", 0.0, 0.01),
+        ("set", "theta1", 1e200),
+        ("set", "theta2", 1e200),
+        ("set", "omega1", 1e200),
+        ("set", "omega2", 1e200),
+        ("get", "tau"),
+        ("get", "s"),
+        ("step", 0.01, 0.01),
+        ("set", "theta1", 0.0),
+        ("set", "theta2", 0.0),
+        ("set", "omega1", 0.0),
+        ("set", "omega2", 0.0),
+        ("step", 0.01, 0.01),
+        ("get", "tau"),
+    ],
     "unknown value reference": [("get", 999_999), ("set", 999_999, 1.0)],
     "exit twice": [("enter",), ("exit",), ("exit",), ("step", 0.0, 0.01)],
-    "terminated": [("enter",), ("exit",), ("step", 0.0, 0.01), ("terminate",),
-                   ("step", 0.01, 0.01), ("get", "tau")],
+    "terminated": [
+        ("enter",),
+        ("exit",),
+        ("step", 0.0, 0.01),
+        ("terminate",),
+        ("step", 0.01, 0.01),
+        ("get", "tau"),
+    ],
     "outputs before initialization": [("get", "tau"), ("enter",), ("get", "s")],
 }
 
@@ -341,7 +467,7 @@ def test_the_native_controller_refuses_as_the_pythonfmu_controller(case):
     _need(NATIVE[2], PYTHONFMU)
     native = _transcript(NATIVE[2], REFUSAL_CASES[case])
     assert native == _transcript(PYTHONFMU, REFUSAL_CASES[case])
-    if case != "outputs before initialization":   # NaN there, without a message
+    if case != "outputs before initialization":  # NaN there, without a message
         assert any(messages for _, _, messages in native)  # the case refuses something
 
 
@@ -352,10 +478,24 @@ def test_the_fmi3_native_controller_refuses_with_the_same_messages(case):
     _need(NATIVE[2], NATIVE[3])
 
     def words(lines):
-        return [(op, result, [(s, m.replace("fmi3", "").replace("fmi2", "")
-                               .replace("Float64", "Real").replace("Int32", "Integer"))
-                              for s, m in messages])
-                for op, result, messages in lines]
+        return [
+            (
+                op,
+                result,
+                [
+                    (
+                        s,
+                        m.replace("fmi3", "")
+                        .replace("fmi2", "")
+                        .replace("Float64", "Real")
+                        .replace("Int32", "Integer"),
+                    )
+                    for s, m in messages
+                ],
+            )
+            for op, result, messages in lines
+        ]
+
     ops = REFUSAL_CASES[case]
     assert words(_transcript(NATIVE[3], ops)) == words(_transcript(NATIVE[2], ops))
 
@@ -383,10 +523,12 @@ def test_a_state_where_the_law_overflows_is_refused_with_the_weights_kept(editio
     with pytest.raises(ControlDivergence) as refused:
         ctl.compute(HUGE)
     message = str(refused.value)
-    assert message.startswith("control law's output is not finite at the measured state "
-                              "(0.0, 0.2, 1e+200, 0.0): tau = nan")
+    assert message.startswith(
+        "control law's output is not finite at the measured state "
+        "(0.0, 0.2, 1e+200, 0.0): tau = nan"
+    )
     expected = ctl.compute(x2)[:4]
-    assert all(w != 0.0 for w in ctl.weights)      # the weights the refusal must keep
+    assert all(w != 0.0 for w in ctl.weights)  # the weights the refusal must keep
     raw = _Raw(fmu)
     try:
         assert raw.enter() == 0
@@ -400,10 +542,16 @@ def test_a_state_where_the_law_overflows_is_refused_with_the_weights_kept(editio
         assert {m for _, m in raw.messages} == {message}
         del raw.messages[:]
         assert raw.step(0.01, 0.01) == ERROR
-        assert raw.messages == [("warning", message), ("error", "doStep refused: no control "
-                                                       "output at the current inputs (see the "
-                                                       "previous message)")]
-        assert all(math.isnan(v) for v in raw.get(OUTPUTS)[1])   # the outputs as they were
+        assert raw.messages == [
+            ("warning", message),
+            (
+                "error",
+                "doStep refused: no control "
+                "output at the current inputs (see the "
+                "previous message)",
+            ),
+        ]
+        assert all(math.isnan(v) for v in raw.get(OUTPUTS)[1])  # the outputs as they were
         assert raw.set_reals(INPUTS, x2) == 0
         assert raw.get(OUTPUTS) == (0, expected)
         assert raw.step(0.01, 0.01) == 0, raw.messages
@@ -413,8 +561,10 @@ def test_a_state_where_the_law_overflows_is_refused_with_the_weights_kept(editio
 
 # -- the misuse host under valgrind -----------------------------------------------------------
 
-MISUSE = {2: ROOT / "tools" / "fmi_host" / "misuse_host.c",
-          3: ROOT / "tools" / "fmi_host" / "misuse_host3.c"}
+MISUSE = {
+    2: ROOT / "tools" / "fmi_host" / "misuse_host.c",
+    3: ROOT / "tools" / "fmi_host" / "misuse_host3.c",
+}
 
 
 def _misuse(fmu: Path, source: Path, folder: Path, valgrind: str | None):
@@ -422,10 +572,25 @@ def _misuse(fmu: Path, source: Path, folder: Path, valgrind: str | None):
     import fmpy
 
     exe = folder / source.stem
-    build = subprocess.run([gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-I",
-                            str(Path(fmpy.__file__).parent / "c-code"), str(source),
-                            "-o", str(exe), "-ldl"], capture_output=True, text=True,
-                           timeout=TIMEOUT)
+    build = subprocess.run(
+        [
+            gcc,
+            "-std=c99",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-O2",
+            "-I",
+            str(Path(fmpy.__file__).parent / "c-code"),
+            str(source),
+            "-o",
+            str(exe),
+            "-ldl",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+    )
     assert build.returncode == 0, build.stderr
     unzipped = folder / fmu.parent.name / "fmu"
     with zipfile.ZipFile(fmu) as z:
@@ -438,8 +603,13 @@ def _misuse(fmu: Path, source: Path, folder: Path, valgrind: str | None):
     command = [str(exe), str(unzipped), root.get("modelName"), token, vr["theta1"], vr["tau"]]
     if valgrind:
         command = [valgrind, "--error-exitcode=99", "--errors-for-leak-kinds=none", *command]
-    return subprocess.run(command, capture_output=True, text=True, timeout=TIMEOUT,
-                          env={"PATH": "/usr/bin:/bin", "LANG": "C.UTF-8"})
+    return subprocess.run(
+        command,
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+        env={"PATH": "/usr/bin:/bin", "LANG": "C.UTF-8"},
+    )
 
 
 @pytest.mark.parametrize("fmi", [2, 3])
@@ -457,11 +627,11 @@ def test_the_misuse_hosts_sequences_on_the_native_controller_under_valgrind(fmi,
         assert python.returncode == 0, python.stderr[-3000:]
         assert native.stdout == python.stdout
         fmu_lines = [line for line in native.stderr.splitlines() if line.startswith("[")]
-        assert fmu_lines == [line for line in python.stderr.splitlines()
-                             if line.startswith("[")]
+        assert fmu_lines == [line for line in python.stderr.splitlines() if line.startswith("[")]
 
 
 # -- a source-code FMU: fmpy compile gives the same bits -------------------------------------------
+
 
 def test_fmpy_compile_of_the_native_controller_gives_the_same_bits(version, tmp_path):
     from fmpy.build import build_platform_binary
@@ -484,8 +654,9 @@ def test_fmpy_compile_of_the_native_controller_gives_the_same_bits(version, tmp_
     for case in range(3):
         variant, gains, model, period, ref, states = _random_case(rng, case)
         params = parameter_values(variant, gains, ref, period, model)
-        assert _fmu_run(copy, params, period, states) == \
-            _fmu_run(NATIVE[version], params, period, states)
+        assert _fmu_run(copy, params, period, states) == _fmu_run(
+            NATIVE[version], params, period, states
+        )
 
 
 # -- one source: change a gain rule, both editions follow ----------------------------------------
@@ -507,20 +678,44 @@ def test_a_changed_gain_rule_changes_both_native_editions_alike(tmp_path):
     assert text.count(ORIGINAL) == 1
     law.write_text(text.replace(ORIGINAL, CHANGED))
     env = {**os.environ, "SOURCE_DATE_EPOCH": "0"}
-    p = subprocess.run([sys.executable, "-m", "fmu_src.packaging.build", "--root", str(tree),
-                        "--dest", str(tmp_path / "build"), "--only", "SmcAnnController.fmu",
-                        "--only", "native/SmcAnnController.fmu",
-                        "--only", "native/fmi3/SmcAnnController.fmu"],
-                       capture_output=True, text=True, timeout=TIMEOUT, cwd=ROOT, env=env)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fmu_src.packaging.build",
+            "--root",
+            str(tree),
+            "--dest",
+            str(tmp_path / "build"),
+            "--only",
+            "SmcAnnController.fmu",
+            "--only",
+            "native/SmcAnnController.fmu",
+            "--only",
+            "native/fmi3/SmcAnnController.fmu",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+        cwd=ROOT,
+        env=env,
+    )
     assert p.returncode == 0, p.stderr[-3000:]
-    changed = {name: tmp_path / "build" / name for name in
-               ("SmcAnnController.fmu", "native/SmcAnnController.fmu",
-                "native/fmi3/SmcAnnController.fmu")}
+    changed = {
+        name: tmp_path / "build" / name
+        for name in (
+            "SmcAnnController.fmu",
+            "native/SmcAnnController.fmu",
+            "native/fmi3/SmcAnnController.fmu",
+        )
+    }
     rng = random.Random(SEED)
-    variant, gains, model, period, ref, states = _random_case(rng, 2)   # smc-ann
+    variant, gains, model, period, ref, states = _random_case(rng, 2)  # smc-ann
     params = parameter_values(variant, gains, ref, period, model)
-    runs = {fmu: _fmu_run(fmu, params, period, states)
-            for fmu in (PYTHONFMU, NATIVE[2], NATIVE[3], *changed.values())}
+    runs = {
+        fmu: _fmu_run(fmu, params, period, states)
+        for fmu in (PYTHONFMU, NATIVE[2], NATIVE[3], *changed.values())
+    }
     new = [runs[fmu] for fmu in changed.values()]
     assert new[0] == new[1] == new[2]
     assert runs[NATIVE[2]] == runs[NATIVE[3]] == runs[PYTHONFMU] != new[0]
@@ -528,11 +723,12 @@ def test_a_changed_gain_rule_changes_both_native_editions_alike(tmp_path):
 
 # -- FMU state, the interfaces it offers, fmpy's validation ---------------------------------------
 
+
 def test_an_fmu_state_restores_the_weights_and_the_held_outputs(version):
     """get/set and serialize/deserialize: the run after a restore is the run after the save,
     in the native and in the pythonfmu edition alike."""
     rng = random.Random(SEED)
-    variant, gains, model, period, ref, states = _random_case(rng, 2)   # smc-ann
+    variant, gains, model, period, ref, states = _random_case(rng, 2)  # smc-ann
     params = parameter_values(variant, gains, ref, period, model)
     runs = {}
     for fmu in (NATIVE[version], PYTHONFMU):
@@ -540,8 +736,9 @@ def test_an_fmu_state_restores_the_weights_and_the_held_outputs(version):
         try:
             raw.enter()
             for name, value in params.items():
-                raw.set(name, int(value) if raw.types[name] in ("Integer", "Int32")
-                        else float(value))
+                raw.set(
+                    name, int(value) if raw.types[name] in ("Integer", "Int32") else float(value)
+                )
             assert raw.exit() == 0
             slave = raw.inst.slave
 
@@ -552,6 +749,7 @@ def test_an_fmu_state_restores_the_weights_and_the_held_outputs(version):
                     rows.append(raw.get(OUTPUTS))
                     assert raw.step(k * period, period) == 0
                 return rows
+
             run(0, 10)
             if version == 3 and fmu != PYTHONFMU:
                 saved = slave.getFMUState()
@@ -589,22 +787,31 @@ def test_the_native_controller_refuses_model_exchange(version, tmp_path):
     md = fmpy.read_model_description(NATIVE[version])
     messages = []
     cls = FMU2Model if version == 2 else FMU3Model
-    model = cls(guid=md.guid, unzipDirectory=folder, modelIdentifier="SmcAnnController",
-                instanceName="me")
+    model = cls(
+        guid=md.guid, unzipDirectory=folder, modelIdentifier="SmcAnnController", instanceName="me"
+    )
     with pytest.raises(Exception):
         if version == 2:
-            from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, \
-                fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, calloc, free
+            from fmpy.fmi2 import (
+                calloc,
+                fmi2CallbackAllocateMemoryTYPE,
+                fmi2CallbackFreeMemoryTYPE,
+                fmi2CallbackFunctions,
+                fmi2CallbackLoggerTYPE,
+                free,
+            )
 
             callbacks = fmi2CallbackFunctions()
             callbacks.logger = fmi2CallbackLoggerTYPE(
-                lambda _e, _i, status, _c, message: messages.append((status, message)))
+                lambda _e, _i, status, _c, message: messages.append((status, message))
+            )
             callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
             callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
             model.instantiate(callbacks=callbacks)
         else:
-            model.instantiate(logMessage=lambda _e, status, _c, message:
-                              messages.append((status, message)))
+            model.instantiate(
+                logMessage=lambda _e, status, _c, message: messages.append((status, message))
+            )
     assert messages and messages[-1][0] == 3
     assert b"Co-Simulation only, not Model Exchange" in messages[-1][1]
     model.freeLibrary()
@@ -620,14 +827,21 @@ def test_fmpy_validates_the_native_controllers(version):
 def test_a_fixed_parameter_set_after_initialization_is_refused(version, name, value):
     """FMI forbids it: refused in every edition, with a message, and nothing changes; the
     pythonfmu FMI 2.0 controller answers as the native one, call for call."""
-    calls = [("enter",), ("exit",), ("set", "theta2", 0.1), ("get", "tau"), ("set", name, value),
-             ("get", "tau")]
+    calls = [
+        ("enter",),
+        ("exit",),
+        ("set", "theta2", 0.1),
+        ("get", "tau"),
+        ("set", name, value),
+        ("get", "tau"),
+    ]
     lines = _transcript(NATIVE[version], calls)
     (_, _, _), (_, _, _), (_, _, _), (_, before, _), (_, status, messages), (_, after, _) = lines
     assert status == 3 and after == before
     assert messages == [("error", messages[0][1])]
-    assert f"{name} is a fixed parameter: it can be set before initialization ends" \
-        in messages[0][1]
+    assert (
+        f"{name} is a fixed parameter: it can be set before initialization ends" in messages[0][1]
+    )
     if version == 2:
         _need(PYTHONFMU)
         assert _transcript(PYTHONFMU, calls) == lines

@@ -32,14 +32,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from furuta_model import PendulumParameters, advance
 from numpy.testing import assert_allclose, assert_array_equal
 
-from cosim.fmu import FmuInstance, Fmu3Instance, fmi_version
-from furuta_model import PendulumParameters, advance
+from cosim.fmu import Fmu3Instance, FmuInstance, fmi_version
 
 ROOT = Path(__file__).resolve().parents[2]
 BUILD = ROOT / "build"
-NATIVE = {2: BUILD / "native" / "FurutaPendulum.fmu", 3: BUILD / "native" / "fmi3" / "FurutaPendulum.fmu"}
+NATIVE = {
+    2: BUILD / "native" / "FurutaPendulum.fmu",
+    3: BUILD / "native" / "fmi3" / "FurutaPendulum.fmu",
+}
 PYTHONFMU = {2: BUILD / "FurutaPendulum.fmu", 3: BUILD / "fmi3" / "FurutaPendulum.fmu"}
 OUTPUTS = ("theta1", "theta2", "omega1", "omega2")
 SEED = 18_2026
@@ -73,16 +76,27 @@ def _instance(fmu: Path, log=_quiet, interface: str = "co-simulation"):
 
 # -- Co-Simulation: the same bits -------------------------------------------------
 
+
 def _random_case(rng: random.Random):
     base = PendulumParameters()
-    p = {n: getattr(base, n) * rng.uniform(0.5, 1.5)
-         for n in ("m2", "l1", "l2", "I1", "I2", "c1", "c2", "g")}
+    p = {
+        n: getattr(base, n) * rng.uniform(0.5, 1.5)
+        for n in ("m2", "l1", "l2", "I1", "I2", "c1", "c2", "g")
+    }
     # half the cases with a binding torque limit and Coulomb friction (their branches)
     if rng.random() < 0.5:
-        p.update(tau_max=rng.uniform(0.05, 0.4), fc1=rng.uniform(0.0, 0.01),
-                 fc2=rng.uniform(0.0, 0.001), omega_c=rng.uniform(0.005, 0.05))
-    x0 = {"theta1_0": rng.uniform(-3, 3), "theta2_0": rng.uniform(-3, 3),
-          "omega1_0": rng.uniform(-5, 5), "omega2_0": rng.uniform(-5, 5)}
+        p.update(
+            tau_max=rng.uniform(0.05, 0.4),
+            fc1=rng.uniform(0.0, 0.01),
+            fc2=rng.uniform(0.0, 0.001),
+            omega_c=rng.uniform(0.005, 0.05),
+        )
+    x0 = {
+        "theta1_0": rng.uniform(-3, 3),
+        "theta2_0": rng.uniform(-3, 3),
+        "omega1_0": rng.uniform(-5, 5),
+        "omega2_0": rng.uniform(-5, 5),
+    }
     taus = [rng.uniform(-0.5, 0.5) for _ in range(N_STEPS)]
     return p, x0, rng.choice(STEP_SIZES), taus
 
@@ -105,8 +119,9 @@ def test_native_co_simulation_is_bit_identical_to_pythonfmu(version):
         p, x0, h, taus = _random_case(rng)
         start = {**p, **x0}
         native = _run_cs(NATIVE[version], start, h, taus)
-        assert_array_equal(native, _run_cs(PYTHONFMU[version], start, h, taus),
-                           err_msg=f"case {case}, h = {h}")
+        assert_array_equal(
+            native, _run_cs(PYTHONFMU[version], start, h, taus), err_msg=f"case {case}, h = {h}"
+        )
         x, params = tuple(x0.values()), PendulumParameters(**p)
         expected = [x]
         for tau in taus:
@@ -117,13 +132,15 @@ def test_native_co_simulation_is_bit_identical_to_pythonfmu(version):
 
 # -- refusals: the same messages at the same statuses ------------------------------------
 
+
 class _Raw:
     """FMI calls by name on one instance, with the status each returns (no exceptions)."""
 
     def __init__(self, fmu: Path):
         self.messages = []
-        self.inst = _instance(fmu, log=lambda _i, status, _c, message:
-                              self.messages.append((status, message)))
+        self.inst = _instance(
+            fmu, log=lambda _i, status, _c, message: self.messages.append((status, message))
+        )
         self.three = fmi_version(fmu).startswith("3")
         self.dll, self.c = self.inst.dll, self.inst.component
 
@@ -135,8 +152,9 @@ class _Raw:
             dll.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0)
             return dll.fmi2EnterInitializationMode(c)
         if op == "exit":
-            return (dll.fmi3ExitInitializationMode if self.three
-                    else dll.fmi2ExitInitializationMode)(c)
+            return (
+                dll.fmi3ExitInitializationMode if self.three else dll.fmi2ExitInitializationMode
+            )(c)
         if op == "terminate":
             return (dll.fmi3Terminate if self.three else dll.fmi2Terminate)(c)
         if op == "step":
@@ -144,18 +162,23 @@ class _Raw:
             if self.three:
                 flags = [ctypes.c_bool() for _ in range(3)]
                 last = ctypes.c_double()
-                return dll.fmi3DoStep(c, t, h, True, *map(ctypes.byref, flags),
-                                      ctypes.byref(last))
+                return dll.fmi3DoStep(c, t, h, True, *map(ctypes.byref, flags), ctypes.byref(last))
             return dll.fmi2DoStep(c, t, h, 1)
         name_or_vr = args[0]
         vr = self.inst.vr[name_or_vr] if isinstance(name_or_vr, str) else name_or_vr
         vrs = (ctypes.c_uint * 1)(vr)
         value = (ctypes.c_double * 1)(args[1] if op == "set" else 0.0)
         if op == "set":
-            return (dll.fmi3SetFloat64(c, vrs, 1, value, 1) if self.three
-                    else dll.fmi2SetReal(c, vrs, 1, value))
-        status = (dll.fmi3GetFloat64(c, vrs, 1, value, 1) if self.three
-                  else dll.fmi2GetReal(c, vrs, 1, value))
+            return (
+                dll.fmi3SetFloat64(c, vrs, 1, value, 1)
+                if self.three
+                else dll.fmi2SetReal(c, vrs, 1, value)
+            )
+        status = (
+            dll.fmi3GetFloat64(c, vrs, 1, value, 1)
+            if self.three
+            else dll.fmi2GetReal(c, vrs, 1, value)
+        )
         return status, repr(value[0])
 
 
@@ -168,29 +191,80 @@ REFUSAL_CASES = {
     "gravity infinite": [ENTER, ("set", "g", INF), EXIT],
     "initial angle nan": [ENTER, ("set", "theta2_0", NAN), EXIT, ("step", 0.0, 0.01)],
     "step before initialization": [("step", 0.0, 0.01)],
-    "step sizes": [ENTER, EXIT, ("step", 0.0, 0.0), ("step", 0.0, -1.0), ("step", 0.0, INF),
-                   ("step", 0.0, NAN), ("step", 0.0, 1e300), ("step", 0.0, 5000.000001),
-                   ("step", 0.0, 0.01), ("get", "theta2")],
+    "step sizes": [
+        ENTER,
+        EXIT,
+        ("step", 0.0, 0.0),
+        ("step", 0.0, -1.0),
+        ("step", 0.0, INF),
+        ("step", 0.0, NAN),
+        ("step", 0.0, 1e300),
+        ("step", 0.0, 5000.000001),
+        ("step", 0.0, 0.01),
+        ("get", "theta2"),
+    ],
     # after a first step: pythonfmu3 takes its time from the first doStep (its
     # startTime is not passed on), the native FMU from enterInitializationMode
-    "communication point": [ENTER, EXIT, ("step", 0.0, 0.01), ("step", 0.5, 0.01),
-                            ("step", 0.0, 0.01), ("step", 0.01, 0.01)],
-    "torque not finite": [ENTER, EXIT, ("set", "tau", NAN), ("step", 0.0, 0.01),
-                          ("set", "tau", -INF), ("step", 0.0, 0.01)],
-    "unknown value reference": [("get", 999_999), ("set", 999_999, 1.0), ENTER, EXIT,
-                                ("get", 999_999)],
+    "communication point": [
+        ENTER,
+        EXIT,
+        ("step", 0.0, 0.01),
+        ("step", 0.5, 0.01),
+        ("step", 0.0, 0.01),
+        ("step", 0.01, 0.01),
+    ],
+    "torque not finite": [
+        ENTER,
+        EXIT,
+        ("set", "tau", NAN),
+        ("step", 0.0, 0.01),
+        ("set", "tau", -INF),
+        ("step", 0.0, 0.01),
+    ],
+    "unknown value reference": [
+        ("get", 999_999),
+        ("set", 999_999, 1.0),
+        ENTER,
+        EXIT,
+        ("get", 999_999),
+    ],
     "exit twice": [ENTER, EXIT, EXIT, ("step", 0.0, 0.01)],
-    "terminated": [ENTER, EXIT, ("step", 0.0, 0.01), ("terminate",), ("step", 0.01, 0.01),
-                   ("get", "omega1")],
-    "state becomes non-finite": [ENTER, ("set", "omega2_0", 1e200), EXIT, ("step", 0.0, 0.01),
-                                 ("get", "omega2")],
-    "initial value sets the output": [ENTER, ("set", "theta2_0", 0.7), ("get", "theta2"), EXIT,
-                                      ("get", "theta2")],
+    "terminated": [
+        ENTER,
+        EXIT,
+        ("step", 0.0, 0.01),
+        ("terminate",),
+        ("step", 0.01, 0.01),
+        ("get", "omega1"),
+    ],
+    "state becomes non-finite": [
+        ENTER,
+        ("set", "omega2_0", 1e200),
+        EXIT,
+        ("step", 0.0, 0.01),
+        ("get", "omega2"),
+    ],
+    "initial value sets the output": [
+        ENTER,
+        ("set", "theta2_0", 0.7),
+        ("get", "theta2"),
+        EXIT,
+        ("get", "theta2"),
+    ],
     # tau_applied is computed with the parameters set so far: NaN while they are invalid
-    "computed output": [("get", "tau_applied"), ENTER, ("set", "tau_max", 0.3),
-                        ("set", "tau", 0.5), ("get", "tau_applied"), ("set", "m2", -1.0),
-                        ("get", "tau_applied"), EXIT, ("get", "tau_applied"),
-                        ("set", "tau", -2.0), ("get", "tau_applied")],
+    "computed output": [
+        ("get", "tau_applied"),
+        ENTER,
+        ("set", "tau_max", 0.3),
+        ("set", "tau", 0.5),
+        ("get", "tau_applied"),
+        ("set", "m2", -1.0),
+        ("get", "tau_applied"),
+        EXIT,
+        ("get", "tau_applied"),
+        ("set", "tau", -2.0),
+        ("get", "tau_applied"),
+    ],
     "torque limit not positive": [ENTER, ("set", "tau_max", 0.0), EXIT, ("step", 0.0, 0.01)],
     "friction scale nan": [ENTER, ("set", "omega_c", NAN), EXIT],
 }
@@ -225,12 +299,14 @@ def test_native_refuses_what_fmi_forbids_after_initialization(version, name):
     stop it), the native one refuses it, in both versions, and changes nothing."""
     ops = [ENTER, EXIT, ("get", name), ("set", name, 7.0), ("get", name)]
     (_, _, _), (_, before, _), (_, status, messages), (_, after, _) = _transcript(
-        NATIVE[version], ops)[1:]
+        NATIVE[version], ops
+    )[1:]
     assert status == 3 and after == before and messages[0][0] == "error"
     assert f"{name} " in messages[0][1] and "refused" in messages[0][1]
 
 
 # -- FMU state ----------------------------------------------------------------------
+
 
 def _continue(slave, put, get, vr, t0: float, h: float, taus) -> list:
     rows = []
@@ -275,9 +351,15 @@ def test_native_fmu_state_get_set_serialize_and_restore(version):
 
 # -- the master: the same CSV bytes ---------------------------------------------------------
 
+
 def _cosim(*args, cwd=ROOT):
-    p = subprocess.run([sys.executable, "-m", "cosim", "run", *args], capture_output=True,
-                       text=True, timeout=600, cwd=cwd)
+    p = subprocess.run(
+        [sys.executable, "-m", "cosim", "run", *args],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=cwd,
+    )
     assert p.returncode == 0, p.stderr[-3000:]
 
 
@@ -287,10 +369,12 @@ def test_cosim_run_with_a_native_plant_writes_the_default_runs_bytes(controller,
     _need(*NATIVE.values(), PYTHONFMU[2])
     _cosim("--controller", controller, "--out", str(tmp_path / "default.csv"))
     for v, fmu in NATIVE.items():
-        _cosim("--controller", controller, "--fmu", str(fmu), "--out",
-               str(tmp_path / f"native{v}.csv"))
-        assert (tmp_path / f"native{v}.csv").read_bytes() == \
-            (tmp_path / "default.csv").read_bytes(), (controller, v)
+        _cosim(
+            "--controller", controller, "--fmu", str(fmu), "--out", str(tmp_path / f"native{v}.csv")
+        )
+        assert (tmp_path / f"native{v}.csv").read_bytes() == (
+            tmp_path / "default.csv"
+        ).read_bytes(), (controller, v)
 
 
 @pytest.mark.slow
@@ -313,6 +397,7 @@ def test_a_system_with_the_native_plant_runs_as_with_the_pythonfmu_plant(couplin
 
 # -- Model Exchange ------------------------------------------------------------------------
 
+
 @pytest.mark.slow
 @pytest.mark.parametrize("case", range(3))
 def test_native_model_exchange_matches_an_independent_solution(version, case):
@@ -321,15 +406,21 @@ def test_native_model_exchange_matches_an_independent_solution(version, case):
 
     p, x0, tau = ME_CASES[case]
     t_end, dt = 2.0, 0.01
-    result = simulate_fmu(str(NATIVE[version]), fmi_type="ModelExchange", solver="CVode",
-                          relative_tolerance=ME_RTOL, stop_time=t_end, output_interval=dt,
-                          start_values={**_start_values(p, x0), "tau": tau}, output=OUTPUTS)
+    result = simulate_fmu(
+        str(NATIVE[version]),
+        fmi_type="ModelExchange",
+        solver="CVode",
+        relative_tolerance=ME_RTOL,
+        stop_time=t_end,
+        output_interval=dt,
+        start_values={**_start_values(p, x0), "tau": tau},
+        output=OUTPUTS,
+    )
     rows = np.array([list(map(float, r)) for r in result.tolist()])
     ref = _reference(p, x0, tau, rows[:, 0])
     for j, name in enumerate(OUTPUTS):
         span = np.ptp(ref[:, j])
-        assert_allclose(rows[:, 1 + j], ref[:, j], rtol=0, atol=ME_RANGE_TOL * span,
-                        err_msg=name)
+        assert_allclose(rows[:, 1 + j], ref[:, j], rtol=0, atol=ME_RANGE_TOL * span, err_msg=name)
 
 
 @pytest.mark.slow
@@ -340,14 +431,18 @@ def test_cosim_model_exchange_runs_take_the_native_fmus(tmp_path):
     _cosim(*args, "--fmu", str(PYTHONFMU[3]), "--out", str(tmp_path / "python.csv"))
     for v, fmu in NATIVE.items():
         _cosim(*args, "--fmu", str(fmu), "--out", str(tmp_path / f"native{v}.csv"))
-        assert (tmp_path / f"native{v}.csv").read_bytes() == \
-            (tmp_path / "python.csv").read_bytes(), v
+        assert (tmp_path / f"native{v}.csv").read_bytes() == (
+            tmp_path / "python.csv"
+        ).read_bytes(), v
 
 
 # -- one source: change a coefficient, every edition follows ------------------------------------
 
 #: The changed coefficient: the Coriolis term's 2.0 of Eq. (2), in dynamics.py.
-ORIGINAL, CHANGED = "-2.0 * m2l2 * p.l2 * s2 * c2 * w1 * w2", "-2.5 * m2l2 * p.l2 * s2 * c2 * w1 * w2"
+ORIGINAL, CHANGED = (
+    "-2.0 * m2l2 * p.l2 * s2 * c2 * w1 * w2",
+    "-2.5 * m2l2 * p.l2 * s2 * c2 * w1 * w2",
+)
 
 
 @pytest.mark.slow
@@ -362,17 +457,35 @@ def test_a_changed_coefficient_changes_every_edition_alike(tmp_path):
     assert text.count(ORIGINAL) == 1
     dynamics.write_text(text.replace(ORIGINAL, CHANGED))
     env = {**os.environ, "SOURCE_DATE_EPOCH": "0"}
-    p = subprocess.run([sys.executable, "-m", "fmu_src.packaging.build", "--root", str(tree),
-                        "--dest", str(tmp_path / "build"), "--only", "FurutaPendulum.fmu",
-                        "--only", "native/FurutaPendulum.fmu"],
-                       capture_output=True, text=True, timeout=900, cwd=ROOT, env=env)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fmu_src.packaging.build",
+            "--root",
+            str(tree),
+            "--dest",
+            str(tmp_path / "build"),
+            "--only",
+            "FurutaPendulum.fmu",
+            "--only",
+            "native/FurutaPendulum.fmu",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=900,
+        cwd=ROOT,
+        env=env,
+    )
     assert p.returncode == 0, p.stderr[-3000:]
     changed_py = tmp_path / "build" / "FurutaPendulum.fmu"
     changed_native = tmp_path / "build" / "native" / "FurutaPendulum.fmu"
     start = {"theta2_0": 0.5, "omega1_0": 2.0, "omega2_0": -1.0}
     taus = [0.05] * 50
-    runs = {fmu: _run_cs(fmu, start, 0.01, taus)
-            for fmu in (PYTHONFMU[2], NATIVE[2], changed_py, changed_native)}
+    runs = {
+        fmu: _run_cs(fmu, start, 0.01, taus)
+        for fmu in (PYTHONFMU[2], NATIVE[2], changed_py, changed_native)
+    }
     assert_array_equal(runs[changed_native], runs[changed_py])
     assert_array_equal(runs[NATIVE[2]], runs[PYTHONFMU[2]])
     assert not np.array_equal(runs[changed_native], runs[NATIVE[2]])

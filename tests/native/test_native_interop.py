@@ -47,8 +47,10 @@ from test_ecos import ECOS_CSV_ATOL, SCENARIO
 from test_interop import LIBCOSIM_ATOL, SAME_CODE_RTOL
 
 ROOT = Path(__file__).resolve().parents[2]
-NATIVE = {"fmi2": ROOT / "build" / "native" / "FurutaPendulum.fmu",
-          "fmi3": ROOT / "build" / "native" / "fmi3" / "FurutaPendulum.fmu"}
+NATIVE = {
+    "fmi2": ROOT / "build" / "native" / "FurutaPendulum.fmu",
+    "fmi3": ROOT / "build" / "native" / "fmi3" / "FurutaPendulum.fmu",
+}
 FMI_VERSION = {"fmi2": "2.0", "fmi3": "3.0"}
 MODEL = "FurutaPendulum"
 STATES = ("theta1", "theta2", "omega1", "omega2")
@@ -62,11 +64,18 @@ TIMEOUT = 600
 
 # The platforms of fmu_src.packaging.native.toolchain: binaries/<folder> -> (format, CPU).
 PLATFORMS = {
-    "fmi2": {"linux64": ("ELF", "x86_64"), "win64": ("PE", "x86_64"),
-             "darwin64": ("Mach-O universal", ("x86_64", "aarch64"))},
-    "fmi3": {"x86_64-linux": ("ELF", "x86_64"), "aarch64-linux": ("ELF", "aarch64"),
-             "x86_64-windows": ("PE", "x86_64"), "x86_64-darwin": ("Mach-O", "x86_64"),
-             "aarch64-darwin": ("Mach-O", "aarch64")},
+    "fmi2": {
+        "linux64": ("ELF", "x86_64"),
+        "win64": ("PE", "x86_64"),
+        "darwin64": ("Mach-O universal", ("x86_64", "aarch64")),
+    },
+    "fmi3": {
+        "x86_64-linux": ("ELF", "x86_64"),
+        "aarch64-linux": ("ELF", "aarch64"),
+        "x86_64-windows": ("PE", "x86_64"),
+        "x86_64-darwin": ("Mach-O", "x86_64"),
+        "aarch64-darwin": ("Mach-O", "aarch64"),
+    },
 }
 SUFFIX = {"ELF": ".so", "PE": ".dll", "Mach-O": ".dylib", "Mach-O universal": ".dylib"}
 # What a platform's linker may export besides the FMI functions (names without
@@ -75,8 +84,11 @@ SUFFIX = {"ELF": ".so", "PE": ".dll", "Mach-O": ".dylib", "Mach-O universal": ".
 # header ``__mh_dylib_header`` and ``___dso_handle`` (zig's lld exports both, found
 # in the symbol table and the export trie alike; Apple's ld marks them private); a
 # PE DLL's export directory lists only what the code exports.
-PLATFORM_EXPORTS = {"ELF": {"_init", "_fini", "_edata", "_end", "__bss_start"},
-                    "PE": set(), "Mach-O": {"_mh_dylib_header", "__dso_handle"}}
+PLATFORM_EXPORTS = {
+    "ELF": {"_init", "_fini", "_edata", "_end", "__bss_start"},
+    "PE": set(),
+    "Mach-O": {"_mh_dylib_header", "__dso_handle"},
+}
 PLATFORM_EXPORTS["Mach-O universal"] = PLATFORM_EXPORTS["Mach-O"]
 # The oldest glibc the Linux binaries are built for (toolchain: x86_64-linux-gnu.2.17):
 # CentOS 7 and manylinux2014.
@@ -101,6 +113,7 @@ def _need(path: Path) -> Path:
 
 # -- 1. offline checkers -------------------------------------------------------------
 
+
 def test_fmpy_validate_reports_nothing(edition):
     from fmpy.validation import validate_fmu
 
@@ -111,18 +124,27 @@ def test_fmutool_check_reports_nothing(edition, tmp_path):
     fmutool = shutil.which("fmutool", path=str(Path(sys.executable).parent))
     if fmutool is None:
         pytest.skip("fmutool (fmu-manipulation-toolbox) is not installed")
-    p = subprocess.run([fmutool, "-input", str(NATIVE[edition]), "-check"], cwd=tmp_path,
-                       capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [fmutool, "-input", str(NATIVE[edition]), "-check"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     text = p.stdout + p.stderr
     assert p.returncode == 0, text
     assert f"compliant with FMI-{FMI_VERSION[edition]}" in text
     assert "No semantic error" in text
-    problems = [line for line in text.splitlines()
-                if line.split("|")[0].strip() in ("WARNING", "ERROR", "CRITICAL")]
+    problems = [
+        line
+        for line in text.splitlines()
+        if line.split("|")[0].strip() in ("WARNING", "ERROR", "CRITICAL")
+    ]
     assert problems == [], text
 
 
 # -- 2. the source-code FMU -------------------------------------------------------------
+
 
 def _random_experiment(md, n: int):
     """Start values (parameters within 20 % of the FMU's defaults, a random state) and a
@@ -131,19 +153,33 @@ def _random_experiment(md, n: int):
     starts = {v.name: float(v.start) for v in md.modelVariables if v.name in PHYSICAL}
     assert sorted(starts) == sorted(PHYSICAL)
     start = {name: value * rng.uniform(0.8, 1.2) for name, value in starts.items()}
-    start.update(theta1_0=rng.uniform(-1, 1), theta2_0=rng.uniform(-0.5, 0.5),
-                 omega1_0=rng.uniform(-1, 1), omega2_0=rng.uniform(-1, 1))
-    signal = np.array(list(zip(np.arange(n + 1) * STEP, rng.uniform(-0.05, 0.05, n + 1))),
-                      dtype=[("time", np.float64), ("tau", np.float64)])
+    start.update(
+        theta1_0=rng.uniform(-1, 1),
+        theta2_0=rng.uniform(-0.5, 0.5),
+        omega1_0=rng.uniform(-1, 1),
+        omega2_0=rng.uniform(-1, 1),
+    )
+    signal = np.array(
+        list(zip(np.arange(n + 1) * STEP, rng.uniform(-0.05, 0.05, n + 1))),
+        dtype=[("time", np.float64), ("tau", np.float64)],
+    )
     return start, signal
 
 
 def _simulate(fmu, fmi_type: str, start: dict, signal, n: int):
     from fmpy import simulate_fmu
 
-    return simulate_fmu(str(fmu), fmi_type=fmi_type, start_time=0.0, stop_time=n * STEP,
-                        output_interval=STEP, relative_tolerance=1e-8,
-                        start_values=start, input=signal, output=[*STATES, *DERIVATIVES])
+    return simulate_fmu(
+        str(fmu),
+        fmi_type=fmi_type,
+        start_time=0.0,
+        stop_time=n * STEP,
+        output_interval=STEP,
+        relative_tolerance=1e-8,
+        start_values=start,
+        input=signal,
+        output=[*STATES, *DERIVATIVES],
+    )
 
 
 @pytest.fixture(scope="module")
@@ -168,9 +204,10 @@ def source_build(edition, tmp_path_factory):
         shutil.rmtree(child)
     assert list((unzipdir / "binaries").iterdir()) == []
     (tmp / "cmake").mkdir()
-    with pytest.MonkeyPatch.context() as mp:    # fmpy runs "cmake" from PATH: the venv's
-        mp.setenv("PATH", os.pathsep.join([str(Path(sys.executable).parent),
-                                           os.environ.get("PATH", "")]))
+    with pytest.MonkeyPatch.context() as mp:  # fmpy runs "cmake" from PATH: the venv's
+        mp.setenv(
+            "PATH", os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])
+        )
         build_platform_binary(str(unzipdir), build_dir=str(tmp / "cmake"))
     folder = fmpy.platform if edition == "fmi2" else fmpy.platform_tuple
     binary = unzipdir / "binaries" / folder / f"{MODEL}{fmpy.sharedLibraryExtension}"
@@ -199,12 +236,13 @@ def test_source_code_fmu_rebuilt_by_fmpy_gives_the_same_bits(edition, source_bui
     original = _simulate(NATIVE[edition], fmi_type, start, signal, n)
     assert len(original) == n + 1
     assert original["theta2"][0] == start["theta2_0"]
-    assert np.ptp(original["theta1"]) > 0.01          # it moved
+    assert np.ptp(original["theta1"]) > 0.01  # it moved
     for name in ("time", *STATES, *DERIVATIVES):
         assert_array_equal(rebuilt[name], original[name], err_msg=name)
 
 
 # -- 3. and 4. the binaries ------------------------------------------------------------------
+
 
 def fmi_function_names(version: int) -> set[str]:
     """The FMI functions of ``version``: each ``#define fmiNXxx fmiNFullName(fmiNXxx)``
@@ -212,21 +250,22 @@ def fmi_function_names(version: int) -> set[str]:
     import fmpy
 
     header = Path(fmpy.__file__).parent / "c-code" / f"fmi{version}Functions.h"
-    pattern = re.compile(rf"^\s*#define\s+(fmi{version}\w+)\s+fmi{version}FullName\(\1\)",
-                         re.MULTILINE)
+    pattern = re.compile(
+        rf"^\s*#define\s+(fmi{version}\w+)\s+fmi{version}FullName\(\1\)", re.MULTILINE
+    )
     names = set(pattern.findall(header.read_text()))
     assert names, header
     return names
 
 
 def _cstring(data: bytes, offset: int) -> str:
-    return data[offset:data.index(b"\0", offset)].decode("ascii")
+    return data[offset : data.index(b"\0", offset)].decode("ascii")
 
 
 class Elf:
     """The parts of a little-endian 64-bit ELF shared object read here."""
 
-    MACHINES = {62: "x86_64", 183: "aarch64"}          # EM_X86_64, EM_AARCH64
+    MACHINES = {62: "x86_64", 183: "aarch64"}  # EM_X86_64, EM_AARCH64
 
     def __init__(self, data: bytes):
         assert data[:4] == b"\x7fELF", "not ELF"
@@ -234,42 +273,48 @@ class Elf:
         e_type, e_machine = struct.unpack_from("<HH", data, 16)
         assert e_type == 3, f"e_type {e_type} is not ET_DYN"
         self.cpu = self.MACHINES.get(e_machine, f"e_machine {e_machine}")
-        shoff, = struct.unpack_from("<Q", data, 40)
+        (shoff,) = struct.unpack_from("<Q", data, 40)
         shentsize, shnum = struct.unpack_from("<HH", data, 58)
         self.data = data
-        self.sections = [struct.unpack_from("<IIQQQQIIQQ", data, shoff + i * shentsize)
-                         for i in range(shnum)]
+        self.sections = [
+            struct.unpack_from("<IIQQQQIIQQ", data, shoff + i * shentsize) for i in range(shnum)
+        ]
 
     def _of_type(self, sh_type: int):
         return [s for s in self.sections if s[1] == sh_type]
 
     def _strings(self, index: int) -> bytes:
         s = self.sections[index]
-        return self.data[s[4]:s[4] + s[5]]
+        return self.data[s[4] : s[4] + s[5]]
 
     def exports(self) -> set[str]:
         """Defined global/weak symbols of default or protected visibility in .dynsym."""
-        (dynsym,) = self._of_type(11)                                   # SHT_DYNSYM
+        (dynsym,) = self._of_type(11)  # SHT_DYNSYM
         strings = self._strings(dynsym[6])
         names = set()
         for off in range(dynsym[4], dynsym[4] + dynsym[5], 24):
             st_name, st_info, st_other, st_shndx, _, _ = struct.unpack_from(
-                "<IBBHQQ", self.data, off)
-            if (st_shndx != 0 and st_info >> 4 in (1, 2, 10) and st_other & 3 in (0, 3)
-                    and st_info & 0xF not in (3, 4)):      # not STT_SECTION, STT_FILE
+                "<IBBHQQ", self.data, off
+            )
+            if (
+                st_shndx != 0
+                and st_info >> 4 in (1, 2, 10)
+                and st_other & 3 in (0, 3)
+                and st_info & 0xF not in (3, 4)
+            ):  # not STT_SECTION, STT_FILE
                 names.add(_cstring(strings, st_name))
         return names
 
     def needed(self) -> list[str]:
         """DT_NEEDED of the .dynamic section."""
-        (dynamic,) = self._of_type(6)                                   # SHT_DYNAMIC
+        (dynamic,) = self._of_type(6)  # SHT_DYNAMIC
         strings = self._strings(dynamic[6])
         out = []
         for off in range(dynamic[4], dynamic[4] + dynamic[5], 16):
             tag, value = struct.unpack_from("<qQ", self.data, off)
             if tag == 0:
                 break
-            if tag == 1:                                                # DT_NEEDED
+            if tag == 1:  # DT_NEEDED
                 out.append(_cstring(strings, value))
         return out
 
@@ -279,7 +324,7 @@ class Elf:
         for sec in self._of_type(0x6FFFFFFE):
             strings = self._strings(sec[6])
             off = sec[4]
-            for _ in range(sec[7]):                                      # sh_info entries
+            for _ in range(sec[7]):  # sh_info entries
                 _, cnt, file, aux, nxt = struct.unpack_from("<HHIII", self.data, off)
                 versions = out.setdefault(_cstring(strings, file), set())
                 a = off + aux
@@ -298,19 +343,21 @@ class Pe:
 
     def __init__(self, data: bytes):
         assert data[:2] == b"MZ", "not a DOS/PE image"
-        pe, = struct.unpack_from("<I", data, 0x3C)
-        assert data[pe:pe + 4] == b"PE\0\0", "no PE signature"
+        (pe,) = struct.unpack_from("<I", data, 0x3C)
+        assert data[pe : pe + 4] == b"PE\0\0", "no PE signature"
         machine, nsections, _, _, _, optsize, characteristics = struct.unpack_from(
-            "<HHIIIHH", data, pe + 4)
+            "<HHIIIHH", data, pe + 4
+        )
         assert characteristics & 0x2000, "not IMAGE_FILE_DLL"
         self.cpu = self.MACHINES.get(machine, f"Machine {machine:#x}")
         opt = pe + 24
-        magic, = struct.unpack_from("<H", data, opt)
+        (magic,) = struct.unpack_from("<H", data, opt)
         assert magic == 0x20B, "not PE32+"
         self.export_rva, self.export_size = struct.unpack_from("<II", data, opt + 112)
         table = opt + optsize
-        self.sections = [struct.unpack_from("<8sIIII", data, table + 40 * i)
-                         for i in range(nsections)]
+        self.sections = [
+            struct.unpack_from("<8sIIII", data, table + 40 * i) for i in range(nsections)
+        ]
         self.data = data
 
     def _offset(self, rva: int) -> int:
@@ -326,9 +373,10 @@ class Pe:
         d = self._offset(self.export_rva)
         nnames, _, names_rva = struct.unpack_from("<III", self.data, d + 24)
         names = self._offset(names_rva)
-        return {_cstring(self.data, self._offset(struct.unpack_from("<I", self.data,
-                                                                    names + 4 * i)[0]))
-                for i in range(nnames)}
+        return {
+            _cstring(self.data, self._offset(struct.unpack_from("<I", self.data, names + 4 * i)[0]))
+            for i in range(nnames)
+        }
 
 
 def _uleb(data: bytes, pos: int) -> tuple[int, int]:
@@ -345,7 +393,7 @@ def _uleb(data: bytes, pos: int) -> tuple[int, int]:
 class MachO:
     """The parts of a thin 64-bit little-endian Mach-O dylib read here."""
 
-    CPUS = {0x01000007: "x86_64", 0x0100000C: "aarch64"}   # CPU_TYPE_X86_64, CPU_TYPE_ARM64
+    CPUS = {0x01000007: "x86_64", 0x0100000C: "aarch64"}  # CPU_TYPE_X86_64, CPU_TYPE_ARM64
 
     def __init__(self, data: bytes):
         magic, cputype, _, filetype, ncmds, _, _, _ = struct.unpack_from("<IiiIIIII", data, 0)
@@ -356,12 +404,12 @@ class MachO:
         off = 32
         for _ in range(ncmds):
             cmd, size = struct.unpack_from("<II", data, off)
-            if cmd == 0x2:                                             # LC_SYMTAB
+            if cmd == 0x2:  # LC_SYMTAB
                 self.symtab = struct.unpack_from("<IIII", data, off + 8)
-            elif cmd in (0x22, 0x80000022):                            # LC_DYLD_INFO(_ONLY)
+            elif cmd in (0x22, 0x80000022):  # LC_DYLD_INFO(_ONLY)
                 trie = struct.unpack_from("<II", data, off + 40)
                 self.trie = trie if trie[1] else self.trie
-            elif cmd == 0x80000033:                                    # LC_DYLD_EXPORTS_TRIE
+            elif cmd == 0x80000033:  # LC_DYLD_EXPORTS_TRIE
                 self.trie = struct.unpack_from("<II", data, off + 8)
             off += size
 
@@ -371,15 +419,14 @@ class MachO:
         names = set()
         for i in range(nsyms):
             n_strx, n_type, _, _, _ = struct.unpack_from("<IBBHQ", self.data, symoff + 16 * i)
-            if n_type & 0xE0 == 0 and n_type & 0x01 and not n_type & 0x10 \
-                    and n_type & 0x0E == 0x0E:
+            if n_type & 0xE0 == 0 and n_type & 0x01 and not n_type & 0x10 and n_type & 0x0E == 0x0E:
                 names.add(_cstring(self.data, stroff + n_strx))
         return names
 
     def trie_exports(self) -> set[str]:
         """The terminal nodes of the dyld export trie."""
         start, size = self.trie
-        data, names = self.data[start:start + size], set()
+        data, names = self.data[start : start + size], set()
 
         def walk(node: int, prefix: str) -> None:
             terminal, pos = _uleb(data, node)
@@ -421,7 +468,7 @@ class UniversalMachO:
             assert offset % (1 << align) == 0, f"slice at {offset} not 2**{align}-aligned"
             assert offset >= end and offset + size <= len(data), "slices overlap or overrun"
             end = offset + size
-            thin = MachO(data[offset:offset + size])
+            thin = MachO(data[offset : offset + size])
             # The header's CPU type and subtype are the slice's own (as lipo writes them).
             assert struct.unpack_from("<ii", data, offset + 4) == (cputype, cpusubtype)
             self.slices.append(thin)
@@ -454,12 +501,14 @@ def _binaries(edition: str) -> dict[str, bytes]:
 def test_every_binary_exports_the_fmi_functions_and_nothing_else(edition):
     version = 2 if edition == "fmi2" else 3
     required = fmi_function_names(version)
-    assert len(required) == {2: 44, 3: 75}[version]       # the FMI 2.0.x / 3.0.x APIs
+    assert len(required) == {2: 44, 3: 75}[version]  # the FMI 2.0.x / 3.0.x APIs
     for folder, data in _binaries(edition).items():
         fmt, cpu = PLATFORMS[edition][folder]
         binary = READERS[fmt](data)
-        assert binary.cpu == (tuple(sorted(cpu)) if isinstance(cpu, tuple) else cpu), \
-            (folder, binary.cpu)
+        assert binary.cpu == (tuple(sorted(cpu)) if isinstance(cpu, tuple) else cpu), (
+            folder,
+            binary.cpu,
+        )
         exports = binary.exports()
         assert required <= exports, (folder, sorted(required - exports))
         assert exports - required <= PLATFORM_EXPORTS[fmt], (folder, sorted(exports - required))
@@ -481,32 +530,46 @@ def test_universal_darwin64_reads_as_two_slices_in_file_and_llvm_objdump(model, 
     for tool in ("file", "llvm-objdump"):
         if shutil.which(tool) is None:
             pytest.skip(f"{tool} not found")
-    described = subprocess.run(["file", "-b", str(path)], capture_output=True, text=True,
-                               check=True, timeout=TIMEOUT).stdout
+    described = subprocess.run(
+        ["file", "-b", str(path)], capture_output=True, text=True, check=True, timeout=TIMEOUT
+    ).stdout
     assert described.startswith("Mach-O universal binary with 2 architectures"), described
     assert "x86_64" in described and "arm64" in described, described
-    headers = subprocess.run(["llvm-objdump", "--macho", "--universal-headers", str(path)],
-                             capture_output=True, text=True, check=True,
-                             timeout=TIMEOUT).stdout
+    headers = subprocess.run(
+        ["llvm-objdump", "--macho", "--universal-headers", str(path)],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=TIMEOUT,
+    ).stdout
     assert re.findall(r"^\s*nfat_arch (\d+)", headers, re.MULTILINE) == ["2"], headers
-    assert sorted(re.findall(r"^architecture (\w+)", headers, re.MULTILINE)) == \
-        ["arm64", "x86_64"], headers
+    assert sorted(re.findall(r"^architecture (\w+)", headers, re.MULTILINE)) == [
+        "arm64",
+        "x86_64",
+    ], headers
     required = {f"_{name}" for name in fmi_function_names(2)}
     for arch in ("x86_64", "arm64"):
-        trie = subprocess.run(["llvm-objdump", "--macho", "--exports-trie", f"--arch={arch}",
-                               str(path)], capture_output=True, text=True, check=True,
-                              timeout=TIMEOUT).stdout
+        trie = subprocess.run(
+            ["llvm-objdump", "--macho", "--exports-trie", f"--arch={arch}", str(path)],
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=TIMEOUT,
+        ).stdout
         exported = set(re.findall(r"\b(_fmi2\w+)\b", trie))
         assert exported == required, (arch, sorted(exported ^ required))
 
 
 def _linux_binaries(edition: str) -> dict[str, bytes]:
-    return {folder: data for folder, data in _binaries(edition).items()
-            if PLATFORMS[edition][folder][0] == "ELF"}
+    return {
+        folder: data
+        for folder, data in _binaries(edition).items()
+        if PLATFORMS[edition][folder][0] == "ELF"
+    }
 
 
 def _glibc(version: str) -> tuple[int, ...]:
-    return tuple(int(part) for part in version[len("GLIBC_"):].split("."))
+    return tuple(int(part) for part in version[len("GLIBC_") :].split("."))
 
 
 def test_linux_binaries_need_glibc_2_17_at_most_and_no_libpython(edition):
@@ -533,19 +596,26 @@ def test_elf_reader_agrees_with_binutils(edition, tmp_path):
         path = tmp_path / f"{folder}.so"
         path.write_bytes(data)
         elf = Elf(data)
-        lines = subprocess.run([nm, "-D", "--defined-only", str(path)], check=True,
-                               capture_output=True, text=True, timeout=60).stdout.splitlines()
+        lines = subprocess.run(
+            [nm, "-D", "--defined-only", str(path)],
+            check=True,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        ).stdout.splitlines()
         # "<value> <type> <name>"; type A: an ABI version node, not a symbol.
         from_nm = {line.split()[-1] for line in lines if line.split()[1] != "A"}
         assert from_nm == elf.exports(), folder
-        dump = subprocess.run([objdump, "-p", "-T", str(path)], check=True,
-                              capture_output=True, text=True, timeout=60).stdout
+        dump = subprocess.run(
+            [objdump, "-p", "-T", str(path)], check=True, capture_output=True, text=True, timeout=60
+        ).stdout
         assert re.findall(r"^\s+NEEDED\s+(\S+)$", dump, re.MULTILINE) == elf.needed(), folder
         glibc = set(re.findall(r"\(?(GLIBC_[0-9.]+)\)?", dump))
         assert glibc == {v for vs in elf.version_needs().values() for v in vs}, folder
 
 
 # -- 5. other importers ------------------------------------------------------------------
+
 
 def _torques(n: int) -> list[float]:
     rng = np.random.default_rng(SEED)
@@ -556,6 +626,7 @@ def _torques(n: int) -> list[float]:
 def test_libcosim_gives_the_states_of_fmpy():
     """libcosim runs FMI 2.0 Co-Simulation only: the FMI 2.0 native edition."""
     pytest.importorskip("libcosimpy")
+    from furuta_model import PendulumParameters, PendulumState
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimManipulator import CosimManipulator
@@ -563,7 +634,6 @@ def test_libcosim_gives_the_states_of_fmpy():
     from libcosimpy.CosimSlave import CosimLocalSlave
 
     from cosim.plant import FmuPlant
-    from furuta_model import PendulumParameters, PendulumState
 
     fmu = _need(NATIVE["fmi2"])
     n = 300
@@ -593,7 +663,7 @@ def test_libcosim_gives_the_states_of_fmpy():
         for k, tau in enumerate(torques):
             assert plant.do_step(k * STEP, STEP, tau)
             expected.append(plant.outputs())
-    assert np.ptp(np.array(expected)[:, 0]) > 0.01       # it moved
+    assert np.ptp(np.array(expected)[:, 0]) > 0.01  # it moved
     assert_allclose(np.array(got), np.array(expected), rtol=SAME_CODE_RTOL, atol=LIBCOSIM_ATOL)
 
 
@@ -628,28 +698,54 @@ def test_ecos_runs_the_native_fmus_like_fmpy(edition, tmp_path):
     tbb_lib = _wheel_file("tbb", "libtbb.so.12").parent
     fmu = NATIVE[edition]
     (tmp_path / "torque.xml").write_text(SCENARIO)
-    p = subprocess.run([str(ecos), "simulate", "--path", str(fmu), "--stopTime", "1",
-                        "--stepSize", str(STEP), "--scenarioConfig", "torque.xml",
-                        "--logLevel", "warn"], cwd=tmp_path,
-                       env={"PATH": "/usr/bin:/bin", "LD_LIBRARY_PATH": str(tbb_lib)},
-                       capture_output=True, text=True, timeout=TIMEOUT)
+    p = subprocess.run(
+        [
+            str(ecos),
+            "simulate",
+            "--path",
+            str(fmu),
+            "--stopTime",
+            "1",
+            "--stepSize",
+            str(STEP),
+            "--scenarioConfig",
+            "torque.xml",
+            "--logLevel",
+            "warn",
+        ],
+        cwd=tmp_path,
+        env={"PATH": "/usr/bin:/bin", "LD_LIBRARY_PATH": str(tbb_lib)},
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+    )
     assert p.returncode == 0, f"ecos exit status {p.returncode}\n{p.stdout}\n{p.stderr}"
     if edition == "fmi3":
         assert "Loading FMI version 3" in p.stdout + p.stderr
     got = pd.read_csv(tmp_path / f"{MODEL}.csv", skipinitialspace=True)
     got.columns = [c.split("[")[0] for c in got.columns]
-    signal = np.array([(0.0, 0.01), (0.5, 0.01), (0.5, -0.02), (1.0, -0.02)],
-                      dtype=[("time", np.float64), ("tau", np.float64)])
-    expected = simulate_fmu(str(fmu), fmi_type="CoSimulation", start_time=0.0, stop_time=1.0,
-                            output_interval=STEP, input=signal, output=list(STATES))
+    signal = np.array(
+        [(0.0, 0.01), (0.5, 0.01), (0.5, -0.02), (1.0, -0.02)],
+        dtype=[("time", np.float64), ("tau", np.float64)],
+    )
+    expected = simulate_fmu(
+        str(fmu),
+        fmi_type="CoSimulation",
+        start_time=0.0,
+        stop_time=1.0,
+        output_interval=STEP,
+        input=signal,
+        output=list(STATES),
+    )
     # ecos steps while t + h <= stopTime with t added up: 99 steps to 0.99 s (test_ecos).
     n = len(got)
     assert n == 100
     assert_allclose(got["time"], np.arange(n) * STEP, rtol=0, atol=1e-9)
-    assert got["instance::theta2"].iloc[0] == 0.4      # the FMU's default start
+    assert got["instance::theta2"].iloc[0] == 0.4  # the FMU's default start
     for name in STATES:
-        assert_allclose(got[f"instance::{name}"], expected[name][:n], rtol=0,
-                        atol=ECOS_CSV_ATOL, err_msg=name)
+        assert_allclose(
+            got[f"instance::{name}"], expected[name][:n], rtol=0, atol=ECOS_CSV_ATOL, err_msg=name
+        )
     assert_allclose(got["instance::tau"][1:], np.where(np.arange(1, n) <= 50, 0.01, -0.02))
 
 
@@ -679,16 +775,18 @@ def _makefile_crosscheck_commands() -> list[tuple[str, str]]:
     return out
 
 
-NATIVE_BUNDLES = [("build/native/FurutaPendulum.fmu", "cs"),
-                  ("build/native/FurutaPendulum.fmu", "me"),
-                  ("build/native/fmi3/FurutaPendulum.fmu", "cs"),
-                  ("build/native/fmi3/FurutaPendulum.fmu", "me")]
+NATIVE_BUNDLES = [
+    ("build/native/FurutaPendulum.fmu", "cs"),
+    ("build/native/FurutaPendulum.fmu", "me"),
+    ("build/native/fmi3/FurutaPendulum.fmu", "cs"),
+    ("build/native/fmi3/FurutaPendulum.fmu", "me"),
+]
 
 
 def test_makefile_crosscheck_makes_the_native_bundles():
     commands = _makefile_crosscheck_commands()
     assert set(NATIVE_BUNDLES) <= set(commands), commands
-    assert len(commands) == len(set(commands)) == 7      # and the pythonfmu editions' three
+    assert len(commands) == len(set(commands)) == 7  # and the pythonfmu editions' three
 
 
 @pytest.mark.slow
@@ -703,17 +801,32 @@ def test_native_cross_check_bundles_pass_their_check(tmp_path):
     version = metadata.version("furuta-smc-ann")
     for fmu, kind in NATIVE_BUNDLES:
         _need(ROOT / fmu)
-        p = subprocess.run([sys.executable, "-m", "fmu_src.packaging.crosscheck", "--fmu",
-                            str(ROOT / fmu), "--type", kind, "--out", str(tmp_path)],
-                           cwd=ROOT, capture_output=True, text=True, timeout=TIMEOUT)
+        p = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "fmu_src.packaging.crosscheck",
+                "--fmu",
+                str(ROOT / fmu),
+                "--type",
+                kind,
+                "--out",
+                str(tmp_path),
+            ],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=TIMEOUT,
+        )
         assert p.returncode == xc.EXIT_PASS, p.stdout + p.stderr
         fmi = read_model_description(str(ROOT / fmu)).fmiVersion
-        model_dir = (tmp_path / "fmus" / fmi / kind / platform / "furuta-smc-ann-native"
-                     / version / MODEL)
+        model_dir = (
+            tmp_path / "fmus" / fmi / kind / platform / "furuta-smc-ann-native" / version / MODEL
+        )
         assert f"cross-check bundle PASSED: {model_dir}" in p.stdout
         assert sorted(c.name for c in model_dir.iterdir()) == sorted(
-            [f"{MODEL}.fmu", f"{MODEL}_in.csv", f"{MODEL}_ref.csv", f"{MODEL}_ref.opt",
-             "README.md"])
+            [f"{MODEL}.fmu", f"{MODEL}_in.csv", f"{MODEL}_ref.csv", f"{MODEL}_ref.opt", "README.md"]
+        )
         assert (model_dir / f"{MODEL}.fmu").read_bytes() == (ROOT / fmu).read_bytes()
         readme = (model_dir / "README.md").read_text()
         assert "native edition" in readme and "Python 3 interpreter" not in readme
@@ -729,8 +842,12 @@ def test_native_cross_check_bundles_pass_their_check(tmp_path):
             else:
                 assert rel < ME_MAX_RELATIVE, (fmu, name, rel)
     assert sorted(c.name for c in tmp_path.iterdir()) == ["fmus"]
-    vendor = subprocess.run([sys.executable, "-m", "fmpy.cross_check.validate_vendor_repo",
-                             str(tmp_path)], capture_output=True, text=True, timeout=120)
+    vendor = subprocess.run(
+        [sys.executable, "-m", "fmpy.cross_check.validate_vendor_repo", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert vendor.returncode == 0 and "0 problems found" in vendor.stdout, vendor.stdout
     assert "Validated 4 FMUs" in vendor.stdout
 
@@ -740,8 +857,11 @@ def test_universal_macho_refuses_what_is_no_pair_of_thin_slices():
     of one CPU type (lipo's refusals too), are errors that name the problem."""
     from fmu_src.packaging.native.toolchain import universal_macho
 
-    thin = _binaries("fmi3")["x86_64-darwin"] if NATIVE["fmi3"].is_file() else \
-        pytest.skip("build/native/fmi3 not built")
+    thin = (
+        _binaries("fmi3")["x86_64-darwin"]
+        if NATIVE["fmi3"].is_file()
+        else pytest.skip("build/native/fmi3 not built")
+    )
     with pytest.raises(ValueError, match="not a thin 64-bit Mach-O"):
         universal_macho([thin, b"\x7fELF" + bytes(28)])
     with pytest.raises(ValueError, match="two slices of CPU type"):

@@ -34,9 +34,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from numpy.testing import assert_allclose
-
 from contract import SMC_COLUMNS as COLUMNS
+from numpy.testing import assert_allclose
 from test_ecos import ECOS_CSV_ATOL
 from test_system import LIBCOSIM_ATOL
 
@@ -44,8 +43,10 @@ ROOT = Path(__file__).resolve().parents[2]
 BUILD = ROOT / "build"
 NATIVE = BUILD / "native"
 SSP = {"python": BUILD / "FurutaClosedLoop.ssp", "native": NATIVE / "FurutaClosedLoop.ssp"}
-OSP = {"python": BUILD / "FurutaClosedLoop" / "OspSystemStructure.xml",
-       "native": NATIVE / "FurutaClosedLoop" / "OspSystemStructure.xml"}
+OSP = {
+    "python": BUILD / "FurutaClosedLoop" / "OspSystemStructure.xml",
+    "native": NATIVE / "FurutaClosedLoop" / "OspSystemStructure.xml",
+}
 STATES = ("theta1", "theta2", "omega1", "omega2")
 CONTROLLER_OUTPUTS = ("tau", "s", "d_hat", "kappa")
 STEP, N_STEPS = 0.01, 1000
@@ -62,14 +63,30 @@ def _need(path: Path) -> Path:
 
 
 def _master(ssp: Path, coupling: str, out: Path) -> bytes:
-    p = subprocess.run([sys.executable, "-m", "cosim", "run", "--system", str(ssp),
-                        "--coupling", coupling, "--out", str(out)], cwd=out.parent,
-                       capture_output=True, text=True, timeout=TIMEOUT)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cosim",
+            "run",
+            "--system",
+            str(ssp),
+            "--coupling",
+            coupling,
+            "--out",
+            str(out),
+        ],
+        cwd=out.parent,
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+    )
     assert p.returncode == 0, p.stderr
     return out.read_bytes()
 
 
 # -- 1. the files ---------------------------------------------------------------------
+
 
 def test_the_native_system_holds_the_native_fmus_and_the_python_ones_parameter_set(tmp_path):
     """The same system read back (components, parameter values, connections, experiment;
@@ -95,6 +112,7 @@ def test_the_native_system_holds_the_native_fmus_and_the_python_ones_parameter_s
 
 # -- 2. the master ---------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("coupling", ["gauss-seidel", "jacobi"])
 def test_run_system_writes_the_python_systems_csv_bytes(coupling, tmp_path):
     native = _master(_need(SSP["native"]), coupling, tmp_path / "native.csv")
@@ -102,10 +120,11 @@ def test_run_system_writes_the_python_systems_csv_bytes(coupling, tmp_path):
     assert native == python
     frame = pd.read_csv(tmp_path / "native.csv")
     assert list(frame.columns) == list(COLUMNS) and len(frame) == N_STEPS + 1
-    assert np.ptp(frame["theta2"]) > 0.1          # the loop moved the pendulum
+    assert np.ptp(frame["theta2"]) > 0.1  # the loop moved the pendulum
 
 
 # -- 3. no libpython to be found ----------------------------------------------------------
+
 
 def _wheel_file(distribution: str, name: str, parent: str | None = None) -> Path:
     try:
@@ -122,8 +141,11 @@ def _all_libpythons() -> list[str]:
     """Every libpython3.x shared library the dynamic loader could find (ld.so.cache),
     those under ~/.pyenv, and this interpreter's own."""
     listing = subprocess.run(["ldconfig", "-p"], capture_output=True, text=True).stdout
-    paths = {line.split("=>")[1].strip() for line in listing.splitlines()
-             if "=>" in line and "libpython3" in line}
+    paths = {
+        line.split("=>")[1].strip()
+        for line in listing.splitlines()
+        if "=>" in line and "libpython3" in line
+    }
     paths |= {str(p) for p in Path.home().glob(".pyenv/versions/*/lib/libpython3*.so*")}
     if sysconfig.get_config_var("Py_ENABLE_SHARED"):
         libdir = Path(sysconfig.get_config_var("LIBDIR"))
@@ -146,9 +168,15 @@ def no_libpython():
 
     def run(argv, cwd: Path, env: dict) -> subprocess.CompletedProcess:
         script = f'{hide}; exec "$@"'
-        return subprocess.run([unshare, "-m", "sh", "-c", script, "sh", *map(str, argv)],
-                              cwd=cwd, env=env, capture_output=True, text=True,
-                              timeout=TIMEOUT)
+        return subprocess.run(
+            [unshare, "-m", "sh", "-c", script, "sh", *map(str, argv)],
+            cwd=cwd,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=TIMEOUT,
+        )
+
     return run
 
 
@@ -163,33 +191,48 @@ def ecos_env():
 
 def _ecos(no_libpython, ecos_env, ssp: Path, cwd: Path) -> subprocess.CompletedProcess:
     ecos, env = ecos_env
-    return no_libpython([ecos, "simulate", "--path", ssp, "--stopTime", "10", "--stepSize",
-                         STEP, "--parameterSet", "demo", "--logLevel", "warn"], cwd, env)
+    return no_libpython(
+        [
+            ecos,
+            "simulate",
+            "--path",
+            ssp,
+            "--stopTime",
+            "10",
+            "--stepSize",
+            STEP,
+            "--parameterSet",
+            "demo",
+            "--logLevel",
+            "warn",
+        ],
+        cwd,
+        env,
+    )
 
 
 @pytest.mark.slow
-def test_ecos_runs_the_native_ssp_where_no_libpython_can_be_found(no_libpython, ecos_env,
-                                                                  tmp_path):
+def test_ecos_runs_the_native_ssp_where_no_libpython_can_be_found(no_libpython, ecos_env, tmp_path):
     """ecos stabilises the demo with the native system and gives the Jacobi master's
     states to its 6 decimals; the pythonfmu system fails in the same environment."""
     p = _ecos(no_libpython, ecos_env, _need(SSP["native"]), tmp_path)
     assert p.returncode == 0, f"ecos exit status {p.returncode}\n{p.stdout}\n{p.stderr}"
     e = pd.read_csv(tmp_path / "FurutaClosedLoop.csv", skipinitialspace=True)
     e.columns = [c.split("[")[0] for c in e.columns]
-    assert len(e) == N_STEPS + 1 and e["plant::theta2"].iloc[0] == 0.2   # the demo set
+    assert len(e) == N_STEPS + 1 and e["plant::theta2"].iloc[0] == 0.2  # the demo set
     last_second = e["time"] >= 9.0
     assert np.all(np.abs(e.loc[last_second, "plant::theta2"]) < np.radians(1.0))
     assert abs(e["plant::theta1"].iloc[-1]) < 1e-3
-    m = pd.read_csv(io.BytesIO(_master(SSP["native"], "jacobi",
-                                                  tmp_path / "jacobi.csv")))
+    m = pd.read_csv(io.BytesIO(_master(SSP["native"], "jacobi", tmp_path / "jacobi.csv")))
     for name in STATES:
         assert_allclose(e[f"plant::{name}"], m[name], rtol=0, atol=ECOS_CSV_ATOL, err_msg=name)
     assert_allclose(e["plant::tau"], m["tau"], rtol=0, atol=ECOS_CSV_ATOL)
     # ecos reads the controller's outputs of t_k after setting x_k; the Jacobi master
     # reads them at t_{k+1}, before the exchange (tests/cosim/test_ecos.py).
     for name in CONTROLLER_OUTPUTS:
-        assert_allclose(e[f"controller::{name}"][:-1], m[name][1:], rtol=0,
-                        atol=ECOS_CSV_ATOL, err_msg=name)
+        assert_allclose(
+            e[f"controller::{name}"][:-1], m[name][1:], rtol=0, atol=ECOS_CSV_ATOL, err_msg=name
+        )
     # The control: the pythonfmu system cannot run there (its FMUs need a libpython).
     # ecos 0.7.2 then exits 0 all the same, with a CSV of zeros (it does not stop when
     # an FMU fails to instantiate): what shows the failure is that nothing moved.
@@ -241,44 +284,63 @@ def _static_python() -> Path:
         pytest.skip(f"{STATIC_PYTHON} not found")
     ldd = subprocess.run(["ldd", str(STATIC_PYTHON)], capture_output=True, text=True).stdout
     if "libpython" in ldd:
-        pytest.skip(f"{STATIC_PYTHON} is linked to a libpython: it cannot drive libcosimpy "
-                    "without one")
-    version = subprocess.run([str(STATIC_PYTHON), "-c", "import sys; print(sys.version_info[:2])"],
-                             capture_output=True, text=True).stdout.strip()
+        pytest.skip(
+            f"{STATIC_PYTHON} is linked to a libpython: it cannot drive libcosimpy without one"
+        )
+    version = subprocess.run(
+        [str(STATIC_PYTHON), "-c", "import sys; print(sys.version_info[:2])"],
+        capture_output=True,
+        text=True,
+    ).stdout.strip()
     return STATIC_PYTHON, version
 
 
 @pytest.mark.slow
-def test_libcosim_runs_the_native_osp_system_where_no_libpython_can_be_found(no_libpython,
-                                                                             tmp_path):
+def test_libcosim_runs_the_native_osp_system_where_no_libpython_can_be_found(
+    no_libpython, tmp_path
+):
     """libcosim runs the native OSP system with libcosimpy on a Python that has no
     libpython, in the namespace where every libpython is hidden; the process maps the
     two native FMU binaries and no libpython; the run stabilises the demo and gives the
     Jacobi master's states and torque to LIBCOSIM_ATOL (tests/cosim/test_system.py)."""
     python, _ = _static_python()
     folder = _need(OSP["native"]).parent
-    package = _wheel_file("libcosimpy", "libcosimc.so").parents[2]   # site-packages
+    package = _wheel_file("libcosimpy", "libcosimc.so").parents[2]  # site-packages
     out = tmp_path / "libcosim.json"
-    p = no_libpython([python, "-I", "-c", f"import sys; sys.path.insert(0, {str(package)!r})\n"
-                      + LIBCOSIM_SCRIPT, folder, N_STEPS, out], tmp_path,
-                     {"PATH": "/usr/bin:/bin"})
+    p = no_libpython(
+        [
+            python,
+            "-I",
+            "-c",
+            f"import sys; sys.path.insert(0, {str(package)!r})\n" + LIBCOSIM_SCRIPT,
+            folder,
+            N_STEPS,
+            out,
+        ],
+        tmp_path,
+        {"PATH": "/usr/bin:/bin"},
+    )
     assert p.returncode == 0, p.stdout + p.stderr
     got = json.loads(out.read_text())
     assert not [m for m in got["maps"] if "libpython" in m], got["maps"]
-    loaded = [m for m in got["maps"] if m.endswith((".so",)) and
-              Path(m).name in ("FurutaPendulum.so", "SmcAnnController.so")]
+    loaded = [
+        m
+        for m in got["maps"]
+        if m.endswith((".so",)) and Path(m).name in ("FurutaPendulum.so", "SmcAnnController.so")
+    ]
     assert sorted(Path(m).name for m in loaded) == ["FurutaPendulum.so", "SmcAnnController.so"]
     columns = got["columns"]
     for name, column in columns.items():
-        assert column["steps"] == list(range(N_STEPS)), name     # t_0 .. t_{n-1}
+        assert column["steps"] == list(range(N_STEPS)), name  # t_0 .. t_{n-1}
     lib = np.array([columns[name]["values"] for name in (*STATES, "tau")]).T
-    assert lib[0, 1] == 0.2                                        # the demo's start
+    assert lib[0, 1] == 0.2  # the demo's start
     assert np.all(np.abs(lib[-100:, 1]) < np.radians(1.0)) and abs(lib[-1, 0]) < 1e-3
-    m = pd.read_csv(io.BytesIO(_master(SSP["native"], "jacobi",
-                                       tmp_path / "jacobi.csv"))).to_numpy()
+    m = pd.read_csv(
+        io.BytesIO(_master(SSP["native"], "jacobi", tmp_path / "jacobi.csv"))
+    ).to_numpy()
     # The samples at t_k: the states of t_k, the Jacobi master's row k, and the plant's
     # input tau as it was before the exchange at t_k: the torque applied over
     # [t_{k-1}, t_k), the master's row k - 1 (at t_0 the NaN of initialization).
     assert_allclose(lib[:, :4], m[:N_STEPS, 1:5], rtol=0, atol=LIBCOSIM_ATOL)
     assert np.isnan(lib[0, 4])
-    assert_allclose(lib[1:, 4], m[:N_STEPS - 1, 5], rtol=0, atol=LIBCOSIM_ATOL)
+    assert_allclose(lib[1:, 4], m[: N_STEPS - 1, 5], rtol=0, atol=LIBCOSIM_ATOL)

@@ -27,27 +27,41 @@ _XML = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 
-@pytest.mark.parametrize("variability, initial, listed", [
-    ("continuous", None, True),          # FMI 2.0 default: calculated
-    ("continuous", "calculated", True),
-    ("continuous", "approx", True),
-    ("continuous", "exact", False),
-    ("constant", None, False),           # default of a constant: exact
-])
+@pytest.mark.parametrize(
+    "variability, initial, listed",
+    [
+        ("continuous", None, True),  # FMI 2.0 default: calculated
+        ("continuous", "calculated", True),
+        ("continuous", "approx", True),
+        ("continuous", "exact", False),
+        ("constant", None, False),  # default of a constant: exact
+    ],
+)
 def test_initial_unknowns_are_the_outputs_calculated_or_approx(variability, initial, listed):
-    xml = _XML.format(variability=variability,
-                      initial="" if initial is None else f' initial="{initial}"',
-                      start=' start="1.0"' if initial in ("exact", "approx")
-                      or variability == "constant" else "")
-    out = ET.fromstring(annotate_model_description(
-        xml.encode(), {"u": "1", "y": "1"}, {"1": {}}, {"y": ["u"]}))
+    xml = _XML.format(
+        variability=variability,
+        initial="" if initial is None else f' initial="{initial}"',
+        start=' start="1.0"' if initial in ("exact", "approx") or variability == "constant" else "",
+    )
+    out = ET.fromstring(
+        annotate_model_description(xml.encode(), {"u": "1", "y": "1"}, {"1": {}}, {"y": ["u"]})
+    )
     unknowns = out.findall("ModelStructure/InitialUnknowns/Unknown")
     assert [u.get("index") for u in unknowns] == (["2"] if listed else [])
 
 
-@pytest.mark.parametrize("value, text", [
-    (math.inf, "INF"), (-math.inf, "-INF"), (math.nan, "NaN"), (0.01, "0.01"),
-    (0.057499999999999996, "0.057499999999999996"), (1e300, "1e+300"), (3, "3")])
+@pytest.mark.parametrize(
+    "value, text",
+    [
+        (math.inf, "INF"),
+        (-math.inf, "-INF"),
+        (math.nan, "NaN"),
+        (0.01, "0.01"),
+        (0.057499999999999996, "0.057499999999999996"),
+        (1e300, "1e+300"),
+        (3, "3"),
+    ],
+)
 def test_start_values_are_written_in_xs_double_spelling(value, text):
     """XML Schema's xs:double spells infinity INF (fmpy's validation refuses Python's
     'inf', the default of tau_max); finite values are Python's exact repr."""

@@ -22,12 +22,12 @@ from xml.etree import ElementTree
 import numpy as np
 import pandas as pd
 import pytest
+from furuta_model import PendulumParameters, advance
 from numpy.testing import assert_allclose, assert_array_equal
 
+from cosim.results import write_csv
 from fmu_src.packaging import crosscheck as xc
 from fmu_src.packaging.crosscheck import bundle as xc_bundle
-from cosim.results import write_csv
-from furuta_model import PendulumParameters, advance
 
 pytestmark = pytest.mark.slow  # each bundle build runs the FMU twice and solve_ivp once
 
@@ -86,16 +86,24 @@ def test_layout_of_the_rules(built, plant_fmu):
     assert (tool, version) == ("PythonFMU", "0.7.0")
     expected = out / "fmus" / "2.0" / "cs" / platform / tool / version / "FurutaPendulum"
     assert verdict.model_dir == expected
-    assert sorted(p.name for p in expected.iterdir()) == sorted([
-        "FurutaPendulum.fmu", "FurutaPendulum_in.csv", "FurutaPendulum_ref.csv",
-        "FurutaPendulum_ref.opt", "README.md"])
+    assert sorted(p.name for p in expected.iterdir()) == sorted(
+        [
+            "FurutaPendulum.fmu",
+            "FurutaPendulum_in.csv",
+            "FurutaPendulum_ref.csv",
+            "FurutaPendulum_ref.opt",
+            "README.md",
+        ]
+    )
     assert (expected / "FurutaPendulum.fmu").read_bytes() == plant_fmu.read_bytes()
     # Nothing else under out: the staging folder is gone.
     assert sorted(p.name for p in out.iterdir()) == ["fmus"]
 
 
-@pytest.mark.parametrize("name, columns", [("FurutaPendulum_in.csv", ("tau",)),
-                                           ("FurutaPendulum_ref.csv", (*OUTPUTS, "tau_applied"))])
+@pytest.mark.parametrize(
+    "name, columns",
+    [("FurutaPendulum_in.csv", ("tau",)), ("FurutaPendulum_ref.csv", (*OUTPUTS, "tau_applied"))],
+)
 def test_csv_conventions(bundle, name, columns):
     path = bundle / name
     assert path.stat().st_size < 1_000_000
@@ -139,9 +147,17 @@ def test_opt_file(bundle):
 
     path = bundle / "FurutaPendulum_ref.opt"
     assert path.read_text().splitlines() == [
-        "StartTime, 0.0", "StopTime, 10.0", "StepSize, 0.01", "RelTol, 1e-10"]
+        "StartTime, 0.0",
+        "StopTime, 10.0",
+        "StepSize, 0.01",
+        "RelTol, 1e-10",
+    ]
     assert read_ref_opt_file(str(path)) == {
-        "StartTime": 0.0, "StopTime": 10.0, "StepSize": 0.01, "RelTol": 1e-10}
+        "StartTime": 0.0,
+        "StopTime": 10.0,
+        "StepSize": 0.01,
+        "RelTol": 1e-10,
+    }
 
 
 def test_input_is_a_staircase_with_jumps_on_the_grid(bundle):
@@ -221,19 +237,42 @@ def test_fmpys_own_cross_check_tools_accept_the_bundle(built, tmp_path):
     """A second opinion: fmpy's cross-check scripts, run as a vendor would run them."""
     out, _ = built
     report = tmp_path / "report.html"
-    subprocess.run([sys.executable, "-m", "fmpy.cross_check", "--fmus_dir", str(out / "fmus"),
-                    "--simulate", "--report", str(report)],
-                   cwd=tmp_path, check=True, capture_output=True, timeout=120)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fmpy.cross_check",
+            "--fmus_dir",
+            str(out / "fmus"),
+            "--simulate",
+            "--report",
+            str(report),
+        ],
+        cwd=tmp_path,
+        check=True,
+        capture_output=True,
+        timeout=120,
+    )
     cells = re.findall(r'class="label (label-[a-z]+)">([^<]*)<', report.read_text())
     # Model description, _ref.opt, _in.csv, _ref.csv, simulation, result.
     # fmpy marks a reference of more than 1000 rows yellow (1001 here: every
     # communication point of 10 s at 0.01 s); the result must be green 100 %.
     labels = [label for label, _ in cells]
-    assert labels == ["label-success", "label-success", "label-success", "label-warning",
-                      "label-success", "label-success"], cells
+    assert labels == [
+        "label-success",
+        "label-success",
+        "label-success",
+        "label-warning",
+        "label-success",
+        "label-success",
+    ], cells
     assert cells[-1][1] == "100 %"
-    vendor = subprocess.run([sys.executable, "-m", "fmpy.cross_check.validate_vendor_repo",
-                             str(out)], capture_output=True, text=True, timeout=120)
+    vendor = subprocess.run(
+        [sys.executable, "-m", "fmpy.cross_check.validate_vendor_repo", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert vendor.returncode == 0 and "0 problems found" in vendor.stdout, vendor.stdout
 
 
@@ -294,33 +333,41 @@ def test_a_failing_build_leaves_no_bundle(plant_fmu, bundle, tmp_path, monkeypat
 def test_the_command_checks_the_bundle(bundle):
     """``python -m fmu_src.packaging.crosscheck --check``: the command of the README."""
     module = "fmu_src.packaging.crosscheck"
-    r = subprocess.run([sys.executable, "-m", module, "--check", str(bundle)],
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [sys.executable, "-m", module, "--check", str(bundle)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == xc.EXIT_PASS, r.stderr
     assert f"cross-check bundle PASSED: {bundle}" in r.stdout
-    bad = subprocess.run([sys.executable, "-m", module, "--bogus"],
-                         capture_output=True, text=True, timeout=300)
+    bad = subprocess.run(
+        [sys.executable, "-m", module, "--bogus"], capture_output=True, text=True, timeout=300
+    )
     assert bad.returncode == xc.EXIT_USAGE
     assert bad.stderr.strip().splitlines() == [
-        "error: python -m fmu_src.packaging.crosscheck: unrecognized arguments: --bogus"]
+        "error: python -m fmu_src.packaging.crosscheck: unrecognized arguments: --bogus"
+    ]
 
 
 def test_cli_errors_are_one_line(tmp_path, capsys):
     assert xc.main(["--bogus"]) == xc.EXIT_USAGE
     assert xc.main(["--check", str(tmp_path / "nowhere")]) == xc.EXIT_USAGE
-    assert xc.main(["--fmu", str(tmp_path / "none.fmu"), "--out", str(tmp_path)]) \
-        == xc.EXIT_FAIL
+    assert xc.main(["--fmu", str(tmp_path / "none.fmu"), "--out", str(tmp_path)]) == xc.EXIT_FAIL
     lines = capsys.readouterr().err.strip().split("\n")
     assert len(lines) == 3 and all(line.startswith("error: ") for line in lines), lines
     assert "FMU not found" in lines[2]
 
 
-@pytest.mark.parametrize("steps, message", [
-    (((0.0, 0.0), (1.005, 0.01)), "not a communication point"),
-    (((0.5, 0.0),), "must start at StartTime"),
-    (((0.0, 0.0), (3.0, 0.01), (2.0, 0.0)), "increasing"),
-    (((0.0, float("nan")),), "not finite"),
-])
+@pytest.mark.parametrize(
+    "steps, message",
+    [
+        (((0.0, 0.0), (1.005, 0.01)), "not a communication point"),
+        (((0.5, 0.0),), "must start at StartTime"),
+        (((0.0, 0.0), (3.0, 0.01), (2.0, 0.0)), "increasing"),
+        (((0.0, float("nan")),), "not finite"),
+    ],
+)
 def test_staircase_is_validated(steps, message):
     with pytest.raises(xc.BundleError, match=message):
         xc.held_torques(steps)

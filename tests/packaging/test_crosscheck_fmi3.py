@@ -25,8 +25,15 @@ FMU3 = Path(__file__).resolve().parents[2] / "build" / "fmi3" / "FurutaPendulum.
 OUTPUTS = ("theta1", "theta2", "omega1", "omega2")
 # fmpy interpolates between two equal input samples: a few ulp of 0.01 N.m (test_crosscheck.py)
 TORQUE_ULP_TOLERANCE = 4 * np.spacing(0.01)
-FILES = sorted(["FurutaPendulum.fmu", "FurutaPendulum_in.csv", "FurutaPendulum_ref.csv",
-                "FurutaPendulum_ref.opt", "README.md"])
+FILES = sorted(
+    [
+        "FurutaPendulum.fmu",
+        "FurutaPendulum_in.csv",
+        "FurutaPendulum_ref.csv",
+        "FurutaPendulum_ref.opt",
+        "README.md",
+    ]
+)
 # The 200 Hz RK4 of Co-Simulation: measured 1.3e-5 to 6.8e-5 of the ranges, as
 # in the FMI 2.0 bundle; the lower bound shows it is the RK4 that ran.
 CS_RELATIVE = (1e-6, xc.MAX_RELATIVE_DEVIATION)
@@ -48,8 +55,9 @@ def test_layout_of_the_rules(built):
 
     out, verdicts = built
     for fmi_type, verdict in verdicts.items():
-        expected = (out / "fmus" / "3.0" / fmi_type / platform / "PythonFMU3" / "0.3.4"
-                    / "FurutaPendulum")
+        expected = (
+            out / "fmus" / "3.0" / fmi_type / platform / "PythonFMU3" / "0.3.4" / "FurutaPendulum"
+        )
         assert verdict.model_dir == expected
         assert sorted(p.name for p in expected.iterdir()) == FILES
         assert (expected / "FurutaPendulum.fmu").read_bytes() == FMU3.read_bytes()
@@ -77,14 +85,19 @@ def test_check_of_an_existing_bundle_and_fmpys_vendor_validation(built):
     out, verdicts = built
     for verdict in verdicts.values():
         assert xc.main(["--check", str(verdict.model_dir)]) == xc.EXIT_PASS
-    vendor = subprocess.run([sys.executable, "-m", "fmpy.cross_check.validate_vendor_repo",
-                             str(out)], capture_output=True, text=True, timeout=120)
+    vendor = subprocess.run(
+        [sys.executable, "-m", "fmpy.cross_check.validate_vendor_repo", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert vendor.returncode == 0 and "0 problems found" in vendor.stdout, vendor.stdout
     assert "Validated 2 FMUs" in vendor.stdout
 
 
 def test_model_exchange_of_an_fmu_without_it_is_refused(plant_fmu, tmp_path, capsys):
-    assert xc.main(["--fmu", str(plant_fmu), "--type", "me", "--out", str(tmp_path)]) \
-        == xc.EXIT_FAIL
+    assert (
+        xc.main(["--fmu", str(plant_fmu), "--type", "me", "--out", str(tmp_path)]) == xc.EXIT_FAIL
+    )
     assert "has no Model Exchange interface" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []

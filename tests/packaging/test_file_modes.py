@@ -27,8 +27,14 @@ pytestmark = pytest.mark.slow
 
 
 def _run(*args, cwd: Path) -> None:
-    subprocess.run([sys.executable, *args], cwd=cwd, check=True, capture_output=True,
-                   timeout=TIMEOUT, preexec_fn=lambda: os.umask(UMASK))
+    subprocess.run(
+        [sys.executable, *args],
+        cwd=cwd,
+        check=True,
+        capture_output=True,
+        timeout=TIMEOUT,
+        preexec_fn=lambda: os.umask(UMASK),
+    )
 
 
 def test_every_output_file_gets_the_umask_mode(tmp_path):
@@ -36,10 +42,30 @@ def test_every_output_file_gets_the_umask_mode(tmp_path):
     _run("-m", "fmu_src.packaging.build", "--dest", str(build), cwd=ROOT)
     _run("-m", "cosim.system", "--dest", str(build), cwd=ROOT)
     out = tmp_path / "results"
-    _run("-m", "cosim", "compare", "--t-end", "0.5", "--fmu", str(build / "FurutaPendulum.fmu"),
-         "--out-dir", str(out), cwd=tmp_path)
-    _run("-m", "cosim", "run", "--t-end", "0.5", "--fmu", str(build / "FurutaPendulum.fmu"),
-         "--out", str(out / "run.csv"), cwd=tmp_path)
+    _run(
+        "-m",
+        "cosim",
+        "compare",
+        "--t-end",
+        "0.5",
+        "--fmu",
+        str(build / "FurutaPendulum.fmu"),
+        "--out-dir",
+        str(out),
+        cwd=tmp_path,
+    )
+    _run(
+        "-m",
+        "cosim",
+        "run",
+        "--t-end",
+        "0.5",
+        "--fmu",
+        str(build / "FurutaPendulum.fmu"),
+        "--out",
+        str(out / "run.csv"),
+        cwd=tmp_path,
+    )
     files = sorted(p for p in [*build.rglob("*"), *out.rglob("*")] if p.is_file())
     kinds = {p.suffix for p in files}
     assert {".fmu", ".ssp", ".xml", ".csv", ".png"} <= kinds

@@ -66,13 +66,18 @@ def test_aborting_functions_are_refused_with_a_message():
     if not FMU3.is_file():
         pytest.skip(f"{FMU3} not built: run 'make fmu'")
     names = sorted(PYTHONFMU3_ABORTING)
-    result = subprocess.run([sys.executable, "-c", _SCRIPT, str(FMU3), *names],
-                            capture_output=True, text=True, timeout=TIMEOUT)
+    result = subprocess.run(
+        [sys.executable, "-c", _SCRIPT, str(FMU3), *names],
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     assert "terminate called" not in result.stderr
     out = json.loads(result.stdout.splitlines()[-1])
-    assert out["statuses"] == {n: FMI3_ERROR for n in names
-                               if n != "fmi3InstantiateScheduledExecution"}
+    assert out["statuses"] == {
+        n: FMI3_ERROR for n in names if n != "fmi3InstantiateScheduledExecution"
+    }
     assert out["scheduled"] is None
     logged = [m for status, m in out["messages"] if status == FMI3_ERROR]
     for name in names:

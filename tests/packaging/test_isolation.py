@@ -28,9 +28,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from numpy.testing import assert_array_equal
-
 from furuta_model import PendulumParameters, PendulumState, advance
+from numpy.testing import assert_array_equal
 
 ROOT = Path(__file__).resolve().parents[2]
 SEED = 20261215
@@ -48,8 +47,7 @@ def modified_fmu(tmp_path_factory) -> Path:
     """A plant FMU built from a copy of the sources whose internal step is 10 ms."""
     tree = tmp_path_factory.mktemp("modified")
     for folder in ("fmu_src", "controllers"):
-        shutil.copytree(ROOT / folder, tree / folder,
-                        ignore=shutil.ignore_patterns("__pycache__"))
+        shutil.copytree(ROOT / folder, tree / folder, ignore=shutil.ignore_patterns("__pycache__"))
     paper = tree / "fmu_src" / "embedded" / "furuta_model" / "paper.py"
     text = paper.read_text()
     assert "PLANT_STEP = 0.005\n" in text
@@ -58,9 +56,22 @@ def modified_fmu(tmp_path_factory) -> Path:
     # package fmu_src itself must come from the copy.
     env = {**os.environ, "PYTHONPATH": str(tree)}
     dest = tree / "build"
-    subprocess.run([sys.executable, "-m", "fmu_src.packaging.build", "--dest", str(dest),
-                    "--only", "FurutaPendulum.fmu"], cwd=tree, env=env, check=True,
-                   capture_output=True, timeout=TIMEOUT)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fmu_src.packaging.build",
+            "--dest",
+            str(dest),
+            "--only",
+            "FurutaPendulum.fmu",
+        ],
+        cwd=tree,
+        env=env,
+        check=True,
+        capture_output=True,
+        timeout=TIMEOUT,
+    )
     return dest / "FurutaPendulum.fmu"
 
 
@@ -106,17 +117,24 @@ print(json.dumps({{"rows": rows, "modules": {{n: getattr(m, "__file__", None)
 
 def _run(mode: str, fmus: list[Path], prelude: str = "") -> dict:
     stdin = "\n".join([json.dumps(_torques()), json.dumps(list(X0)), repr(STEP)]) + "\n"
-    result = subprocess.run([sys.executable, "-c", _RUNNER.format(prelude=prelude), mode,
-                             *map(str, fmus)], input=stdin, capture_output=True, text=True,
-                            timeout=TIMEOUT)
+    result = subprocess.run(
+        [sys.executable, "-c", _RUNNER.format(prelude=prelude), mode, *map(str, fmus)],
+        input=stdin,
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+    )
     assert result.returncode == 0, result.stderr
     return json.loads(result.stdout.splitlines()[-1])
 
 
-@pytest.mark.parametrize("mode, first_modified", [
-    ("sequential", False), ("sequential", True), ("interleaved", False), ("interleaved", True)])
-def test_two_builds_in_one_process_each_run_their_own_code(plant_fmu, modified_fmu, mode,
-                                                           first_modified):
+@pytest.mark.parametrize(
+    "mode, first_modified",
+    [("sequential", False), ("sequential", True), ("interleaved", False), ("interleaved", True)],
+)
+def test_two_builds_in_one_process_each_run_their_own_code(
+    plant_fmu, modified_fmu, mode, first_modified
+):
     fmus = [modified_fmu, plant_fmu] if first_modified else [plant_fmu, modified_fmu]
     out = _run(mode, fmus)
     by_fmu = dict(zip(map(str, fmus), out["rows"]))
@@ -152,8 +170,7 @@ def test_the_modules_that_ran_are_the_files_inside_the_fmu(plant_fmu):
     digest = slave.rsplit("_", 1)[1]
     assert slave == f"furuta_pendulum_slave_{digest}"
     modules = _run("sequential", [plant_fmu])["modules"]
-    for name in ("furuta_pendulum_slave", "furuta_model", "furuta_fmi", "furuta_fmus",
-                 "pythonfmu"):
+    for name in ("furuta_pendulum_slave", "furuta_model", "furuta_fmi", "furuta_fmus", "pythonfmu"):
         path = modules[f"{name}_{digest}"]
         assert path is not None and f"/resources/{name}_{digest}" in path, (name, path)
         assert not Path(path).is_relative_to(ROOT)  # extracted by fmpy, not the working tree
@@ -161,15 +178,18 @@ def test_the_modules_that_ran_are_the_files_inside_the_fmu(plant_fmu):
 
 def test_the_controller_fmu_runs_its_embedded_controllers(tmp_path):
     """The closed loop of FMUs: the controller's code comes from its FMU."""
-    script = ("import sys, json\nfrom cosim.system import run_ssp\n"
-              "run_ssp(sys.argv[1])\n"
-              "print(json.dumps({n: getattr(m, '__file__', None) for n, m in sys.modules.items()"
-              " if n.startswith(('controllers', 'furuta_model'))}))")
+    script = (
+        "import sys, json\nfrom cosim.system import run_ssp\n"
+        "run_ssp(sys.argv[1])\n"
+        "print(json.dumps({n: getattr(m, '__file__', None) for n, m in sys.modules.items()"
+        " if n.startswith(('controllers', 'furuta_model'))}))"
+    )
     ssp = ROOT / "build" / "FurutaClosedLoop.ssp"
     if not ssp.is_file():
         pytest.skip(f"{ssp} not built: run 'make fmu'")
-    result = subprocess.run([sys.executable, "-c", script, str(ssp)], capture_output=True,
-                            text=True, timeout=TIMEOUT)
+    result = subprocess.run(
+        [sys.executable, "-c", script, str(ssp)], capture_output=True, text=True, timeout=TIMEOUT
+    )
     assert result.returncode == 0, result.stderr
     modules = json.loads(result.stdout.splitlines()[-1])
     embedded = {n: p for n, p in modules.items() if n.startswith("controllers_")}

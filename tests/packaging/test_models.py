@@ -11,8 +11,14 @@ from pathlib import Path
 import pytest
 
 from fmu_src.packaging import build
-from fmu_src.packaging.models import (ModelFolderError, load_slave, model_folders, read_folder,
-                                      slave_module, slave_source)
+from fmu_src.packaging.models import (
+    ModelFolderError,
+    load_slave,
+    model_folders,
+    read_folder,
+    slave_module,
+    slave_source,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -26,10 +32,15 @@ def _folder(tmp_path: Path, init: str) -> Path:
 
 def test_the_committed_folders_declare_the_shipped_editions():
     names = {e.name for e in build.EDITIONS}
-    assert names == {"FurutaPendulum.fmu", "fmi3/FurutaPendulum.fmu",
-                     "native/FurutaPendulum.fmu", "native/fmi3/FurutaPendulum.fmu",
-                     "SmcAnnController.fmu", "native/SmcAnnController.fmu",
-                     "native/fmi3/SmcAnnController.fmu"}
+    assert names == {
+        "FurutaPendulum.fmu",
+        "fmi3/FurutaPendulum.fmu",
+        "native/FurutaPendulum.fmu",
+        "native/fmi3/FurutaPendulum.fmu",
+        "SmcAnnController.fmu",
+        "native/SmcAnnController.fmu",
+        "native/fmi3/SmcAnnController.fmu",
+    }
     assert [m.identifier for m in model_folders(ROOT)] == ["FurutaPendulum", "SmcAnnController"]
 
 
@@ -50,25 +61,35 @@ def test_a_generated_slave_is_the_model_class_with_the_adapter():
     assert "class FurutaPendulum(PlantModel, TableSlave3, Fmi3Slave):" in text
 
 
-@pytest.mark.parametrize("init, message", [
-    ('"""no declaration"""\n', r"__init__.py: no BUILD declares what the build makes"),
-    ("BUILD = dict(model='M')\n", r"__init__.py: BUILD must be a literal"),
-    ('BUILD = {"model": "M", "pythonfmu": {}}\n', r"must be a dict with the keys model"),
-    ('BUILD = {"model": "M", "pythonfmu": {4: ("co-simulation",)}, "native": {}}\n',
-     r"BUILD\['pythonfmu'\] must map FMI versions"),
-    ('BUILD = {"model": "M", "pythonfmu": {2: ("scheduled",)}, "native": {}}\n',
-     r"BUILD\['pythonfmu'\]\[2\] must name interfaces"),
-    ('BUILD = {"model": "M", "pythonfmu": {}, "native": {2: ("co-simulation",)}}\n',
-     r"native editions need BUILD\['native_source'\]"),
-])
+@pytest.mark.parametrize(
+    "init, message",
+    [
+        ('"""no declaration"""\n', r"__init__.py: no BUILD declares what the build makes"),
+        ("BUILD = dict(model='M')\n", r"__init__.py: BUILD must be a literal"),
+        ('BUILD = {"model": "M", "pythonfmu": {}}\n', r"must be a dict with the keys model"),
+        (
+            'BUILD = {"model": "M", "pythonfmu": {4: ("co-simulation",)}, "native": {}}\n',
+            r"BUILD\['pythonfmu'\] must map FMI versions",
+        ),
+        (
+            'BUILD = {"model": "M", "pythonfmu": {2: ("scheduled",)}, "native": {}}\n',
+            r"BUILD\['pythonfmu'\]\[2\] must name interfaces",
+        ),
+        (
+            'BUILD = {"model": "M", "pythonfmu": {}, "native": {2: ("co-simulation",)}}\n',
+            r"native editions need BUILD\['native_source'\]",
+        ),
+    ],
+)
 def test_a_bad_declaration_is_one_message_naming_it(tmp_path, init, message):
     with pytest.raises(ModelFolderError, match=message):
         read_folder(_folder(tmp_path, init))
 
 
 def test_a_slave_of_an_undeclared_version_is_refused():
-    with pytest.raises(ModelFolderError, match="SmcAnnController has no pythonfmu edition of "
-                                               "FMI 3.0"):
+    with pytest.raises(
+        ModelFolderError, match="SmcAnnController has no pythonfmu edition of FMI 3.0"
+    ):
         load_slave("SmcAnnController", 3)
 
 

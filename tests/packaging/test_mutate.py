@@ -53,11 +53,16 @@ sys.exit(code)
 def _pytest_in(stage: Path, *args: str) -> tuple[subprocess.CompletedProcess, dict]:
     names = sorted({name.split(".")[0] for name in mutate.package_dirs()})
     # CI=true: a test that skips in the stage (a file it needs not there) fails here
-    done = subprocess.run([sys.executable, "-c", _RUNNER, ",".join(names), *args], cwd=stage,
-                          env={**os.environ, "CI": "true"}, capture_output=True, text=True,
-                          timeout=TIMEOUT)
+    done = subprocess.run(
+        [sys.executable, "-c", _RUNNER, ",".join(names), *args],
+        cwd=stage,
+        env={**os.environ, "CI": "true"},
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+    )
     line = [x for x in done.stdout.splitlines() if x.startswith("MODULES ")]
-    return done, json.loads(line[-1][len("MODULES "):]) if line else {}
+    return done, json.loads(line[-1][len("MODULES ") :]) if line else {}
 
 
 def _files_and_deselected(selection: list[str]) -> tuple[list[str], list[str]]:
@@ -80,16 +85,19 @@ def collected(stage) -> list[str]:
     """The ids of the selection's files (without its deselections), collected in the stage."""
     files, _ = _files_and_deselected(mutate.selection())
     done, _ = _pytest_in(stage, "--collect-only", "-q", *files)
-    assert done.returncode == 0, f"the selection does not collect in the stage:\n{done.stdout[-3000:]}"
+    assert done.returncode == 0, (
+        f"the selection does not collect in the stage:\n{done.stdout[-3000:]}"
+    )
     return [line for line in done.stdout.splitlines() if "::" in line]
 
 
 def test_the_selection_names_existing_tests_and_every_deselection_takes_one(collected):
     files, deselected = _files_and_deselected(mutate.selection())
     assert files, "tools/mutate.py selects no test"
-    for prefix in deselected:   # pytest ignores a --deselect that matches nothing
-        assert any(i == prefix or i.startswith(prefix + "[") for i in collected), \
+    for prefix in deselected:  # pytest ignores a --deselect that matches nothing
+        assert any(i == prefix or i.startswith(prefix + "[") for i in collected), (
             f"tools/mutate.py deselects {prefix}, which is not a test of the selection"
+        )
 
 
 def test_the_stage_runs_tests_of_every_selected_file_unmutated_from_its_src(stage, collected):
@@ -102,15 +110,20 @@ def test_the_stage_runs_tests_of_every_selected_file_unmutated_from_its_src(stag
     assert set(chosen) == set(files), f"a selected file has no test: {set(files) - set(chosen)}"
     # and tests that once failed there: one reads the docs, one runs the CLI's default
     # plant (found beside the packages, cosim.data.PROJECT_BUILD)
-    done, modules = _pytest_in(stage, "-q", *chosen.values(),
-                               "tests/cosim/test_closed_loop_golden.py",
-                               "tests/cosim/test_sensor.py::"
-                               "test_run_with_sensor_flags_writes_the_measured_columns")
+    done, modules = _pytest_in(
+        stage,
+        "-q",
+        *chosen.values(),
+        "tests/cosim/test_closed_loop_golden.py",
+        "tests/cosim/test_sensor.py::test_run_with_sensor_flags_writes_the_measured_columns",
+    )
     assert done.returncode == 0, f"the unmutated run fails in the stage:\n{done.stdout[-4000:]}"
     imported = {n: f for n, f in modules.items() if f}
     assert {"cosim", "furuta_model", "controllers"} <= set(imported), imported
     for name, where in imported.items():
-        assert Path(where).is_relative_to(stage / "src"), f"{name} ran from {where}, not the stage's src/"
+        assert Path(where).is_relative_to(stage / "src"), (
+            f"{name} ran from {where}, not the stage's src/"
+        )
 
 
 def test_the_stage_reads_the_package_folders_from_pyproject(tmp_path):
@@ -132,11 +145,13 @@ py-modules = ["oscillator_slave"]
     packages = mutate.package_dirs(tmp_path)
     assert packages["furuta_fmi.native"] == "fmu_src/embedded/furuta_fmi/native"
     assert packages["cosim.fmu"] == "cosim/fmu"
-    cases = {"fmu_src/embedded/furuta_fmi/lifecycle.py": "furuta_fmi/lifecycle.py",
-             "fmu_src/embedded/furuta_fmi/native/instance.c": "furuta_fmi/native/instance.c",
-             "fmu_src/embedded/furuta_fmus/Oscillator/model.py": "furuta_fmus/Oscillator/model.py",
-             "fmu_src/embedded/furuta_model/dynamics.py": "furuta_model/dynamics.py",
-             "fmu_src/embedded/oscillator_slave.py": "oscillator_slave.py",
-             "cosim/fmu/common.py": "cosim/fmu/common.py",
-             "docs/model.md": None}
+    cases = {
+        "fmu_src/embedded/furuta_fmi/lifecycle.py": "furuta_fmi/lifecycle.py",
+        "fmu_src/embedded/furuta_fmi/native/instance.c": "furuta_fmi/native/instance.c",
+        "fmu_src/embedded/furuta_fmus/Oscillator/model.py": "furuta_fmus/Oscillator/model.py",
+        "fmu_src/embedded/furuta_model/dynamics.py": "furuta_model/dynamics.py",
+        "fmu_src/embedded/oscillator_slave.py": "oscillator_slave.py",
+        "cosim/fmu/common.py": "cosim/fmu/common.py",
+        "docs/model.md": None,
+    }
     assert {path: mutate.staged_path(path, packages) for path in cases} == cases

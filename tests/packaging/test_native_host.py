@@ -20,11 +20,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from furuta_model import PendulumParameters, PendulumState, parameter_names
 from numpy.testing import assert_allclose
 
 from cosim.plant import FmuPlant
 from cosim.variables import PLANT_OUTPUTS
-from furuta_model import PendulumParameters, PendulumState, parameter_names
 
 ROOT = Path(__file__).resolve().parents[2]
 HOST_SOURCE = ROOT / "tools" / "fmi_host" / "fmi2_host.c"
@@ -67,8 +67,23 @@ def host(tmp_path_factory) -> Path:
     headers = Path(fmpy.__file__).parent / "c-code"
     exe = tmp_path_factory.mktemp("host") / "fmi2_host"
     build = subprocess.run(
-        [gcc, "-std=c99", "-Wall", "-Wextra", "-O2", "-I", str(headers), str(HOST_SOURCE),
-         "-o", str(exe), "-ldl"], capture_output=True, text=True, timeout=TIMEOUT)
+        [
+            gcc,
+            "-std=c99",
+            "-Wall",
+            "-Wextra",
+            "-O2",
+            "-I",
+            str(headers),
+            str(HOST_SOURCE),
+            "-o",
+            str(exe),
+            "-ldl",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+    )
     assert build.returncode == 0, build.stderr
     return exe
 
@@ -86,8 +101,10 @@ def fmu_dir(plant_fmu, tmp_path_factory) -> Path:
 def libpython() -> Path:
     path = _shared_libpython()
     if path is None:
-        pytest.skip(f"{sys.executable} has no shared libpython (static build: "
-                    "Py_ENABLE_SHARED = 0), so a C host cannot load a pythonfmu binary")
+        pytest.skip(
+            f"{sys.executable} has no shared libpython (static build: "
+            "Py_ENABLE_SHARED = 0), so a C host cannot load a pythonfmu binary"
+        )
     return path
 
 
@@ -104,8 +121,9 @@ def _preload_env(libpython: Path) -> dict[str, str]:
 
 
 def _run(host: Path, args, env) -> subprocess.CompletedProcess:
-    return subprocess.run([str(host), *map(str, args)], capture_output=True, text=True,
-                          env=env, timeout=TIMEOUT)
+    return subprocess.run(
+        [str(host), *map(str, args)], capture_output=True, text=True, env=env, timeout=TIMEOUT
+    )
 
 
 def _scenario():
@@ -117,8 +135,10 @@ def _scenario():
 
 
 def _start_values(params: PendulumParameters, x0: PendulumState) -> list[str]:
-    values = {**{n: getattr(params, n) for n in parameter_names()},
-              **{f"{n}_0": v for n, v in zip(PendulumState._fields, x0)}}
+    values = {
+        **{n: getattr(params, n) for n in parameter_names()},
+        **{f"{n}_0": v for n, v in zip(PendulumState._fields, x0)},
+    }
     return [f"{name}={value!r}" for name, value in values.items()]
 
 
@@ -143,8 +163,7 @@ def _assert_clean_exit(result: subprocess.CompletedProcess) -> None:
     # A crash at exit (e.g. in Py_Finalize) shows as a negative status (signal) or
     # as CPython's fatal-error banner; the run itself must log no error.
     assert result.returncode == 0, result.stderr
-    for sign in ("Fatal Python error", "Segmentation fault", "Traceback", "] error ",
-                 "] fatal "):
+    for sign in ("Fatal Python error", "Segmentation fault", "Traceback", "] error ", "] fatal "):
         assert sign not in result.stderr, result.stderr
 
 
@@ -154,8 +173,9 @@ def test_native_host_equals_fmpy(host, fmu_dir, plant_fmu, tmp_path):
     params, x0, step, taus = _scenario()
     tau_file = tmp_path / "tau.txt"
     tau_file.write_text("".join(f"{float(t)!r}\n" for t in taus))
-    result = _run(host, [fmu_dir, step, len(taus), tau_file, *_start_values(params, x0)],
-                  _clean_env())
+    result = _run(
+        host, [fmu_dir, step, len(taus), tau_file, *_start_values(params, x0)], _clean_env()
+    )
     _assert_clean_exit(result)
     header, rows = _host_csv(result.stdout)
     assert header == ["time", *PLANT_OUTPUTS]
@@ -171,8 +191,11 @@ def test_the_readme_recipe_of_before_still_works(host, fmu_dir, libpython, plant
     params, x0, step, taus = _scenario()
     tau_file = tmp_path / "tau.txt"
     tau_file.write_text("".join(f"{float(t)!r}\n" for t in taus))
-    result = _run(host, [fmu_dir, step, len(taus), tau_file, *_start_values(params, x0)],
-                  _preload_env(libpython))
+    result = _run(
+        host,
+        [fmu_dir, step, len(taus), tau_file, *_start_values(params, x0)],
+        _preload_env(libpython),
+    )
     _assert_clean_exit(result)
     expected = _fmpy_outputs(plant_fmu, params, x0, step, taus)
     assert_allclose(_host_csv(result.stdout)[1][:, 1:], expected, rtol=SAME_CODE_RTOL, atol=0)
@@ -181,8 +204,9 @@ def test_the_readme_recipe_of_before_still_works(host, fmu_dir, libpython, plant
 def test_native_host_reset_replays_the_first_run(host, fmu_dir):
     """fmi2Reset and a new initialization give the first run again, bit for bit."""
     params, x0, step, _ = _scenario()
-    result = _run(host, ["--reset-check", fmu_dir, step, 100, 0.05, *_start_values(params, x0)],
-                  _clean_env())
+    result = _run(
+        host, ["--reset-check", fmu_dir, step, 100, 0.05, *_start_values(params, x0)], _clean_env()
+    )
     _assert_clean_exit(result)
     assert len(result.stdout.splitlines()) == 1 + 101
 
@@ -199,8 +223,13 @@ def test_native_host_reports_a_refused_initialization(host, fmu_dir):
 
 def _loaded_libpythons(stderr: str) -> list[str]:
     """libpython files the dynamic loader initialised (LD_DEBUG=libs lines)."""
-    return sorted({line.split("calling init: ")[1].strip() for line in stderr.splitlines()
-                   if "calling init: " in line and "libpython3" in line})
+    return sorted(
+        {
+            line.split("calling init: ")[1].strip()
+            for line in stderr.splitlines()
+            if "calling init: " in line and "libpython3" in line
+        }
+    )
 
 
 def test_the_build_interpreter_comes_before_the_sonames(host, fmu_dir, libpython):
@@ -211,8 +240,7 @@ def test_the_build_interpreter_comes_before_the_sonames(host, fmu_dir, libpython
     assert _loaded_libpythons(result.stderr) == [str(libpython)]
 
 
-def test_a_decoy_python_on_path_and_a_wrong_pythonhome_change_nothing(
-        host, fmu_dir, tmp_path):
+def test_a_decoy_python_on_path_and_a_wrong_pythonhome_change_nothing(host, fmu_dir, tmp_path):
     """The interpreter's home is that of the libpython loaded.  A decoy installation of
     the same version first on PATH (which broke pythonfmu's start-up with "Fatal Python
     error" before) and PYTHONHOME pointing at it do not matter."""
@@ -259,11 +287,14 @@ def test_furuta_fmu_libpython_selects_the_interpreter(host, fmu_dir):
         assert result.stdout == reference.stdout
 
 
-@pytest.mark.parametrize("target, reason", [
-    ("/nonexistent/libpython3.11.so.1.0", "cannot open shared object file"),
-    ("/etc/passwd", "invalid ELF header"),
-    ("libc.so.6", "not a CPython library (no Py_GetVersion)"),
-])
+@pytest.mark.parametrize(
+    "target, reason",
+    [
+        ("/nonexistent/libpython3.11.so.1.0", "cannot open shared object file"),
+        ("/etc/passwd", "invalid ELF header"),
+        ("libc.so.6", "not a CPython library (no Py_GetVersion)"),
+    ],
+)
 def test_a_bad_furuta_fmu_libpython_is_refused_with_a_message(host, fmu_dir, target, reason):
     """An explicit choice that is not a CPython 3.10+: fmi2Instantiate returns NULL after
     an error message naming the variable and the reason; no fallback, no crash."""
@@ -290,8 +321,11 @@ def _all_libpythons() -> list[str]:
     """Every libpython3.1x.so.1.0 the dynamic loader could find (ld.so.cache), plus the
     one recorded at build time."""
     listing = subprocess.run(["ldconfig", "-p"], capture_output=True, text=True).stdout
-    paths = {line.split("=>")[1].strip() for line in listing.splitlines()
-             if "=>" in line and "libpython3.1" in line and ".so.1.0" in line}
+    paths = {
+        line.split("=>")[1].strip()
+        for line in listing.splitlines()
+        if "=>" in line and "libpython3.1" in line and ".so.1.0" in line
+    }
     return sorted({str(Path(p).resolve()) for p in paths} | {str(_shared_libpython().resolve())})
 
 
@@ -304,12 +338,20 @@ def test_no_python_anywhere_is_an_error_naming_every_place_looked_at(host, fmu_d
         pytest.skip("unshare -m is not available: cannot hide the installed libpythons")
     hide = "; ".join(f"mount --bind /dev/null {p}" for p in _all_libpythons())
     script = f"{hide}; exec {host} {fmu_dir} 0.01 10 0.0"
-    result = subprocess.run([unshare, "-m", "sh", "-c", script], capture_output=True,
-                            text=True, env=_clean_env(), timeout=TIMEOUT)
+    result = subprocess.run(
+        [unshare, "-m", "sh", "-c", script],
+        capture_output=True,
+        text=True,
+        env=_clean_env(),
+        timeout=TIMEOUT,
+    )
     assert result.returncode == EXIT_FMI, result.stderr
-    for place in ("in the process: no CPython", "$FURUTA_FMU_LIBPYTHON: not set",
-                  f"the build's libpython {libpython}: ",
-                  *(f"soname libpython3.{m}.so.1.0: " for m in (13, 12, 11, 10))):
+    for place in (
+        "in the process: no CPython",
+        "$FURUTA_FMU_LIBPYTHON: not set",
+        f"the build's libpython {libpython}: ",
+        *(f"soname libpython3.{m}.so.1.0: " for m in (13, 12, 11, 10)),
+    ):
         assert place in result.stderr, result.stderr
     assert "fmi2Instantiate returned NULL" in result.stderr
     assert result.stdout == ""
@@ -324,19 +366,35 @@ def test_the_exit_releases_pythonfmus_state_once(host, fmu_dir):
     valgrind = shutil.which("valgrind")
     if valgrind is None:
         pytest.skip("valgrind not found: the exit path cannot be checked for invalid reads")
-    result = subprocess.run([valgrind, "--error-exitcode=99", "--errors-for-leak-kinds=none",
-                             str(host), str(fmu_dir), "0.01", "20", "0.0"],
-                            capture_output=True, text=True, env=_clean_env(), timeout=600)
+    result = subprocess.run(
+        [
+            valgrind,
+            "--error-exitcode=99",
+            "--errors-for-leak-kinds=none",
+            str(host),
+            str(fmu_dir),
+            "0.01",
+            "20",
+            "0.0",
+        ],
+        capture_output=True,
+        text=True,
+        env=_clean_env(),
+        timeout=600,
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     assert "ERROR SUMMARY: 0 errors" in result.stderr, result.stderr[-3000:]
 
 
-@pytest.mark.parametrize("arg, message", [
-    ("m3=1", "the FMU has no variable m3"),
-    ("theta1=1", "variable theta1 has causality output and type Real"),
-    ("m2=abc", "m2: not a number or +-inf: abc"),
-    ("m2=nan", "m2: not a number or +-inf: nan"),
-])
+@pytest.mark.parametrize(
+    "arg, message",
+    [
+        ("m3=1", "the FMU has no variable m3"),
+        ("theta1=1", "variable theta1 has causality output and type Real"),
+        ("m2=abc", "m2: not a number or +-inf: abc"),
+        ("m2=nan", "m2: not a number or +-inf: nan"),
+    ],
+)
 def test_host_refuses_unknown_or_unsettable_variables(host, fmu_dir, arg, message):
     """Value references come from modelDescription.xml; a wrong name is an error."""
     result = _run(host, [fmu_dir, 0.01, 10, 0.0, arg], _clean_env())

@@ -42,8 +42,9 @@ print(json.dumps({"rows": [list(map(float, row)) for row in r], "libpython": sor
 
 
 def _run(python: Path, fmu: Path) -> dict:
-    result = subprocess.run([str(python), "-c", _SCRIPT, str(fmu)], capture_output=True,
-                            text=True, timeout=TIMEOUT)
+    result = subprocess.run(
+        [str(python), "-c", _SCRIPT, str(fmu)], capture_output=True, text=True, timeout=TIMEOUT
+    )
     assert result.returncode == 0, result.stderr
     return json.loads(result.stdout.splitlines()[-1])
 
@@ -65,8 +66,11 @@ def static_venv(tmp_path_factory) -> Path:
     venv = tmp_path_factory.mktemp("static-venv")
     subprocess.run([str(STATIC_PYTHON), "-m", "venv", str(venv)], check=True, timeout=TIMEOUT)
     python = venv / "bin" / "python"
-    subprocess.run([str(python), "-m", "pip", "install", "--quiet", f"fmpy=={_fmpy_version()}"],
-                   check=True, timeout=TIMEOUT)
+    subprocess.run(
+        [str(python), "-m", "pip", "install", "--quiet", f"fmpy=={_fmpy_version()}"],
+        check=True,
+        timeout=TIMEOUT,
+    )
     return python
 
 

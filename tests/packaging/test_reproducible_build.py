@@ -24,27 +24,27 @@ from xml.etree import ElementTree as ET
 
 import pytest
 
-from fmu_src.packaging.generation_date import (date_and_time, set_generation_date,
-                                               source_epoch)
+from fmu_src.packaging.generation_date import date_and_time, set_generation_date, source_epoch
 
 ROOT = Path(__file__).resolve().parents[2]
 BUILD = ROOT / "build"
 #: The built editions: (path under build/, FMI version, model of the table).
-EDITIONS = (("FurutaPendulum.fmu", 2, "FurutaPendulum"),
-            ("SmcAnnController.fmu", 2, "SmcAnnController"),
-            ("fmi3/FurutaPendulum.fmu", 3, "FurutaPendulum"),
-            ("native/FurutaPendulum.fmu", 2, "FurutaPendulum"),
-            ("native/fmi3/FurutaPendulum.fmu", 3, "FurutaPendulum"),
-            ("native/SmcAnnController.fmu", 2, "SmcAnnController"),
-            ("native/fmi3/SmcAnnController.fmu", 3, "SmcAnnController"))
+EDITIONS = (
+    ("FurutaPendulum.fmu", 2, "FurutaPendulum"),
+    ("SmcAnnController.fmu", 2, "SmcAnnController"),
+    ("fmi3/FurutaPendulum.fmu", 3, "FurutaPendulum"),
+    ("native/FurutaPendulum.fmu", 2, "FurutaPendulum"),
+    ("native/fmi3/FurutaPendulum.fmu", 3, "FurutaPendulum"),
+    ("native/SmcAnnController.fmu", 2, "SmcAnnController"),
+    ("native/fmi3/SmcAnnController.fmu", 3, "SmcAnnController"),
+)
 TIMEOUT = 300  # safety net of one build [s]; a build takes a few seconds
 
 
 def _clone(dest: Path) -> Path:
     """A copy of the sources the build and the system files read (no .git, no build/)."""
     for folder in ("fmu_src", "controllers", "cosim"):
-        shutil.copytree(ROOT / folder, dest / folder,
-                        ignore=shutil.ignore_patterns("__pycache__"))
+        shutil.copytree(ROOT / folder, dest / folder, ignore=shutil.ignore_patterns("__pycache__"))
     return dest
 
 
@@ -54,8 +54,14 @@ def _build(tree: Path) -> dict[str, str]:
     env.pop("SOURCE_DATE_EPOCH", None)
     dest = tree / "build"
     for module in ("fmu_src.packaging.build", "cosim.system"):
-        subprocess.run([sys.executable, "-m", module, "--dest", str(dest)], cwd=tree, env=env,
-                       check=True, capture_output=True, timeout=TIMEOUT)
+        subprocess.run(
+            [sys.executable, "-m", module, "--dest", str(dest)],
+            cwd=tree,
+            env=env,
+            check=True,
+            capture_output=True,
+            timeout=TIMEOUT,
+        )
     files = sorted([*dest.rglob("*.fmu"), *dest.rglob("*.ssp")])
     return {str(p.relative_to(dest)): hashlib.sha256(p.read_bytes()).hexdigest() for p in files}
 
@@ -85,15 +91,21 @@ def test_a_tree_outside_git_gets_no_date(tmp_path):
 
 
 def test_a_git_tree_is_dated_by_its_last_commit(tmp_path):
-    env = {**os.environ, "GIT_AUTHOR_DATE": "@1600000000 +0000",
-           "GIT_COMMITTER_DATE": "@1600000000 +0000", "GIT_AUTHOR_NAME": "t",
-           "GIT_AUTHOR_EMAIL": "t@example.org", "GIT_COMMITTER_NAME": "t",
-           "GIT_COMMITTER_EMAIL": "t@example.org"}
+    env = {
+        **os.environ,
+        "GIT_AUTHOR_DATE": "@1600000000 +0000",
+        "GIT_COMMITTER_DATE": "@1600000000 +0000",
+        "GIT_AUTHOR_NAME": "t",
+        "GIT_AUTHOR_EMAIL": "t@example.org",
+        "GIT_COMMITTER_NAME": "t",
+        "GIT_COMMITTER_EMAIL": "t@example.org",
+    }
     (tmp_path / "fmu_src").mkdir()
     (tmp_path / "fmu_src" / "x.py").write_text("")
     for cmd in (["init", "-q"], ["add", "."], ["commit", "-q", "-m", "x"]):
-        subprocess.run(["git", "-C", str(tmp_path), *cmd], check=True, env=env,
-                       capture_output=True, timeout=60)
+        subprocess.run(
+            ["git", "-C", str(tmp_path), *cmd], check=True, env=env, capture_output=True, timeout=60
+        )
     assert source_epoch(tmp_path, {}) == 1600000000
 
 
@@ -101,10 +113,16 @@ def _built_starts(path: Path, fmi_version: int) -> dict[str, str]:
     with zipfile.ZipFile(path) as z:
         root = ET.fromstring(z.read("modelDescription.xml"))
     if fmi_version == 2:
-        return {v.get("name"): v[0].get("start") for v in root.iter("ScalarVariable")
-                if v[0].get("start") is not None}
-    return {v.get("name"): v.get("start") for v in root.find("ModelVariables")
-            if v.get("start") is not None}
+        return {
+            v.get("name"): v[0].get("start")
+            for v in root.iter("ScalarVariable")
+            if v[0].get("start") is not None
+        }
+    return {
+        v.get("name"): v.get("start")
+        for v in root.find("ModelVariables")
+        if v.get("start") is not None
+    }
 
 
 @pytest.mark.parametrize("edition", EDITIONS, ids=[e[0] for e in EDITIONS])
@@ -114,8 +132,9 @@ def test_every_start_value_reads_back_as_the_tables_value(edition):
     if not path.is_file():
         pytest.skip(f"{path} not built: run 'make fmu'")
     table = importlib.import_module(f"furuta_fmus.{model}").TABLE
-    expected = {v.name: v.start for v in table if v.start is not None
-                and fmi_version in v.fmi_versions}
+    expected = {
+        v.name: v.start for v in table if v.start is not None and fmi_version in v.fmi_versions
+    }
     written = _built_starts(path, fmi_version)
     assert set(written) == set(expected)
     for variable, text in written.items():

@@ -19,16 +19,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from contract import SMC_COLUMNS as COLUMNS
+from furuta_model import PendulumParameters, energy
 from numpy.testing import assert_allclose
 from PIL import Image
 
+from cosim.api import simulate
 from cosim.cli import main
 from cosim.config import make_scenario
-from contract import SMC_COLUMNS as COLUMNS
 from cosim.results import write_csv
-from cosim.api import simulate
 from cosim.studies import animate as anim
-from furuta_model import PendulumParameters, energy
 
 ROOT = Path(__file__).resolve().parents[2]
 P = PendulumParameters()
@@ -43,8 +43,9 @@ ENERGY_RTOL = 1e-7
 ARTIST_ATOL = 1e-15
 
 
-def write_run(path: Path, t_end: float, theta1, theta2, diverge: str | None = None,
-              extra: dict | None = None) -> Path:
+def write_run(
+    path: Path, t_end: float, theta1, theta2, diverge: str | None = None, extra: dict | None = None
+) -> Path:
     """A run CSV of the master's layout, rows at k STEP, angles from functions of t.
 
     ``diverge``: "state" (the last row keeps its angles, empty controller
@@ -79,13 +80,17 @@ def swing_theta2(t):
 
 # -- geometry ----------------------------------------------------------------------
 
-@pytest.mark.parametrize("theta1, theta2, arm, bob", [
-    (0.0, 0.0, (0.05, 0, 0), (0.05, 0, 0.2)),
-    (math.pi / 2, 0.0, (0, 0.05, 0), (0, 0.05, 0.2)),
-    (0.0, math.pi / 2, (0.05, 0, 0), (0.05, 0.2, 0)),        # leans towards +theta1: +y
-    (math.pi / 2, math.pi / 2, (0, 0.05, 0), (-0.2, 0.05, 0)),
-    (math.pi, -math.pi / 6, (-0.05, 0, 0), (-0.05, 0.1, 0.2 * math.cos(math.pi / 6))),
-])
+
+@pytest.mark.parametrize(
+    "theta1, theta2, arm, bob",
+    [
+        (0.0, 0.0, (0.05, 0, 0), (0.05, 0, 0.2)),
+        (math.pi / 2, 0.0, (0, 0.05, 0), (0, 0.05, 0.2)),
+        (0.0, math.pi / 2, (0.05, 0, 0), (0.05, 0.2, 0)),  # leans towards +theta1: +y
+        (math.pi / 2, math.pi / 2, (0, 0.05, 0), (-0.2, 0.05, 0)),
+        (math.pi, -math.pi / 6, (-0.05, 0, 0), (-0.05, 0.1, 0.2 * math.cos(math.pi / 6))),
+    ],
+)
 def test_arm_and_pendulum_closed_forms(theta1, theta2, arm, bob):
     a, b = anim.arm_and_pendulum(theta1, theta2, P)
     assert_allclose(a, arm, atol=GEOMETRY_ATOL)
@@ -107,26 +112,40 @@ def test_drawn_centre_of_mass_has_the_models_energy():
         _, minus = anim.arm_and_pendulum(th1 - w1 * d, th2 - w2 * d, P)
         _, com = anim.arm_and_pendulum(th1, th2, P)
         v = (plus - minus) / (2 * d)
-        drawn = (0.5 * P.I1 * w1 ** 2 + 0.5 * P.I2 * w2 ** 2 + 0.5 * P.m2 * v @ v
-                 + P.m2 * P.g * com[2])
+        drawn = 0.5 * P.I1 * w1**2 + 0.5 * P.I2 * w2**2 + 0.5 * P.m2 * v @ v + P.m2 * P.g * com[2]
         assert_allclose(drawn, energy(x, P), rtol=ENERGY_RTOL)
 
 
 # -- frames -------------------------------------------------------------------------
 
-@pytest.mark.parametrize("duration, fps, speed, count", [
-    (1.0, 10, 1.0, 11), (1.0, 10, 2.0, 6), (0.99, 10, 1.0, 10), (2.0, 5, 0.5, 21),
-    (0.3, 25, 3.0, 3),
-])
+
+@pytest.mark.parametrize(
+    "duration, fps, speed, count",
+    [
+        (1.0, 10, 1.0, 11),
+        (1.0, 10, 2.0, 6),
+        (0.99, 10, 1.0, 10),
+        (2.0, 5, 0.5, 21),
+        (0.3, 25, 3.0, 3),
+    ],
+)
 def test_frame_count_is_duration_fps_over_speed_plus_one(duration, fps, speed, count):
     times = anim.frame_times(0.0, duration, fps, speed)
     assert len(times) == count  # floor(duration fps / speed) + 1, the first at t = 0
     assert_allclose(times, np.arange(count) * speed / fps)
 
 
-@pytest.mark.parametrize("fps, speed, decimals", [
-    (25, 1.0, 2), (100, 1.0, 2), (25, 0.1, 3), (25, 0.01, 4), (10, 10.0, 2), (50, 0.5, 2),
-])
+@pytest.mark.parametrize(
+    "fps, speed, decimals",
+    [
+        (25, 1.0, 2),
+        (100, 1.0, 2),
+        (25, 0.1, 3),
+        (25, 0.01, 4),
+        (10, 10.0, 2),
+        (50, 0.5, 2),
+    ],
+)
 def test_time_stamp_tells_frames_apart(fps, speed, decimals):
     # seconds per frame speed / fps: 0.04, 0.01, 0.004, 0.0004, 1, 0.01
     assert anim.stamp_decimals(fps, speed) == decimals
@@ -151,14 +170,20 @@ def test_arm_tip_artists_follow_theta1(tmp_path, fps, speed, count):
         k = math.floor(Fraction(str(speed)) * n / fps * 100)  # the row at or before t_n
         th1, th2 = linear_theta1(k * STEP), swing_theta2(k * STEP)
         xs, ys, zs = panels[0].arm.get_data_3d()
-        assert_allclose([xs[1], ys[1], zs[1]], [P.l1 * math.cos(th1), P.l1 * math.sin(th1), 0],
-                        atol=ARTIST_ATOL)
+        assert_allclose(
+            [xs[1], ys[1], zs[1]], [P.l1 * math.cos(th1), P.l1 * math.sin(th1), 0], atol=ARTIST_ATOL
+        )
         bx, by, bz = panels[0].bob.get_data_3d()
         lean = P.l2 * math.sin(th2)
-        assert_allclose([bx[0], by[0], bz[0]],
-                        [P.l1 * math.cos(th1) - lean * math.sin(th1),
-                         P.l1 * math.sin(th1) + lean * math.cos(th1), P.l2 * math.cos(th2)],
-                        atol=ARTIST_ATOL)
+        assert_allclose(
+            [bx[0], by[0], bz[0]],
+            [
+                P.l1 * math.cos(th1) - lean * math.sin(th1),
+                P.l1 * math.sin(th1) + lean * math.cos(th1),
+                P.l2 * math.cos(th2),
+            ],
+            atol=ARTIST_ATOL,
+        )
         assert stamp.get_text().startswith(f"t = {t:.2f} s   ({speed:g} x real time)")
         assert panels[0].status.get_text() == ""
     assert len(times) == count and {p.track.label for p in panels} == {"lin"}
@@ -167,8 +192,9 @@ def test_arm_tip_artists_follow_theta1(tmp_path, fps, speed, count):
 def test_gif_has_the_frames_size_and_frame_duration(tmp_path):
     path = write_run(tmp_path / "smc-ann.csv", 1.0, linear_theta1, swing_theta2)
     out = tmp_path / "out" / "a.gif"
-    summary = anim.animate([path, path], out, labels=["one", "two"], fps=10, speed=1.0,
-                           size=(240, 120))
+    summary = anim.animate(
+        [path, path], out, labels=["one", "two"], fps=10, speed=1.0, size=(240, 120)
+    )
     assert summary.frames == 11
     with Image.open(out) as im:
         assert im.format == "GIF" and im.size == (240, 120)
@@ -208,7 +234,7 @@ def test_pixels_of_the_arm_follow_theta1(tmp_path):
         for sign, expected in ((1, True), (-1, False)):
             point = (sign * 0.7 * P.l1 * math.cos(th1), sign * 0.7 * P.l1 * math.sin(th1), 0)
             r, c = _projected_pixel(fig, ax, point)
-            around = image[r - 1:r + 2, c - 1:c + 2].reshape(-1, 3)
+            around = image[r - 1 : r + 2, c - 1 : c + 2].reshape(-1, 3)
             # the line's core is its colour exactly; anti-aliased edges and grey
             # scenery are > 60 (of 255) away from it in some channel
             is_blue = (np.abs(around - blue).max(axis=1) < 60).any()
@@ -216,6 +242,7 @@ def test_pixels_of_the_arm_follow_theta1(tmp_path):
 
 
 # -- divergence ---------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("mode", ["state", "empty"])
 def test_diverged_run_stops_at_its_divergence_and_says_so(tmp_path, mode):
@@ -227,14 +254,15 @@ def test_diverged_run_stops_at_its_divergence_and_says_so(tmp_path, mode):
     fig, panels, stamp = anim.build_figure(tracks, P, (200, 100))
     for panel in panels:
         panel.rows = panel.track.rows_at(times)
-    last = 50 if mode == "state" else 49   # the divergence row, or the last one measured
+    last = 50 if mode == "state" else 49  # the divergence row, or the last one measured
     for n, t in enumerate(times):
         anim.draw_frame(panels, stamp, P, n, float(t), 1.0)
         k = min(round(t / STEP), last)
         xs, ys, _ = panels[0].arm.get_data_3d()
         th1 = linear_theta1(k * STEP)
-        assert_allclose([xs[1], ys[1]], [P.l1 * math.cos(th1), P.l1 * math.sin(th1)],
-                        atol=ARTIST_ATOL)
+        assert_allclose(
+            [xs[1], ys[1]], [P.l1 * math.cos(th1), P.l1 * math.sin(th1)], atol=ARTIST_ATOL
+        )
         text = panels[0].status.get_text()
         assert text == ("diverged at t = 0.5 s" if t >= 0.5 - 1e-9 else "")
         assert panels[1].status.get_text() == ""
@@ -251,9 +279,11 @@ def test_run_diverged_in_the_master_is_read_as_such(tmp_path):
 
 # -- labels ------------------------------------------------------------------------
 
+
 def test_label_from_controller_column_then_option_then_stem(tmp_path):
-    with_column = write_run(tmp_path / "a.csv", 0.1, linear_theta1, swing_theta2,
-                            extra={"controller": "lqr"})
+    with_column = write_run(
+        tmp_path / "a.csv", 0.1, linear_theta1, swing_theta2, extra={"controller": "lqr"}
+    )
     plain = write_run(tmp_path / "run-7.csv", 0.1, linear_theta1, swing_theta2)
     assert anim.read_track(with_column).label == "lqr"
     assert anim.read_track(plain).label == "run-7"
@@ -261,6 +291,7 @@ def test_label_from_controller_column_then_option_then_stem(tmp_path):
 
 
 # -- refusals -----------------------------------------------------------------------
+
 
 def _refused(tmp_path, capsys, argv):
     before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
@@ -281,20 +312,25 @@ def run_csv(tmp_path):
 def _set_field(lines, line, column, text):
     fields = lines[line].split(",")
     fields[COLUMNS.index(column)] = text
-    return lines[:line] + [",".join(fields)] + lines[line + 1:]
+    return lines[:line] + [",".join(fields)] + lines[line + 1 :]
 
 
-@pytest.mark.parametrize("edit, message", [
-    (lambda lines: lines, None),
-    (lambda lines: [lines[0].replace('"theta2"', '"angle"')] + lines[1:], "no column 'theta2'"),
-    (lambda lines: [lines[0]], "no rows"),
-    (lambda lines: _set_field(lines, 3, "theta1", "abc"),
-     "row 3, column theta1: 'abc' is not a number"),
-    (lambda lines: _set_field(lines, 1, "time", "inf"), "row 1: time is not a finite"),
-    (lambda lines: lines[:2] + [lines[3], lines[2]] + lines[4:], "time does not increase"),
-    (lambda lines: _set_field(lines, 3, "tau", ""), "row 3: tau is not a finite number"),
-    (lambda lines: _set_field(lines, 2, "theta2", "nan"), "row 2: theta2 is not a finite"),
-])
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda lines: lines, None),
+        (lambda lines: [lines[0].replace('"theta2"', '"angle"')] + lines[1:], "no column 'theta2'"),
+        (lambda lines: [lines[0]], "no rows"),
+        (
+            lambda lines: _set_field(lines, 3, "theta1", "abc"),
+            "row 3, column theta1: 'abc' is not a number",
+        ),
+        (lambda lines: _set_field(lines, 1, "time", "inf"), "row 1: time is not a finite"),
+        (lambda lines: lines[:2] + [lines[3], lines[2]] + lines[4:], "time does not increase"),
+        (lambda lines: _set_field(lines, 3, "tau", ""), "row 3: tau is not a finite number"),
+        (lambda lines: _set_field(lines, 2, "theta2", "nan"), "row 2: theta2 is not a finite"),
+    ],
+)
 def test_bad_run_csv_is_refused(tmp_path, capsys, run_csv, edit, message):
     lines = run_csv.read_text().splitlines()
     bad = tmp_path / "bad.csv"
@@ -311,13 +347,14 @@ def test_refusals(tmp_path, capsys, run_csv, monkeypatch):
     r = str(run_csv)
     assert "not found" in _refused(tmp_path, capsys, [str(tmp_path / "no.csv"), "--out", out])
     (tmp_path / "notes.txt").write_text("a,b\n1,2,3\n")
-    assert "not a run CSV" in _refused(tmp_path, capsys, [str(tmp_path / "notes.txt"),
-                                                          "--out", out])
+    assert "not a run CSV" in _refused(
+        tmp_path, capsys, [str(tmp_path / "notes.txt"), "--out", out]
+    )
     (tmp_path / "bin.csv").write_bytes(b"\xff\xfe\x00\x81")
-    assert "not a run CSV" in _refused(tmp_path, capsys, [str(tmp_path / "bin.csv"),
-                                                          "--out", out])
-    assert "unknown extension '.avi'" in _refused(tmp_path, capsys,
-                                                  [r, "--out", str(tmp_path / "a.avi")])
+    assert "not a run CSV" in _refused(tmp_path, capsys, [str(tmp_path / "bin.csv"), "--out", out])
+    assert "unknown extension '.avi'" in _refused(
+        tmp_path, capsys, [r, "--out", str(tmp_path / "a.avi")]
+    )
     (tmp_path / "folder.gif").mkdir()
     assert "is a folder" in _refused(tmp_path, capsys, [r, "--out", str(tmp_path / "folder.gif")])
     assert "--fps" in _refused(tmp_path, capsys, [r, "--out", out, "--fps", "0"])
@@ -365,9 +402,27 @@ def test_mp4_with_the_bundled_ffmpeg(tmp_path, run_csv):
 
 def test_command_line(tmp_path, run_csv):
     out = tmp_path / "cli.gif"
-    proc = subprocess.run([sys.executable, "-m", "cosim", "animate", str(run_csv), "--out",
-                           str(out), "--fps", "10", "--speed", "0.5", "--size", "96x64"],
-                          capture_output=True, text=True, cwd=ROOT, timeout=120)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cosim",
+            "animate",
+            str(run_csv),
+            "--out",
+            str(out),
+            "--fps",
+            "10",
+            "--speed",
+            "0.5",
+            "--size",
+            "96x64",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "5 frames, 96x64 px" in proc.stdout  # floor(0.2 s x 10 / 0.5) + 1
     with Image.open(out) as im:

@@ -14,19 +14,24 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from contract import SMC_COLUMNS as COLUMNS
 from numpy.testing import assert_allclose
 
-from cosim.config import make_scenario
-from contract import SMC_COLUMNS as COLUMNS
-from cosim.run_rules import RunResult
 from cosim.api import simulate
+from cosim.config import make_scenario
+from cosim.run_rules import RunResult
 from cosim.studies.compare import actual_disturbance
-from cosim.studies.metrics import (THETA1_BAND, THETA2_BAND, compute_metrics,
-                                    settling_theta1, settling_theta2)
+from cosim.studies.metrics import (
+    THETA1_BAND,
+    THETA2_BAND,
+    compute_metrics,
+    settling_theta1,
+    settling_theta2,
+)
 from cosim.studies.sweep.execute import stabilized
 
-H = 0.01           # communication step of the synthetic frames [s]
-N = 1000           # steps: rows k = 0..N, t_end = 10 s
+H = 0.01  # communication step of the synthetic frames [s]
+N = 1000  # steps: rows k = 0..N, t_end = 10 s
 T_END = N * H
 BAND = math.radians(1.0)  # the settling band of both angles, 1 deg [rad] (docs/usage/results.md)
 # The closed forms below are sums of a few hundred doubles: rounding ~1e-16
@@ -48,11 +53,12 @@ def frame(theta1=0.0, theta2=0.0, tau=0.0, n=N, h=H) -> pd.DataFrame:
 
 # -- a step --------------------------------------------------------------------------
 
+
 def test_step_in_tau_and_theta2():
     """tau = U from t = 3 s, theta2 = A until 2 s then 0, theta1 = c constant."""
     U, A, c, k_tau, k_th = 0.3, 0.05, 0.2, 300, 200
-    tau = lambda t: np.where(np.arange(len(t)) >= k_tau, U, 0.0)        # noqa: E731
-    theta2 = lambda t: np.where(np.arange(len(t)) <= k_th, A, 0.0)      # noqa: E731
+    tau = lambda t: np.where(np.arange(len(t)) >= k_tau, U, 0.0)  # noqa: E731
+    theta2 = lambda t: np.where(np.arange(len(t)) <= k_th, A, 0.0)  # noqa: E731
     m = compute_metrics(frame(theta1=c, theta2=theta2, tau=tau), theta1_ref=0.05)
     # Zero-order hold: tau_k applies over [t_k, t_k+1) for k < N.
     assert_allclose(m["int_tau2"], U**2 * (N - k_tau) * H, rtol=SUM_RTOL)
@@ -101,11 +107,15 @@ def test_the_bands_are_one_degree():
 
 # -- theta1: its error from theta1_ref ---------------------------------------------------
 
+
 def test_theta1_settles_around_its_reference_not_around_zero():
     """theta1 = ref + 3 band until row 400, then ref + band / 2; theta2 = 0 throughout."""
     ref = 0.3
-    theta1 = lambda t: np.where(np.arange(len(t)) <= 400,  # noqa: E731
-                                ref + 3 * BAND, ref + BAND / 2)
+    theta1 = lambda t: np.where(
+        np.arange(len(t)) <= 400,  # noqa: E731
+        ref + 3 * BAND,
+        ref + BAND / 2,
+    )
     m = compute_metrics(frame(theta1=theta1), theta1_ref=ref)
     assert m["settling_theta1"] == pytest.approx(401 * H, abs=1e-12)
     assert m["settling_theta2"] == 0.0  # the pendulum never left its band
@@ -115,8 +125,7 @@ def test_theta1_settles_around_its_reference_not_around_zero():
 
 def test_theta1_below_its_reference_counts_like_above_and_the_band_is_open():
     theta1 = lambda t: np.where(np.arange(len(t)) == 650, -0.2 - 1.5 * BAND, -0.2)  # noqa: E731
-    assert settling_theta1(frame(theta1=theta1), theta1_ref=-0.2) == pytest.approx(6.51,
-                                                                                     abs=1e-12)
+    assert settling_theta1(frame(theta1=theta1), theta1_ref=-0.2) == pytest.approx(6.51, abs=1e-12)
     theta1 = lambda t: np.where(np.arange(len(t)) >= N - 3, BAND, 0.0)  # noqa: E731
     assert settling_theta1(frame(theta1=theta1)) is None
 
@@ -130,15 +139,18 @@ def test_a_steady_state_error_wider_than_the_band_never_settles():
 
 # -- a ramp --------------------------------------------------------------------------
 
+
 def test_ramp():
     """theta1 = c t, theta2 = B (1 - t / T), tau = b t."""
     c, B, b, ref = 0.02, 0.1, 0.05, 0.1
-    m = compute_metrics(frame(theta1=lambda t: c * t, theta2=lambda t: B * (1 - t / T_END),
-                              tau=lambda t: b * t), theta1_ref=ref)
+    m = compute_metrics(
+        frame(theta1=lambda t: c * t, theta2=lambda t: B * (1 - t / T_END), tau=lambda t: b * t),
+        theta1_ref=ref,
+    )
     # |c t - ref| is piecewise linear with its kink at t = ref / c = 5 s, a
     # grid point, so the trapezoid rule is exact: two triangles.
     t0 = ref / c
-    assert_allclose(m["iae_theta1"], c * t0**2 / 2 + c * (T_END - t0)**2 / 2, rtol=SUM_RTOL)
+    assert_allclose(m["iae_theta1"], c * t0**2 / 2 + c * (T_END - t0) ** 2 / 2, rtol=SUM_RTOL)
     assert_allclose(m["iae_theta2"], B * T_END / 2, rtol=SUM_RTOL)
     # h sum_{k<N} (b k h)^2 = b^2 h^3 (N - 1) N (2N - 1) / 6.
     assert_allclose(m["int_tau2"], b**2 * H**3 * (N - 1) * N * (2 * N - 1) / 6, rtol=SUM_RTOL)
@@ -153,7 +165,8 @@ def test_ramp():
     k_in = math.floor((ref + BAND) / c / H)  # last row inside the band on the way up
     short = frame(theta1=lambda t: c * t, n=k_in)
     assert settling_theta1(short, theta1_ref=ref) == pytest.approx(
-        (math.floor((ref - BAND) / c / H) + 1) * H, abs=1e-12)
+        (math.floor((ref - BAND) / c / H) + 1) * H, abs=1e-12
+    )
 
 
 def test_total_variation_adds_every_reversal():
@@ -179,10 +192,14 @@ def iae_of_decaying_sinusoid(T: float) -> float:
 
     A primitive of e^(-a t) cos(w t) is e^(-a t) (w sin(w t) - a cos(w t)) / (a^2 + w^2).
     """
+
     def primitive(t):
-        return A_SIN * math.exp(-DECAY * t) * (OMEGA * math.sin(OMEGA * t)
-                                               - DECAY * math.cos(OMEGA * t)) / (
-            DECAY**2 + OMEGA**2)
+        return (
+            A_SIN
+            * math.exp(-DECAY * t)
+            * (OMEGA * math.sin(OMEGA * t) - DECAY * math.cos(OMEGA * t))
+            / (DECAY**2 + OMEGA**2)
+        )
 
     zeros = [(j + 0.5) * math.pi / OMEGA for j in range(int(T * OMEGA / math.pi) + 1)]
     edges = [0.0] + [z for z in zeros if z < T] + [T]
@@ -195,8 +212,10 @@ def test_decaying_sinusoid():
     # in each cell holding a zero z_j of cos (a kink of |f|), h^2 |f'(z_j)| / 2;
     # |f''| <= A (a + w)^2 e^(-a t) and |f'(z_j)| <= A (a + w) e^(-a z_j).
     zeros = (np.arange(20) + 0.5) * math.pi / OMEGA
-    bound = H**2 / 12 * A_SIN * (DECAY + OMEGA)**2 / DECAY \
+    bound = (
+        H**2 / 12 * A_SIN * (DECAY + OMEGA) ** 2 / DECAY
         + H**2 / 2 * A_SIN * (DECAY + OMEGA) * np.exp(-DECAY * zeros).sum()
+    )
     exact = iae_of_decaying_sinusoid(T_END)
     assert abs(m["iae_theta2"] - exact) <= bound
     assert bound < A_SIN * H  # tighter than the area of one lost cell
@@ -213,11 +232,12 @@ def test_decaying_sinusoid():
 
 # -- diverged runs ---------------------------------------------------------------------
 
+
 def test_a_diverged_run_integrates_only_the_rows_with_a_torque():
     """The divergence row (outputs, no torque) and a discarded step's row (nothing)."""
     c, U = 0.3, 0.2
     f = frame(theta1=c, theta2=0.0, tau=U, n=50)
-    f.loc[50, ["tau", "s", "d_hat", "kappa"]] = np.nan       # |theta2| > pi/2 row
+    f.loc[50, ["tau", "s", "d_hat", "kappa"]] = np.nan  # |theta2| > pi/2 row
     f.loc[50, "theta1"] = 5.0
     m = compute_metrics(f, diverged=True)
     assert m["settling_theta2"] is None and m["settling_theta1"] is None
@@ -225,25 +245,29 @@ def test_a_diverged_run_integrates_only_the_rows_with_a_torque():
     # Over [t_0, t_49], the span of the rows with a torque: 49 held torques.
     assert_allclose(m["int_tau2"], U**2 * 49 * H, rtol=SUM_RTOL)
     assert m["final_theta1"] == 5.0
-    f.loc[50, ["theta1", "theta2", "omega1", "omega2"]] = np.nan   # discarded step
+    f.loc[50, ["theta1", "theta2", "omega1", "omega2"]] = np.nan  # discarded step
     assert compute_metrics(f, diverged=True)["final_theta1"] == c
 
 
 # -- stabilized: |theta2| < 1 deg during the last second -------------------------------
 
+
 def _result(theta2, diverged_at=None):
     return RunResult(frame(theta2=theta2), diverged_at, "x" if diverged_at else "", COLUMNS)
 
 
-@pytest.mark.parametrize("k_out,expected", [
-    (None, True),
-    (N - 101, True),    # t = 8.99 s: before the last second
-    (N - 99, False),    # t = 9.01 s: inside it
-    (N - 100, False),   # t = 9.00 s: its first instant belongs to it
-    (N, False),         # the very last row
-])
+@pytest.mark.parametrize(
+    "k_out,expected",
+    [
+        (None, True),
+        (N - 101, True),  # t = 8.99 s: before the last second
+        (N - 99, False),  # t = 9.01 s: inside it
+        (N - 100, False),  # t = 9.00 s: its first instant belongs to it
+        (N, False),  # the very last row
+    ],
+)
 def test_stabilized_looks_at_the_last_second(k_out, expected):
-    theta2 = (lambda t: np.where(np.arange(len(t)) == k_out, -1.5 * BAND, 0.5 * BAND))  # noqa: E731
+    theta2 = lambda t: np.where(np.arange(len(t)) == k_out, -1.5 * BAND, 0.5 * BAND)  # noqa: E731
     assert stabilized(_result(theta2)) is expected
 
 
@@ -252,6 +276,7 @@ def test_a_diverged_run_is_never_stabilized():
 
 
 # -- the actual disturbance of panel (f) ------------------------------------------------
+
 
 def test_actual_disturbance_is_the_true_rate_of_s_minus_the_model_prediction(golden_equations):
     """d = s'_plant - (M_s u + f_s + sdot_r) at the logged state and torque.
@@ -274,8 +299,12 @@ def test_actual_disturbance_is_the_true_rate_of_s_minus_the_model_prediction(gol
     for _, th1, th2, w1, w2, tau in result.frame[["time", *COLUMNS[1:6]]].itertuples(index=False):
         a_true = accel(th2, w1, w2, tau, *true)
         a_model = accel(th2, w1, w2, tau, *model)
-        sdot_plant = g.alpha_a * a_true[0] + g.lambda_a * w1 + g.alpha_u * a_true[1] + g.lambda_u * w2
-        sdot_model = g.alpha_a * a_model[0] + g.lambda_a * w1 + g.alpha_u * a_model[1] + g.lambda_u * w2
+        sdot_plant = (
+            g.alpha_a * a_true[0] + g.lambda_a * w1 + g.alpha_u * a_true[1] + g.lambda_u * w2
+        )
+        sdot_model = (
+            g.alpha_a * a_model[0] + g.lambda_a * w1 + g.alpha_u * a_model[1] + g.lambda_u * w2
+        )
         expected.append(sdot_plant - sdot_model)
     expected = np.array(expected)
     # Two evaluation orders of the same formulas of accelerations ~10 rad/s2:

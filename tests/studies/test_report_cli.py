@@ -16,20 +16,37 @@ import numpy as np
 import pandas as pd
 import pytest
 import sympy as sp
+from furuta_model import UNCERTAIN_PARAMETERS, PendulumParameters
 from numpy.testing import assert_allclose
 
 from controllers import ControllerGains
 from cosim.studies.report import sliding_eigenvalues
-from furuta_model import UNCERTAIN_PARAMETERS, PendulumParameters
 
 TINY = ["--basin", "2", "--mc-samples", "3", "--mc-bounds", "0.1,0.3", "--t-end", "1"]
 N_SAMPLES, BOUNDS = 3, (0.1, 0.3)
 
 
 def report(out_dir, fmu, *args):
-    p = subprocess.run([sys.executable, "-m", "cosim", "report", *TINY, "--workers", "0",
-                        "--no-progress", "--fmu", str(fmu), "--out-dir", str(out_dir),
-                        *map(str, args)], capture_output=True, text=True, timeout=600)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cosim",
+            "report",
+            *TINY,
+            "--workers",
+            "0",
+            "--no-progress",
+            "--fmu",
+            str(fmu),
+            "--out-dir",
+            str(out_dir),
+            *map(str, args),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert p.returncode == 0, p.stderr
     return p
 
@@ -56,8 +73,9 @@ def test_seed_sets_the_monte_carlo_draws(plant_fmu, tmp_path):
                 # Read back from the CSV's shortest round-trip numbers: exact.
                 assert_allclose(got, np.broadcast_to(want, got.shape), rtol=0, atol=0)
     other = pd.read_csv(tmp_path / "4" / "sweeps" / "mc_demo.csv")["model_error.m2"]
-    assert not np.allclose(other, pd.read_csv(tmp_path / "9" / "sweeps" / "mc_demo.csv")
-                           ["model_error.m2"])
+    assert not np.allclose(
+        other, pd.read_csv(tmp_path / "9" / "sweeps" / "mc_demo.csv")["model_error.m2"]
+    )
 
 
 @pytest.mark.slow
@@ -76,7 +94,7 @@ def test_resume_keeps_the_finished_runs_and_runs_the_missing_ones(plant_fmu, tmp
     points.loc[0, "tv_tau"] = planted
     points.to_csv(sweeps / "points_paper.csv", index=False)
     report(out, plant_fmu, "--resume")
-    assert basin.read_text() == original[basin.name]          # the missing runs, rerun
+    assert basin.read_text() == original[basin.name]  # the missing runs, rerun
     assert pd.read_csv(sweeps / "points_paper.csv").loc[0, "tv_tau"] == planted  # kept
     # Without --resume everything is run again: the planted value is gone.
     report(out, plant_fmu)
@@ -99,11 +117,16 @@ def linearised_sliding_eigenvalues(plant: PendulumParameters, gains: ControllerG
     q1, q2 = sp.Function("q1")(t), sp.Function("q2")(t)
     d1, d2 = q1.diff(t), q2.diff(t)
     S, C = sp.sin(q2), sp.cos(q2)
-    T = (sp.Rational(1, 2) * (I1 + m2 * l1**2 + m2 * l2**2 * S**2) * d1**2
-         + m2 * l1 * l2 * C * d1 * d2 + sp.Rational(1, 2) * (I2 + m2 * l2**2) * d2**2)
+    T = (
+        sp.Rational(1, 2) * (I1 + m2 * l1**2 + m2 * l2**2 * S**2) * d1**2
+        + m2 * l1 * l2 * C * d1 * d2
+        + sp.Rational(1, 2) * (I2 + m2 * l2**2) * d2**2
+    )
     L = T - m2 * g * l2 * C
     Q = (tau - c1 * d1, -c2 * d2)
-    eqs = [sp.diff(L.diff(dq), t) - L.diff(q) - Qi for q, dq, Qi in ((q1, d1, Q[0]), (q2, d2, Q[1]))]
+    eqs = [
+        sp.diff(L.diff(dq), t) - L.diff(q) - Qi for q, dq, Qi in ((q1, d1, Q[0]), (q2, d2, Q[1]))
+    ]
     x1, x2, w1, w2, a1, a2 = sp.symbols("x1 x2 w1 w2 a1 a2")
     subs = [(q1.diff(t, 2), a1), (q2.diff(t, 2), a2), (d1, w1), (d2, w2), (q1, x1), (q2, x2)]
     eqs = [e.subs(subs) for e in eqs]
@@ -111,14 +134,22 @@ def linearised_sliding_eigenvalues(plant: PendulumParameters, gains: ControllerG
     f = sp.Matrix([w1, w2, acc[a1], acc[a2]])
     x = [x1, x2, w1, w2]
     at0 = {v: 0 for v in (*x, tau)}
-    values = {m2: plant.m2, l1: plant.l1, l2: plant.l2, I1: plant.I1, I2: plant.I2,
-              c1: plant.c1, c2: plant.c2, g: plant.g}
+    values = {
+        m2: plant.m2,
+        l1: plant.l1,
+        l2: plant.l2,
+        I1: plant.I1,
+        I2: plant.I2,
+        c1: plant.c1,
+        c2: plant.c2,
+        g: plant.g,
+    }
     A = np.array(f.jacobian(x).subs(at0).subs(values).evalf(), dtype=float)
     B = np.array(f.diff(tau).subs(at0).subs(values).evalf(), dtype=float).ravel()
     s_row = np.array([gains.lambda_a, gains.lambda_u, gains.alpha_a, gains.alpha_u])
     closed = A - np.outer(B, s_row @ A) / (s_row @ B)
     ev = np.linalg.eigvals(closed)
-    return np.delete(ev, np.argmin(np.abs(ev)))     # the 0 of s itself
+    return np.delete(ev, np.argmin(np.abs(ev)))  # the 0 of s itself
 
 
 def canonical(ev) -> np.ndarray:
@@ -140,8 +171,9 @@ def test_published_gains_with_damping_are_slightly_unstable():
     damped = linearised_sliding_eigenvalues(PendulumParameters(), gains)
     pair = damped[np.abs(damped.imag) > 1]
     assert_allclose(np.sort_complex(pair), [0.018 - 5.879j, 0.018 + 5.879j], atol=PRINTED_ATOL)
-    assert_allclose(canonical(damped), canonical(sliding_eigenvalues(PendulumParameters(), gains)),
-                    atol=FD_ATOL)
+    assert_allclose(
+        canonical(damped), canonical(sliding_eigenvalues(PendulumParameters(), gains)), atol=FD_ATOL
+    )
     undamped = PendulumParameters().with_values(c1=0.0, c2=0.0)
     ev = linearised_sliding_eigenvalues(undamped, gains)
     assert_allclose(canonical(ev), canonical(sliding_eigenvalues(undamped, gains)), atol=FD_ATOL)
@@ -151,9 +183,10 @@ def test_published_gains_with_damping_are_slightly_unstable():
 def test_demo_gains_are_stable_with_and_without_damping():
     """README: -1.12, -1.70 +- 5.28j without damping; -1.12, -1.68 +- 5.28j with it."""
     gains = ControllerGains(lambda_u=3.0)
-    for plant, expected in ((PendulumParameters().with_values(c1=0.0, c2=0.0),
-                             [-1.70 - 5.28j, -1.70 + 5.28j, -1.12]),
-                            (PendulumParameters(), [-1.68 - 5.28j, -1.68 + 5.28j, -1.12])):
+    for plant, expected in (
+        (PendulumParameters().with_values(c1=0.0, c2=0.0), [-1.70 - 5.28j, -1.70 + 5.28j, -1.12]),
+        (PendulumParameters(), [-1.68 - 5.28j, -1.68 + 5.28j, -1.12]),
+    ):
         ev = linearised_sliding_eigenvalues(plant, gains)
         assert_allclose(np.sort_complex(ev), np.sort_complex(expected), atol=5e-3)
         assert_allclose(canonical(ev), canonical(sliding_eigenvalues(plant, gains)), atol=FD_ATOL)

@@ -22,16 +22,27 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from furuta_model import UNCERTAIN_PARAMETERS, parameter_names
 from numpy.testing import assert_allclose, assert_array_equal
 
 from controllers import gain_names
+from cosim.api import simulate
 from cosim.config import SCENARIO_KEYS, make_scenario
 from cosim.studies.metrics import compute_metrics
-from cosim.api import simulate
-from cosim.studies.sweep import (ALL_CONTROLLERS, OUTCOME_COLUMNS, InlineExecutor,
-                                 SweepSpec, SweepSpecError, monte_carlo_draws, parse_controllers,
-                                 parse_grid, plan_runs, read_finished, release_plants, run_sweep)
-from furuta_model import UNCERTAIN_PARAMETERS, parameter_names
+from cosim.studies.sweep import (
+    ALL_CONTROLLERS,
+    OUTCOME_COLUMNS,
+    InlineExecutor,
+    SweepSpec,
+    SweepSpecError,
+    monte_carlo_draws,
+    parse_controllers,
+    parse_grid,
+    plan_runs,
+    read_finished,
+    release_plants,
+    run_sweep,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -51,9 +62,14 @@ TIME_SLACK = 1e-9
 
 def small_spec(**kw) -> SweepSpec:
     """36 short runs: 3 x 2 grid points x 2 samples x 3 controllers, 1.5 s each."""
-    args = dict(preset="demo", axes=(parse_grid("theta2_0=-0.3:0.3:3"),
-                                     parse_grid("omega2_0=-1,1")),
-                monte_carlo=2, param_error_max=0.3, seed=7, t_end=1.5)
+    args = dict(
+        preset="demo",
+        axes=(parse_grid("theta2_0=-0.3:0.3:3"), parse_grid("omega2_0=-1,1")),
+        monte_carlo=2,
+        param_error_max=0.3,
+        seed=7,
+        t_end=1.5,
+    )
     args.update(kw)
     return SweepSpec(**args)
 
@@ -64,15 +80,16 @@ def sweep_inline(spec, out, fmu, **kw):
 
 # -- grid parsing ------------------------------------------------------------------
 
-class TestParseGrid:
 
+class TestParseGrid:
     def test_range_is_inclusive_and_evenly_spaced(self):
         axis = parse_grid("theta2_0=-0.3:0.3:7")
         assert axis.name == "theta2_0"
         assert len(axis.values) == 7
         assert axis.values[0] == -0.3 and axis.values[-1] == 0.3  # end points exact
-        assert_allclose(axis.values, [-0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3],
-                        rtol=LINSPACE_RTOL, atol=1e-16)
+        assert_allclose(
+            axis.values, [-0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3], rtol=LINSPACE_RTOL, atol=1e-16
+        )
         assert_allclose(np.diff(axis.values), 0.1, rtol=1e-13)
 
     def test_list_keeps_order(self):
@@ -87,30 +104,33 @@ class TestParseGrid:
         assert parse_grid("model_error.I2=-0.1,0.1").name == "model_error.I2"
         assert parse_grid("param_error_max=0,0.2").values == (0.0, 0.2)
 
-    @pytest.mark.parametrize("text, needle", [
-        ("foo=1,2", "unknown sweep setting 'foo'"),
-        ("theta2-0=1,2", "did you mean 'theta2_0'"),
-        ("m2=1,2", "did you mean 'plant.m2'"),
-        ("plant.m1=1,2", "unknown sweep setting 'plant.m1'"),
-        ("controller=1", "use --controllers"),
-        ("theta2_0=", "empty range"),
-        ("theta2_0", "expected NAME=START:STOP:COUNT"),
-        ("=1,2", "expected NAME=START:STOP:COUNT"),
-        ("theta2_0=0:1:0", "COUNT must be >= 1"),
-        ("theta2_0=0:1:-3", "COUNT must be >= 1"),
-        ("theta2_0=0:1:2.5", "not a whole number"),
-        ("theta2_0=0:1:x", "not a whole number"),
-        ("theta2_0=0:1", "START:STOP:COUNT"),
-        ("theta2_0=0:1:2:3", "START:STOP:COUNT"),
-        ("theta2_0=0.1:0.1:3", "empty range"),
-        ("theta2_0=0:1:1", "COUNT = 1 needs START = STOP"),
-        ("theta2_0=a:1:3", "'a' is not a number"),
-        ("theta2_0=1,x", "'x' is not a number"),
-        ("theta2_0=1,,2", "empty value"),
-        ("theta2_0=nan", "not a finite number"),
-        ("theta2_0=0:inf:3", "not a finite number"),
-        ("theta2_0=1,2,1", "repeated value"),
-    ])
+    @pytest.mark.parametrize(
+        "text, needle",
+        [
+            ("foo=1,2", "unknown sweep setting 'foo'"),
+            ("theta2-0=1,2", "did you mean 'theta2_0'"),
+            ("m2=1,2", "did you mean 'plant.m2'"),
+            ("plant.m1=1,2", "unknown sweep setting 'plant.m1'"),
+            ("controller=1", "use --controllers"),
+            ("theta2_0=", "empty range"),
+            ("theta2_0", "expected NAME=START:STOP:COUNT"),
+            ("=1,2", "expected NAME=START:STOP:COUNT"),
+            ("theta2_0=0:1:0", "COUNT must be >= 1"),
+            ("theta2_0=0:1:-3", "COUNT must be >= 1"),
+            ("theta2_0=0:1:2.5", "not a whole number"),
+            ("theta2_0=0:1:x", "not a whole number"),
+            ("theta2_0=0:1", "START:STOP:COUNT"),
+            ("theta2_0=0:1:2:3", "START:STOP:COUNT"),
+            ("theta2_0=0.1:0.1:3", "empty range"),
+            ("theta2_0=0:1:1", "COUNT = 1 needs START = STOP"),
+            ("theta2_0=a:1:3", "'a' is not a number"),
+            ("theta2_0=1,x", "'x' is not a number"),
+            ("theta2_0=1,,2", "empty value"),
+            ("theta2_0=nan", "not a finite number"),
+            ("theta2_0=0:inf:3", "not a finite number"),
+            ("theta2_0=1,2,1", "repeated value"),
+        ],
+    )
     def test_bad_axes_are_refused_with_a_message(self, text, needle):
         with pytest.raises(SweepSpecError, match=None) as info:
             parse_grid(text)
@@ -119,28 +139,39 @@ class TestParseGrid:
 
     def test_controllers(self):
         assert parse_controllers("smc-sat,smc-ann") == ("smc-sat", "smc-ann")
-        for bad, needle in (("smc-x", "unknown controller"), ("smc-sat,,smc-ann", "empty"),
-                            ("", "empty"), ("smc-sat,smc-sat", "repeated")):
+        for bad, needle in (
+            ("smc-x", "unknown controller"),
+            ("smc-sat,,smc-ann", "empty"),
+            ("", "empty"),
+            ("smc-sat,smc-sat", "repeated"),
+        ):
             with pytest.raises(SweepSpecError, match=needle):
                 parse_controllers(bad)
 
 
 class TestSpec:
-
-    @pytest.mark.parametrize("kwargs, needle", [
-        ({"axes": (parse_grid("param_error_max=0,0.1"),)}, "add --monte-carlo"),
-        ({"axes": (parse_grid("model_error.m2=0,0.1"),), "monte_carlo": 3},
-         "Monte Carlo draws the model errors"),
-        ({"axes": (parse_grid("param_error=0,0.1"),), "monte_carlo": 3}, "the draws replace it"),
-        ({"axes": (parse_grid("eta=1,2"), parse_grid("eta=3"))}, "given twice"),
-        ({"axes": (parse_grid("t_end=1,2"),), "t_end": 3.0}, "both --t-end and a grid axis"),
-        ({"monte_carlo": 2, "param_error_max": 1.0}, "in [0, 1)"),
-        ({"monte_carlo": 2, "axes": (parse_grid("param_error_max=0.1,1.5"),)}, "in [0, 1)"),
-        ({"monte_carlo": -1}, ">= 0"),
-        ({"preset": "nope"}, "unknown preset"),
-        ({"controllers": ("smc-x",)}, "unknown controller"),
-        ({"t_end": -1.0}, "--t-end"),
-    ])
+    @pytest.mark.parametrize(
+        "kwargs, needle",
+        [
+            ({"axes": (parse_grid("param_error_max=0,0.1"),)}, "add --monte-carlo"),
+            (
+                {"axes": (parse_grid("model_error.m2=0,0.1"),), "monte_carlo": 3},
+                "Monte Carlo draws the model errors",
+            ),
+            (
+                {"axes": (parse_grid("param_error=0,0.1"),), "monte_carlo": 3},
+                "the draws replace it",
+            ),
+            ({"axes": (parse_grid("eta=1,2"), parse_grid("eta=3"))}, "given twice"),
+            ({"axes": (parse_grid("t_end=1,2"),), "t_end": 3.0}, "both --t-end and a grid axis"),
+            ({"monte_carlo": 2, "param_error_max": 1.0}, "in [0, 1)"),
+            ({"monte_carlo": 2, "axes": (parse_grid("param_error_max=0.1,1.5"),)}, "in [0, 1)"),
+            ({"monte_carlo": -1}, ">= 0"),
+            ({"preset": "nope"}, "unknown preset"),
+            ({"controllers": ("smc-x",)}, "unknown controller"),
+            ({"t_end": -1.0}, "--t-end"),
+        ],
+    )
     def test_inconsistent_specs_are_refused(self, kwargs, needle):
         with pytest.raises(SweepSpecError, match=None) as info:
             SweepSpec(**kwargs)
@@ -154,6 +185,7 @@ class TestSpec:
 
 # -- the runs --------------------------------------------------------------------
 
+
 def test_runs_are_the_cartesian_product_in_order():
     axes = (parse_grid("theta2_0=0.1:0.3:3"), parse_grid("lambda_u=1,2,3,4"))
     controllers = ("smc-ann", "smc-sat")
@@ -162,9 +194,15 @@ def test_runs_are_the_cartesian_product_in_order():
     assert spec.n_runs == len(runs) == 3 * 4 * 5 * 2
     assert [r.index for r in runs] == list(range(len(runs)))
     columns = spec.scenario_columns()
-    got = [(r.settings[columns.index("theta2_0")], r.settings[columns.index("lambda_u")],
-            r.settings[columns.index("sample")], r.settings[columns.index("controller")])
-           for r in runs]
+    got = [
+        (
+            r.settings[columns.index("theta2_0")],
+            r.settings[columns.index("lambda_u")],
+            r.settings[columns.index("sample")],
+            r.settings[columns.index("controller")],
+        )
+        for r in runs
+    ]
     # first axis slowest, then the second, then the samples, controllers innermost
     expected = list(itertools.product(axes[0].values, axes[1].values, range(5), controllers))
     assert got == expected
@@ -186,7 +224,6 @@ def test_t_end_and_preset_reach_the_scenario():
 
 
 class TestMonteCarlo:
-
     def test_same_seed_same_draws_other_seed_other_draws(self):
         a = monte_carlo_draws(small_spec())
         assert_array_equal(a, monte_carlo_draws(small_spec()))
@@ -206,8 +243,7 @@ class TestMonteCarlo:
         assert np.all(np.abs(corr[np.triu_indices(5, 1)]) < 0.1)
 
     def test_bound_axis_scales_the_draws(self):
-        spec = SweepSpec(axes=(parse_grid("param_error_max=0,0.1,0.4"),), monte_carlo=50,
-                         seed=2)
+        spec = SweepSpec(axes=(parse_grid("param_error_max=0,0.1,0.4"),), monte_carlo=50, seed=2)
         draws = monte_carlo_draws(spec)
         assert np.all(draws[0] == 0.0)
         assert np.all(np.abs(draws[1]) <= 0.1) and np.all(np.abs(draws[2]) <= 0.4)
@@ -230,12 +266,16 @@ class TestMonteCarlo:
 
     def test_draws_do_not_depend_on_the_controllers(self):
         a = [r.scenario.model_errors for r in plan_runs(small_spec(controllers=("smc-ann",)))]
-        b = [r.scenario.model_errors for r in plan_runs(small_spec())
-             if r.scenario.controller == "smc-ann"]
+        b = [
+            r.scenario.model_errors
+            for r in plan_runs(small_spec())
+            if r.scenario.controller == "smc-ann"
+        ]
         assert a == b
 
 
 # -- the output --------------------------------------------------------------------
+
 
 def _expected_stabilized(result) -> int:
     f = result.frame
@@ -256,9 +296,14 @@ def _scenario_of_row(row: dict, preset: str):
 def test_metric_columns_equal_a_single_simulate_run(plant_fmu, tmp_path):
     # Monte Carlo draws, a plant axis and a gain axis; the paper gains from
     # 0.3 rad diverge, so divergent rows are covered as well.
-    spec = SweepSpec(preset="paper", axes=(parse_grid("theta2_0=0.1,0.3"),
-                                           parse_grid("plant.c1=0.003,0.006")),
-                     monte_carlo=2, param_error_max=0.2, seed=5, t_end=2.0)
+    spec = SweepSpec(
+        preset="paper",
+        axes=(parse_grid("theta2_0=0.1,0.3"), parse_grid("plant.c1=0.003,0.006")),
+        monte_carlo=2,
+        param_error_max=0.2,
+        seed=5,
+        t_end=2.0,
+    )
     out = tmp_path / "sweep.csv"
     sweep_inline(spec, out, plant_fmu)
     frame = pd.read_csv(out)
@@ -288,7 +333,7 @@ def test_csv_has_run_first_scenario_then_outcome(plant_fmu, tmp_path):
     assert summary.complete and summary.done == 1 and not summary.failed
     header = out.read_text().splitlines()[0].split(",")
     assert header[0] == "run" and header[1] == "controller"
-    assert tuple(header[-len(OUTCOME_COLUMNS):]) == OUTCOME_COLUMNS
+    assert tuple(header[-len(OUTCOME_COLUMNS) :]) == OUTCOME_COLUMNS
     for name in (*gain_names(), *(f"plant.{n}" for n in parameter_names())):
         assert name in header
     row = pd.read_csv(out).iloc[0]
@@ -316,6 +361,7 @@ def test_worker_plugin_teardown_releases_the_instances(plant_fmu):
 
 # -- resume ----------------------------------------------------------------------
 
+
 class _Interrupting:
     """InlineExecutor that raises KeyboardInterrupt after ``after`` batches (Ctrl-C)."""
 
@@ -339,8 +385,7 @@ def reference(plant_fmu, tmp_path):
     return out
 
 
-def test_resume_after_a_kill_mid_row_gives_the_uninterrupted_file(plant_fmu, tmp_path,
-                                                                   reference):
+def test_resume_after_a_kill_mid_row_gives_the_uninterrupted_file(plant_fmu, tmp_path, reference):
     lines = reference.read_text().splitlines(keepends=True)
     out = tmp_path / "cut.csv"
     # Rows out of order (as appended by workers) and a last row cut mid-way.
@@ -351,15 +396,16 @@ def test_resume_after_a_kill_mid_row_gives_the_uninterrupted_file(plant_fmu, tmp
     assert out.read_bytes() == reference.read_bytes()
 
 
-def test_ctrl_c_keeps_every_finished_run_sorted_and_resume_completes(plant_fmu, tmp_path,
-                                                                     reference):
+def test_ctrl_c_keeps_every_finished_run_sorted_and_resume_completes(
+    plant_fmu, tmp_path, reference
+):
     out = tmp_path / "s.csv"
     with pytest.raises(KeyboardInterrupt):
         run_sweep(small_spec(), out, plant_fmu, _Interrupting(after=2), progress=False)
     lines = out.read_text().splitlines(keepends=True)
     ref_lines = reference.read_text().splitlines(keepends=True)
     assert len(lines) > 1
-    assert lines == ref_lines[:len(lines)]  # the finished runs, sorted, complete
+    assert lines == ref_lines[: len(lines)]  # the finished runs, sorted, complete
     summary = sweep_inline(small_spec(), out, plant_fmu, resume=True)
     assert summary.skipped == len(lines) - 1
     assert out.read_bytes() == reference.read_bytes()
@@ -372,20 +418,26 @@ def test_resume_of_a_complete_file_runs_nothing(plant_fmu, reference):
     assert reference.read_bytes() == before
 
 
-@pytest.mark.parametrize("changed, needle", [
-    ({"seed": 8}, "has model_error.m2 ="),
-    ({"t_end": 2.0}, "has t_end = 1.5, this sweep gives 2.0"),
-    ({"axes": (parse_grid("theta2_0=-0.3:0.3:4"), parse_grid("omega2_0=-1,1"))},
-     "has theta2_0"),
-    ({"monte_carlo": 0}, "its columns differ (extra param_error_max, sample)"),
-    ({"preset": "paper"}, "has lambda_u = 3.0, this sweep gives 1.0"),
-    ({"monte_carlo": 1}, "run 3 has sample = 1, this sweep gives 0"),
-    ({"controllers": ("smc-sat",)}, "run 0 has controller = smc-sgn, this sweep gives smc-sat"),
-    ({"axes": (parse_grid("theta2_0=-0.3"), parse_grid("omega2_0=-1,1"))},
-     "it has run 12, this sweep has runs 0..11"),
-])
-def test_resume_refuses_a_file_of_another_specification(plant_fmu, reference, changed,
-                                                        needle):
+@pytest.mark.parametrize(
+    "changed, needle",
+    [
+        ({"seed": 8}, "has model_error.m2 ="),
+        ({"t_end": 2.0}, "has t_end = 1.5, this sweep gives 2.0"),
+        (
+            {"axes": (parse_grid("theta2_0=-0.3:0.3:4"), parse_grid("omega2_0=-1,1"))},
+            "has theta2_0",
+        ),
+        ({"monte_carlo": 0}, "its columns differ (extra param_error_max, sample)"),
+        ({"preset": "paper"}, "has lambda_u = 3.0, this sweep gives 1.0"),
+        ({"monte_carlo": 1}, "run 3 has sample = 1, this sweep gives 0"),
+        ({"controllers": ("smc-sat",)}, "run 0 has controller = smc-sgn, this sweep gives smc-sat"),
+        (
+            {"axes": (parse_grid("theta2_0=-0.3"), parse_grid("omega2_0=-1,1"))},
+            "it has run 12, this sweep has runs 0..11",
+        ),
+    ],
+)
+def test_resume_refuses_a_file_of_another_specification(plant_fmu, reference, changed, needle):
     before = reference.read_bytes()
     with pytest.raises(SweepSpecError) as info:
         sweep_inline(small_spec(**changed), reference, plant_fmu, resume=True)
@@ -412,6 +464,7 @@ def test_malformed_rows_are_refused(plant_fmu, tmp_path, reference):
 
 # -- Dask --------------------------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def inline_reference(plant_fmu, tmp_path_factory):
     out = tmp_path_factory.mktemp("inline") / "inline.csv"
@@ -421,8 +474,9 @@ def inline_reference(plant_fmu, tmp_path_factory):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("workers", [1, 2])
-def test_dask_gives_the_same_file_for_1_and_2_workers(plant_fmu, tmp_path, workers,
-                                                      inline_reference, monkeypatch):
+def test_dask_gives_the_same_file_for_1_and_2_workers(
+    plant_fmu, tmp_path, workers, inline_reference, monkeypatch
+):
     from cosim.studies.sweep import DaskExecutor
 
     # The workers' temporary folder, to see their extracted FMUs.
@@ -434,13 +488,13 @@ def test_dask_gives_the_same_file_for_1_and_2_workers(plant_fmu, tmp_path, worke
         assert executor.workers == workers
         summary = run_sweep(small_spec(), out, plant_fmu, executor, progress=False)
         # a second sweep on the same workers reuses their instances
-        run_sweep(small_spec(seed=9), tmp_path / "again.csv", plant_fmu, executor,
-                  progress=False)
+        run_sweep(small_spec(seed=9), tmp_path / "again.csv", plant_fmu, executor, progress=False)
         cached = executor.client.run(
-            lambda: len(__import__("cosim.studies.sweep.cache").studies.sweep.cache._PLANTS))
+            lambda: len(__import__("cosim.studies.sweep.cache").studies.sweep.cache._PLANTS)
+        )
         extracted = [p for p in worker_tmp.iterdir() if p.name.startswith("tmp")]
-        assert sorted(cached.values()) == [1] * workers   # one instance per worker
-        assert len(extracted) == workers                  # one extraction per worker
+        assert sorted(cached.values()) == [1] * workers  # one instance per worker
+        assert len(extracted) == workers  # one extraction per worker
     assert summary.complete and not summary.failed
     assert out.read_bytes() == inline_reference.read_bytes()
     # freed at worker shutdown: the extracted FMUs are gone
@@ -471,31 +525,41 @@ def test_a_lost_worker_loses_no_run(plant_fmu, tmp_path, inline_reference):
 
 # -- the command line ----------------------------------------------------------------
 
+
 def _cli(*args, cwd=ROOT, timeout=120):
-    return subprocess.run([sys.executable, "-m", "cosim", "sweep", *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "cosim", "sweep", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["--grid", "foo=1,2"], "unknown sweep setting 'foo'"),
-    (["--grid", "theta2_0="], "empty range"),
-    (["--grid", "theta2_0=0:1:0"], "COUNT must be >= 1"),
-    (["--grid", "theta2_0=0:x:3"], "'x' is not a number"),
-    (["--grid", "theta2_0=1,,2"], "empty value"),
-    (["--grid", "theta2_0=1", "--grid", "theta2_0=2"], "given twice"),
-    (["--grid", "phi=-1"], "phi must be > 0"),
-    (["--controllers", "smc-x"], "unknown controller"),
-    (["--param-error-max", "0.2"], "--param-error-max needs --monte-carlo"),
-    (["--monte-carlo", "-2"], "must be >= 0"),
-    (["--monte-carlo", "3", "--param-error-max", "1.2"], "in [0, 1)"),
-    (["--workers", "x"], "not a whole number"),
-    (["--t-end", "0.015"], "not a whole number of steps"),
-    (["--preset", "nope"], "invalid choice"),
-    (["--resume", "--overwrite"], "not allowed with"),
-    (["--fmu", "missing.fmu"], "FMU not found"),
-])
-def test_cli_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, monkeypatch, capsys,
-                                                             args, needle):
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--grid", "foo=1,2"], "unknown sweep setting 'foo'"),
+        (["--grid", "theta2_0="], "empty range"),
+        (["--grid", "theta2_0=0:1:0"], "COUNT must be >= 1"),
+        (["--grid", "theta2_0=0:x:3"], "'x' is not a number"),
+        (["--grid", "theta2_0=1,,2"], "empty value"),
+        (["--grid", "theta2_0=1", "--grid", "theta2_0=2"], "given twice"),
+        (["--grid", "phi=-1"], "phi must be > 0"),
+        (["--controllers", "smc-x"], "unknown controller"),
+        (["--param-error-max", "0.2"], "--param-error-max needs --monte-carlo"),
+        (["--monte-carlo", "-2"], "must be >= 0"),
+        (["--monte-carlo", "3", "--param-error-max", "1.2"], "in [0, 1)"),
+        (["--workers", "x"], "not a whole number"),
+        (["--t-end", "0.015"], "not a whole number of steps"),
+        (["--preset", "nope"], "invalid choice"),
+        (["--resume", "--overwrite"], "not allowed with"),
+        (["--fmu", "missing.fmu"], "FMU not found"),
+    ],
+)
+def test_cli_bad_input_is_one_line_exit_2_and_nothing_written(
+    tmp_path, monkeypatch, capsys, args, needle
+):
     from cosim.cli import main
 
     monkeypatch.chdir(tmp_path)  # relative paths (the default --out) land here
@@ -519,9 +583,26 @@ def test_cli_refuses_to_resume_another_specification(plant_fmu, tmp_path, refere
 
 def test_cli_sweep_in_process(plant_fmu, tmp_path):
     out = tmp_path / "s.csv"
-    r = _cli("--grid", "theta2_0=0.1:0.2:2", "--controllers", "smc-sat,smc-ann",
-             "--monte-carlo", "2", "--param-error-max", "0.1", "--seed", "4", "--t-end", "1",
-             "--fmu", str(plant_fmu), "--workers", "0", "--out", str(out))
+    r = _cli(
+        "--grid",
+        "theta2_0=0.1:0.2:2",
+        "--controllers",
+        "smc-sat,smc-ann",
+        "--monte-carlo",
+        "2",
+        "--param-error-max",
+        "0.1",
+        "--seed",
+        "4",
+        "--t-end",
+        "1",
+        "--fmu",
+        str(plant_fmu),
+        "--workers",
+        "0",
+        "--out",
+        str(out),
+    )
     assert r.returncode == 0, r.stderr
     frame = pd.read_csv(out)
     assert list(frame["run"]) == list(range(8))
@@ -536,13 +617,23 @@ def test_cli_sweep_on_an_existing_cluster(plant_fmu, tmp_path):
 
     out = tmp_path / "s.csv"
     with LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=":0") as cluster:
-        r = _cli("--grid", "theta2_0=0.1,0.2", "--t-end", "1", "--fmu", str(plant_fmu),
-                 "--scheduler", cluster.scheduler_address, "--out", str(out), "--no-progress")
+        r = _cli(
+            "--grid",
+            "theta2_0=0.1,0.2",
+            "--t-end",
+            "1",
+            "--fmu",
+            str(plant_fmu),
+            "--scheduler",
+            cluster.scheduler_address,
+            "--out",
+            str(out),
+            "--no-progress",
+        )
     assert r.returncode == 0, r.stderr
     assert "Dask cluster at tcp://" in r.stderr
     expected = tmp_path / "inline.csv"
-    sweep_inline(SweepSpec(axes=(parse_grid("theta2_0=0.1,0.2"),), t_end=1.0), expected,
-                 plant_fmu)
+    sweep_inline(SweepSpec(axes=(parse_grid("theta2_0=0.1,0.2"),), t_end=1.0), expected, plant_fmu)
     assert out.read_bytes() == expected.read_bytes()
 
 
@@ -551,8 +642,15 @@ def test_cli_unreachable_scheduler_is_exit_1(plant_fmu, tmp_path, monkeypatch):
     # Port 9 (discard) on the loopback: nothing listens there.  Dask's connect
     # timeout (default 30 s) shortened through its environment configuration.
     monkeypatch.setenv("DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT", "2s")
-    r = _cli("--scheduler", "tcp://127.0.0.1:9", "--fmu", str(plant_fmu),
-             "--out", str(tmp_path / "s.csv"), timeout=60)
+    r = _cli(
+        "--scheduler",
+        "tcp://127.0.0.1:9",
+        "--fmu",
+        str(plant_fmu),
+        "--out",
+        str(tmp_path / "s.csv"),
+        timeout=60,
+    )
     assert r.returncode == 1
     assert "cannot use the Dask scheduler at tcp://127.0.0.1:9" in r.stderr
 

@@ -40,13 +40,24 @@ SUMMARY = re.compile(r"wrote (\d+) of (\d+) runs to .* \((\d+) kept, (\d+) run i
 
 
 def command(*args, fmu):
-    return [sys.executable, "-m", "cosim", "sweep", *map(str, args), "--workers", "0",
-            "--no-progress", "--fmu", str(fmu)]
+    return [
+        sys.executable,
+        "-m",
+        "cosim",
+        "sweep",
+        *map(str, args),
+        "--workers",
+        "0",
+        "--no-progress",
+        "--fmu",
+        str(fmu),
+    ]
 
 
 def run(*args, fmu, cwd):
-    return subprocess.run(command(*args, fmu=fmu), cwd=cwd, capture_output=True, text=True,
-                          timeout=600)
+    return subprocess.run(
+        command(*args, fmu=fmu), cwd=cwd, capture_output=True, text=True, timeout=600
+    )
 
 
 def summary(stdout: str) -> tuple[int, int, int, int]:
@@ -63,8 +74,13 @@ def complete_rows(path) -> list[str]:
 
 def start_and_wait_for_rows(out, fmu, cwd, rows=2):
     """Start the long sweep; return the process once ``out`` holds ``rows`` finished rows."""
-    proc = subprocess.Popen(command(*LONG, "--out", out, fmu=fmu), cwd=cwd,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        command(*LONG, "--out", out, fmu=fmu),
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.monotonic() + FIRST_ROWS_TIMEOUT
     while time.monotonic() < deadline:
         if out.is_file() and len(complete_rows(out)) >= rows:
@@ -74,8 +90,9 @@ def start_and_wait_for_rows(out, fmu, cwd, rows=2):
         time.sleep(0.02)
     proc.kill()
     proc.communicate()
-    pytest.fail(f"the sweep wrote no {rows} rows within {FIRST_ROWS_TIMEOUT} s "
-                f"(exit {proc.returncode})")
+    pytest.fail(
+        f"the sweep wrote no {rows} rows within {FIRST_ROWS_TIMEOUT} s (exit {proc.returncode})"
+    )
 
 
 def test_some_failed_runs_are_exit_1_and_the_finished_rows_are_kept(plant_fmu, tmp_path):
@@ -107,7 +124,7 @@ def test_ctrl_c_is_exit_130_and_keeps_the_finished_rows_sorted(plant_fmu, tmp_pa
     p = run(*LONG, "--out", out, "--resume", fmu=plant_fmu, cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     assert summary(p.stdout) == (LONG_RUNS, LONG_RUNS, len(frame), LONG_RUNS - len(frame))
-    assert out.read_text().startswith(text[:text.index("\n") + 1])
+    assert out.read_text().startswith(text[: text.index("\n") + 1])
     resumed = out.read_text().splitlines(keepends=True)
     for line in text.splitlines(keepends=True)[1:]:
         assert line in resumed
@@ -150,21 +167,22 @@ def test_default_out_is_results_sweep_csv(plant_fmu, tmp_path, monkeypatch, caps
 
 
 def test_existing_out_needs_resume_or_overwrite_and_overwrite_replaces_it(
-        plant_fmu, tmp_path, monkeypatch, capsys):
+    plant_fmu, tmp_path, monkeypatch, capsys
+):
     fresh, out = tmp_path / "fresh.csv", tmp_path / "old.csv"
-    assert _main([*SMALL, "--fmu", plant_fmu, "--out", fresh], tmp_path, monkeypatch,
-                 capsys)[0] == 0
+    assert (
+        _main([*SMALL, "--fmu", plant_fmu, "--out", fresh], tmp_path, monkeypatch, capsys)[0] == 0
+    )
     # A file of another specification (other controllers, other grid).
     other = ["--grid", "theta2_0=0.3", "--controllers", "smc-ann", "--t-end", "1"]
-    assert _main([*other, "--fmu", plant_fmu, "--out", out], tmp_path, monkeypatch,
-                 capsys)[0] == 0
+    assert _main([*other, "--fmu", plant_fmu, "--out", out], tmp_path, monkeypatch, capsys)[0] == 0
     before = out.read_bytes()
-    status, io_ = _main([*SMALL, "--fmu", plant_fmu, "--out", out], tmp_path, monkeypatch,
-                        capsys)
+    status, io_ = _main([*SMALL, "--fmu", plant_fmu, "--out", out], tmp_path, monkeypatch, capsys)
     assert status == 2 and "--resume" in io_.err and "--overwrite" in io_.err
     assert out.read_bytes() == before
-    status, io_ = _main([*SMALL, "--fmu", plant_fmu, "--out", out, "--overwrite"], tmp_path,
-                        monkeypatch, capsys)
+    status, io_ = _main(
+        [*SMALL, "--fmu", plant_fmu, "--out", out, "--overwrite"], tmp_path, monkeypatch, capsys
+    )
     assert status == 0, io_.err
     assert out.read_bytes() == fresh.read_bytes()
     assert summary(io_.out)[2:] == (0, 2)

@@ -31,15 +31,16 @@ def test_the_study_runs_every_draw_from_every_angle_and_scores_it(plant_fmu, tmp
     assert len(rows) == DRAWS * len(swingup_study.INITIAL_ANGLES)
     draws = np.random.default_rng(SEED).uniform(-1.0, 1.0, size=(1, DRAWS, 5))[0] * 0.15
     for r in rows:
-        errors = r[cols.index("model_error.m2"):cols.index("model_error.I2") + 1]
+        errors = r[cols.index("model_error.m2") : cols.index("model_error.I2") + 1]
         assert_allclose(errors, draws[r[cols.index("draw")]], rtol=0, atol=0)
     angles = sorted({r[cols.index("theta2_0")] for r in rows})
     assert_allclose(angles, [math.pi + d for d in (-0.1, -0.05, 0.0, 0.05, 0.1)], rtol=1e-15)
     # one row's success recomputed independently
     r = rows[-1]
-    scenario = replace(make_scenario("swingup", theta2_0=r[cols.index("theta2_0")]),
-                       model_errors=tuple(zip(("m2", "l1", "l2", "I1", "I2"),
-                                              map(float, draws[r[1]]))))
+    scenario = replace(
+        make_scenario("swingup", theta2_0=r[cols.index("theta2_0")]),
+        model_errors=tuple(zip(("m2", "l1", "l2", "I1", "I2"), map(float, draws[r[1]]))),
+    )
     columns = cosim.simulate(scenario, plant_fmu).columns()
     t, theta2 = columns["time"], np.mod(columns["theta2"] + math.pi, 2 * math.pi) - math.pi
     held = bool(np.all(np.abs(theta2[t >= t[-1] - 2.0 - 1e-9]) < 0.02))
@@ -57,15 +58,32 @@ def test_bad_study_input_is_exit_status_2(tmp_path, capsys):
 
 
 #: The scenario columns of a demo sweep, as written before the sensor existed.
-DEMO_COLUMNS = ("controller", "theta1_0", "theta2_0", "omega1_0", "omega2_0", "theta1_ref",
-                "param_error", "alpha_a", "alpha_u", "lambda_a", "lambda_u", "phi", "psi",
-                "zeta", "delta", "eta", "t_end", "step")
+DEMO_COLUMNS = (
+    "controller",
+    "theta1_0",
+    "theta2_0",
+    "omega1_0",
+    "omega2_0",
+    "theta1_ref",
+    "param_error",
+    "alpha_a",
+    "alpha_u",
+    "lambda_a",
+    "lambda_u",
+    "phi",
+    "psi",
+    "zeta",
+    "delta",
+    "eta",
+    "t_end",
+    "step",
+)
 
 
 def test_without_a_sensor_the_sweep_keeps_its_columns():
     spec = build_spec(["theta2_0=0.1,0.2"], ["smc-ann"])
     assert not spec.uses_sensor
-    assert spec.scenario_columns()[:len(DEMO_COLUMNS)] == DEMO_COLUMNS
+    assert spec.scenario_columns()[: len(DEMO_COLUMNS)] == DEMO_COLUMNS
     assert spec.scenario_columns()[len(DEMO_COLUMNS)].startswith("plant.")
 
 
@@ -77,7 +95,7 @@ def test_a_sensor_axis_reaches_the_runs_and_its_columns():
     assert [r.scenario.sensor.encoder_counts for r in runs] == [0, 2048]
     assert all(r.scenario.sensor.rate_filter == 0.01 for r in runs)
     assert [r.settings[cols.index("encoder_counts")] for r in runs] == [0, 2048]
-    assert build_spec([], ["swingup"], preset="swingup").uses_sensor   # the preset has one
+    assert build_spec([], ["swingup"], preset="swingup").uses_sensor  # the preset has one
 
 
 @pytest.mark.slow
@@ -86,9 +104,9 @@ def test_the_docs_study_figures_are_the_studys(plant_fmu):
     from pathlib import Path
 
     readme = (Path(__file__).resolve().parents[2] / "docs" / "swingup.md").read_text(
-        encoding="utf-8")
-    rows = swingup_study.study(swingup_study.DEFAULT_DRAWS, swingup_study.DEFAULT_SEED,
-                               plant_fmu)
+        encoding="utf-8"
+    )
+    rows = swingup_study.study(swingup_study.DEFAULT_DRAWS, swingup_study.DEFAULT_SEED, plant_fmu)
     cols = swingup_study.COLUMNS
     ok = [r for r in rows if r[cols.index("success")] == 1.0]
     times = [r[cols.index("catch_time")] for r in ok]
@@ -116,8 +134,9 @@ def test_the_study_is_a_sweep_with_the_same_draws_from_every_angle():
     assert spec.common_draws and spec.preset == "swingup" and spec.controllers == ("swingup",)
     runs = plan_runs(spec)
     draws = np.random.default_rng(SEED).uniform(-1.0, 1.0, size=(1, DRAWS, 5))[0] * 0.15
-    assert [r.scenario.initial_state.theta2 for r in runs] == \
-        [a for a in swingup_study.INITIAL_ANGLES for _ in range(DRAWS)]
+    assert [r.scenario.initial_state.theta2 for r in runs] == [
+        a for a in swingup_study.INITIAL_ANGLES for _ in range(DRAWS)
+    ]
     for k, run in enumerate(runs):
         assert_allclose([v for _, v in run.scenario.model_errors], draws[k % DRAWS], rtol=0, atol=0)
     # without common draws each grid point draws its own
@@ -137,8 +156,9 @@ def test_a_failed_run_is_exit_status_1_and_no_file(plant_fmu, tmp_path, capsys):
     variables), the study says which in one line and writes nothing."""
     out = tmp_path / "s.csv"
     controller_fmu = plant_fmu.parent / "SmcAnnController.fmu"
-    assert swingup_study.main(["--draws", "1", "--fmu", str(controller_fmu),
-                               "--out", str(out)]) == 1
+    assert (
+        swingup_study.main(["--draws", "1", "--fmu", str(controller_fmu), "--out", str(out)]) == 1
+    )
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("error: run 0 failed:") and "lacks" in err
     assert not out.exists()
@@ -147,5 +167,7 @@ def test_a_failed_run_is_exit_status_1_and_no_file(plant_fmu, tmp_path, capsys):
 @pytest.mark.slow
 def test_on_dask_the_study_gives_the_same_rows(plant_fmu):
     # assert_equal: a run that never caught has a NaN catch time in both
-    np.testing.assert_equal(swingup_study.study(1, SEED, plant_fmu, workers=2),
-                            swingup_study.study(1, SEED, plant_fmu, workers=0))
+    np.testing.assert_equal(
+        swingup_study.study(1, SEED, plant_fmu, workers=2),
+        swingup_study.study(1, SEED, plant_fmu, workers=0),
+    )

@@ -350,42 +350,50 @@ def render(
 
     w("## 2. Errata of the paper and how each was verified\n")
     pe = errata["printed_mass_eigs"]
-    w(f"1. **Signs of Eq. (11).** The printed mass matrix is negative definite: at "
-      f"theta2 = 0 its eigenvalues are {pe[0]:.4g} and {pe[1]:.4g} kg m^2 (computed here from "
-      f"the printed entries and the paper's values). With its right-hand side the "
-      f"linearisation at theta2 = 0 is an oscillation, +-{errata['printed_rate']:.4g}j 1/s: "
-      f"a *hanging* pendulum; the corrected (positive-definite) model has the real pair "
-      f"+-{errata['upright_rate']:.4g} 1/s of an inverted one. The paper's own M_s and f_s are "
-      f"those of the positive-definite model. Verified by "
-      f"`tests/models/test_dynamics.py::test_printed_mass_matrix_is_negative_definite`, "
-      f"`tests/models/test_dynamics.py::test_printed_eq11_is_project_model_hanging_and_corrected_is_l1_flipped`, "
-      f"`tests/models/test_dynamics.py::test_linearised_printed_eq11_oscillates_while_project_model_is_unstable` "
-      f"and the symbolic Lagrangian derivation "
-      f"`tests/models/test_dynamics.py::test_accelerations_match_lagrangian`.")
-    w(f"2. **The missing m2 in f_s.** The bracket `2 I1 + 2 l1^2 + ...` adds a length^2 to "
-      f"an inertia; it must read `2 I1 + 2 l1^2 m2`: {errata['fs_bracket']:.4g} kg m^2 "
-      f"against the printed {errata['fs_bracket_misprint']:.4g} for the paper's values "
-      f"({100 * (errata['fs_bracket_misprint'] / errata['fs_bracket'] - 1):+.0f} %). Verified "
-      f"by `tests/controllers/test_controllers.py::TestClosedForms::test_ms_fs_equal_mirrored_corrected_closed_forms` "
-      f"(the corrected closed forms equal the project's numerical M_s, f_s to 1e-12) and "
-      f"`tests/controllers/test_controllers.py::TestClosedForms::test_misprinted_two_l1_squared_does_not_match`.")
-    w(f"3. **Eq. (12)'s inverse.** It prints `u = -M_s [...]`; Eqs. (6) and (8) have "
-      f"`-M_s^-1 [...]`. At upright the controller's M_s is {errata['m_s_upright']:.4g} "
-      f"rad/(N m s), so the printed law would apply {errata['m_s_upright'] ** 2:.4g} times "
-      f"the torque that makes s' = -kappa sat(s/phi). Verified by "
-      f"`tests/controllers/test_controllers.py::test_control_law_imposes_sliding_dynamics_on_its_model` "
-      f"(with the inverse, s' = -(d_hat + kappa sw(s)) holds to 1e-11 on the model).")
+    w(
+        f"1. **Signs of Eq. (11).** The printed mass matrix is negative definite: at "
+        f"theta2 = 0 its eigenvalues are {pe[0]:.4g} and {pe[1]:.4g} kg m^2 (computed here from "
+        f"the printed entries and the paper's values). With its right-hand side the "
+        f"linearisation at theta2 = 0 is an oscillation, +-{errata['printed_rate']:.4g}j 1/s: "
+        f"a *hanging* pendulum; the corrected (positive-definite) model has the real pair "
+        f"+-{errata['upright_rate']:.4g} 1/s of an inverted one. The paper's own M_s and f_s are "
+        f"those of the positive-definite model. Verified by "
+        f"`tests/models/test_dynamics.py::test_printed_mass_matrix_is_negative_definite`, "
+        f"`tests/models/test_dynamics.py::test_printed_eq11_is_project_model_hanging_and_corrected_is_l1_flipped`, "
+        f"`tests/models/test_dynamics.py::test_linearised_printed_eq11_oscillates_while_project_model_is_unstable` "
+        f"and the symbolic Lagrangian derivation "
+        f"`tests/models/test_dynamics.py::test_accelerations_match_lagrangian`."
+    )
+    w(
+        f"2. **The missing m2 in f_s.** The bracket `2 I1 + 2 l1^2 + ...` adds a length^2 to "
+        f"an inertia; it must read `2 I1 + 2 l1^2 m2`: {errata['fs_bracket']:.4g} kg m^2 "
+        f"against the printed {errata['fs_bracket_misprint']:.4g} for the paper's values "
+        f"({100 * (errata['fs_bracket_misprint'] / errata['fs_bracket'] - 1):+.0f} %). Verified "
+        f"by `tests/controllers/test_controllers.py::TestClosedForms::test_ms_fs_equal_mirrored_corrected_closed_forms` "
+        f"(the corrected closed forms equal the project's numerical M_s, f_s to 1e-12) and "
+        f"`tests/controllers/test_controllers.py::TestClosedForms::test_misprinted_two_l1_squared_does_not_match`."
+    )
+    w(
+        f"3. **Eq. (12)'s inverse.** It prints `u = -M_s [...]`; Eqs. (6) and (8) have "
+        f"`-M_s^-1 [...]`. At upright the controller's M_s is {errata['m_s_upright']:.4g} "
+        f"rad/(N m s), so the printed law would apply {errata['m_s_upright'] ** 2:.4g} times "
+        f"the torque that makes s' = -kappa sat(s/phi). Verified by "
+        f"`tests/controllers/test_controllers.py::test_control_law_imposes_sliding_dynamics_on_its_model` "
+        f"(with the inverse, s' = -(d_hat + kappa sw(s)) holds to 1e-11 on the model)."
+    )
     paper_case = "paper's theta1 direction, no damping"
     ev_paper = eig[0]["cases"][paper_case]
-    w(f"4. **Direction of theta1.** The closed forms have the coupling `-m2 l1 l2 cos(theta2)`: "
-      f"the paper's positive theta1 (and tau) is this project's negative one (mapping "
-      f"theta1 -> -theta1, tau -> -tau, or l1 -> -l1). In the paper's direction the "
-      f"published gains give the sliding dynamics {format_eigenvalues(ev_paper)} 1/s "
-      f"({stability(ev_paper)}, section 3): the published gains cannot work there, they do "
-      f"in this project's direction. Verified by "
-      f"`tests/controllers/test_controllers.py::TestClosedForms::test_ms_fs_equal_mirrored_corrected_closed_forms`, "
-      f"`tests/controllers/test_controllers.py::TestClosedForms::test_unmirrored_closed_forms_do_not_match` "
-      f"and `tests/models/test_dynamics.py::test_printed_mass_matrix_is_minus_project_mass_with_l1_flipped`.\n")
+    w(
+        f"4. **Direction of theta1.** The closed forms have the coupling `-m2 l1 l2 cos(theta2)`: "
+        f"the paper's positive theta1 (and tau) is this project's negative one (mapping "
+        f"theta1 -> -theta1, tau -> -tau, or l1 -> -l1). In the paper's direction the "
+        f"published gains give the sliding dynamics {format_eigenvalues(ev_paper)} 1/s "
+        f"({stability(ev_paper)}, section 3): the published gains cannot work there, they do "
+        f"in this project's direction. Verified by "
+        f"`tests/controllers/test_controllers.py::TestClosedForms::test_ms_fs_equal_mirrored_corrected_closed_forms`, "
+        f"`tests/controllers/test_controllers.py::TestClosedForms::test_unmirrored_closed_forms_do_not_match` "
+        f"and `tests/models/test_dynamics.py::test_printed_mass_matrix_is_minus_project_mass_with_l1_flipped`.\n"
+    )
 
     w("## 3. Linearised sliding dynamics at upright\n")
     w(

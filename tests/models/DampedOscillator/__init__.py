@@ -14,9 +14,12 @@ BUILD = {
     "embeds": (),
     "pythonfmu": {2: ("co-simulation",), 3: ("co-simulation", "model-exchange")},
     "native": {2: ("co-simulation", "model-exchange"), 3: ("co-simulation", "model-exchange")},
-    "native_source": {"generator": "plant", "package": "furuta_fmus.DampedOscillator.physics",
-                      "modules": ("furuta_fmus.DampedOscillator.physics",),
-                      "parameters": "OscillatorParameters"},
+    "native_source": {
+        "generator": "plant",
+        "package": "furuta_fmus.DampedOscillator.physics",
+        "modules": ("furuta_fmus.DampedOscillator.physics",),
+        "parameters": "OscillatorParameters",
+    },
 }
 
 __all__ = ["BUILD", "TABLE"]

@@ -56,8 +56,10 @@ class OscillatorModel:
         if not (step_size > 0.0 and math.isfinite(step_size)):
             return f"communication step size must be finite and > 0, got {step_size!r}"
         if step_size > MAX_SUBSTEPS_PER_STEP * MAX_SUBSTEP:
-            return (f"communication step size {step_size!r} s needs more than "
-                    f"{MAX_SUBSTEPS_PER_STEP} internal steps of {MAX_SUBSTEP} s")
+            return (
+                f"communication step size {step_size!r} s needs more than "
+                f"{MAX_SUBSTEPS_PER_STEP} internal steps of {MAX_SUBSTEP} s"
+            )
         problem = time_problem(current_time, self.own_time)
         if problem:
             return problem
@@ -68,8 +70,10 @@ class OscillatorModel:
     def advance_model(self, current_time, step_size) -> str:
         x = advance((self.x, self.v), self.F, self._params, step_size)
         if not all(math.isfinite(v) for v in x):
-            return (f"state became non-finite in the step from t = {current_time!r} s; "
-                    f"step discarded, state kept")
+            return (
+                f"state became non-finite in the step from t = {current_time!r} s; "
+                f"step discarded, state kept"
+            )
         self.x, self.v = x
         return ""
 

@@ -36,8 +36,10 @@ class Range(NamedTuple):
         return value >= self.minimum if self.inclusive else value > self.minimum
 
 
-RANGES = {"positive": Range(0.0, False, False, "> 0"),
-          "nonnegative": Range(0.0, True, False, ">= 0")}
+RANGES = {
+    "positive": Range(0.0, False, False, "> 0"),
+    "nonnegative": Range(0.0, True, False, ">= 0"),
+}
 
 #: Internal step [s]: 1 ms, 1/500 of the undamped period at the default parameters.
 MAX_SUBSTEP = 0.001
@@ -45,8 +47,10 @@ _SUBSTEP_SLACK = 1e-9
 
 
 def _param(default, unit, symbol, description, valid="positive"):
-    return field(default=default, metadata={"unit": unit, "symbol": symbol,
-                                            "description": description, "range": valid})
+    return field(
+        default=default,
+        metadata={"unit": unit, "symbol": symbol, "description": description, "range": valid},
+    )
 
 
 @dataclass(frozen=True)
@@ -68,7 +72,8 @@ class OscillatorParameters:
             if not valid.admits(value):
                 raise ParameterError(
                     f"parameter {f.name} ({f.metadata['description']}) must be {valid.text} "
-                    f"[{f.metadata['unit']}], got {value!r}")
+                    f"[{f.metadata['unit']}], got {value!r}"
+                )
 
 
 def dynamics(x, F: float, p: OscillatorParameters) -> tuple[float, float]:
@@ -94,12 +99,10 @@ def rk4_step(x, h: float, F: float, p: OscillatorParameters):
     c0, c1 = dynamics((x0 + hh * b0, x1 + hh * b1), F, p)
     d0, d1 = dynamics((x0 + h * c0, x1 + h * c1), F, p)
     h6 = h / 6.0
-    return (x0 + h6 * (a0 + 2.0 * b0 + 2.0 * c0 + d0),
-            x1 + h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1))
+    return (x0 + h6 * (a0 + 2.0 * b0 + 2.0 * c0 + d0), x1 + h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1))
 
 
-def advance(x, F: float, p: OscillatorParameters, step: float,
-            max_substep: float = MAX_SUBSTEP):
+def advance(x, F: float, p: OscillatorParameters, step: float, max_substep: float = MAX_SUBSTEP):
     """The state after one communication step ``step`` [s] with ``F`` [N] held."""
     n = substep_count(step, max_substep)
     h = step / n
