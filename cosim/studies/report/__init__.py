@@ -4,13 +4,14 @@ May import the master, ``cosim.studies`` (sweep, compare), controllers, furuta_m
 
 One module per job, imported one way (each only from those above it):
 
-===========  ======================================================================
-``config``   what the report runs and names: :class:`ReportConfig`, files, labels
-``claims``   numbers that are not simulations (eigenvalues, errata), sweep readings
-``plots``    the figures
-``render``   the Markdown text
-``runs``     :func:`build_report`: runs the sweeps and the demo, writes it all
-===========  ======================================================================
+================  ======================================================================
+``config``        what the report runs and names: :class:`ReportConfig`, files, labels
+``claims``        numbers that are not simulations (eigenvalues, errata), sweep readings
+``plots``         the figures
+``claims_table``  the table of the paper's claims against the runs
+``render``        the Markdown text
+``runs``          :func:`build_report`: runs the sweeps and the demo, writes it all
+================  ======================================================================
 
 The public names are re-exported here: ``from cosim.studies.report import build_report``.
 """
