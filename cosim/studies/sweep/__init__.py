@@ -8,6 +8,7 @@ that the CLI does not load it unless a cluster is used.
 One module per job, imported one way (each only from those above it):
 
 =============  =====================================================================
+``axes``       the errors; the grid axes' names, parsing ``--grid`` and ``--controllers``
 ``spec``       the specification: grid axes, controllers, Monte Carlo settings
 ``plan``       the runs in run order and the Monte Carlo draws
 ``cache``      the per-process FMU instances, reused run after run
@@ -21,6 +22,17 @@ One module per job, imported one way (each only from those above it):
 The public names are re-exported here: ``from cosim.studies.sweep import SweepSpec``.
 """
 
+from .axes import (
+    ERROR_BOUND,
+    MODEL_ERROR_PREFIX,
+    PLANT_PREFIX,
+    GridAxis,
+    SweepError,
+    SweepSpecError,
+    axis_names,
+    parse_controllers,
+    parse_grid,
+)
 from .cache import cached_plant, fmu_digest, release_plants
 from .execute import (
     STABILIZED_WINDOW,
@@ -37,22 +49,7 @@ from .execute import (
 from .plan import PlannedRun, monte_carlo_draws, plan_runs, scenario_values
 from .progress import Progress
 from .run import FSYNC_INTERVAL, SweepSummary, run_sweep
-from .spec import (
-    ALL_CONTROLLERS,
-    DEFAULT_ERROR_BOUND,
-    ERROR_BOUND,
-    MODEL_ERROR_PREFIX,
-    OUTCOME_COLUMNS,
-    PLANT_PREFIX,
-    GridAxis,
-    SweepError,
-    SweepSpec,
-    SweepSpecError,
-    axis_names,
-    build_spec,
-    parse_controllers,
-    parse_grid,
-)
+from .spec import ALL_CONTROLLERS, DEFAULT_ERROR_BOUND, OUTCOME_COLUMNS, SweepSpec, build_spec
 from .store import read_finished
 
 __all__ = [

@@ -30,9 +30,9 @@ from cosim.registry import ControllerFailure, ControllerSpecError
 from cosim.run_rules import RunResult
 
 from ..metrics import THETA2_BAND, compute_metrics
+from .axes import SweepError, SweepSpecError
 from .cache import _drop_plant, fmu_digest, plant_in_use, release_plants
 from .plan import PlannedRun
-from .spec import SweepError, SweepSpecError
 
 #: Final window over which |theta2| must stay below the band for ``stabilized`` [s].
 STABILIZED_WINDOW = 1.0

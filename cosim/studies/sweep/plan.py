@@ -13,14 +13,14 @@ from cosim import registry
 from cosim.config import SENSOR_KEYS, Scenario, ScenarioError, make_scenario, with_controller
 from cosim.variables import INITIAL_STATE_NAMES
 
-from .spec import (
+from .axes import (
     _SCENARIO_SETTINGS,
     ERROR_BOUND,
     MODEL_ERROR_PREFIX,
     PLANT_PREFIX,
-    SweepSpec,
     SweepSpecError,
 )
+from .spec import SweepSpec
 
 
 @dataclass(frozen=True)

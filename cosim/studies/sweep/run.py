@@ -10,10 +10,11 @@ from pathlib import Path
 
 from cosim.results import check_writable
 
+from .axes import SweepSpecError
 from .execute import batches
 from .plan import plan_runs
 from .progress import Progress
-from .spec import SweepSpec, SweepSpecError
+from .spec import SweepSpec
 from .store import _row, _write_atomically, read_finished
 
 #: Seconds between two fsync calls of the output while rows are appended.

@@ -33,8 +33,9 @@ from pathlib import Path
 
 from cosim.results import atomic_open
 
+from .axes import SweepSpecError
 from .plan import PlannedRun
-from .spec import OUTCOME_COLUMNS, SweepSpec, SweepSpecError
+from .spec import OUTCOME_COLUMNS, SweepSpec
 
 
 def _format(value) -> str:
