@@ -14,7 +14,7 @@ import math
 import pytest
 
 from fmu_src.packaging.native.generate import generate
-from fmu_src.packaging.native.model_code import Rule, Rules, probe_format, probe_rules, \
+from fmu_src.packaging.native.refusal_rules import Rule, Rules, probe_format, probe_rules, \
     rule_functions
 from fmu_src.packaging.native.translate import TranslationError
 

@@ -22,14 +22,11 @@ from .model_code import (
     STRUCT,
     NativeModel,
     Parameter,
-    Rule,
-    Rules,
     printf_format,
-    probe_rules,
     range_rule,
-    time_rule,
     with_refusals,
 )
+from .refusal_rules import Rule, Rules, probe_rules, time_rule
 from .translate import (
     DOUBLE,
     INT,

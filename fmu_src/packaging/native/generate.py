@@ -28,7 +28,7 @@ the physics: ``model_derivatives``,    :func:`furuta_model.dynamics`,
 ``MODEL_TIME_RELATIVE_TOLERANCE``      :mod:`furuta_model.grid`
 the refusals: ``model_setup_problem``  the Python's rules, asked at values that break
 (the ranges, the initial state),       each one (:func:`plant_rules`, with
-``model_step_problem``,                :func:`.model_code.probe_rules`):
+``model_step_problem``,                :func:`.refusal_rules.probe_rules`):
 ``model_derivative_problem``,          ``read_setup`` and the hooks ``step_problem``,
 ``model_discard_problem``, with        ``derivative_problem`` and ``advance_model``
 their messages                         of ``furuta_fmus.FurutaPendulum.model``
@@ -61,14 +61,11 @@ from .model_code import (
     STRUCT,
     NativeModel,
     Parameter,
-    Rule,
-    Rules,
-    probe_rules,
     range_rule,
-    time_rule,
     with_refusals,
     write,
 )
+from .refusal_rules import Rule, Rules, probe_rules, time_rule
 from .translate import DOUBLE, PARAMS, Source, TranslationError, Tuple, c_double, translate
 
 PREFIX = "furuta_"
