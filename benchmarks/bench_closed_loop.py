@@ -138,7 +138,8 @@ def report(m: dict) -> str:
             f"CSV writer, {m['steps'] + 1} rows of 9 numbers",
             f"  write_csv               {m['csv_us_per_row']:8.2f} us/row",
             f"  pandas to_csv           {m['pandas_csv_us_per_row']:8.2f} us/row",
-            f"  speed-up                {m['csv_speedup']:8.2f}x            (goal >= 3x), same bytes",
+            f"  speed-up                {m['csv_speedup']:8.2f}x"
+            "            (goal >= 3x), same bytes",
         ]
     )
 

@@ -160,12 +160,12 @@ def system_calls(desc, fmus: Path, repeat: int, n: int) -> dict:
         out = {}
         for call, inst, what in before:
             out[f"call {inst.name} {what}"] = best_of_both(
-                repeat, lambda: [call() for _ in range(n)]
+                repeat, lambda call=call: [call() for _ in range(n)]
             )[1]
         for c in system.order:
             do_step, step_start, inst = instances[c].raw_do_step(desc.step)
 
-            def steps():
+            def steps(step_start=step_start, do_step=do_step):
                 for k in range(n):
                     step_start.value = k * desc.step
                     do_step()
@@ -204,7 +204,8 @@ def report(m: dict) -> str:
             f"   real-time factor {m['system_real_time']:6.0f}x   (goal >= 1000x)",
             f"    with its CSV ({m['system_csv_us_per_row']:.2f} us/row)"
             f"{'':19s}real-time factor {m['system_real_time_with_csv']:6.0f}x",
-            f"    from CPU time:                          {m['system_cpu_us_per_step']:6.2f} us/step"
+            "    from CPU time:                          "
+            f"{m['system_cpu_us_per_step']:6.2f} us/step"
             f"   real-time factor {m['system_real_time_cpu']:6.0f}x, with its CSV "
             f"{m['system_real_time_with_csv_cpu']:.0f}x",
             *(

@@ -1,4 +1,5 @@
-"""Sliding mode controllers (SMC) with an RBF neural compensator (SMC+ANN), the LQR and the swing-up.
+"""Sliding mode controllers (SMC) with an RBF neural compensator (SMC+ANN), the LQR and the
+swing-up.
 
 May import only the plant's model package :mod:`furuta_model` and the standard library
 (the LQR's design imports numpy and scipy inside its functions, never at a module's top).

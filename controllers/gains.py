@@ -26,7 +26,8 @@ def _gain(name: str, description: str, unit: str, rule: str) -> float:
 
 @dataclass(frozen=True)
 class ControllerGains:
-    """Gains of the sliding mode controller; defaults: the paper's (:data:`furuta_model.paper.GAINS`).
+    """Gains of the sliding mode controller; defaults: the paper's
+    (:data:`furuta_model.paper.GAINS`).
 
     Raises
     ------

@@ -336,7 +336,8 @@ class SwingUpController:
 
     @classmethod
     def from_scenario(cls, scenario, params: SwingUpParameters | None = None, catch=None):
-        """The controller of ``scenario``'s model, step and base set-point (``--controller swingup``).
+        """The controller of ``scenario``'s model, step and base set-point
+        (``--controller swingup``).
 
         ``catch``: the balancing controller; by default the one ``params.catch``
         names, built by :func:`build_catch` for the scenario's controller model

@@ -110,7 +110,8 @@ def label(name: str) -> str:
 
 
 def title(name: str) -> str:
-    """The controller's title in tables and plots: a built-in's own (``SMC+ANN``), else its label."""
+    """The controller's title in tables and plots: a built-in's own (``SMC+ANN``), else its
+    label."""
     builtin = BUILTINS.get(name)
     return label(name) if builtin is None else builtin.title
 

@@ -1,4 +1,5 @@
-"""Draw the FMUs' icons, ``fmu_src/embedded/furuta_fmus/<Model>/icon.png``: ``python tools/draw_icons.py``.
+"""Draw the FMUs' icons, ``fmu_src/embedded/furuta_fmus/<Model>/icon.png``:
+``python tools/draw_icons.py``.
 
 The icons are committed (one file per model, which every edition ships:
 :mod:`fmu_src.packaging.documentation`), so the build reads bytes and does not
@@ -20,7 +21,8 @@ ARM, POLE, BOB = (40, 90, 200), (200, 40, 40), (120, 20, 20)
 
 
 def pendulum(draw: ImageDraw.ImageDraw, lean: float = 0.35) -> None:
-    """The Furuta pendulum seen slightly from above: base post, arm, pendulum leaning ``lean`` rad."""
+    """The Furuta pendulum seen slightly from above: base post, arm, pendulum leaning
+    ``lean`` rad."""
     cx, base_y = SIZE // 2, 104
     draw.ellipse((cx - 40, base_y - 8, cx + 40, base_y + 8), outline=(150, 150, 150), width=2)
     draw.rectangle((cx - 5, 64, cx + 5, base_y), fill=(110, 110, 110))

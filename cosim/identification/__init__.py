@@ -1,4 +1,5 @@
-"""Parameter estimation from a recording of a rig: ``python -m cosim identify``, ``cosim.identify(...)``.
+"""Parameter estimation from a recording of a rig: ``python -m cosim identify``,
+``cosim.identify(...)``.
 
 May import :mod:`cosim` (the plant drivers, the result files), furuta_model,
 numpy, scipy (inside the fit, on use: the ``studies`` extra) and matplotlib

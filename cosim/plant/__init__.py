@@ -1,9 +1,9 @@
 """Plant drivers of the master: the FMU through fmpy, or the same slave in-process.
 
 May import :mod:`cosim.fmu`, :mod:`cosim.variables`, :mod:`cosim.data`, furuta_model, the
-interface names of :mod:`furuta_fmi.variables`, the slave
-the build generates (:func:`fmu_src.packaging.models.load_slave`: the in-process backend) and fmpy (its CVode, in
-:mod:`.model_exchange`).
+interface names of :mod:`furuta_fmi.variables`, the slave the build generates
+(:func:`fmu_src.packaging.models.load_slave`: the in-process backend) and fmpy (its
+CVode, in :mod:`.model_exchange`).
 
 Every driver is a :class:`PlantDriver`, the interface :mod:`cosim.loop` uses:
 
@@ -23,7 +23,8 @@ Every driver is a :class:`PlantDriver`, the interface :mod:`cosim.loop` uses:
     release everything (also on errors; the drivers are context managers).
 
 :func:`open_plant` makes one by backend and interface; :func:`plant_fmu`
-finds the default FMU (:data:`DEFAULT_PLANT`, through :mod:`cosim.data`).  fmpy is used through :mod:`cosim.fmu`.
+finds the default FMU (:data:`DEFAULT_PLANT`, through :mod:`cosim.data`).  fmpy is used
+through :mod:`cosim.fmu`.
 
 =========================  ================================================
 :mod:`.driver`             :class:`PlantDriver`, the interface, and the errors

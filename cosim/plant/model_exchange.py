@@ -1,8 +1,9 @@
 """The plant's Model Exchange interface (FMI 2.0 or 3.0), integrated inside the master.
 
 :class:`ModelExchangePlant` is a plant driver (:class:`cosim.plant.PlantDriver`):
-between two communication points it integrates the FMU's continuous states with fmpy's CVode (SUNDIALS, BDF, the relative tolerance
-given and an absolute tolerance of the same size, as fmpy's ``simulate_fmu``),
+between two communication points it integrates the FMU's continuous states with
+fmpy's CVode (SUNDIALS, BDF, the relative tolerance given and an absolute tolerance of
+the same size, as fmpy's ``simulate_fmu``),
 the torque held over the step.  The torque jumps at every communication
 point, so the integrator is restarted there (``CVodeReInit``) from the
 current state: no step of it spans a jump.

@@ -168,7 +168,8 @@ class _SystemRun:
         return copy, self.instances[c], "copy"
 
     def run(self, start: float, h: float, n: int) -> RunResult:
-        """The exchange as the four calls of the master's one loop (:func:`cosim.loop.run_steps`)."""
+        """The exchange as the four calls of the master's one loop
+        (:func:`cosim.loop.run_steps`)."""
         arrays = {c: port.values for c, port in self.out_ports.items()}
         (states, s0, s1), *controls = [(arrays[c], i, j) for c, i, j in self._segments]
         steps = [self.instances[c].raw_do_step(h) for c in self.order]

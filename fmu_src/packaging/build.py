@@ -40,7 +40,8 @@ The stages, in a temporary folder next to the target:
    every embedded module renamed per build (:mod:`~fmu_src.packaging.isolate`),
    the native loader in front of the linux binary
    (:mod:`~fmu_src.packaging.native_loader`), the model's readme, its HTML
-   page and its icon (:mod:`~fmu_src.packaging.documentation`), and last the content-derived GUID or instantiation token;
+   page and its icon (:mod:`~fmu_src.packaging.documentation`), and last the
+   content-derived GUID or instantiation token;
 3. the archive is written once, reproducibly, and renamed to the target: an
    interrupted build leaves no half-written FMU under the final name.
 """
@@ -283,7 +284,8 @@ def complete_description(edition: Edition, members: dict[str, bytes]) -> dict[st
 
 
 def date_description(members: dict[str, bytes], root: Path) -> dict[str, bytes]:
-    """Step: a reproducible ``generationDateAndTime`` (:mod:`~fmu_src.packaging.generation_date`)."""
+    """Step: a reproducible ``generationDateAndTime``
+    (:mod:`~fmu_src.packaging.generation_date`)."""
     when = date_and_time(source_epoch(root))
     return {**members, MODEL_DESCRIPTION: set_generation_date(members[MODEL_DESCRIPTION], when)}
 

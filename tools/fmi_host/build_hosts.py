@@ -4,7 +4,8 @@ fmi2_loop_host.c, fmi3_loop_host.c) with zig.
     python tools/fmi_host/build_hosts.py TARGET OUT_DIR [HOST ...]
 
 TARGET is a zig target: x86_64-windows-gnu (an .exe for wine), aarch64-linux-gnu
-(for qemu-aarch64), x86_64-linux-gnu.2.17, ...  HOST is one of :data:`HOSTS` (default all).  Prints the executables' paths.  The tests import ``build_host``.
+(for qemu-aarch64), x86_64-linux-gnu.2.17, ...  HOST is one of :data:`HOSTS` (default
+all).  Prints the executables' paths.  The tests import ``build_host``.
 
 -ffp-contract=off: clang (zig) would otherwise fuse a*b + c into an FMA on aarch64,
 and the closed loop's feedback would differ from the x86_64 host's in the last bit.

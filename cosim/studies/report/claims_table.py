@@ -63,7 +63,8 @@ def claims_table(
     # 2. control effort
     lines.append(
         f'| "reduction in control effort" | integral of tau^2, demo scenario: SMC (sgn) '
-        f"{number(sgn['int_tau2'])}, SMC (sat) {number(sat['int_tau2'])}, SMC+ANN {number(ann['int_tau2'])}"
+        f"{number(sgn['int_tau2'])}, SMC (sat) {number(sat['int_tau2'])}, "
+        f"SMC+ANN {number(ann['int_tau2'])}"
         f" N^2 m^2 s. {paired('int_tau2', 'smc-sat', 'integral of tau^2')}. | "
         f"{verdict(ann['int_tau2'] < sgn['int_tau2'])} against SMC (sgn), "
         f"{verdict(ann['int_tau2'] < sat['int_tau2'])} against SMC (sat) |"
@@ -95,16 +96,22 @@ def claims_table(
     # 4. oscillation
     ref = ann["theta1_ref"]
     final_error = "final \\|theta1\\|"
+    removes = (
+        "removes"
+        if abs(ann["final_theta1"] - ref) < abs(sat["final_theta1"] - ref)
+        else "does not remove"
+    )
     lines.append(
         f'| "decrease in oscillations to an equilibrium point" | IAE of theta2, demo '
         f"scenario: SMC (sgn) {number(sgn['iae_theta2'])}, SMC (sat) {number(sat['iae_theta2'])}, "
         f"SMC+ANN {number(ann['iae_theta2'])} rad s; final \\|theta1 - ref\\|: "
         f"{number(abs(sgn['final_theta1'] - ref))}, {number(abs(sat['final_theta1'] - ref))}, "
-        f"{number(abs(ann['final_theta1'] - ref))} rad. {paired('iae_theta2', 'smc-sat', 'IAE of theta2')}; "
+        f"{number(abs(ann['final_theta1'] - ref))} rad. "
+        f"{paired('iae_theta2', 'smc-sat', 'IAE of theta2')}; "
         f"{paired('final_theta1', 'smc-sat', final_error)}. | "
         f"pendulum: {verdict(ann['iae_theta2'] < min(sgn['iae_theta2'], sat['iae_theta2']))};"
         f" base: SMC+ANN "
-        f"{'removes' if abs(ann['final_theta1'] - ref) < abs(sat['final_theta1'] - ref) else 'does not remove'}"
+        f"{removes}"
         f" the steady-state error of SMC (sat) |"
     )
     # 5. error estimate
@@ -133,7 +140,8 @@ def claims_table(
     basin_paper = basin_counts(basins["paper"])
     lines.append(
         f"| Fig. 3: every controller recovers from theta2(0) ~ "
-        f"{math.degrees(POINT_ANGLES[1]):.0f} deg with the published gains, SMC+ANN best | published gains from {POINT_ANGLES[1]:g} rad: diverged "
+        f"{math.degrees(POINT_ANGLES[1]):.0f} deg with the published gains, SMC+ANN best | "
+        f"published gains from {POINT_ANGLES[1]:g} rad: diverged "
         f"{div}. From {POINT_ANGLES[0]:g} rad: {stab02}. Basin with the published gains: "
         + ", ".join(f"{LABELS[c]} {fraction(*basin_paper[c])}" for c in LABELS)
         + f" of the grid. | {'does not hold' if all_div else 'partly holds'}: "

@@ -35,7 +35,8 @@ from .text import fraction, number, seconds
 
 
 def metrics_block(rows: dict) -> str:
-    """The demo comparison's metrics table, as :func:`cosim.studies.compare.format_table` prints it."""
+    """The demo comparison's metrics table, as :func:`cosim.studies.compare.format_table`
+    prints it."""
     from ..compare import format_table
 
     metrics = {
@@ -203,7 +204,8 @@ def render(
         "The paper (Applied Example and the discussion of Fig. 3) compares SMC+ANN with "
         '"the traditional SMC" and does not say whether that one switches with sgn or sat, '
         "so both are compared. *Demo scenario*: theta2(0) = "
-        f"{POINT_ANGLES[0]:g} rad, {DEMO_LAMBDA_U}, other gains and the {MODEL_ERROR} model error as "
+        f"{POINT_ANGLES[0]:g} rad, {DEMO_LAMBDA_U}, other gains and the {MODEL_ERROR} "
+        "model error as "
         "published (`--preset demo`). *Published gains*: `--preset paper`.\n"
     )
     w("\n".join(claims_table(points, mc, estimate, basins, success, config)) + "\n")
@@ -219,8 +221,10 @@ def render(
         f"+-{errata['upright_rate']:.4g} 1/s of an inverted one. The paper's own M_s and f_s are "
         f"those of the positive-definite model. Verified by "
         f"`tests/test_dynamics.py::test_printed_mass_matrix_is_negative_definite`, "
-        f"`tests/test_dynamics.py::test_printed_eq11_is_project_model_hanging_and_corrected_is_l1_flipped`, "
-        f"`tests/test_dynamics.py::test_linearised_printed_eq11_oscillates_while_project_model_is_unstable` "
+        "`tests/test_dynamics.py::"
+        "test_printed_eq11_is_project_model_hanging_and_corrected_is_l1_flipped`, "
+        "`tests/test_dynamics.py::"
+        "test_linearised_printed_eq11_oscillates_while_project_model_is_unstable` "
         f"and the symbolic Lagrangian derivation "
         f"`tests/test_dynamics.py::test_accelerations_match_lagrangian`."
     )
@@ -229,7 +233,8 @@ def render(
         f"an inertia; it must read `2 I1 + 2 l1^2 m2`: {errata['fs_bracket']:.4g} kg m^2 "
         f"against the printed {errata['fs_bracket_misprint']:.4g} for the paper's values "
         f"({100 * (errata['fs_bracket_misprint'] / errata['fs_bracket'] - 1):+.0f} %). Verified "
-        f"by `tests/test_controllers.py::TestClosedForms::test_ms_fs_equal_mirrored_corrected_closed_forms` "
+        "by `tests/test_controllers.py::TestClosedForms::"
+        "test_ms_fs_equal_mirrored_corrected_closed_forms` "
         f"(the corrected closed forms equal the project's numerical M_s, f_s to 1e-12) and "
         f"`tests/test_controllers.py::TestClosedForms::test_misprinted_two_l1_squared_does_not_match`."
     )
@@ -250,9 +255,11 @@ def render(
         f"published gains give the sliding dynamics {format_eigenvalues(ev_paper)} 1/s "
         f"({stability(ev_paper)}, section 3): the published gains cannot work there, they do "
         f"in this project's direction. Verified by "
-        f"`tests/test_controllers.py::TestClosedForms::test_ms_fs_equal_mirrored_corrected_closed_forms`, "
+        "`tests/test_controllers.py::TestClosedForms::"
+        "test_ms_fs_equal_mirrored_corrected_closed_forms`, "
         f"`tests/test_controllers.py::TestClosedForms::test_unmirrored_closed_forms_do_not_match` "
-        f"and `tests/test_dynamics.py::test_printed_mass_matrix_is_minus_project_mass_with_l1_flipped`.\n"
+        "and `tests/test_dynamics.py::"
+        "test_printed_mass_matrix_is_minus_project_mass_with_l1_flipped`.\n"
     )
 
     w("## 3. Linearised sliding dynamics at upright\n")
@@ -280,7 +287,8 @@ def render(
     w(
         f"Runs from theta2(0) in [{config.basin_theta2[0]:g}, {config.basin_theta2[1]:g}] rad x "
         f"omega2(0) in [{config.basin_omega2[0]:g}, {config.basin_omega2[1]:g}] rad/s "
-        f"({n} x {n} points, theta1(0) = omega1(0) = 0), {MODEL_ERROR} model error, {config.t_end:g} s. "
+        f"({n} x {n} points, theta1(0) = omega1(0) = 0), {MODEL_ERROR} model error, "
+        f"{config.t_end:g} s. "
         f"*Stabilised*: not diverged and |theta2| < 1 deg during the last second.\n"
     )
     w(f"![basins]({BASIN_FIGURE})\n")
@@ -334,7 +342,8 @@ def render(
 
     w("## 6. The demo comparison\n")
     w(
-        f"`--preset demo` (theta2(0) = {POINT_ANGLES[0]:g} rad, {DEMO_LAMBDA_U}, {MODEL_ERROR} model "
+        f"`--preset demo` (theta2(0) = {POINT_ANGLES[0]:g} rad, {DEMO_LAMBDA_U}, "
+        f"{MODEL_ERROR} model "
         f"error, {config.t_end:g} s), the table of `python -m cosim compare`:\n"
     )
     w("```\n" + metrics_block(demo_rows) + "\n```\n")

@@ -266,7 +266,8 @@ class DaskExecutor:
         ) + f", {len(info)} workers, {self.workers} threads"
 
     def run(self, batches: list, fmu_bytes: bytes, score=sweep_outcome):
-        """Yield ``(batch, results, error)`` per batch as they complete (``score``: :func:`run_batch`).
+        """Yield ``(batch, results, error)`` per batch as they complete (``score``:
+        :func:`run_batch`).
 
         A batch whose workers were lost too often (Dask's KilledWorker) has
         ``results`` None and a message.  Unfinished tasks are cancelled when

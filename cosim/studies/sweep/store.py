@@ -17,8 +17,8 @@ Finished rows are appended and flushed as they return from the workers
 (fsync at most every :data:`~cosim.studies.sweep.run.FSYNC_INTERVAL` s; runs
 travel in batches of about 0.25 s of computation, so an interruption costs at
 most that much work per worker, never a row already written); at the end, or
-on an interruption, the file is rewritten sorted by run index through a temporary file and a rename, so an
-interruption at any moment leaves every finished run in the file.  A row cut
+on an interruption, the file is rewritten sorted by run index through a temporary file
+and a rename, so an interruption at any moment leaves every finished run in the file.  A row cut
 by a kill (no final newline) is not a finished run and is dropped on resume.
 Because every row carries its whole scenario, ``resume`` checks each row
 against the run of the same index and refuses a file made by another

@@ -154,7 +154,8 @@ class TableSlave(SlaveCore, RefusingAccess, Fmi2Slave):
 
     A subclass sets ``TABLE`` and the class attribute ``description``
     (pythonfmu reads it from the class), and implements the model hooks
-    (:class:`furuta_fmi.slave.CoSimulationHooks`); the rules are :class:`furuta_fmi.slave.SlaveCore`'s.
+    (:class:`furuta_fmi.slave.CoSimulationHooks`); the rules are
+    :class:`furuta_fmi.slave.SlaveCore`'s.
     """
 
     HOOKS = CoSimulationHooks

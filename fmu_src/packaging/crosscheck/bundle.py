@@ -113,6 +113,12 @@ def readme_text(
     state = ", ".join(f"{n}(0) = {v:g} {STATE_INFO[n][0]}" for n, v in zip(STATE_NAMES, x0))
     steps = "; ".join(f"{tau:g} N.m from {t:g} s" for t, tau in TORQUE_STEPS)
     outputs = ", ".join(f"`{n}` [{TABLE[n].unit}]" for n in OUTPUT_NAMES)
+    error = (
+        "The FMU's RK4 differs from it by its truncation error, below 1e-4 of each signal's range."
+        if fmi_type == "cs"
+        else "Integrated with fmpy's CVode at RelTol, the FMU's equations differ from "
+        "it by the solver's error only."
+    )
     return f"""## {model} FMU
 
 ### Model info
@@ -147,7 +153,7 @@ Pendulum with an Intelligent Sliding Modes Approach", torque `tau` [N.m] on the 
 Not with the FMU: `scipy.integrate.solve_ivp` (DOP853, rtol {REFERENCE_RTOL:g},
 atol {REFERENCE_ATOL:g}) on the model's equations of motion (`furuta_model.dynamics`
 of the project), restarted at every communication point with the torque that the
-importer holds over the step. {"The FMU's RK4 differs from it by its truncation error, below 1e-4 of each signal's range." if fmi_type == "cs" else "Integrated with fmpy's CVode at RelTol, the FMU's equations differ from it by the solver's error only."}
+importer holds over the step. {error}
 
 ### Check
 

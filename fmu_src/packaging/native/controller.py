@@ -233,7 +233,8 @@ def controller_model(model: str) -> NativeModel:
         ]
     n_r = max(len(inputs) + n_out, 1)
     functions = [
-        f"/* controllers.law.control: (tau, s, d_hat, kappa, M_s) and the {n_weights} RBF weights */",
+        "/* controllers.law.control: (tau, s, d_hat, kappa, M_s) and the "
+        f"{n_weights} RBF weights */",
         "static void model_control(const double x[MODEL_N_STATES], const double u[MODEL_N_INPUTS],",
         f"                          const struct {STRUCT} *p, double out[{n_out + n_weights}])",
         "{",

@@ -38,9 +38,10 @@ The controller's: its parameters, inputs and outputs from its variable table
 (:data:`furuta_fmus.SmcAnnController.TABLE`), the validity rules and refusal
 messages of its parameters taken from the Python controller (its
 ``build_model``, run on one invalid value at a time), its step rules asked of
-``SmcAnnController/model.py``'s ``step_problem`` in the same way, and the control law, :func:`controllers.law.control`
-with :mod:`controllers.rbf` and :func:`furuta_model.equations_of_motion`,
-translated; the RBF weights are the model's (discrete) states.
+``SmcAnnController/model.py``'s ``step_problem`` in the same way, and the control law,
+:func:`controllers.law.control` with :mod:`controllers.rbf` and
+:func:`furuta_model.equations_of_motion`, translated; the RBF weights are the model's
+(discrete) states.
 
 The C FMI framework that uses them is ``fmu_src/embedded/furuta_fmi/native/``
 (``model.h`` is the interface between the two).
@@ -120,7 +121,8 @@ def quantities(table):
 
 
 def variable_kinds(table, fmi_version: int, parameters, states, inputs):
-    """(name, kind, index) of every variable of the FMI ``fmi_version`` edition, by value reference."""
+    """(name, kind, index) of every variable of the FMI ``fmi_version`` edition, by value
+    reference."""
     from furuta_fmi.variables import INTERFACES
 
     state_names = [s for s, _, _ in states]

@@ -46,7 +46,7 @@ def probe_format(message: str, probe: dict, c_names: dict) -> tuple[str, list]:
             found.append((message.index(text), text, name))
     found.sort()
     fmt, at = "", 0
-    for start, text, name in found:
+    for start, text, _name in found:
         if start < at:
             raise TranslationError(f"the probe values of {message!r} overlap: choose others")
         fmt += message[at:start].replace("%", "%%") + "%s"

@@ -2,10 +2,10 @@
 
 The physics and the control law of the native editions are not written in C by
 hand: this module reads the source of :mod:`furuta_model` (``dynamics.py``,
-``integrator.py``) and of :mod:`controllers` (``law.py``, ``rbf.py``) with :mod:`ast` and writes C functions that compute exactly what the Python
-computes, operation for operation: every binary operation is parenthesised
-as Python groups it, so that with ``-ffp-contract=off`` (no fused
-multiply-add) the C and the Python give the same bits.
+``integrator.py``) and of :mod:`controllers` (``law.py``, ``rbf.py``) with :mod:`ast`
+and writes C functions that compute exactly what the Python computes, operation for
+operation: every binary operation is parenthesised as Python groups it, so that with
+``-ffp-contract=off`` (no fused multiply-add) the C and the Python give the same bits.
 
 What the translator accepts is the small language the model is written in:
 

@@ -3,9 +3,9 @@
 May import the standard library and fmpy (for its copy of the FMI C headers);
 compiles the C sources beside this file with gcc.
 
-pythonfmu's ``binaries/linux64/<id>.so`` (FMI 3: ``binaries/x86_64-linux/``) is not linked to libpython.  In a
-Python host that is fine; a native FMI tool has no interpreter to give it,
-and fails with ``undefined symbol: _Py_NoneStruct`` (or crashes).
+pythonfmu's ``binaries/linux64/<id>.so`` (FMI 3: ``binaries/x86_64-linux/``) is not
+linked to libpython.  In a Python host that is fine; a native FMI tool has no interpreter
+to give it, and fails with ``undefined symbol: _Py_NoneStruct`` (or crashes).
 :func:`install_loader` rewrites a built FMU (its members, a build step) so that
 
 * ``binaries/linux64/<id>.so`` is a small C library compiled here: it finds
