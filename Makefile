@@ -22,7 +22,7 @@ FMU_SOURCES := $(wildcard fmu_src/embedded/*.py fmu_src/embedded/*/*.py fmu_src/
                  fmu_src/packaging/*.py fmu_src/packaging/native_loader/* controllers/*.py \
                  fmu_src/packaging/native/*.py)
 
-.PHONY: all venv fmu demo dist animate swingup-study docs docs-pages test mutate bench report crosscheck clean
+.PHONY: all venv fmu demo dist animate swingup-study docs docs-pages test lint mutate bench report crosscheck clean
 
 all: fmu
 
@@ -100,9 +100,15 @@ docs-pages: $(STAMP)
 
 # The venv holds the Python prerequisites; the rest (gcc, unshare, other
 # CPythons, ...) is checked first: with CI=true a missing one stops here.
-test: $(STAMP_TEST) $(FMUS) $(SYSTEMS) $(FMU3) $(NATIVE) docs
+test: $(STAMP_TEST) $(FMUS) $(SYSTEMS) $(FMU3) $(NATIVE) docs lint
 	$(PY) tools/check_test_prerequisites.py
 	$(PY) -m pytest
+
+# The formatter and the linter with the project's settings (pyproject's [tool.ruff]):
+# `ruff format .` and `ruff check --fix .` mend most of what this reports.
+lint: $(STAMP_TEST)
+	$(PY) -m ruff format --check .
+	$(PY) -m ruff check .
 
 # Mutation testing with mutmut 3 (tools/mutate.py): a table per module, the
 # survivors in build/mutation/survivors.txt.  Not part of make test (hours on two

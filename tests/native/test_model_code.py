@@ -14,7 +14,7 @@ import math
 import pytest
 
 from fmu_src.packaging.native.generate import generate
-from fmu_src.packaging.native.model_code import (
+from fmu_src.packaging.native.refusal_rules import (
     Rule,
     Rules,
     probe_format,

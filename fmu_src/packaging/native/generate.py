@@ -28,7 +28,7 @@ the physics: ``model_derivatives``,    :func:`furuta_model.dynamics`,
 ``MODEL_TIME_RELATIVE_TOLERANCE``      :mod:`furuta_model.grid`
 the refusals: ``model_setup_problem``  the Python's rules, asked at values that break
 (the ranges, the initial state),       each one (:func:`plant_rules`, with
-``model_step_problem``,                :func:`.model_code.probe_rules`):
+``model_step_problem``,                :func:`.refusal_rules.probe_rules`):
 ``model_derivative_problem``,          ``read_setup`` and the hooks ``step_problem``,
 ``model_discard_problem``, with        ``derivative_problem`` and ``advance_model``
 their messages                         of ``furuta_fmus.FurutaPendulum.model``
@@ -38,9 +38,10 @@ The controller's: its parameters, inputs and outputs from its variable table
 (:data:`furuta_fmus.SmcAnnController.TABLE`), the validity rules and refusal
 messages of its parameters taken from the Python controller (its
 ``build_model``, run on one invalid value at a time), its step rules asked of
-``SmcAnnController/model.py``'s ``step_problem`` in the same way, and the control law, :func:`controllers.law.control`
-with :mod:`controllers.rbf` and :func:`furuta_model.equations_of_motion`,
-translated; the RBF weights are the model's (discrete) states.
+``SmcAnnController/model.py``'s ``step_problem`` in the same way, and the control law,
+:func:`controllers.law.control` with :mod:`controllers.rbf` and
+:func:`furuta_model.equations_of_motion`, translated; the RBF weights are the model's
+(discrete) states.
 
 The C FMI framework that uses them is ``fmu_src/embedded/furuta_fmi/native/``
 (``model.h`` is the interface between the two).
@@ -61,14 +62,11 @@ from .model_code import (
     STRUCT,
     NativeModel,
     Parameter,
-    Rule,
-    Rules,
-    probe_rules,
     range_rule,
-    time_rule,
     with_refusals,
     write,
 )
+from .refusal_rules import Rule, Rules, probe_rules, time_rule
 from .translate import DOUBLE, PARAMS, Source, TranslationError, Tuple, c_double, translate
 
 PREFIX = "furuta_"
@@ -123,7 +121,8 @@ def quantities(table):
 
 
 def variable_kinds(table, fmi_version: int, parameters, states, inputs):
-    """(name, kind, index) of every variable of the FMI ``fmi_version`` edition, by value reference."""
+    """(name, kind, index) of every variable of the FMI ``fmi_version`` edition, by value
+    reference."""
     from furuta_fmi.variables import INTERFACES
 
     state_names = [s for s, _, _ in states]
