@@ -7,7 +7,8 @@ state: a measured state with any non-finite component is ``NOT_FINITE``; a
 state where the sliding surface's input gain M_s is exactly zero is
 ``SINGULAR`` (the gain that makes it zero is found in
 ``tests/cosim/test_divergence.py`` from the mass matrix written out there, not
-from this module); anywhere else 0, where the law gives a finite torque.
+from this module); a finite state so large that the law's arithmetic overflows
+is ``OUTPUT_NOT_FINITE``; anywhere else 0, where the law gives a finite torque.
 """
 
 from __future__ import annotations
@@ -18,10 +19,26 @@ import pytest
 from furuta_model import PendulumParameters
 
 from controllers import ControllerGains
-from controllers.law import NOT_FINITE, PROBLEMS, SINGULAR, control, problem
+from controllers.law import (
+    ANN,
+    NOT_FINITE,
+    OUTPUT_NOT_FINITE,
+    PROBLEMS,
+    SINGULAR,
+    control,
+    problem,
+)
 
 MODEL = PendulumParameters().model_estimate(0.15)
 X = (0.0, 0.2, 0.1, -0.3)
+#: control's arguments between the state and the gains: the weights, the variant
+#: (SMC+ANN), theta1_ref, the sampling period.
+LAW = ((0.0,) * 7, ANN, 0.0, 0.01)
+GAINS = ControllerGains()
+
+
+def rule(x, gains=GAINS):
+    return problem(tuple(x), *LAW, gains, MODEL)
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
@@ -29,7 +46,7 @@ X = (0.0, 0.2, 0.1, -0.3)
 def test_a_non_finite_component_of_the_state_is_not_finite(i, bad):
     x = list(X)
     x[i] = bad
-    assert problem(tuple(x), ControllerGains(), MODEL) == NOT_FINITE
+    assert rule(x) == NOT_FINITE
 
 
 def test_a_zero_input_gain_is_singular():
@@ -37,17 +54,23 @@ def test_a_zero_input_gain_is_singular():
 
     theta2 = 0.01
     gains = ControllerGains(alpha_u=alpha_u_with_zero_input_gain(theta2), lambda_u=3.0)
-    assert problem((0.0, theta2, 0.0, 0.0), gains, MODEL) == SINGULAR
+    assert rule((0.0, theta2, 0.0, 0.0), gains) == SINGULAR
     # a state away from it has an input gain again
-    assert problem((0.0, 0.3, 0.0, 0.0), gains, MODEL) == 0
+    assert rule((0.0, 0.3, 0.0, 0.0), gains) == 0
 
 
 def test_where_there_is_no_problem_the_law_gives_a_finite_torque():
     gains = ControllerGains()
-    assert problem(X, gains, MODEL) == 0
-    tau = control(X, (0.0,) * 7, 0, 0.0, 0.01, gains, MODEL)[0]
+    assert rule(X, gains) == 0
+    tau = control(X, *LAW, gains, MODEL)[0]
     assert math.isfinite(tau)
 
 
+def test_a_finite_state_where_the_law_overflows_has_no_output():
+    x = (0.0, 0.2, 1e200, 0.0)
+    assert rule(x) == OUTPUT_NOT_FINITE
+    assert not math.isfinite(control(x, *LAW, ControllerGains(), MODEL)[0])
+
+
 def test_every_code_has_its_message():
-    assert set(PROBLEMS) == {NOT_FINITE, SINGULAR} and 0 not in PROBLEMS
+    assert set(PROBLEMS) == {NOT_FINITE, SINGULAR, OUTPUT_NOT_FINITE} and 0 not in PROBLEMS
