@@ -748,7 +748,9 @@ def test_message_checker_finds_a_model_rule_written_into_the_framework(tmp_path)
 MASTER_CORE = "cosim.loop.run_steps"
 #: Functions that step a plant over time and are not a master, each with the reason.
 NOT_MASTERS = {
-    "cosim.identification.simulate.Simulator.angles": "replays a recording open loop, at the recording's own sample times (not a grid)",
+    "cosim.identification.simulate.Simulator.angles": (
+        "replays a recording open loop, at the recording's own sample times (not a grid)"
+    ),
 }
 #: The names of a plant's step (the drivers' do_step, an instance's bound raw_do_step).
 _STEP_CALLS = frozenset({"do_step", "raw_do_step"})

@@ -1,4 +1,5 @@
-"""The Python API (``cosim.make_scenario``, ``simulate``, ``sweep``, ``compute_metrics``) and the examples.
+"""The Python API (``cosim.make_scenario``, ``simulate``, ``sweep``, ``compute_metrics``)
+and the examples.
 
 Oracles: the command line.  A run or a sweep through the API must give what
 ``python -m cosim run`` / ``sweep`` write for the same specification, byte for
@@ -202,7 +203,8 @@ def test_example_sweep_over_a_gain(plant_fmu, tmp_path):
 
 
 def test_the_readme_example_runs(plant_fmu, tmp_path):
-    """The Python API page's block (docs/usage/api.md), on a smaller sweep (2 values, 2 samples, 2 s)."""
+    """The Python API page's block (docs/usage/api.md), on a smaller sweep (2 values,
+    2 samples, 2 s)."""
     text = (ROOT / "docs" / "usage" / "api.md").read_text(encoding="utf-8")
     start = text.index("# Python API")
     block = text[text.index("```python\n", start) + len("```python\n") :]

@@ -134,13 +134,16 @@ def _read_ecos_csv(path: Path) -> pd.DataFrame:
 
 # -- the plant FMU alone ------------------------------------------------------------
 
-SCENARIO = """<?xml version="1.0" encoding="UTF-8"?>
-<ecos:Scenario xmlns:ecos="http://github.com/Ecos-platform/libecos/resources/schema/ScenarioConfig"
-               name="torque">
-  <ecos:action t="0.0"><ecos:variable id="instance::tau"><ecos:real value="0.01"/></ecos:variable></ecos:action>
-  <ecos:action t="0.5"><ecos:variable id="instance::tau"><ecos:real value="-0.02"/></ecos:variable></ecos:action>
-</ecos:Scenario>
-"""
+SCENARIO = (
+    '<?xml version="1.0" encoding="UTF-8"?>\n'
+    '<ecos:Scenario xmlns:ecos="http://github.com/Ecos-platform/libecos/resources/schema/ScenarioConfig"\n'
+    '               name="torque">\n'
+    '  <ecos:action t="0.0"><ecos:variable id="instance::tau">'
+    '<ecos:real value="0.01"/></ecos:variable></ecos:action>\n'
+    '  <ecos:action t="0.5"><ecos:variable id="instance::tau">'
+    '<ecos:real value="-0.02"/></ecos:variable></ecos:action>\n'
+    "</ecos:Scenario>\n"
+)
 
 
 @pytest.mark.slow

@@ -331,7 +331,8 @@ def test_open_instance_takes_the_version_and_the_required_names(tmp_path):
             "modelDescription.xml",
             (
                 '<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription fmiVersion="1.0" '
-                'modelName="old" modelIdentifier="old" guid="{00000000-0000-0000-0000-000000000000}" '
+                'modelName="old" modelIdentifier="old" '
+                'guid="{00000000-0000-0000-0000-000000000000}" '
                 'numberOfContinuousStates="0" numberOfEventIndicators="0"><ModelVariables/>'
                 "</fmiModelDescription>\n"
             ),
@@ -549,10 +550,11 @@ def test_an_fmu_outside_the_schema_is_read_as_far_as_it_goes(tmp_path, monkeypat
     """The driver does not validate (``fmpy validate`` does): an attribute the schema
     does not know does not keep it from running the FMU."""
     from fmpy import read_model_description
+    from fmpy.model_description import ValidationError
 
     monkeypatch.setattr(fmu_module, "_DESCRIPTIONS", {})  # not read by an earlier test
     odd = _variant(FMU2, tmp_path, "odd.fmu", extra_attribute='vendorFlag="1"')
-    with pytest.raises(Exception):
+    with pytest.raises(ValidationError, match="vendorFlag"):
         read_model_description(str(odd), validate=True)  # truly outside the schema
     with FmuInstance(odd, "p", log=quiet) as inst:
         inst.initialize({"theta2_0": 0.1})

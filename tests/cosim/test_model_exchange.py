@@ -65,7 +65,7 @@ def _reference(p: PendulumParameters, x0, taus, h):
     rows, x = [tuple(x0)], list(x0)
     for k, tau in enumerate(taus):
         sol = solve_ivp(
-            lambda _t, s: [s[2], s[3], *acc(*s, tau, *params)],
+            lambda _t, s, tau=tau: [s[2], s[3], *acc(*s, tau, *params)],
             (k * h, (k + 1) * h),
             x,
             method="DOP853",

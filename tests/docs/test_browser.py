@@ -146,9 +146,8 @@ def _problems(events: list[dict]) -> list[str]:
             problems.append(f"console.{params['type']}: {args}")
         elif method == "Runtime.exceptionThrown":
             details = params["exceptionDetails"]
-            problems.append(
-                f"exception: {details.get('exception', {}).get('description') or details.get('text')}"
-            )
+            description = details.get("exception", {}).get("description") or details.get("text")
+            problems.append(f"exception: {description}")
         elif method == "Log.entryAdded" and params["entry"]["level"] == "error":
             entry = params["entry"]
             problems.append(f"console error: {entry['text']} {entry.get('url', '')}".strip())

@@ -490,10 +490,14 @@ for r in range(rounds):
     vr_bad = (ctypes.c_uint * 1)(999_999)
     vr_real = (ctypes.c_uint * 1)(real_vr)
     d = (ctypes.c_double * 1)(); i = (ctypes.c_int * 1)(); st = (ctypes.c_char_p * 1)()
-    for f, args in ((dll.fmi2GetReal, (c, vr_bad, 1, d)), (dll.fmi2SetReal, (c, vr_bad, 1, d)),
-                    (dll.fmi2GetInteger, (c, vr_real, 1, i)), (dll.fmi2SetInteger, (c, vr_real, 1, i)),
-                    (dll.fmi2GetBoolean, (c, vr_real, 1, i)), (dll.fmi2SetBoolean, (c, vr_real, 1, i)),
-                    (dll.fmi2GetString, (c, vr_real, 1, st)), (dll.fmi2SetString, (c, vr_bad, 1, st))):
+    for f, args in ((dll.fmi2GetReal, (c, vr_bad, 1, d)),
+                    (dll.fmi2SetReal, (c, vr_bad, 1, d)),
+                    (dll.fmi2GetInteger, (c, vr_real, 1, i)),
+                    (dll.fmi2SetInteger, (c, vr_real, 1, i)),
+                    (dll.fmi2GetBoolean, (c, vr_real, 1, i)),
+                    (dll.fmi2SetBoolean, (c, vr_real, 1, i)),
+                    (dll.fmi2GetString, (c, vr_real, 1, st)),
+                    (dll.fmi2SetString, (c, vr_bad, 1, st))):
         f.restype = ctypes.c_int
         statuses.add(f(*args))
     s.freeInstance()

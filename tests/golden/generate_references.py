@@ -1,4 +1,5 @@
-"""Generate the reference results of the model folders, ``fmu_src/embedded/furuta_fmus/<Model>/<Model>_ref.csv``.
+"""Generate the reference results of the model folders,
+``fmu_src/embedded/furuta_fmus/<Model>/<Model>_ref.csv``.
 
 Run manually from the repository root, then commit the CSV files::
 

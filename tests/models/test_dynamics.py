@@ -602,7 +602,7 @@ def test_rk4_step_is_taylor_polynomial_on_linear_system():
         h = rng.uniform(0.001, 0.1)
         hA = h * A
         taylor = np.eye(4) + hA + hA @ hA / 2 + hA @ hA @ hA / 6 + hA @ hA @ hA @ hA / 24
-        got = fm.rk4_step(lambda y: tuple(A @ np.array(y)), tuple(x0), h)
+        got = fm.rk4_step(lambda y, A=A: tuple(A @ np.array(y)), tuple(x0), h)
         assert_allclose(got, taylor @ x0, rtol=0.0, atol=RTOL_RK4_LINEAR * np.max(np.abs(x0)))
 
 

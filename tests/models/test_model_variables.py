@@ -1,4 +1,5 @@
-"""Each model folder's variable table (``furuta_fmus.<Model>.variables``), built anew, against its FMUs.
+"""Each model folder's variable table (``furuta_fmus.<Model>.variables``), built anew,
+against its FMUs.
 
 A table is built once, when its module is imported; a test that only reads
 ``TABLE`` never runs the code that builds it again.  Here every model folder's

@@ -52,9 +52,9 @@ INSTALL = "apt-get install wine64 qemu-user-static libc6-arm64-cross"
 # Other platforms against linux64, relative to each column's range over the run
 # (module docstring).  Measured: aarch64 0 (the same bytes); wine 2.3e-15
 # (Gauss-Seidel) and 9.4e-15 (Jacobi), in d_hat and kappa (the RBF network's exp:
-# d_hat differs by one ulp at t = 0 already), the states by <= 9e-16 of their ranges.  1e-12 leaves room for another C library's
-# last ulps, amplified a little through the loop; a wrong exchange, a missed step or
-# another control law differ by far more.
+# d_hat differs by one ulp at t = 0 already), the states by <= 9e-16 of their ranges.
+# 1e-12 leaves room for another C library's last ulps, amplified a little through the
+# loop; a wrong exchange, a missed step or another control law differ by far more.
 PLATFORM_RTOL = 1e-12
 EXIT_USAGE = 2
 TIMEOUT = 600  # [s] a host run under an emulator, and zig's first Windows build

@@ -742,7 +742,7 @@ def test_an_fmu_state_restores_the_weights_and_the_held_outputs(version):
             assert raw.exit() == 0
             slave = raw.inst.slave
 
-            def run(first: int, n: int) -> list:
+            def run(first: int, n: int, raw: _Raw = raw) -> list:
                 rows = []
                 for k in range(first, first + n):
                     raw.set_reals(INPUTS, states[k])
@@ -790,7 +790,9 @@ def test_the_native_controller_refuses_model_exchange(version, tmp_path):
     model = cls(
         guid=md.guid, unzipDirectory=folder, modelIdentifier="SmcAnnController", instanceName="me"
     )
-    with pytest.raises(Exception):
+    # fmpy raises a bare Exception when instantiate returns NULL; its text names the edition
+    refused = "Failed to instantiate model" if version == 2 else "Failed to instantiate FMU"
+    with pytest.raises(Exception, match=f"^{refused}$"):
         if version == 2:
             from fmpy.fmi2 import (
                 calloc,

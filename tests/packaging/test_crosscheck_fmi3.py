@@ -68,7 +68,7 @@ def test_layout_of_the_rules(built):
 
 def test_both_bundles_pass_with_the_deviation_of_their_interface(built):
     _, verdicts = built
-    for fmi_type, verdict in verdicts.items():
+    for verdict in verdicts.values():
         assert verdict.passed, verdict.summary()
         assert [r.outlier_fraction for r in verdict.runs] == [0.0, 0.0]
         assert set(verdict.runs[0].relative_deviation) == {*OUTPUTS, "tau_applied"}

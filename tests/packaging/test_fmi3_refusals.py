@@ -51,8 +51,10 @@ for name in names:
     statuses[name] = f(slave.component, None, None, None, None, None)
 se = slave.dll.fmi3InstantiateScheduledExecution
 se.restype = ctypes.c_void_p
+def scheduled_log(env, st, cat, msg):
+    messages.append((st, msg.decode()))
 callback = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_int, ctypes.c_char_p,
-                            ctypes.c_char_p)(lambda env, st, cat, msg: messages.append((st, msg.decode())))
+                            ctypes.c_char_p)(scheduled_log)
 se.argtypes = [ctypes.c_char_p] * 3 + [ctypes.c_bool] * 2 + [ctypes.c_void_p, type(callback)] + \
     [ctypes.c_void_p] * 3
 instance = se(b"se", md.instantiationToken.encode(), b"", False, False, None, callback,

@@ -147,4 +147,4 @@ def test_the_controller_has_a_start_value_that_16_digits_lose():
     """The test above can fail: %.16g changes at least one of the tables' values."""
     table = importlib.import_module("furuta_fmus.SmcAnnController").TABLE
     floats = [v.start for v in table if isinstance(v.start, float)]
-    assert any(float("%.16g" % v) != v for v in floats)
+    assert any(float(f"{v:.16g}") != v for v in floats)

@@ -111,11 +111,10 @@ def test_the_bands_are_one_degree():
 def test_theta1_settles_around_its_reference_not_around_zero():
     """theta1 = ref + 3 band until row 400, then ref + band / 2; theta2 = 0 throughout."""
     ref = 0.3
-    theta1 = lambda t: np.where(
-        np.arange(len(t)) <= 400,  # noqa: E731
-        ref + 3 * BAND,
-        ref + BAND / 2,
-    )
+
+    def theta1(t):
+        return np.where(np.arange(len(t)) <= 400, ref + 3 * BAND, ref + BAND / 2)
+
     m = compute_metrics(frame(theta1=theta1), theta1_ref=ref)
     assert m["settling_theta1"] == pytest.approx(401 * H, abs=1e-12)
     assert m["settling_theta2"] == 0.0  # the pendulum never left its band
@@ -296,7 +295,7 @@ def test_actual_disturbance_is_the_true_rate_of_s_minus_the_model_prediction(gol
     model = (p.m2 * k, p.l1 * k, p.l2 * k, p.I1 * k, p.I2 * k, 0.0, 0.0, p.g)
     g = scenario.params
     expected = []
-    for _, th1, th2, w1, w2, tau in result.frame[["time", *COLUMNS[1:6]]].itertuples(index=False):
+    for _, _th1, th2, w1, w2, tau in result.frame[["time", *COLUMNS[1:6]]].itertuples(index=False):
         a_true = accel(th2, w1, w2, tau, *true)
         a_model = accel(th2, w1, w2, tau, *model)
         sdot_plant = (
