@@ -212,7 +212,7 @@ def test_the_readme_example_runs(plant_fmu, tmp_path):
     small = (
         block.replace('"lambda_u=1:5:9"', '"lambda_u=1:5:2"')
         .replace("monte_carlo=20", "monte_carlo=2")
-        .replace("seed=1)", "seed=1, t_end=2.0)")
+        .replace("seed=1\n)", "seed=1, t_end=2.0\n)")
     )
     assert (
         small.count("lambda_u=1:5:2") == 1 and "monte_carlo=2," in small and "t_end=2.0" in small
