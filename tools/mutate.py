@@ -101,7 +101,7 @@ TESTS = [
     "tests/controllers/test_controllers.py",
     "tests/controllers/test_plugins.py",
     "tests/controllers/test_protocol.py",
-    "tests/cosim/test_lqr.py",
+    "tests/controllers/test_lqr.py",
     "tests/models/test_contracts.py",
     "tests/cosim/test_closed_loop_golden.py",
     "tests/cosim/test_divergence.py",
@@ -255,6 +255,11 @@ def stage(dest: Path | None = None, root: Path = ROOT, build: Path | None = None
     # pyproject.toml is): so beside src/'s too
     (dest / "src" / "build").symlink_to(Path("..") / "build", target_is_directory=True)
     (dest / "src" / "pyproject.toml").symlink_to(Path("..") / "pyproject.toml")
+    # the build finds the model folders beside its own package (fmu_src/embedded/, read
+    # as files, not imported): so beside src/fmu_src's too
+    embedded = dest / "src" / "fmu_src" / "embedded"
+    if not embedded.exists() and (dest / "fmu_src" / "embedded").is_dir():
+        embedded.symlink_to(Path("..", "..", "fmu_src", "embedded"), target_is_directory=True)
     write_config(dest, also_copy=["build", "src/build", *top_level(files)])
 
 

@@ -317,9 +317,11 @@ def test_from_scenario_takes_the_scenarios_model_and_set_point():
     assert controller.model.tau_max == 0.3 and controller.theta1_ref == 0.3
 
 
-def test_from_scenario_takes_the_default_or_the_given_settings_and_needs_a_catch():
+def test_from_scenario_takes_the_default_or_the_given_settings_and_builds_its_catch():
     from dataclasses import replace
 
+    from controllers import LqrController
+    from controllers.swingup import CATCH_GAINS
     from cosim.config import make_scenario
 
     scenario = make_scenario("demo")
@@ -327,12 +329,16 @@ def test_from_scenario_takes_the_default_or_the_given_settings_and_needs_a_catch
     assert default.params == SwingUpParameters()
     given = replace(SwingUpParameters(), k=7.0)
     assert SwingUpController.from_scenario(scenario, given, catch=RecordingCatch()).params is given
-    with pytest.raises(
-        SwingUpError,
-        match=r"^the swing-up needs a balancing controller to hand "
-        r"over to \(catch=\.\.\.; the master builds the LQR\)$",
-    ):
-        SwingUpController.from_scenario(scenario)
+    # no catch given: the one params.catch names, for the scenario's model and step
+    lqr = SwingUpController.from_scenario(scenario).catch
+    assert isinstance(lqr, LqrController)
+    sat = SwingUpController.from_scenario(scenario, replace(given, catch="smc-sat")).catch
+    assert isinstance(sat, SlidingModeController)
+    assert (sat.model, sat.gains, sat.dt) == (
+        scenario.controller_model(),
+        CATCH_GAINS,
+        scenario.step,
+    )
 
 
 def test_a_setting_field_carries_its_default_unit_description_and_rule():
