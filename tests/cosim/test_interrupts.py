@@ -256,6 +256,9 @@ def test_ctrl_c_to_the_process_group_stops_a_dask_sweep_cleanly(fmu, tmp_path):
 
 _SIMULATE = """
 import os, signal, threading, cosim
+# Ctrl-C as an interactive Python has it, whatever this process inherited (a shell
+# starts a background job with SIGINT ignored, and an ignored signal is inherited)
+signal.signal(signal.SIGINT, signal.default_int_handler)
 # 3000 s of simulated time take far longer than the timer's second: the signal always
 # arrives during the run.
 scenario = cosim.make_scenario("demo", t_end=3000.0)
