@@ -13,7 +13,10 @@ time, largest rate).  Example::
         bench_closed_loop.py --t-end 300 --repeat 1
 
 Both trees run the same FMU (``--fmu`` of the benchmark, default this
-checkout's build).  A tree whose packages live in other folders than this
+checkout's build), unless an argument names ``{tree}``: it is replaced by each
+tree's folder, so ``--fmu {tree}/build/FurutaPendulum.fmu`` runs each version
+with the FMU it built (the FMU's own code, the slave and its adapter, is part
+of what changed).  A tree whose packages live in other folders than this
 one's (an older layout) runs with its own virtual environment's interpreter
 (``--before-python``), whose editable install maps them.
 """
@@ -75,7 +78,8 @@ def main(argv=None) -> int:
     for r in range(args.rounds):
         for label in ("before", "after") if r % 2 == 0 else ("after", "before"):
             python = args.before_python if label == "before" else args.after_python
-            runs[label].append(run_once(trees[label], args.script, args.args, python))
+            own = [a.replace("{tree}", str(trees[label])) for a in args.args]
+            runs[label].append(run_once(trees[label], args.script, own, python))
     names = [k for k, v in runs["after"][0].items() if isinstance(v, float)]
     print(
         f"{args.script} {' '.join(args.args)}: {args.rounds} rounds, alternating; "

@@ -97,12 +97,35 @@ class RefusingAccess:
     def _refuse(self, call: str, problem: str) -> None:
         self.log(f"{call} refused: {problem}", Fmi2Status.error)
 
+    def _accepted(self) -> dict:
+        """The value references each call takes without a refusal, as sets, so that a
+        call that is taken (every call of a correct host) costs one subset test:
+        ``(kind, None)`` for a get of ``kind``, ``(kind, before_initialization)`` for a
+        set.  Made at the first get or set, once the variables are registered; the
+        reasons of a refusal are then found by :meth:`_access_problem` and
+        :meth:`_set_problem`, which these sets summarize."""
+        try:
+            return self.__accepted
+        except AttributeError:
+            pass
+        accepted = {}
+        for kind in (Real, Integer, Boolean, String):
+            of_kind = {vr: var for vr, var in self.vars.items() if isinstance(var, kind)}
+            accepted[kind, None] = frozenset(of_kind)
+            for before in (True, False):
+                accepted[kind, before] = frozenset(
+                    vr
+                    for vr, var in of_kind.items()
+                    if not set_problem(var.name, var.causality.name, before)
+                )
+        self.__accepted = accepted
+        return accepted
+
     def _get(self, call: str, vrs, kind, neutral, get):
-        problem = self._access_problem(vrs, kind)
-        if problem:
-            self._refuse(call, problem)
-            return [neutral] * len(vrs)
-        return get(vrs)
+        if self._accepted()[kind, None].issuperset(vrs):
+            return get(vrs)
+        self._refuse(call, self._access_problem(vrs, kind))
+        return [neutral] * len(vrs)
 
     def _set_problem(self, vrs) -> str:
         """Why a set is refused beyond the access: a variable FMI does not let a master set
@@ -118,11 +141,11 @@ class RefusingAccess:
         return ""
 
     def _set(self, call: str, vrs, values, kind, set_) -> None:
-        problem = self._access_problem(vrs, kind) or self._set_problem(vrs)
-        if problem:
-            self._refuse(call, problem + NOTHING_SET)
+        if self._accepted()[kind, self.lifecycle.before_initialization].issuperset(vrs):
+            set_(vrs, values)
             return
-        set_(vrs, values)
+        problem = self._access_problem(vrs, kind) or self._set_problem(vrs)
+        self._refuse(call, problem + NOTHING_SET)
 
     def get_real(self, vrs):
         return self._get("fmi2GetReal", vrs, Real, math.nan, super().get_real)

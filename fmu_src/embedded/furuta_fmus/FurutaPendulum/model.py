@@ -48,6 +48,7 @@ MAX_SUBSTEPS_PER_STEP = 1_000_000
 
 _INITIAL_VALUES = tuple(TABLE.initial_values[name] for name in PendulumState._fields)
 _NAN = float("nan")
+_isfinite = math.isfinite  # read once: advance_model runs at every step
 # What Python's math raises on a non-finite or overflowing argument (sin(inf),
 # cos(inf)) where IEEE arithmetic, and the native edition's C, give inf or NaN.
 _NON_FINITE_ERRORS = (ValueError, ArithmeticError)
@@ -136,13 +137,14 @@ class PlantModel:
                 step_size,
             )
         except _NON_FINITE_ERRORS:  # math.sin(inf) raises where C's sin gives NaN
-            x = (_NAN,)
-        if not all(math.isfinite(v) for v in x):
+            x = (_NAN, _NAN, _NAN, _NAN)
+        x0, x1, x2, x3 = x
+        if not (_isfinite(x0) and _isfinite(x1) and _isfinite(x2) and _isfinite(x3)):
             return (
                 f"state became non-finite in the step from t = {current_time!r} s "
                 f"(tau = {self.tau!r} N.m); step discarded, state kept"
             )
-        self.theta1, self.theta2, self.omega1, self.omega2 = x
+        self.theta1, self.theta2, self.omega1, self.omega2 = x0, x1, x2, x3
         return ""
 
     # -- Model Exchange ---------------------------------------------------------
