@@ -256,10 +256,12 @@ def stage(dest: Path | None = None, root: Path = ROOT, build: Path | None = None
     (dest / "src" / "build").symlink_to(Path("..") / "build", target_is_directory=True)
     (dest / "src" / "pyproject.toml").symlink_to(Path("..") / "pyproject.toml")
     # the build finds the model folders beside its own package (fmu_src/embedded/, read
-    # as files, not imported): so beside src/fmu_src's too
+    # as files, not imported): so beside src/fmu_src's too, as a copy (mutmut's copy of
+    # src/ into mutants/ does not follow a symlinked folder); never imported from there,
+    # its Python files are not mutated
     embedded = dest / "src" / "fmu_src" / "embedded"
     if not embedded.exists() and (dest / "fmu_src" / "embedded").is_dir():
-        embedded.symlink_to(Path("..", "..", "fmu_src", "embedded"), target_is_directory=True)
+        shutil.copytree(dest / "fmu_src" / "embedded", embedded)
     write_config(dest, also_copy=["build", "src/build", *top_level(files)])
 
 
@@ -276,6 +278,13 @@ def refresh_tests() -> None:
             ROOT / "tests", target, dirs_exist_ok=True, ignore=shutil.ignore_patterns("__pycache__")
         )
     write_config(STAGE, also_copy=["build", "src/build", *top_level(project_files())])
+
+
+def also_copied(dest: Path) -> list[str]:
+    """The stage's ``also_copy`` (what mutmut copies beside its mutants besides src/)."""
+    import tomllib
+
+    return tomllib.loads((dest / "pyproject.toml").read_text())["tool"]["mutmut"]["also_copy"]
 
 
 def write_config(dest: Path, also_copy: list[str]) -> None:

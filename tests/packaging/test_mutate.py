@@ -100,6 +100,15 @@ def test_the_selection_names_existing_tests_and_every_deselection_takes_one(coll
         )
 
 
+def test_the_stage_src_has_no_symlinked_folder(stage):
+    """mutmut copies the stage's src/ into mutants/ file by file (os.walk, which does not
+    follow a symlinked folder) and runs the tests there: a folder the tests need that is
+    a symlink in src/ is missing in mutants/ (and no mutant runs)."""
+    linked = [p for p in (stage / "src").rglob("*") if p.is_symlink() and p.is_dir()]
+    also_copied = set(mutate.also_copied(stage))
+    assert [p for p in linked if str(p.relative_to(stage)) not in also_copied] == []
+
+
 def test_the_stage_runs_tests_of_every_selected_file_unmutated_from_its_src(stage, collected):
     files, deselected = _files_and_deselected(mutate.selection())
     # The first test of each selected file.
