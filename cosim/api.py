@@ -14,6 +14,8 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
+from furuta_fmi.variables import CO_SIMULATION
+
 from . import interrupts
 from .plant import plant_fmu
 
@@ -23,7 +25,7 @@ def simulate(
     fmu: str | Path | None = None,
     backend: str = "fmu",
     *,
-    interface: str = "co-simulation",
+    interface: str = CO_SIMULATION,
     rtol: float | None = None,
 ):
     """Run ``scenario`` once on a new plant instance and return its :class:`cosim.RunResult`.

@@ -13,6 +13,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from furuta_fmi.variables import CO_SIMULATION
+
 from controllers.swingup import CATCH_NAMES
 from cosim.distribution import DISTRIBUTION, version
 from cosim.plant import INTERFACES
@@ -73,7 +75,7 @@ def _add_run_parser(sub) -> None:
     run.add_argument(
         "--interface",
         choices=INTERFACES,
-        default="co-simulation",
+        default=CO_SIMULATION,
         help="model-exchange: integrate the plant's Model Exchange interface "
         "in the master with CVode (torque held over each step); needs an "
         "FMU that has one (build/fmi3/ or build/native/)",

@@ -47,6 +47,9 @@ SUBFOLDERS = {
     ("native", 3): "native/fmi3",
 }
 _KEYS = {"model", "embeds", "pythonfmu", "native", "native_source"}
+#: The interface names a declaration may use: furuta_fmi.variables.INTERFACES, written
+#: here as this module may not import the embedded packages before the build stages them
+#: (:func:`fmu_src.packaging.build.use_tree`); tests/packaging/test_models.py checks the two.
 _INTERFACES = ("co-simulation", "model-exchange")
 
 

@@ -98,3 +98,12 @@ def test_only_an_unknown_edition_is_a_usage_error(capsys):
         build.main(["--only", "Nothing.fmu", "--dest", "unused"])
     assert exc.value.code == 2
     assert "--only: no edition 'Nothing.fmu'; known: FurutaPendulum.fmu" in capsys.readouterr().err
+
+
+def test_the_declarations_interfaces_are_the_framework_s():
+    """models.py keeps its own copy of the interface names (it may not import the embedded
+    packages before the build stages them): the copy is furuta_fmi.variables.INTERFACES."""
+    from fmu_src.packaging import models
+    from furuta_fmi.variables import INTERFACES
+
+    assert models._INTERFACES == INTERFACES
