@@ -103,7 +103,8 @@ def test_only_an_unknown_edition_is_a_usage_error(capsys):
 def test_the_declarations_interfaces_are_the_framework_s():
     """models.py keeps its own copy of the interface names (it may not import the embedded
     packages before the build stages them): the copy is furuta_fmi.variables.INTERFACES."""
-    from fmu_src.packaging import models
     from furuta_fmi.variables import INTERFACES
+
+    from fmu_src.packaging import models
 
     assert models._INTERFACES == INTERFACES
