@@ -145,11 +145,17 @@ class ModelExchangePlant(PlantDriver):
         self._set_tau((tau,))
         solver = self._solver
         solver.reset(t)  # tau jumped at t: restart the multistep method here
+        fmu = self._fmu
+        fmu.last_status = ""
         try:
             _, _, t_end = solver.step(t, t + h)
         except RuntimeError as exc:  # CVode's failure (e.g. non-finite derivatives)
-            self._fmu.check(self._derivatives_call, 0)
-            self._fmu.last_message = str(exc)
+            if fmu.last_status in ("error", "fatal"):
+                # The FMU refused the derivatives inside CVode's callback (a status error,
+                # or NaN behind OK from pythonfmu3), which CVode reports as its own
+                # failure: the FMU's words, not a divergence.
+                raise FmuError(f"{fmu.name}: {self._derivatives_call}: {fmu.last_message}") from exc
+            fmu.last_message = str(exc)
             return False
         self._fmu.slave.setTime(t_end)
         self._fmu.check(self._derivatives_call, 0)

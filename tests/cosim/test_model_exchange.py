@@ -137,25 +137,27 @@ def test_the_relative_tolerance_is_the_one_given():
     assert errors[None] < DEFAULT_ERROR_BOUND and errors[1e-4] > LOOSE_ERROR_BOUND, errors
 
 
-def test_a_non_finite_torque_is_an_error_naming_it():
-    """The FMI 3.0 edition logs its refusal behind an OK, which the driver raises.  (The
-    native FMI 2.0 edition's refusal, a status error of fmi2GetDerivatives inside CVode's
-    callback, reaches the driver as CVode's failure, which it reports as a divergence with
-    CVode's message: not checked here.)"""
-    fmu = FMUS["fmi3"]
-    if not fmu.is_file():
-        pytest.skip(f"{fmu} not built: run 'make fmu'")
+NATIVE_FMI3 = PROJECT_BUILD / "native" / "fmi3" / "FurutaPendulum.fmu"
+
+
+@pytest.mark.parametrize("path", [*FMUS.values(), NATIVE_FMI3], ids=[*FMUS, "native fmi3"])
+def test_a_non_finite_torque_is_an_error_naming_it(path):
+    """Every edition refuses the derivatives inside CVode's callback (the native ones with
+    a status error, pythonfmu3 with NaN behind OK), which CVode reports as its own
+    failure: the driver raises the FMU's refusal, not a divergence with CVode's words."""
+    if not path.is_file():
+        pytest.skip(f"{path} not built: run 'make fmu'")
+    call = "fmi3GetContinuousStateDerivatives" if "fmi3" in path.parts else "fmi2GetDerivatives"
     messages = []
-    with ModelExchangePlant(fmu, log=lambda *m: messages.append(m)) as plant:
+    with ModelExchangePlant(path, log=lambda *m: messages.append(m)) as plant:
         plant.initialize(PendulumParameters(), X0)
         assert plant.do_step(0.0, H, 0.0)
-        # the default instance name, the call, its status and the FMU's message
+        # the default instance name, the call and the FMU's message
         with pytest.raises(
-            FmuError,
-            match="^plant: fmi3GetContinuousStateDerivatives returned "
-            "ok: derivatives refused: input tau must be finite",
+            FmuError, match=f"^plant: {call}: derivatives refused: input tau must be finite"
         ):
             plant.do_step(H, H, math.nan)
+    assert any(m[1] == "error" and "input tau must be finite" in m[3] for m in messages)
 
 
 def test_do_step_before_initialize_is_an_error_also_after_a_reset(fmu):
