@@ -563,3 +563,21 @@ def test_a_system_without_the_controllers_outputs_is_refused(fmu_dir):
     with pytest.raises(SystemFileError) as info:
         run_system(plant_only, fmu_dir, log=quiet)
     assert str(info.value) == "no component has an output 'tau' to log"
+
+
+@pytest.mark.parametrize("coupling", ["gauss-seidel", "jacobi"])
+def test_inputs_whose_sources_share_no_array_are_copied_to_the_same_run(fmu_dir, coupling):
+    """The master feeds an input array that is a slice of its sources' output array
+    without a copy; when the connections are listed in another order, the controller's
+    four inputs are no consecutive slice and are copied in before each set.  Oracle: the
+    same system with its connections in the order of the description, bit for bit."""
+    desc = closed_loop_system(make_scenario("demo", t_end=1.0))
+    to_controller = [c for c in desc.connections if c.end[0] == "controller"]
+    assert len(to_controller) == 4
+    others = [c for c in desc.connections if c.end[0] != "controller"]
+    permuted = replace(desc, connections=(*others, *to_controller[::-1]))
+    shared = run_system(desc, fmu_dir, coupling, log=quiet)
+    copied = run_system(permuted, fmu_dir, coupling, log=quiet)
+    assert not shared.diverged and len(shared.rows) == 101
+    assert copied.names == shared.names
+    assert copied.rows == shared.rows
