@@ -23,9 +23,12 @@ from controllers.law import (
     ANN,
     NOT_FINITE,
     OUTPUT_NOT_FINITE,
+    OUTPUTS,
     PROBLEMS,
+    SAT,
     SINGULAR,
     control,
+    finite_outputs,
     problem,
 )
 
@@ -74,3 +77,23 @@ def test_a_finite_state_where_the_law_overflows_has_no_output():
 
 def test_every_code_has_its_message():
     assert set(PROBLEMS) == {NOT_FINITE, SINGULAR, OUTPUT_NOT_FINITE} and 0 not in PROBLEMS
+
+
+@pytest.mark.parametrize("i", range(5))
+def test_the_outputs_are_finite_unless_tau_s_d_hat_or_kappa_is_not(i):
+    """finite_outputs looks at tau, s, d_hat and kappa (OUTPUTS[:4]); M_s (OUTPUTS[4]) is
+    the singular rule's, and a weight cannot be infinite while d_hat is finite."""
+    out = [0.5, 0.1, 0.2, 0.3, 2.0, *(0.0,) * 7]
+    assert finite_outputs(tuple(out))
+    out[i] = math.inf
+    assert finite_outputs(tuple(out)) is (OUTPUTS[i] == "m_s")
+
+
+def test_the_rule_follows_the_variant_given():
+    """Weights so large that the RBF network's output overflows: no output for SMC+ANN,
+    whose d_hat they make, and a finite torque for SMC-sat, which has no network."""
+    weights = (1e308,) * 7
+    x = (0.0, 0.0, 0.0, 0.0)  # s = 0: the three central units are active
+    assert problem(x, weights, ANN, 0.0, 0.01, GAINS, MODEL) == OUTPUT_NOT_FINITE
+    assert problem(x, weights, SAT, 0.0, 0.01, GAINS, MODEL) == 0
+    assert math.isfinite(control(x, weights, SAT, 0.0, 0.01, GAINS, MODEL)[0])

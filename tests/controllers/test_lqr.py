@@ -10,6 +10,7 @@ point: none of them is the module's central differences, ``expm`` or
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
 
@@ -197,3 +198,55 @@ def test_bad_weights_are_refused(tmp_path, setting, needle):
     assert p.returncode == 2, p.stderr
     assert len(p.stderr.strip().splitlines()) == 1 and needle in p.stderr, p.stderr
     assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "weights, message",
+    [
+        ({"r": 0.0}, "r must be > 0, got 0.0"),
+        ({"r": -1.0}, "r must be > 0, got -1.0"),
+        ({"q_theta2": -1.0}, "q_theta2 must be >= 0, got -1.0"),
+        ({"q_omega2": -1e-300}, "q_omega2 must be >= 0, got -1e-300"),
+        ({"q_omega1": math.nan}, "q_omega1 must be a finite number, got nan"),
+        ({"q_theta1": math.inf}, "q_theta1 must be a finite number, got inf"),
+        ({"r": True}, "r must be a finite number, got True"),
+        ({"q_theta2": "1"}, "q_theta2 must be a finite number, got '1'"),
+    ],
+)
+def test_a_weight_out_of_its_range_is_refused_by_name(weights, message):
+    with pytest.raises(ValueError) as info:
+        LqrWeights(**weights)
+    assert str(info.value) == message
+
+
+def test_the_weights_at_their_bounds_are_taken():
+    """Q may be zero (a state left unweighted), R any positive value."""
+    w = LqrWeights(q_theta1=0.0, q_theta2=0.0, q_omega1=0.0, q_omega2=0.0, r=1e-300)
+    assert w.q_diagonal == (0.0, 0.0, 0.0, 0.0) and w.r == 1e-300
+
+
+def test_each_weight_states_its_unit_and_meaning():
+    """What the command line's --list-params and the docs print (controllers.protocol)."""
+    from controllers.lqr import LqrController
+    from controllers.protocol import parameter_table
+
+    info = {p.name: p for p in parameter_table(LqrController)}
+    assert list(info) == ["q_theta1", "q_theta2", "q_omega1", "q_omega2", "r"]
+    assert [info[n].default for n in info] == [1.0, 10.0, 0.1, 0.1, 1.0]
+    assert info["q_theta1"].unit == "1/rad2" and info["r"].unit == "1/(N2.m2)"
+    assert info["q_omega1"].unit == "s2/rad2"
+    assert info["r"].description == "weight R of the torque"
+    assert all(p.description for p in info.values())
+
+
+def test_from_scenario_designs_with_the_weights_given(demo):
+    from controllers.lqr import LqrController
+
+    scenario = make_scenario("demo")
+    heavy = LqrWeights(q_theta2=50.0)
+    given = LqrController.from_scenario(scenario, heavy)
+    assert given.gain == design_gain(scenario.controller_model(), scenario.step, heavy)
+    assert LqrController.from_scenario(scenario).gain == design_gain(
+        scenario.controller_model(), scenario.step
+    )
+    assert given.gain != LqrController.from_scenario(scenario).gain
