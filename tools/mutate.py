@@ -123,6 +123,9 @@ TESTS = [
     "tests/controllers/test_law.py",
     "tests/models/test_model_variables.py",
     "tests/framework/test_variables.py",
+    # the slaves' hook contract (furuta_fmi.slave) and the grid's time rule
+    "tests/framework/test_hook_contract.py",
+    "tests/models/test_grid.py",
     # A step of 5000 s, the largest accepted: a million RK4 steps in this process
     # and in the FMU, 40 s, for each of the hundreds of mutants of the step's path.
     # tests/framework/test_refusal_rules.py checks that boundary of the rule itself.

@@ -505,3 +505,193 @@ def test_a_pendulum_pushed_off_is_swung_up_and_caught_again():
     assert mode[-1] == 1.0 and np.sum(np.diff(mode) > 0) == 2  # caught twice in all
     theta2 = np.mod(columns["theta2"] + math.pi, 2 * math.pi) - math.pi
     assert np.all(np.abs(theta2[t >= 18.0 - TIME_SLACK]) < ANGLE)
+
+
+# --------------------------------------------------------------------------
+# The learning of the kinetic scale rho, its hand-over boundaries and its torque,
+# each against the module docstring's formula written out here
+# --------------------------------------------------------------------------
+
+#: gamma of the learning tests: small enough that no factor reaches its bound.
+GAMMA = 0.3
+
+
+def _weight(controller):
+    m = controller.model
+    return m.m2 * m.g * m.l2
+
+
+def _learning(controller, previous, now, theta2=None, kinetic=0.0):
+    """_learn after a swing step at ``previous`` = (wrapped theta2, omega2), at ``now``."""
+    controller._previous = previous
+    wrapped, w2 = now
+    controller._learn(wrapped, w2, wrapped if theta2 is None else theta2, kinetic)
+    return controller.kinetic_scale
+
+
+def test_an_apex_short_of_upright_after_braking_shrinks_rho_by_the_shortfall():
+    controller = _controller(gamma=GAMMA)
+    controller._braked = True
+    theta2 = 0.4  # the apex, 0.4 rad short of upright, in the upper half
+    rho = _learning(controller, (0.41, 0.2), (theta2, -0.1), theta2 + 4.0 * math.pi)
+    # 1 - gamma * m2 g l2 (1 - cos theta2) / (2 m2 g l2)
+    assert rho == pytest.approx(1.0 - GAMMA * (1.0 - math.cos(theta2)) / 2.0, rel=1e-12)
+    assert controller._braked is False  # a new half swing starts
+
+
+def test_an_apex_without_braking_or_in_the_lower_half_leaves_rho():
+    fresh = _controller(gamma=GAMMA)  # nothing braked yet at the start of a run
+    assert _learning(fresh, (0.41, 0.2), (0.4, -0.1)) == 1.0
+    braked = _controller(gamma=GAMMA)
+    braked._braked = True
+    assert _learning(braked, (2.0, 0.2), (1.9, -0.1)) == 1.0  # below the horizontal
+    braked._braked = True
+    assert _learning(braked, (1.6, 0.2), (1.5, -0.1)) == 1.0  # the previous one below it
+    # at exactly the horizontal it is not the upper half
+    braked._braked = True
+    assert _learning(braked, (0.5 * math.pi, 0.2), (1.5, -0.1)) == 1.0
+    braked._braked = True
+    assert _learning(braked, (1.5, 0.2), (0.5 * math.pi, -0.1)) == 1.0
+
+
+def test_a_pass_over_the_top_grows_rho_by_its_kinetic_energy():
+    controller = _controller(gamma=GAMMA)
+    controller.kinetic_scale = 1.1
+    kinetic = 0.002  # J, the model's kinetic energy at the top
+    rho = _learning(controller, (0.05, -2.0), (-0.05, -2.0), kinetic=kinetic)
+    excess = 1.1 * kinetic
+    assert rho == pytest.approx(1.1 * (1.0 + GAMMA * excess / (2.0 * _weight(controller))), 1e-12)
+    # the same rates without a change of side, or with one below the horizontal: no change
+    assert _learning(controller, (0.06, -2.0), (0.05, -2.0), kinetic=kinetic) == rho
+    assert _learning(controller, (3.1, -2.0), (-3.1, -2.0), kinetic=kinetic) == rho
+    # a previous rate of exactly zero makes no apex: the change of side is a crossing
+    grown = _learning(controller, (0.05, 0.0), (-0.05, -2.0), kinetic=kinetic)
+    assert grown == pytest.approx(rho * (1.0 + GAMMA * rho * kinetic / (2.0 * _weight(controller))))
+
+
+def test_one_update_and_rho_stay_within_their_bounds():
+    controller = _controller(gamma=100.0)
+    controller._braked = True
+    assert _learning(controller, (1.2, 0.2), (1.1, -0.1)) == pytest.approx(0.8)  # one step
+    controller.kinetic_scale = 0.55
+    controller._braked = True
+    assert _learning(controller, (1.2, 0.2), (1.1, -0.1)) == 0.5  # rho's lower bound
+    controller.kinetic_scale = 1.9
+    assert _learning(controller, (0.1, -2.0), (-0.1, -2.0), kinetic=1.0) == 2.0
+    controller.kinetic_scale = 1.0
+    assert _learning(controller, (0.1, -2.0), (-0.1, -2.0), kinetic=1.0) == 1.25
+
+
+def test_the_swing_torque_is_the_documented_law():
+    """u = sat(sat(k (E_rho - E_up) sgn(omega2 cos theta2)) - k_p p1 - k_theta (theta1 -
+    theta1_ref)), with sgn(0) = +1, the outputs naming E - E_up, SWING and rho."""
+    params = SwingUpParameters(k=0.05, momentum_gain=0.01, base_stiffness=0.02)
+    model = PLANT.model_estimate()
+    for y, ref, rho in [
+        ((0.3, 2.5, 0.1, 0.4), 0.7, 1.0),  # omega2 cos theta2 in (-1, 0)
+        ((0.3, 2.5, 0.1, -0.4), -0.2, 1.3),  # in (0, 1)
+        ((-1.0, 3.0, 0.0, 0.0), 0.5, 0.9),  # zero: a kick of sign +1
+    ]:
+        controller = SwingUpController(model, RecordingCatch(), params, theta1_ref=ref)
+        controller.kinetic_scale = rho
+        kinetic, potential = controller.swing_energy(y)
+        pumping = rho * kinetic + potential - controller.energy_up
+        sign = 1.0 if y[3] * math.cos(y[1]) >= 0.0 else -1.0
+        m11, m12, _ = fm.mass_matrix(y[1], model)
+        p1 = m11 * y[2] + m12 * y[3]
+        pump = max(-model.tau_max, min(model.tau_max, params.k * pumping * sign))
+        assert abs(params.k * pumping) < model.tau_max  # the pumping term is not clipped
+        expected = pump - params.momentum_gain * p1 - params.base_stiffness * (y[0] - ref)
+        out = controller.step(y)
+        assert abs(expected) < model.tau_max
+        assert out.tau == pytest.approx(expected, rel=1e-12, abs=1e-15)
+        assert out.mode == SWING and out.kinetic_scale == rho
+        assert out.energy_error == pytest.approx(kinetic + potential - controller.energy_up)
+
+
+def _catch_state(controller, inside=0.15):
+    return (
+        0.0,
+        inside,
+        0.5,
+        _orbit_rate(controller, inside, 0.5 * controller.params.energy_tolerance),
+    )
+
+
+def test_the_hand_over_boundaries_are_strict():
+    """Enter below catch_angle, with |E - E_up| below the tolerance and |omega1| below
+    catch_rate: a value equal to its bound does not catch; the previous sample at the
+    catch angle is still outside."""
+    probe = _controller()
+    y = _catch_state(probe)
+    error = abs(probe.step(y).energy_error)
+    outside = (0.0, 0.3, 0.5, _orbit_rate(probe, 0.3))
+    for settings in (
+        {"catch_angle": y[1]},
+        {"energy_tolerance": error},
+        {"catch_rate": abs(y[2])},
+    ):
+        controller = _controller(**settings)
+        controller.step(outside)
+        assert controller.step(y).mode == SWING, settings
+    controller = _controller(catch_angle=0.2)
+    controller.step((0.0, 0.2, 0.5, _orbit_rate(controller, 0.2)))  # on the boundary
+    assert controller.step(y).mode == BALANCE
+
+
+def test_it_releases_beyond_the_release_angle_only():
+    controller = _controller(release_angle=0.5)
+    controller.step((0.0, 0.3, 0.5, _orbit_rate(controller, 0.3)))
+    assert controller.step(_catch_state(controller)).mode == BALANCE
+    assert controller.step((0.0, 0.5, 0.0, 1.0)).mode == BALANCE  # at the angle: held
+    controller._braked = True
+    out = controller.step((0.0, 0.50001, 0.0, 1.0))
+    assert out.mode == SWING and controller._previous == (0.50001, 1.0)
+    assert out.kinetic_scale == 1.0
+
+
+def test_a_braked_half_swing_is_forgotten_at_a_release():
+    """After a release the next apex is not judged on the braking before the catch."""
+    controller = _controller(gamma=GAMMA, release_angle=0.5)
+    controller.step((0.0, 0.3, 0.5, _orbit_rate(controller, 0.3)))
+    controller.step(_catch_state(controller))
+    controller._braked = True
+    controller.step((0.0, 0.6, 0.0, 0.001))  # released, little energy: no braking
+    controller.step((0.0, 0.61, 0.0, -0.001))  # an apex in the upper half
+    assert controller.kinetic_scale == 1.0
+
+
+def test_the_output_of_a_balancing_step_carries_the_error_and_rho():
+    controller = _controller(RecordingCatch(0.01))
+    controller.kinetic_scale = 1.2
+    out = controller.step((0.0, 0.01, 0.0, 0.0))
+    assert out.mode == BALANCE and out.kinetic_scale == 1.2
+    assert out.energy_error == pytest.approx(
+        sum(controller.swing_energy((0.0, 0.01, 0.0, 0.0))) - controller.energy_up
+    )
+
+
+@pytest.mark.parametrize("bad", [True, "0", math.nan, math.inf])
+def test_the_base_set_point_must_be_a_finite_number(bad):
+    with pytest.raises(SwingUpError) as info:
+        SwingUpController(PLANT.model_estimate(), RecordingCatch(), theta1_ref=bad)
+    assert str(info.value) == f"theta1_ref must be a finite number [rad], got {bad!r}"
+
+
+def test_the_base_set_point_defaults_to_zero():
+    assert SwingUpController(PLANT.model_estimate(), RecordingCatch()).theta1_ref == 0.0
+
+
+def test_the_release_angle_may_be_pi_and_the_catch_angle_must_be_below_it():
+    assert SwingUpParameters(release_angle=math.pi).release_angle == math.pi
+    with pytest.raises(SwingUpError, match="release_angle must be <= pi"):
+        SwingUpParameters(release_angle=math.nextafter(math.pi, 4.0))
+    with pytest.raises(SwingUpError, match=r"catch_angle \(0.5 rad\) must be below release_angle"):
+        SwingUpParameters(catch_angle=0.5, release_angle=0.5)
+
+
+def test_an_smc_catch_samples_at_the_step_given():
+    from controllers.swingup import CATCH_GAINS, build_catch
+
+    catch = build_catch("smc-ann", PLANT.model_estimate(), 0.005)
+    assert catch.dt == 0.005 and catch.gains == CATCH_GAINS
