@@ -581,3 +581,18 @@ def test_inputs_whose_sources_share_no_array_are_copied_to_the_same_run(fmu_dir,
     assert not shared.diverged and len(shared.rows) == 101
     assert copied.names == shared.names
     assert copied.rows == shared.rows
+
+
+def test_run_ssp_hands_the_fmus_messages_to_the_log_given(built, tmp_path):
+    """In this process (the CLI's test runs a subprocess): an SSP with a boundary layer phi
+    the controller FMU refuses raises FmuError, and its words reach the caller's log."""
+    from cosim.system.simulation import run_ssp
+
+    bad = _corrupt_copy(tmp_path, '<ssv:Real value="0.4" />', '<ssv:Real value="-0.4" />', '"phi">')
+    messages = []
+    with pytest.raises(FmuError, match="phi"):
+        run_ssp(bad, log=lambda *m: messages.append(m))
+    assert any(m[0] == "controller" and "phi" in m[3] for m in messages), messages
+    # and the committed SSP runs to its stop time, silently
+    quiet_run = run_ssp(SSP, log=lambda *m: messages.append(m))
+    assert not quiet_run.diverged and len(quiet_run.rows) == 1001
