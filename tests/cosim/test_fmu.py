@@ -877,3 +877,31 @@ def test_fmi2_messages_reach_the_logger_from_the_first_instance_and_none_is_kept
     assert fmu_module._FMI2_LOGGERS == before
     fmu_module._fmi2_dispatch(environment, b"first", 3, b"c", b"late message")
     assert len(got) == 1
+
+
+@pytest.mark.parametrize(
+    "path, driver",
+    [
+        (ROOT / "build" / "native" / "fmi3" / "SmcAnnController.fmu", "fmi3"),
+        (ROOT / "build" / "native" / "SmcAnnController.fmu", "fmi2"),
+    ],
+    ids=["fmi3 Int32", "fmi2 Integer"],
+)
+def test_integer_start_values_reach_the_fmu(path, driver):
+    """The controller's ``variant`` is an Integer (FMI 2.0) or Int32 (FMI 3.0) parameter:
+    set at initialization it selects the law. Oracle: the controllers' own rule, the RBF
+    term d_hat is zero for smc-sat (1) and not for smc-ann (2) once s is off zero."""
+    if not path.is_file():
+        pytest.skip(f"{path} not built: run 'make fmu'")
+    cls = Fmu3Instance if driver == "fmi3" else FmuInstance
+    d_hat = {}
+    for variant in (1, 2):
+        with cls(path, "c", log=quiet) as inst:
+            inst.initialize({"variant": variant})
+            port = inst.port(["theta1", "theta2", "omega1", "omega2"])
+            out = inst.port(["tau", "d_hat"])
+            port.set([0.0, 0.2, 0.0, 0.0])
+            for k in range(3):
+                assert inst.do_step(k * 0.01, 0.01)
+            d_hat[variant] = out.get()[1]
+    assert d_hat[1] == 0.0 and d_hat[2] != 0.0, d_hat
