@@ -905,3 +905,44 @@ def test_integer_start_values_reach_the_fmu(path, driver):
                 assert inst.do_step(k * 0.01, 0.01)
             d_hat[variant] = out.get()[1]
     assert d_hat[1] == 0.0 and d_hat[2] != 0.0, d_hat
+
+
+def test_the_plant_fmu_is_the_one_given_or_the_default_or_an_error_naming_where(
+    monkeypatch, tmp_path
+):
+    import cosim.data
+    from cosim.plant import DEFAULT_PLANT, FmuNotBuiltError, plant_fmu
+
+    given = tmp_path / "mine.fmu"
+    with pytest.raises(FmuNotBuiltError) as info:
+        plant_fmu(given)
+    assert str(info.value) == (
+        f"plant FMU not found: {given} (pass the path of a built FurutaPendulum.fmu)"
+    )
+    given.write_bytes(b"PK")
+    assert plant_fmu(str(given)) == given
+    first, second = tmp_path / "a", tmp_path / "b"
+    monkeypatch.setattr(cosim.data, "ROOTS", (first, second))
+    with pytest.raises(FmuNotBuiltError) as info:
+        plant_fmu()
+    assert str(info.value) == (
+        f"plant FMU not found: {DEFAULT_PLANT} in {first} or {second} "
+        f"(run 'make fmu' in the project folder)"
+    )
+    (second / DEFAULT_PLANT).parent.mkdir(parents=True)
+    (second / DEFAULT_PLANT).write_bytes(b"PK")
+    assert plant_fmu() == second / DEFAULT_PLANT
+
+
+def test_a_ports_values_at_share_its_array_from_the_offset(instance):
+    port = instance.port(["theta1", "theta2", "omega1", "omega2"])
+    port.values[:] = [1.0, 2.0, 3.0, 4.0]
+    view = port.values_at(1, 2)
+    assert list(view) == [2.0, 3.0]
+    view[1] = 7.5  # the same memory: no copy either way
+    assert list(port.values) == [1.0, 2.0, 7.5, 4.0]
+    assert len(port.values_at(4, 0)) == 0 and list(port.values_at(0, 4)) == [1.0, 2.0, 7.5, 4.0]
+    for start, n in ((3, 2), (-1, 1), (0, 5)):
+        with pytest.raises(ValueError) as info:
+            port.values_at(start, n)
+        assert str(info.value) == f"values {start}..{start + n} of 4"
