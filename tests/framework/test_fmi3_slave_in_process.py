@@ -68,7 +68,7 @@ FurutaPendulum = load_slave("FurutaPendulum", 3)
 ROOT = Path(__file__).resolve().parents[2]
 FMU3 = ROOT / "build" / "fmi3" / "FurutaPendulum.fmu"
 _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
-OK, DISCARD, ERROR, FATAL = 0, 2, 3, 4
+OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
 #: Seed of the random parameters, initial states and torques.
 SEED = 20261215
 OUT = ["theta1", "theta2", "omega1", "omega2"]
@@ -760,3 +760,19 @@ def test_the_slave_describes_itself_as_its_built_fmu(fmu3):
     start = {v.get("name"): v.get("start") for v in mine.find("ModelVariables")}
     for name in parameter_names():
         assert float(start[name]) == getattr(PendulumParameters(), name), name
+
+
+def test_a_refused_typed_get_returns_the_neutral_values_and_a_warning_reaches_the_log():
+    """What the adapter promises a direct caller (the C layer does not compare values
+    after an error status): one neutral value per reference, 0, False or "", with the
+    refusal at status error; log_warning logs at status warning."""
+    s = FurutaPendulum(instance_name="x", resources=str(ROOT / "resources"), logger=0, visible=0)
+    queue = s._get_log_queue()
+    assert s.get_int32([15, UNKNOWN_VR]) == [0, 0]
+    assert s.get_int64([15]) == [0] and s.get_uint64([15, 1]) == [0, 0]
+    assert s.get_boolean([15]) == [False] and s.get_string([15]) == [""]
+    assert [int(m.status) for m in queue] == [ERROR] * 5
+    assert queue[2].msg == "fmi3GetUInt64 refused: the FMU has Float64 variables only"
+    del queue[:]
+    s.log_warning("look here")
+    assert [(int(m.status), m.msg) for m in queue] == [(WARNING, "look here")]

@@ -536,3 +536,14 @@ def test_controller_state_without_its_extra_entries_restores_without_raising():
         assert a.call("step", 0.03, 0.01) == "ok"
     finally:
         a.close()
+
+
+def test_an_empty_access_of_each_type_is_taken_silently():
+    """nvr = 0 is a valid call of every fmi2Get*/fmi2Set*: the slave answers it (pythonfmu's
+    own access, with no value) and logs nothing, whatever types it has variables of."""
+    s = _plant_class()(instance_name="x", resources=None)
+    for get in (s.get_real, s.get_integer, s.get_boolean, s.get_string):
+        assert get([]) == []
+    for set_ in (s.set_real, s.set_integer, s.set_boolean, s.set_string):
+        set_([], [])
+    assert list(s.log_queue) == []

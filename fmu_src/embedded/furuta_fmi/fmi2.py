@@ -244,8 +244,9 @@ class TableSlave(SlaveCore, RefusingAccess, Fmi2Slave):
         return {**super()._get_fmu_state(), "_time": self._time, **self.core_state()}
 
     def _set_fmu_state(self, state):
+        # pythonfmu sets the variables back, and every other entry (the time) as an
+        # attribute of its name.
         state = self.restore_core_state(state)
-        self._time = state.pop("_time", self._time)
         super()._set_fmu_state(state)
         self.finish_restore()
 
