@@ -183,3 +183,22 @@ def test_an_fmu_without_model_exchange_is_refused_naming_those_that_have_it(plan
         match="has no Model Exchange interface; these FMUs have one: build/fmi3/FurutaPendulum.fmu",
     ):
         ModelExchangePlant(plant_fmu)
+
+
+def test_a_long_communication_step_is_integrated_in_one_call(fmu):
+    """CVode may take up to 100 000 internal steps per communication step (fmpy's default
+    is 500): 2 s of a swinging pendulum at rtol 1e-10 needs more than 500."""
+    with ModelExchangePlant(fmu, log=_quiet) as plant:
+        plant.initialize(PendulumParameters(), PendulumState(0.0, 2.5, 0.0, 0.0))
+        assert plant.do_step(0.0, 2.0, 0.0)
+        got = np.array(plant.outputs())
+    want = _reference(PendulumParameters(), PendulumState(0.0, 2.5, 0.0, 0.0), [0.0], 2.0)[-1]
+    assert_allclose(got, want, rtol=0, atol=1e-5)
+
+
+def test_do_step_after_close_is_an_error(fmu):
+    plant = ModelExchangePlant(fmu, log=_quiet)
+    plant.initialize(PendulumParameters(), X0)
+    plant.close()
+    with pytest.raises(FmuError, match="do_step before initialize"):
+        plant.do_step(0.0, H, 0.0)
