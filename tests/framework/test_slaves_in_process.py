@@ -547,3 +547,24 @@ def test_an_empty_access_of_each_type_is_taken_silently():
     for set_ in (s.set_real, s.set_integer, s.set_boolean, s.set_string):
         set_([], [])
     assert list(s.log_queue) == []
+
+
+def test_the_applied_torque_before_initialization_uses_the_values_set_so_far():
+    """tau_applied (furuta_model.applied_torque of tau and the parameters) is an output a
+    master may read before initialization ends: with the parameters set so far, NaN while
+    one is invalid, and after initialization with those in force."""
+    s = _plant_class()(instance_name="x", resources=None)
+    vr = {v.name: r for r, v in s.vars.items()}
+    s.set_real([vr["tau_max"], vr["tau"]], [0.3, 1.0])
+    assert s.get_real([vr["tau_applied"]]) == [0.3]
+    s.set_real([vr["tau"]], [-0.2])
+    assert s.get_real([vr["tau_applied"]]) == [-0.2]
+    s.set_real([vr["m2"]], [-1.0])
+    assert math.isnan(s.get_real([vr["tau_applied"]])[0])
+    s.set_real([vr["m2"]], [0.5])
+    s.setup_experiment(0.0)
+    s.enter_initialization_mode()
+    s.exit_initialization_mode()
+    s.set_real([vr["tau"]], [2.0])
+    assert s.get_real([vr["tau_applied"]]) == [0.3]
+    assert list(s.log_queue) == []
