@@ -150,3 +150,16 @@ def test_the_table_built_anew_is_what_the_fmi3_fmus_declare(fmu):
         assert derivative == (
             None if var.derivative_of is None else str(references[var.derivative_of])
         ), var.name
+
+
+def test_a_co_simulation_edition_has_the_co_simulation_description():
+    """The plant's description names Model Exchange only in an edition that offers it."""
+    from furuta_fmi.variables import CO_SIMULATION, MODEL_EXCHANGE
+    from furuta_fmus.FurutaPendulum import TABLE
+
+    assert TABLE.description_with_model_exchange
+    assert TABLE.description_for((CO_SIMULATION,)) == TABLE.description
+    assert TABLE.description_for((CO_SIMULATION, MODEL_EXCHANGE)) == (
+        TABLE.description_with_model_exchange
+    )
+    assert TABLE.description != TABLE.description_with_model_exchange
