@@ -41,9 +41,10 @@ Output: killed / survived / timeout / other per module on stdout, the
 survivors (name and diff) in ``build/mutation/survivors.txt``; survivors
 listed with a reason in ``tests/mutation_equivalents.txt`` (mutants that
 change nothing observable) are counted apart, the others are the gaps.
-Exit status 0 when at least :data:`GOAL` of the mutants are detected (killed,
-or timed out: a mutant that makes the tests hang is caught) and every survivor
-is explained, 1 otherwise.
+A table by package follows (:func:`package_table`). Exit status 0 when in every
+package at least :data:`GOAL` of the mutants are detected (killed, or timed out: a
+mutant that makes the tests hang is caught) or listed as equivalent, and every
+survivor is explained; 1 otherwise.
 """
 
 from __future__ import annotations
@@ -393,6 +394,23 @@ def equivalents() -> dict[str, str]:
     return out
 
 
+#: The columns of the table by package (:func:`package_table`).
+PACKAGE_COLUMNS = ("killed", "timeout", "listed", "survived", "no tests", "not run", "other")
+
+
+def package_table(status: dict[str, str], known: dict[str, str]) -> dict[str, dict]:
+    """Counts of :data:`PACKAGE_COLUMNS` by package (the first part of a mutant's module:
+    ``controllers``, ``cosim``, ``furuta_fmi``, ...): a survivor listed in
+    ``tests/mutation_equivalents.txt`` counts as *listed*, not *survived*."""
+    out = {}
+    for name, st in sorted(status.items()):
+        counts = out.setdefault(module_of(name).split(".")[0], dict.fromkeys(PACKAGE_COLUMNS, 0))
+        if st not in ("killed", "timeout") and name in known:
+            st = "listed"
+        counts[st if st in counts else "other"] += 1
+    return out
+
+
 def show(name: str) -> str:
     p = subprocess.run(
         [sys.executable, "-m", "mutmut", "show", name], cwd=STAGE, capture_output=True, text=True
@@ -497,6 +515,22 @@ def main(argv=None) -> int:
         + f"{sum(v for k, v in total.items() if k not in columns):>8}"
         + f"{100.0 * killed / n:>9.1f}%"
     )
+    by_package = package_table(status, known)
+    print()
+    print(
+        f"{'package':<14}"
+        + "".join(f"{c:>9}" for c in PACKAGE_COLUMNS)
+        + f"{'detected':>10}{'+ listed':>10}"
+    )
+    for package, counts in by_package.items():
+        m = sum(counts.values())
+        found = counts["killed"] + counts["timeout"]
+        print(
+            f"{package:<14}"
+            + "".join(f"{counts[c]:>9}" for c in PACKAGE_COLUMNS)
+            + f"{100.0 * found / m:>9.1f}%{100.0 * (found + counts['listed']) / m:>9.1f}%"
+        )
+    print()
     detected = killed + total.get("timeout", 0)
     print(
         f"{n} mutants: {killed} killed ({100.0 * killed / n:.1f} %), "
@@ -515,7 +549,14 @@ def main(argv=None) -> int:
     print(f"survivors: {report}")
     if not args.report_only:
         print(f"time: {time.monotonic() - start:.0f} s")
-    return 0 if (killed + total.get("timeout", 0)) / n >= GOAL and not gaps else 1
+    short = [
+        package
+        for package, counts in by_package.items()
+        if (counts["killed"] + counts["timeout"] + counts["listed"]) / sum(counts.values()) < GOAL
+    ]
+    if short:
+        print(f"below {100 * GOAL:.0f} % detected or listed: {', '.join(short)}")
+    return 0 if not short and not gaps else 1
 
 
 if __name__ == "__main__":

@@ -164,3 +164,20 @@ py-modules = ["oscillator_slave"]
         "docs/model.md": None,
     }
     assert {path: mutate.staged_path(path, packages) for path in cases} == cases
+
+
+def test_the_package_table_counts_listed_survivors_apart():
+    status = {
+        "cosim.loop.x_run_steps__mutmut_1": "killed",
+        "cosim.loop.x_run_steps__mutmut_2": "survived",
+        "cosim.fmu.common.xǁRealPortǁget__mutmut_3": "survived",
+        "cosim.fmu.common.xǁRealPortǁget__mutmut_4": "timeout",
+        "furuta_model.grid.x_same_time__mutmut_1": "no tests",
+        "furuta_model.grid.x_same_time__mutmut_2": "suspicious",
+    }
+    known = {"cosim.loop.x_run_steps__mutmut_2": "equivalent: ..."}
+    table = mutate.package_table(status, known)
+    assert list(table) == ["cosim", "furuta_model"]
+    cosim = {k: v for k, v in table["cosim"].items() if v}
+    assert cosim == {"killed": 1, "listed": 1, "survived": 1, "timeout": 1}
+    assert {k: v for k, v in table["furuta_model"].items() if v} == {"no tests": 1, "other": 1}
