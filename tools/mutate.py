@@ -344,7 +344,7 @@ EMOJI = {
 }
 
 
-def results() -> dict[str, str]:
+def results(stage: Path | None = None) -> dict[str, str]:
     """Status of every mutant, by name: the latest verdict of any run in build/mutation/.
 
     mutmut's .meta files hold the verdicts of the last run only (a run with another
@@ -354,10 +354,12 @@ def results() -> dict[str, str]:
     """
     import fnmatch
 
+    stage = stage or STAGE
+    verdicts = stage / "verdicts.json"
     out: dict[str, str] = {}
-    if VERDICTS.is_file():  # the merged verdicts of the runs before the last rerun
-        out.update(json.loads(VERDICTS.read_text()))
-    log = STAGE / "mutmut.log"
+    if verdicts.is_file():  # the merged verdicts of the runs before the last rerun
+        out.update(json.loads(verdicts.read_text()))
+    log = stage / "mutmut.log"
     if log.is_file():
         listing = False
         for line in log.read_text(errors="replace").replace("\r", "\n").splitlines():
@@ -372,7 +374,7 @@ def results() -> dict[str, str]:
                     out[name.strip()] = EMOJI[mark]
                 elif out.get(name.strip()) in (None, "not run"):
                     out[name.strip()] = "not run"
-    for meta in (STAGE / "mutants").rglob("*.meta"):
+    for meta in (stage / "mutants").rglob("*.meta"):
         data = json.loads(meta.read_text())
         for name, code in data.get("exit_code_by_key", {}).items():
             if code is not None:
@@ -380,6 +382,35 @@ def results() -> dict[str, str]:
             elif out.get(name) in (None, "not run"):
                 out[name] = "not run"
     return {k: v for k, v in out.items() if any(fnmatch.fnmatch(k, p) for p in TARGETS)}
+
+
+def function_of(name: str) -> str:
+    """The mutated function of the mutant ``name`` (its name without ``__mutmut_N``)."""
+    return name.rsplit("__mutmut_", 1)[0]
+
+
+def function_hashes(stage: Path) -> dict[str, str]:
+    """mutmut's hash of each mutated function's code in ``stage``, by ``module.function``."""
+    out = {}
+    root = stage / "mutants" / "src"
+    for meta in root.rglob("*.py.meta"):
+        module = ".".join(meta.relative_to(root).with_suffix("").with_suffix("").parts)
+        module = module.removesuffix(".__init__")
+        for function, digest in (
+            json.loads(meta.read_text()).get("hash_by_function_name", {}).items()
+        ):
+            out[f"{module}.{function}"] = digest
+    return out
+
+
+def merged(status: dict[str, str], later: dict[str, str], changed=frozenset()) -> dict[str, str]:
+    """``status`` with the verdicts of ``later`` (another stage's, of a run on a newer
+    tree and newer tests) where it has one; the mutants of a function whose code
+    ``changed`` between the stages are made from the code, so they are the later
+    stage's only (that stage must run all of them)."""
+    out = {k: v for k, v in status.items() if function_of(k) not in changed}
+    out.update({k: v for k, v in later.items() if v != "not run" or function_of(k) in changed})
+    return out
 
 
 def equivalents() -> dict[str, str]:
@@ -411,9 +442,12 @@ def package_table(status: dict[str, str], known: dict[str, str]) -> dict[str, di
     return out
 
 
-def show(name: str) -> str:
+def show(name: str, stage: Path | None = None) -> str:
     p = subprocess.run(
-        [sys.executable, "-m", "mutmut", "show", name], cwd=STAGE, capture_output=True, text=True
+        [sys.executable, "-m", "mutmut", "show", name],
+        cwd=stage or STAGE,
+        capture_output=True,
+        text=True,
     )
     return p.stdout.strip() or p.stderr.strip()
 
@@ -440,13 +474,35 @@ def main(argv=None) -> int:
         help="the staging folder (default build/mutation); another one runs "
         "beside a run in progress",
     )
-    parser.add_argument("patterns", nargs="*", help="mutant-name patterns (default: all targets)")
+    parser.add_argument(
+        "--merge",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="STAGE",
+        help="with --report-only: the verdicts of another stage (run later, on a newer "
+        "tree) replace this one's where it has them, and all of a function whose code "
+        "changed (mutmut's hashes)",
+    )
+    parser.add_argument(
+        "patterns",
+        nargs="*",
+        help="mutant-name patterns (default: all targets; with --rerun-survivors: of the "
+        "survivors to run again)",
+    )
     args = parser.parse_args(argv)
     STAGE, VERDICTS = args.stage.resolve(), args.stage.resolve() / "verdicts.json"
     start = time.monotonic()
     if args.rerun_survivors:
+        import fnmatch
+
         before = results()
-        survivors = [k for k, v in before.items() if v not in ("killed", "timeout")]
+        survivors = [
+            k
+            for k, v in before.items()
+            if v not in ("killed", "timeout")
+            and (not args.patterns or any(fnmatch.fnmatch(k, p) for p in args.patterns))
+        ]
         # mutmut clears its verdicts when the tests change: keep them, and start a new log.
         VERDICTS.write_text(json.dumps(before, indent=0, sort_keys=True))
         (STAGE / "mutmut.log").rename(STAGE / f"mutmut-{int(time.time())}.log")
@@ -473,6 +529,22 @@ def main(argv=None) -> int:
             # verdict is read from the .meta files below.
             subprocess.run(cmd, cwd=STAGE, env=env, stdout=log, stderr=subprocess.STDOUT)
     status = results()
+    where = dict.fromkeys(status, STAGE)
+    for other in args.merge:
+        later = results(other.resolve())
+        before, after = function_hashes(STAGE), function_hashes(other.resolve())
+        changed = {f for f, digest in after.items() if before.get(f, digest) != digest}
+        missing = sorted(
+            f
+            for f in changed
+            if not any(function_of(k) == f and v != "not run" for k, v in later.items())
+        )
+        if missing:
+            raise SystemExit(
+                f"--merge {other}: changed functions not run there: {', '.join(missing)}"
+            )
+        status = merged(status, later, changed)
+        where.update({k: other.resolve() for k, v in later.items() if v != "not run"})
     if args.patterns and not args.rerun_survivors:  # a subset: its mutants only
         import fnmatch
 
@@ -544,7 +616,7 @@ def main(argv=None) -> int:
     with open(report, "w") as f:
         for name in survivors:
             tag = f"equivalent: {known[name]}" if name in known else status[name]
-            diff = show(name) if status[name] in ("survived", "timeout") else ""
+            diff = show(name, where.get(name)) if status[name] in ("survived", "timeout") else ""
             f.write(f"=== {name} [{tag}]\n{diff}\n\n")
     print(f"survivors: {report}")
     if not args.report_only:

@@ -181,3 +181,27 @@ def test_the_package_table_counts_listed_survivors_apart():
     cosim = {k: v for k, v in table["cosim"].items() if v}
     assert cosim == {"killed": 1, "listed": 1, "survived": 1, "timeout": 1}
     assert {k: v for k, v in table["furuta_model"].items() if v} == {"no tests": 1, "other": 1}
+
+
+def test_a_later_stage_replaces_its_verdicts_and_the_functions_that_changed():
+    first = {
+        "m.x_f__mutmut_1": "survived",
+        "m.x_f__mutmut_2": "killed",
+        "m.x_f__mutmut_3": "survived",
+        "m.x_g__mutmut_1": "survived",
+        "m.x_g__mutmut_2": "killed",
+    }
+    # g's survivor ran again with newer tests; f changed (one mutant fewer) and ran whole
+    later = {
+        "m.x_f__mutmut_1": "killed",
+        "m.x_f__mutmut_2": "killed",
+        "m.x_g__mutmut_1": "killed",
+        "m.x_g__mutmut_2": "not run",
+    }
+    assert mutate.merged(first, later, {"m.x_f"}) == {
+        "m.x_f__mutmut_1": "killed",
+        "m.x_f__mutmut_2": "killed",
+        "m.x_g__mutmut_1": "killed",
+        "m.x_g__mutmut_2": "killed",
+    }
+    assert mutate.function_of("a.b.xǁCǁm__mutmut_12") == "a.b.xǁCǁm"
