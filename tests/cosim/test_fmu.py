@@ -946,3 +946,29 @@ def test_a_ports_values_at_share_its_array_from_the_offset(instance):
         with pytest.raises(ValueError) as info:
             port.values_at(start, n)
         assert str(info.value) == f"values {start}..{start + n} of 4"
+
+
+def test_open_plant_names_what_it_does_not_know_and_what_does_not_go_together(plant_fmu):
+    from cosim.plant import FmuPlant, PlantSettingError, PythonPlant, open_plant
+
+    cases = [
+        ({"backend": "fmi"}, "unknown backend 'fmi'; known: fmu, python"),
+        ({"interface": "me"}, "unknown interface 'me'; known: co-simulation, model-exchange"),
+        ({"rtol": 1e-6}, "rtol applies to the model-exchange interface only"),
+        (
+            {"backend": "python", "interface": "model-exchange"},
+            "the model-exchange interface needs the fmu backend",
+        ),
+    ]
+    for settings, message in cases:
+        with pytest.raises(PlantSettingError) as info:
+            open_plant(fmu=plant_fmu, **settings)
+        assert str(info.value) == message
+    with open_plant(fmu=plant_fmu) as plant:  # the defaults: the FMU, Co-Simulation
+        assert isinstance(plant, FmuPlant) and plant._fmu.name == "plant"
+    python = open_plant("python", instance_name="p2")
+    assert isinstance(python, PythonPlant) and python._name == "p2"
+    python.close()
+    native = ROOT / "build" / "native" / "FurutaPendulum.fmu"
+    with open_plant(fmu=native, interface="model-exchange", rtol=1e-6) as me:
+        assert me.relative_tolerance == 1e-6 and me._fmu.name == "plant"
