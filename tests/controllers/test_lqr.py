@@ -250,3 +250,12 @@ def test_from_scenario_designs_with_the_weights_given(demo):
         scenario.controller_model(), scenario.step
     )
     assert given.gain != LqrController.from_scenario(scenario).gain
+
+
+def test_a_weight_field_carries_its_default_unit_and_description():
+    """The field factory runs when the class is made; called again here."""
+    from controllers.lqr import _weight
+
+    f = _weight(2.5, "1/rad2", "some weight")
+    assert f.default == 2.5
+    assert dict(f.metadata) == {"unit": "1/rad2", "description": "some weight"}

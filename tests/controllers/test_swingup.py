@@ -564,6 +564,8 @@ def test_a_pass_over_the_top_grows_rho_by_its_kinetic_energy():
     # the same rates without a change of side, or with one below the horizontal: no change
     assert _learning(controller, (0.06, -2.0), (0.05, -2.0), kinetic=kinetic) == rho
     assert _learning(controller, (3.1, -2.0), (-3.1, -2.0), kinetic=kinetic) == rho
+    # from exactly upright to one side is no change of side
+    assert _learning(controller, (0.0, -2.0), (-0.05, -2.0), kinetic=kinetic) == rho
     # a previous rate of exactly zero makes no apex: the change of side is a crossing
     grown = _learning(controller, (0.05, 0.0), (-0.05, -2.0), kinetic=kinetic)
     assert grown == pytest.approx(rho * (1.0 + GAMMA * rho * kinetic / (2.0 * _weight(controller))))

@@ -776,3 +776,33 @@ def test_a_refused_typed_get_returns_the_neutral_values_and_a_warning_reaches_th
     del queue[:]
     s.log_warning("look here")
     assert [(int(m.status), m.msg) for m in queue] == [(WARNING, "look here")]
+
+
+def test_derivatives_at_a_state_that_is_not_finite_are_nan_as_in_c():
+    """math.sin(inf) raises where C's sin gives NaN: the derivatives are NaN, not a raise."""
+    s = FurutaPendulum(instance_name="x", resources=str(ROOT / "resources"), logger=0, visible=0)
+    s.enter_initialization_mode()
+    s.exit_initialization_mode()
+    s.set_continuous_states([0.0, math.inf, 0.0, 0.0])
+    got = s.get_continuous_state_derivatives()
+    assert len(got) == 4 and all(math.isnan(v) for v in got)
+
+
+def test_an_fmi3_adapter_takes_float64_variables_only():
+    """A table with an Integer variable (the controller's variant) cannot make an FMI 3.0
+    pythonfmu slave: the adapter names the variable."""
+    from furuta_fmi.fmi3 import TableSlave3
+    from furuta_fmi.variables import TableError
+    from furuta_fmus.SmcAnnController import TABLE
+
+    hooks = {
+        "build_model": lambda self: "",
+        "step_problem": lambda self, t, h: "",
+        "advance_model": lambda self, t, h: "",
+        "derivative_problem": lambda self, before: ("", None),
+        "derivatives": lambda self, params: [],
+    }
+    made = type("Controller3", (TableSlave3,), {"TABLE": TABLE, **hooks})
+    with pytest.raises(TableError) as info:
+        made(instance_name="x", resources="", logger=0, visible=0)
+    assert str(info.value) == "variant: the FMI 3.0 adapter has Float64 variables only"

@@ -120,3 +120,14 @@ def test_the_shipped_slaves_keep_the_contract():
 
     assert not slave.missing_hooks(PlantModel, ModelExchangeHooks)
     assert not slave.missing_hooks(ControllerModel, CoSimulationHooks)
+
+
+def test_an_adapter_made_from_an_adapter_is_not_checked_the_classes_made_from_it_are():
+    """A class that names its own HOOKS is an adapter (it calls the hooks, a model gives
+    them): made without any hook; a model made from it lacking two names both."""
+    adapter = type("MyAdapter", (fmi2.TableSlave,), {"HOOKS": CoSimulationHooks})
+    assert adapter.HOOKS is CoSimulationHooks
+    half = type("Half", (), {"build_model": _AllHooks.build_model})
+    with pytest.raises(HookError) as info:
+        type("Model", (half, adapter), {})
+    assert "lacks the hooks step_problem, advance_model (" in str(info.value)

@@ -568,3 +568,16 @@ def test_the_applied_torque_before_initialization_uses_the_values_set_so_far():
     s.set_real([vr["tau"]], [2.0])
     assert s.get_real([vr["tau_applied"]]) == [0.3]
     assert list(s.log_queue) == []
+
+
+def test_the_core_state_restores_what_it_holds_and_keeps_what_it_lacks():
+    from furuta_fmi.lifecycle import Lifecycle
+
+    s = _plant_class()(instance_name="x", resources=None)
+    saved = s.core_state()
+    assert s.restore_core_state({"other": 1}) == {"other": 1}  # lacks both: kept
+    assert s.lifecycle is Lifecycle.INSTANTIATED and s.refusal == ""
+    rest = s.restore_core_state({**saved, "_lifecycle": "REFUSED", "_refusal": "why", "x": 2})
+    assert s.lifecycle is Lifecycle.REFUSED and s.refusal == "why" and rest["x"] == 2
+    s.restore_core_state({"x": 3})
+    assert s.lifecycle is Lifecycle.REFUSED and s.refusal == "why"

@@ -154,3 +154,14 @@ def test_the_dependencies_follow_the_edition():
     undeclared = _table(Variable("x", "output", "continuous", "x"))
     with pytest.raises(TableError, match="Toy: 'x' declares no dependencies"):
         undeclared.direct_dependencies(2, (CO_SIMULATION,))
+
+
+def test_a_variable_outside_the_vocabulary_names_what_is_allowed():
+    from furuta_fmi.variables import Variable
+
+    with pytest.raises(TableError) as info:
+        Variable("x", causality="bogus", variability="fixed", description="x")
+    assert str(info.value) == (
+        "variable 'x': causality 'bogus' is not one of "
+        "'parameter', 'input', 'output', 'local', 'independent'"
+    )

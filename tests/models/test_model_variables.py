@@ -163,3 +163,12 @@ def test_a_co_simulation_edition_has_the_co_simulation_description():
         TABLE.description_with_model_exchange
     )
     assert TABLE.description != TABLE.description_with_model_exchange
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_the_table_built_anew_is_the_one_the_module_built(model):
+    """Every field of every variable, also those no modelDescription shows (computed_by,
+    initializes, the interfaces): the table built at import is the oracle of
+    ``_variables()`` run again."""
+    module = importlib.import_module(f"furuta_fmus.{model}.variables")
+    assert _fresh_table(model).variables == module.TABLE.variables
