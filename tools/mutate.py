@@ -442,14 +442,41 @@ def package_table(status: dict[str, str], known: dict[str, str]) -> dict[str, di
     return out
 
 
-def show(name: str, stage: Path | None = None) -> str:
+# The diffs of many mutants in one process of the stage (``mutmut show`` per mutant starts
+# an interpreter and reads every .meta file each time: minutes for a thousand survivors).
+_SHOW_ALL = r"""
+import json, sys
+from pathlib import Path
+from mutmut.mutation.diff_apply import get_diff_for_mutant
+names = json.loads(sys.stdin.read())
+paths = {}
+for meta in Path("mutants").rglob("*.py.meta"):
+    for k in json.loads(meta.read_text()).get("exit_code_by_key", {}):
+        paths[k] = Path(str(meta.relative_to("mutants"))[: -len(".meta")])
+out = {}
+for n in names:
+    try:
+        out[n] = get_diff_for_mutant(n, path=paths[n])
+    except Exception as exc:
+        out[n] = f"(no diff: {exc!r})"
+print(json.dumps(out))
+"""
+
+
+def show(names: list[str], stage: Path | None = None) -> dict[str, str]:
+    """The diff of each mutant of ``names`` (mutmut's own, as ``mutmut show`` prints it)."""
+    if not names:
+        return {}
     p = subprocess.run(
-        [sys.executable, "-m", "mutmut", "show", name],
+        [sys.executable, "-c", _SHOW_ALL],
+        input=json.dumps(names),
         cwd=stage or STAGE,
         capture_output=True,
         text=True,
     )
-    return p.stdout.strip() or p.stderr.strip()
+    if p.returncode != 0:
+        return dict.fromkeys(names, p.stderr.strip()[-500:])
+    return json.loads(p.stdout)
 
 
 def main(argv=None) -> int:
@@ -613,11 +640,22 @@ def main(argv=None) -> int:
         f"detected or equivalent: {100.0 * (detected + len(explained)) / n:.1f} %"
     )
     report = STAGE / "survivors.txt"
+    diffs = {}
+    for stage_of in {where.get(name, STAGE) for name in survivors}:
+        diffs.update(
+            show(
+                [
+                    n
+                    for n in survivors
+                    if where.get(n, STAGE) == stage_of and status[n] in ("survived", "timeout")
+                ],
+                stage_of,
+            )
+        )
     with open(report, "w") as f:
         for name in survivors:
-            tag = f"equivalent: {known[name]}" if name in known else status[name]
-            diff = show(name, where.get(name)) if status[name] in ("survived", "timeout") else ""
-            f.write(f"=== {name} [{tag}]\n{diff}\n\n")
+            tag = f"listed: {known[name]}" if name in known else status[name]
+            f.write(f"=== {name} [{tag}]\n{diffs.get(name, '')}\n\n")
     print(f"survivors: {report}")
     if not args.report_only:
         print(f"time: {time.monotonic() - start:.0f} s")
