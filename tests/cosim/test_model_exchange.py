@@ -202,3 +202,13 @@ def test_do_step_after_close_is_an_error(fmu):
     plant.close()
     with pytest.raises(FmuError, match="do_step before initialize"):
         plant.do_step(0.0, H, 0.0)
+
+
+def test_a_step_cvode_cannot_finish_is_discarded_with_cvodes_words(fmu):
+    """1000 s of an undamped swing in one step needs more than the 100 000 internal steps
+    allowed: CVode fails without a refusal of the FMU, and the driver reports the step
+    as not taken."""
+    with ModelExchangePlant(fmu, log=_quiet) as plant:
+        plant.initialize(PendulumParameters(c1=0.0, c2=0.0), PendulumState(0.0, 2.5, 0.0, 0.0))
+        assert plant.do_step(0.0, 1000.0, 0.0) is False
+        assert "mxstep steps taken before reaching tout" in plant._fmu.last_message
