@@ -596,3 +596,52 @@ def test_run_ssp_hands_the_fmus_messages_to_the_log_given(built, tmp_path):
     # and the committed SSP runs to its stop time, silently
     quiet_run = run_ssp(SSP, log=lambda *m: messages.append(m))
     assert not quiet_run.diverged and len(quiet_run.rows) == 1001
+
+
+@pytest.mark.parametrize("coupling", ["gauss-seidel", "jacobi"])
+def test_a_failing_exchange_call_ends_the_system_run_with_an_error(fmu_dir, coupling, monkeypatch):
+    """The FMUs of the project never fail a get or set in a run (the plant's outputs stay
+    finite, so the controller's inputs are never refused): a set answering fmi2Error is
+    made here, at the third step (Gauss-Seidel sets in the exchange before the row,
+    Jacobi after it)."""
+    from cosim.fmu import common
+
+    original = common.RealPort.raw_set
+    count = [0]
+
+    def failing_raw_set(port):
+        call, inst, what = original(port)
+
+        def answer():
+            count[0] += 1
+            return 3 if count[0] == 5 else call()
+
+        return answer, inst, what
+
+    monkeypatch.setattr(common.RealPort, "raw_set", failing_raw_set)
+    desc = closed_loop_system(make_scenario("demo", t_end=1.0))
+    with pytest.raises(FmuError, match=r"^(plant|controller): fmi2SetReal returned error"):
+        run_system(desc, fmu_dir, coupling, log=quiet)
+    assert count[0] == 5
+
+
+def test_a_step_answered_with_a_warning_is_taken(fmu_dir, monkeypatch):
+    """fmi2Warning is no discard: the run goes on, and it is the run without the warning."""
+    from cosim.fmu import common
+
+    original = common._Instance.raw_do_step
+
+    def warning_at_one_step(inst, h):
+        call, start, same = original(inst, h)
+
+        def answer():
+            status = call()
+            return 1 if status == 0 and abs(start.value - 0.3) < 1e-9 else status
+
+        return answer, start, same
+
+    desc = closed_loop_system(make_scenario("demo", t_end=1.0))
+    plain = run_system(desc, fmu_dir, log=quiet)
+    monkeypatch.setattr(common._Instance, "raw_do_step", warning_at_one_step)
+    warned = run_system(desc, fmu_dir, log=quiet)
+    assert not warned.diverged and warned.rows == plain.rows
