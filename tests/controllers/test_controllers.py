@@ -561,3 +561,18 @@ def test_a_finite_state_where_the_outputs_overflow_is_a_divergence_with_the_weig
     assert law.problem(huge, *args) == law.OUTPUT_NOT_FINITE
     assert law.problem((0.01, 0.02, -0.01, 0.03), *args) == 0
     assert law.problem((0.0, math.nan, 0.0, 0.0), *args) == law.NOT_FINITE
+
+
+def test_an_infinite_sliding_variable_with_a_finite_torque_is_a_divergence():
+    """theta1 = 1e308 with lambda_a = 2: s overflows to inf while tau stays finite (theta1
+    enters s only, and sat(s / phi) is 1): no control output, as the C's finite_outputs
+    has it, though the torque alone would pass."""
+    from controllers import ControlDivergence, law
+
+    model = PendulumParameters().model_estimate(0.15)
+    ctl = SlidingModeController(model, ControllerGains(lambda_a=2.0), Variant.SMC_SAT)
+    x = (1e308, 0.0, 0.0, 0.0)
+    out = law.control(x, ctl.weights, Variant.SMC_SAT.code, 0.0, ctl.dt, ctl.gains, model)
+    assert math.isfinite(out[0]) and out[1] == math.inf
+    with pytest.raises(ControlDivergence, match="s = inf"):
+        ctl.compute(x)

@@ -806,3 +806,13 @@ def test_an_fmi3_adapter_takes_float64_variables_only():
     with pytest.raises(TableError) as info:
         made(instance_name="x", resources="", logger=0, visible=0)
     assert str(info.value) == "variant: the FMI 3.0 adapter has Float64 variables only"
+
+
+def test_a_float64_set_names_the_first_reference_it_cannot_take():
+    s = FurutaPendulum(instance_name="x", resources=str(ROOT / "resources"), logger=0, visible=0)
+    queue = s._get_log_queue()
+    vr = {v.name: r for r, v in s.vars.items()}
+    s.set_float64([vr["m2"], vr["theta2"]], [0.5, 0.1])
+    assert [m.msg for m in queue] == [
+        "fmi3SetFloat64 refused: theta2 (output) cannot be set; nothing set"
+    ]

@@ -581,3 +581,21 @@ def test_the_core_state_restores_what_it_holds_and_keeps_what_it_lacks():
     assert s.lifecycle is Lifecycle.REFUSED and s.refusal == "why" and rest["x"] == 2
     s.restore_core_state({"x": 3})
     assert s.lifecycle is Lifecycle.REFUSED and s.refusal == "why"
+
+
+def test_a_set_names_the_first_reference_it_cannot_take():
+    """Before initialization a parameter may be set: a set of a parameter and an output is
+    refused for the output, with its causality."""
+    s = _plant_class()(instance_name="x", resources=None)
+    vr = {v.name: r for r, v in s.vars.items()}
+    s.set_real([vr["m2"], vr["theta2"]], [0.5, 0.1])
+    assert [m.msg for m in s.log_queue] == [
+        "fmi2SetReal refused: theta2 (output) cannot be set; nothing set"
+    ]
+
+
+def test_the_default_experiment_is_the_tables():
+    s = _plant_class()(instance_name="x", resources=None)
+    start, stop, step = s.TABLE.default_experiment
+    d = s.default_experiment
+    assert (d.start_time, d.stop_time, d.step_size) == (start, stop, step)
