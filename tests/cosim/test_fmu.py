@@ -972,3 +972,32 @@ def test_open_plant_names_what_it_does_not_know_and_what_does_not_go_together(pl
     native = ROOT / "build" / "native" / "FurutaPendulum.fmu"
     with open_plant(fmu=native, interface="model-exchange", rtol=1e-6) as me:
         assert me.relative_tolerance == 1e-6 and me._fmu.name == "plant"
+
+
+def test_a_port_given_values_of_another_length_is_refused(instance):
+    import ctypes
+
+    with pytest.raises(ValueError) as info:
+        instance.port(["theta1", "theta2"], values=(ctypes.c_double * 3)())
+    assert str(info.value) == "3 values for 2 variables"
+
+
+def test_the_plant_drivers_failing_set_of_the_torque_is_an_error_naming_the_call(
+    plant_fmu, monkeypatch
+):
+    """The FMUs never refuse a finite torque: a set answering fmi2Error is made here."""
+    from cosim.fmu import common
+    from cosim.plant import open_plant
+
+    original = common.RealPort.raw_set
+
+    def failing_raw_set(port):
+        _, inst, what = original(port)
+        return (lambda: 3), inst, what
+
+    monkeypatch.setattr(common.RealPort, "raw_set", failing_raw_set)
+    with open_plant(fmu=plant_fmu) as plant:
+        plant.initialize(PendulumParameters(), PendulumState(0.0, 0.1, 0.0, 0.0))
+        with pytest.raises(FmuError) as info:
+            plant.do_step(0.0, 0.01, 0.0)
+        assert str(info.value) == "plant: fmi2SetReal returned error"

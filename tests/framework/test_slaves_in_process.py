@@ -599,3 +599,16 @@ def test_the_default_experiment_is_the_tables():
     start, stop, step = s.TABLE.default_experiment
     d = s.default_experiment
     assert (d.start_time, d.stop_time, d.step_size) == (start, stop, step)
+
+
+def test_after_terminate_no_step_is_taken_and_a_set_is_answered():
+    s = _plant_class()(instance_name="x", resources=None)
+    vr = {v.name: r for r, v in s.vars.items()}
+    s.setup_experiment(0.0)
+    s.enter_initialization_mode()
+    s.exit_initialization_mode()
+    s.terminate()
+    assert s.do_step(0.0, 0.01) is False
+    assert s.log_queue[-1].msg == "doStep refused: terminated"
+    s.set_real([vr["tau"]], [0.1])  # an input: answered, no raise
+    assert s.get_real([vr["theta2"]]) == [s.theta2]

@@ -172,3 +172,14 @@ def test_the_table_built_anew_is_the_one_the_module_built(model):
     ``_variables()`` run again."""
     module = importlib.import_module(f"furuta_fmus.{model}.variables")
     assert _fresh_table(model).variables == module.TABLE.variables
+
+
+def test_the_names_by_default_are_those_of_the_fmi2_co_simulation_edition():
+    from furuta_fmus.FurutaPendulum import TABLE
+
+    md = _model_description(PROJECT_BUILD / "FurutaPendulum.fmu")
+    names = [v.get("name") for v in md.iter("ScalarVariable")]
+    assert list(TABLE.names()) == names
+    assert list(TABLE.names("input")) == [
+        v.get("name") for v in md.iter("ScalarVariable") if v.get("causality") == "input"
+    ]
