@@ -18,7 +18,7 @@ import math
 
 import pytest
 
-from controllers import ParameterInfo, make_parameters, parameter_table
+from controllers import Column, ParameterInfo, make_parameters, parameter_table
 
 
 class WithParameters:
@@ -177,3 +177,26 @@ def test_a_type_error_of_the_dataclass_names_the_class():
 
     with pytest.raises(ValueError, match=r"^Strict: gain: wrong kind$"):
         make_parameters(Strict, {"gain": "2"})
+
+
+@pytest.mark.parametrize(
+    "columns, message",
+    [
+        ([], "columns must be a tuple of controllers.Column"),
+        (("s",), "columns must be a tuple of controllers.Column"),
+        ((Column("tau", "N.m", "x"),), "columns must have distinct names other than tau"),
+        (
+            (Column("s", "rad", "x"), Column("s", "rad", "y")),
+            "columns must have distinct names other than tau",
+        ),
+    ],
+)
+def test_logged_columns_refuses_each_bad_declaration_by_its_rule(columns, message):
+    from controllers.protocol import logged_columns
+
+    bad = type("Bad", (), {"columns": columns})
+    with pytest.raises(TypeError) as info:
+        logged_columns(bad)
+    assert str(info.value) == f"Bad.{message}"
+    good = (Column("s", "rad", "x"), Column("e", "J", "y"))
+    assert logged_columns(type("Good", (), {"columns": good})) == good

@@ -1001,3 +1001,15 @@ def test_the_plant_drivers_failing_set_of_the_torque_is_an_error_naming_the_call
         with pytest.raises(FmuError) as info:
             plant.do_step(0.0, 0.01, 0.0)
         assert str(info.value) == "plant: fmi2SetReal returned error"
+
+
+def test_open_plant_names_its_instance_and_takes_the_fmu_given(plant_fmu, tmp_path):
+    from cosim.plant import FmuNotBuiltError, open_plant
+
+    with open_plant(fmu=plant_fmu, instance_name="p7") as plant:
+        assert plant._fmu.name == "p7"
+    native = ROOT / "build" / "native" / "FurutaPendulum.fmu"
+    with open_plant(fmu=native, interface="model-exchange", instance_name="m7") as me:
+        assert me._fmu.name == "m7"
+    with pytest.raises(FmuNotBuiltError):
+        open_plant(fmu=tmp_path / "nowhere.fmu")

@@ -72,3 +72,14 @@ def test_a_parameter_field_of_an_unknown_range_is_refused_naming_the_known_ones(
         ValueError, match=f"unknown parameter range 'sideways'; known: {', '.join(RANGES)}$"
     ):
         _param(1.0, "kg", "m", "a mass", valid="sideways")
+
+
+def test_the_controller_model_names_an_unknown_parameter_and_its_own():
+    from furuta_model import ParameterError, controller_model, model_parameter_names
+
+    with pytest.raises(ParameterError) as info:
+        controller_model(m2=0.5, zz=1.0, aa=2.0)
+    assert str(info.value) == (
+        "'aa' is not a parameter of the controller's model; its parameters: "
+        + ", ".join(model_parameter_names())
+    )
