@@ -509,7 +509,7 @@ def main(argv=None) -> int:
         metavar="STAGE",
         help="with --report-only: the verdicts of another stage (run later, on a newer "
         "tree) replace this one's where it has them, and all of a function whose code "
-        "changed (mutmut's hashes)",
+        "changed (mutmut's hashes) where it ran that function; repeatable, later wins",
     )
     parser.add_argument(
         "patterns",
@@ -557,21 +557,31 @@ def main(argv=None) -> int:
             subprocess.run(cmd, cwd=STAGE, env=env, stdout=log, stderr=subprocess.STDOUT)
     status = results()
     where = dict.fromkeys(status, STAGE)
+    first, renewed = function_hashes(STAGE), set()
     for other in args.merge:
         later = results(other.resolve())
-        before, after = function_hashes(STAGE), function_hashes(other.resolve())
-        changed = {f for f, digest in after.items() if before.get(f, digest) != digest}
-        missing = sorted(
+        ran = {function_of(k) for k, v in later.items() if v != "not run"}
+        changed = {
             f
-            for f in changed
-            if not any(function_of(k) == f and v != "not run" for k, v in later.items())
-        )
-        if missing:
-            raise SystemExit(
-                f"--merge {other}: changed functions not run there: {', '.join(missing)}"
-            )
+            for f, digest in function_hashes(other.resolve()).items()
+            if first.get(f, digest) != digest and f in ran
+        }
         status = merged(status, later, changed)
+        renewed |= changed
         where.update({k: other.resolve() for k, v in later.items() if v != "not run"})
+    stale = sorted(
+        {
+            f
+            for other in args.merge
+            for f, digest in function_hashes(other.resolve()).items()
+            if first.get(f, digest) != digest
+        }
+        - renewed
+    )
+    if stale:
+        raise SystemExit(
+            f"--merge: functions changed since {STAGE} that no merged stage ran: {', '.join(stale)}"
+        )
     if args.patterns and not args.rerun_survivors:  # a subset: its mutants only
         import fnmatch
 
